@@ -1,0 +1,86 @@
+"""Command line: ``ancf-opt solve SCENE``, ``ancf-opt check SCENE``, ``ancf-opt bench``."""
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from .plots import plot_shapes
+from .results import write_json_atomically
+from .run import run_scene
+from .scene import SceneError, load_scene
+
+RESULT_FILES = ("result.json", "shape.png")
+
+
+def _solve(args: argparse.Namespace) -> int:
+    scene = load_scene(args.scene)
+    out = Path(args.out) if args.out else Path("results") / scene.name
+    # Remove the previous run's files first, so a failure never leaves them looking current.
+    for name in RESULT_FILES:
+        (out / name).unlink(missing_ok=True)
+
+    def progress(name, result):
+        state = "converged" if result.converged else f"NOT CONVERGED: {result.status}"
+        print(f"  {name}: {state}; {result.newton_iterations} Newton iterations, "
+              f"{result.load_steps} load steps, {result.solve_time_s * 1e3:.1f} ms",
+              flush=True)
+
+    print(f"{scene.name}: {scene.n_elements} elements, {scene.elastic.name} model")
+    run = run_scene(scene, progress)
+    write_json_atomically(out / "result.json", run.document)
+    if run.shapes and not args.no_plot:
+        plot_shapes(run.shapes, run.element_lengths, out / "shape.png",
+                    f"{scene.name}: deformed shapes ({scene.elastic.name} model, "
+                    f"{scene.n_elements} elements)")
+    print(f"wrote {out / 'result.json'}" + ("" if args.no_plot else f" and {out / 'shape.png'}"))
+    if not run.all_converged:
+        print("error: some load cases did not converge (see 'status' in result.json)",
+              file=sys.stderr)
+        return 1
+    return 0
+
+
+def _check(args: argparse.Namespace) -> int:
+    scene = load_scene(args.scene)
+    print(f"{args.scene}: ok ({scene.n_elements} elements, {len(scene.loads)} loads, "
+          f"{len(scene.cases.values)} cases)")
+    return 0
+
+
+def _bench(args: argparse.Namespace) -> int:
+    from .bench import run_forward_benchmark
+    run_forward_benchmark(Path(args.out), repeats=args.repeats, elements=args.elements,
+                          compile_functions=not args.no_compile)
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="ancf-opt", description=__doc__)
+    sub = parser.add_subparsers(dest="command", required=True)
+    solve = sub.add_parser("solve", help="forward statics of every load case of a scene")
+    solve.add_argument("scene")
+    solve.add_argument("--out", help="output folder (default results/<scene name>)")
+    solve.add_argument("--no-plot", action="store_true", help="skip shape.png")
+    solve.set_defaults(run=_solve)
+    check = sub.add_parser("check", help="read and check a scene file only")
+    check.add_argument("scene")
+    check.set_defaults(run=_check)
+    bench = sub.add_parser("bench", help="accuracy and run-time benchmarks")
+    bench.add_argument("suite", choices=["forward"])
+    bench.add_argument("--out", default="results/bench")
+    bench.add_argument("--repeats", type=int, default=5)
+    bench.add_argument("--elements", type=int, nargs="+", default=[4, 8, 16, 32, 64])
+    bench.add_argument("--no-compile", action="store_true",
+                       help="evaluate element functions in CasADi's virtual machine only")
+    bench.set_defaults(run=_bench)
+    args = parser.parse_args(argv)
+    try:
+        return args.run(args)
+    except SceneError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,314 @@
+"""Elastic models: the strain energy of one element in generalized strains (Eqs. 11-18).
+
+Every model here writes the element's strain energy as a quadratic form
+
+    U(e) = 1/2 sum_g (s_g - s_g0)^T C_g (s_g - s_g0),      Q_k = dU/de (Eq. 18),
+
+over strain groups g (integration points): the generalized strains s_g = f_g(q_g) are a
+pointwise nonlinear function of a few kinematic quantities q_g = A_g e that are linear in
+the nodal coordinates (gradients at the point), s_g0 = f_g(A_g e0) are the reference values
+and C_g is a constant symmetric weight (elastic constants times quadrature weights).
+Derivatives are taken of f_g in q_g only and chained through A_g, which keeps the element
+functions small. The forward solver uses that form twice: Q_k and the exact
+tangent stiffness follow by automatic differentiation, and the stresses sigma = C (s - s_0)
+can be iterated as independent unknowns (the mixed-integration-point Newton), which keeps
+spurious axial stress out of the geometric stiffness after large rotation steps.
+
+``ContinuumModel``
+    The paper's continuum-mechanics energy: Green-Lagrange strain from the deformation
+    gradient J = J_e J_0^-1 (Eqs. 9, 11, 14), St. Venant-Kirchhoff material (Eq. 16),
+    integrated over the element volume in (x, r, theta) (Eqs. 17, 42-45), with a
+    choice of Poisson-locking remedy.
+``StructuralModel``
+    A geometrically exact (Kirchhoff) rod energy from the same coordinates: axial strain,
+    curvatures and torsion of the centre line's cross-section frame, plus penalties at the
+    two nodes that keep r_y, r_z unit, orthogonal and normal to r_x (after Gerstmayr,
+    Matikainen and Mikkola's ANCF beams).
+
+Element properties are symbolic inputs in the order of ``PROPERTY_NAMES``, so one CasADi
+Function serves every element of a mesh whatever its length, section or material.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal, NamedTuple
+
+import casadi as ca
+import numpy as np
+
+from .cross_section import section_rule
+from .element import COORDINATES_PER_ELEMENT, GRADIENT_X, GRADIENT_Y, GRADIENT_Z, \
+    centre_line_gradient, centre_line_second_gradient, director_gradients, directors, \
+    gradient_matrix, node_vector
+
+PROPERTY_NAMES = ("length", "youngs_modulus", "poissons_ratio", "outer_radius", "inner_radius")
+"""Per-element properties [m, Pa, -, m, m], the third input of every strain function."""
+
+LOCKING_REMEDIES = ("none", "split_axial", "centreline_poisson", "poisson_free")
+LockingRemedy = Literal["none", "split_axial", "centreline_poisson", "poisson_free"]
+
+
+class StrainGroup(NamedTuple):
+    """One integration point: q = kinematics @ e, s = strains(q, q0, props), weight C.
+
+    kinematics: A (n_q, 24), may depend on the element properties;
+    strains: Function (q (n_q,), q0 (n_q,), props) -> s (n_g,), q0 = A e0 of the reference;
+    weight: C (n_g, n_g) [J per unit strain^2], may depend on props and e0.
+    """
+
+    kinematics: ca.SX
+    strains: ca.Function
+    weight: ca.SX
+
+
+def _unpack(props: ca.SX):
+    return tuple(props[i] for i in range(len(PROPERTY_NAMES)))
+
+
+def _gauss_legendre_unit(points: int) -> tuple[np.ndarray, np.ndarray]:
+    """Gauss-Legendre nodes and weights on [0, 1]."""
+    x, w = np.polynomial.legendre.leggauss(points)
+    return 0.5 * (x + 1.0), 0.5 * w
+
+
+def _upper_cholesky(c: ca.SX) -> ca.SX:
+    """R (3 x 3, upper triangular) with R^T R = c for a symmetric positive definite c."""
+    r11 = ca.sqrt(c[0, 0])
+    r12 = c[0, 1] / r11
+    r13 = c[0, 2] / r11
+    r22 = ca.sqrt(c[1, 1] - r12**2)
+    r23 = (c[1, 2] - r12 * r13) / r22
+    r33 = ca.sqrt(c[2, 2] - r13**2 - r23**2)
+    return ca.vertcat(ca.horzcat(r11, r12, r13), ca.horzcat(0, r22, r23), ca.horzcat(0, 0, r33))
+
+
+def green_lagrange_strain(je: ca.SX, j0: ca.SX) -> tuple[ca.SX, ca.SX]:
+    """Green-Lagrange strain (3 x 3) in the reference material frame, and |J_0|.
+
+    je, j0: J_e and J_0 (3 x 3) at one material point (Eq. 9). The frame is the
+    Gram-Schmidt frame of J_0's columns (J_0 = Q R), so its first axis is the reference
+    fibre; for a straight reference the strain is 1/2 (J_e^T J_e - I) of Eq. 14.
+    |J_0| = dV_0 / dV.
+    """
+    r = _upper_cholesky(j0.T @ j0)
+    r_inv = ca.solve(r, ca.SX.eye(3))
+    strain = 0.5 * (r_inv.T @ (je.T @ je) @ r_inv - ca.SX.eye(3))
+    return strain, r[0, 0] * r[1, 1] * r[2, 2]
+
+
+def voigt(strain: ca.SX) -> ca.SX:
+    """Strain vector of Eq. 15: [e_xx, e_yy, e_zz, 2 e_xy, 2 e_xz, 2 e_yz]."""
+    return ca.vertcat(strain[0, 0], strain[1, 1], strain[2, 2],
+                      2 * strain[0, 1], 2 * strain[0, 2], 2 * strain[1, 2])
+
+
+def elasticity_matrix(youngs_modulus, poissons_ratio) -> ca.SX:
+    """Isotropic elasticity matrix E (6 x 6) of Eq. 16 for the strain vector of Eq. 15 [Pa]."""
+    lam = youngs_modulus * poissons_ratio / ((1 + poissons_ratio) * (1 - 2 * poissons_ratio))
+    mu = youngs_modulus / (2 * (1 + poissons_ratio))
+    d = ca.SX.zeros(6, 6)
+    for i in range(3):
+        for j in range(3):
+            d[i, j] = lam + (2 * mu if i == j else 0)
+        d[3 + i, 3 + i] = mu
+    return d
+
+
+def _uncoupled_matrix(youngs_modulus, poissons_ratio) -> ca.SX:
+    """diag(E, E, E, G, G, G): the elasticity matrix without Poisson coupling [Pa]."""
+    shear = youngs_modulus / (2 * (1 + poissons_ratio))
+    return ca.diag(ca.vertcat(youngs_modulus, youngs_modulus, youngs_modulus,
+                              shear, shear, shear))
+
+
+def _linear_map(expression_of_e) -> ca.SX:
+    """A with expression_of_e(e) = A e, for an expression linear in the 24 coordinates."""
+    e = ca.SX.sym("e", COORDINATES_PER_ELEMENT)
+    return ca.jacobian(expression_of_e(e), e)
+
+
+def _green_lagrange_function() -> ca.Function:
+    q = ca.SX.sym("q", 9)
+    q0 = ca.SX.sym("q0", 9)
+    props = ca.SX.sym("props", len(PROPERTY_NAMES))
+    strain, _ = green_lagrange_strain(ca.reshape(q, 3, 3), ca.reshape(q0, 3, 3))
+    return ca.Function("green_lagrange", [q, q0, props], [voigt(strain)])
+
+
+@dataclass(frozen=True)
+class ContinuumModel:
+    """Continuum-mechanics SVK energy over the volume (Eqs. 11-18, 42-45).
+
+    locking_remedy (the constitutive matrix used at the volume points):
+      ``none``: full SVK (Poisson-locked in bending);
+      ``split_axial``: 1/2 E e_xx^2 plus SVK of the strain with e_xx removed;
+      ``centreline_poisson``: diag(E, E, E, G, G, G) over the volume and the Poisson
+      coupling (SVK minus that) on the centre line only;
+      ``poisson_free``: SVK with nu = 0 (this changes the shear modulus too).
+    Quadrature: Gauss-Legendre with ``axial_points`` in x (5 integrate the straight
+    element's degree-8 integrand exactly), ``radial_points`` in r (3 are exact) and
+    ``angular_points`` equally spaced angles (5 are exact for the degree-4 section
+    integrand). A curved reference makes the integrand rational; the rule is then
+    approximate.
+    """
+
+    locking_remedy: LockingRemedy = "centreline_poisson"
+    axial_points: int = 5
+    radial_points: int = 3
+    angular_points: int = 5
+
+    name = "continuum"
+
+    def __post_init__(self) -> None:
+        if self.locking_remedy not in LOCKING_REMEDIES:
+            raise ValueError(f"elastic.locking_remedy: unknown remedy {self.locking_remedy!r}; "
+                             f"choose one of {', '.join(LOCKING_REMEDIES)}")
+        for field in ("axial_points", "radial_points", "angular_points"):
+            if getattr(self, field) < 1:
+                raise ValueError(f"elastic.{field} must be >= 1, got {getattr(self, field)}")
+
+    def _volume_matrix(self, young, nu) -> ca.SX:
+        if self.locking_remedy == "none":
+            return elasticity_matrix(young, nu)
+        if self.locking_remedy == "split_axial":
+            d = elasticity_matrix(young, nu)
+            d[0, :] = 0
+            d[:, 0] = 0
+            d[0, 0] = young
+            return d
+        if self.locking_remedy == "poisson_free":
+            return elasticity_matrix(young, 0.0)
+        return _uncoupled_matrix(young, nu)
+
+    def strain_groups(self, e0: ca.SX, props: ca.SX) -> list[StrainGroup]:
+        """One group per volume (and centre-line) point: q = vec(J_e), s = Eq. 15 strains."""
+        length, young, nu, r_out, r_in = _unpack(props)
+        strains = _green_lagrange_function()
+        xg, wg = _gauss_legendre_unit(self.axial_points)
+        t, w_r, theta, w_theta = section_rule(self.radial_points, self.angular_points)
+        d_volume = self._volume_matrix(young, nu)
+
+        def group(xk, y, z, weight, d):
+            a = _linear_map(lambda e: ca.vec(gradient_matrix(e, xk, y, z, length)))
+            j0 = ca.reshape(a @ e0, 3, 3)
+            _, volume_ratio = green_lagrange_strain(j0, j0)
+            return StrainGroup(a, strains, weight * volume_ratio * d)
+
+        groups = []
+        for xk, wx in zip(xg, wg):
+            for tk, wr in zip(t, w_r):
+                radius = r_in + tk * (r_out - r_in)
+                for th, wt in zip(theta, w_theta):
+                    groups.append(group(xk, radius * np.cos(th), radius * np.sin(th),
+                                        length * wx * (r_out - r_in) * wr * radius * wt,
+                                        d_volume))
+        if self.locking_remedy == "centreline_poisson":
+            d_coupling = elasticity_matrix(young, nu) - _uncoupled_matrix(young, nu)
+            area = np.pi * (r_out**2 - r_in**2)
+            for xk, wx in zip(xg, wg):
+                groups.append(group(xk, 0.0, 0.0, length * area * wx, d_coupling))
+        return groups
+
+
+def _unit(v: ca.SX) -> ca.SX:
+    return v / ca.norm_2(v)
+
+
+def rod_strains(r_x: ca.SX, r_xx: ca.SX, d2: ca.SX, d2_x: ca.SX) -> ca.SX:
+    """[|r_x|, K1, K2, K3]: stretch and the Darboux vector (torsion K1, curvatures K2, K3)
+    per unit parameter length [1/m] of the centre line's cross-section frame.
+
+    The frame is t = r_x / |r_x|, n2 = d2 made normal to t (Gram-Schmidt), n3 = t x n2;
+    K1 = n2' . n3, K2 = -t' . n3, K3 = t' . n2 with ' = d/dx, from r_xx and d2_x.
+    """
+    stretch = ca.norm_2(r_x)
+    t = r_x / stretch
+    t_x = (r_xx - t * ca.dot(t, r_xx)) / stretch
+    normal = d2 - ca.dot(d2, t) * t
+    normal_x = d2_x - (ca.dot(d2_x, t) + ca.dot(d2, t_x)) * t - ca.dot(d2, t) * t_x
+    size = ca.norm_2(normal)
+    n2 = normal / size
+    n2_x = (normal_x - n2 * ca.dot(n2, normal_x)) / size
+    n3 = ca.cross(t, n2)
+    return ca.vertcat(stretch, ca.dot(n2_x, n3), -ca.dot(t_x, n3), ca.dot(t_x, n2))
+
+
+def director_strains(r_x: ca.SX, r_y: ca.SX, r_z: ca.SX) -> ca.SX:
+    """Shear and cross-section strains of the directors at a node (5,):
+    [t.r_y, t.r_z, (|r_y|^2 - 1)/2, (|r_z|^2 - 1)/2, r_y.r_z] with t = r_x / |r_x|."""
+    t = _unit(r_x)
+    return ca.vertcat(ca.dot(t, r_y), ca.dot(t, r_z), 0.5 * (ca.dot(r_y, r_y) - 1),
+                      0.5 * (ca.dot(r_z, r_z) - 1), ca.dot(r_y, r_z))
+
+
+def _split_function(name: str, strain, sizes: int, count: int) -> ca.Function:
+    """Function (q, q0, props) -> strain(*split(q)) for ``count`` 3-vectors in q."""
+    q = ca.SX.sym("q", sizes * count)
+    q0 = ca.SX.sym("q0", sizes * count)
+    props = ca.SX.sym("props", len(PROPERTY_NAMES))
+    parts = [q[sizes * k:sizes * (k + 1)] for k in range(count)]
+    return ca.Function(name, [q, q0, props], [strain(*parts)])
+
+
+@dataclass(frozen=True)
+class StructuralModel:
+    """Geometrically exact Kirchhoff rod energy from the ANCF coordinates.
+
+    U = int_0^l 1/2 [EA eps^2 + GJ (K1 - K1_0)^2 + EI ((K2 - K2_0)^2 + (K3 - K3_0)^2)] ds_0
+        + 1/2 k (l/2) sum_nodes |g - g_0|^2,
+
+    with eps = |r_x| / |r0_x| - 1, curvatures per reference arc length (ds_0 = |r0_x| dx),
+    and the director strains g of :func:`director_strains` penalized at the two nodes only
+    (integrated along the element they lock), k = ``penalty_factor`` EI / l^2 per unit
+    length. ``axial_points`` Gauss-Legendre points integrate the rational integrand in x.
+    """
+
+    axial_points: int = 5
+    penalty_factor: float = 1.0e3
+
+    name = "structural"
+
+    def __post_init__(self) -> None:
+        if self.axial_points < 1:
+            raise ValueError(f"elastic.axial_points must be >= 1, got {self.axial_points}")
+        if not self.penalty_factor > 0:
+            raise ValueError(f"elastic.penalty_factor must be > 0, got {self.penalty_factor}")
+
+    def strain_groups(self, e0: ca.SX, props: ca.SX) -> list[StrainGroup]:
+        """A [|r_x|, K1, K2, K3] group per Gauss point, a director group per node."""
+        length, young, nu, r_out, r_in = _unpack(props)
+        area = np.pi * (r_out**2 - r_in**2)
+        inertia = np.pi * (r_out**4 - r_in**4) / 4
+        shear = young / (2 * (1 + nu))
+        stiffness = ca.vertcat(young * area, shear * 2 * inertia, young * inertia,
+                               young * inertia)
+        rod = _split_function("rod_strains", rod_strains, 3, 4)
+        groups = []
+        for xk, wx in zip(*_gauss_legendre_unit(self.axial_points)):
+            a = _linear_map(lambda e: ca.vertcat(
+                centre_line_gradient(e, xk, length), centre_line_second_gradient(e, xk, length),
+                directors(e, xk)[0], director_gradients(e, length)[0]))
+            stretch0 = ca.norm_2((a @ e0)[:3])
+            # eps = |r_x|/|r0_x| - 1 and K/|r0_x| per reference length, ds_0 = |r0_x| dx.
+            groups.append(StrainGroup(a, rod, ca.diag(stiffness * length * wx / stretch0)))
+        penalty = self.penalty_factor * young * inertia / length**2 * 0.5 * length
+        director = _split_function("director_strains", director_strains, 3, 3)
+        for node in (0, 1):
+            a = _linear_map(lambda e: ca.vertcat(node_vector(e, node, GRADIENT_X),
+                                                 node_vector(e, node, GRADIENT_Y),
+                                                 node_vector(e, node, GRADIENT_Z)))
+            groups.append(StrainGroup(a, director, penalty * ca.SX.eye(5)))
+        return groups
+
+
+ElasticModel = ContinuumModel | StructuralModel
+
+
+def strain_energy(model: ElasticModel, e: ca.SX, e0: ca.SX, props: ca.SX) -> ca.SX:
+    """U = 1/2 sum_g (s_g - s_g0)^T C_g (s_g - s_g0) [J] of one element."""
+    energy = 0
+    for group in model.strain_groups(e0, props):
+        q0 = group.kinematics @ e0
+        ds = group.strains(group.kinematics @ e, q0, props) - group.strains(q0, q0, props)
+        energy += 0.5 * ca.dot(ds, group.weight @ ds)
+    return energy

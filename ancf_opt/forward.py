@@ -1,0 +1,262 @@
+"""Forward statics: solve Q(p) = 0 (Eq. 38) with exact derivatives and adaptive load stepping.
+
+Each load step solves Q(p, s u) = 0 for a load factor s in (0, 1] by Newton's method
+(Eqs. 39-40) from a secant prediction of the two previous converged steps. Two inner
+iterations are offered:
+
+``mip`` (default)
+    Newton on the two-field system (coordinates, stresses at the integration points) of
+    the elastic model's quadratic strain energy, condensed element by element. The
+    coordinate update is the displacement Newton step with the geometric stiffness taken
+    at the linearized stresses C (s + B dp) instead of the stresses of the new
+    configuration; its fixed point is the same Q(p) = 0. After a large rotation step the
+    displacement Newton sees huge spurious axial stress, which makes it wander; this
+    iteration does not (Magisano, Leonetti and Garcea's mixed-integration-point Newton).
+``displacement``
+    Plain Newton with the exact tangent, solved with the same banded LU.
+``rootfinder``
+    CasADi's ``rootfinder`` (``newton`` plugin, exact sparse Jacobian by AD, line search
+    off since it stalls here) on the symbolic residual of :class:`BeamModel`.
+
+A step converges only when both the scaled step |dp| (Eq. 41; positions divided by the
+robot length) and the residual relative to the load scale are below their tolerances; a
+failed step is retried with half the load increment, an easy one doubles it.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Literal
+
+import casadi as ca
+import numpy as np
+from scipy.linalg import solve_banded
+
+from .element import COORDINATES_PER_NODE, POSITION
+from .model import HALF_BANDWIDTH, BeamModel
+
+Method = Literal["mip", "displacement", "rootfinder"]
+
+
+@dataclass(frozen=True)
+class ForwardSettings:
+    """Newton and load-stepping controls; tolerances are dimensionless.
+
+    step_tolerance: |dp| (Euclidean, positions / length_scale) that ends a Newton solve;
+    residual_tolerance: |Q|_inf relative to the force scale (max of the generalized
+    load and EI / L^2); initial_load_step, min_load_step: load-factor increments;
+    max_step_iterations: Newton iterations before a step counts as failed;
+    grow_below: a step that converged in at most this many iterations doubles the next;
+    max_iterations and time_limit_s [s]: budget of one solve over all steps.
+    """
+
+    method: Method = "mip"
+    predictor_order: int = 1
+    step_tolerance: float = 1e-9
+    residual_tolerance: float = 1e-8
+    initial_load_step: float = 0.125
+    min_load_step: float = 1e-4
+    max_step_iterations: int = 15
+    grow_below: int = 8
+    max_iterations: int = 2000
+    time_limit_s: float = 120.0
+
+    def __post_init__(self) -> None:
+        if self.method not in ("mip", "displacement", "rootfinder"):
+            raise ValueError(f"solver.method must be mip, displacement or rootfinder, "
+                             f"got {self.method!r}")
+        for name in ("step_tolerance", "residual_tolerance", "min_load_step", "time_limit_s"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise ValueError(f"solver.{name} must be > 0, got {value}")
+        if not 0 < self.initial_load_step <= 1:
+            raise ValueError(f"solver.initial_load_step must lie in (0, 1], "
+                             f"got {self.initial_load_step}")
+        for name in ("max_step_iterations", "grow_below", "max_iterations"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"solver.{name} must be >= 1, got {getattr(self, name)}")
+
+
+@dataclass
+class ForwardResult:
+    """Outcome of one forward solve; coordinates are full vectors e (12 n_nodes,) [m, -]."""
+
+    converged: bool
+    status: str
+    nodal_coordinates: np.ndarray
+    newton_iterations: int
+    load_steps: int
+    failed_steps: int
+    load_factor: float
+    residual_norm: float
+    solve_time_s: float
+    loads: np.ndarray = field(repr=False)
+    free_coordinates: np.ndarray = field(repr=False)
+    stresses: np.ndarray = field(repr=False)
+
+
+@dataclass
+class _Newton:
+    converged: bool
+    p: np.ndarray
+    sigma: np.ndarray
+    iterations: int
+    residual: float
+    reason: str
+
+
+class ForwardSolver:
+    """Forward statics of one BeamModel; build once, call ``solve`` for many loads."""
+
+    def __init__(self, model: BeamModel, settings: ForwardSettings = ForwardSettings()):
+        self.model = model
+        self.settings = settings
+        model.prepare()
+        positions = np.zeros(COORDINATES_PER_NODE, dtype=bool)
+        positions[POSITION:POSITION + 3] = True
+        is_position = np.tile(positions, model.n_elements + 1)[~model.fixed]
+        nodes = model.node_positions(model.reference_coordinates)
+        self.length_scale = float(np.sum(np.linalg.norm(np.diff(nodes, axis=0), axis=1)))
+        # Positions in units of the robot length, gradients as they are (dimensionless);
+        # residual rows of gradients carry N m, so divide them by the length.
+        self._step_weight = np.where(is_position, 1.0 / self.length_scale, 1.0)
+        self._residual_weight = np.where(is_position, 1.0, 1.0 / self.length_scale)
+        young, r_out, r_in = model.properties[:, 1], model.properties[:, 3], \
+            model.properties[:, 4]
+        bending = np.max(young * np.pi * (r_out**4 - r_in**4) / 4)
+        self._stiffness_force = bending / self.length_scale**2
+        if settings.method == "rootfinder":
+            self._rootfinder = ca.rootfinder(
+                "forward", "newton", model.residual_function,
+                {"line_search": False, "abstol": 1e-300, "error_on_fail": False,
+                 "abstolStep": settings.step_tolerance * min(1.0, self.length_scale),
+                 "max_iter": settings.max_step_iterations})
+
+    def force_scale(self, u: np.ndarray) -> float:
+        """Reference force [N]: max(|Q_ext(e0, u)| scaled, max EI / L^2)."""
+        e0 = self.model.reference_coordinates
+        q_ext = self.model.external_forces(e0, u, with_jacobian=False)[0][~self.model.fixed]
+        return max(float(np.max(np.abs(q_ext * self._residual_weight), initial=0.0)),
+                   self._stiffness_force)
+
+    def _scaled_residual(self, p: np.ndarray, u: np.ndarray) -> float:
+        r = self.model.residual(p, u) * self._residual_weight
+        return float(np.max(np.abs(r))) if np.all(np.isfinite(r)) else math.inf
+
+    def _newton(self, p: np.ndarray, sigma: np.ndarray, u: np.ndarray,
+                residual_limit: float) -> _Newton:
+        model, settings = self.model, self.settings
+        if settings.method == "rootfinder":
+            p_new = np.array(self._rootfinder(p, u)).ravel()
+            stats = self._rootfinder.stats()
+            residual = self._scaled_residual(p_new, u)
+            ok = bool(stats["success"]) and residual <= residual_limit
+            return _Newton(ok, p_new, sigma, int(stats["iter_count"]), residual,
+                           "" if ok else f"rootfinder: {stats['return_status']}, "
+                                         f"scaled residual {residual:.3g}")
+        for iteration in range(1, settings.max_step_iterations + 1):
+            if settings.method == "displacement":
+                sigma = model.stresses(model.nodal_coordinates(p))
+            r, band = model.residual_and_tangent(p, u, sigma)
+            try:
+                dp = solve_banded((HALF_BANDWIDTH, HALF_BANDWIDTH), band, -r,
+                                  overwrite_ab=True, check_finite=False)
+            except (np.linalg.LinAlgError, ValueError) as err:
+                return _Newton(False, p, sigma, iteration, math.inf, f"singular tangent: {err}")
+            if not np.all(np.isfinite(dp)):
+                return _Newton(False, p, sigma, iteration, math.inf, "non-finite Newton step")
+            if settings.method == "mip":
+                de = np.zeros(model.reference_coordinates.size)
+                de[~model.fixed] = dp
+                sigma = model.stresses(model.nodal_coordinates(p), de)
+            p = p + dp
+            step = float(np.linalg.norm(dp * self._step_weight))
+            if step > 1e3:
+                return _Newton(False, p, sigma, iteration, math.inf, f"diverged (|dp| = {step:.3g})")
+            if step <= settings.step_tolerance:
+                residual = self._scaled_residual(p, u)
+                if residual <= residual_limit:
+                    return _Newton(True, p, sigma, iteration, residual, "")
+        residual = self._scaled_residual(p, u)
+        return _Newton(False, p, sigma, settings.max_step_iterations, residual,
+                       f"no convergence in {settings.max_step_iterations} Newton iterations "
+                       f"(scaled residual {residual:.3g})")
+
+    def solve(self, loads: np.ndarray, initial: ForwardResult | None = None) -> ForwardResult:
+        """Equilibrium under the load vector u (3 n_loads,) [N, N m, m/s^2].
+
+        ``initial``: a converged result to start from (warm start); its loads are taken as
+        the start of the load path, so only the difference is stepped.
+        """
+        model, settings = self.model, self.settings
+        u_full = np.asarray(loads, dtype=float)
+        if u_full.shape != (model.n_load_parameters,) or not np.all(np.isfinite(u_full)):
+            raise ValueError(f"loads must be {model.n_load_parameters} finite numbers")
+        start = time.perf_counter()
+        if initial is not None:
+            p0, sigma0 = initial.free_coordinates, initial.stresses
+            u_start = initial.loads
+        else:
+            p0 = model.free_coordinates(model.reference_coordinates)
+            sigma0 = model.stresses(model.reference_coordinates)
+            u_start = np.zeros_like(u_full)
+        limit = settings.residual_tolerance * self.force_scale(u_full)
+        history = [(0.0, p0, sigma0)]
+        s, ds = 0.0, settings.initial_load_step
+        iterations = steps = failed = 0
+        status, residual = "", math.nan
+        if np.array_equal(u_full, u_start):
+            residual = self._scaled_residual(p0, u_full)
+            if residual <= limit:
+                s = 1.0  # already in equilibrium under these loads: nothing to step
+        while s < 1.0:
+            elapsed = time.perf_counter() - start
+            if iterations >= settings.max_iterations or elapsed > settings.time_limit_s:
+                status = (f"budget exhausted at load factor {s:.4g} after {iterations} "
+                          f"Newton iterations and {elapsed:.3g} s")
+                break
+            s_try = min(1.0, s + ds)
+            p_guess, sigma_guess = _extrapolate(history, s_try)
+            u = u_start + s_try * (u_full - u_start)
+            outcome = self._newton(p_guess, sigma_guess, u, limit)
+            iterations += outcome.iterations
+            if outcome.converged:
+                s, steps, residual = s_try, steps + 1, outcome.residual
+                history = history[-(self.settings.predictor_order):] + [(s, outcome.p, outcome.sigma)]
+                if outcome.iterations <= settings.grow_below:
+                    ds *= 2.0
+                continue
+            failed += 1
+            ds *= 0.5
+            status = outcome.reason
+            if ds < settings.min_load_step:
+                status = (f"load step fell below {settings.min_load_step:g} at load factor "
+                          f"{s:.4g}: {outcome.reason}")
+                break
+        converged = s >= 1.0
+        _, p, sigma = history[-1]
+        result = ForwardResult(
+            converged=converged, status="converged" if converged else status,
+            nodal_coordinates=model.nodal_coordinates(p), newton_iterations=iterations,
+            load_steps=steps, failed_steps=failed, load_factor=s,
+            residual_norm=(residual / (limit / settings.residual_tolerance)
+                           if converged else self._scaled_residual(p, u_full)
+                           / (limit / settings.residual_tolerance)),
+            solve_time_s=time.perf_counter() - start,
+            loads=u_start + s * (u_full - u_start), free_coordinates=p, stresses=sigma)
+        return result
+
+
+def _extrapolate(history, s_next: float):
+    """Lagrange extrapolation of (p, sigma) in the load factor through the stored steps."""
+    s_values = [h[0] for h in history]
+    weights = []
+    for i, si in enumerate(s_values):
+        w = 1.0
+        for j, sj in enumerate(s_values):
+            if j != i:
+                w *= (s_next - sj) / (si - sj)
+        weights.append(w)
+    return (sum(w * h[1] for w, h in zip(weights, history)),
+            sum(w * h[2] for w, h in zip(weights, history)))

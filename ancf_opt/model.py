@@ -1,0 +1,376 @@
+"""The discretized robot: mesh, connectivity (B1), boundary conditions (B2), loads (Eq. 36).
+
+A :class:`BeamModel` owns numbers only (reference coordinates, element properties, which
+coordinates are free, the loads) and the CasADi element functions built once from its
+elastic model. Solvers ask it for
+
+* the residual Q(p, u) = Q_k(p) - Q_ext(p, u) of Eq. 38 and its exact tangent, assembled
+  numerically from element functions mapped over all elements (banded storage);
+* a symbolic residual Function R(p, u) (MX, built from the same mapped element function)
+  for CasADi's rootfinder and for optimization.
+
+Coordinates are numbered node by node (12 per node, Eq. 1); element j joins nodes j and
+j + 1, so the connectivity B1 is a slice and the tangent has half-bandwidth 23.
+p is the vector of free coordinates (B2 selects them); u is the vector of all load
+vectors, 3 per load: force [N], moment [N m] or gravitational acceleration [m/s^2].
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from functools import cached_property
+from typing import Literal
+
+import casadi as ca
+import numpy as np
+
+from .element import COORDINATES_PER_ELEMENT, COORDINATES_PER_NODE, shape_function_matrix
+from .codegen import compiled
+from .elastic import PROPERTY_NAMES, ElasticModel
+from .loads import gravity_generalized_forces, velocity_transformation_function
+
+HALF_BANDWIDTH = COORDINATES_PER_ELEMENT - 1
+
+
+@dataclass(frozen=True)
+class Load:
+    """Where and how a Cartesian load acts; its vector (3,) in the structure frame is an
+    input of every residual evaluation (the load vector u holds one per load).
+
+    kind ``force`` [N] acts at the material point (xi * l, y, z) of element ``element``
+    (0-based, Eq. 20); ``moment`` [N m] acts on the centre line at xi through G (Eq. 34);
+    ``gravity`` [m/s^2] acts on every element (location ignored).
+    """
+
+    kind: Literal["force", "moment", "gravity"]
+    element: int = 0
+    xi: float = 0.0
+    y: float = 0.0
+    z: float = 0.0
+
+
+@dataclass(frozen=True)
+class ElementFunctions:
+    """CasADi element functions of one elastic model (apply ``.map(n)`` over elements).
+
+    tangent(e, e0, props, sigma) -> (Q_k (24), K (24 x 24)), K = sum_g [A^T d^2(sigma_g .
+    f_g)/dq^2 A + B_g^T C_g B_g]: the exact tangent stiffness when sigma = C (s - s_0);
+    stress(e, e0, props, de) -> C (s - s_0 + B de), the linearized stresses (n_s,);
+    elastic_forces(e, e0, props) -> Q_k = dU/de (24,) (Eq. 18);
+    energy(e, e0, props) -> U [J] (Eq. 17).
+    """
+
+    tangent: ca.Function
+    stress: ca.Function
+    elastic_forces: ca.Function
+    energy: ca.Function
+    strain_count: int
+
+    @staticmethod
+    def build(elastic: ElasticModel) -> "ElementFunctions":
+        e = ca.SX.sym("e", COORDINATES_PER_ELEMENT)
+        e0 = ca.SX.sym("e0", COORDINATES_PER_ELEMENT)
+        props = ca.SX.sym("props", len(PROPERTY_NAMES))
+        de = ca.SX.sym("de", COORDINATES_PER_ELEMENT)
+        groups = elastic.strain_groups(e0, props)
+        point_functions: dict[str, ca.Function] = {}
+        sigmas, forces, stiffness, stresses, energy = [], 0, 0, [], 0
+        for group in groups:
+            a, f = group.kinematics, group.strains
+            if f.name() not in point_functions:
+                q = ca.SX.sym("q", f.size1_in(0))
+                q0 = ca.SX.sym("q0", f.size1_in(0))
+                sg = ca.SX.sym("sigma", f.size1_out(0))
+                s = f(q, q0, props)
+                point_functions[f.name()] = ca.Function(
+                    f.name() + "_derivatives", [q, q0, props, sg],
+                    [s, ca.jacobian(s, q), ca.hessian(ca.dot(sg, s), q)[0]])
+            sigma = ca.SX.sym("sigma", f.size1_out(0))
+            q0 = a @ e0
+            s, jac, hess = point_functions[f.name()](a @ e, q0, props, sigma)
+            ds = s - f(q0, q0, props)
+            b = jac @ a
+            c_ds = group.weight @ ds
+            forces += b.T @ c_ds
+            stiffness += a.T @ hess @ a + b.T @ group.weight @ b
+            stresses.append(c_ds + group.weight @ (b @ de))
+            energy += 0.5 * ca.dot(ds, c_ds)
+            sigmas.append(sigma)
+        sigma = ca.vertcat(*sigmas)
+        return ElementFunctions(
+            tangent=ca.Function("element_tangent", [e, e0, props, sigma], [forces, stiffness]),
+            stress=ca.Function("element_stress", [e, e0, props, de], [ca.vertcat(*stresses)]),
+            elastic_forces=ca.Function("elastic_forces", [e, e0, props], [forces]),
+            energy=ca.Function("strain_energy", [e, e0, props], [energy]),
+            strain_count=sigma.shape[0])
+
+
+def _moment_functions() -> tuple[ca.Function, ca.Function]:
+    """(Q, dQ/de) of Q = G(e, xi, l)^T M (Eq. 34), per moment load."""
+    e = ca.SX.sym("e", COORDINATES_PER_ELEMENT)
+    xi = ca.SX.sym("xi")
+    length = ca.SX.sym("length")
+    moment = ca.SX.sym("M", 3)
+    q = velocity_transformation_function()(e, xi, length).T @ moment
+    return (ca.Function("moment_forces", [e, xi, length, moment], [q]),
+            ca.Function("moment_forces_jac", [e, xi, length, moment],
+                        [q, ca.jacobian(q, e)]))
+
+
+@dataclass
+class BeamModel:
+    """A cantilevered ANCF beam: numbers plus element functions built once.
+
+    reference_coordinates (12 * n_nodes,) [m, -]: e0 in the structure frame.
+    properties (n_elements, 5): PROPERTY_NAMES per element [m, Pa, -, m, m].
+    fixed (12 * n_nodes,) bool: coordinates held at their reference value (B2).
+    loads: the Load list; densities (n_elements,) [kg/m^3] matter only with gravity.
+    compile: evaluate the numeric element functions as compiled C (:mod:`.codegen`).
+    """
+
+    reference_coordinates: np.ndarray
+    properties: np.ndarray
+    elastic: ElasticModel
+    fixed: np.ndarray
+    loads: list[Load] = field(default_factory=list)
+    densities: np.ndarray | None = None
+    compile: bool = False
+
+    def __post_init__(self) -> None:
+        self.reference_coordinates = np.asarray(self.reference_coordinates, dtype=float)
+        self.properties = np.atleast_2d(np.asarray(self.properties, dtype=float))
+        self.fixed = np.asarray(self.fixed, dtype=bool)
+        n_coords = COORDINATES_PER_NODE * (self.n_elements + 1)
+        if self.reference_coordinates.shape != (n_coords,) or self.fixed.shape != (n_coords,):
+            raise ValueError(f"expected {n_coords} reference coordinates and fixed flags for "
+                             f"{self.n_elements} elements")
+        if not self.fixed.any():
+            raise ValueError("boundary conditions: no coordinate is fixed, the robot is free")
+        for load in self.loads:
+            if load.kind != "gravity" and not 0 <= load.element < self.n_elements:
+                raise ValueError(f"load on element {load.element}: the mesh has "
+                                 f"{self.n_elements} elements")
+
+    # -- sizes and index maps -------------------------------------------------------
+    @property
+    def n_elements(self) -> int:
+        return self.properties.shape[0]
+
+    @property
+    def n_free(self) -> int:
+        return int((~self.fixed).sum())
+
+    @property
+    def n_load_parameters(self) -> int:
+        return 3 * len(self.loads)
+
+    @cached_property
+    def free_index(self) -> np.ndarray:
+        """Global coordinate -> position in p, or -1 where fixed."""
+        index = np.full(self.fixed.shape, -1)
+        index[~self.fixed] = np.arange(self.n_free)
+        return index
+
+    @cached_property
+    def element_dofs(self) -> np.ndarray:
+        """(n_elements, 24) global coordinate numbers of each element (connectivity B1)."""
+        return (COORDINATES_PER_NODE * np.arange(self.n_elements)[:, None]
+                + np.arange(COORDINATES_PER_ELEMENT)[None, :])
+
+    def nodal_coordinates(self, p: np.ndarray) -> np.ndarray:
+        """Full coordinate vector e (12 * n_nodes,) from the free coordinates p (B2)."""
+        e = self.reference_coordinates.copy()
+        e[~self.fixed] = p
+        return e
+
+    def free_coordinates(self, e: np.ndarray) -> np.ndarray:
+        """p, the free part of a full coordinate vector e."""
+        return np.asarray(e)[~self.fixed]
+
+    def node_positions(self, e: np.ndarray) -> np.ndarray:
+        """(n_nodes, 3) nodal positions [m] of a full coordinate vector."""
+        return np.asarray(e).reshape(-1, COORDINATES_PER_NODE)[:, :3]
+
+    def prepare(self) -> None:
+        """Build (and, with ``compile``, compile) the numeric functions now, not on first use."""
+        for name in ("_mapped_tangent", "_mapped_forces", "_mapped_stress", "_moment_jacobian",
+                     "_constant_load_matrices"):
+            getattr(self, name)
+
+    # -- element functions -------------------------------------------------------------
+    @cached_property
+    def element_functions(self) -> ElementFunctions:
+        return ElementFunctions.build(self.elastic)
+
+    def _numeric(self, function: ca.Function, count: int) -> ca.Function:
+        return (compiled(function) if self.compile else function).map(count)
+
+    @cached_property
+    def _mapped_tangent(self) -> ca.Function:
+        return self._numeric(self.element_functions.tangent, self.n_elements)
+
+    @cached_property
+    def _mapped_forces(self) -> ca.Function:
+        return self._numeric(self.element_functions.elastic_forces, self.n_elements)
+
+    @cached_property
+    def _mapped_stress(self) -> ca.Function:
+        return self._numeric(self.element_functions.stress, self.n_elements)
+
+    @cached_property
+    def _element_reference(self) -> np.ndarray:
+        return self.reference_coordinates[self.element_dofs].T
+
+    @cached_property
+    def _moment_loads(self) -> list[int]:
+        return [k for k, l in enumerate(self.loads) if l.kind == "moment"]
+
+    @cached_property
+    def _moment_jacobian(self) -> ca.Function | None:
+        if not self._moment_loads:
+            return None
+        return self._numeric(_moment_functions()[1], len(self._moment_loads))
+
+    @cached_property
+    def _constant_load_matrices(self) -> list[tuple[int, np.ndarray, np.ndarray]]:
+        """(load index, global dofs, (n_dofs, 3) matrix) of loads independent of e."""
+        out = []
+        for k, load in enumerate(self.loads):
+            if load.kind == "force":
+                length = self.properties[load.element, 0]
+                s = shape_function_matrix(load.xi, load.y, load.z, length)
+                out.append((k, self.element_dofs[load.element], s.T))
+            elif load.kind == "gravity":
+                if self.densities is None:
+                    raise ValueError("gravity needs material.density")
+                n_coords = self.reference_coordinates.size
+                w = np.zeros((n_coords, 3))
+                for j in range(self.n_elements):
+                    length, _, _, r_out, r_in = self.properties[j]
+                    area = np.pi * (r_out**2 - r_in**2)
+                    w[self.element_dofs[j]] += np.array(gravity_generalized_forces(
+                        length, area, self.densities[j], ca.DM.eye(3)))
+                out.append((k, np.arange(n_coords), w))
+        return out
+
+    # -- numeric residual and tangent --------------------------------------------------
+    def stresses(self, e: np.ndarray, de: np.ndarray | None = None) -> np.ndarray:
+        """C (s - s_0 + B de) per element (n_s, n_elements); de = 0 gives the true stresses."""
+        ee = e[self.element_dofs].T
+        dd = np.zeros_like(ee) if de is None else de[self.element_dofs].T
+        return np.array(self._mapped_stress(ee, self._element_reference, self.properties.T, dd))
+
+    def external_forces(self, e: np.ndarray, u: np.ndarray, with_jacobian: bool):
+        """Q_ext (n_coords,) [N, N m] and, if asked, its e-Jacobian triplets."""
+        q = np.zeros(e.size)
+        rows, cols, vals = [], [], []
+        for k, dofs, w in self._constant_load_matrices:
+            q[dofs] += w @ u[3 * k:3 * k + 3]
+        if self._moment_jacobian is not None:
+            idx = self._moment_loads
+            elems = [self.loads[k].element for k in idx]
+            ee = e[self.element_dofs[elems]].T
+            xi = np.array([self.loads[k].xi for k in idx])
+            length = self.properties[elems, 0]
+            moments = np.stack([u[3 * k:3 * k + 3] for k in idx], axis=1)
+            qm, jm = self._moment_jacobian(ee, xi, length, moments)
+            qm = np.array(qm)
+            jm = np.array(jm).reshape(COORDINATES_PER_ELEMENT, len(idx),
+                                      COORDINATES_PER_ELEMENT).transpose(1, 0, 2)
+            for n, j in enumerate(elems):
+                dofs = self.element_dofs[j]
+                q[dofs] += qm[:, n]
+                if with_jacobian:
+                    rows.append(np.repeat(dofs, COORDINATES_PER_ELEMENT))
+                    cols.append(np.tile(dofs, COORDINATES_PER_ELEMENT))
+                    vals.append(jm[n].ravel())
+        return q, (rows, cols, vals)
+
+    def residual(self, p: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """Q(p, u) = Q_k - Q_ext restricted to the free coordinates (n_free,)."""
+        e = self.nodal_coordinates(p)
+        ee = e[self.element_dofs].T
+        qk = self._mapped_forces(ee, self._element_reference, self.properties.T)
+        r = np.zeros(e.size)
+        np.add.at(r, self.element_dofs.T, np.array(qk))
+        r -= self.external_forces(e, u, with_jacobian=False)[0]
+        return r[~self.fixed]
+
+    def residual_and_tangent(self, p: np.ndarray, u: np.ndarray, sigma: np.ndarray):
+        """(Q (n_free,), banded tangent dQ/dp in LAPACK layout (2*23+1, n_free)).
+
+        The geometric part of the tangent uses the given stresses sigma (n_s, n_elements):
+        C (s - s_0) gives the exact Jacobian, a linearized prediction the mixed
+        (MIP) Newton iteration.
+        """
+        e = self.nodal_coordinates(p)
+        ee = e[self.element_dofs].T
+        qk, kk = self._mapped_tangent(ee, self._element_reference, self.properties.T, sigma)
+        r = np.zeros(e.size)
+        np.add.at(r, self.element_dofs.T, np.array(qk))
+        kk = np.array(kk).reshape(COORDINATES_PER_ELEMENT, self.n_elements,
+                                  COORDINATES_PER_ELEMENT)
+        q_ext, (rows, cols, vals) = self.external_forces(e, u, with_jacobian=True)
+        r -= q_ext
+        all_rows = [self._stiffness_rows]
+        all_cols = [self._stiffness_cols]
+        all_vals = [kk.transpose(1, 0, 2).ravel()]
+        for rr, cc, vv in zip(rows, cols, vals):
+            all_rows.append(rr)
+            all_cols.append(cc)
+            all_vals.append(-vv)
+        band = self._banded(np.concatenate(all_rows), np.concatenate(all_cols),
+                            np.concatenate(all_vals))
+        return r[~self.fixed], band
+
+    @cached_property
+    def _stiffness_rows(self) -> np.ndarray:
+        return np.repeat(self.element_dofs, COORDINATES_PER_ELEMENT, axis=1).ravel()
+
+    @cached_property
+    def _stiffness_cols(self) -> np.ndarray:
+        return np.tile(self.element_dofs, (1, COORDINATES_PER_ELEMENT)).ravel()
+
+    def _banded(self, rows: np.ndarray, cols: np.ndarray, vals: np.ndarray) -> np.ndarray:
+        fr, fc = self.free_index[rows], self.free_index[cols]
+        keep = (fr >= 0) & (fc >= 0)
+        fr, fc, vals = fr[keep], fc[keep], vals[keep]
+        n = self.n_free
+        flat = (HALF_BANDWIDTH + fr - fc) * n + fc
+        band = np.bincount(flat, weights=vals, minlength=(2 * HALF_BANDWIDTH + 1) * n)
+        return band.reshape(2 * HALF_BANDWIDTH + 1, n)
+
+    # -- symbolic residual --------------------------------------------------------------
+    @cached_property
+    def residual_function(self) -> ca.Function:
+        """R(p, u) (MX Function) = Q_k(p) - Q_ext(p, u) on the free coordinates."""
+        p = ca.MX.sym("p", self.n_free)
+        u = ca.MX.sym("u", self.n_load_parameters)
+        free = np.flatnonzero(~self.fixed)
+        n_coords = self.reference_coordinates.size
+        fixed_part = np.where(self.fixed, self.reference_coordinates, 0.0)
+        e = ca.DM(fixed_part) + _selection(free, n_coords) @ p
+        gather = _selection(self.element_dofs.ravel(), n_coords).T
+        ee = ca.reshape(gather @ e, COORDINATES_PER_ELEMENT, self.n_elements)
+        qk = self.element_functions.elastic_forces.map(self.n_elements)(
+            ee, ca.DM(self._element_reference), ca.DM(self.properties.T))
+        r = gather.T @ ca.vec(qk)
+        for k, dofs, w in self._constant_load_matrices:
+            r -= _selection(dofs, n_coords) @ (ca.DM(w) @ u[3 * k:3 * k + 3])
+        if self._moment_loads:
+            moment_forces = _moment_functions()[0].map(len(self._moment_loads))
+            elems = [self.loads[k].element for k in self._moment_loads]
+            dofs = self.element_dofs[elems].ravel()
+            pick = _selection(dofs, n_coords).T
+            moments = ca.horzcat(*[u[3 * k:3 * k + 3] for k in self._moment_loads])
+            qm = moment_forces(ca.reshape(pick @ e, COORDINATES_PER_ELEMENT, len(elems)),
+                               ca.DM([self.loads[k].xi for k in self._moment_loads]).T,
+                               ca.DM(self.properties[elems, 0]).T, moments)
+            r -= pick.T @ ca.vec(qm)
+        return ca.Function("residual", [p, u], [r[free.tolist()]], ["p", "u"], ["Q"])
+
+
+def _selection(rows: np.ndarray, n_rows: int) -> ca.DM:
+    """Sparse 0/1 matrix (n_rows, len(rows)) putting entry k of a vector at row rows[k]."""
+    rows = np.asarray(rows, dtype=int)
+    return ca.DM.triplet(rows.tolist(), list(range(rows.size)), ca.DM.ones(rows.size),
+                         n_rows, rows.size)

@@ -1,0 +1,56 @@
+"""Result records and files: one JSON document per run, written atomically."""
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from .element import COORDINATES_PER_NODE
+from .forward import ForwardResult
+from .scene import LoadCase
+
+SCHEMA_VERSION = 1
+
+
+def tip_frame(e: np.ndarray) -> dict[str, list[float]]:
+    """Tip position [m] and gradients r_x, r_y, r_z [-] of the last node."""
+    tip = np.asarray(e)[-COORDINATES_PER_NODE:]
+    return {"position": tip[0:3].tolist(), "r_x": tip[3:6].tolist(),
+            "r_y": tip[6:9].tolist(), "r_z": tip[9:12].tolist()}
+
+
+def case_record(case: LoadCase, result: ForwardResult) -> dict:
+    """The result schema of one load case (see README, "Result files")."""
+    frame = tip_frame(result.nodal_coordinates)
+    return {
+        "name": case.name,
+        "parameter": {case.parameter: case.value},
+        "loads": case.loads.reshape(-1, 3).tolist(),
+        "converged": result.converged,
+        "status": result.status,
+        "newton_iterations": result.newton_iterations,
+        "load_steps": result.load_steps,
+        "failed_steps": result.failed_steps,
+        "load_factor_reached": result.load_factor,
+        "residual_norm": result.residual_norm,
+        "solve_time_s": result.solve_time_s,
+        "tip_position": frame["position"],
+        "tip_frame": {k: v for k, v in frame.items() if k != "position"},
+        "nodal_coordinates": result.nodal_coordinates.tolist(),
+    }
+
+
+def write_json_atomically(path: Path, document: dict) -> None:
+    """Write JSON through a temporary file and rename, so no half-written file remains."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w") as f:
+            json.dump(document, f, indent=1, allow_nan=False)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise

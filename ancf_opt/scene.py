@@ -1,0 +1,433 @@
+"""Scene files (TOML): read, check once, and turn into a BeamModel and load cases.
+
+Data flows one way: ``load_scene(path) -> Scene`` (all checking happens here, every error
+names the offending key), ``build_model(scene) -> BeamModel``, ``load_cases(scene, model)
+-> [LoadCase]``. The format is documented in the README ("Scene files").
+"""
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .cross_section import CircularSection
+from .elastic import LOCKING_REMEDIES, ContinuumModel, ElasticModel, StructuralModel
+from .element import COORDINATES_PER_NODE, straight_nodal_coordinates
+from .forward import ForwardSettings
+from .material import Material
+from .model import BeamModel, Load
+
+LOAD_UNITS = ("1", "EI/L", "pi*EI/L", "EI/L^2")
+"""Units a load magnitude may be given in; EI is that of element 1 [N m^2], L the length."""
+
+COORDINATE_NAMES = {"r": 0, "r_x": 3, "r_y": 6, "r_z": 9}
+
+
+class SceneError(ValueError):
+    """A scene file that cannot be used; the message names the key."""
+
+
+@dataclass(frozen=True)
+class LoadSpec:
+    """One [[loads]] entry as written (node numbers 1-based, as in the paper)."""
+
+    kind: str
+    direction: tuple[float, float, float]
+    magnitude: float
+    unit: str
+    frame: str
+    node: int | None
+    element: int | None
+    xi: float
+    y: float
+    z: float
+    scaled: bool
+    name: str
+
+
+@dataclass(frozen=True)
+class CaseSpec:
+    """The [cases] table: a parameter name and the values it takes."""
+
+    parameter: str
+    values: tuple[float, ...]
+
+
+@dataclass(frozen=True)
+class Scene:
+    """A checked scene; see the README for every key and its unit."""
+
+    name: str
+    material: Material
+    length: float
+    sections: tuple[CircularSection, ...]
+    base_position: tuple[float, float, float]
+    base_rotation: tuple[tuple[float, float, float], ...]
+    clamped_nodes: tuple[int, ...]
+    fixed_coordinates: tuple[tuple[int, str], ...]
+    elastic: ElasticModel
+    loads: tuple[LoadSpec, ...]
+    cases: CaseSpec
+    solver: ForwardSettings
+    compile: bool
+    source: str = ""
+    raw: dict = field(default_factory=dict, repr=False, compare=False)
+
+    @property
+    def n_elements(self) -> int:
+        return len(self.sections)
+
+
+@dataclass(frozen=True)
+class LoadCase:
+    """A named case: the parameter value and the load vector u (3 n_loads,)."""
+
+    name: str
+    parameter: str
+    value: float
+    loads: np.ndarray
+
+
+# -- reading helpers ------------------------------------------------------------------
+class _Table:
+    """A TOML table that hands out keys once and complains about the ones left over."""
+
+    def __init__(self, data: Any, path: str):
+        if not isinstance(data, dict):
+            raise SceneError(f"{path}: expected a table")
+        self.data, self.path, self.used = data, path, set()
+
+    def _key(self, key: str) -> str:
+        return f"{self.path}.{key}" if self.path else key
+
+    def get(self, key: str, default: Any = ..., kind: str = "any") -> Any:
+        self.used.add(key)
+        if key not in self.data:
+            if default is ...:
+                raise SceneError(f"{self._key(key)}: missing required key")
+            return default
+        return _check_type(self.data[key], kind, self._key(key))
+
+    def table(self, key: str, required: bool = False) -> "_Table":
+        self.used.add(key)
+        if key not in self.data:
+            if required:
+                raise SceneError(f"{self._key(key)}: missing required table")
+            return _Table({}, self._key(key))
+        return _Table(self.data[key], self._key(key))
+
+    def finish(self) -> None:
+        unknown = sorted(set(self.data) - self.used)
+        if unknown:
+            raise SceneError(f"{self._key(unknown[0])}: unknown key"
+                             + (f" (also {', '.join(unknown[1:])})" if len(unknown) > 1 else ""))
+
+
+def _check_type(value: Any, kind: str, key: str) -> Any:
+    if kind == "number":
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise SceneError(f"{key}: expected a number, got {value!r}")
+        if not math.isfinite(value):
+            raise SceneError(f"{key}: must be finite, got {value!r}")
+        return float(value)
+    if kind == "int":
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise SceneError(f"{key}: expected an integer, got {value!r}")
+        return value
+    if kind == "str":
+        if not isinstance(value, str):
+            raise SceneError(f"{key}: expected a string, got {value!r}")
+        return value
+    if kind == "bool":
+        if not isinstance(value, bool):
+            raise SceneError(f"{key}: expected true or false, got {value!r}")
+        return value
+    if kind == "vector":
+        if (not isinstance(value, list) or len(value) != 3
+                or any(isinstance(v, bool) or not isinstance(v, (int, float)) for v in value)
+                or not all(math.isfinite(v) for v in value)):
+            raise SceneError(f"{key}: expected three finite numbers, got {value!r}")
+        return tuple(float(v) for v in value)
+    return value
+
+
+def _positive(value: float, key: str, unit: str) -> float:
+    if not value > 0:
+        raise SceneError(f"{key}: must be > 0 {unit}, got {value}")
+    return value
+
+
+def _per_element(value: Any, n: int, key: str) -> list[float]:
+    """A number for every element, or a list repeated along the mesh as a pattern."""
+    if isinstance(value, list):
+        values = [_check_type(v, "number", f"{key}[{i}]") for i, v in enumerate(value)]
+        if not values or n % len(values):
+            raise SceneError(f"{key}: a list is a pattern repeated along the mesh, so its "
+                             f"length ({len(values)}) must divide mesh.elements ({n})")
+        return values * (n // len(values))
+    return [_check_type(value, "number", key)] * n
+
+
+# -- the sections of a scene ------------------------------------------------------------
+def _read_material(t: _Table) -> Material:
+    try:
+        material = Material(youngs_modulus=t.get("youngs_modulus", kind="number"),
+                            poissons_ratio=t.get("poissons_ratio", kind="number"),
+                            density=t.get("density", 0.0, kind="number"))
+    except ValueError as err:
+        raise SceneError(str(err)) from None
+    t.finish()
+    return material
+
+
+def _read_sections(t: _Table, n: int) -> tuple[float, tuple[CircularSection, ...]]:
+    length = _positive(t.get("length", kind="number"), "geometry.length", "m")
+    outer = _per_element(t.get("outer_diameter"), n, "geometry.outer_diameter")
+    inner = _per_element(t.get("inner_diameter", 0.0), n, "geometry.inner_diameter")
+    t.finish()
+    sections = []
+    for j, (do, di) in enumerate(zip(outer, inner)):
+        try:
+            sections.append(CircularSection(do, di))
+        except ValueError as err:
+            raise SceneError(f"geometry (element {j + 1}): {err}") from None
+    return length, tuple(sections)
+
+
+def _read_base(t: _Table):
+    position = t.get("position", (0.0, 0.0, 0.0), kind="vector")
+    rotation = t.get("rotation", [[1.0, 0, 0], [0, 1.0, 0], [0, 0, 1.0]])
+    t.finish()
+    try:
+        a = np.array(rotation, dtype=float)
+    except (TypeError, ValueError):
+        raise SceneError("base.rotation: expected a 3 x 3 matrix of numbers") from None
+    if a.shape != (3, 3) or not np.all(np.isfinite(a)):
+        raise SceneError("base.rotation: expected a 3 x 3 matrix of numbers")
+    if not (np.allclose(a.T @ a, np.eye(3), atol=1e-9) and np.linalg.det(a) > 0):
+        raise SceneError("base.rotation: must be a rotation (orthonormal, det = +1); its "
+                         "columns are the body axes in the structure frame (A_o, Eq. 2)")
+    return position, tuple(tuple(row) for row in a.tolist())
+
+
+def _read_boundary(t: _Table, n_nodes: int):
+    clamped = t.get("clamp", [1])
+    if not isinstance(clamped, list) or not all(isinstance(k, int) and not isinstance(k, bool)
+                                                for k in clamped):
+        raise SceneError("boundary.clamp: expected a list of node numbers")
+    fixed = []
+    for i, entry in enumerate(t.get("fix", [])):
+        ft = _Table(entry, f"boundary.fix[{i}]")
+        node = ft.get("node", kind="int")
+        names = ft.get("coordinates")
+        ft.finish()
+        if not isinstance(names, list) or not names:
+            raise SceneError(f"boundary.fix[{i}].coordinates: expected a list such as "
+                             f"['r', 'r_x']")
+        for name in names:
+            if name not in COORDINATE_NAMES:
+                raise SceneError(f"boundary.fix[{i}].coordinates: unknown {name!r}; use "
+                                 f"{', '.join(COORDINATE_NAMES)}")
+            fixed.append((node, name))
+    t.finish()
+    for node in list(clamped) + [nd for nd, _ in fixed]:
+        if not 1 <= node <= n_nodes:
+            raise SceneError(f"boundary: node {node} does not exist (nodes 1..{n_nodes})")
+    if not clamped and not fixed:
+        raise SceneError("boundary: nothing is fixed, the robot would float freely")
+    return tuple(clamped), tuple(fixed)
+
+
+def _read_elastic(t: _Table) -> ElasticModel:
+    kind = t.get("model", "structural", kind="str")
+    if kind == "structural":
+        model = StructuralModel(axial_points=t.get("axial_points", 5, kind="int"),
+                                penalty_factor=t.get("penalty_factor", 1e3, kind="number"))
+    elif kind == "continuum":
+        remedy = t.get("locking_remedy", "split_axial", kind="str")
+        if remedy not in LOCKING_REMEDIES:
+            raise SceneError(f"elastic.locking_remedy: unknown {remedy!r}; choose one of "
+                             f"{', '.join(LOCKING_REMEDIES)}")
+        model = ContinuumModel(locking_remedy=remedy,
+                               axial_points=t.get("axial_points", 5, kind="int"),
+                               radial_points=t.get("radial_points", 3, kind="int"),
+                               angular_points=t.get("angular_points", 5, kind="int"))
+    else:
+        raise SceneError(f"elastic.model: unknown {kind!r}; choose structural or continuum")
+    t.finish()
+    return model
+
+
+def _read_load(t: _Table, index: int, n_elements: int) -> LoadSpec:
+    key = f"loads[{index}]"
+    kind = t.get("kind", kind="str")
+    if kind not in ("force", "moment", "gravity"):
+        raise SceneError(f"{key}.kind: unknown {kind!r}; choose force, moment or gravity")
+    direction = t.get("direction", kind="vector")
+    if np.linalg.norm(direction) == 0:
+        raise SceneError(f"{key}.direction: must not be zero")
+    magnitude = t.get("magnitude", kind="number")
+    unit = t.get("unit", "1", kind="str")
+    if unit not in LOAD_UNITS:
+        raise SceneError(f"{key}.unit: unknown {unit!r}; choose one of {', '.join(LOAD_UNITS)}")
+    frame = t.get("frame", "body", kind="str")
+    if frame not in ("body", "structure"):
+        raise SceneError(f"{key}.frame: choose body or structure, got {frame!r}")
+    node = element = None
+    xi = y = z = 0.0
+    if kind != "gravity":
+        raw_node = t.get("node", None)
+        if raw_node is not None:
+            if raw_node == "tip":
+                node = n_elements + 1
+            elif isinstance(raw_node, int) and not isinstance(raw_node, bool):
+                node = raw_node
+            else:
+                raise SceneError(f"{key}.node: expected a node number or 'tip', got {raw_node!r}")
+            if not 1 <= node <= n_elements + 1:
+                raise SceneError(f"{key}.node: node {node} does not exist "
+                                 f"(nodes 1..{n_elements + 1})")
+        else:
+            element = t.get("element", kind="int")
+            if not 1 <= element <= n_elements:
+                raise SceneError(f"{key}.element: element {element} does not exist "
+                                 f"(elements 1..{n_elements})")
+            xi = t.get("xi", 0.0, kind="number")
+            if not 0 <= xi <= 1:
+                raise SceneError(f"{key}.xi: must lie in [0, 1], got {xi}")
+        if kind == "force":
+            y = t.get("y", 0.0, kind="number")
+            z = t.get("z", 0.0, kind="number")
+    scaled = t.get("scaled", kind != "gravity", kind="bool")
+    name = t.get("name", f"{kind} {index + 1}", kind="str")
+    t.finish()
+    return LoadSpec(kind, direction, magnitude, unit, frame, node, element, xi, y, z, scaled, name)
+
+
+def _read_cases(t: _Table) -> CaseSpec:
+    parameter = t.get("parameter", "scale", kind="str")
+    values = t.get("values", [1.0])
+    if not isinstance(values, list) or not values:
+        raise SceneError("cases.values: expected a non-empty list of numbers")
+    values = tuple(_check_type(v, "number", f"cases.values[{i}]") for i, v in enumerate(values))
+    t.finish()
+    return CaseSpec(parameter, values)
+
+
+def _read_solver(t: _Table) -> tuple[ForwardSettings, bool]:
+    kwargs = {}
+    for name, kind in (("method", "str"), ("step_tolerance", "number"),
+                       ("residual_tolerance", "number"), ("initial_load_step", "number"),
+                       ("min_load_step", "number"), ("max_step_iterations", "int"),
+                       ("max_iterations", "int"), ("time_limit_s", "number"),
+                       ("predictor_order", "int"), ("grow_below", "int")):
+        if name in t.data:
+            kwargs[name] = t.get(name, kind=kind)
+    compile_functions = t.get("compile", False, kind="bool")
+    t.finish()
+    try:
+        return ForwardSettings(**kwargs), compile_functions
+    except ValueError as err:
+        raise SceneError(str(err)) from None
+
+
+def parse_scene(data: dict, name: str = "scene", source: str = "") -> Scene:
+    """Check a scene given as a TOML-like dict; raises SceneError naming the bad key."""
+    top = _Table(data, "")
+    scene_name = top.get("name", name, kind="str")
+    top.get("description", "", kind="str")
+    material = _read_material(top.table("material", required=True))
+    mesh = top.table("mesh", required=True)
+    n_elements = mesh.get("elements", kind="int")
+    if n_elements < 1:
+        raise SceneError(f"mesh.elements: must be >= 1, got {n_elements}")
+    mesh.finish()
+    length, sections = _read_sections(top.table("geometry", required=True), n_elements)
+    base_position, base_rotation = _read_base(top.table("base"))
+    clamped, fixed = _read_boundary(top.table("boundary"), n_elements + 1)
+    elastic = _read_elastic(top.table("elastic"))
+    raw_loads = top.get("loads", [])
+    if not isinstance(raw_loads, list) or not raw_loads:
+        raise SceneError("loads: at least one [[loads]] entry is required")
+    loads = tuple(_read_load(_Table(entry, f"loads[{i}]"), i, n_elements)
+                  for i, entry in enumerate(raw_loads))
+    if any(l.kind == "gravity" for l in loads) and material.density <= 0:
+        raise SceneError("material.density: gravity needs a density > 0 kg/m^3")
+    cases = _read_cases(top.table("cases"))
+    solver, compile_functions = _read_solver(top.table("solver"))
+    top.finish()
+    return Scene(scene_name, material, length, sections, base_position, base_rotation,
+                 clamped, fixed, elastic, loads, cases, solver, compile_functions, source, data)
+
+
+def load_scene(path: str | Path) -> Scene:
+    """Read and check a TOML scene file."""
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text())
+    except FileNotFoundError:
+        raise SceneError(f"{path}: no such scene file") from None
+    except tomllib.TOMLDecodeError as err:
+        raise SceneError(f"{path}: not valid TOML: {err}") from None
+    return parse_scene(data, name=path.stem, source=str(path))
+
+
+# -- scene -> model -------------------------------------------------------------------
+def reference_bending_stiffness(scene: Scene) -> float:
+    """E I [N m^2] of element 1, the EI of the load units."""
+    return scene.material.youngs_modulus * scene.sections[0].second_moment
+
+
+def _load_location(spec: LoadSpec, n_elements: int) -> tuple[int, float]:
+    """(element, xi) 0-based of a load given by node or by element."""
+    if spec.node is None:
+        return spec.element - 1, spec.xi
+    node = spec.node - 1
+    return (node, 0.0) if node < n_elements else (n_elements - 1, 1.0)
+
+
+def build_model(scene: Scene) -> BeamModel:
+    """The BeamModel of a scene: straight reference along the body x axis, clamped."""
+    n = scene.n_elements
+    rotation = np.array(scene.base_rotation)
+    e0 = straight_nodal_coordinates(np.array(scene.base_position), rotation,
+                                    np.linspace(0.0, scene.length, n + 1))
+    props = np.array([[scene.length / n, scene.material.youngs_modulus,
+                       scene.material.poissons_ratio, s.outer_radius, s.inner_radius]
+                      for s in scene.sections])
+    fixed = np.zeros(e0.size, dtype=bool)
+    for node in scene.clamped_nodes:
+        fixed[COORDINATES_PER_NODE * (node - 1):COORDINATES_PER_NODE * node] = True
+    for node, name in scene.fixed_coordinates:
+        start = COORDINATES_PER_NODE * (node - 1) + COORDINATE_NAMES[name]
+        fixed[start:start + 3] = True
+    loads = []
+    for spec in scene.loads:
+        element, xi = _load_location(spec, n)
+        loads.append(Load(spec.kind, element, xi, spec.y, spec.z))
+    return BeamModel(e0, props, scene.elastic, fixed, loads,
+                     densities=np.full(n, scene.material.density), compile=scene.compile)
+
+
+def load_cases(scene: Scene) -> list[LoadCase]:
+    """The load vector u of every case: direction x magnitude x unit (x parameter)."""
+    ei = reference_bending_stiffness(scene)
+    unit_values = {"1": 1.0, "EI/L": ei / scene.length, "pi*EI/L": math.pi * ei / scene.length,
+                   "EI/L^2": ei / scene.length**2}
+    rotation = np.array(scene.base_rotation)
+    cases = []
+    for value in scene.cases.values:
+        u = []
+        for spec in scene.loads:
+            direction = np.array(spec.direction) / np.linalg.norm(spec.direction)
+            if spec.frame == "body":
+                direction = rotation @ direction
+            factor = spec.magnitude * unit_values[spec.unit] * (value if spec.scaled else 1.0)
+            u.append(direction * factor)
+        cases.append(LoadCase(f"{scene.cases.parameter}={value:g}", scene.cases.parameter,
+                              value, np.concatenate(u)))
+    return cases
