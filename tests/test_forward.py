@@ -1,0 +1,160 @@
+"""Forward statics against exact solutions: rolling-up arcs, elastica, chains of arcs."""
+import numpy as np
+import pytest
+
+from ancf_opt.forward import ForwardSettings, ForwardSolver
+from ancf_opt.references import chain_of_arcs_tip, circular_arc_tip, elastica_tip_force
+from ancf_opt.scene import build_model, load_cases
+
+from conftest import DIAMETER, LENGTH, NU, YOUNG
+
+EI = YOUNG * np.pi * (DIAMETER / 2) ** 4 / 4
+EA = YOUNG * np.pi * (DIAMETER / 2) ** 2
+
+
+def solve_cases(scene, settings=None):
+    model = build_model(scene)
+    solver = ForwardSolver(model, settings or scene.solver)
+    out = []
+    for case in load_cases(scene):
+        result = solver.solve(case.loads)
+        assert result.converged, result.status
+        out.append((case, result))
+    return out
+
+
+def tip(result):
+    return result.nodal_coordinates[-12:-9]
+
+
+def rolling_up_errors(make_scene, elements, elastic=None):
+    scene = make_scene(mesh={"elements": elements}, **({"elastic": elastic} if elastic else {}))
+    return np.array([np.linalg.norm(tip(r) - circular_arc_tip(c.value * np.pi / LENGTH, LENGTH))
+                     / LENGTH for c, r in solve_cases(scene)])
+
+
+def test_rolling_up_structural_16_elements(make_scene):
+    errors = rolling_up_errors(make_scene, 16)
+    assert np.all(errors <= 2e-4), errors
+
+
+def test_rolling_up_lambda_2_closes_the_circle(make_scene):
+    scene = make_scene(cases={"values": [2.0]})
+    (_, result), = solve_cases(scene)
+    assert np.linalg.norm(tip(result)) / LENGTH < 2e-4
+    # the tip tangent points back along +x after a full turn
+    r_x = result.nodal_coordinates[-9:-6]
+    assert np.allclose(r_x / np.linalg.norm(r_x), [1, 0, 0], atol=1e-3)
+
+
+def test_rolling_up_structural_converges_at_order_3_or_more(make_scene):
+    e8, e16, e32 = (rolling_up_errors(make_scene, n) for n in (8, 16, 32))
+    order = np.log2(e8 / e32) / 2
+    assert np.all(order >= 3.0), order
+
+
+def test_rolling_up_continuum_16_elements(make_scene):
+    errors = rolling_up_errors(make_scene, 16, elastic={"model": "continuum"})
+    assert np.all(errors <= 5e-3), errors
+
+
+def test_full_integration_continuum_is_poisson_locked(make_scene):
+    """The locking the remedies exist for: the plain SVK element bends far too little."""
+    errors = rolling_up_errors(make_scene, 8, elastic={"model": "continuum",
+                                                       "locking_remedy": "none"})
+    assert np.all(errors > 0.2), errors
+
+
+@pytest.mark.parametrize("alpha", [1.0, 5.0, 10.0])
+def test_tip_force_matches_elastica(make_scene, alpha):
+    scene = make_scene(loads=[{"kind": "force", "node": "tip", "direction": [0.0, 0.0, -1.0],
+                               "magnitude": alpha, "unit": "EI/L^2"}],
+                       cases={"parameter": "alpha", "values": [1.0]})
+    (_, result), = solve_cases(scene)
+    force = alpha * EI / LENGTH**2
+    extensible = elastica_tip_force(force, LENGTH, EI, EA)
+    inextensible = elastica_tip_force(force, LENGTH, EI)
+    assert np.linalg.norm(tip(result) - extensible) / LENGTH <= 1e-4
+    assert np.linalg.norm(tip(result) - inextensible) / LENGTH <= 3e-3
+
+
+def stepped_errors(make_scene, elements_per_segment):
+    """16 segments alternating D = 20 mm and 10 mm under M = 0.5 pi E I_ave / L, with
+    I_ave the arithmetic mean of the two second moments (the thin segments bend ~48 deg)."""
+    segments = 16
+    i_wide, i_thin = np.pi * 0.01**4 / 4, np.pi * 0.005**4 / 4
+    moment = 0.5 * np.pi * YOUNG * 0.5 * (i_wide + i_thin) / LENGTH
+    scene = make_scene(mesh={"elements": segments * elements_per_segment},
+                       geometry={"outer_diameter": [0.02] * elements_per_segment
+                                 + [0.01] * elements_per_segment},
+                       loads=[{"kind": "moment", "node": "tip", "direction": [0.0, 1.0, 0.0],
+                               "magnitude": moment}],
+                       cases={"values": [1.0]})
+    (case, result), = solve_cases(scene)
+    curvature = moment / (YOUNG * np.array([i_wide, i_thin] * (segments // 2)))
+    exact = chain_of_arcs_tip(curvature, np.full(segments, LENGTH / segments))
+    return np.linalg.norm(tip(result) - exact) / LENGTH
+
+
+def test_stepped_robot_one_element_per_segment(make_scene):
+    assert stepped_errors(make_scene, 1) <= 3e-3
+
+
+def test_stepped_robot_two_elements_per_segment(make_scene):
+    assert stepped_errors(make_scene, 2) <= 3e-4
+
+
+def test_hanging_robot_gives_the_rotated_answer(make_scene):
+    a_o = [[0.0, 0.0, -1.0], [0.0, 1.0, 0.0], [1.0, 0.0, 0.0]]  # paper Eq. 3
+    base = np.array([0.1, -0.2, 0.3])
+    scene = make_scene(base={"rotation": a_o, "position": base.tolist()})
+    for case, result in solve_cases(scene):
+        body_tip = circular_arc_tip(case.value * np.pi / LENGTH, LENGTH)
+        expected = base + np.array(a_o) @ body_tip
+        assert np.linalg.norm(tip(result) - expected) / LENGTH <= 2e-4
+
+
+@pytest.mark.parametrize("method", ["displacement", "rootfinder"])
+def test_inner_iterations_reach_the_same_equilibrium(make_scene, method):
+    scene = make_scene(mesh={"elements": 4}, cases={"values": [0.5]})
+    (_, reference), = solve_cases(scene)
+    (_, other), = solve_cases(scene, ForwardSettings(method=method))
+    assert np.allclose(other.nodal_coordinates, reference.nodal_coordinates, atol=1e-8)
+
+
+def test_compiled_functions_give_the_same_answer(make_scene):
+    scene = make_scene(mesh={"elements": 4}, cases={"values": [1.0]})
+    (_, vm), = solve_cases(scene)
+    scene = make_scene(mesh={"elements": 4}, cases={"values": [1.0]}, solver={"compile": True})
+    (_, compiled), = solve_cases(scene)
+    assert np.allclose(vm.nodal_coordinates, compiled.nodal_coordinates, atol=1e-12)
+
+
+def test_warm_start_continues_from_a_previous_solution(make_scene):
+    scene = make_scene(cases={"values": [1.0, 2.0]})
+    model = build_model(scene)
+    solver = ForwardSolver(model, scene.solver)
+    first, second = load_cases(scene)
+    half = solver.solve(first.loads)
+    warm = solver.solve(second.loads, initial=half)
+    cold = solver.solve(second.loads)
+    assert warm.converged and cold.converged
+    assert np.allclose(warm.nodal_coordinates, cold.nodal_coordinates, atol=1e-8)
+
+
+def test_a_solve_out_of_budget_reports_failure(make_scene):
+    scene = make_scene(cases={"values": [2.0]})
+    model = build_model(scene)
+    solver = ForwardSolver(model, ForwardSettings(max_iterations=5))
+    result = solver.solve(load_cases(scene)[0].loads)
+    assert not result.converged
+    assert "budget" in result.status
+    assert result.load_factor < 1.0
+    assert result.residual_norm > 0
+
+
+def test_non_finite_loads_are_rejected(make_scene):
+    scene = make_scene()
+    solver = ForwardSolver(build_model(scene))
+    with pytest.raises(ValueError, match="finite"):
+        solver.solve(np.array([0.0, np.nan, 0.0]))

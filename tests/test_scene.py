@@ -1,0 +1,124 @@
+"""Scene files: shipped problems parse, bad input gives a clear error and no result file."""
+import json
+from pathlib import Path
+
+import pytest
+
+from ancf_opt.cli import main
+from ancf_opt.scene import SceneError, load_scene, parse_scene
+
+from conftest import scene_dict
+
+PROBLEMS = sorted(Path(__file__).resolve().parents[1].joinpath("problems").glob("*.toml"))
+
+
+@pytest.mark.parametrize("path", PROBLEMS, ids=lambda p: p.name)
+def test_shipped_problems_parse(path):
+    scene = load_scene(path)
+    assert scene.n_elements >= 1 and scene.loads
+
+
+BAD = {
+    "unknown key": (scene_dict(material={"youngs_modulus": 4e7, "poissons_ratio": 0.4,
+                                         "densty": 1200.0}), "material.densty: unknown key"),
+    "negative modulus": (scene_dict(material={"youngs_modulus": -1.0}),
+                         "youngs_modulus must be > 0"),
+    "nu at 0.5": (scene_dict(material={"poissons_ratio": 0.5}), "poissons_ratio must lie in"),
+    "zero elements": (scene_dict(mesh={"elements": 0}), "mesh.elements: must be >= 1"),
+    "missing loads": (scene_dict(loads=[]), "loads: at least one"),
+    "unknown top-level table": (dict(scene_dict(), meshh={"elements": 3}), "meshh: unknown key"),
+    "pattern does not divide mesh": (scene_dict(geometry={"outer_diameter": [0.02, 0.01, 0.01]}),
+                                     "must divide mesh.elements"),
+    "inner larger than outer": (scene_dict(geometry={"inner_diameter": 0.03}),
+                                "inner_diameter must satisfy"),
+    "node out of range": (scene_dict(loads=[{"kind": "moment", "node": 40,
+                                             "direction": [0, 1, 0], "magnitude": 1.0}]),
+                          "loads[0].node: node 40 does not exist"),
+    "string for a number": (scene_dict(geometry={"length": "0.4"}),
+                            "geometry.length: expected a number"),
+    "not a rotation": (scene_dict(base={"rotation": [[1, 0, 0], [0, 2, 0], [0, 0, 1]]}),
+                       "base.rotation: must be a rotation"),
+    "unknown elastic model": (scene_dict(elastic={"model": "rubber"}),
+                              "elastic.model: unknown 'rubber'"),
+    "unknown load key": (scene_dict(loads=[{"kind": "moment", "node": "tip", "direction": [0, 1, 0],
+                                            "magnitude": 1.0, "magnitud": 2.0}]),
+                         "loads[0].magnitud: unknown key"),
+    "bad solver option": (scene_dict(solver={"method": "magic"}), "solver.method"),
+}
+
+
+@pytest.mark.parametrize("name", BAD)
+def test_bad_scene_is_rejected_with_the_key_named(name):
+    data, message = BAD[name]
+    with pytest.raises(SceneError) as err:
+        parse_scene(data)
+    assert message in str(err.value)
+
+
+def _write_toml(path: Path, text: str) -> Path:
+    path.write_text(text)
+    return path
+
+
+GOOD_TOML = """
+name = "small"
+[material]
+youngs_modulus = 40.0e6
+poissons_ratio = 0.4
+[geometry]
+length = 0.4
+outer_diameter = 0.02
+[mesh]
+elements = 4
+[[loads]]
+kind = "moment"
+node = "tip"
+direction = [0.0, 1.0, 0.0]
+magnitude = 1.0
+unit = "pi*EI/L"
+[cases]
+parameter = "lambda"
+values = [0.0, 0.5]
+"""
+
+
+def test_cli_solve_writes_result_schema_and_plot(tmp_path, capsys):
+    scene = _write_toml(tmp_path / "small.toml", GOOD_TOML)
+    out = tmp_path / "out"
+    assert main(["solve", str(scene), "--out", str(out)]) == 0
+    document = json.loads((out / "result.json").read_text())
+    assert (out / "shape.png").stat().st_size > 0
+    assert document["all_converged"] is True
+    case = document["cases"][1]
+    for key in ("name", "parameter", "converged", "newton_iterations", "load_steps",
+                "residual_norm", "solve_time_s", "tip_position", "nodal_coordinates", "status"):
+        assert key in case
+    assert case["parameter"] == {"lambda": 0.5}
+    assert len(case["nodal_coordinates"]) == 12 * 5
+
+
+@pytest.mark.parametrize("bad", ["youngs_modulus = -40.0e6", "youngs_modulus = 40.0e6\ncolour = 1"])
+def test_cli_rejects_bad_scene_and_writes_nothing(tmp_path, capsys, bad):
+    scene = _write_toml(tmp_path / "bad.toml", GOOD_TOML.replace("youngs_modulus = 40.0e6", bad))
+    out = tmp_path / "out"
+    assert main(["solve", str(scene), "--out", str(out)]) == 2
+    assert "error: material." in capsys.readouterr().err
+    assert not (out / "result.json").exists()
+
+
+def test_cli_reports_non_convergence_with_nonzero_exit(tmp_path, capsys):
+    text = GOOD_TOML.replace("values = [0.0, 0.5]", "values = [2.0]") + \
+        "[solver]\nmax_iterations = 3\n"
+    scene = _write_toml(tmp_path / "hard.toml", text)
+    out = tmp_path / "out"
+    assert main(["solve", str(scene), "--out", str(out)]) == 1
+    document = json.loads((out / "result.json").read_text())
+    assert document["all_converged"] is False
+    assert document["cases"][0]["converged"] is False
+    assert "budget" in document["cases"][0]["status"]
+    assert "did not converge" in capsys.readouterr().err
+
+
+def test_cli_rejects_invalid_toml(tmp_path):
+    scene = _write_toml(tmp_path / "broken.toml", "name = \n")
+    assert main(["check", str(scene)]) == 2
