@@ -52,8 +52,9 @@ class Load:
 class ElementFunctions:
     """CasADi element functions of one elastic model (apply ``.map(n)`` over elements).
 
-    tangent(e, e0, props, sigma) -> (Q_k (24), K (24 x 24)), K = sum_g [A^T d^2(sigma_g .
-    f_g)/dq^2 A + B_g^T C_g B_g]: the exact tangent stiffness when sigma = C (s - s_0);
+    tangent(e, e0, props, sigma) -> (Q_k (24), K (24 x 24)), K = sum_g A^T [J^T C_g J +
+    d^2(sigma_g . f_g)/dq^2] A with J = df_g/dq: the exact tangent stiffness when
+    sigma = C (s - s_0);
     stress(e, e0, props, de) -> C (s - s_0 + B de), the linearized stresses (n_s,);
     elastic_forces(e, e0, props) -> Q_k = dU/de (24,) (Eq. 18);
     energy(e, e0, props) -> U [J] (Eq. 17).
@@ -88,11 +89,11 @@ class ElementFunctions:
             q0 = a @ e0
             s, jac, hess = point_functions[f.name()](a @ e, q0, props, sigma)
             ds = s - f(q0, q0, props)
-            b = jac @ a
             c_ds = group.weight @ ds
-            forces += b.T @ c_ds
-            stiffness += a.T @ hess @ a + b.T @ group.weight @ b
-            stresses.append(c_ds + group.weight @ (b @ de))
+            # Chain through A last: the pointwise tangent in q is n_q x n_q, A is sparse.
+            forces += a.T @ (jac.T @ c_ds)
+            stiffness += a.T @ (jac.T @ group.weight @ jac + hess) @ a
+            stresses.append(c_ds + group.weight @ (jac @ (a @ de)))
             energy += 0.5 * ca.dot(ds, c_ds)
             sigmas.append(sigma)
         sigma = ca.vertcat(*sigmas)
