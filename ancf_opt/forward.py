@@ -47,7 +47,8 @@ class ForwardSettings:
     residual_tolerance: |Q|_inf relative to the force scale (max of the generalized
     load and EI / L^2); initial_load_step, min_load_step: load-factor increments;
     max_step_iterations: Newton iterations before a step counts as failed;
-    grow_below: a step that converged in at most this many iterations doubles the next;
+    grow_below: a step that converged in at most this many iterations doubles the next
+    (in at most half as many: quadruples it);
     max_iterations and time_limit_s [s]: budget of one solve over all steps.
     """
 
@@ -55,7 +56,7 @@ class ForwardSettings:
     predictor_order: int = 1
     step_tolerance: float = 1e-9
     residual_tolerance: float = 1e-8
-    initial_load_step: float = 0.125
+    initial_load_step: float = 1.0 / 64
     min_load_step: float = 1e-4
     max_step_iterations: int = 15
     grow_below: int = 8
@@ -224,7 +225,9 @@ class ForwardSolver:
             if outcome.converged:
                 s, steps, residual = s_try, steps + 1, outcome.residual
                 history = history[-(self.settings.predictor_order):] + [(s, outcome.p, outcome.sigma)]
-                if outcome.iterations <= settings.grow_below:
+                if outcome.iterations <= settings.grow_below // 2:
+                    ds *= 4.0
+                elif outcome.iterations <= settings.grow_below:
                     ds *= 2.0
                 continue
             failed += 1

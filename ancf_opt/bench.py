@@ -1,0 +1,264 @@
+"""``ancf-opt bench forward``: accuracy against exact solutions and run time.
+
+Writes ``forward.md`` (tables), ``forward.json`` (all numbers) and
+``forward_error_vs_time.png`` to the output folder. Times are medians of ``repeats``
+solves after the build (symbolic build and compilation are reported separately).
+"""
+from __future__ import annotations
+
+import copy
+import json
+import os
+import platform
+import statistics
+import tempfile
+import time
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from .elastic import LOCKING_REMEDIES  # noqa: E402
+from .forward import ForwardSettings, ForwardSolver  # noqa: E402
+from .references import chain_of_arcs_tip, circular_arc_tip, elastica_tip_force  # noqa: E402
+from .scene import build_model, load_cases, parse_scene  # noqa: E402
+
+LENGTH, DIAMETER, YOUNG = 0.4, 0.02, 40.0e6
+EI = YOUNG * np.pi * (DIAMETER / 2) ** 4 / 4
+EA = YOUNG * np.pi * (DIAMETER / 2) ** 2
+ROLLING_UP = {
+    "material": {"youngs_modulus": YOUNG, "poissons_ratio": 0.4, "density": 1200.0},
+    "geometry": {"length": LENGTH, "outer_diameter": DIAMETER},
+    "mesh": {"elements": 16},
+    "elastic": {"model": "structural"},
+    "loads": [{"kind": "moment", "node": "tip", "direction": [0.0, 1.0, 0.0],
+               "magnitude": 1.0, "unit": "pi*EI/L"}],
+    "cases": {"parameter": "lambda", "values": [0.5, 1.0, 2.0]},
+}
+MODELS = {"structural": {"model": "structural"},
+          "continuum": {"model": "continuum", "locking_remedy": "split_axial"}}
+
+
+def _scene(elements: int, elastic: dict, compile_functions: bool, **changes):
+    data = copy.deepcopy(ROLLING_UP)
+    data["mesh"] = {"elements": elements}
+    data["elastic"] = elastic
+    data["solver"] = {"compile": compile_functions}
+    data.update(changes)
+    return parse_scene(data)
+
+
+def _tip_error(result, exact) -> float:
+    return float(np.linalg.norm(result.nodal_coordinates[-12:-9] - exact) / LENGTH)
+
+
+def _timed(scene, case_index: int, repeats: int, settings: ForwardSettings | None = None):
+    """(result, build_s, prepare_s, median solve_s, min solve_s) of one case."""
+    start = time.perf_counter()
+    model = build_model(scene)
+    model.element_functions
+    build = time.perf_counter() - start
+    start = time.perf_counter()
+    solver = ForwardSolver(model, settings or scene.solver)
+    prepare = time.perf_counter() - start
+    case = load_cases(scene)[case_index]
+    times, result = [], None
+    for _ in range(repeats):
+        result = solver.solve(case.loads)
+        times.append(result.solve_time_s)
+    return result, build, prepare, statistics.median(times), min(times)
+
+
+def _markdown(header: list[str], rows: list[list]) -> str:
+    def fmt(v):
+        if isinstance(v, float):
+            return f"{v:.2e}" if (abs(v) < 1e-2 or abs(v) >= 1e4) and v != 0 else f"{v:.3g}"
+        return str(v)
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    lines += ["| " + " | ".join(fmt(v) for v in row) + " |" for row in rows]
+    return "\n".join(lines)
+
+
+def _order(elements: list[int], errors: list[float]) -> float:
+    """Least-squares slope of log(error) against log(1/elements)."""
+    return float(-np.polyfit(np.log(elements), np.log(errors), 1)[0])
+
+
+def run_forward_benchmark(out: Path, repeats: int = 5, elements=(4, 8, 16, 32, 64),
+                          compile_functions: bool = True) -> dict:
+    """Run all forward benchmarks and write their tables and figure under ``out``."""
+    out.mkdir(parents=True, exist_ok=True)
+    elements = list(elements)
+    report: dict = {"machine": platform.platform(), "repeats": repeats, "timing": [],
+                    "accuracy": [], "remedies": [], "methods": [], "validation": []}
+
+    # 0. Cold compilation (empty cache) of the structural element functions.
+    if compile_functions:
+        with tempfile.TemporaryDirectory() as cache:
+            previous = os.environ.get("ANCF_OPT_CACHE")
+            os.environ["ANCF_OPT_CACHE"] = cache
+            try:
+                start = time.perf_counter()
+                ForwardSolver(build_model(_scene(16, MODELS["structural"], True)))
+                report["cold_compile_s"] = time.perf_counter() - start
+            finally:
+                if previous is None:
+                    del os.environ["ANCF_OPT_CACHE"]
+                else:
+                    os.environ["ANCF_OPT_CACHE"] = previous
+
+    # 1. Rolling-up lambda = 2: error, iterations, build and solve time per mesh and model.
+    for name, elastic in MODELS.items():
+        compiled = compile_functions and name == "structural"
+        for n in elements:
+            result, build, prepare, median, fastest = _timed(
+                _scene(n, elastic, compiled), 2, repeats)
+            report["timing"].append({
+                "model": name, "elements": n, "compiled": compiled,
+                "tip_error_L": _tip_error(result, circular_arc_tip(2 * np.pi / LENGTH, LENGTH)),
+                "newton_iterations": result.newton_iterations, "load_steps": result.load_steps,
+                "failed_steps": result.failed_steps, "build_s": build, "compile_s": prepare,
+                "solve_ms_median": 1e3 * median, "solve_ms_min": 1e3 * fastest,
+                "converged": result.converged})
+            print(f"  rolling-up lambda=2 {name:10s} {n:3d} el: "
+                  f"{report['timing'][-1]['tip_error_L']:.2e} L, {1e3 * median:.1f} ms", flush=True)
+
+    # 2. Every lambda for both models and all meshes (one solve each, VM).
+    for name, elastic in MODELS.items():
+        for n in elements:
+            scene = _scene(n, elastic, False)
+            solver = ForwardSolver(build_model(scene), scene.solver)
+            for case in load_cases(scene):
+                result = solver.solve(case.loads)
+                report["accuracy"].append({
+                    "model": name, "elements": n, "lambda": case.value,
+                    "tip_error_L": _tip_error(result, circular_arc_tip(case.value * np.pi / LENGTH,
+                                                                       LENGTH)),
+                    "newton_iterations": result.newton_iterations})
+
+    # 3. The continuum model's locking remedies at 16 elements.
+    for remedy in LOCKING_REMEDIES:
+        scene = _scene(16, {"model": "continuum", "locking_remedy": remedy}, False)
+        solver = ForwardSolver(build_model(scene), scene.solver)
+        for case in load_cases(scene):
+            result = solver.solve(case.loads)
+            report["remedies"].append({
+                "remedy": remedy, "lambda": case.value, "converged": result.converged,
+                "tip_error_L": _tip_error(result, circular_arc_tip(case.value * np.pi / LENGTH,
+                                                                   LENGTH))})
+
+    # 4. Inner iterations at 16 elements, lambda = 2 (structural, VM for a fair ratio).
+    for method in ("mip", "displacement", "rootfinder"):
+        result, _, prepare, median, _ = _timed(_scene(16, MODELS["structural"], False), 2,
+                                               repeats, ForwardSettings(method=method))
+        report["methods"].append({"method": method, "newton_iterations": result.newton_iterations,
+                                  "load_steps": result.load_steps,
+                                  "failed_steps": result.failed_steps,
+                                  "solve_ms_median": 1e3 * median, "converged": result.converged})
+
+    # 5. Other exact references at 16 (and 32) elements, structural model.
+    for alpha in (1.0, 5.0, 10.0):
+        scene = _scene(16, MODELS["structural"], False,
+                       loads=[{"kind": "force", "node": "tip", "direction": [0.0, 0.0, -1.0],
+                               "magnitude": alpha, "unit": "EI/L^2"}],
+                       cases={"parameter": "alpha", "values": [1.0]})
+        result = ForwardSolver(build_model(scene), scene.solver).solve(load_cases(scene)[0].loads)
+        force = alpha * EI / LENGTH**2
+        report["validation"].append({
+            "case": f"tip force alpha={alpha:g}", "elements": 16,
+            "error_vs_extensible_elastica_L": _tip_error(
+                result, elastica_tip_force(force, LENGTH, EI, EA)),
+            "error_vs_inextensible_elastica_L": _tip_error(
+                result, elastica_tip_force(force, LENGTH, EI))})
+    i_wide, i_thin = np.pi * 0.01**4 / 4, np.pi * 0.005**4 / 4
+    moment = 0.5 * np.pi * YOUNG * 0.5 * (i_wide + i_thin) / LENGTH
+    exact = chain_of_arcs_tip(moment / (YOUNG * np.array([i_wide, i_thin] * 8)),
+                              np.full(16, LENGTH / 16))
+    for per_segment in (1, 2, 4):
+        scene = _scene(16 * per_segment, MODELS["structural"], False,
+                       geometry={"length": LENGTH,
+                                 "outer_diameter": [0.02] * per_segment + [0.01] * per_segment},
+                       loads=[{"kind": "moment", "node": "tip", "direction": [0.0, 1.0, 0.0],
+                               "magnitude": moment}], cases={"values": [1.0]})
+        result = ForwardSolver(build_model(scene), scene.solver).solve(load_cases(scene)[0].loads)
+        report["validation"].append({
+            "case": "stepped 20/10 mm, M = 0.5 pi E I_ave/L (chain of arcs)",
+            "elements": 16 * per_segment, "error_vs_chain_of_arcs_L": _tip_error(result, exact)})
+
+    (out / "forward.json").write_text(json.dumps(report, indent=1))
+    (out / "forward.md").write_text(_report_markdown(report, elements))
+    _plot(report, out / "forward_error_vs_time.png")
+    print(f"wrote {out / 'forward.md'}, {out / 'forward.json'}, "
+          f"{out / 'forward_error_vs_time.png'}")
+    return report
+
+
+def _report_markdown(report: dict, elements: list[int]) -> str:
+    parts = [f"Machine: {report['machine']}; times are medians of {report['repeats']} solves "
+             "after the build. Produced by `ancf-opt bench forward`.", ""]
+    if "cold_compile_s" in report:
+        parts += [f"Symbolic build plus compilation of the structural element functions with an "
+                  f"empty cache (`gcc -O0`): {report['cold_compile_s']:.2f} s; with the cache "
+                  "filled (every later run) the `compile s` column applies.", ""]
+    parts += ["### Rolling-up, lambda = 2 (closed circle)", ""]
+    parts.append(_markdown(
+        ["model", "elements", "compiled", "tip error / L", "Newton it.", "load steps",
+         "failed steps", "build s", "compile s", "solve ms (median)", "solve ms (min)"],
+        [[r["model"], r["elements"], r["compiled"], r["tip_error_L"], r["newton_iterations"],
+          r["load_steps"], r["failed_steps"], r["build_s"], r["compile_s"], r["solve_ms_median"],
+          r["solve_ms_min"]] for r in report["timing"]]))
+    parts += ["", "### Rolling-up tip error / L against element count", ""]
+    rows = []
+    for model in MODELS:
+        for lam in (0.5, 1.0, 2.0):
+            errs = [r["tip_error_L"] for r in report["accuracy"]
+                    if r["model"] == model and r["lambda"] == lam]
+            mid = [e for n, e in zip(elements, errs) if 8 <= n <= 32]
+            order = _order([n for n in elements if 8 <= n <= 32], mid) if len(mid) > 1 else np.nan
+            rows.append([model, lam, *errs, order])
+    parts.append(_markdown(["model", "lambda", *[f"{n} el." for n in elements],
+                            "order (8-32)"], rows))
+    parts += ["", "### Continuum model: locking remedies, 16 elements, tip error / L", ""]
+    rows = []
+    for remedy in LOCKING_REMEDIES:
+        rows.append([remedy] + [r["tip_error_L"] for r in report["remedies"]
+                                if r["remedy"] == remedy])
+    parts.append(_markdown(["locking remedy", "lambda 0.5", "lambda 1", "lambda 2"], rows))
+    parts += ["", "### Inner Newton iteration, structural, 16 elements, lambda = 2 (VM)", ""]
+    base = report["methods"][0]["solve_ms_median"]
+    parts.append(_markdown(["method", "Newton it.", "load steps", "failed steps",
+                            "solve ms (median)", "time / mip"],
+                           [[r["method"], r["newton_iterations"], r["load_steps"],
+                             r["failed_steps"], r["solve_ms_median"],
+                             r["solve_ms_median"] / base] for r in report["methods"]]))
+    parts += ["", "### Other exact references (structural model)", ""]
+    rows = [[r["case"], r["elements"],
+             r.get("error_vs_extensible_elastica_L", ""),
+             r.get("error_vs_inextensible_elastica_L", ""),
+             r.get("error_vs_chain_of_arcs_L", "")] for r in report["validation"]]
+    parts.append(_markdown(["case", "elements", "vs extensible elastica / L",
+                            "vs inextensible elastica / L", "vs chain of arcs / L"], rows))
+    return "\n".join(parts) + "\n"
+
+
+def _plot(report: dict, path: Path) -> None:
+    fig, ax = plt.subplots(figsize=(6.5, 4.5))
+    for model, marker in (("structural", "o"), ("continuum", "s")):
+        rows = [r for r in report["timing"] if r["model"] == model]
+        ax.loglog([r["solve_ms_median"] for r in rows], [r["tip_error_L"] for r in rows],
+                  marker=marker, label=f"{model} ({'compiled' if rows[0]['compiled'] else 'VM'})")
+        for r in rows:
+            ax.annotate(f"{r['elements']}", (r["solve_ms_median"], r["tip_error_L"]),
+                        textcoords="offset points", xytext=(4, 4), fontsize=7)
+    ax.set_xlabel("solve time after build [ms] (median)")
+    ax.set_ylabel("tip error / L")
+    ax.set_title("Rolling-up lambda = 2: error against solve time (labels: elements)",
+                 fontsize=9)
+    ax.grid(alpha=0.3, which="both")
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
