@@ -16,6 +16,7 @@ vectors, 3 per load: force [N], moment [N m] or gravitational acceleration [m/s^
 """
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Literal
@@ -24,7 +25,7 @@ import casadi as ca
 import numpy as np
 
 from .element import COORDINATES_PER_ELEMENT, COORDINATES_PER_NODE, shape_function_matrix
-from .codegen import compiled
+from .codegen import compiled, compiler_available
 from .elastic import PROPERTY_NAMES, ElasticModel
 from .loads import gravity_generalized_forces, velocity_transformation_function
 
@@ -203,6 +204,10 @@ class BeamModel:
         return ElementFunctions.build(self.elastic)
 
     def _numeric(self, function: ca.Function, count: int) -> ca.Function:
+        if self.compile and not compiler_available():
+            warnings.warn("solver.compile: no C compiler found, evaluating element functions "
+                          "in CasADi's virtual machine instead", RuntimeWarning, stacklevel=3)
+            self.compile = False
         return (compiled(function) if self.compile else function).map(count)
 
     @cached_property
