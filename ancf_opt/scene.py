@@ -383,7 +383,9 @@ def reference_bending_stiffness(scene: Scene) -> float:
 
 
 def _load_location(spec: LoadSpec, n_elements: int) -> tuple[int, float]:
-    """(element, xi) 0-based of a load given by node or by element."""
+    """(element, xi) 0-based of a load given by node or by element (gravity: unused)."""
+    if spec.kind == "gravity":
+        return 0, 0.0
     if spec.node is None:
         return spec.element - 1, spec.xi
     node = spec.node - 1

@@ -158,3 +158,73 @@ def test_non_finite_loads_are_rejected(make_scene):
     solver = ForwardSolver(build_model(scene))
     with pytest.raises(ValueError, match="finite"):
         solver.solve(np.array([0.0, np.nan, 0.0]))
+
+
+def test_assembled_tangent_is_symmetric_and_exact_for_conservative_loads(make_scene):
+    scene = make_scene(mesh={"elements": 3},
+                       loads=[{"kind": "force", "node": "tip", "direction": [0.2, 0.5, -1.0],
+                               "magnitude": 3.0, "unit": "EI/L^2"},
+                              {"kind": "gravity", "direction": [0.0, 0.0, -1.0],
+                               "magnitude": 9.81}],
+                       cases={"values": [1.0]})
+    model = build_model(scene)
+    solver = ForwardSolver(model)
+    (case,) = load_cases(scene)
+    result = solver.solve(0.5 * case.loads)  # a deformed state, off equilibrium for case.loads
+    p = result.free_coordinates
+    _, band = model.residual_and_tangent(p, case.loads, model.stresses(result.nodal_coordinates))
+    n, half = p.size, (band.shape[0] - 1) // 2
+    dense = np.zeros((n, n))
+    for i in range(n):
+        for j in range(max(0, i - half), min(n, i + half + 1)):
+            dense[i, j] = band[half + i - j, j]
+    h = 1e-7
+    fd = np.column_stack([(model.residual(p + h * d, case.loads)
+                           - model.residual(p - h * d, case.loads)) / (2 * h) for d in np.eye(n)])
+    scale = np.max(np.abs(dense))
+    assert np.allclose(dense, dense.T, atol=1e-9 * scale)
+    assert np.allclose(dense, fd, atol=1e-5 * scale)
+
+
+STIFF = {"youngs_modulus": 40.0e9, "poissons_ratio": 0.4, "density": 1200.0}
+
+
+def test_gravity_on_a_horizontal_cantilever_matches_beam_theory(make_scene):
+    """w = q L^4 / (8 EI) with q = rho g A; the stiff material keeps w / L ~ 1e-4 so that
+    the linear solution is exact to ~1e-8 relative."""
+    scene = make_scene(material=STIFF, cases={"values": [1.0]},
+                       loads=[{"kind": "gravity", "direction": [0.0, 0.0, -1.0],
+                               "magnitude": 9.81}])
+    (_, result), = solve_cases(scene)
+    area, inertia = np.pi * 0.01**2, np.pi * 0.01**4 / 4
+    deflection = 1200.0 * 9.81 * area * LENGTH**4 / (8 * STIFF["youngs_modulus"] * inertia)
+    assert np.isclose(-tip(result)[2], deflection, rtol=1e-3)
+
+
+def test_gravity_stretches_a_hanging_robot(make_scene):
+    """A rod hanging along -Z stretches by rho g L^2 / (2 E) under its own weight."""
+    hanging = [[0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]]  # body x -> -Z
+    scene = make_scene(base={"rotation": hanging}, cases={"values": [1.0]},
+                       loads=[{"kind": "gravity", "direction": [0.0, 0.0, -1.0],
+                               "magnitude": 9.81, "frame": "structure"}])
+    (_, result), = solve_cases(scene)
+    stretch = 1200.0 * 9.81 * LENGTH**2 / (2 * YOUNG)
+    assert np.allclose(tip(result), [0.0, 0.0, -(LENGTH + stretch)], atol=1e-3 * stretch)
+
+
+def test_tubular_section_bends_with_the_annulus_stiffness(make_scene):
+    scene = make_scene(geometry={"inner_diameter": 0.012}, cases={"values": [1.0]},
+                       loads=[{"kind": "moment", "node": "tip", "direction": [0.0, 1.0, 0.0],
+                               "magnitude": 0.05}])
+    (_, result), = solve_cases(scene)
+    inertia = np.pi * (0.01**4 - 0.006**4) / 4
+    exact = circular_arc_tip(0.05 / (YOUNG * inertia), LENGTH)
+    assert np.linalg.norm(tip(result) - exact) / LENGTH <= 2e-4
+
+
+def test_fixed_coordinates_are_held(make_scene):
+    scene = make_scene(boundary={"clamp": [1], "fix": [{"node": 9, "coordinates": ["r"]}]},
+                       cases={"values": [0.5]})
+    (_, result), = solve_cases(scene)
+    node9 = result.nodal_coordinates[12 * 8:12 * 8 + 3]
+    assert np.allclose(node9, [LENGTH / 2, 0.0, 0.0])
