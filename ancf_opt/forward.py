@@ -43,6 +43,7 @@ Method = Literal["mip", "displacement", "rootfinder"]
 class ForwardSettings:
     """Newton and load-stepping controls; tolerances are dimensionless.
 
+    predictor_order: load steps the start of the next step is extrapolated from (1: secant);
     step_tolerance: |dp| (Euclidean, positions / length_scale) that ends a Newton solve;
     residual_tolerance: |Q|_inf relative to the force scale (max of the generalized
     load and EI / L^2); initial_load_step, min_load_step: load-factor increments;
@@ -74,6 +75,9 @@ class ForwardSettings:
         if not 0 < self.initial_load_step <= 1:
             raise ValueError(f"solver.initial_load_step must lie in (0, 1], "
                              f"got {self.initial_load_step}")
+        if self.predictor_order not in (0, 1, 2, 3):
+            raise ValueError(f"solver.predictor_order must be 0 (none), 1 (secant), 2 or 3, "
+                             f"got {self.predictor_order}")
         for name in ("max_step_iterations", "grow_below", "max_iterations"):
             if getattr(self, name) < 1:
                 raise ValueError(f"solver.{name} must be >= 1, got {getattr(self, name)}")
@@ -202,7 +206,8 @@ class ForwardSolver:
             p0 = model.free_coordinates(model.reference_coordinates)
             sigma0 = model.stresses(model.reference_coordinates)
             u_start = np.zeros_like(u_full)
-        limit = settings.residual_tolerance * self.force_scale(u_full)
+        force_scale = self.force_scale(u_full)
+        limit = settings.residual_tolerance * force_scale
         history = [(0.0, p0, sigma0)]
         s, ds = 0.0, settings.initial_load_step
         iterations = steps = failed = 0
@@ -224,7 +229,9 @@ class ForwardSolver:
             iterations += outcome.iterations
             if outcome.converged:
                 s, steps, residual = s_try, steps + 1, outcome.residual
-                history = history[-(self.settings.predictor_order):] + [(s, outcome.p, outcome.sigma)]
+                kept = history[len(history) - settings.predictor_order:] \
+                    if settings.predictor_order else []
+                history = kept + [(s, outcome.p, outcome.sigma)]
                 if outcome.iterations <= settings.grow_below // 2:
                     ds *= 4.0
                 elif outcome.iterations <= settings.grow_below:
@@ -239,16 +246,15 @@ class ForwardSolver:
                 break
         converged = s >= 1.0
         _, p, sigma = history[-1]
-        result = ForwardResult(
+        if not converged:
+            residual = self._scaled_residual(p, u_full)
+        return ForwardResult(
             converged=converged, status="converged" if converged else status,
             nodal_coordinates=model.nodal_coordinates(p), newton_iterations=iterations,
             load_steps=steps, failed_steps=failed, load_factor=s,
-            residual_norm=(residual / (limit / settings.residual_tolerance)
-                           if converged else self._scaled_residual(p, u_full)
-                           / (limit / settings.residual_tolerance)),
+            residual_norm=residual / force_scale,
             solve_time_s=time.perf_counter() - start,
             loads=u_start + s * (u_full - u_start), free_coordinates=p, stresses=sigma)
-        return result
 
 
 def _extrapolate(history, s_next: float):

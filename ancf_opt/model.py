@@ -65,7 +65,6 @@ class ElementFunctions:
     stress: ca.Function
     elastic_forces: ca.Function
     energy: ca.Function
-    strain_count: int
 
     @staticmethod
     def build(elastic: ElasticModel) -> "ElementFunctions":
@@ -102,8 +101,7 @@ class ElementFunctions:
             tangent=ca.Function("element_tangent", [e, e0, props, sigma], [forces, stiffness]),
             stress=ca.Function("element_stress", [e, e0, props, de], [ca.vertcat(*stresses)]),
             elastic_forces=ca.Function("elastic_forces", [e, e0, props], [forces]),
-            energy=ca.Function("strain_energy", [e, e0, props], [energy]),
-            strain_count=sigma.shape[0])
+            energy=ca.Function("strain_energy", [e, e0, props], [energy]))
 
 
 def _moment_functions() -> tuple[ca.Function, ca.Function]:

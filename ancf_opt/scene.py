@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import math
 import tomllib
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -75,7 +75,6 @@ class Scene:
     solver: ForwardSettings
     compile: bool
     source: str = ""
-    raw: dict = field(default_factory=dict, repr=False, compare=False)
 
     @property
     def n_elements(self) -> int:
@@ -361,7 +360,7 @@ def parse_scene(data: dict, name: str = "scene", source: str = "") -> Scene:
     solver, compile_functions = _read_solver(top.table("solver"))
     top.finish()
     return Scene(scene_name, material, length, sections, base_position, base_rotation,
-                 clamped, fixed, elastic, loads, cases, solver, compile_functions, source, data)
+                 clamped, fixed, elastic, loads, cases, solver, compile_functions, source)
 
 
 def load_scene(path: str | Path) -> Scene:

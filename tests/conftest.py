@@ -1,5 +1,7 @@
 """Shared scene builders: scenes are dicts checked by the same parser as TOML files."""
 import copy
+import tomllib
+from pathlib import Path
 
 import pytest
 
@@ -10,15 +12,12 @@ DIAMETER = 0.02
 YOUNG = 40.0e6
 NU = 0.4
 
-BASE = {
-    "material": {"youngs_modulus": YOUNG, "poissons_ratio": NU, "density": 1200.0},
-    "geometry": {"length": LENGTH, "outer_diameter": DIAMETER},
-    "mesh": {"elements": 16},
-    "elastic": {"model": "structural"},
-    "loads": [{"kind": "moment", "node": "tip", "direction": [0.0, 1.0, 0.0],
-               "magnitude": 1.0, "unit": "pi*EI/L"}],
-    "cases": {"parameter": "lambda", "values": [0.5, 1.0, 2.0]},
-}
+# The shipped rolling-up problem (paper Section 6.1), solved in the VM with lambda > 0.
+BASE = tomllib.loads((Path(__file__).resolve().parents[1] / "problems" / "rolling_up.toml")
+                     .read_text())
+for key in ("name", "description", "solver", "boundary"):
+    BASE.pop(key, None)
+BASE["cases"]["values"] = [0.5, 1.0, 2.0]
 
 
 def scene_dict(**changes):

@@ -6,7 +6,7 @@ from ancf_opt.forward import ForwardSettings, ForwardSolver
 from ancf_opt.references import chain_of_arcs_tip, circular_arc_tip, elastica_tip_force
 from ancf_opt.scene import build_model, load_cases
 
-from conftest import DIAMETER, LENGTH, NU, YOUNG
+from conftest import DIAMETER, LENGTH, YOUNG
 
 EI = YOUNG * np.pi * (DIAMETER / 2) ** 4 / 4
 EA = YOUNG * np.pi * (DIAMETER / 2) ** 2
@@ -228,3 +228,11 @@ def test_fixed_coordinates_are_held(make_scene):
     (_, result), = solve_cases(scene)
     node9 = result.nodal_coordinates[12 * 8:12 * 8 + 3]
     assert np.allclose(node9, [LENGTH / 2, 0.0, 0.0])
+
+
+@pytest.mark.parametrize("order", [0, 2])
+def test_predictor_orders_reach_the_same_equilibrium(make_scene, order):
+    scene = make_scene(mesh={"elements": 4}, cases={"values": [1.0]})
+    (_, reference), = solve_cases(scene)
+    (_, other), = solve_cases(scene, ForwardSettings(predictor_order=order))
+    assert np.allclose(other.nodal_coordinates, reference.nodal_coordinates, atol=1e-8)
