@@ -260,10 +260,12 @@ class StructuralModel:
     with eps = |r_x| / |r0_x| - 1, curvatures per reference arc length (ds_0 = |r0_x| dx),
     and the director strains g of :func:`director_strains` penalized at the two nodes only
     (integrated along the element they lock), k = ``penalty_factor`` EI / l^2 per unit
-    length. ``axial_points`` Gauss-Legendre points integrate the rational integrand in x.
+    length. ``axial_points`` Gauss-Legendre points integrate the rational integrand in x;
+    3 change the rolling-up and elastica errors by less than 1 % against 5 or 7 (2 double
+    them), so 3 is the default.
     """
 
-    axial_points: int = 5
+    axial_points: int = 3
     penalty_factor: float = 1.0e3
 
     name = "structural"

@@ -244,7 +244,7 @@ def _read_boundary(t: _Table, n_nodes: int):
 def _read_elastic(t: _Table) -> ElasticModel:
     kind = t.get("model", "structural", kind="str")
     if kind == "structural":
-        model = StructuralModel(axial_points=t.get("axial_points", 5, kind="int"),
+        model = StructuralModel(axial_points=t.get("axial_points", 3, kind="int"),
                                 penalty_factor=t.get("penalty_factor", 1e3, kind="number"))
     elif kind == "continuum":
         remedy = t.get("locking_remedy", "split_axial", kind="str")

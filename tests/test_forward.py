@@ -2,7 +2,9 @@
 import numpy as np
 import pytest
 
+from ancf_opt.elastic import ContinuumModel, StructuralModel
 from ancf_opt.forward import ForwardSettings, ForwardSolver
+from ancf_opt.model import BeamModel, Load
 from ancf_opt.references import chain_of_arcs_tip, circular_arc_tip, elastica_tip_force
 from ancf_opt.scene import build_model, load_cases
 
@@ -236,3 +238,40 @@ def test_predictor_orders_reach_the_same_equilibrium(make_scene, order):
     (_, reference), = solve_cases(scene)
     (_, other), = solve_cases(scene, ForwardSettings(predictor_order=order))
     assert np.allclose(other.nodal_coordinates, reference.nodal_coordinates, atol=1e-8)
+
+
+def arc_nodal_coordinates(curvature, length, nodes):
+    """Nodes on a planar arc bending about +y, gradients = the rotated body axes."""
+    e = []
+    for s in np.linspace(0.0, length, nodes):
+        phi = curvature * s
+        rot = np.array([[np.cos(phi), 0, np.sin(phi)], [0, 1, 0], [-np.sin(phi), 0, np.cos(phi)]])
+        e.append(np.concatenate([circular_arc_tip(curvature, s), rot[:, 0], rot[:, 1], rot[:, 2]]))
+    return np.concatenate(e)
+
+
+@pytest.mark.parametrize("elastic", [StructuralModel(), ContinuumModel(locking_remedy="split_axial")],
+                         ids=["structural", "continuum"])
+def test_curved_reference_is_stress_free(elastic):
+    n, kappa0 = 8, 0.5 * np.pi / LENGTH
+    e0 = arc_nodal_coordinates(kappa0, LENGTH, n + 1)
+    fixed = np.zeros(e0.size, bool)
+    fixed[:12] = True
+    model = BeamModel(e0, np.tile([LENGTH / n, YOUNG, 0.4, DIAMETER / 2, 0.0], (n, 1)), elastic,
+                      fixed, [Load("moment", element=n - 1, xi=1.0)])
+    assert np.max(np.abs(model.residual(model.free_coordinates(e0), np.zeros(3)))) < 1e-9
+
+
+def test_curved_reference_bends_by_the_moment_only():
+    """A quarter-circle reference under M: the exact shape is an arc of kappa0 + M / EI."""
+    n, kappa0 = 16, 0.5 * np.pi / LENGTH
+    e0 = arc_nodal_coordinates(kappa0, LENGTH, n + 1)
+    fixed = np.zeros(e0.size, bool)
+    fixed[:12] = True
+    model = BeamModel(e0, np.tile([LENGTH / n, YOUNG, 0.4, DIAMETER / 2, 0.0], (n, 1)),
+                      StructuralModel(), fixed, [Load("moment", element=n - 1, xi=1.0)])
+    moment = 0.5 * np.pi * EI / LENGTH
+    result = ForwardSolver(model).solve(np.array([0.0, moment, 0.0]))
+    assert result.converged, result.status
+    exact = circular_arc_tip(kappa0 + moment / EI, LENGTH)
+    assert np.linalg.norm(tip(result) - exact) / LENGTH <= 2e-4
