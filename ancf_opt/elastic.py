@@ -305,12 +305,3 @@ class StructuralModel:
 
 ElasticModel = ContinuumModel | StructuralModel
 
-
-def strain_energy(model: ElasticModel, e: ca.SX, e0: ca.SX, props: ca.SX) -> ca.SX:
-    """U = 1/2 sum_g (s_g - s_g0)^T C_g (s_g - s_g0) [J] of one element."""
-    energy = 0
-    for group in model.strain_groups(e0, props):
-        q0 = group.kinematics @ e0
-        ds = group.strains(group.kinematics @ e, q0, props) - group.strains(q0, q0, props)
-        energy += 0.5 * ca.dot(ds, group.weight @ ds)
-    return energy

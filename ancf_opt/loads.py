@@ -1,8 +1,9 @@
 """Generalized external forces: point forces (Eq. 20), gravity, Cartesian moments (Eqs. 23-36).
 
-Every load here is linear in its Cartesian vector, so the model assembles
-Q_ext(p, u) = sum_k B_k(p)^T u_k with u_k the load's vector (force [N], moment [N m] or
-gravitational acceleration [m/s^2]), and solvers may scale or optimize the u_k.
+Every load is linear in its Cartesian vector, so the model (:mod:`.model`) assembles
+Q_ext(p, u) = sum_k B_k(p)^T u_k with u_k the load's vector (force [N] through S^T of
+Eq. 20, moment [N m] through G^T of Eq. 34, or gravitational acceleration [m/s^2]), and
+solvers may scale or optimize the u_k.
 """
 from __future__ import annotations
 
@@ -38,20 +39,6 @@ def velocity_transformation_function() -> ca.Function:
     # omega is linear in e_dot, so G does not depend on it; substitute 0 to drop it.
     g = ca.substitute(g, e_dot, ca.DM.zeros(COORDINATES_PER_ELEMENT))
     return ca.Function("G", [e, xi, length], [g], ["e", "xi", "length"], ["G"])
-
-
-_G = velocity_transformation_function()
-
-
-def moment_generalized_forces(e: ca.SX, xi: float, length: float, moment: ca.SX) -> ca.SX:
-    """Q_e = G(e)^T M (24,) of a Cartesian moment M (3,) [N m] on the centre line (Eq. 34)."""
-    return _G(e, xi, length).T @ moment
-
-
-def point_force_generalized_forces(xi: float, y: float, z: float, length: float,
-                                   force: ca.SX) -> ca.SX:
-    """Q_e = S^T F (24,) of a force F (3,) [N] at the material point (x, y, z) (Eq. 20)."""
-    return ca.DM(shape_function_matrix(xi, y, z, length)).T @ force
 
 
 def gravity_generalized_forces(length: float, area: float, density: float,

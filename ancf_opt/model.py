@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import warnings
 from dataclasses import dataclass, field
-from functools import cached_property
+from functools import cached_property, lru_cache
 from typing import Literal
 
 import casadi as ca
@@ -67,7 +67,9 @@ class ElementFunctions:
     energy: ca.Function
 
     @staticmethod
+    @lru_cache(maxsize=None)
     def build(elastic: ElasticModel) -> "ElementFunctions":
+        """Built once per elastic model (models are frozen, hence hashable)."""
         e = ca.SX.sym("e", COORDINATES_PER_ELEMENT)
         e0 = ca.SX.sym("e0", COORDINATES_PER_ELEMENT)
         props = ca.SX.sym("props", len(PROPERTY_NAMES))
@@ -104,6 +106,7 @@ class ElementFunctions:
             energy=ca.Function("strain_energy", [e, e0, props], [energy]))
 
 
+@lru_cache(maxsize=None)
 def _moment_functions() -> tuple[ca.Function, ca.Function]:
     """(Q, dQ/de) of Q = G(e, xi, l)^T M (Eq. 34), per moment load."""
     e = ca.SX.sym("e", COORDINATES_PER_ELEMENT)

@@ -1,6 +1,5 @@
 """Element-level checks: rigid motions, AD forces against finite differences, symmetry,
 and the velocity transformation G against the paper's explicit Eqs. 60-64."""
-import casadi as ca
 import numpy as np
 import pytest
 
