@@ -23,6 +23,7 @@ import numpy as np  # noqa: E402
 
 from .elastic import LOCKING_REMEDIES  # noqa: E402
 from .forward import ForwardSettings, ForwardSolver  # noqa: E402
+from .model import ElementFunctions  # noqa: E402
 from .references import chain_of_arcs_tip, circular_arc_tip, elastica_tip_force  # noqa: E402
 from .scene import build_model, load_cases, parse_scene  # noqa: E402
 
@@ -57,6 +58,7 @@ def _tip_error(result, exact) -> float:
 
 def _timed(scene, case_index: int, repeats: int, settings: ForwardSettings | None = None):
     """(result, build_s, prepare_s, median solve_s, min solve_s) of one case."""
+    ElementFunctions.build.cache_clear()  # time the symbolic build itself, not a cache hit
     start = time.perf_counter()
     model = build_model(scene)
     model.element_functions
@@ -97,6 +99,7 @@ def run_forward_benchmark(out: Path, repeats: int = 5, elements=(4, 8, 16, 32, 6
 
     # 0. Cold compilation (empty cache) of the structural element functions.
     if compile_functions:
+        ElementFunctions.build.cache_clear()
         with tempfile.TemporaryDirectory() as cache:
             previous = os.environ.get("ANCF_OPT_CACHE")
             os.environ["ANCF_OPT_CACHE"] = cache

@@ -164,6 +164,14 @@ class ForwardSolver:
             if settings.method == "displacement":
                 sigma = model.stresses(model.nodal_coordinates(p))
             r, band = model.residual_and_tangent(p, u, sigma)
+            size = float(np.max(np.abs(r * self._residual_weight)))
+            first_size = size if iteration == 1 else first_size
+            if iteration > 6 and not size < first_size:
+                # After six iterations the residual is still no smaller than where the step
+                # began: this start is outside Newton's basin, retry with a smaller step.
+                return _Newton(False, p, sigma, iteration - 1, size,
+                               f"no progress in {iteration - 1} Newton iterations "
+                               f"(scaled residual {size:.3g})")
             try:
                 dp = solve_banded((HALF_BANDWIDTH, HALF_BANDWIDTH), band, -r,
                                   overwrite_ab=True, check_finite=False)
