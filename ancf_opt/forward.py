@@ -19,8 +19,10 @@ iterations are offered:
     off since it stalls here) on the symbolic residual of :class:`BeamModel`.
 
 A step converges only when both the scaled step |dp| (Eq. 41; positions divided by the
-robot length) and the residual relative to the load scale are below their tolerances; a
-failed step is retried with half the load increment, an easy one doubles it.
+robot length) and the residual relative to the load scale are below their tolerances. A
+step fails after ``max_step_iterations``, on divergence, or when after six iterations its
+residual is no smaller than at its start; it is then retried with half the increment. An
+easy step doubles the next increment, a very easy one quadruples it.
 """
 from __future__ import annotations
 
