@@ -162,12 +162,14 @@ class ForwardSolver:
             return _Newton(ok, p_new, sigma, int(stats["iter_count"]), residual,
                            "" if ok else f"rootfinder: {stats['return_status']}, "
                                          f"scaled residual {residual:.3g}")
+        first_size = math.inf
         for iteration in range(1, settings.max_step_iterations + 1):
             if settings.method == "displacement":
                 sigma = model.stresses(model.nodal_coordinates(p))
             r, band = model.residual_and_tangent(p, u, sigma)
             size = float(np.max(np.abs(r * self._residual_weight)))
-            first_size = size if iteration == 1 else first_size
+            if iteration == 1:
+                first_size = size
             if iteration > 6 and not size < first_size:
                 # After six iterations the residual is still no smaller than where the step
                 # began: this start is outside Newton's basin, retry with a smaller step.

@@ -196,7 +196,7 @@ class BeamModel:
     def prepare(self) -> None:
         """Build (and, with ``compile``, compile) the numeric functions now, not on first use."""
         for name in ("_mapped_tangent", "_mapped_forces", "_mapped_stress", "_moment_jacobian",
-                     "_constant_load_matrices"):
+                     "_moment_forces", "_constant_load_matrices"):
             getattr(self, name)
 
     # -- element functions -------------------------------------------------------------
@@ -236,6 +236,12 @@ class BeamModel:
         if not self._moment_loads:
             return None
         return self._numeric(_moment_functions()[1], len(self._moment_loads))
+
+    @cached_property
+    def _moment_forces(self) -> ca.Function | None:
+        if not self._moment_loads:
+            return None
+        return self._numeric(_moment_functions()[0], len(self._moment_loads))
 
     @cached_property
     def _constant_load_matrices(self) -> list[tuple[int, np.ndarray, np.ndarray]]:
@@ -279,10 +285,13 @@ class BeamModel:
             xi = np.array([self.loads[k].xi for k in idx])
             length = self.properties[elems, 0]
             moments = np.stack([u[3 * k:3 * k + 3] for k in idx], axis=1)
-            qm, jm = self._moment_jacobian(ee, xi, length, moments)
+            if with_jacobian:
+                qm, jm = self._moment_jacobian(ee, xi, length, moments)
+                jm = np.array(jm).reshape(COORDINATES_PER_ELEMENT, len(idx),
+                                          COORDINATES_PER_ELEMENT).transpose(1, 0, 2)
+            else:
+                qm = self._moment_forces(ee, xi, length, moments)
             qm = np.array(qm)
-            jm = np.array(jm).reshape(COORDINATES_PER_ELEMENT, len(idx),
-                                      COORDINATES_PER_ELEMENT).transpose(1, 0, 2)
             for n, j in enumerate(elems):
                 dofs = self.element_dofs[j]
                 q[dofs] += qm[:, n]
@@ -297,9 +306,7 @@ class BeamModel:
         e = self.nodal_coordinates(p)
         ee = e[self.element_dofs].T
         qk = self._mapped_forces(ee, self._element_reference, self.properties.T)
-        r = np.zeros(e.size)
-        np.add.at(r, self.element_dofs.T, np.array(qk))
-        r -= self.external_forces(e, u, with_jacobian=False)[0]
+        r = self._assemble(qk) - self.external_forces(e, u, with_jacobian=False)[0]
         return r[~self.fixed]
 
     def residual_and_tangent(self, p: np.ndarray, u: np.ndarray, sigma: np.ndarray):
@@ -312,8 +319,7 @@ class BeamModel:
         e = self.nodal_coordinates(p)
         ee = e[self.element_dofs].T
         qk, kk = self._mapped_tangent(ee, self._element_reference, self.properties.T, sigma)
-        r = np.zeros(e.size)
-        np.add.at(r, self.element_dofs.T, np.array(qk))
+        r = self._assemble(qk)
         kk = np.array(kk).reshape(COORDINATES_PER_ELEMENT, self.n_elements,
                                   COORDINATES_PER_ELEMENT)
         q_ext, (rows, cols, vals) = self.external_forces(e, u, with_jacobian=True)
@@ -328,6 +334,12 @@ class BeamModel:
         band = self._banded(np.concatenate(all_rows), np.concatenate(all_cols),
                             np.concatenate(all_vals))
         return r[~self.fixed], band
+
+    def _assemble(self, element_vectors) -> np.ndarray:
+        """Sum element vectors (24, n_elements) into the full coordinate vector (B1^T)."""
+        r = np.zeros(self.reference_coordinates.size)
+        np.add.at(r, self.element_dofs.T, np.array(element_vectors))
+        return r
 
     @cached_property
     def _stiffness_rows(self) -> np.ndarray:

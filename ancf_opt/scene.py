@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import math
 import tomllib
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any
 
@@ -317,15 +317,12 @@ def _read_cases(t: _Table) -> CaseSpec:
     return CaseSpec(parameter, values)
 
 
+_SETTING_KINDS = {"str": "str", "float": "number", "int": "int", "Method": "str"}
+
+
 def _read_solver(t: _Table) -> tuple[ForwardSettings, bool]:
-    kwargs = {}
-    for name, kind in (("method", "str"), ("step_tolerance", "number"),
-                       ("residual_tolerance", "number"), ("initial_load_step", "number"),
-                       ("min_load_step", "number"), ("max_step_iterations", "int"),
-                       ("max_iterations", "int"), ("time_limit_s", "number"),
-                       ("predictor_order", "int"), ("grow_below", "int")):
-        if name in t.data:
-            kwargs[name] = t.get(name, kind=kind)
+    kwargs = {f.name: t.get(f.name, kind=_SETTING_KINDS[f.type])
+              for f in fields(ForwardSettings) if f.name in t.data}
     compile_functions = t.get("compile", False, kind="bool")
     t.finish()
     try:
