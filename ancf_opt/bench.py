@@ -23,6 +23,7 @@ import numpy as np  # noqa: E402
 
 from .elastic import LOCKING_REMEDIES  # noqa: E402
 from .forward import ForwardSettings, ForwardSolver  # noqa: E402
+from .codegen import compiled as compiled_function  # noqa: E402
 from .model import ElementFunctions  # noqa: E402
 from .references import chain_of_arcs_tip, circular_arc_tip, elastica_tip_force  # noqa: E402
 from .scene import build_model, load_cases, parse_scene  # noqa: E402
@@ -72,6 +73,17 @@ def _timed(scene, case_index: int, repeats: int, settings: ForwardSettings | Non
         result = solver.solve(case.loads)
         times.append(result.solve_time_s)
     return result, build, prepare, statistics.median(times), min(times)
+
+
+def _median_call(function, args, repeats: int, calls: int = 20) -> float:
+    """Median over ``repeats`` of the mean time [s] of ``calls`` evaluations."""
+    samples = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        for _ in range(calls):
+            function(*args)
+        samples.append((time.perf_counter() - start) / calls)
+    return statistics.median(samples)
 
 
 def _markdown(header: list[str], rows: list[list]) -> str:
@@ -191,6 +203,33 @@ def run_forward_benchmark(out: Path, repeats: int = 5, elements=(4, 8, 16, 32, 6
             "case": "stepped 20/10 mm, M = 0.5 pi E I_ave/L (chain of arcs)",
             "elements": 16 * per_segment, "error_vs_chain_of_arcs_L": _tip_error(result, exact)})
 
+    # 6. One mapped element-tangent call over 16 elements: VM against compiled (cold cache).
+    report["element_tangent"] = []
+    for name, elastic in MODELS.items():
+        scene = _scene(16, elastic, False)
+        functions = ElementFunctions.build(scene.elastic)
+        model = build_model(scene)
+        e = model.reference_coordinates[model.element_dofs].T
+        args = (e, e, model.properties.T,
+                np.zeros((functions.tangent.size1_in(3), model.n_elements)))
+        vm = functions.tangent.map(model.n_elements)
+        with tempfile.TemporaryDirectory() as cache:
+            previous = os.environ.get("ANCF_OPT_CACHE")
+            os.environ["ANCF_OPT_CACHE"] = cache
+            try:
+                start = time.perf_counter()
+                native = compiled_function(functions.tangent).map(model.n_elements)
+                compile_s = time.perf_counter() - start
+            finally:
+                if previous is None:
+                    del os.environ["ANCF_OPT_CACHE"]
+                else:
+                    os.environ["ANCF_OPT_CACHE"] = previous
+        report["element_tangent"].append({
+            "model": name, "instructions": functions.tangent.n_instructions(),
+            "vm_ms": 1e3 * _median_call(vm, args, repeats),
+            "compiled_ms": 1e3 * _median_call(native, args, repeats), "compile_s": compile_s})
+
     (out / "forward.json").write_text(json.dumps(report, indent=1))
     (out / "forward.md").write_text(_report_markdown(report, elements))
     _plot(report, out / "forward_error_vs_time.png")
@@ -244,6 +283,12 @@ def _report_markdown(report: dict, elements: list[int]) -> str:
              r.get("error_vs_chain_of_arcs_L", "")] for r in report["validation"]]
     parts.append(_markdown(["case", "elements", "vs extensible elastica / L",
                             "vs inextensible elastica / L", "vs chain of arcs / L"], rows))
+    parts += ["", "### Element tangent, one mapped call over 16 elements", ""]
+    parts.append(_markdown(["model", "SX instructions per element", "VM ms", "compiled ms",
+                            "compiled / VM", "compile s (gcc -O0, empty cache)"],
+                           [[r["model"], r["instructions"], r["vm_ms"], r["compiled_ms"],
+                             r["compiled_ms"] / r["vm_ms"], r["compile_s"]]
+                            for r in report["element_tangent"]]))
     return "\n".join(parts) + "\n"
 
 
