@@ -25,7 +25,11 @@ from .elastic import LOCKING_REMEDIES  # noqa: E402
 from .forward import ForwardSettings, ForwardSolver  # noqa: E402
 from .codegen import compiled as compiled_function  # noqa: E402
 from .model import ElementFunctions  # noqa: E402
-from .references import chain_of_arcs_tip, circular_arc_tip, elastica_tip_force  # noqa: E402
+from .cross_section import AVERAGE_SECOND_MOMENTS  # noqa: E402
+from .paper_problems import stepped_robot_exact_strain_range, stepped_robot_exact_tip, \
+    stepped_robot_scene  # noqa: E402
+from .references import circular_arc_tip, elastica_tip_force  # noqa: E402
+from .strain import outer_surface_axial_strain  # noqa: E402
 from .scene import build_model, load_cases, parse_scene  # noqa: E402
 
 LENGTH, DIAMETER, YOUNG = 0.4, 0.02, 40.0e6
@@ -188,20 +192,29 @@ def run_forward_benchmark(out: Path, repeats: int = 5, elements=(4, 8, 16, 32, 6
                 result, elastica_tip_force(force, LENGTH, EI, EA)),
             "error_vs_inextensible_elastica_L": _tip_error(
                 result, elastica_tip_force(force, LENGTH, EI))})
-    i_wide, i_thin = np.pi * 0.01**4 / 4, np.pi * 0.005**4 / 4
-    moment = 0.5 * np.pi * YOUNG * 0.5 * (i_wide + i_thin) / LENGTH
-    exact = chain_of_arcs_tip(moment / (YOUNG * np.array([i_wide, i_thin] * 8)),
-                              np.full(16, LENGTH / 16))
-    for per_segment in (1, 2, 4):
-        scene = _scene(16 * per_segment, MODELS["structural"], False,
-                       geometry={"length": LENGTH,
-                                 "outer_diameter": [0.02] * per_segment + [0.01] * per_segment},
-                       loads=[{"kind": "moment", "node": "tip", "direction": [0.0, 1.0, 0.0],
-                               "magnitude": moment}], cases={"values": [1.0]})
-        result = ForwardSolver(build_model(scene), scene.solver).solve(load_cases(scene)[0].loads)
-        report["validation"].append({
-            "case": "stepped 20/10 mm, M = 0.5 pi E I_ave/L (chain of arcs)",
-            "elements": 16 * per_segment, "error_vs_chain_of_arcs_L": _tip_error(result, exact)})
+
+    # 5b. The stepped robot (Section 6.2): every I_ave rule, refined, with the strain range.
+    report["stepped"] = []
+    for rule in AVERAGE_SECOND_MOMENTS:
+        for per_segment, elastic in ((1, MODELS["structural"]), (2, MODELS["structural"]),
+                                     (4, MODELS["structural"]), (1, MODELS["continuum"])):
+            if elastic is MODELS["continuum"] and rule != "mean_diameter":
+                continue
+            scene = parse_scene(stepped_robot_scene(per_segment, rule, elastic=elastic))
+            model = build_model(scene)
+            solver = ForwardSolver(model, scene.solver)
+            for case in load_cases(scene):
+                result = solver.solve(case.loads)
+                moment = float(case.loads[1])
+                strain = outer_surface_axial_strain(model, result.nodal_coordinates).range
+                report["stepped"].append({
+                    "average_second_moment": rule, "model": scene.elastic.name,
+                    "elements": scene.n_elements, "lambda": case.value, "moment_Nm": moment,
+                    "converged": result.converged,
+                    "tip_error_L": _tip_error(result, stepped_robot_exact_tip(moment)),
+                    "strain_min": strain[0], "strain_max": strain[1],
+                    "exact_strain_min": stepped_robot_exact_strain_range(moment)[0],
+                    "exact_strain_max": stepped_robot_exact_strain_range(moment)[1]})
 
     # 6. One mapped element-tangent call over 16 elements: VM against compiled (cold cache).
     report["element_tangent"] = []
@@ -277,12 +290,21 @@ def _report_markdown(report: dict, elements: list[int]) -> str:
                              r["failed_steps"], r["solve_ms_median"],
                              r["solve_ms_median"] / base] for r in report["methods"]]))
     parts += ["", "### Other exact references (structural model)", ""]
-    rows = [[r["case"], r["elements"],
-             r.get("error_vs_extensible_elastica_L", ""),
-             r.get("error_vs_inextensible_elastica_L", ""),
-             r.get("error_vs_chain_of_arcs_L", "")] for r in report["validation"]]
+    rows = [[r["case"], r["elements"], r["error_vs_extensible_elastica_L"],
+             r["error_vs_inextensible_elastica_L"]] for r in report["validation"]]
     parts.append(_markdown(["case", "elements", "vs extensible elastica / L",
-                            "vs inextensible elastica / L", "vs chain of arcs / L"], rows))
+                            "vs inextensible elastica / L"], rows))
+    parts += ["", "### Stepped robot (Section 6.2): tip error / L against the chain of arcs, "
+              "outer-surface axial strain", "",
+              "Paper, lambda = 1/2: ANCF -0.0908 .. +0.0901, ANSYS -0.08877 .. +0.08596. "
+              "'exact' is the chain of arcs' outer fibre, +-k R + (k R)^2 / 2.", ""]
+    parts.append(_markdown(
+        ["I_ave", "model", "elements", "lambda", "M [N m]", "tip error / L", "strain min",
+         "strain max", "exact min", "exact max"],
+        [[r["average_second_moment"], r["model"], r["elements"], r["lambda"], r["moment_Nm"],
+          r["tip_error_L"] if r["converged"] else "not converged", r["strain_min"],
+          r["strain_max"], r["exact_strain_min"], r["exact_strain_max"]]
+         for r in report["stepped"]]))
     parts += ["", "### Element tangent, one mapped call over 16 elements", ""]
     parts.append(_markdown(["model", "SX instructions per element", "VM ms", "compiled ms",
                             "compiled / VM", "compile s (gcc -O0, empty cache)"],

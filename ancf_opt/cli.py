@@ -5,12 +5,12 @@ import argparse
 import sys
 from pathlib import Path
 
-from .plots import plot_shapes
+from .plots import plot_axial_strain, plot_shapes, plot_targets
 from .results import write_json_atomically
 from .run import run_scene
 from .scene import SceneError, load_scene
 
-RESULT_FILES = ("result.json", "shape.png")
+RESULT_FILES = ("result.json", "shape.png", "strain.png", "target.png")
 
 
 def _solve(args: argparse.Namespace) -> int:
@@ -28,12 +28,27 @@ def _solve(args: argparse.Namespace) -> int:
 
     print(f"{scene.name}: {scene.n_elements} elements, {scene.elastic.name} model")
     run = run_scene(scene, progress)
-    write_json_atomically(out / "result.json", run.document)
-    if run.shapes and not args.no_plot:
-        plot_shapes(run.shapes, run.element_lengths, out / "shape.png",
-                    f"{scene.name}: deformed shapes ({scene.elastic.name} model, "
-                    f"{scene.n_elements} elements)")
-    print(f"wrote {out / 'result.json'}" + ("" if args.no_plot else f" and {out / 'shape.png'}"))
+    for record in run.document["cases"]:
+        if record["outer_surface_axial_strain"]:
+            strain = record["outer_surface_axial_strain"]
+            print(f"  {record['name']}: outer-surface axial strain {strain['min']:+.4f} .. "
+                  f"{strain['max']:+.4f}")
+    written = [out / "result.json"]
+    write_json_atomically(written[0], run.document)
+    if not args.no_plot:
+        lengths = run.model.properties[:, 0]
+        what = f"{scene.elastic.name} model, {scene.n_elements} elements"
+        if run.shapes:
+            written += [out / "shape.png", out / "strain.png"]
+            plot_shapes(run.shapes, lengths, written[-2], f"{scene.name}: deformed shapes "
+                        f"({what})")
+            plot_axial_strain(run.model, run.shapes, written[-1],
+                              f"{scene.name}: axial Green-Lagrange strain ({what})")
+        if run.targets:
+            written.append(out / "target.png")
+            plot_targets(run.targets, lengths, written[-1],
+                         f"{scene.name}: B-spline target shapes ({scene.n_elements} elements)")
+    print("wrote " + ", ".join(str(p) for p in written))
     if not run.all_converged:
         print("error: some load cases did not converge (see 'status' in result.json)",
               file=sys.stderr)

@@ -60,3 +60,26 @@ def section_rule(radial_points: int, angular_points: int):
     t, w = np.polynomial.legendre.leggauss(radial_points)
     theta = 2.0 * np.pi * np.arange(angular_points) / angular_points
     return 0.5 * (t + 1.0), 0.5 * w, theta, np.full(angular_points, 2.0 * np.pi / angular_points)
+
+
+AVERAGE_SECOND_MOMENTS = ("mean_diameter", "arithmetic", "harmonic")
+
+
+def average_second_moment(sections: list[CircularSection], rule: str) -> float:
+    """I_ave [m^4] of a (stepped) robot of equal-length elements, for load units.
+
+    ``mean_diameter``: I of the section with the mean outer and inner diameters;
+    ``arithmetic``: the mean of the elements' I; ``harmonic``: 1 / mean(1 / I), the
+    uniform I with the same end rotation under a tip moment.
+    """
+    inertias = np.array([s.second_moment for s in sections])
+    if rule == "mean_diameter":
+        return CircularSection(float(np.mean([s.outer_diameter for s in sections])),
+                               float(np.mean([s.inner_diameter for s in sections]))
+                               ).second_moment
+    if rule == "arithmetic":
+        return float(inertias.mean())
+    if rule == "harmonic":
+        return float(1.0 / np.mean(1.0 / inertias))
+    raise ValueError(f"average_second_moment: choose one of "
+                     f"{', '.join(AVERAGE_SECOND_MOMENTS)}, got {rule!r}")

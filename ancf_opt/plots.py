@@ -1,4 +1,5 @@
-"""Figures: deformed shapes with tip frames (paper Fig. 10)."""
+"""Figures: deformed shapes with tip frames (paper Fig. 10), strain fields (Fig. 11b, d)
+and target shapes with their control points (Figs. 9, 12)."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -9,7 +10,11 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from .element import COORDINATES_PER_ELEMENT, COORDINATES_PER_NODE, centre_line  # noqa: E402
+from .element import COORDINATES_PER_ELEMENT, COORDINATES_PER_NODE, centre_line, \
+    position  # noqa: E402
+from .model import BeamModel  # noqa: E402
+from .strain import green_lagrange_strains  # noqa: E402
+from .target import TargetShape  # noqa: E402
 
 AXES = "XYZ"
 
@@ -29,8 +34,7 @@ def plot_shapes(shapes: list[tuple[str, np.ndarray]], lengths: np.ndarray, path:
     """Deformed centre lines of all cases in their plane of largest extent, tip frames
     drawn as the unit tangent (r_x) and the in-plane cross-section gradient."""
     curves = [(name, centre_line_points(e, lengths), e) for name, e in shapes]
-    extent = np.ptp(np.vstack([c for _, c, _ in curves]), axis=0)
-    i, j = sorted(np.argsort(extent)[-2:])
+    i, j = _plane_axes([c for _, c, _ in curves])
     arrow = 0.08 * float(np.sum(lengths))
     fig, ax = plt.subplots(figsize=(6.5, 5.5))
     for name, curve, e in curves:
@@ -46,13 +50,91 @@ def plot_shapes(shapes: list[tuple[str, np.ndarray]], lengths: np.ndarray, path:
                         xytext=(tip[i], tip[j]),
                         arrowprops={"arrowstyle": "->", "color": line.get_color(),
                                     "linestyle": style})
-    ax.set_xlabel(f"{AXES[i]} [m]")
-    ax.set_ylabel(f"{AXES[j]} [m]")
+    _finish(fig, ax, (i, j), path, title)
+
+
+def _plane_axes(curves: list[np.ndarray]) -> tuple[int, int]:
+    """The two structure axes of largest extent: the plot plane."""
+    extent = np.ptp(np.vstack(curves), axis=0)
+    i, j = sorted(np.argsort(extent)[-2:])
+    return int(i), int(j)
+
+
+def _finish(fig, ax, axes: tuple[int, int], path: Path, title: str, legend: bool = True):
+    ax.set_xlabel(f"{AXES[axes[0]]} [m]")
+    ax.set_ylabel(f"{AXES[axes[1]]} [m]")
     ax.set_aspect("equal", adjustable="datalim")
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
+    if legend:
+        ax.legend(fontsize=8)
     ax.set_title(title, fontsize=10)
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=120)
     plt.close(fig)
+
+
+def plot_axial_strain(model: BeamModel, shapes: list[tuple[str, np.ndarray]], path: Path,
+                      title: str, per_element: int = 9, through: int = 9) -> None:
+    """Axial Green-Lagrange strain E_xx [-] on the longitudinal section in the plane of
+    motion, one panel per case; the section's edges are the outer surface, where the
+    strain range is reached. The section follows the cross-section gradient (r_y or r_z)
+    that lies in the plot plane."""
+    lengths = model.properties[:, 0]
+    curves = [centre_line_points(e, lengths) for _, e in shapes]
+    i, j = _plane_axes(curves)
+    fig, axes = plt.subplots(1, len(shapes), figsize=(4.2 * len(shapes) + 1.2, 4.6), layout="constrained",
+                             squeeze=False)
+    xi, t = np.meshgrid(np.linspace(0, 1, per_element), np.linspace(-1, 1, through),
+                        indexing="ij")
+    panels = []
+    for name, e in shapes:
+        tip = np.asarray(e)[-COORDINATES_PER_NODE:]
+        # theta = 0 is the r_y side, theta = pi/2 the r_z side (y = r cos, z = r sin).
+        theta = 0.0 if np.hypot(tip[6 + i], tip[6 + j]) > np.hypot(tip[9 + i], tip[9 + j]) \
+            else np.pi / 2
+        elements = np.repeat(np.arange(model.n_elements), xi.size)
+        radius = model.properties[elements, 3] * np.tile(t.ravel(), model.n_elements)
+        strain = green_lagrange_strains(model, e, elements, np.tile(xi.ravel(),
+                                        model.n_elements), radius, theta)[:, 0]
+        points = []
+        for k, (el, x, r) in enumerate(zip(elements, np.tile(xi.ravel(), model.n_elements),
+                                           radius)):
+            ej = np.asarray(e)[model.element_dofs[el]]
+            y, z = r * np.cos(theta), r * np.sin(theta)
+            points.append(np.asarray(position(ej, x, y, z, lengths[el]), dtype=float).ravel())
+        panels.append((name, np.array(points), strain))
+    limit = max(np.abs(s).max() for _, _, s in panels) or 1.0
+    for ax, (name, points, strain) in zip(axes[0], panels):
+        shape = (model.n_elements,) + xi.shape
+        px, py, values = (a.reshape(shape) for a in (points[:, i], points[:, j], strain))
+        for k in range(model.n_elements):
+            mesh = ax.pcolormesh(px[k], py[k], values[k], shading="gouraud", cmap="coolwarm",
+                                 vmin=-limit, vmax=limit)
+        ax.set_title(f"{name}: E_xx {strain.min():+.4f} .. {strain.max():+.4f}", fontsize=9)
+        ax.set_xlabel(f"{AXES[i]} [m]")
+        ax.set_ylabel(f"{AXES[j]} [m]")
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.grid(alpha=0.3)
+    fig.colorbar(mesh, ax=axes[0].tolist(), label="axial strain E_xx [-]")
+    fig.suptitle(title, fontsize=10)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def plot_targets(targets: list[TargetShape], lengths: np.ndarray, path: Path,
+                 title: str) -> None:
+    """Target shapes: the ANCF centre line from the mapped nodal coordinates, the nodes,
+    and the B-spline control polygon (paper Figs. 9, 12a-b)."""
+    curves = [centre_line_points(t.nodal_coordinates, lengths) for t in targets]
+    i, j = _plane_axes(curves + [t.control_points for t in targets])
+    fig, ax = plt.subplots(figsize=(6.5, 5.5))
+    for target, curve in zip(targets, curves):
+        (line,) = ax.plot(curve[:, i], curve[:, j], lw=2, label=target.name)
+        nodes = target.nodal_coordinates.reshape(-1, COORDINATES_PER_NODE)
+        ax.plot(nodes[:, i], nodes[:, j], ".", color=line.get_color(), ms=4)
+        cp = target.control_points
+        ax.plot(cp[:, i], cp[:, j], "s--", color=line.get_color(), lw=0.8, ms=5, mfc="none")
+    ax.plot([], [], "s--", color="grey", lw=0.8, mfc="none", label="control points")
+    _finish(fig, ax, (i, j), path, title)

@@ -11,8 +11,9 @@ import numpy as np
 from .element import COORDINATES_PER_NODE
 from .forward import ForwardResult
 from .scene import LoadCase
+from .target import TargetShape
 
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2
 
 
 def tip_frame(e: np.ndarray) -> dict[str, list[float]]:
@@ -22,8 +23,10 @@ def tip_frame(e: np.ndarray) -> dict[str, list[float]]:
             "r_y": tip[6:9].tolist(), "r_z": tip[9:12].tolist()}
 
 
-def case_record(case: LoadCase, result: ForwardResult) -> dict:
-    """The result schema of one load case (see README, "Result files")."""
+def case_record(case: LoadCase, result: ForwardResult,
+                strain_range: tuple[float, float] | None) -> dict:
+    """The result schema of one load case (see README, "Result files"); strain_range is
+    the outer-surface axial strain (min, max) [-] of a converged case, else None."""
     frame = tip_frame(result.nodal_coordinates)
     return {
         "name": case.name,
@@ -39,7 +42,20 @@ def case_record(case: LoadCase, result: ForwardResult) -> dict:
         "solve_time_s": result.solve_time_s,
         "tip_position": frame["position"],
         "tip_frame": {k: v for k, v in frame.items() if k != "position"},
+        "outer_surface_axial_strain": (None if strain_range is None else
+                                       {"min": strain_range[0], "max": strain_range[1]}),
         "nodal_coordinates": result.nodal_coordinates.tolist(),
+    }
+
+
+def target_record(target: TargetShape) -> dict:
+    """A B-spline target shape: control points [m], arc length [m], nodal coordinates."""
+    return {
+        "name": target.name,
+        "tip": target.control_points[-1].tolist(),
+        "control_points": target.control_points.tolist(),
+        "arc_length": target.arc_length,
+        "nodal_coordinates": target.nodal_coordinates.tolist(),
     }
 
 

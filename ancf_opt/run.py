@@ -8,17 +8,22 @@ import numpy as np
 
 from . import __version__
 from .forward import ForwardResult, ForwardSolver
-from .results import SCHEMA_VERSION, case_record
-from .scene import Scene, build_model, load_cases
+from .model import BeamModel
+from .results import SCHEMA_VERSION, case_record, target_record
+from .scene import Scene, build_model, load_cases, target_shapes
+from .strain import outer_surface_axial_strain
+from .target import TargetShape
 
 
 @dataclass
 class SceneRun:
-    """The JSON document of a run and the converged shapes, for plotting."""
+    """The JSON document of a run, the converged shapes and the target shapes, for
+    plotting."""
 
     document: dict
     shapes: list[tuple[str, np.ndarray]]
-    element_lengths: np.ndarray
+    model: BeamModel
+    targets: list[TargetShape]
 
     @property
     def all_converged(self) -> bool:
@@ -29,6 +34,7 @@ def run_scene(scene: Scene, progress=None) -> SceneRun:
     """Forward statics of every case in order, each warm-started from the last converged
     one; ``progress(name, result)`` is called after each case."""
     start = time.perf_counter()
+    targets = target_shapes(scene)
     model = build_model(scene)
     solver = ForwardSolver(model, scene.solver)
     build_time = time.perf_counter() - start
@@ -36,10 +42,12 @@ def run_scene(scene: Scene, progress=None) -> SceneRun:
     previous: ForwardResult | None = None
     for case in load_cases(scene):
         result = solver.solve(case.loads, initial=previous)
+        strain_range = None
         if result.converged:
             previous = result
             shapes.append((case.name, result.nodal_coordinates))
-        records.append(case_record(case, result))
+            strain_range = outer_surface_axial_strain(model, result.nodal_coordinates).range
+        records.append(case_record(case, result, strain_range))
         if progress is not None:
             progress(case.name, result)
     document = {
@@ -54,5 +62,6 @@ def run_scene(scene: Scene, progress=None) -> SceneRun:
         "build_time_s": build_time,
         "all_converged": all(r["converged"] for r in records),
         "cases": records,
+        "targets": [target_record(t) for t in targets],
     }
-    return SceneRun(document, shapes, model.properties[:, 0])
+    return SceneRun(document, shapes, model, targets)

@@ -14,15 +14,18 @@ from typing import Any
 
 import numpy as np
 
-from .cross_section import CircularSection
+from .cross_section import AVERAGE_SECOND_MOMENTS, CircularSection, average_second_moment
 from .elastic import LOCKING_REMEDIES, ContinuumModel, ElasticModel, StructuralModel
 from .element import COORDINATES_PER_NODE, straight_nodal_coordinates
 from .forward import ForwardSettings
 from .material import Material
 from .model import BeamModel, Load
+from .target import PARAMETERIZATIONS, TargetError, TargetShape, TipTarget, control_points, \
+    target_shape
 
-LOAD_UNITS = ("1", "EI/L", "pi*EI/L", "EI/L^2")
-"""Units a load magnitude may be given in; EI is that of element 1 [N m^2], L the length."""
+LOAD_UNITS = ("1", "EI/L", "pi*EI/L", "EI/L^2", "EI_ave/L", "pi*EI_ave/L")
+"""Units a load magnitude may be given in: EI is that of element 1 [N m^2], EI_ave uses
+geometry.average_second_moment, L is the length."""
 
 COORDINATE_NAMES = {"r": 0, "r_x": 3, "r_y": 6, "r_z": 9}
 
@@ -65,6 +68,7 @@ class Scene:
     material: Material
     length: float
     sections: tuple[CircularSection, ...]
+    average_second_moment: str
     base_position: tuple[float, float, float]
     base_rotation: tuple[tuple[float, float, float], ...]
     clamped_nodes: tuple[int, ...]
@@ -72,6 +76,7 @@ class Scene:
     elastic: ElasticModel
     loads: tuple[LoadSpec, ...]
     cases: CaseSpec
+    targets: tuple[TipTarget, ...]
     solver: ForwardSettings
     compile: bool
     source: str = ""
@@ -183,10 +188,14 @@ def _read_material(t: _Table) -> Material:
     return material
 
 
-def _read_sections(t: _Table, n: int) -> tuple[float, tuple[CircularSection, ...]]:
+def _read_sections(t: _Table, n: int) -> tuple[float, tuple[CircularSection, ...], str]:
     length = _positive(t.get("length", kind="number"), "geometry.length", "m")
     outer = _per_element(t.get("outer_diameter"), n, "geometry.outer_diameter")
     inner = _per_element(t.get("inner_diameter", 0.0), n, "geometry.inner_diameter")
+    average = t.get("average_second_moment", "mean_diameter", kind="str")
+    if average not in AVERAGE_SECOND_MOMENTS:
+        raise SceneError(f"geometry.average_second_moment: unknown {average!r}; choose one "
+                         f"of {', '.join(AVERAGE_SECOND_MOMENTS)}")
     t.finish()
     sections = []
     for j, (do, di) in enumerate(zip(outer, inner)):
@@ -194,7 +203,7 @@ def _read_sections(t: _Table, n: int) -> tuple[float, tuple[CircularSection, ...
             sections.append(CircularSection(do, di))
         except ValueError as err:
             raise SceneError(f"geometry (element {j + 1}): {err}") from None
-    return length, tuple(sections)
+    return length, tuple(sections), average
 
 
 def _read_base(t: _Table):
@@ -317,6 +326,40 @@ def _read_cases(t: _Table) -> CaseSpec:
     return CaseSpec(parameter, values)
 
 
+def _read_targets(raw: Any, base, rotation, length: float) -> tuple[TipTarget, ...]:
+    """[[targets]] entries; each is checked against the tip-target rule here, once."""
+    if not isinstance(raw, list):
+        raise SceneError("targets: expected [[targets]] entries")
+    targets = []
+    for i, entry in enumerate(raw):
+        key = f"targets[{i}]"
+        t = _Table(entry, key)
+        tip = t.get("tip", kind="vector")
+        direction = t.get("tip_direction", None)
+        if direction is not None:
+            direction = _check_type(direction, "vector", f"{key}.tip_direction")
+            if np.linalg.norm(direction) == 0:
+                raise SceneError(f"{key}.tip_direction: must not be zero")
+        via = t.get("intermediate_points", [])
+        if not isinstance(via, list):
+            raise SceneError(f"{key}.intermediate_points: expected a list of points")
+        via = tuple(_check_type(p, "vector", f"{key}.intermediate_points[{k}]")
+                    for k, p in enumerate(via))
+        parameterization = t.get("parameterization", "arc_length", kind="str")
+        if parameterization not in PARAMETERIZATIONS:
+            raise SceneError(f"{key}.parameterization: unknown {parameterization!r}; choose "
+                             f"one of {', '.join(PARAMETERIZATIONS)}")
+        target = TipTarget(tip, direction, via, t.get("name", f"target {i + 1}", kind="str"),
+                           parameterization)
+        t.finish()
+        try:
+            control_points(target, np.array(base), np.array(rotation), length)
+        except TargetError as err:
+            raise SceneError(f"{key}.tip: {err}") from None
+        targets.append(target)
+    return tuple(targets)
+
+
 _SETTING_KINDS = {"str": "str", "float": "number", "int": "int", "Method": "str"}
 
 
@@ -342,22 +385,25 @@ def parse_scene(data: dict, name: str = "scene", source: str = "") -> Scene:
     if n_elements < 1:
         raise SceneError(f"mesh.elements: must be >= 1, got {n_elements}")
     mesh.finish()
-    length, sections = _read_sections(top.table("geometry", required=True), n_elements)
+    length, sections, average = _read_sections(top.table("geometry", required=True),
+                                               n_elements)
     base_position, base_rotation = _read_base(top.table("base"))
     clamped, fixed = _read_boundary(top.table("boundary"), n_elements + 1)
     elastic = _read_elastic(top.table("elastic"))
     raw_loads = top.get("loads", [])
-    if not isinstance(raw_loads, list) or not raw_loads:
-        raise SceneError("loads: at least one [[loads]] entry is required")
+    if not isinstance(raw_loads, list) or not (raw_loads or top.data.get("targets")):
+        raise SceneError("loads: at least one [[loads]] (or [[targets]]) entry is required")
     loads = tuple(_read_load(_Table(entry, f"loads[{i}]"), i, n_elements)
                   for i, entry in enumerate(raw_loads))
     if any(l.kind == "gravity" for l in loads) and material.density <= 0:
         raise SceneError("material.density: gravity needs a density > 0 kg/m^3")
     cases = _read_cases(top.table("cases"))
+    targets = _read_targets(top.get("targets", []), base_position, base_rotation, length)
     solver, compile_functions = _read_solver(top.table("solver"))
     top.finish()
-    return Scene(scene_name, material, length, sections, base_position, base_rotation,
-                 clamped, fixed, elastic, loads, cases, solver, compile_functions, source)
+    return Scene(scene_name, material, length, sections, average, base_position,
+                 base_rotation, clamped, fixed, elastic, loads, cases, targets, solver,
+                 compile_functions, source)
 
 
 def load_scene(path: str | Path) -> Scene:
@@ -376,6 +422,12 @@ def load_scene(path: str | Path) -> Scene:
 def reference_bending_stiffness(scene: Scene) -> float:
     """E I [N m^2] of element 1, the EI of the load units."""
     return scene.material.youngs_modulus * scene.sections[0].second_moment
+
+
+def average_bending_stiffness(scene: Scene) -> float:
+    """E I_ave [N m^2] by geometry.average_second_moment, the EI_ave of the load units."""
+    return scene.material.youngs_modulus * average_second_moment(
+        list(scene.sections), scene.average_second_moment)
 
 
 def _load_location(spec: LoadSpec, n_elements: int) -> tuple[int, float]:
@@ -412,10 +464,15 @@ def build_model(scene: Scene) -> BeamModel:
 
 
 def load_cases(scene: Scene) -> list[LoadCase]:
-    """The load vector u of every case: direction x magnitude x unit (x parameter)."""
+    """The load vector u of every case: direction x magnitude x unit (x parameter); no
+    cases for a scene without loads (a target-shape scene)."""
+    if not scene.loads:
+        return []
     ei = reference_bending_stiffness(scene)
+    ei_ave = average_bending_stiffness(scene)
     unit_values = {"1": 1.0, "EI/L": ei / scene.length, "pi*EI/L": math.pi * ei / scene.length,
-                   "EI/L^2": ei / scene.length**2}
+                   "EI/L^2": ei / scene.length**2, "EI_ave/L": ei_ave / scene.length,
+                   "pi*EI_ave/L": math.pi * ei_ave / scene.length}
     rotation = np.array(scene.base_rotation)
     cases = []
     for value in scene.cases.values:
@@ -429,3 +486,11 @@ def load_cases(scene: Scene) -> list[LoadCase]:
         cases.append(LoadCase(f"{scene.cases.parameter}={value:g}", scene.cases.parameter,
                               value, np.concatenate(u)))
     return cases
+
+
+def target_shapes(scene: Scene) -> list[TargetShape]:
+    """The [[targets]] as B-spline target shapes on the scene's mesh (Section 4)."""
+    arc_positions = np.linspace(0.0, scene.length, scene.n_elements + 1)
+    return [target_shape(t, np.array(scene.base_position), np.array(scene.base_rotation),
+                         scene.length, arc_positions)
+            for t in scene.targets]

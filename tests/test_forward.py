@@ -5,7 +5,7 @@ import pytest
 from ancf_opt.elastic import ContinuumModel, StructuralModel
 from ancf_opt.forward import ForwardSettings, ForwardSolver
 from ancf_opt.model import BeamModel, Load
-from ancf_opt.references import chain_of_arcs_tip, circular_arc_tip, elastica_tip_force
+from ancf_opt.references import circular_arc_tip, elastica_tip_force
 from ancf_opt.scene import build_model, load_cases
 
 from conftest import DIAMETER, LENGTH, YOUNG
@@ -78,32 +78,6 @@ def test_tip_force_matches_elastica(make_scene, alpha):
     inextensible = elastica_tip_force(force, LENGTH, EI)
     assert np.linalg.norm(tip(result) - extensible) / LENGTH <= 1e-4
     assert np.linalg.norm(tip(result) - inextensible) / LENGTH <= 3e-3
-
-
-def stepped_errors(make_scene, elements_per_segment):
-    """16 segments alternating D = 20 mm and 10 mm under M = 0.5 pi E I_ave / L, with
-    I_ave the arithmetic mean of the two second moments (the thin segments bend ~48 deg)."""
-    segments = 16
-    i_wide, i_thin = np.pi * 0.01**4 / 4, np.pi * 0.005**4 / 4
-    moment = 0.5 * np.pi * YOUNG * 0.5 * (i_wide + i_thin) / LENGTH
-    scene = make_scene(mesh={"elements": segments * elements_per_segment},
-                       geometry={"outer_diameter": [0.02] * elements_per_segment
-                                 + [0.01] * elements_per_segment},
-                       loads=[{"kind": "moment", "node": "tip", "direction": [0.0, 1.0, 0.0],
-                               "magnitude": moment}],
-                       cases={"values": [1.0]})
-    (case, result), = solve_cases(scene)
-    curvature = moment / (YOUNG * np.array([i_wide, i_thin] * (segments // 2)))
-    exact = chain_of_arcs_tip(curvature, np.full(segments, LENGTH / segments))
-    return np.linalg.norm(tip(result) - exact) / LENGTH
-
-
-def test_stepped_robot_one_element_per_segment(make_scene):
-    assert stepped_errors(make_scene, 1) <= 3e-3
-
-
-def test_stepped_robot_two_elements_per_segment(make_scene):
-    assert stepped_errors(make_scene, 2) <= 3e-4
 
 
 def test_hanging_robot_gives_the_rotated_answer(make_scene):

@@ -95,6 +95,21 @@ def test_cli_solve_writes_result_schema_and_plot(tmp_path, capsys):
         assert key in case
     assert case["parameter"] == {"lambda": 0.5}
     assert len(case["nodal_coordinates"]) == 12 * 5
+    strain = case["outer_surface_axial_strain"]
+    assert strain["min"] < 0 < strain["max"]
+    assert (out / "strain.png").stat().st_size > 0
+    assert document["targets"] == [] and not (out / "target.png").exists()
+
+
+def test_cli_writes_the_target_shapes_with_their_control_points(tmp_path):
+    text = GOOD_TOML + '\n[[targets]]\nname = "reach"\ntip = [0.3, 0.0, -0.2]\n'
+    out = tmp_path / "out"
+    assert main(["solve", str(_write_toml(tmp_path / "t.toml", text)), "--out", str(out)]) == 0
+    document = json.loads((out / "result.json").read_text())
+    (target,) = document["targets"]
+    assert target["name"] == "reach" and len(target["control_points"]) == 4
+    assert target["arc_length"] == pytest.approx(0.4, rel=1e-9)
+    assert (out / "target.png").stat().st_size > 0
 
 
 @pytest.mark.parametrize("bad", ["youngs_modulus = -40.0e6", "youngs_modulus = 40.0e6\ncolour = 1"])

@@ -1,0 +1,76 @@
+"""Green-Lagrange strain at material points of a solved robot (Eq. 15), for output.
+
+A material point is addressed as in the paper's volume integral (Eqs. 42-45): element j,
+axial position xi = x / l, and polar cross-section coordinates (r, theta) with
+y = r cos(theta), z = r sin(theta) along the cross-section axes. The strain is that of
+the ANCF position field (Eq. 4) whatever elastic model was solved:
+E = 1/2 (J^T J - I) with J = J_e J_0^-1 in the reference fibre frame (Eqs. 9, 14), in the
+Voigt order of Eq. 15: [E_xx, E_yy, E_zz, 2 E_xy, 2 E_xz, 2 E_yz].
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+
+import casadi as ca
+import numpy as np
+
+from .elastic import green_lagrange_strain, voigt
+from .element import COORDINATES_PER_ELEMENT, gradient_matrix
+from .model import BeamModel
+
+SURFACE_AXIAL_SAMPLES = 9
+"""Points per element along x (ends included) where the outer-surface strain is sampled."""
+SURFACE_ANGULAR_SAMPLES = 36
+"""Angles around the outer surface where it is sampled."""
+
+
+@lru_cache(maxsize=None)
+def _strain_function() -> ca.Function:
+    e = ca.SX.sym("e", COORDINATES_PER_ELEMENT)
+    e0 = ca.SX.sym("e0", COORDINATES_PER_ELEMENT)
+    point = ca.SX.sym("point", 4)  # xi, y, z, element length
+    xi, y, z, length = (point[i] for i in range(4))
+    strain, _ = green_lagrange_strain(gradient_matrix(e, xi, y, z, length),
+                                      gradient_matrix(e0, xi, y, z, length))
+    return ca.Function("green_lagrange_strain", [e, e0, point], [voigt(strain)])
+
+
+def green_lagrange_strains(model: BeamModel, e: np.ndarray, elements: np.ndarray,
+                           xi: np.ndarray, r: np.ndarray, theta: np.ndarray) -> np.ndarray:
+    """Strains (n_points, 6) [-] at material points given as equal-length arrays:
+    ``elements`` (0-based), ``xi`` in [0, 1], radius ``r`` [m], angle ``theta`` [rad]."""
+    elements = np.asarray(elements, dtype=int)
+    xi, r, theta = (np.broadcast_to(np.asarray(a, dtype=float), elements.shape)
+                    for a in (xi, r, theta))
+    dofs = model.element_dofs[elements]
+    points = np.vstack([xi, r * np.cos(theta), r * np.sin(theta),
+                        model.properties[elements, 0]])
+    mapped = _strain_function().map(len(elements))
+    out = mapped(np.asarray(e)[dofs].T, model.reference_coordinates[dofs].T, points)
+    return np.asarray(out).T
+
+
+@dataclass(frozen=True)
+class SurfaceStrain:
+    """Axial strain E_xx [-] on the outer surface, sampled on a grid
+    (n_elements, SURFACE_AXIAL_SAMPLES, SURFACE_ANGULAR_SAMPLES)."""
+
+    axial: np.ndarray
+
+    @property
+    def range(self) -> tuple[float, float]:
+        return float(self.axial.min()), float(self.axial.max())
+
+
+def outer_surface_axial_strain(model: BeamModel, e: np.ndarray) -> SurfaceStrain:
+    """E_xx over the outer surface r = R_o of every element, on the sampling grid."""
+    n = model.n_elements
+    element, xi, theta = np.meshgrid(
+        np.arange(n), np.linspace(0.0, 1.0, SURFACE_AXIAL_SAMPLES),
+        2 * np.pi * np.arange(SURFACE_ANGULAR_SAMPLES) / SURFACE_ANGULAR_SAMPLES,
+        indexing="ij")
+    radius = model.properties[element, 3]
+    strains = green_lagrange_strains(model, e, element.ravel(), xi.ravel(), radius.ravel(),
+                                     theta.ravel())
+    return SurfaceStrain(strains[:, 0].reshape(element.shape))
