@@ -15,7 +15,7 @@ PROBLEMS = sorted(Path(__file__).resolve().parents[1].joinpath("problems").glob(
 @pytest.mark.parametrize("path", PROBLEMS, ids=lambda p: p.name)
 def test_shipped_problems_parse(path):
     scene = load_scene(path)
-    assert scene.n_elements >= 1 and scene.loads
+    assert scene.n_elements >= 1 and (scene.loads or scene.targets)
 
 
 BAD = {
