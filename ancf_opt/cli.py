@@ -5,12 +5,14 @@ import argparse
 import sys
 from pathlib import Path
 
-from .plots import plot_axial_strain, plot_shapes, plot_targets
+from .plots import plot_axial_strain, plot_inverse_moments, plot_inverse_shapes, \
+    plot_inverse_tip_error, plot_shapes, plot_targets
 from .results import write_json_atomically
-from .run import run_scene
+from .run import run_inverse_scene, run_scene
 from .scene import SceneError, load_scene
 
-RESULT_FILES = ("result.json", "shape.png", "strain.png", "target.png")
+RESULT_FILES = ("result.json", "shape.png", "strain.png", "target.png", "inverse_shapes.png",
+                "inverse_moments.png", "inverse_tip_error.png")
 
 
 def _solve(args: argparse.Namespace) -> int:
@@ -27,6 +29,8 @@ def _solve(args: argparse.Namespace) -> int:
               flush=True)
 
     print(f"{scene.name}: {scene.n_elements} elements, {scene.elastic.name} model")
+    if scene.inverse is not None:
+        return _solve_inverse(scene, out, args.no_plot)
     run = run_scene(scene, progress)
     for record in run.document["cases"]:
         if record["outer_surface_axial_strain"]:
@@ -56,6 +60,39 @@ def _solve(args: argparse.Namespace) -> int:
     return 0
 
 
+def _progress_bar(method: str, k: int, n: int, result) -> None:
+    done = int(20 * (k + 1) / n)
+    state = "reached" if result.reached else "NOT REACHED"
+    print(f"  {method:4s} [{'#' * done}{'.' * (20 - done)}] {k + 1}/{n} {result.name}: "
+          f"{state}, tip error {result.tip_error_L:.2e} L, {result.iterations} it, "
+          f"{1e3 * result.solve_time_s:.1f} ms + check {1e3 * result.forward_time_s:.1f} ms",
+          flush=True)
+
+
+def _solve_inverse(scene, out: Path, no_plot: bool) -> int:
+    run = run_inverse_scene(scene, _progress_bar)
+    written = [out / "result.json"]
+    write_json_atomically(written[0], run.document)
+    if not no_plot:
+        what = f"{scene.name}, {scene.n_elements} elements"
+        written += [out / "inverse_shapes.png", out / "inverse_moments.png",
+                    out / "inverse_tip_error.png", out / "target.png"]
+        plot_inverse_shapes(run.model, run.targets, run.results, written[1],
+                            f"{what}: forward-verified shapes")
+        plot_inverse_moments(run.document["actuated_nodes"], run.document["moment_bounds"],
+                             run.results, written[2], f"{what}: moments per actuated node")
+        plot_inverse_tip_error(run.results, run.document["tip_tolerance_L"], written[3],
+                               f"{what}: tip error after the forward check")
+        plot_targets(run.targets, run.model.properties[:, 0], written[4],
+                     f"{scene.name}: B-spline target shapes ({scene.n_elements} elements)")
+    print("wrote " + ", ".join(str(p) for p in written))
+    if not run.all_reached:
+        print(f"error: some targets were not reached by {run.document['method']} (see "
+              f"'status' in result.json)", file=sys.stderr)
+        return 1
+    return 0
+
+
 def _check(args: argparse.Namespace) -> int:
     scene = load_scene(args.scene)
     print(f"{args.scene}: ok ({scene.n_elements} elements, {len(scene.loads)} loads, "
@@ -64,6 +101,10 @@ def _check(args: argparse.Namespace) -> int:
 
 
 def _bench(args: argparse.Namespace) -> int:
+    if args.suite == "inverse":
+        from .bench_inverse import run_inverse_benchmark
+        run_inverse_benchmark(load_scene(args.scene), Path(args.out), repeats=args.repeats)
+        return 0
     from .bench import run_forward_benchmark
     run_forward_benchmark(Path(args.out), repeats=args.repeats, elements=args.elements,
                           compile_functions=not args.no_compile)
@@ -82,7 +123,9 @@ def main(argv: list[str] | None = None) -> int:
     check.add_argument("scene")
     check.set_defaults(run=_check)
     bench = sub.add_parser("bench", help="accuracy and run-time benchmarks")
-    bench.add_argument("suite", choices=["forward"])
+    bench.add_argument("suite", choices=["forward", "inverse"])
+    bench.add_argument("--scene", default="problems/inverse_trajectory.toml",
+                       help="inverse: the scene to benchmark")
     bench.add_argument("--out", default="results/bench")
     bench.add_argument("--repeats", type=int, default=5)
     bench.add_argument("--elements", type=int, nargs="+", default=[4, 8, 16, 32, 64])

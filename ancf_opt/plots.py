@@ -138,3 +138,73 @@ def plot_targets(targets: list[TargetShape], lengths: np.ndarray, path: Path,
         ax.plot(cp[:, i], cp[:, j], "s--", color=line.get_color(), lw=0.8, ms=5, mfc="none")
     ax.plot([], [], "s--", color="grey", lw=0.8, mfc="none", label="control points")
     _finish(fig, ax, (i, j), path, title)
+
+
+def plot_inverse_shapes(model: BeamModel, targets: list[TargetShape],
+                        results: dict[str, list], path: Path, title: str) -> None:
+    """Forward-verified shapes per method with the tip targets (paper Fig. 12c)."""
+    lengths = model.properties[:, 0]
+    fig, axes = plt.subplots(1, len(results), figsize=(5.2 * len(results), 5.0),
+                             squeeze=False, layout="constrained")
+    tips = np.array([t.control_points[-1] for t in targets])
+    curves = {m: [centre_line_points(r.forward.nodal_coordinates, lengths) for r in rs]
+              for m, rs in results.items()}
+    i, j = _plane_axes([c for cs in curves.values() for c in cs] + [tips])
+    for ax, (method, rs) in zip(axes[0], results.items()):
+        colours = plt.cm.viridis(np.linspace(0, 1, len(rs)))
+        for result, curve, colour in zip(rs, curves[method], colours):
+            ax.plot(curve[:, i], curve[:, j], color=colour, lw=1.5,
+                    ls="-" if result.reached else ":")
+        ax.plot(tips[:, i], tips[:, j], "kx", ms=6, label="tip targets")
+        reached = sum(r.reached for r in rs)
+        ax.set_title(f"{method}: {reached}/{len(rs)} reached (dotted: not reached)",
+                     fontsize=9)
+        ax.set_xlabel(f"{AXES[i]} [m]")
+        ax.set_ylabel(f"{AXES[j]} [m]")
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+    fig.suptitle(title, fontsize=10)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def plot_inverse_moments(nodes: tuple[int, ...], bounds: tuple[list, list],
+                         results: dict[str, list], path: Path, title: str) -> None:
+    """Moment per actuated node for every target, one panel per method (paper Fig. 13)."""
+    fig, axes = plt.subplots(1, len(results), figsize=(5.2 * len(results), 4.2),
+                             squeeze=False, layout="constrained")
+    for ax, (method, rs) in zip(axes[0], results.items()):
+        colours = plt.cm.viridis(np.linspace(0, 1, len(rs)))
+        for result, colour in zip(rs, colours):
+            ax.plot(nodes, result.moments, "o-", color=colour, ms=3, lw=1, label=result.name)
+        for bound in bounds:
+            if np.all(np.isfinite(bound)):
+                ax.plot(nodes, bound, "k--", lw=0.8)
+        ax.set_xlabel("actuated node")
+        ax.set_ylabel("moment about the axis [N m]")
+        ax.set_title(f"{method} (dashed: actuator bounds)", fontsize=9)
+        ax.set_xticks(nodes)
+        ax.grid(alpha=0.3)
+    axes[0][-1].legend(fontsize=7, ncol=2)
+    fig.suptitle(title, fontsize=10)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def plot_inverse_tip_error(results: dict[str, list], tolerance: float, path: Path,
+                           title: str) -> None:
+    """Forward-verified tip error / L per target for every method (paper Fig. 14)."""
+    fig, ax = plt.subplots(figsize=(6.5, 4.2), layout="constrained")
+    for method, rs in results.items():
+        ax.semilogy(range(1, len(rs) + 1), [max(r.tip_error_L, 1e-12) for r in rs], "o-",
+                    label=method)
+    ax.axhline(tolerance, color="k", ls="--", lw=0.8, label="tip tolerance")
+    ax.set_xticks(range(1, len(next(iter(results.values()))) + 1))
+    ax.set_xlabel("target")
+    ax.set_ylabel("forward-verified tip error / L")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=8)
+    ax.set_title(title, fontsize=10)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)

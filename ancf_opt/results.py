@@ -10,6 +10,7 @@ import numpy as np
 
 from .element import COORDINATES_PER_NODE
 from .forward import ForwardResult
+from .inverse import InverseResult
 from .scene import LoadCase
 from .target import TargetShape
 
@@ -70,3 +71,25 @@ def write_json_atomically(path: Path, document: dict) -> None:
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
+
+
+def inverse_record(result: InverseResult) -> dict:
+    """One target of an inverse run (see README, "Inverse statics")."""
+    return {
+        "name": result.name,
+        "method": result.method,
+        "target_tip": result.target_tip.tolist(),
+        "moments": result.moments.tolist(),
+        "reached": result.reached,
+        "status": result.status,
+        "solver_success": result.solver_success,
+        "iterations": result.iterations,
+        "solve_time_s": result.solve_time_s,
+        "forward_time_s": result.forward_time_s,
+        "tip": result.tip.tolist(),
+        "tip_error_L": result.tip_error_L,
+        "active_bounds": result.active_bounds,
+        "bounds_respected": result.bounds_respected,
+        "forward_converged": result.forward.converged,
+        "nodal_coordinates": result.forward.nodal_coordinates.tolist(),
+    }

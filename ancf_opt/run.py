@@ -1,4 +1,5 @@
-"""Solve every load case of a scene and collect the result document (CLI ``solve``)."""
+"""Run a scene (forward load cases, or inverse statics over its targets) and collect the
+result document (CLI ``solve``)."""
 from __future__ import annotations
 
 import time
@@ -9,8 +10,9 @@ import numpy as np
 from . import __version__
 from .forward import ForwardResult, ForwardSolver
 from .model import BeamModel
-from .results import SCHEMA_VERSION, case_record, target_record
-from .scene import Scene, build_model, load_cases, target_shapes
+from .inverse import InverseResult, InverseSolver
+from .results import SCHEMA_VERSION, case_record, inverse_record, target_record
+from .scene import Scene, build_model, inverse_problem, load_cases, target_shapes
 from .strain import outer_surface_axial_strain
 from .target import TargetShape
 
@@ -65,3 +67,58 @@ def run_scene(scene: Scene, progress=None) -> SceneRun:
         "targets": [target_record(t) for t in targets],
     }
     return SceneRun(document, shapes, model, targets)
+
+
+@dataclass
+class InverseRun:
+    """The JSON document of an inverse run, the results per method and the targets."""
+
+    document: dict
+    results: dict[str, list[InverseResult]]
+    model: BeamModel
+    targets: list[TargetShape]
+
+    @property
+    def all_reached(self) -> bool:
+        return self.document["all_reached"]
+
+
+def run_inverse_scene(scene: Scene, progress=None) -> InverseRun:
+    """Inverse statics of every target in order, warm-started, by the scene's method and
+    (``compare_ism``) the paper's ISM; ``progress(method, k, n, result)`` after each."""
+    start = time.perf_counter()
+    targets = target_shapes(scene)
+    problem = inverse_problem(scene)
+    solver = InverseSolver(problem)
+    build_time = time.perf_counter() - start
+    methods = [problem.settings.method]
+    if scene.inverse.compare_ism and "ism" not in methods:
+        methods.append("ism")
+    results = {}
+    for method in methods:
+        results[method] = solver.trajectory(
+            targets, method, None if progress is None else
+            lambda k, r, m=method: progress(m, k, len(targets), r))
+    default = results[methods[0]]
+    document = {
+        "schema_version": SCHEMA_VERSION,
+        "ancf_opt_version": __version__,
+        "kind": "inverse",
+        "scene": scene.name,
+        "scene_file": scene.source,
+        "elastic_model": scene.elastic.name,
+        "elements": scene.n_elements,
+        "free_coordinates": problem.model.n_free,
+        "compiled": scene.compile,
+        "actuated_nodes": list(problem.actuation.nodes),
+        "moment_axes": [list(a) for a in problem.actuation.axes],
+        "moment_bounds": [list(problem.actuation.lower), list(problem.actuation.upper)],
+        "method": methods[0],
+        "formulation": problem.settings.formulation,
+        "tip_tolerance_L": problem.settings.tip_tolerance,
+        "build_time_s": build_time,
+        "all_reached": all(r.reached for r in default),
+        "targets": [target_record(t) for t in targets],
+        "methods": {m: [inverse_record(r) for r in rs] for m, rs in results.items()},
+    }
+    return InverseRun(document, results, problem.model, targets)

@@ -18,6 +18,7 @@ from .cross_section import AVERAGE_SECOND_MOMENTS, CircularSection, average_seco
 from .elastic import LOCKING_REMEDIES, ContinuumModel, ElasticModel, StructuralModel
 from .element import COORDINATES_PER_NODE, straight_nodal_coordinates
 from .forward import ForwardSettings
+from .inverse import Actuation, InverseProblem, InverseSettings
 from .material import Material
 from .model import BeamModel, Load
 from .target import PARAMETERIZATIONS, TargetError, TargetShape, TipTarget, control_points, \
@@ -61,6 +62,20 @@ class CaseSpec:
 
 
 @dataclass(frozen=True)
+class InverseSpec:
+    """The [inverse] table: actuated nodes (1-based), the moment axis (3,) in ``frame``,
+    bounds per node [N m], the settings, and whether to run the paper's ISM alongside."""
+
+    nodes: tuple[int, ...]
+    axis: tuple[float, float, float]
+    frame: str
+    lower: tuple[float, ...]
+    upper: tuple[float, ...]
+    settings: InverseSettings
+    compare_ism: bool
+
+
+@dataclass(frozen=True)
 class Scene:
     """A checked scene; see the README for every key and its unit."""
 
@@ -79,6 +94,8 @@ class Scene:
     targets: tuple[TipTarget, ...]
     solver: ForwardSettings
     compile: bool
+    planar: str = "auto"
+    inverse: InverseSpec | None = None
     source: str = ""
 
     @property
@@ -360,6 +377,58 @@ def _read_targets(raw: Any, base, rotation, length: float) -> tuple[TipTarget, .
     return tuple(targets)
 
 
+def _bounds(value: Any, n: int, key: str) -> tuple[float, ...]:
+    if isinstance(value, list):
+        if len(value) != n:
+            raise SceneError(f"{key}: expected one bound per actuated node ({n}), "
+                             f"got {len(value)}")
+        return tuple(_check_type(v, "number", f"{key}[{i}]") for i, v in enumerate(value))
+    return (_check_type(value, "number", key),) * n
+
+
+def _read_inverse(t: _Table, n_elements: int) -> InverseSpec:
+    nodes = t.get("actuated_nodes")
+    if (not isinstance(nodes, list) or not nodes
+            or not all(isinstance(k, int) and not isinstance(k, bool) for k in nodes)):
+        raise SceneError("inverse.actuated_nodes: expected a list of node numbers")
+    for node in nodes:
+        if not 2 <= node <= n_elements + 1:
+            raise SceneError(f"inverse.actuated_nodes: node {node} is not a free node "
+                             f"(2..{n_elements + 1})")
+    axis = t.get("axis", (0.0, 1.0, 0.0), kind="vector")
+    if np.linalg.norm(axis) == 0:
+        raise SceneError("inverse.axis: must not be zero")
+    frame = t.get("frame", "body", kind="str")
+    if frame not in ("body", "structure"):
+        raise SceneError(f"inverse.frame: choose body or structure, got {frame!r}")
+    n = len(nodes)
+    if "max_moment" in t.data:
+        if "lower" in t.data or "upper" in t.data:
+            raise SceneError("inverse.max_moment: give either max_moment or lower/upper")
+        limit = _bounds(t.get("max_moment"), n, "inverse.max_moment")
+        if any(not v > 0 for v in limit):
+            raise SceneError("inverse.max_moment: must be > 0 N m")
+        lower, upper = tuple(-v for v in limit), limit
+    else:
+        lower = _bounds(t.get("lower", -math.inf), n, "inverse.lower")
+        upper = _bounds(t.get("upper", math.inf), n, "inverse.upper")
+    for node, lo, hi in zip(nodes, lower, upper):
+        if not lo <= hi:
+            raise SceneError(f"inverse.lower: above inverse.upper at node {node} "
+                             f"([{lo}, {hi}] N m)")
+    kinds = {"str": "str", "float": "number", "int": "int", "bool": "bool",
+             "Method": "str", "Formulation": "str"}
+    kwargs = {f.name: t.get(f.name, kind=kinds.get(f.type, "str"))
+              for f in fields(InverseSettings) if f.name in t.data}
+    compare = t.get("compare_ism", True, kind="bool")
+    t.finish()
+    try:
+        settings = InverseSettings(**kwargs)
+    except ValueError as err:
+        raise SceneError(str(err)) from None
+    return InverseSpec(tuple(nodes), axis, frame, lower, upper, settings, compare)
+
+
 _SETTING_KINDS = {"str": "str", "float": "number", "int": "int", "Method": "str"}
 
 
@@ -384,6 +453,9 @@ def parse_scene(data: dict, name: str = "scene", source: str = "") -> Scene:
     n_elements = mesh.get("elements", kind="int")
     if n_elements < 1:
         raise SceneError(f"mesh.elements: must be >= 1, got {n_elements}")
+    planar = mesh.get("planar", "auto")
+    if planar not in ("auto", True, False):
+        raise SceneError(f"mesh.planar: choose \"auto\", true or false, got {planar!r}")
     mesh.finish()
     length, sections, average = _read_sections(top.table("geometry", required=True),
                                                n_elements)
@@ -400,10 +472,23 @@ def parse_scene(data: dict, name: str = "scene", source: str = "") -> Scene:
     cases = _read_cases(top.table("cases"))
     targets = _read_targets(top.get("targets", []), base_position, base_rotation, length)
     solver, compile_functions = _read_solver(top.table("solver"))
+    inverse = None
+    if "inverse" in top.data:
+        inverse = _read_inverse(top.table("inverse"), n_elements)
+        if not targets:
+            raise SceneError("inverse: needs [[targets]] to solve for")
+        if "cases" in top.data:
+            raise SceneError("cases: not used by inverse statics (its [[loads]] act as "
+                             "constant loads); remove the [cases] table")
     top.finish()
-    return Scene(scene_name, material, length, sections, average, base_position,
-                 base_rotation, clamped, fixed, elastic, loads, cases, targets, solver,
-                 compile_functions, source)
+    scene = Scene(scene_name, material, length, sections, average, base_position,
+                  base_rotation, clamped, fixed, elastic, loads, cases, targets, solver,
+                  compile_functions, str(planar) if isinstance(planar, str) else planar,
+                  inverse, source)
+    if planar is True and not is_planar(scene):
+        raise SceneError("mesh.planar: the loads or moment axes leave the body x-z plane, "
+                         "or body y is not a structure axis; use planar = \"auto\"")
+    return scene
 
 
 def load_scene(path: str | Path) -> Scene:
@@ -436,12 +521,53 @@ def _load_location(spec: LoadSpec, n_elements: int) -> tuple[int, float]:
         return 0, 0.0
     if spec.node is None:
         return spec.element - 1, spec.xi
-    node = spec.node - 1
-    return (node, 0.0) if node < n_elements else (n_elements - 1, 1.0)
+    return _node_location(spec.node, n_elements)
 
 
-def build_model(scene: Scene) -> BeamModel:
-    """The BeamModel of a scene: straight reference along the body x axis, clamped."""
+def _structure_direction(direction, frame: str, scene: Scene) -> np.ndarray:
+    """A unit direction (3,) in the structure frame from a body- or structure-frame one."""
+    d = np.asarray(direction, dtype=float) / np.linalg.norm(direction)
+    return np.array(scene.base_rotation) @ d if frame == "body" else d
+
+
+def _plane_normal_axis(scene: Scene) -> int | None:
+    """The structure axis along body y (the normal of the plane of motion), if any."""
+    normal = np.array(scene.base_rotation)[:, 1]
+    axis = int(np.argmax(np.abs(normal)))
+    return axis if abs(abs(normal[axis]) - 1.0) < 1e-12 else None
+
+
+def is_planar(scene: Scene) -> bool:
+    """True when every load and moment axis keeps the robot in its body x-z plane (forces
+    and gravity in the plane, at y = 0; moments about body y) and body y is a structure
+    axis, so the out-of-plane coordinates can be fixed exactly."""
+    axis = _plane_normal_axis(scene)
+    if axis is None:
+        return False
+    normal = np.array(scene.base_rotation)[:, 1]
+    moment_axes = [(spec.direction, spec.frame) for spec in scene.loads if spec.kind == "moment"]
+    if scene.inverse is not None:
+        moment_axes.append((scene.inverse.axis, scene.inverse.frame))
+    for direction, frame in moment_axes:
+        if np.linalg.norm(np.cross(_structure_direction(direction, frame, scene), normal)) > 1e-12:
+            return False
+    for spec in scene.loads:
+        if spec.kind != "moment" and (
+                abs(np.dot(_structure_direction(spec.direction, spec.frame, scene), normal))
+                > 1e-12 or spec.y != 0.0):
+            return False
+    return True
+
+
+PLANAR_FIXED = {"r": "normal", "r_x": "normal", "r_y": "in_plane", "r_z": "normal"}
+"""Coordinates a planar scene holds: the normal component of r, r_x, r_z and the in-plane
+components of r_y (7 of 12 per node stay free)."""
+
+
+def build_model(scene: Scene, extra_loads: tuple[Load, ...] = ()) -> BeamModel:
+    """The BeamModel of a scene: straight reference along the body x axis, clamped; the
+    scene's loads followed by ``extra_loads``. A planar scene (``mesh.planar``, by default
+    detected by :func:`is_planar`) keeps only the in-plane coordinates free."""
     n = scene.n_elements
     rotation = np.array(scene.base_rotation)
     e0 = straight_nodal_coordinates(np.array(scene.base_position), rotation,
@@ -455,12 +581,41 @@ def build_model(scene: Scene) -> BeamModel:
     for node, name in scene.fixed_coordinates:
         start = COORDINATES_PER_NODE * (node - 1) + COORDINATE_NAMES[name]
         fixed[start:start + 3] = True
+    if scene.planar is True or (scene.planar == "auto" and is_planar(scene)):
+        axis = _plane_normal_axis(scene)
+        per_node = fixed.reshape(-1, COORDINATES_PER_NODE)
+        for name, which in PLANAR_FIXED.items():
+            start = COORDINATE_NAMES[name]
+            columns = [start + axis] if which == "normal" else \
+                [start + k for k in range(3) if k != axis]
+            per_node[:, columns] = True
     loads = []
     for spec in scene.loads:
         element, xi = _load_location(spec, n)
         loads.append(Load(spec.kind, element, xi, spec.y, spec.z))
-    return BeamModel(e0, props, scene.elastic, fixed, loads,
+    return BeamModel(e0, props, scene.elastic, fixed, loads + list(extra_loads),
                      densities=np.full(n, scene.material.density), compile=scene.compile)
+
+
+def _node_location(node: int, n_elements: int) -> tuple[int, float]:
+    """(element, xi) 0-based of a node number (1-based): node (i) of its element, or the
+    last element's node (j) for the tip (the moment acts on node (i), Eq. 59)."""
+    return (node - 1, 0.0) if node <= n_elements else (n_elements - 1, 1.0)
+
+
+def inverse_problem(scene: Scene) -> InverseProblem:
+    """The inverse statics problem of a scene with an [inverse] table: its [[loads]] act
+    as constant loads (at their magnitude), one moment load per actuated node follows."""
+    spec = scene.inverse
+    if spec is None:
+        raise SceneError("inverse: the scene has no [inverse] table")
+    moments = tuple(Load("moment", *_node_location(node, scene.n_elements))
+                    for node in spec.nodes)
+    model = build_model(scene, moments)
+    axis = tuple(_structure_direction(spec.axis, spec.frame, scene).tolist())
+    actuation = Actuation(spec.nodes, (axis,) * len(spec.nodes), spec.lower, spec.upper)
+    fixed_loads = load_cases(scene)[0].loads if scene.loads else np.zeros(0)
+    return InverseProblem(model, actuation, spec.settings, scene.solver, fixed_loads)
 
 
 def load_cases(scene: Scene) -> list[LoadCase]:
@@ -473,14 +628,11 @@ def load_cases(scene: Scene) -> list[LoadCase]:
     unit_values = {"1": 1.0, "EI/L": ei / scene.length, "pi*EI/L": math.pi * ei / scene.length,
                    "EI/L^2": ei / scene.length**2, "EI_ave/L": ei_ave / scene.length,
                    "pi*EI_ave/L": math.pi * ei_ave / scene.length}
-    rotation = np.array(scene.base_rotation)
     cases = []
     for value in scene.cases.values:
         u = []
         for spec in scene.loads:
-            direction = np.array(spec.direction) / np.linalg.norm(spec.direction)
-            if spec.frame == "body":
-                direction = rotation @ direction
+            direction = _structure_direction(spec.direction, spec.frame, scene)
             factor = spec.magnitude * unit_values[spec.unit] * (value if spec.scaled else 1.0)
             u.append(direction * factor)
         cases.append(LoadCase(f"{scene.cases.parameter}={value:g}", scene.cases.parameter,
