@@ -8,10 +8,8 @@ from __future__ import annotations
 
 import copy
 import json
-import os
 import platform
 import statistics
-import tempfile
 import time
 from pathlib import Path
 
@@ -23,7 +21,7 @@ import numpy as np  # noqa: E402
 
 from .elastic import LOCKING_REMEDIES  # noqa: E402
 from .forward import ForwardSettings, ForwardSolver  # noqa: E402
-from .codegen import compiled as compiled_function  # noqa: E402
+from .codegen import DEFAULT_FLAGS, NATIVE_FLAGS, NativeFunction, temporary_cache  # noqa: E402
 from .model import ElementFunctions  # noqa: E402
 from .cross_section import AVERAGE_SECOND_MOMENTS  # noqa: E402
 from .paper_problems import stepped_robot_exact_strain_range, stepped_robot_exact_tip, \
@@ -55,6 +53,16 @@ def _scene(elements: int, elastic: dict, compile_functions: bool, **changes):
     data["solver"] = {"compile": compile_functions}
     data.update(changes)
     return parse_scene(data)
+
+
+def write_report(out: Path, stem: str, report: dict, markdown: str, plot=None) -> None:
+    """``stem``.json and ``stem``.md (and the figure ``plot(path)`` draws) under ``out``."""
+    written = [out / f"{stem}.json", out / f"{stem}.md"]
+    written[0].write_text(json.dumps(report, indent=1))
+    written[1].write_text(markdown)
+    if plot is not None:
+        written.append(plot())
+    print("wrote " + ", ".join(str(p) for p in written))
 
 
 def _tip_error(result, exact) -> float:
@@ -116,18 +124,10 @@ def run_forward_benchmark(out: Path, repeats: int = 5, elements=(4, 8, 16, 32, 6
     # 0. Cold compilation (empty cache) of the structural element functions.
     if compile_functions:
         ElementFunctions.build.cache_clear()
-        with tempfile.TemporaryDirectory() as cache:
-            previous = os.environ.get("ANCF_OPT_CACHE")
-            os.environ["ANCF_OPT_CACHE"] = cache
-            try:
-                start = time.perf_counter()
-                ForwardSolver(build_model(_scene(16, MODELS["structural"], True)))
-                report["cold_compile_s"] = time.perf_counter() - start
-            finally:
-                if previous is None:
-                    del os.environ["ANCF_OPT_CACHE"]
-                else:
-                    os.environ["ANCF_OPT_CACHE"] = previous
+        with temporary_cache():
+            start = time.perf_counter()
+            ForwardSolver(build_model(_scene(16, MODELS["structural"], True)))
+            report["cold_compile_s"] = time.perf_counter() - start
 
     # 1. Rolling-up lambda = 2: error, iterations, build and solve time per mesh and model.
     for name, elastic in MODELS.items():
@@ -226,28 +226,19 @@ def run_forward_benchmark(out: Path, repeats: int = 5, elements=(4, 8, 16, 32, 6
         args = (e, e, model.properties.T,
                 np.zeros((functions.tangent.size1_in(3), model.n_elements)))
         vm = functions.tangent.map(model.n_elements)
-        with tempfile.TemporaryDirectory() as cache:
-            previous = os.environ.get("ANCF_OPT_CACHE")
-            os.environ["ANCF_OPT_CACHE"] = cache
-            try:
-                start = time.perf_counter()
-                native = compiled_function(functions.tangent).map(model.n_elements)
-                compile_s = time.perf_counter() - start
-            finally:
-                if previous is None:
-                    del os.environ["ANCF_OPT_CACHE"]
-                else:
-                    os.environ["ANCF_OPT_CACHE"] = previous
+        with temporary_cache():
+            start = time.perf_counter()
+            # The continuum tangent takes minutes to compile at -O1; -O0 shows the point.
+            native = NativeFunction(functions.tangent.map(model.n_elements),
+                                    NATIVE_FLAGS if name == "structural" else DEFAULT_FLAGS)
+            compile_s = time.perf_counter() - start
         report["element_tangent"].append({
             "model": name, "instructions": functions.tangent.n_instructions(),
             "vm_ms": 1e3 * _median_call(vm, args, repeats),
             "compiled_ms": 1e3 * _median_call(native, args, repeats), "compile_s": compile_s})
 
-    (out / "forward.json").write_text(json.dumps(report, indent=1))
-    (out / "forward.md").write_text(_report_markdown(report, elements))
-    _plot(report, out / "forward_error_vs_time.png")
-    print(f"wrote {out / 'forward.md'}, {out / 'forward.json'}, "
-          f"{out / 'forward_error_vs_time.png'}")
+    write_report(out, "forward", report, _report_markdown(report, elements),
+                 lambda: _plot(report, out / "forward_error_vs_time.png"))
     return report
 
 
@@ -256,8 +247,9 @@ def _report_markdown(report: dict, elements: list[int]) -> str:
              "after the build. Produced by `ancf-opt bench forward`.", ""]
     if "cold_compile_s" in report:
         parts += [f"Symbolic build plus compilation of the structural element functions with an "
-                  f"empty cache (`gcc -O0`): {report['cold_compile_s']:.2f} s; with the cache "
-                  "filled (every later run) the `compile s` column applies.", ""]
+                  f"empty cache (`gcc -O1`, called through ctypes): "
+                  f"{report['cold_compile_s']:.2f} s; with the cache filled (every later run) "
+                  "the `compile s` column applies.", ""]
     parts += ["### Rolling-up, lambda = 2 (closed circle)", ""]
     parts.append(_markdown(
         ["model", "elements", "compiled", "tip error / L", "Newton it.", "load steps",
@@ -307,7 +299,7 @@ def _report_markdown(report: dict, elements: list[int]) -> str:
          for r in report["stepped"]]))
     parts += ["", "### Element tangent, one mapped call over 16 elements", ""]
     parts.append(_markdown(["model", "SX instructions per element", "VM ms", "compiled ms",
-                            "compiled / VM", "compile s (gcc -O0, empty cache)"],
+                            "compiled / VM", "compile s (empty cache; structural -O1, continuum -O0)"],
                            [[r["model"], r["instructions"], r["vm_ms"], r["compiled_ms"],
                              r["compiled_ms"] / r["vm_ms"], r["compile_s"]]
                             for r in report["element_tangent"]]))
@@ -332,3 +324,4 @@ def _plot(report: dict, path: Path) -> None:
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
+    return path

@@ -7,7 +7,6 @@ Writes ``inverse.md``, ``inverse.json`` and ``inverse_times.png``. Times are med
 from __future__ import annotations
 
 import dataclasses
-import json
 import platform
 import statistics
 import time
@@ -19,7 +18,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from .bench import _markdown  # noqa: E402
+from .bench import write_report, _markdown  # noqa: E402
 from .inverse import InverseSolver  # noqa: E402
 from .scene import Scene, inverse_problem, target_shapes  # noqa: E402
 
@@ -86,10 +85,8 @@ def run_inverse_benchmark(scene: Scene, out: Path, repeats: int = 5) -> dict:
         upper=(0.034,) * len(scene.inverse.nodes)))
     limited, _ = _solver(limited_scene)
     report["limited"] = _trajectory_rows(limited, targets, 1, "nlp")
-    (out / "inverse.json").write_text(json.dumps(report, indent=1))
-    (out / "inverse.md").write_text(_report_markdown(report))
-    _plot(report, out / "inverse_times.png")
-    print(f"wrote {out / 'inverse.md'}, {out / 'inverse.json'}, {out / 'inverse_times.png'}")
+    write_report(out, "inverse", report, _report_markdown(report),
+                 lambda: _plot(report, out / "inverse_times.png"))
     return report
 
 
@@ -98,7 +95,7 @@ def _report_markdown(report: dict) -> str:
     warm = [r["solve_ms"] for r in nlp["rows"][2:]]
     parts = [f"Machine: {report['machine']}. Produced by `ancf-opt bench inverse` (repeats "
              f"{report['repeats']}, medians). Scene `{report['scene']}`, build (symbolic "
-             f"functions, both IPOPT instances, forward solver) {report['build_s']:.2f} s.",
+             f"functions, the IPOPT instance, forward solver) {report['build_s']:.2f} s.",
              "",
              f"Whole trajectory with forward checks, warm-started: "
              f"{nlp['total_s_median']:.3f} s; warm solves from target #3 on (secant "
@@ -142,3 +139,4 @@ def _plot(report: dict, path: Path) -> None:
     ax.legend()
     fig.savefig(path, dpi=120)
     plt.close(fig)
+    return path

@@ -101,6 +101,20 @@ def _check(args: argparse.Namespace) -> int:
 
 
 def _bench(args: argparse.Namespace) -> int:
+    if args.suite == "accuracy":
+        from .bench_accuracy import run_accuracy_benchmark
+        run_accuracy_benchmark(Path(args.out), repeats=args.repeats, elements=args.elements)
+        return 0
+    if args.suite == "scaling":
+        from .bench_scaling import run_scaling_benchmark
+        run_scaling_benchmark(Path(args.scene), Path(args.out), repeats=args.repeats)
+        return 0
+    if args.suite == "stress":
+        import tomllib
+        from .bench_stress import run_stress_benchmark
+        report = run_stress_benchmark(tomllib.loads(Path(args.scene).read_text()),
+                                      Path(args.out))
+        return 1 if report["wrong"] else 0
     if args.suite == "inverse":
         from .bench_inverse import run_inverse_benchmark
         run_inverse_benchmark(load_scene(args.scene), Path(args.out), repeats=args.repeats)
@@ -123,9 +137,9 @@ def main(argv: list[str] | None = None) -> int:
     check.add_argument("scene")
     check.set_defaults(run=_check)
     bench = sub.add_parser("bench", help="accuracy and run-time benchmarks")
-    bench.add_argument("suite", choices=["forward", "inverse"])
+    bench.add_argument("suite", choices=["forward", "accuracy", "stress", "scaling", "inverse"])
     bench.add_argument("--scene", default="problems/inverse_trajectory.toml",
-                       help="inverse: the scene to benchmark")
+                       help="inverse, stress, scaling: the inverse scene to start from")
     bench.add_argument("--out", default="results/bench")
     bench.add_argument("--repeats", type=int, default=5)
     bench.add_argument("--elements", type=int, nargs="+", default=[4, 8, 16, 32, 64])

@@ -7,6 +7,8 @@ or ``~/.cache/ancf_opt``.
 """
 from __future__ import annotations
 
+import contextlib
+import ctypes
 import hashlib
 import os
 import shutil
@@ -15,10 +17,15 @@ import tempfile
 from pathlib import Path
 
 import casadi as ca
+import numpy as np
 
 DEFAULT_FLAGS = ("-O0",)
 """-O0 compiles the 24-coordinate element tangent in about 1 s and runs it about 3.5x
-faster than CasADi's virtual machine; -O1 is 1.7x faster again but takes 10 s to compile."""
+faster than CasADi's virtual machine."""
+
+NATIVE_FLAGS = ("-O1",)
+"""For the ctypes-called element functions: -O1 compiles the structural tangent in about
+3 s (once, then cached) and runs it about 2x faster than -O0; -O2 is no faster."""
 
 
 def cache_directory() -> Path:
@@ -26,13 +33,29 @@ def cache_directory() -> Path:
     return Path(os.environ.get("ANCF_OPT_CACHE", Path.home() / ".cache" / "ancf_opt"))
 
 
+@contextlib.contextmanager
+def temporary_cache():
+    """Point the compiled-code cache at an empty temporary folder (to time cold builds)."""
+    previous = os.environ.get("ANCF_OPT_CACHE")
+    with tempfile.TemporaryDirectory() as cache:
+        os.environ["ANCF_OPT_CACHE"] = cache
+        try:
+            yield Path(cache)
+        finally:
+            if previous is None:
+                del os.environ["ANCF_OPT_CACHE"]
+            else:
+                os.environ["ANCF_OPT_CACHE"] = previous
+
+
 def compiler_available() -> bool:
     """True when a C compiler (gcc or cc) is on PATH."""
     return shutil.which("gcc") is not None or shutil.which("cc") is not None
 
 
-def compiled(function: ca.Function, flags: tuple[str, ...] = DEFAULT_FLAGS) -> ca.Function:
-    """The same function as a compiled external, built on first use and cached."""
+def compile_library(function: ca.Function, flags: tuple[str, ...] = DEFAULT_FLAGS) -> Path:
+    """The shared library of ``function``'s generated C code, compiled on first use and
+    cached by a hash of the serialized function, the flags and the CasADi version."""
     compiler = shutil.which("gcc") or shutil.which("cc")
     if compiler is None:
         raise RuntimeError("compiling element functions needs a C compiler (gcc or cc) on PATH")
@@ -54,4 +77,56 @@ def compiled(function: ca.Function, flags: tuple[str, ...] = DEFAULT_FLAGS) -> c
             tmp = library.with_suffix(f".{os.getpid()}.tmp")
             shutil.copyfile(partial, tmp)
             os.replace(tmp, library)
-    return ca.external(name, str(library))
+    return library
+
+
+def compiled(function: ca.Function, flags: tuple[str, ...] = DEFAULT_FLAGS) -> ca.Function:
+    """The same function as a compiled CasADi external, built on first use and cached."""
+    return ca.external(function.name(), str(compile_library(function, flags)))
+
+
+class NativeFunction:
+    """A CasADi function compiled to C and called through ctypes on numpy arrays.
+
+    Calling a CasADi Function from Python converts every input to DM and every output
+    back through Python lists; for the element functions of a Newton iteration that costs
+    more than the arithmetic. Here inputs are float64 arrays of each input's (dense)
+    shape, outputs are fresh dense arrays, and nothing else is converted.
+    """
+
+    def __init__(self, function: ca.Function, flags: tuple[str, ...] = NATIVE_FLAGS):
+        inputs = [ca.MX.sym(function.name_in(i), function.sparsity_in(i))
+                  for i in range(function.n_in())]
+        outputs = function.call(inputs)
+        dense = ca.Function(f"native_{function.name()}", inputs,
+                            [ca.densify(o) for o in outputs])
+        self._library = ctypes.CDLL(str(compile_library(dense, flags)))
+        name = dense.name()
+        self._eval = getattr(self._library, name)
+        self._eval.restype = ctypes.c_int
+        sizes = [ctypes.c_longlong() for _ in range(4)]
+        work = getattr(self._library, f"{name}_work")
+        work(*[ctypes.byref(v) for v in sizes])
+        n_arg, n_res, n_iw, n_w = (v.value for v in sizes)
+        self._args = (ctypes.c_void_p * max(n_arg, 1))()
+        self._res = (ctypes.c_void_p * max(n_res, 1))()
+        self._iw = np.zeros(max(n_iw, 1), dtype=np.int64)
+        self._w = np.zeros(max(n_w, 1))
+        self._in_shapes = [dense.sparsity_in(i).shape for i in range(dense.n_in())]
+        self._out_shapes = [dense.sparsity_out(i).shape for i in range(dense.n_out())]
+        self._n_in = dense.n_in()
+
+    def __call__(self, *inputs):
+        arrays = []
+        for k, (value, shape) in enumerate(zip(inputs, self._in_shapes)):
+            a = np.asfortranarray(np.broadcast_to(np.asarray(value, dtype=float), shape))
+            arrays.append(a)
+            self._args[k] = a.ctypes.data
+        outputs = [np.empty(shape, order="F") for shape in self._out_shapes]
+        for k, out in enumerate(outputs):
+            self._res[k] = out.ctypes.data
+        status = self._eval(self._args, self._res, self._iw.ctypes.data_as(ctypes.c_void_p),
+                            self._w.ctypes.data_as(ctypes.c_void_p), 0)
+        if status:
+            raise RuntimeError(f"compiled function failed with status {status}")
+        return outputs[0] if len(outputs) == 1 else tuple(outputs)

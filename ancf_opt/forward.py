@@ -48,7 +48,8 @@ class ForwardSettings:
     predictor_order: load steps the start of the next step is extrapolated from (1: secant);
     step_tolerance: |dp| (Euclidean, positions / length_scale) that ends a Newton solve;
     residual_tolerance: |Q|_inf relative to the force scale (max of the generalized
-    load and EI / L^2); initial_load_step, min_load_step: load-factor increments;
+    load and EI / L^2); path_tolerance: both tolerances for the intermediate load steps,
+    which only start the next step; initial_load_step, min_load_step: load-factor increments;
     max_step_iterations: Newton iterations before a step counts as failed;
     grow_below: a step that converged in at most this many iterations doubles the next
     (in at most half as many: quadruples it);
@@ -59,6 +60,7 @@ class ForwardSettings:
     predictor_order: int = 1
     step_tolerance: float = 1e-9
     residual_tolerance: float = 1e-8
+    path_tolerance: float = 1e-5
     initial_load_step: float = 1.0 / 64
     min_load_step: float = 1e-4
     max_step_iterations: int = 15
@@ -70,7 +72,8 @@ class ForwardSettings:
         if self.method not in ("mip", "displacement", "rootfinder"):
             raise ValueError(f"solver.method must be mip, displacement or rootfinder, "
                              f"got {self.method!r}")
-        for name in ("step_tolerance", "residual_tolerance", "min_load_step", "time_limit_s"):
+        for name in ("step_tolerance", "residual_tolerance", "path_tolerance", "min_load_step",
+                     "time_limit_s"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise ValueError(f"solver.{name} must be > 0, got {value}")
@@ -152,7 +155,7 @@ class ForwardSolver:
         return float(np.max(np.abs(r))) if np.all(np.isfinite(r)) else math.inf
 
     def _newton(self, p: np.ndarray, sigma: np.ndarray, u: np.ndarray,
-                residual_limit: float) -> _Newton:
+                residual_limit: float, step_limit: float) -> _Newton:
         model, settings = self.model, self.settings
         if settings.method == "rootfinder":
             p_new = np.array(self._rootfinder(p, u)).ravel()
@@ -191,7 +194,7 @@ class ForwardSolver:
             step = float(np.linalg.norm(dp * self._step_weight))
             if step > 1e3:
                 return _Newton(False, p, sigma, iteration, math.inf, f"diverged (|dp| = {step:.3g})")
-            if step <= settings.step_tolerance:
+            if step <= step_limit:
                 residual = self._scaled_residual(p, u)
                 if residual <= residual_limit:
                     return _Newton(True, p, sigma, iteration, residual, "")
@@ -237,7 +240,12 @@ class ForwardSolver:
             s_try = min(1.0, s + ds)
             p_guess, sigma_guess = _extrapolate(history, s_try)
             u = u_start + s_try * (u_full - u_start)
-            outcome = self._newton(p_guess, sigma_guess, u, limit)
+            # Intermediate steps only start the next one: solve them to path_tolerance.
+            final = s_try >= 1.0
+            outcome = self._newton(p_guess, sigma_guess, u,
+                                   limit if final else limit * settings.path_tolerance
+                                   / settings.residual_tolerance,
+                                   settings.step_tolerance if final else settings.path_tolerance)
             iterations += outcome.iterations
             if outcome.converged:
                 s, steps, residual = s_try, steps + 1, outcome.residual

@@ -105,7 +105,7 @@ class InverseSettings:
     refine_tip_above: float = 1e-7
     refine_factor: float = 1e-3
     max_iterations: int = 500
-    tolerance: float = 1e-12
+    tolerance: float = 1e-10
     warm_start: bool = True
     warm_mu_init: float = 1e-6
     hessian: Literal["exact", "limited-memory"] = "exact"
@@ -275,16 +275,17 @@ class InverseSolver:
         nlp = {"x": xs, "p": ps, "f": fs}
         if settings.formulation == "equality":
             nlp["g"] = gs
-        base = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
-                "ipopt.max_iter": settings.max_iterations, "ipopt.tol": settings.tolerance,
-                "ipopt.hessian_approximation": settings.hessian,
-                # IPOPT relaxes bounds by 1e-8 by default; actuator limits are hard.
-                "ipopt.bound_relax_factor": 0.0}
-        self._cold = ca.nlpsol("inverse_statics", "ipopt", nlp, base)
-        # Warm starts (primal and dual) begin close to the solution, hence a small barrier.
+        # Every solve starts from a solution (the previous target's, or the straight robot's
+        # at the start of a continuation), so one warm-start instance serves all: primal
+        # and dual start, hence a small barrier parameter.
         push = 1e-9
-        self._warm = ca.nlpsol("inverse_statics_warm", "ipopt", nlp, {
-            **base, "ipopt.warm_start_init_point": "yes", "ipopt.mu_init": settings.warm_mu_init,
+        self._ipopt_solver = ca.nlpsol("inverse_statics", "ipopt", nlp, {
+            "ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
+            "ipopt.max_iter": settings.max_iterations, "ipopt.tol": settings.tolerance,
+            "ipopt.hessian_approximation": settings.hessian,
+            # IPOPT relaxes bounds by 1e-8 by default; actuator limits are hard.
+            "ipopt.bound_relax_factor": 0.0,
+            "ipopt.warm_start_init_point": "yes", "ipopt.mu_init": settings.warm_mu_init,
             "ipopt.warm_start_bound_push": push, "ipopt.warm_start_mult_bound_push": push,
             "ipopt.warm_start_slack_bound_push": push})
         scale = problem.moment_scale
@@ -334,7 +335,8 @@ class InverseSolver:
         return self._verify(target.name, method, tip_target, moments, status, success,
                             iterations, solve_time, previous, primal, multipliers)
 
-    def _ipopt(self, target, tip_target, previous, before, refine: bool = True):
+    def _ipopt(self, target, tip_target, previous, before, refine: bool = True,
+               fallback: bool = True):
         n, problem, settings = self._n_free, self.problem, self.problem.settings
         shape = self._scaled_shape(target)
         weights = np.array([settings.shape_weight, settings.effort_weight])
@@ -342,25 +344,27 @@ class InverseSolver:
                 "ubx": self._ubx}
         if self._n_g:
             args.update(lbg=0.0, ubg=0.0)
-        warm = (problem.settings.warm_start and previous is not None
-                and previous.primal is not None)
-        if warm:
-            x0 = previous.primal.copy()
-            if before is not None and before.primal is not None:
-                # Secant predictor in the target tip: scale the last change of the solution
-                # by how far this target is from the last one, relative to the step before.
-                last = np.linalg.norm(previous.target_tip - before.target_tip)
-                ratio = np.linalg.norm(tip_target - previous.target_tip) / last if last else 0
-                x0 = x0 + min(ratio, 2.0) * (previous.primal - before.primal)
-            lam_x0, lam_g0 = previous.multipliers
-            args.update(x0=np.clip(x0, self._lbx, self._ubx), lam_x0=lam_x0, lam_g0=lam_g0)
-            solver = self._warm
-        else:
+        if not (settings.warm_start and previous is not None and previous.primal is not None):
             return self._continued(target, tip_target)
-        solution = solver(**args)
-        stats = solver.stats()
+        x0 = previous.primal.copy()
+        if before is not None and before.primal is not None:
+            # Secant predictor in the target tip: scale the last change of the solution by
+            # how far this target is from the last one, relative to the step before.
+            last = np.linalg.norm(previous.target_tip - before.target_tip)
+            ratio = np.linalg.norm(tip_target - previous.target_tip) / last if last else 0
+            x0 = x0 + min(ratio, 2.0) * (previous.primal - before.primal)
+        lam_x0, lam_g0 = previous.multipliers
+        args.update(x0=np.clip(x0, self._lbx, self._ubx), lam_x0=lam_x0, lam_g0=lam_g0)
+        solution = self._ipopt_solver(**args)
+        stats = self._ipopt_solver.stats()
         status, success = str(stats["return_status"]), bool(stats["success"])
         iterations = int(stats["iter_count"])
+        if not success and fallback:
+            # A warm start that fails (a target far from the last one, or a different local
+            # solution) is retried as a cold solve: continuation from the straight robot.
+            *rest, cold_iterations = self._continued(target, tip_target)
+            return (*rest[:3], f"{rest[3]} (warm start failed: {status}; cold retry)",
+                    rest[4], iterations + cold_iterations)
         x = np.array(solution["x"]).ravel()
         if refine and success and self._nlp_tip_error(x, tip_target) > settings.refine_tip_above:
             # The shape and effort terms make the problem well posed (8 moments for a
@@ -368,8 +372,8 @@ class InverseSolver:
             # weights; re-solve from here with them scaled down.
             args.update(p=np.concatenate([tip_target, shape, settings.refine_factor * weights]),
                         x0=x, lam_x0=solution["lam_x"], lam_g0=solution["lam_g"])
-            refined = self._warm(**args)
-            refine_stats = self._warm.stats()
+            refined = self._ipopt_solver(**args)
+            refine_stats = self._ipopt_solver.stats()
             iterations += int(refine_stats["iter_count"])
             if refine_stats["success"]:
                 solution, x = refined, np.array(refined["x"]).ravel()
@@ -397,7 +401,7 @@ class InverseSolver:
                 TipTarget(tuple(tip), name=f"{target.name} (continuation {k})"), base,
                 rotation, problem.length, arc_positions)
             moments, x, multipliers, status, success, its = self._ipopt(
-                shape, tip, state, None, refine=k == steps)
+                shape, tip, state, None, refine=k == steps, fallback=False)
             iterations += its
             if not success:
                 return (moments, x, multipliers,

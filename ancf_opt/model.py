@@ -25,7 +25,7 @@ import casadi as ca
 import numpy as np
 
 from .element import COORDINATES_PER_ELEMENT, COORDINATES_PER_NODE, shape_function_matrix
-from .codegen import compiled, compiler_available
+from .codegen import NativeFunction, compiler_available
 from .elastic import PROPERTY_NAMES, ElasticModel
 from .loads import gravity_generalized_forces, velocity_transformation_function
 
@@ -204,12 +204,14 @@ class BeamModel:
     def element_functions(self) -> ElementFunctions:
         return ElementFunctions.build(self.elastic)
 
-    def _numeric(self, function: ca.Function, count: int) -> ca.Function:
+    def _numeric(self, function: ca.Function, count: int):
+        """``function`` mapped over ``count`` elements: compiled and called through ctypes
+        (:class:`.codegen.NativeFunction`) with ``compile``, else in CasADi's VM."""
         if self.compile and not compiler_available():
             warnings.warn("solver.compile: no C compiler found, evaluating element functions "
                           "in CasADi's virtual machine instead", RuntimeWarning, stacklevel=3)
             self.compile = False
-        return (compiled(function) if self.compile else function).map(count)
+        return NativeFunction(function.map(count)) if self.compile else function.map(count)
 
     @cached_property
     def _mapped_tangent(self) -> ca.Function:
@@ -273,11 +275,12 @@ class BeamModel:
         return np.array(self._mapped_stress(ee, self._element_reference, self.properties.T, dd))
 
     def external_forces(self, e: np.ndarray, u: np.ndarray, with_jacobian: bool):
-        """Q_ext (n_coords,) [N, N m] and, if asked, its e-Jacobian triplets."""
+        """Q_ext (n_coords,) [N, N m] and, if asked, the e-Jacobian of each moment load
+        ((n_moment_loads, 24, 24), element coordinates; else None)."""
         q = np.zeros(e.size)
-        rows, cols, vals = [], [], []
         for k, dofs, w in self._constant_load_matrices:
             q[dofs] += w @ u[3 * k:3 * k + 3]
+        jm = None
         if self._moment_jacobian is not None:
             idx = self._moment_loads
             elems = [self.loads[k].element for k in idx]
@@ -291,15 +294,8 @@ class BeamModel:
                                           COORDINATES_PER_ELEMENT).transpose(1, 0, 2)
             else:
                 qm = self._moment_forces(ee, xi, length, moments)
-            qm = np.array(qm)
-            for n, j in enumerate(elems):
-                dofs = self.element_dofs[j]
-                q[dofs] += qm[:, n]
-                if with_jacobian:
-                    rows.append(np.repeat(dofs, COORDINATES_PER_ELEMENT))
-                    cols.append(np.tile(dofs, COORDINATES_PER_ELEMENT))
-                    vals.append(jm[n].ravel())
-        return q, (rows, cols, vals)
+            np.add.at(q, self.element_dofs[elems].T, np.array(qm))
+        return q, jm
 
     def residual(self, p: np.ndarray, u: np.ndarray) -> np.ndarray:
         """Q(p, u) = Q_k - Q_ext restricted to the free coordinates (n_free,)."""
@@ -322,18 +318,31 @@ class BeamModel:
         r = self._assemble(qk)
         kk = np.array(kk).reshape(COORDINATES_PER_ELEMENT, self.n_elements,
                                   COORDINATES_PER_ELEMENT)
-        q_ext, (rows, cols, vals) = self.external_forces(e, u, with_jacobian=True)
+        q_ext, jm = self.external_forces(e, u, with_jacobian=True)
         r -= q_ext
-        all_rows = [self._stiffness_rows]
-        all_cols = [self._stiffness_cols]
-        all_vals = [kk.transpose(1, 0, 2).ravel()]
-        for rr, cc, vv in zip(rows, cols, vals):
-            all_rows.append(rr)
-            all_cols.append(cc)
-            all_vals.append(-vv)
-        band = self._banded(np.concatenate(all_rows), np.concatenate(all_cols),
-                            np.concatenate(all_vals))
-        return r[~self.fixed], band
+        values = kk.transpose(1, 0, 2).ravel()
+        if jm is not None:
+            values = np.concatenate([values, -jm.ravel()])
+        flat, keep = self._band_index
+        band = np.bincount(flat, weights=values[keep],
+                           minlength=(2 * HALF_BANDWIDTH + 1) * self.n_free)
+        return r[~self.fixed], band.reshape(2 * HALF_BANDWIDTH + 1, self.n_free)
+
+    @cached_property
+    def _band_index(self) -> tuple[np.ndarray, np.ndarray]:
+        """Where each tangent entry (element stiffness, then moment Jacobians, in the order
+        residual_and_tangent concatenates them) lands in LAPACK band storage, and which
+        entries couple two free coordinates; the pattern is fixed, so it is computed once."""
+        rows = [self._stiffness_rows]
+        cols = [self._stiffness_cols]
+        for j in (self.loads[k].element for k in self._moment_loads):
+            dofs = self.element_dofs[j]
+            rows.append(np.repeat(dofs, COORDINATES_PER_ELEMENT))
+            cols.append(np.tile(dofs, COORDINATES_PER_ELEMENT))
+        fr, fc = self.free_index[np.concatenate(rows)], self.free_index[np.concatenate(cols)]
+        keep = (fr >= 0) & (fc >= 0)
+        flat = (HALF_BANDWIDTH + fr[keep] - fc[keep]) * self.n_free + fc[keep]
+        return flat, keep
 
     def _assemble(self, element_vectors) -> np.ndarray:
         """Sum element vectors (24, n_elements) into the full coordinate vector (B1^T)."""
@@ -348,15 +357,6 @@ class BeamModel:
     @cached_property
     def _stiffness_cols(self) -> np.ndarray:
         return np.tile(self.element_dofs, (1, COORDINATES_PER_ELEMENT)).ravel()
-
-    def _banded(self, rows: np.ndarray, cols: np.ndarray, vals: np.ndarray) -> np.ndarray:
-        fr, fc = self.free_index[rows], self.free_index[cols]
-        keep = (fr >= 0) & (fc >= 0)
-        fr, fc, vals = fr[keep], fc[keep], vals[keep]
-        n = self.n_free
-        flat = (HALF_BANDWIDTH + fr - fc) * n + fc
-        band = np.bincount(flat, weights=vals, minlength=(2 * HALF_BANDWIDTH + 1) * n)
-        return band.reshape(2 * HALF_BANDWIDTH + 1, n)
 
     # -- symbolic residual --------------------------------------------------------------
     @cached_property

@@ -40,8 +40,24 @@ def elastica_tip_force(force: float, length: float, bending_stiffness: float,
     Solves the (extensible when axial_stiffness [N] is given) elastica
     EI phi'' = -F (1 + eps) cos phi, eps = F sin phi / EA, x' = (1 + eps) cos phi,
     z' = -(1 + eps) sin phi, with phi(0) = 0, x(0) = z(0) = 0, phi'(L) = 0, by
-    scipy's collocation BVP solver to a relative tolerance of 1e-10.
+    scipy's collocation BVP solver to a relative tolerance of 1e-10, continued in the
+    load from F = EI / L^2 in doublings.
     """
+    s = np.linspace(0.0, length, 201)
+    guess = None
+    # Continuation in the load from the small-deflection regime: beyond alpha ~ 10 the
+    # collocation solver needs a start near the large-deflection shape.
+    start = min(abs(force), bending_stiffness / length**2)
+    steps = max(1, int(np.ceil(np.log2(abs(force) / start)))) if start > 0 else 1
+    for level in np.geomspace(start, abs(force), steps + 1)[1:] if steps > 1 else [force]:
+        solution = _elastica(np.sign(force) * level if force else 0.0, length,
+                             bending_stiffness, axial_stiffness, s, guess)
+        guess = solution.sol(s)
+    end = solution.sol(length)
+    return np.array([end[2], 0.0, end[3]])
+
+
+def _elastica(force, length, bending_stiffness, axial_stiffness, s, guess):
     f_ei = force / bending_stiffness
 
     def stretch(phi):
@@ -56,12 +72,12 @@ def elastica_tip_force(force: float, length: float, bending_stiffness: float,
     def bc(ya, yb):
         return np.array([ya[0], ya[2], ya[3], yb[1]])
 
-    s = np.linspace(0.0, length, 201)
-    # Small-deflection shape as the first guess: phi = F/(EI) (L s - s^2 / 2).
-    phi = f_ei * (length * s - s**2 / 2)
-    guess = np.vstack([phi, f_ei * (length - s), s, -f_ei * (length * s**2 / 2 - s**3 / 6)])
+    if guess is None:
+        # Small-deflection shape as the first guess: phi = F/(EI) (L s - s^2 / 2).
+        phi = f_ei * (length * s - s**2 / 2)
+        guess = np.vstack([phi, f_ei * (length - s), s,
+                           -f_ei * (length * s**2 / 2 - s**3 / 6)])
     solution = solve_bvp(rhs, bc, s, guess, tol=1e-10, max_nodes=200000)
     if not solution.success:
         raise RuntimeError(f"elastica BVP did not converge: {solution.message}")
-    end = solution.sol(length)
-    return np.array([end[2], 0.0, end[3]])
+    return solution

@@ -30,6 +30,10 @@ geometry.average_second_moment, L is the length."""
 
 COORDINATE_NAMES = {"r": 0, "r_x": 3, "r_y": 6, "r_z": 9}
 
+CONTINUUM_MAX_POISSON = 0.4
+"""Above this Poisson's ratio the continuum element's volumetric locking makes its answers
+wrong by more than its accuracy at the paper's nu = 0.4 (see ``ancf-opt bench stress``)."""
+
 
 class SceneError(ValueError):
     """A scene file that cannot be used; the message names the key."""
@@ -462,6 +466,12 @@ def parse_scene(data: dict, name: str = "scene", source: str = "") -> Scene:
     base_position, base_rotation = _read_base(top.table("base"))
     clamped, fixed = _read_boundary(top.table("boundary"), n_elements + 1)
     elastic = _read_elastic(top.table("elastic"))
+    if isinstance(elastic, ContinuumModel) and material.poissons_ratio > CONTINUUM_MAX_POISSON:
+        raise SceneError(
+            f"material.poissons_ratio: the continuum model locks volumetrically for nu > "
+            f"{CONTINUUM_MAX_POISSON:g} (rolling-up error 6.1e-3 L at nu = 0.45 and 4.7e-2 L "
+            f"at 0.49, against 2.3e-3 L at 0.4; `ancf-opt bench stress`); use "
+            f"elastic.model = \"structural\" for nu = {material.poissons_ratio:g}")
     raw_loads = top.get("loads", [])
     if not isinstance(raw_loads, list) or not (raw_loads or top.data.get("targets")):
         raise SceneError("loads: at least one [[loads]] (or [[targets]]) entry is required")

@@ -1,0 +1,179 @@
+"""``ancf-opt bench accuracy``: error against an exact reference versus build and solve
+time, over element count, elastic model and quadrature order.
+
+Cases: the rolling-up (lambda = 0.5, 1, 2; exact arc), the tip force (alpha = 1, 5, 10;
+extensible elastica by scipy's solve_bvp) and the stepped robot (lambda = 0.5, 1; exact
+chain of arcs). Writes ``accuracy.md``, ``accuracy.json`` and ``accuracy_pareto.png``.
+Solve times are medians of ``repeats`` solves after the build; the structural model runs
+compiled, the continuum model in CasADi's VM (compiling it does not pay, see
+``forward.md``).
+"""
+from __future__ import annotations
+
+import copy
+import platform
+import statistics
+import time
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from .bench import write_report, EA, EI, LENGTH, ROLLING_UP, _markdown, _order  # noqa: E402
+from .forward import ForwardSolver  # noqa: E402
+from .model import ElementFunctions  # noqa: E402
+from .paper_problems import stepped_robot_exact_tip, stepped_robot_scene  # noqa: E402
+from .references import circular_arc_tip, elastica_tip_force  # noqa: E402
+from .scene import build_model, load_cases, parse_scene  # noqa: E402
+
+FORMULATIONS = {
+    "structural, 2 Gauss points": ({"model": "structural", "axial_points": 2}, True),
+    "structural, 3 Gauss points (default)": ({"model": "structural"}, True),
+    "structural, 5 Gauss points": ({"model": "structural", "axial_points": 5}, True),
+    "continuum split_axial, 3 axial points": (
+        {"model": "continuum", "locking_remedy": "split_axial", "axial_points": 3}, False),
+    "continuum split_axial, 5 axial points": (
+        {"model": "continuum", "locking_remedy": "split_axial"}, False),
+}
+CONTINUUM_MAX_ELEMENTS = 16
+
+
+def _cases():
+    """(family, scene dict without mesh/elastic/solver, exact tip per case value)."""
+    rolling = copy.deepcopy(ROLLING_UP)
+    yield "rolling-up", rolling, lambda value, loads: circular_arc_tip(
+        value * np.pi / LENGTH, LENGTH)
+    force = copy.deepcopy(ROLLING_UP)
+    force["loads"] = [{"kind": "force", "node": "tip", "direction": [0.0, 0.0, -1.0],
+                       "magnitude": 1.0, "unit": "EI/L^2"}]
+    force["cases"] = {"parameter": "alpha", "values": [1.0, 5.0, 10.0]}
+    yield "tip force", force, lambda value, loads: elastica_tip_force(
+        value * EI / LENGTH**2, LENGTH, EI, EA)
+    yield "stepped", stepped_robot_scene(1), lambda value, loads: stepped_robot_exact_tip(
+        float(loads[1]))
+
+
+def _scene(data: dict, elements: int, elastic: dict, compile_functions: bool,
+           stepped: bool) -> dict:
+    data = copy.deepcopy(data)
+    if stepped:
+        per_segment = elements // 16
+        data["geometry"]["outer_diameter"] = [0.02] * per_segment + [0.01] * per_segment
+    data["mesh"] = {"elements": elements}
+    data["elastic"] = elastic
+    data["solver"] = {"compile": compile_functions}
+    return parse_scene(data)
+
+
+def run_accuracy_benchmark(out: Path, repeats: int = 5,
+                           elements=(4, 8, 16, 32, 64)) -> dict:
+    out.mkdir(parents=True, exist_ok=True)
+    rows = []
+    for family, data, exact in _cases():
+        stepped = family == "stepped"
+        counts = [n for n in elements if not stepped or n % 16 == 0]
+        for name, (elastic, compile_functions) in FORMULATIONS.items():
+            for n in counts:
+                if not compile_functions and n > CONTINUUM_MAX_ELEMENTS:
+                    continue
+                scene = _scene(data, n, elastic, compile_functions, stepped)
+                ElementFunctions.build.cache_clear()   # time the symbolic build itself
+                start = time.perf_counter()
+                model = build_model(scene)
+                solver = ForwardSolver(model, scene.solver)
+                build = time.perf_counter() - start
+                for case in load_cases(scene):
+                    times, result = [], None
+                    for _ in range(repeats):
+                        result = solver.solve(case.loads)
+                        times.append(result.solve_time_s)
+                    error = float(np.linalg.norm(result.nodal_coordinates[-12:-9]
+                                                 - exact(case.value, case.loads)) / LENGTH)
+                    rows.append({"case": f"{family} {case.name}", "family": family,
+                                 "formulation": name, "elements": n,
+                                 "converged": result.converged, "tip_error_L": error,
+                                 "newton_iterations": result.newton_iterations,
+                                 "build_s": build,
+                                 "solve_ms": 1e3 * statistics.median(times)})
+                print(f"  {family:10s} {name:40s} {n:3d} el.", flush=True)
+    report = {"machine": platform.platform(), "repeats": repeats, "rows": rows}
+    write_report(out, "accuracy", report, _report_markdown(report),
+                 lambda: _plot(report, out / "accuracy_pareto.png"))
+    return report
+
+
+def _pareto(rows: list[dict]) -> list[dict]:
+    """Rows that no other row beats in both error and solve time."""
+    return [r for r in rows if not any(o["tip_error_L"] <= r["tip_error_L"]
+                                       and o["solve_ms"] < r["solve_ms"] for o in rows)]
+
+
+def _report_markdown(report: dict) -> str:
+    rows = report["rows"]
+    parts = [f"Machine: {report['machine']}. Produced by `ancf-opt bench accuracy` (solve "
+             f"times: median of {report['repeats']} solves after the build; structural "
+             f"compiled, continuum in the VM).", "",
+             "### Observed convergence order (slope of log error against log elements, "
+             "8 to 32 elements; stepped: 16 to 64; continuum: 8 and 16 only, since the "
+             "sweep stops at 16 elements, beyond which its error grows again, see "
+             "forward.md)", ""]
+    order_rows = []
+    for case in dict.fromkeys(r["case"] for r in rows):
+        cells = [case]
+        for name in FORMULATIONS:
+            sel = [r for r in rows if r["case"] == case and r["formulation"] == name
+                   and r["converged"] and (8 <= r["elements"] <= 32 or r["family"] == "stepped")]
+            cells.append(_order([r["elements"] for r in sel], [r["tip_error_L"] for r in sel])
+                         if len(sel) > 1 and min(r["tip_error_L"] for r in sel) > 0 else "")
+        order_rows.append(cells)
+    parts.append(_markdown(["case", *FORMULATIONS], order_rows))
+    parts += ["", "### Pareto front per case (no other run is both faster and more "
+              "accurate)", ""]
+    front_rows = []
+    for case in dict.fromkeys(r["case"] for r in rows):
+        for r in sorted(_pareto([x for x in rows if x["case"] == case and x["converged"]]),
+                        key=lambda x: x["solve_ms"]):
+            front_rows.append([case, r["formulation"], r["elements"], r["tip_error_L"],
+                               r["solve_ms"]])
+    parts.append(_markdown(["case", "formulation", "elements", "tip error / L",
+                            "solve ms"], front_rows))
+    parts += ["", "### All runs", ""]
+    parts.append(_markdown(
+        ["case", "formulation", "elements", "tip error / L", "Newton it.", "build s",
+         "solve ms"],
+        [[r["case"], r["formulation"], r["elements"],
+          r["tip_error_L"] if r["converged"] else "not converged", r["newton_iterations"],
+          r["build_s"], r["solve_ms"]] for r in rows]))
+    return "\n".join(parts) + "\n"
+
+
+def _plot(report: dict, path: Path) -> None:
+    families = list(dict.fromkeys(r["family"] for r in report["rows"]))
+    fig, axes = plt.subplots(1, len(families), figsize=(5.0 * len(families), 4.6),
+                             squeeze=False, layout="constrained")
+    markers = dict(zip(FORMULATIONS, "os^DP"))
+    for ax, family in zip(axes[0], families):
+        # The hardest case of each family (lambda = 2, alpha = 10, stepped lambda = 1).
+        case = [r["case"] for r in report["rows"] if r["family"] == family][-1]
+        rows = [r for r in report["rows"] if r["case"] == case and r["converged"]]
+        for name in FORMULATIONS:
+            sel = [r for r in rows if r["formulation"] == name]
+            if sel:
+                ax.loglog([r["solve_ms"] for r in sel],
+                          [max(r["tip_error_L"], 1e-12) for r in sel], markers[name],
+                          ms=4, alpha=0.7, label=name)
+        front = sorted(_pareto(rows), key=lambda r: r["solve_ms"])
+        ax.loglog([r["solve_ms"] for r in front], [r["tip_error_L"] for r in front], "k-",
+                  lw=1, label="Pareto front")
+        ax.set_title(case, fontsize=10)
+        ax.set_xlabel("solve time after build [ms] (median)")
+        ax.set_ylabel("tip error / L")
+        ax.grid(alpha=0.3, which="both")
+    axes[0][0].legend(fontsize=7)
+    fig.suptitle("Error against solve time, hardest case of each family", fontsize=10)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path

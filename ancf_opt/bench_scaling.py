@@ -1,0 +1,178 @@
+"""``ancf-opt bench scaling``: build and solve time against element count (forward and
+inverse statics), the per-iteration cost exponent, and what each "build only what the
+scene needs" measure saves (planar restriction, compiled element functions, the disk
+cache of compiled code).
+
+Writes ``scaling.md``, ``scaling.json`` and ``scaling.png``. Times are medians of
+``repeats`` runs after the build.
+"""
+from __future__ import annotations
+
+import copy
+import platform
+import statistics
+import time
+import tomllib
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from .bench import write_report, ROLLING_UP, _markdown  # noqa: E402
+from .codegen import temporary_cache  # noqa: E402
+from .forward import ForwardSolver  # noqa: E402
+from .inverse import InverseSolver  # noqa: E402
+from .model import ElementFunctions  # noqa: E402
+from .scene import build_model, inverse_problem, load_cases, parse_scene, \
+    target_shapes  # noqa: E402
+
+
+def _exponent(counts, costs) -> float:
+    return float(np.polyfit(np.log(counts), np.log(costs), 1)[0])
+
+
+def _forward(elements: int, repeats: int, compile_functions=True, planar="auto",
+             lam: float = 1.0) -> dict:
+    data = copy.deepcopy(ROLLING_UP)
+    data["mesh"] = {"elements": elements, "planar": planar}
+    data["cases"]["values"] = [lam]
+    data["solver"] = {"compile": compile_functions}
+    scene = parse_scene(data)
+    ElementFunctions.build.cache_clear()
+    start = time.perf_counter()
+    model = build_model(scene)
+    solver = ForwardSolver(model, scene.solver)
+    build = time.perf_counter() - start
+    (case,) = load_cases(scene)
+    times, result = [], None
+    for _ in range(repeats):
+        result = solver.solve(case.loads)
+        times.append(result.solve_time_s)
+    solve = statistics.median(times)
+    return {"elements": elements, "free": model.n_free, "build_s": build,
+            "solve_ms": 1e3 * solve, "iterations": result.newton_iterations,
+            "ms_per_iteration": 1e3 * solve / result.newton_iterations}
+
+
+def _inverse_scene(trajectory: dict, elements: int, planar="auto") -> dict:
+    data = copy.deepcopy(trajectory)
+    data["mesh"] = {"elements": elements, "planar": planar}
+    data["inverse"]["actuated_nodes"] = list(range(2, elements + 1, 2))
+    data["targets"] = data["targets"][:4]
+    return data
+
+
+def _inverse(data: dict, repeats: int) -> dict:
+    start = time.perf_counter()
+    scene = parse_scene(data)
+    solver = InverseSolver(inverse_problem(scene))
+    build = time.perf_counter() - start
+    targets = target_shapes(scene)
+    warm, iterations = [], []
+    for _ in range(repeats):
+        results = solver.trajectory(targets)
+        warm.append(statistics.median(r.solve_time_s for r in results[2:]))
+        iterations.append(statistics.median(r.iterations for r in results[2:]))
+    solve = statistics.median(warm)
+    its = statistics.median(iterations)
+    return {"elements": scene.n_elements, "free": solver.problem.model.n_free,
+            "build_s": build, "warm_ms": 1e3 * solve, "iterations": its,
+            "ms_per_iteration": 1e3 * solve / its,
+            "reached": all(r.reached for r in results)}
+
+
+def run_scaling_benchmark(trajectory_scene: Path, out: Path, repeats: int = 5,
+                          elements=(4, 8, 16, 32, 64, 128)) -> dict:
+    out.mkdir(parents=True, exist_ok=True)
+    trajectory = tomllib.loads(Path(trajectory_scene).read_text())
+    report: dict = {"machine": platform.platform(), "repeats": repeats}
+    report["forward"] = []
+    for n in elements:
+        report["forward"].append(_forward(n, repeats))
+        print(f"  forward {n} el.", flush=True)
+    report["inverse"] = []
+    for n in (n for n in elements if n >= 8):
+        report["inverse"].append(_inverse(_inverse_scene(trajectory, n), repeats))
+        print(f"  inverse {n} el.", flush=True)
+    # What each measure saves, 16 elements.
+    measures = []
+    planar, full = _forward(16, repeats), _forward(16, repeats, planar=False)
+    measures.append(["forward: planar restriction (7 of 12 coordinates per node)",
+                     f"{planar['solve_ms']:.1f} ms", f"{full['solve_ms']:.1f} ms"])
+    vm = _forward(16, repeats, compile_functions=False)
+    measures.append(["forward: compiled element functions, called through ctypes",
+                     f"{planar['solve_ms']:.1f} ms", f"{vm['solve_ms']:.1f} ms (VM)"])
+    closed = _forward(16, repeats, lam=2.0)
+    measures.append(["forward: rolling-up lambda = 2 (closed circle), compiled, planar",
+                     f"{closed['solve_ms']:.1f} ms", ""])
+    inverse_planar = _inverse(_inverse_scene(trajectory, 16), repeats)
+    inverse_full = _inverse(_inverse_scene(trajectory, 16, planar=False), 1)
+    measures.append(["inverse: planar restriction, warm target",
+                     f"{inverse_planar['warm_ms']:.1f} ms",
+                     f"{inverse_full['warm_ms']:.1f} ms"])
+    measures.append(["inverse: build (planar / 3D)", f"{inverse_planar['build_s']:.2f} s",
+                     f"{inverse_full['build_s']:.2f} s"])
+    with temporary_cache():
+        cold = _forward(16, 1)
+        cached = _forward(16, 1)
+    measures.append(["forward build: compiled code from the disk cache (second run)",
+                     f"{cached['build_s']:.3f} s", f"{cold['build_s']:.2f} s (empty cache)"])
+    report["measures"] = measures
+    write_report(out, "scaling", report, _report_markdown(report),
+                 lambda: _plot(report, out / "scaling.png"))
+    return report
+
+
+def _report_markdown(report: dict) -> str:
+    fwd, inv = report["forward"], report["inverse"]
+    e_fwd = _exponent([r["elements"] for r in fwd], [r["ms_per_iteration"] for r in fwd])
+    e_fwd_big = _exponent([r["elements"] for r in fwd if r["elements"] >= 32],
+                          [r["ms_per_iteration"] for r in fwd if r["elements"] >= 32])
+    e_inv = _exponent([r["elements"] for r in inv], [r["ms_per_iteration"] for r in inv])
+    e_inv_big = _exponent([r["elements"] for r in inv if r["elements"] >= 32],
+                          [r["ms_per_iteration"] for r in inv if r["elements"] >= 32])
+    parts = [f"Machine: {report['machine']}. Produced by `ancf-opt bench scaling` (medians "
+             f"of {report['repeats']} runs after the build).", "",
+             f"Per-iteration cost exponent in element count (log-log slope): forward "
+             f"{e_fwd:.2f} over {fwd[0]['elements']}-{fwd[-1]['elements']} elements "
+             f"({e_fwd_big:.2f} from 32 on); inverse {e_inv:.2f} over "
+             f"{inv[0]['elements']}-{inv[-1]['elements']} ({e_inv_big:.2f} from 32 on).", "",
+             "### Forward statics, rolling-up lambda = 1 (structural, compiled, planar)", ""]
+    parts.append(_markdown(["elements", "free coordinates", "build s", "solve ms",
+                            "Newton it.", "ms per iteration"],
+                           [[r["elements"], r["free"], r["build_s"], r["solve_ms"],
+                             r["iterations"], r["ms_per_iteration"]] for r in fwd]))
+    parts += ["", "### Inverse statics, stepped robot, moments at every even node, warm "
+              "targets", ""]
+    parts.append(_markdown(["elements", "free coordinates", "build s", "warm ms per target",
+                            "IPOPT it.", "ms per iteration", "all reached"],
+                           [[r["elements"], r["free"], r["build_s"], r["warm_ms"],
+                             r["iterations"], r["ms_per_iteration"], r["reached"]]
+                            for r in inv]))
+    parts += ["", "### Build only what the scene needs (16 elements)", ""]
+    parts.append(_markdown(["measure", "with", "without"], report["measures"]))
+    return "\n".join(parts) + "\n"
+
+
+def _plot(report: dict, path: Path) -> None:
+    fig, ax = plt.subplots(figsize=(6.5, 4.5), layout="constrained")
+    for key, label in (("forward", "forward (Newton iteration)"),
+                       ("inverse", "inverse (IPOPT iteration)")):
+        rows = report[key]
+        n = np.array([r["elements"] for r in rows])
+        cost = np.array([r["ms_per_iteration"] for r in rows])
+        ax.loglog(n, cost, "o-", label=label)
+    n = np.array([r["elements"] for r in report["forward"]])
+    ax.loglog(n, report["forward"][-1]["ms_per_iteration"] * n / n[-1], "k--", lw=0.8,
+              label="linear")
+    ax.set_xlabel("elements")
+    ax.set_ylabel("ms per iteration (median)")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend()
+    ax.set_title("Cost per iteration against element count", fontsize=10)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
