@@ -3,13 +3,14 @@ from __future__ import annotations
 
 import argparse
 import sys
+import time
 from pathlib import Path
 
 from .plots import plot_axial_strain, plot_inverse_moments, plot_inverse_shapes, \
     plot_inverse_tip_error, plot_shapes, plot_targets
 from .results import write_json_atomically
 from .run import run_inverse_scene, run_scene
-from .scene import SceneError, load_scene
+from .scene import SceneError, load_scene, parse_scene
 
 RESULT_FILES = ("result.json", "shape.png", "strain.png", "target.png", "inverse_shapes.png",
                 "inverse_moments.png", "inverse_tip_error.png")
@@ -93,7 +94,54 @@ def _solve_inverse(scene, out: Path, no_plot: bool) -> int:
     return 0
 
 
+def _study(args: argparse.Namespace) -> int:
+    from .plots import plot_study_summary, plot_workspaces
+    from .study import parse_study, run_study
+    path = Path(args.scene)
+    data = _read_toml(path)
+    study = parse_study(data, name=path.stem)
+    out = Path(args.out) if args.out else Path("results") / study.name
+    start = time.perf_counter()
+
+    def progress(done: int, total: int, name: str) -> None:
+        bar = int(20 * done / max(total, 1))
+        print(f"  [{'#' * bar}{'.' * (20 - bar)}] {done}/{total} tasks ({name}), "
+              f"{time.perf_counter() - start:.0f} s", flush=True)
+
+    where = f"Dask scheduler {args.scheduler}" if args.scheduler else \
+        f"{args.workers} local worker{'s' if args.workers > 1 else ''}"
+    print(f"{study.name}: {len(study.designs)} designs on {where}")
+    document = run_study(study, out, workers=args.workers, scheduler=args.scheduler,
+                         progress=progress)
+    tolerance = parse_scene({k: v for k, v in data.items() if k != "study"}) \
+        .inverse.settings.tip_tolerance
+    if study.workspace is not None:
+        plot_workspaces(document["rows"], document["designs"], out / "workspace.png",
+                        f"{study.name}: reachable workspace per design", tolerance)
+    plot_study_summary(document["designs"], out / "summary.png",
+                       f"{study.name}: workspace and required actuation")
+    print(f"wrote {out / 'study.csv'}, {out / 'designs.csv'}, {out / 'study.json'}, plots; "
+          f"wall time {time.perf_counter() - start:.1f} s")
+    return 0
+
+
+def _read_toml(path: Path) -> dict:
+    import tomllib
+    try:
+        return tomllib.loads(path.read_text())
+    except FileNotFoundError:
+        raise SceneError(f"{path}: no such scene file") from None
+    except tomllib.TOMLDecodeError as err:
+        raise SceneError(f"{path}: not valid TOML: {err}") from None
+
+
 def _check(args: argparse.Namespace) -> int:
+    data = _read_toml(Path(args.scene))
+    if "study" in data:
+        from .study import parse_study
+        study = parse_study(data, name=Path(args.scene).stem)
+        print(f"{args.scene}: ok (design study, {len(study.designs)} designs)")
+        return 0
     scene = load_scene(args.scene)
     print(f"{args.scene}: ok ({scene.n_elements} elements, {len(scene.loads)} loads, "
           f"{len(scene.cases.values)} cases)")
@@ -136,6 +184,13 @@ def main(argv: list[str] | None = None) -> int:
     check = sub.add_parser("check", help="read and check a scene file only")
     check.add_argument("scene")
     check.set_defaults(run=_check)
+    study = sub.add_parser("study", help="design study: workspace and required actuation")
+    study.add_argument("scene")
+    study.add_argument("--out", help="output folder (default results/<study name>)")
+    study.add_argument("--workers", type=int, default=1, help="local worker processes")
+    study.add_argument("--scheduler", help="Dask scheduler address, or 'local' for a "
+                       "distributed.LocalCluster of --workers processes")
+    study.set_defaults(run=_study)
     bench = sub.add_parser("bench", help="accuracy and run-time benchmarks")
     bench.add_argument("suite", choices=["forward", "accuracy", "stress", "scaling", "inverse"])
     bench.add_argument("--scene", default="problems/inverse_trajectory.toml",

@@ -88,6 +88,8 @@ class InverseSettings:
 
     tip_tolerance: forward-verified tip error / L at or below which a target is reached;
     continuation_step: tip step / L of the continuation that starts a cold solve;
+    retry_cold: retry a failed warm start as a cold continuation (slow for unreachable
+    targets, so a workspace study may turn it off);
     refine_tip_above, refine_factor: when the NLP's own tip error / L exceeds the first,
     the solve is repeated warm with the shape and effort weights times the second;
     max_iterations: IPOPT iterations per solve; tolerance: IPOPT's ``tol``;
@@ -107,6 +109,7 @@ class InverseSettings:
     max_iterations: int = 500
     tolerance: float = 1e-10
     warm_start: bool = True
+    retry_cold: bool = True
     warm_mu_init: float = 1e-6
     hessian: Literal["exact", "limited-memory"] = "exact"
 
@@ -359,7 +362,7 @@ class InverseSolver:
         stats = self._ipopt_solver.stats()
         status, success = str(stats["return_status"]), bool(stats["success"])
         iterations = int(stats["iter_count"])
-        if not success and fallback:
+        if not success and fallback and settings.retry_cold:
             # A warm start that fails (a target far from the last one, or a different local
             # solution) is retried as a cold solve: continuation from the straight robot.
             *rest, cold_iterations = self._continued(target, tip_target)
@@ -443,10 +446,10 @@ class InverseSolver:
     def trajectory(self, targets: list[TargetShape], method: Method | None = None,
                    progress: Callable[[int, InverseResult], None] | None = None,
                    ) -> list[InverseResult]:
-        """Targets in order, each warm-started from the previous reached solution."""
+        """Targets in order, each warm-started from the last solution IPOPT finished."""
         results: list[InverseResult] = []
         for k, target in enumerate(targets):
-            good = [r for r in results if r.forward.converged]
+            good = [r for r in results if r.solver_success and r.forward.converged]
             previous = good[-1] if good else None
             before = good[-2] if len(good) > 1 else None
             results.append(self.solve(target, previous, before, method))

@@ -208,3 +208,83 @@ def plot_inverse_tip_error(results: dict[str, list], tolerance: float, path: Pat
     ax.set_title(title, fontsize=10)
     fig.savefig(path, dpi=120)
     plt.close(fig)
+
+
+def plot_workspaces(rows: list[dict], designs: list[dict], path: Path, title: str,
+                    tolerance: float) -> None:
+    """Reachable workspace per design: reached grid targets coloured by the forward-checked
+    tip error, the rest as grey crosses, and the reached region's outline (the convex hull
+    of the reached targets)."""
+    from matplotlib.colors import LogNorm
+    from scipy.spatial import ConvexHull, QhullError
+    count = len(designs)
+    columns = min(count, 5)
+    lines = -(-count // columns)
+    fig, axes = plt.subplots(lines, columns, figsize=(3.2 * columns + 1.0, 3.4 * lines),
+                             squeeze=False, layout="constrained", sharex=True, sharey=True)
+    norm = LogNorm(1e-10, tolerance)
+    scatter = None
+    for ax, design in zip(axes.ravel(), designs):
+        mine = [r for r in rows if r["design"] == design["design"]]
+        reached = np.array([[r["x"], r["z"]] for r in mine if r["reached"]]).reshape(-1, 2)
+        missed = np.array([[r["x"], r["z"]] for r in mine if not r["reached"]]).reshape(-1, 2)
+        ax.plot(missed[:, 0], missed[:, 1], "x", color="0.75", ms=3)
+        if len(reached):
+            errors = [max(r["tip_error_L"], 1e-10) for r in mine if r["reached"]]
+            scatter = ax.scatter(reached[:, 0], reached[:, 1], c=errors, s=10, norm=norm,
+                                 cmap="viridis")
+        if len(reached) >= 3:
+            try:
+                hull = ConvexHull(reached)
+                loop = np.append(hull.vertices, hull.vertices[0])
+                ax.plot(reached[loop, 0], reached[loop, 1], "k-", lw=0.8)
+            except QhullError:
+                pass
+        label = ", ".join(f"{k} {v}" for k, v in design.items()
+                          if k not in ("design", "targets", "reached", "required_bound_Nm",
+                                       "peak_moment_per_node_Nm"))
+        ax.set_title(f"{label}\n{design['reached']}/{design['targets']} reached", fontsize=7)
+        ax.set_aspect("equal", adjustable="box")
+        ax.grid(alpha=0.3)
+    for ax in axes.ravel()[count:]:
+        ax.axis("off")
+    for ax in axes[-1]:
+        ax.set_xlabel("X [m]")
+    for ax in axes[:, 0]:
+        ax.set_ylabel("Z [m]")
+    if scatter is not None:
+        fig.colorbar(scatter, ax=axes.ravel().tolist(), label="tip error / L (reached)")
+    fig.suptitle(title, fontsize=10)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def plot_study_summary(designs: list[dict], path: Path, title: str) -> None:
+    """Reached fraction against the moment bound per actuated-node set, and the required
+    uniform bound per set (when computed)."""
+    fig, (left, right) = plt.subplots(1, 2, figsize=(10, 4), layout="constrained")
+    groups: dict[str, list[dict]] = {}
+    for d in designs:
+        key = "; ".join(f"{k} {v}" for k, v in d.items()
+                        if k not in ("design", "targets", "reached", "required_bound_Nm",
+                                     "peak_moment_per_node_Nm", "max_moment"))
+        groups.setdefault(key, []).append(d)
+    for key, members in groups.items():
+        members = sorted(members, key=lambda d: d.get("max_moment", 0.0))
+        if "max_moment" in members[0]:
+            left.plot([d["max_moment"] for d in members],
+                      [d["reached"] / max(d["targets"], 1) for d in members], "o-", label=key)
+    left.set_xlabel("moment bound per actuated node [N m]")
+    left.set_ylabel("fraction of workspace grid reached")
+    left.grid(alpha=0.3)
+    left.legend(fontsize=7)
+    names = list(groups)
+    required = [groups[k][0]["required_bound_Nm"] for k in names]
+    right.bar(range(len(names)), [r if r is not None else np.nan for r in required])
+    right.set_xticks(range(len(names)), [n.replace("; ", "\n") for n in names], fontsize=7)
+    right.set_ylabel("required uniform bound [N m]")
+    right.set_title("smallest bound reaching all [[targets]]", fontsize=9)
+    right.grid(alpha=0.3, axis="y")
+    fig.suptitle(title, fontsize=10)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)

@@ -450,6 +450,8 @@ def _read_solver(t: _Table) -> tuple[ForwardSettings, bool]:
 def parse_scene(data: dict, name: str = "scene", source: str = "") -> Scene:
     """Check a scene given as a TOML-like dict; raises SceneError naming the bad key."""
     top = _Table(data, "")
+    if "study" in data:
+        raise SceneError("study: this is a design study scene; run `ancf-opt study SCENE`")
     scene_name = top.get("name", name, kind="str")
     top.get("description", "", kind="str")
     material = _read_material(top.table("material", required=True))

@@ -14,6 +14,11 @@ PROBLEMS = sorted(Path(__file__).resolve().parents[1].joinpath("problems").glob(
 
 @pytest.mark.parametrize("path", PROBLEMS, ids=lambda p: p.name)
 def test_shipped_problems_parse(path):
+    if "[study]" in path.read_text():
+        assert main(["check", str(path)]) == 0
+        with pytest.raises(SceneError, match="study: this is a design study scene"):
+            load_scene(path)
+        return
     scene = load_scene(path)
     assert scene.n_elements >= 1 and (scene.loads or scene.targets)
 

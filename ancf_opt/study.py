@@ -1,0 +1,350 @@
+"""Actuator-limited design studies: reachable workspace and required actuation per design.
+
+A study scene is an inverse scene with a ``[study]`` table (README, "Design studies"):
+the parameters to sweep (moment bound, actuated node sets, Young's modulus, outer
+diameter pattern, element count) and what to compute for each design, namely the reachable
+workspace on a grid of tip targets in the plane of motion and, optionally, the required
+actuation for the scene's [[targets]]: the smallest uniform moment bound that reaches
+all of them (bisection) and the peak moment per node.
+
+Designs are independent tasks. Each task builds its solver once and solves its targets
+warm-started in a serpentine order over the grid. Tasks run serially, in local worker
+processes, or on a Dask cluster, and give the same table. Every finished task is written
+to ``OUT/tasks/<id>.json`` atomically, and a re-run skips the tasks it finds there.
+"""
+from __future__ import annotations
+
+import copy
+import csv
+import hashlib
+import itertools
+import json
+import math
+import time
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass
+from multiprocessing import get_context
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+
+from .inverse import InverseResult, InverseSolver
+from .results import write_json_atomically
+from .scene import SceneError, inverse_problem, parse_scene, target_shapes
+from .target import TargetError, TipTarget, target_shape
+
+AXES = "XYZ"
+SWEEPS = {"max_moment": ("inverse", "max_moment"),
+          "actuated_nodes": ("inverse", "actuated_nodes"),
+          "youngs_modulus": ("material", "youngs_modulus"),
+          "outer_diameter": ("geometry", "outer_diameter"),
+          "elements": ("mesh", "elements")}
+"""Sweepable parameters and where each lives in the scene."""
+
+
+@dataclass(frozen=True)
+class Workspace:
+    """A grid of tip targets [m] in the plane of motion: ``cartesian`` along two structure
+    axes (first, second = (min, max, points)), or polar about the base (first = distance
+    [m], second = angle from the robot axis towards body -z [deg])."""
+
+    kind: str
+    axes: tuple[int, int]
+    first: tuple[float, float, int]
+    second: tuple[float, float, int]
+
+    def points(self, base: np.ndarray, rotation: np.ndarray) -> list[np.ndarray]:
+        """Grid points (3,) in serpentine order, so each is next to the one before."""
+        a = np.linspace(*self.first[:2], self.first[2])
+        b = np.linspace(*self.second[:2], self.second[2])
+        out = []
+        for j, vb in enumerate(b):
+            for va in (a if j % 2 == 0 else a[::-1]):
+                if self.kind == "polar":
+                    angle = math.radians(vb)
+                    p = base + va * (math.cos(angle) * rotation[:, 0]
+                                     - math.sin(angle) * rotation[:, 2])
+                else:
+                    p = base.copy()
+                    p[self.axes[0]], p[self.axes[1]] = va, vb
+                out.append(p)
+        return out
+
+
+@dataclass(frozen=True)
+class Study:
+    """A checked study: the base scene (dict), the designs and what to compute."""
+
+    base: dict
+    designs: tuple[dict, ...]
+    workspace: Workspace
+    required: bool
+    bisection_steps: int
+    name: str
+
+
+def _design_id(design: dict) -> str:
+    return hashlib.sha256(json.dumps(design, sort_keys=True).encode()).hexdigest()[:12]
+
+
+def design_scene(base: dict, design: dict) -> dict:
+    """The scene dict of one design: the base scene with the swept values set."""
+    data = copy.deepcopy(base)
+    data.pop("study", None)
+    for key, value in design.items():
+        table, field = SWEEPS[key]
+        data.setdefault(table, {})[field] = value
+    return data
+
+
+def parse_study(data: dict, name: str = "study") -> Study:
+    """Check a study scene once: the base scene, every design's scene and the grid."""
+    if "study" not in data:
+        raise SceneError("study: a study scene needs a [study] table")
+    spec = dict(data["study"])
+    workspace_spec = spec.pop("workspace", None)
+    required = spec.pop("required_actuation", False)
+    steps = spec.pop("bisection_steps", 8)
+    sweeps = {}
+    for key, values in spec.items():
+        if key not in SWEEPS:
+            raise SceneError(f"study.{key}: unknown key; sweepable: {', '.join(SWEEPS)}, "
+                             f"and workspace, required_actuation, bisection_steps")
+        if not isinstance(values, list) or not values:
+            raise SceneError(f"study.{key}: expected a non-empty list of values to sweep")
+        sweeps[key] = values
+    if not isinstance(required, bool):
+        raise SceneError("study.required_actuation: expected true or false")
+    if isinstance(steps, bool) or not isinstance(steps, int) or steps < 1:
+        raise SceneError("study.bisection_steps: expected an integer >= 1")
+    designs = tuple(dict(zip(sweeps, combo)) for combo in itertools.product(*sweeps.values()))
+    scenes = []
+    for design in designs:
+        try:
+            scenes.append(parse_scene(design_scene(data, design)))
+        except SceneError as err:
+            raise SceneError(f"study design {design}: {err}") from None
+    scene = scenes[0]
+    if scene.inverse is None:
+        raise SceneError("inverse: a study needs an [inverse] table")
+    if required and not scene.targets:
+        raise SceneError("study.required_actuation: needs [[targets]]")
+    workspace = _read_workspace(workspace_spec, scene) if workspace_spec is not None else None
+    if workspace is None and not required:
+        raise SceneError("study: nothing to compute; give study.workspace or "
+                         "required_actuation = true")
+    return Study(data, designs, workspace, required, steps, data.get("name", name))
+
+
+def _read_range(values: Any, key: str) -> tuple[float, float, int]:
+    if (not isinstance(values, list) or len(values) != 3
+            or not all(isinstance(v, (int, float)) and not isinstance(v, bool)
+                       and math.isfinite(v) for v in values)
+            or not isinstance(values[2], int) or values[2] < 1 or values[0] > values[1]):
+        raise SceneError(f"{key}: expected [min, max, points >= 1]")
+    return float(values[0]), float(values[1]), int(values[2])
+
+
+def _read_workspace(spec: Any, scene) -> Workspace:
+    if isinstance(spec, dict) and set(spec) == {"radius", "angle"}:
+        radius = _read_range(spec["radius"], "study.workspace.radius")
+        if radius[0] <= 0 or radius[1] > scene.length:
+            raise SceneError(f"study.workspace.radius: must lie in (0, L = {scene.length:g}] m")
+        return Workspace("polar", (0, 0), radius,
+                         _read_range(spec["angle"], "study.workspace.angle"))
+    normal = int(np.argmax(np.abs(np.array(scene.base_rotation)[:, 1])))
+    in_plane = [a for k, a in enumerate(AXES) if k != normal]
+    if not isinstance(spec, dict) or sorted(spec) != in_plane:
+        raise SceneError(f"study.workspace: give radius = [m, m, n] and angle = [deg, deg, n], "
+                         f"or the plane's axes {' and '.join(in_plane)} = [m, m, n]")
+    first, second = (_read_range(spec[a], f"study.workspace.{a}") for a in in_plane)
+    return Workspace("cartesian", tuple(AXES.index(a) for a in in_plane), first, second)
+
+
+# -- tasks -----------------------------------------------------------------------------
+def _target_row(design: dict, k: int, point: np.ndarray, result: InverseResult | None,
+                status: str) -> dict:
+    row = {"design": _design_id(design), **{key: json.dumps(v) if isinstance(v, list) else v
+                                            for key, v in design.items()},
+           "target": k, "x": float(point[0]), "y": float(point[1]), "z": float(point[2])}
+    if result is None:
+        row.update(reached=False, tip_error_L=None, max_abs_moment_Nm=None,
+                   active_bounds="", iterations=0, status=status)
+    else:
+        row.update(reached=result.reached, tip_error_L=round(result.tip_error_L, 12),
+                   max_abs_moment_Nm=round(float(np.max(np.abs(result.moments))), 12),
+                   active_bounds=" ".join(map(str, result.active_bounds)),
+                   iterations=result.iterations, status=result.status)
+    return row
+
+
+def workspace_task(base: dict, design: dict, workspace: Workspace) -> dict:
+    """Solve every grid target of one design; runs in a worker."""
+    start = time.perf_counter()
+    scene = parse_scene(design_scene(base, design))
+    solver = InverseSolver(inverse_problem(scene))
+    base_point = np.array(scene.base_position)
+    rotation = np.array(scene.base_rotation)
+    arc = np.linspace(0.0, scene.length, scene.n_elements + 1)
+    rows, previous, before = [], None, None
+    for k, point in enumerate(workspace.points(base_point, rotation)):
+        if np.linalg.norm(point - base_point) > scene.length:
+            rows.append(_target_row(design, k, point, None, "beyond the robot length"))
+            continue
+        try:
+            shape = target_shape(TipTarget(tuple(point), name=f"grid {k}"), base_point,
+                                 rotation, scene.length, arc)
+        except TargetError as err:
+            rows.append(_target_row(design, k, point, None, f"no target shape: {err}"))
+            continue
+        result = solver.solve(shape, previous, before)
+        rows.append(_target_row(design, k, point, result, result.status))
+        if result.solver_success:   # a failed solve is no start for the next target
+            previous, before = result, previous
+    return {"kind": "workspace", "design": design, "rows": rows,
+            "wall_s": time.perf_counter() - start}
+
+
+def _reaches_all(base: dict, design: dict, bound: float) -> tuple[bool, list[InverseResult]]:
+    data = design_scene(base, {**design, "max_moment": bound})
+    # A few targets, each of which must be decided: the robust solver settings.
+    data["inverse"].update(retry_cold=True, max_iterations=500)
+    scene = parse_scene(data)
+    results = InverseSolver(inverse_problem(scene)).trajectory(target_shapes(scene))
+    return all(r.reached for r in results), results
+
+
+def required_task(base: dict, design: dict, steps: int) -> dict:
+    """Smallest uniform bound [N m] that reaches every [[targets]] entry: the scene's bound
+    doubled until all are reached (at most 4 times), then bisection from 0; and the peak
+    moment per node [N m] of the solution at that bound."""
+    start = time.perf_counter()
+    high = float(design_scene(base, design)["inverse"].get("max_moment", 0.1))
+    ok, results = _reaches_all(base, design, high)
+    for _ in range(4):
+        if ok:
+            break
+        high *= 2.0
+        ok, results = _reaches_all(base, design, high)
+    record = {"kind": "required", "design": design}
+    if not ok:
+        record.update(required_bound_Nm=None, peak_moment_per_node_Nm=None,
+                      status=f"targets not all reached even with |M| <= {high:g} N m")
+    else:
+        low = 0.0
+        for _ in range(steps):
+            middle = 0.5 * (low + high)
+            reached, trial = _reaches_all(base, design, middle)
+            if reached:
+                high, results = middle, trial
+            else:
+                low = middle
+        peak = np.max(np.abs([r.moments for r in results]), axis=0)
+        record.update(required_bound_Nm=round(high, 12),
+                      peak_moment_per_node_Nm=peak.round(12).tolist(),
+                      status=f"bisection, {steps} steps: bracket [{low:.4g}, {high:.4g}] N m")
+    record["wall_s"] = time.perf_counter() - start
+    return record
+
+
+def _run_task(task: tuple) -> dict:
+    kind, base, design, extra = task
+    if kind == "workspace":
+        return workspace_task(base, design, extra)
+    return required_task(base, design, extra)
+
+
+# -- running a study ---------------------------------------------------------------------
+def study_tasks(study: Study) -> list[tuple[str, tuple]]:
+    """(file id, task) for every task; the required-actuation task ignores max_moment."""
+    tasks = []
+    if study.workspace is not None:
+        for design in study.designs:
+            tasks.append((f"workspace_{_design_id(design)}",
+                          ("workspace", study.base, design, study.workspace)))
+    if study.required:
+        seen = set()
+        for design in study.designs:
+            structure = {k: v for k, v in design.items() if k != "max_moment"}
+            key = _design_id(structure)
+            if key not in seen:
+                seen.add(key)
+                tasks.append((f"required_{key}",
+                              ("required", study.base, structure, study.bisection_steps)))
+    return tasks
+
+
+def run_study(study: Study, out: Path, workers: int = 1, scheduler: str | None = None,
+              progress: Callable[[int, int, str], None] | None = None) -> dict:
+    """Run the tasks not yet in ``out/tasks``, then write the tables; ``scheduler`` is a
+    Dask scheduler address or "local" (a distributed.LocalCluster of ``workers``)."""
+    folder = out / "tasks"
+    folder.mkdir(parents=True, exist_ok=True)
+    tasks = study_tasks(study)
+    todo = [(name, task) for name, task in tasks if not (folder / f"{name}.json").exists()]
+    done = len(tasks) - len(todo)
+    if progress is not None:
+        progress(done, len(tasks), "resumed" if done else "start")
+
+    def finish(name: str, record: dict) -> None:
+        nonlocal done
+        write_json_atomically(folder / f"{name}.json", record)
+        done += 1
+        if progress is not None:
+            progress(done, len(tasks), name)
+
+    if scheduler is not None:
+        from distributed import Client, LocalCluster, as_completed as dask_completed
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True) \
+            if scheduler == "local" else None
+        with Client(cluster if cluster is not None else scheduler) as client:
+            futures = {client.submit(_run_task, task, pure=False): name for name, task in todo}
+            for future in dask_completed(futures):
+                finish(futures[future], future.result())
+        if cluster is not None:
+            cluster.close()
+    elif workers > 1:
+        with ProcessPoolExecutor(workers, mp_context=get_context("spawn")) as pool:
+            futures = {pool.submit(_run_task, task): name for name, task in todo}
+            for future in as_completed(futures):
+                finish(futures[future], future.result())
+    else:
+        for name, task in todo:
+            finish(name, _run_task(task))
+    return write_tables(study, out, [name for name, _ in tasks])
+
+
+def write_tables(study: Study, out: Path, names: list[str]) -> dict:
+    """study.csv / study.json (one row per design and target), designs.csv (one row per
+    design: reachable fraction, required bound)."""
+    records = [json.loads((out / "tasks" / f"{name}.json").read_text()) for name in names]
+    rows = [row for r in records if r["kind"] == "workspace" for row in r["rows"]]
+    required = {_design_id(r["design"]): r for r in records if r["kind"] == "required"}
+    summary = []
+    for design in study.designs:
+        structure = _design_id({k: v for k, v in design.items() if k != "max_moment"})
+        mine = [r for r in rows if r["design"] == _design_id(design)]
+        req = required.get(structure, {})
+        summary.append({"design": _design_id(design),
+                        **{k: json.dumps(v) if isinstance(v, list) else v
+                           for k, v in design.items()},
+                        "targets": len(mine), "reached": sum(r["reached"] for r in mine),
+                        "required_bound_Nm": req.get("required_bound_Nm"),
+                        "peak_moment_per_node_Nm": json.dumps(req.get("peak_moment_per_node_Nm"))})
+    _write_csv(out / "study.csv", rows)
+    _write_csv(out / "designs.csv", summary)
+    document = {"study": study.name, "designs": summary, "rows": rows,
+                "wall_s": {name: r["wall_s"] for name, r in zip(names, records)}}
+    write_json_atomically(out / "study.json", document)
+    return document
+
+
+def _write_csv(path: Path, rows: list[dict]) -> None:
+    tmp = path.with_suffix(".csv.tmp")
+    with tmp.open("w", newline="") as f:
+        if rows:
+            writer = csv.DictWriter(f, fieldnames=list(rows[0]))
+            writer.writeheader()
+            writer.writerows(rows)
+    tmp.replace(path)

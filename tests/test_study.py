@@ -1,0 +1,117 @@
+"""Design studies: equal to single inverse solves, monotone in the bound, resumable, and
+the same on local workers and on a Dask cluster."""
+import copy
+import csv
+import json
+import re
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from ancf_opt.inverse import InverseSolver
+from ancf_opt.scene import SceneError, inverse_problem, parse_scene
+from ancf_opt.study import _reaches_all, design_scene, parse_study, run_study
+from ancf_opt.target import TipTarget, target_shape
+
+ROOT = Path(__file__).resolve().parents[1]
+SHIPPED = tomllib.loads((ROOT / "problems" / "design_study.toml").read_text())
+
+
+def small_study(**study):
+    data = copy.deepcopy(SHIPPED)
+    data["study"] = {"max_moment": [0.01, 1.0], "actuated_nodes": [[4, 8, 12, 16]],
+                     "workspace": {"radius": [0.38, 0.395, 2], "angle": [10.0, 30.0, 3]},
+                     **study}
+    return data
+
+
+def table(out: Path) -> list[dict]:
+    with (out / "study.csv").open() as f:
+        return list(csv.DictReader(f))
+
+
+def test_a_one_design_study_equals_the_single_inverse_solves(tmp_path):
+    data = small_study(max_moment=[0.1])
+    study = parse_study(data)
+    rows = run_study(study, tmp_path)["rows"]
+    scene = parse_scene(design_scene(data, study.designs[0]))
+    solver = InverseSolver(inverse_problem(scene))
+    rotation = np.array(scene.base_rotation)
+    points = study.workspace.points(np.zeros(3), rotation)
+    previous = before = None
+    for row, point in zip(rows, points):
+        shape = target_shape(TipTarget(tuple(point)), np.zeros(3), rotation, scene.length,
+                             np.linspace(0, scene.length, 17))
+        result = solver.solve(shape, previous, before)
+        if result.solver_success:
+            previous, before = result, previous
+        assert row["reached"] == result.reached
+        assert row["tip_error_L"] == pytest.approx(result.tip_error_L, rel=1e-6, abs=1e-12)
+        assert np.allclose([row["x"], row["y"], row["z"]], point)
+
+
+def test_the_unbounded_workspace_contains_the_bounded_one(tmp_path):
+    rows = run_study(parse_study(small_study()), tmp_path)["rows"]
+    by_design = {}
+    for row in rows:
+        by_design.setdefault(row["max_moment"], {})[row["target"]] = row["reached"]
+    small, large = by_design[0.01], by_design[1.0]
+    assert sum(large.values()) > sum(small.values())
+    assert all(large[k] for k, reached in small.items() if reached)
+
+
+def test_an_interrupted_study_resumes_to_the_same_table(tmp_path):
+    study = parse_study(small_study())
+    run_study(study, tmp_path / "full")
+    first = table(tmp_path / "full")
+    tasks = sorted((tmp_path / "full" / "tasks").glob("*.json"))
+    kept = tasks[0].stat().st_mtime_ns
+    tasks[1].unlink()                       # as if the run stopped before this design
+    calls = []
+    run_study(study, tmp_path / "full", progress=lambda d, t, n: calls.append((d, n)))
+    assert calls[0] == (1, "resumed")       # one task found done, one solved again
+    assert tasks[0].stat().st_mtime_ns == kept
+    assert table(tmp_path / "full") == first
+
+
+def test_local_workers_and_a_dask_cluster_give_the_same_table(tmp_path):
+    pytest.importorskip("distributed")
+    study = parse_study(small_study())
+    run_study(study, tmp_path / "serial")
+    run_study(study, tmp_path / "workers", workers=2)
+    run_study(study, tmp_path / "dask", workers=2, scheduler="local")
+    serial = table(tmp_path / "serial")
+    assert table(tmp_path / "workers") == serial
+    assert table(tmp_path / "dask") == serial
+
+
+def test_required_actuation_is_the_smallest_bound_that_reaches_all_targets(tmp_path):
+    data = small_study(max_moment=[0.1], required_actuation=True, bisection_steps=5)
+    data["targets"] = data["targets"][:3]
+    del data["study"]["workspace"]
+    study = parse_study(data)
+    document = run_study(study, tmp_path)
+    (design,) = document["designs"]
+    bound = design["required_bound_Nm"]
+    peak = json.loads(design["peak_moment_per_node_Nm"])
+    assert 0 < max(peak) <= bound * (1 + 1e-12)
+    # just below the bisection's bracket the targets are not all reached any more
+    record = json.loads(next((tmp_path / "tasks").glob("required_*.json")).read_text())
+    low = float(re.search(r"bracket \[([0-9.e+-]+),", record["status"]).group(1))
+    structure = {k: v for k, v in study.designs[0].items() if k != "max_moment"}
+    assert not _reaches_all(data, structure, low)[0]
+
+
+@pytest.mark.parametrize("change, message", [
+    ({"colour": [1]}, r"study.colour: unknown key"),
+    ({"max_moment": 0.1}, r"study.max_moment: expected a non-empty list"),
+    ({"max_moment": [-0.1]}, r"inverse.max_moment: must be > 0"),
+    ({"workspace": {"radius": [0.3, 0.5, 3], "angle": [0.0, 10.0, 2]}},
+     r"study.workspace.radius: must lie in"),
+    ({"workspace": {"X": [0.0, 0.1, 2], "Y": [0.0, 0.1, 2]}}, r"study.workspace: give"),
+])
+def test_bad_study_tables_are_rejected(change, message):
+    with pytest.raises(SceneError, match=message):
+        parse_study(small_study(**change))
