@@ -7,15 +7,20 @@ targets. Two methods:
 
 ``nlp`` (default)
     IPOPT (``casadi.nlpsol``, exact Hessian) over the free nodal coordinates and the
-    moments, inside the actuator bounds, from the B-spline target shape. Formulation
-    ``equality`` imposes equilibrium Q(p, M) = 0 (Eq. 38) as constraints and minimizes
+    moments, inside the actuator bounds, with the B-spline target shape p* in the
+    objective. Formulation ``equality`` imposes equilibrium Q(p, M) = 0 (Eq. 38) as
+    constraints and minimizes
 
-        w_tip |r_tip - r_target|^2 / L^2 + w_shape mean((p - p*)^2) + w_effort mean(m^2),
+        w_tip |r_tip - r_target|^2 / L^2 + w_shape mean|r_node - r*_node|^2 / L^2
+        + w_effort mean(m^2),
 
     ``penalty`` moves the equilibrium residual into the objective
     (+ w_residual mean(Q^2)) and keeps only the bounds. Variables are scaled to O(1):
     positions by L, moments by the moment scale, residual rows energy-consistently
-    (position rows times L, all divided by E I / L).
+    (position rows times L, all divided by E I / L). A solve starts from the previous
+    target's solution (primal-dual warm start), or by continuation from the straight
+    robot; when the shape and effort terms pull the tip off the target, it is refined
+    with those weights scaled down.
 ``ism``
     The paper's inverse statics model (Eqs. 66-67): at the target shape p* the residual is
     linear in the moments, Q(p*, M) = Q_k(p*) - A M, so M = A^+ Q_k(p*) (least squares on
