@@ -12,7 +12,6 @@ import copy
 import platform
 import statistics
 import time
-import tomllib
 from pathlib import Path
 
 import matplotlib
@@ -27,7 +26,7 @@ from .forward import ForwardSolver  # noqa: E402
 from .inverse import InverseSolver  # noqa: E402
 from .model import ElementFunctions  # noqa: E402
 from .scene import build_model, inverse_problem, load_cases, parse_scene, \
-    target_shapes  # noqa: E402
+    read_scene_file, target_shapes  # noqa: E402
 
 
 def _exponent(counts, costs) -> float:
@@ -87,7 +86,7 @@ def _inverse(data: dict, repeats: int) -> dict:
 def run_scaling_benchmark(trajectory_scene: Path, out: Path, repeats: int = 5,
                           elements=(4, 8, 16, 32, 64, 128)) -> dict:
     out.mkdir(parents=True, exist_ok=True)
-    trajectory = tomllib.loads(Path(trajectory_scene).read_text())
+    trajectory = read_scene_file(trajectory_scene)
     report: dict = {"machine": platform.platform(), "repeats": repeats}
     report["forward"] = []
     for n in elements:

@@ -10,7 +10,7 @@ from .plots import plot_axial_strain, plot_inverse_moments, plot_inverse_shapes,
     plot_inverse_tip_error, plot_shapes, plot_targets
 from .results import write_json_atomically
 from .run import run_inverse_scene, run_scene
-from .scene import SceneError, load_scene, parse_scene
+from .scene import SceneError, load_scene, parse_scene, read_scene_file
 
 RESULT_FILES = ("result.json", "shape.png", "strain.png", "target.png", "inverse_shapes.png",
                 "inverse_moments.png", "inverse_tip_error.png")
@@ -98,7 +98,7 @@ def _study(args: argparse.Namespace) -> int:
     from .plots import plot_study_summary, plot_workspaces
     from .study import parse_study, run_study
     path = Path(args.scene)
-    data = _read_toml(path)
+    data = read_scene_file(path)
     study = parse_study(data, name=path.stem)
     out = Path(args.out) if args.out else Path("results") / study.name
     start = time.perf_counter()
@@ -125,18 +125,8 @@ def _study(args: argparse.Namespace) -> int:
     return 0
 
 
-def _read_toml(path: Path) -> dict:
-    import tomllib
-    try:
-        return tomllib.loads(path.read_text())
-    except FileNotFoundError:
-        raise SceneError(f"{path}: no such scene file") from None
-    except tomllib.TOMLDecodeError as err:
-        raise SceneError(f"{path}: not valid TOML: {err}") from None
-
-
 def _check(args: argparse.Namespace) -> int:
-    data = _read_toml(Path(args.scene))
+    data = read_scene_file(Path(args.scene))
     if "study" in data:
         from .study import parse_study
         study = parse_study(data, name=Path(args.scene).stem)
@@ -158,10 +148,8 @@ def _bench(args: argparse.Namespace) -> int:
         run_scaling_benchmark(Path(args.scene), Path(args.out), repeats=args.repeats)
         return 0
     if args.suite == "stress":
-        import tomllib
         from .bench_stress import run_stress_benchmark
-        report = run_stress_benchmark(tomllib.loads(Path(args.scene).read_text()),
-                                      Path(args.out))
+        report = run_stress_benchmark(read_scene_file(args.scene), Path(args.out))
         return 1 if report["wrong"] else 0
     if args.suite == "inverse":
         from .bench_inverse import run_inverse_benchmark

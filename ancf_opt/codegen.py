@@ -80,11 +80,6 @@ def compile_library(function: ca.Function, flags: tuple[str, ...] = DEFAULT_FLAG
     return library
 
 
-def compiled(function: ca.Function, flags: tuple[str, ...] = DEFAULT_FLAGS) -> ca.Function:
-    """The same function as a compiled CasADi external, built on first use and cached."""
-    return ca.external(function.name(), str(compile_library(function, flags)))
-
-
 class NativeFunction:
     """A CasADi function compiled to C and called through ctypes on numpy arrays.
 

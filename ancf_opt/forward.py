@@ -241,11 +241,12 @@ class ForwardSolver:
             p_guess, sigma_guess = _extrapolate(history, s_try)
             u = u_start + s_try * (u_full - u_start)
             # Intermediate steps only start the next one: solve them to path_tolerance.
-            final = s_try >= 1.0
-            outcome = self._newton(p_guess, sigma_guess, u,
-                                   limit if final else limit * settings.path_tolerance
-                                   / settings.residual_tolerance,
-                                   settings.step_tolerance if final else settings.path_tolerance)
+            if s_try >= 1.0:
+                outcome = self._newton(p_guess, sigma_guess, u, limit, settings.step_tolerance)
+            else:
+                outcome = self._newton(p_guess, sigma_guess, u,
+                                       settings.path_tolerance * force_scale,
+                                       settings.path_tolerance)
             iterations += outcome.iterations
             if outcome.converged:
                 s, steps, residual = s_try, steps + 1, outcome.residual

@@ -370,9 +370,11 @@ class InverseSolver:
         if not success and fallback and settings.retry_cold:
             # A warm start that fails (a target far from the last one, or a different local
             # solution) is retried as a cold solve: continuation from the straight robot.
-            *rest, cold_iterations = self._continued(target, tip_target)
-            return (*rest[:3], f"{rest[3]} (warm start failed: {status}; cold retry)",
-                    rest[4], iterations + cold_iterations)
+            moments, x, multipliers, cold_status, cold_success, cold_iterations = \
+                self._continued(target, tip_target)
+            return (moments, x, multipliers,
+                    f"{cold_status} (warm start failed: {status}; cold retry)", cold_success,
+                    iterations + cold_iterations)
         x = np.array(solution["x"]).ravel()
         if refine and success and self._nlp_tip_error(x, tip_target) > settings.refine_tip_above:
             # The shape and effort terms make the problem well posed (8 moments for a

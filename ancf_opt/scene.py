@@ -503,16 +503,21 @@ def parse_scene(data: dict, name: str = "scene", source: str = "") -> Scene:
     return scene
 
 
-def load_scene(path: str | Path) -> Scene:
-    """Read and check a TOML scene file."""
+def read_scene_file(path: str | Path) -> dict:
+    """The TOML document of a scene (or study) file; SceneError if missing or invalid."""
     path = Path(path)
     try:
-        data = tomllib.loads(path.read_text())
+        return tomllib.loads(path.read_text())
     except FileNotFoundError:
         raise SceneError(f"{path}: no such scene file") from None
     except tomllib.TOMLDecodeError as err:
         raise SceneError(f"{path}: not valid TOML: {err}") from None
-    return parse_scene(data, name=path.stem, source=str(path))
+
+
+def load_scene(path: str | Path) -> Scene:
+    """Read and check a TOML scene file."""
+    path = Path(path)
+    return parse_scene(read_scene_file(path), name=path.stem, source=str(path))
 
 
 # -- scene -> model -------------------------------------------------------------------
