@@ -203,11 +203,16 @@ class ForwardSolver:
                        f"no convergence in {settings.max_step_iterations} Newton iterations "
                        f"(scaled residual {residual:.3g})")
 
-    def solve(self, loads: np.ndarray, initial: ForwardResult | None = None) -> ForwardResult:
+    def solve(self, loads: np.ndarray, initial: ForwardResult | None = None,
+              guess: np.ndarray | None = None) -> ForwardResult:
         """Equilibrium under the load vector u (3 n_loads,) [N, N m, m/s^2].
 
         ``initial``: a converged result to start from (warm start); its loads are taken as
         the start of the load path, so only the difference is stepped.
+        ``guess``: predicted free coordinates (n_free,) [m, -] under the full loads, e.g.
+        the first-order prediction p + dp/du du of :meth:`load_sensitivity`. The first load
+        step is then the whole increment, started from the guess; a failed step is retried
+        shorter from the prediction p0 + s (guess - p0).
         """
         model, settings = self.model, self.settings
         u_full = np.asarray(loads, dtype=float)
@@ -225,6 +230,13 @@ class ForwardSolver:
         limit = settings.residual_tolerance * force_scale
         history = [(0.0, p0, sigma0)]
         s, ds = 0.0, settings.initial_load_step
+        if guess is not None:
+            guess = np.asarray(guess, dtype=float)
+            if guess.shape != p0.shape or not np.all(np.isfinite(guess)):
+                raise ValueError(f"guess must be {p0.size} finite free coordinates")
+            ds = 1.0
+            tangent = (guess - p0,
+                       model.stresses(model.nodal_coordinates(guess)) - sigma0)
         iterations = steps = failed = 0
         status, residual = "", math.nan
         if np.array_equal(u_full, u_start):
@@ -238,7 +250,10 @@ class ForwardSolver:
                           f"Newton iterations and {elapsed:.3g} s")
                 break
             s_try = min(1.0, s + ds)
-            p_guess, sigma_guess = _extrapolate(history, s_try)
+            if guess is not None and len(history) == 1:
+                p_guess, sigma_guess = p0 + s_try * tangent[0], sigma0 + s_try * tangent[1]
+            else:
+                p_guess, sigma_guess = _extrapolate(history, s_try)
             u = u_start + s_try * (u_full - u_start)
             # Intermediate steps only start the next one: solve them to path_tolerance.
             if s_try >= 1.0:
@@ -276,6 +291,25 @@ class ForwardSolver:
             residual_norm=residual / force_scale,
             solve_time_s=time.perf_counter() - start,
             loads=u_start + s * (u_full - u_start), free_coordinates=p, stresses=sigma)
+
+
+    def load_sensitivity(self, result: ForwardResult, directions: np.ndarray) -> np.ndarray:
+        """dp/du @ directions (n_free, k) [m/N, ...] at the equilibrium ``result``.
+
+        Differentiating Q(p(u), u) = 0 gives K dp = dQ_ext/du du (implicit function
+        theorem), with K = dQ/dp the exact tangent at the equilibrium (true stresses) and
+        dQ_ext/du from :meth:`BeamModel.load_matrix`; one banded LU solves all k
+        directions (n_loads * 3, k) of the load vector.
+        """
+        if not result.converged:
+            raise ValueError("load_sensitivity needs a converged equilibrium")
+        model = self.model
+        e = result.nodal_coordinates
+        _, band = model.residual_and_tangent(result.free_coordinates, result.loads,
+                                             model.stresses(e))
+        rhs = model.load_matrix(e) @ np.asarray(directions, dtype=float)
+        return solve_banded((HALF_BANDWIDTH, HALF_BANDWIDTH), band, rhs, overwrite_ab=True,
+                            check_finite=False)
 
 
 def _extrapolate(history, s_next: float):

@@ -196,7 +196,7 @@ class BeamModel:
     def prepare(self) -> None:
         """Build (and, with ``compile``, compile) the numeric functions now, not on first use."""
         for name in ("_mapped_tangent", "_mapped_forces", "_mapped_stress", "_moment_jacobian",
-                     "_moment_forces", "_constant_load_matrices"):
+                     "_moment_forces", "_moment_matrices", "_constant_load_matrices"):
             getattr(self, name)
 
     # -- element functions -------------------------------------------------------------
@@ -244,6 +244,13 @@ class BeamModel:
         if not self._moment_loads:
             return None
         return self._numeric(_moment_functions()[0], len(self._moment_loads))
+
+    @cached_property
+    def _moment_matrices(self) -> ca.Function | None:
+        """G (3 x 24) of every moment load, mapped: G^T is dQ_ext/dM (Eq. 34)."""
+        if not self._moment_loads:
+            return None
+        return self._numeric(velocity_transformation_function(), len(self._moment_loads))
 
     @cached_property
     def _constant_load_matrices(self) -> list[tuple[int, np.ndarray, np.ndarray]]:
@@ -296,6 +303,27 @@ class BeamModel:
                 qm = self._moment_forces(ee, xi, length, moments)
             np.add.at(q, self.element_dofs[elems].T, np.array(qm))
         return q, jm
+
+    def load_matrix(self, e: np.ndarray) -> np.ndarray:
+        """dQ_ext/du (n_free, 3 n_loads) [N/N, N/(m/s^2), N m/N m] at coordinates e.
+
+        Every load is linear in its vector, so this matrix maps load vectors to external
+        generalized forces exactly: Q_ext(e, u) = load_matrix(e) @ u. Forces and gravity
+        give constant columns; a moment's columns are G(e)^T (Eq. 34).
+        """
+        out = np.zeros((e.size, self.n_load_parameters))
+        for k, dofs, w in self._constant_load_matrices:
+            out[dofs, 3 * k:3 * k + 3] += w
+        if self._moment_matrices is not None:
+            idx = self._moment_loads
+            elems = [self.loads[k].element for k in idx]
+            g = np.array(self._moment_matrices(
+                e[self.element_dofs[elems]].T, np.array([self.loads[k].xi for k in idx]),
+                self.properties[elems, 0]))
+            for j, (k, element) in enumerate(zip(idx, elems)):
+                g_j = g[:, COORDINATES_PER_ELEMENT * j:COORDINATES_PER_ELEMENT * (j + 1)]
+                out[self.element_dofs[element], 3 * k:3 * k + 3] += g_j.T
+        return out[~self.fixed]
 
     def residual(self, p: np.ndarray, u: np.ndarray) -> np.ndarray:
         """Q(p, u) = Q_k - Q_ext restricted to the free coordinates (n_free,)."""

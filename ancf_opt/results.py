@@ -14,7 +14,7 @@ from .inverse import InverseResult
 from .scene import LoadCase
 from .target import TargetShape
 
-SCHEMA_VERSION = 2
+SCHEMA_VERSION = 3
 
 
 def tip_frame(e: np.ndarray) -> dict[str, list[float]]:
@@ -81,11 +81,13 @@ def inverse_record(result: InverseResult) -> dict:
         "target_tip": result.target_tip.tolist(),
         "moments": result.moments.tolist(),
         "reached": result.reached,
+        "outcome": result.outcome,
         "status": result.status,
         "solver_success": result.solver_success,
         "iterations": result.iterations,
+        "evaluations": result.evaluations,
         "solve_time_s": result.solve_time_s,
-        "forward_time_s": result.forward_time_s,
+        "check_time_s": result.check_time_s,
         "tip": result.tip.tolist(),
         "tip_error_L": result.tip_error_L,
         "active_bounds": result.active_bounds,

@@ -29,7 +29,7 @@ from typing import Any, Callable
 
 import numpy as np
 
-from .inverse import InverseResult, InverseSolver
+from .inverse import ActuatorBounds, InverseResult, InverseSolver
 from .results import write_json_atomically
 from .scene import SceneError, inverse_problem, parse_scene, target_shapes
 from .target import TargetError, TipTarget, target_shape
@@ -169,13 +169,16 @@ def _target_row(design: dict, k: int, point: np.ndarray, result: InverseResult |
                                             for key, v in design.items()},
            "target": k, "x": float(point[0]), "y": float(point[1]), "z": float(point[2])}
     if result is None:
-        row.update(reached=False, tip_error_L=None, max_abs_moment_Nm=None,
-                   active_bounds="", iterations=0, status=status)
+        row.update(reached=False, outcome="unreachable", tip_error_L=None,
+                   max_abs_moment_Nm=None, active_bounds="", iterations=0, evaluations=0,
+                   status=status)
     else:
-        row.update(reached=result.reached, tip_error_L=round(result.tip_error_L, 12),
+        row.update(reached=result.reached, outcome=result.outcome,
+                   tip_error_L=round(result.tip_error_L, 12),
                    max_abs_moment_Nm=round(float(np.max(np.abs(result.moments))), 12),
                    active_bounds=" ".join(map(str, result.active_bounds)),
-                   iterations=result.iterations, status=result.status)
+                   iterations=result.iterations, evaluations=result.evaluations,
+                   status=result.status)
     return row
 
 
@@ -187,7 +190,7 @@ def workspace_task(base: dict, design: dict, workspace: Workspace) -> dict:
     base_point = np.array(scene.base_position)
     rotation = np.array(scene.base_rotation)
     arc = np.linspace(0.0, scene.length, scene.n_elements + 1)
-    rows, previous, before = [], None, None
+    rows, previous = [], None
     for k, point in enumerate(workspace.points(base_point, rotation)):
         if np.linalg.norm(point - base_point) > scene.length:
             rows.append(_target_row(design, k, point, None, "beyond the robot length"))
@@ -198,35 +201,36 @@ def workspace_task(base: dict, design: dict, workspace: Workspace) -> dict:
         except TargetError as err:
             rows.append(_target_row(design, k, point, None, f"no target shape: {err}"))
             continue
-        result = solver.solve(shape, previous, before)
+        result = solver.solve(shape, previous)
         rows.append(_target_row(design, k, point, result, result.status))
-        if result.solver_success:   # a failed solve is no start for the next target
-            previous, before = result, previous
+        if result.outcome != "failed":   # a failed solve is no start for the next target
+            previous = result
     return {"kind": "workspace", "design": design, "rows": rows,
             "wall_s": time.perf_counter() - start}
-
-
-def _reaches_all(base: dict, design: dict, bound: float) -> tuple[bool, list[InverseResult]]:
-    data = design_scene(base, {**design, "max_moment": bound})
-    # A few targets, each of which must be decided: the robust solver settings.
-    data["inverse"].update(retry_cold=True, max_iterations=500)
-    scene = parse_scene(data)
-    results = InverseSolver(inverse_problem(scene)).trajectory(target_shapes(scene))
-    return all(r.reached for r in results), results
 
 
 def required_task(base: dict, design: dict, steps: int) -> dict:
     """Smallest uniform bound [N m] that reaches every [[targets]] entry: the scene's bound
     doubled until all are reached (at most 4 times), then bisection from 0; and the peak
-    moment per node [N m] of the solution at that bound."""
+    moment per node [N m] of the solution at that bound. One solver serves every probe:
+    the bounds are solve-time data."""
     start = time.perf_counter()
+    scene = parse_scene(design_scene(base, design))
+    solver = InverseSolver(inverse_problem(scene))
+    targets = target_shapes(scene)
+    count = solver.problem.actuation.count
+
+    def reaches_all(bound: float) -> tuple[bool, list[InverseResult]]:
+        results = solver.trajectory(targets, bounds=ActuatorBounds.symmetric(bound, count))
+        return all(r.reached for r in results), results
+
     high = float(design_scene(base, design)["inverse"].get("max_moment", 0.1))
-    ok, results = _reaches_all(base, design, high)
+    ok, results = reaches_all(high)
     for _ in range(4):
         if ok:
             break
         high *= 2.0
-        ok, results = _reaches_all(base, design, high)
+        ok, results = reaches_all(high)
     record = {"kind": "required", "design": design}
     if not ok:
         record.update(required_bound_Nm=None, peak_moment_per_node_Nm=None,
@@ -235,7 +239,7 @@ def required_task(base: dict, design: dict, steps: int) -> dict:
         low = 0.0
         for _ in range(steps):
             middle = 0.5 * (low + high)
-            reached, trial = _reaches_all(base, design, middle)
+            reached, trial = reaches_all(middle)
             if reached:
                 high, results = middle, trial
             else:

@@ -10,8 +10,10 @@ import pytest
 
 from ancf_opt.cli import main
 from ancf_opt.forward import ForwardSolver
-from ancf_opt.inverse import InverseSolver
-from ancf_opt.scene import SceneError, build_model, inverse_problem, load_cases, parse_scene
+from ancf_opt.inverse import ActuatorBounds, InverseSolver
+from ancf_opt.inverse.reduced import Equilibrium, ReducedObjective
+from ancf_opt.scene import (SceneError, build_model, inverse_problem, load_cases, parse_scene,
+                            target_shapes)
 from ancf_opt.target import TargetShape, TipTarget, target_shape
 
 PROBLEM = Path(__file__).resolve().parents[1] / "problems" / "inverse_trajectory.toml"
@@ -35,31 +37,145 @@ def shape_for(tip):
     return target_shape(TipTarget(tuple(tip)), np.zeros(3), HANGING, L, np.linspace(0, L, 17))
 
 
-def test_random_reachable_targets_are_recovered_within_bounds(solver):
-    """Targets made by forward-solving random moments inside the bounds."""
+def reachable_targets(solver, seed, count, fraction=0.8):
+    """Targets made by forward-solving random moments inside ``fraction`` x the bounds."""
     problem = solver.problem
-    rng = np.random.default_rng(1)
-    for _ in range(3):
-        moments = rng.uniform(-0.05, 0.05, problem.actuation.count)
+    rng = np.random.default_rng(seed)
+    upper = np.array(problem.actuation.upper)
+    out = []
+    for k in range(count):
+        moments = rng.uniform(-fraction * upper, fraction * upper)
         forward = solver.forward.solve(problem.loads(moments))
         assert forward.converged
-        result = solver.solve(shape_for(forward.nodal_coordinates[-12:-9]))
-        assert result.reached, result.status
-        assert result.tip_error_L <= 1e-5
-        assert np.all(result.moments >= np.array(problem.actuation.lower) - 1e-12)
-        assert np.all(result.moments <= np.array(problem.actuation.upper) + 1e-12)
-        # the reported error is the forward check's, not the NLP's
-        assert np.allclose(result.tip, result.forward.nodal_coordinates[-12:-9])
+        out.append(shape_for(forward.nodal_coordinates[-12:-9]))
+    return out
 
 
-def test_a_target_outside_the_reachable_set_is_reported_not_faked():
+def assert_reached_within_bounds(result, problem):
+    assert result.reached and result.outcome == "reached", result.status
+    assert result.tip_error_L <= 1e-5
+    assert np.all(result.moments >= np.array(problem.actuation.lower))
+    assert np.all(result.moments <= np.array(problem.actuation.upper))
+    # the reported error is the forward solve's, not an optimizer's own variables
+    assert result.forward.converged
+    assert np.allclose(result.tip, result.forward.nodal_coordinates[-12:-9])
+
+
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_random_reachable_targets_are_reached_cold_and_warm(solver, seed):
+    targets = reachable_targets(solver, seed, 5)
+    previous = None
+    for target in targets:
+        cold = solver.solve(target)
+        assert_reached_within_bounds(cold, solver.problem)
+        warm = solver.solve(target, previous)
+        assert_reached_within_bounds(warm, solver.problem)
+        previous = warm
+
+
+def test_the_outcome_does_not_flip_with_round_off(solver):
+    target = reachable_targets(solver, 4, 1)[0]
+    reference = solver.solve(target)
+    assert reference.reached
+    for shift in (1e-12, -1e-12, 1e-9, -1e-9):
+        e = target.nodal_coordinates.copy()
+        e[-12] += shift                       # the tip's x [m]
+        result = solver.solve(TargetShape(target.name, target.control_points, None, e, L))
+        assert result.outcome == reference.outcome
+        assert np.allclose(result.moments, reference.moments, atol=1e-6)
+
+
+def objective_value(problem, target, result, weights):
+    objective = ReducedObjective(problem, target.nodal_coordinates, weights)
+    r = objective.residuals(Equilibrium(result.moments, result.forward))
+    return float(r @ r)
+
+
+def test_reduced_and_full_space_methods_agree(solver):
+    """The reduced solution is a KKT point of the full-space NLP: IPOPT started there
+    stays, to the regularization's effect (after refinement the objective changes by
+    only ~1e-9 (dm / m_scale)^2 along the moments that do not move the tip, so the
+    moments are fixed to ~1e-3 of the bound, the objective to 1e-6 relative); from
+    their own cold starts the reduced method never ends at a worse objective."""
+    problem = solver.problem
+    weights = problem.settings.weights.regularization_scaled(problem.settings.refine_factor)
+    for target in reachable_targets(solver, 5, 3):
+        reduced = solver.solve(target)
+        assert_reached_within_bounds(reduced, problem)
+        confirmed = solver.solve(target, previous=reduced, method="nlp")
+        assert_reached_within_bounds(confirmed, problem)
+        assert np.allclose(confirmed.moments, reduced.moments, atol=1e-3 * 0.1)
+        assert objective_value(problem, target, confirmed, weights) == pytest.approx(
+            objective_value(problem, target, reduced, weights), rel=1e-6)
+        cold_nlp = solver.solve(target, method="nlp")
+        assert_reached_within_bounds(cold_nlp, problem)
+        assert objective_value(problem, target, reduced, weights) <= \
+            objective_value(problem, target, cold_nlp, weights) * (1 + 1e-6)
+
+
+def test_an_unreachable_target_is_reported_with_the_true_closest_tip():
     solver = InverseSolver(inverse_problem(inverse_scene(max_moment=0.01)))
-    result = solver.solve(shape_for(DATA["targets"][-1]["tip"]))
-    assert not result.reached
-    assert "target not reached" in result.status and "bounds active at nodes" in result.status
+    target = shape_for(DATA["targets"][-1]["tip"])
+    result = solver.solve(target)
+    assert result.outcome == "unreachable" and not result.reached
+    assert "unreachable within the bounds: closest tip" in result.status
     assert result.active_bounds and result.bounds_respected
     assert result.forward.converged and result.tip_error_L > 1e-2
-    assert np.all(np.abs(result.moments) <= 0.01 + 1e-12)
+    assert np.all(np.abs(result.moments) <= 0.01)
+    # no forward solve of moments inside the bounds comes closer than the reported tip
+    problem = solver.problem
+    rng = np.random.default_rng(7)
+    samples = [rng.uniform(-0.01, 0.01, 8) for _ in range(60)]
+    samples += [np.full(8, 0.01), np.full(8, -0.01), np.zeros(8)]
+    samples += [np.sign(rng.standard_normal(8)) * 0.01 for _ in range(20)]
+    for moments in samples:
+        forward = solver.forward.solve(problem.loads(moments))
+        distance = np.linalg.norm(forward.nodal_coordinates[-12:-9] - target.nodal_coordinates[-12:-9])
+        assert distance / L >= result.tip_error_L - 1e-9
+
+
+def test_a_solver_that_stops_early_says_failed_not_unreachable():
+    solver = InverseSolver(inverse_problem(inverse_scene(max_iterations=1, retry_cold=False)))
+    result = solver.solve(shape_for(DATA["targets"][-1]["tip"]))
+    assert result.outcome == "failed" and "unreachable" not in result.status
+
+
+def test_bounds_are_solve_time_data(solver):
+    """Tighter bounds at solve time give the same answer as a solver built with them."""
+    target = shape_for(DATA["targets"][-1]["tip"])
+    tight = solver.solve(target, bounds=ActuatorBounds.symmetric(0.01, 8))
+    built = InverseSolver(inverse_problem(inverse_scene(max_moment=0.01))).solve(target)
+    assert tight.outcome == built.outcome == "unreachable"
+    assert abs(tight.tip_error_L - built.tip_error_L) < 1e-6
+    assert np.all(np.abs(tight.moments) <= 0.01)
+
+
+@pytest.mark.parametrize("call, message", [
+    (lambda s, t: s.solve(t, method="bogus"), r"method: choose reduced, nlp, ism"),
+    (lambda s, t: s.solve(TargetShape("coarse", t.control_points, None,
+                                      t.nodal_coordinates[:-12], L)),
+     r"nodal_coordinates must be 204 real numbers \(this mesh\)"),
+    (lambda s, t: s.solve(TargetShape("complex", t.control_points, None,
+                                      t.nodal_coordinates * (1 + 1j), L)),
+     r"must be 204 real numbers"),
+    (lambda s, t: s.solve(t, bounds=ActuatorBounds.symmetric(0.1, 3)), r"bounds: need 8"),
+])
+def test_bad_solve_arguments_are_named(solver, call, message):
+    target = shape_for(DATA["targets"][0]["tip"])
+    with pytest.raises(ValueError, match=message):
+        call(solver, target)
+
+
+def test_the_nlp_warm_start_is_an_equilibrium():
+    """#2 warm-started from #1: the feasible start keeps IPOPT from the large first-step
+    constraint violation that cost 117 iterations."""
+    scene = inverse_scene(method="nlp")
+    solver = InverseSolver(inverse_problem(scene))
+    first, second = target_shapes(scene)[:2]
+    one = solver.solve(first)
+    two = solver.solve(second, one)
+    assert one.reached and two.reached
+    assert two.iterations < 60
 
 
 def test_the_paper_ism_reproduces_a_target_the_actuators_can_produce(solver):
@@ -111,6 +227,7 @@ def test_planar_restriction_gives_the_3d_answer():
     ({"lower": -0.1}, r"inverse.max_moment: give either max_moment or lower/upper"),
     ({"max_moment": -1.0}, r"inverse.max_moment: must be > 0"),
     ({"formulation": "magic"}, r"inverse.formulation: choose equality or penalty"),
+    ({"method": "bogus"}, r"inverse.method: choose reduced or nlp or ism"),
     ({"colour": 1}, r"inverse.colour: unknown key"),
 ])
 def test_bad_inverse_tables_are_rejected(change, message):
@@ -135,7 +252,7 @@ def test_cli_inverse_writes_moments_errors_and_plots(tmp_path, capsys):
     assert main(["solve", str(scene), "--out", str(out)]) == 0
     document = json.loads((out / "result.json").read_text())
     assert document["kind"] == "inverse" and document["all_reached"]
-    records = document["methods"]["nlp"]
+    records = document["methods"]["reduced"]
     assert [r["name"] for r in records] == ["#1", "#2", "#3"]
     for record in records:
         assert record["reached"] and record["tip_error_L"] <= 1e-4

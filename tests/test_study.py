@@ -10,9 +10,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from ancf_opt.inverse import InverseSolver
-from ancf_opt.scene import SceneError, inverse_problem, parse_scene
-from ancf_opt.study import _reaches_all, design_scene, parse_study, run_study
+import ancf_opt.study
+from ancf_opt.inverse import ActuatorBounds, InverseSolver
+from ancf_opt.scene import SceneError, inverse_problem, parse_scene, target_shapes
+from ancf_opt.study import design_scene, parse_study, run_study
 from ancf_opt.target import TipTarget, target_shape
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -40,14 +41,14 @@ def test_a_one_design_study_equals_the_single_inverse_solves(tmp_path):
     solver = InverseSolver(inverse_problem(scene))
     rotation = np.array(scene.base_rotation)
     points = study.workspace.points(np.zeros(3), rotation)
-    previous = before = None
+    previous = None
     for row, point in zip(rows, points):
         shape = target_shape(TipTarget(tuple(point)), np.zeros(3), rotation, scene.length,
                              np.linspace(0, scene.length, 17))
-        result = solver.solve(shape, previous, before)
-        if result.solver_success:
-            previous, before = result, previous
-        assert row["reached"] == result.reached
+        result = solver.solve(shape, previous)
+        if result.outcome != "failed":
+            previous = result
+        assert row["reached"] == result.reached and row["outcome"] == result.outcome
         assert row["tip_error_L"] == pytest.approx(result.tip_error_L, rel=1e-6, abs=1e-12)
         assert np.allclose([row["x"], row["y"], row["z"]], point)
 
@@ -87,12 +88,22 @@ def test_local_workers_and_a_dask_cluster_give_the_same_table(tmp_path):
     assert table(tmp_path / "dask") == serial
 
 
-def test_required_actuation_is_the_smallest_bound_that_reaches_all_targets(tmp_path):
+def test_required_actuation_is_the_smallest_bound_that_reaches_all_targets(tmp_path,
+                                                                         monkeypatch):
     data = small_study(max_moment=[0.1], required_actuation=True, bisection_steps=5)
     data["targets"] = data["targets"][:3]
     del data["study"]["workspace"]
     study = parse_study(data)
+    built = []
+
+    class CountingSolver(InverseSolver):
+        def __init__(self, problem):
+            built.append(problem)
+            super().__init__(problem)
+
+    monkeypatch.setattr(ancf_opt.study, "InverseSolver", CountingSolver)
     document = run_study(study, tmp_path)
+    assert len(built) == 1                  # every bisection probe reuses one solver
     (design,) = document["designs"]
     bound = design["required_bound_Nm"]
     peak = json.loads(design["peak_moment_per_node_Nm"])
@@ -100,8 +111,11 @@ def test_required_actuation_is_the_smallest_bound_that_reaches_all_targets(tmp_p
     # just below the bisection's bracket the targets are not all reached any more
     record = json.loads(next((tmp_path / "tasks").glob("required_*.json")).read_text())
     low = float(re.search(r"bracket \[([0-9.e+-]+),", record["status"]).group(1))
-    structure = {k: v for k, v in study.designs[0].items() if k != "max_moment"}
-    assert not _reaches_all(data, structure, low)[0]
+    scene = parse_scene(design_scene(data, study.designs[0]))
+    solver = InverseSolver(inverse_problem(scene))
+    results = solver.trajectory(target_shapes(scene), bounds=ActuatorBounds.symmetric(low, 4))
+    assert not all(r.reached for r in results)
+    assert all(r.outcome == "unreachable" for r in results if not r.reached)
 
 
 @pytest.mark.parametrize("change, message", [

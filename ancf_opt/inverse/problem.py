@@ -1,0 +1,239 @@
+"""What an inverse statics problem is: the actuation, its bounds, the settings and the
+model (Sections 5, 6.3). Solvers are made from a problem (:mod:`.solver`)."""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from functools import cached_property
+from typing import Literal
+
+import numpy as np
+
+from ..element import COORDINATES_PER_NODE, POSITION
+from ..forward import ForwardSettings
+from ..model import BeamModel
+
+Method = Literal["reduced", "nlp", "ism"]
+METHODS: tuple[str, ...] = ("reduced", "nlp", "ism")
+Formulation = Literal["equality", "penalty"]
+ReducedSolverName = Literal["trust-region", "ipopt"]
+
+
+@dataclass(frozen=True)
+class ActuatorBounds:
+    """Bounds (n_act,) [N m] on the signed moment about each actuated axis (``-inf`` /
+    ``inf`` for none); solve-time data: a solver accepts other bounds for every target."""
+
+    lower: tuple[float, ...]
+    upper: tuple[float, ...]
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "lower", tuple(float(v) for v in self.lower))
+        object.__setattr__(self, "upper", tuple(float(v) for v in self.upper))
+        if len(self.lower) != len(self.upper):
+            raise ValueError("actuator bounds: lower and upper need one entry per node")
+        for k, (lo, hi) in enumerate(zip(self.lower, self.upper)):
+            if math.isnan(lo) or math.isnan(hi) or not lo <= hi:
+                raise ValueError(f"actuator bounds of actuator {k + 1}: need lower <= upper, "
+                                 f"got [{lo}, {hi}] N m")
+
+    @classmethod
+    def symmetric(cls, limit: float, count: int) -> "ActuatorBounds":
+        """|m_i| <= limit [N m] for ``count`` actuators."""
+        if not (limit > 0 and math.isfinite(limit)):
+            raise ValueError(f"actuator bound must be a finite number > 0 N m, got {limit}")
+        return cls((-limit,) * count, (limit,) * count)
+
+    @property
+    def arrays(self) -> tuple[np.ndarray, np.ndarray]:
+        return np.array(self.lower), np.array(self.upper)
+
+
+@dataclass(frozen=True)
+class Actuation:
+    """Moments about fixed axes at chosen nodes: node numbers (1-based, as in the paper),
+    axes (n_act, 3) [-] in the structure frame, and the default bounds (n_act,) [N m] on
+    the signed moment about each axis (``-inf``/``inf`` for none)."""
+
+    nodes: tuple[int, ...]
+    axes: tuple[tuple[float, float, float], ...]
+    lower: tuple[float, ...]
+    upper: tuple[float, ...]
+
+    def __post_init__(self) -> None:
+        n = len(self.nodes)
+        if not n:
+            raise ValueError("inverse.actuated_nodes: at least one node is needed")
+        if len(set(self.nodes)) != n:
+            raise ValueError("inverse.actuated_nodes: a node is listed twice")
+        if not (len(self.axes) == len(self.lower) == len(self.upper) == n):
+            raise ValueError("actuation: axes and bounds need one entry per node")
+        self.bounds  # checks the bounds
+
+    @property
+    def count(self) -> int:
+        return len(self.nodes)
+
+    @property
+    def bounds(self) -> ActuatorBounds:
+        return ActuatorBounds(self.lower, self.upper)
+
+    def load_matrix(self) -> np.ndarray:
+        """B (3 n_act, n_act): the moment vectors u = B m of signed moments m [N m]."""
+        b = np.zeros((3 * self.count, self.count))
+        for k, axis in enumerate(self.axes):
+            b[3 * k:3 * k + 3, k] = np.asarray(axis) / np.linalg.norm(axis)
+        return b
+
+
+@dataclass(frozen=True)
+class InverseSettings:
+    """Method, weights and solver controls (weights are dimensionless: every term is
+    scaled to O(1) before weighting).
+
+    method: ``reduced`` (moments only, equilibrium by the forward solver), ``nlp``
+    (IPOPT over coordinates and moments) or ``ism`` (the paper's least squares);
+    reduced_solver: ``trust-region`` (bounded Gauss-Newton trust region) or ``ipopt`` on
+    the reduced problem; tip_tolerance: forward-verified tip error / L at or below which
+    a target is reached; continuation_step: tip step / L of the NLP's cold continuation;
+    retry_cold: a warm start that misses its target is retried from the zero-moment
+    equilibrium (reduced) or by continuation from the straight robot (nlp);
+    refine_tip_above, refine_factor: when a solution's tip error / L exceeds the first,
+    it is re-solved warm with the shape and effort weights times the second;
+    max_iterations: IPOPT iterations, or trust-region iterations, per solve;
+    tolerance: IPOPT's ``tol``, and the trust region's relative tolerances;
+    warm_mu_init: IPOPT's barrier parameter for warm starts.
+    """
+
+    method: Method = "reduced"
+    reduced_solver: ReducedSolverName = "trust-region"
+    formulation: Formulation = "equality"
+    tip_weight: float = 1.0
+    shape_weight: float = 1e-4
+    effort_weight: float = 1e-5
+    residual_weight: float = 1e6
+    tip_tolerance: float = 1e-4
+    continuation_step: float = 0.05
+    refine_tip_above: float = 1e-7
+    refine_factor: float = 1e-3
+    max_iterations: int = 500
+    tolerance: float = 1e-10
+    warm_start: bool = True
+    retry_cold: bool = True
+    warm_mu_init: float = 1e-6
+    hessian: Literal["exact", "limited-memory"] = "exact"
+
+    def __post_init__(self) -> None:
+        choices = {"method": METHODS, "reduced_solver": ("trust-region", "ipopt"),
+                   "formulation": ("equality", "penalty"),
+                   "hessian": ("exact", "limited-memory")}
+        for name, allowed in choices.items():
+            if getattr(self, name) not in allowed:
+                raise ValueError(f"inverse.{name}: choose {' or '.join(allowed)}, got "
+                                 f"{getattr(self, name)!r}")
+        for name in ("tip_weight", "shape_weight", "effort_weight", "residual_weight"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0):
+                raise ValueError(f"inverse.{name} must be >= 0, got {value}")
+        if not self.tip_weight > 0:
+            raise ValueError("inverse.tip_weight must be > 0")
+        for name in ("tip_tolerance", "tolerance", "warm_mu_init", "refine_tip_above",
+                     "continuation_step", "refine_factor"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise ValueError(f"inverse.{name} must be > 0, got {value}")
+        if self.max_iterations < 1:
+            raise ValueError(f"inverse.max_iterations must be >= 1, got {self.max_iterations}")
+
+    @property
+    def weights(self) -> "Weights":
+        return Weights(self.tip_weight, self.shape_weight, self.effort_weight)
+
+
+@dataclass(frozen=True)
+class Weights:
+    """Weights of the objective w_tip |r_tip - r*|^2 / L^2 + w_shape mean|r_node - r*_node|^2
+    / L^2 + w_effort mean((m / m_scale)^2) [-]."""
+
+    tip: float
+    shape: float
+    effort: float
+
+    def regularization_scaled(self, factor: float) -> "Weights":
+        return Weights(self.tip, factor * self.shape, factor * self.effort)
+
+    @property
+    def tip_only(self) -> "Weights":
+        """The closest-point problem: tip distance alone."""
+        return Weights(self.tip, 0.0, 0.0)
+
+
+@dataclass
+class InverseProblem:
+    """What to solve: a model whose last ``actuation.count`` loads are the actuated
+    moments (any loads before them are constant, ``fixed_loads`` (3 n_fixed,) [N, N m,
+    m/s^2]), the actuation, the settings and the forward settings used to verify."""
+
+    model: BeamModel
+    actuation: Actuation
+    settings: InverseSettings = field(default_factory=InverseSettings)
+    forward: ForwardSettings = field(default_factory=ForwardSettings)
+    fixed_loads: np.ndarray = field(default_factory=lambda: np.zeros(0))
+
+    def __post_init__(self) -> None:
+        n_moment = 3 * self.actuation.count
+        self.fixed_loads = np.asarray(self.fixed_loads, dtype=float)
+        if self.fixed_loads.size + n_moment != self.model.n_load_parameters:
+            raise ValueError("the model's loads must be the fixed loads followed by one "
+                             "moment per actuated node")
+        if np.all(self.tip_index < 0):
+            raise ValueError("inverse statics needs a free tip position")
+
+    def loads(self, moments: np.ndarray) -> np.ndarray:
+        """The model's load vector u for signed moments (n_act,) [N m]."""
+        return np.concatenate([self.fixed_loads, self.actuation.load_matrix() @ moments])
+
+    @cached_property
+    def moment_directions(self) -> np.ndarray:
+        """du/dm (3 n_loads, n_act): how the load vector changes with the moments."""
+        out = np.zeros((self.model.n_load_parameters, self.actuation.count))
+        out[self.fixed_loads.size:] = self.actuation.load_matrix()
+        return out
+
+    @property
+    def length(self) -> float:
+        return float(np.sum(self.model.properties[:, 0]))
+
+    @property
+    def moment_scale(self) -> float:
+        """[N m]: the largest finite default bound, else E I / L of the stiffest element."""
+        bounds = np.abs(np.concatenate([self.actuation.lower, self.actuation.upper]))
+        finite = bounds[np.isfinite(bounds) & (bounds > 0)]
+        return float(finite.max()) if finite.size else self.bending_moment_scale
+
+    @property
+    def bending_moment_scale(self) -> float:
+        young, r_out, r_in = (self.model.properties[:, k] for k in (1, 3, 4))
+        return float(np.max(young * np.pi * (r_out**4 - r_in**4) / 4)) / self.length
+
+    @cached_property
+    def coordinate_scale(self) -> np.ndarray:
+        """(n_free,): L for positions [m], 1 for gradients [-]; p / scale is O(1)."""
+        model = self.model
+        is_position = np.tile(np.arange(COORDINATES_PER_NODE) < POSITION + 3,
+                              model.n_elements + 1)[~model.fixed]
+        return np.where(is_position, self.length, 1.0)
+
+    @cached_property
+    def position_rows(self) -> np.ndarray:
+        """Indices into p of the free nodal positions (the shape distance's rows)."""
+        return np.flatnonzero(self.coordinate_scale != 1.0)
+
+    @cached_property
+    def tip_index(self) -> np.ndarray:
+        """(3,) index into p of the tip position's components, -1 where fixed."""
+        return self.model.free_index[-COORDINATES_PER_NODE:][:3]
+
+    def tip(self, e: np.ndarray) -> np.ndarray:
+        """Tip position (3,) [m] of full coordinates e."""
+        return np.asarray(e)[-COORDINATES_PER_NODE:][:3]

@@ -1,0 +1,301 @@
+"""The reduced-space inverse problem: the moments are the only unknowns.
+
+For moments m (n_act,) [N m] the equilibrium p(m), Q(p(m), m) = 0 (Eq. 38), comes from
+the forward solver, started from the nearest known equilibrium p_a with the first-order
+prediction p_a + dp/dm (m - m_a). Its derivative is exact by the implicit function
+theorem, dp/dm = K^-1 dQ_ext/du du/dm, one banded solve with n_act right-hand sides
+(:meth:`.ForwardSolver.load_sensitivity`). The objective is a sum of squares of
+
+    r(m) = [ sqrt(w_tip) (r_tip(m) - r*_tip) / L,
+             sqrt(w_shape / n_pos) (r_nodes(m) - r*_nodes) / L,
+             sqrt(w_effort / n_act) m / m_scale ],
+
+the full-space NLP's objective, minimized over the box of actuator bounds by a bounded
+trust-region Gauss-Newton method (scipy's ``least_squares``, ``trf``) or by IPOPT on the
+reduced NLP (the equilibrium as a callback, its Gauss-Newton Hessian J^T J).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+from scipy.optimize import least_squares
+
+from ..forward import ForwardResult, ForwardSolver
+from .problem import InverseProblem, Weights
+
+
+@dataclass(frozen=True)
+class Equilibrium:
+    """p(m): moments (n_act,) [N m], the forward solve there (None until solved), and
+    dp/dm (n_free, n_act) [m/(N m), 1/(N m)] once computed."""
+
+    moments: np.ndarray
+    forward: ForwardResult | None
+    sensitivity: np.ndarray | None = None
+
+
+@dataclass(frozen=True)
+class ReducedOutcome:
+    """How one reduced minimization ended.
+
+    equilibrium: at the final moments (sensitivity included); success: the minimizer
+    reported convergence; stationary: the projected gradient vanishes relative to
+    |r| |J| (a first-order point within the bounds); iterations, evaluations: minimizer
+    iterations and forward solves; active: -1 / +1 per actuator pressed against its
+    lower / upper bound at the end, 0 otherwise.
+    """
+
+    equilibrium: Equilibrium
+    success: bool
+    stationary: bool
+    status: str
+    iterations: int
+    evaluations: int
+    active: np.ndarray
+    tip_error_L: float
+
+
+STATIONARITY = 1e-6
+"""Largest |projected gradient| / (|r| |J|) of a stationary point."""
+
+
+class EquilibriumMap:
+    """m -> p(m) and its sensitivity, on one forward solver."""
+
+    def __init__(self, problem: InverseProblem, forward: ForwardSolver):
+        self.problem = problem
+        self.forward = forward
+        self.evaluations = 0
+
+    def at(self, moments: np.ndarray, anchor: Equilibrium | None) -> Equilibrium:
+        """The equilibrium under ``moments``, continued from ``anchor`` (with its
+        first-order prediction when the anchor has a sensitivity), else from the straight
+        robot along the load path."""
+        self.evaluations += 1
+        loads = self.problem.loads(moments)
+        if anchor is None:
+            return Equilibrium(moments, self.forward.solve(loads))
+        guess = None
+        if anchor.sensitivity is not None:
+            guess = anchor.forward.free_coordinates + anchor.sensitivity @ (moments
+                                                                            - anchor.moments)
+        return Equilibrium(moments, self.forward.solve(loads, initial=anchor.forward,
+                                                       guess=guess))
+
+    def with_sensitivity(self, equilibrium: Equilibrium) -> Equilibrium:
+        if equilibrium.sensitivity is not None:
+            return equilibrium
+        sensitivity = self.forward.load_sensitivity(equilibrium.forward,
+                                                    self.problem.moment_directions)
+        return Equilibrium(equilibrium.moments, equilibrium.forward, sensitivity)
+
+
+class ReducedObjective:
+    """r(x) and J(x) in scaled moments x = m / m_scale, for one target and weights."""
+
+    def __init__(self, problem: InverseProblem, target_coordinates: np.ndarray,
+                 weights: Weights):
+        self.problem = problem
+        p_target = problem.model.free_coordinates(target_coordinates)
+        rows = problem.position_rows
+        tip_free = problem.tip_index >= 0
+        self._tip_rows = problem.tip_index[tip_free]
+        self._tip_target = problem.tip(target_coordinates)[tip_free]
+        self._shape_rows = rows
+        self._shape_target = p_target[rows]
+        n_act = problem.actuation.count
+        self._w_tip = np.sqrt(weights.tip)
+        self._w_shape = np.sqrt(weights.shape / rows.size)
+        self._w_effort = np.sqrt(weights.effort / n_act)
+
+    def residuals(self, equilibrium: Equilibrium) -> np.ndarray:
+        problem, length = self.problem, self.problem.length
+        p = equilibrium.forward.free_coordinates
+        return np.concatenate([
+            self._w_tip * (p[self._tip_rows] - self._tip_target) / length,
+            self._w_shape * (p[self._shape_rows] - self._shape_target) / length,
+            self._w_effort * equilibrium.moments / problem.moment_scale])
+
+    def jacobian(self, equilibrium: Equilibrium) -> np.ndarray:
+        """dr/dx (n_r, n_act) from the equilibrium's sensitivity."""
+        problem = self.problem
+        s = equilibrium.sensitivity * (problem.moment_scale / problem.length)
+        return np.vstack([self._w_tip * s[self._tip_rows], self._w_shape * s[self._shape_rows],
+                          self._w_effort * np.eye(problem.actuation.count)])
+
+    def tip_error_L(self, equilibrium: Equilibrium, target_tip: np.ndarray) -> float:
+        tip = self.problem.tip(equilibrium.forward.nodal_coordinates)
+        return float(np.linalg.norm(tip - target_tip) / self.problem.length)
+
+
+class _Evaluations:
+    """The equilibria a minimizer asked for, each continued from the last point whose
+    sensitivity is known (the last accepted iterate)."""
+
+    def __init__(self, equilibria: EquilibriumMap, start: Equilibrium, scale: float):
+        self.equilibria = equilibria
+        self.scale = scale
+        self.anchor = equilibria.with_sensitivity(start)
+        self.known = {self.anchor.moments.tobytes(): self.anchor}
+
+    def at(self, x: np.ndarray) -> Equilibrium | None:
+        moments = np.asarray(x, dtype=float) * self.scale
+        key = moments.tobytes()
+        if key not in self.known:
+            self.known = {self.anchor.moments.tobytes(): self.anchor}
+            self.known[key] = self.equilibria.at(moments, self.anchor)
+        equilibrium = self.known[key]
+        return equilibrium if equilibrium.forward.converged else None
+
+    def with_sensitivity(self, x: np.ndarray) -> Equilibrium:
+        equilibrium = self.at(x)
+        self.anchor = self.equilibria.with_sensitivity(equilibrium)
+        self.known[self.anchor.moments.tobytes()] = self.anchor
+        return self.anchor
+
+
+def _active_and_stationary(x, lower, upper, residuals, jacobian):
+    """Which bounds the objective presses against, and whether the projected gradient
+    vanishes: g_i = (J^T r)_i counts unless x_i sits on a bound that g pushes against."""
+    gradient = jacobian.T @ residuals
+    size = float(np.linalg.norm(residuals) * np.linalg.norm(jacobian, 2)) or 1.0
+    span = np.where(np.isfinite(upper - lower), upper - lower, 1.0)
+    at_lower = (x - lower <= 1e-9 * span) & (gradient > 0)
+    at_upper = (upper - x <= 1e-9 * span) & (gradient < 0)
+    projected = np.where(at_lower | at_upper, 0.0, gradient)
+    active = np.where(at_lower, -1, np.where(at_upper, 1, 0))
+    return active, bool(np.max(np.abs(projected), initial=0.0) <= STATIONARITY * size)
+
+
+def minimize_trust_region(equilibria: EquilibriumMap, objective: ReducedObjective,
+                          start: Equilibrium, lower: np.ndarray, upper: np.ndarray,
+                          target_tip: np.ndarray, max_iterations: int,
+                          tolerance: float) -> ReducedOutcome:
+    """Bounded Gauss-Newton trust region (``least_squares``, ``trf``) from ``start``."""
+    scale = equilibria.problem.moment_scale
+    evaluations = _Evaluations(equilibria, start, scale)
+    before = equilibria.evaluations
+    n_r = objective.residuals(evaluations.anchor).size
+
+    def fun(x):
+        equilibrium = evaluations.at(x)
+        # A failed forward solve is a rejected step: the trust region shrinks.
+        return np.full(n_r, np.nan) if equilibrium is None else objective.residuals(equilibrium)
+
+    def jac(x):
+        return objective.jacobian(evaluations.with_sensitivity(x))
+
+    lb, ub = lower / scale, upper / scale
+    x0 = np.clip(start.moments / scale, lb, ub)
+    solution = least_squares(fun, x0, jac=jac, bounds=(lb, ub), method="trf",
+                             tr_solver="exact", x_scale=1.0, ftol=tolerance ** 1.2,
+                             xtol=tolerance ** 1.2, gtol=tolerance ** 1.2,
+                             max_nfev=max_iterations)
+    x = _snap_to_bounds(solution.x, solution.active_mask, lb, ub)
+    final = evaluations.at(x)
+    if final is None:   # the snapped point did not solve: keep the minimizer's own
+        x = solution.x
+        final = evaluations.at(x)
+    final = evaluations.with_sensitivity(x)
+    residuals, jacobian = objective.residuals(final), objective.jacobian(final)
+    active, stationary = _active_and_stationary(x, lb, ub, residuals, jacobian)
+    return ReducedOutcome(final, solution.status > 0, stationary,
+                          f"trust region: {solution.message}", solution.nfev,
+                          equilibria.evaluations - before, active,
+                          objective.tip_error_L(final, target_tip))
+
+
+def _snap_to_bounds(x, active_mask, lb, ub) -> np.ndarray:
+    """The trust region keeps its iterates strictly inside the box; put the moments it
+    found at a bound exactly on it, so that "at a bound" means at it."""
+    return np.where(active_mask < 0, lb, np.where(active_mask > 0, ub, x))
+
+
+def minimize_ipopt(equilibria: EquilibriumMap, objective: ReducedObjective,
+                   start: Equilibrium, lower: np.ndarray, upper: np.ndarray,
+                   target_tip: np.ndarray, max_iterations: int,
+                   tolerance: float) -> ReducedOutcome:
+    """IPOPT on the reduced NLP min |r(x)|^2 over the bounds: the objective, its gradient
+    2 J^T r and the Gauss-Newton Hessian 2 J^T J come from the equilibrium map through
+    callbacks (the equilibrium is not a CasADi expression, so these are built per
+    solve; they are cheap, the forward solves are the cost)."""
+    scale = equilibria.problem.moment_scale
+    evaluations = _Evaluations(equilibria, start, scale)
+    before = equilibria.evaluations
+    n_x = start.moments.size
+    n_r = objective.residuals(evaluations.anchor).size
+
+    def residuals(x):
+        equilibrium = evaluations.at(x)
+        return np.full(n_r, np.nan) if equilibrium is None else objective.residuals(equilibrium)
+
+    def gauss_newton(x):
+        equilibrium = evaluations.with_sensitivity(x)
+        jacobian = objective.jacobian(equilibrium)
+        return jacobian, objective.residuals(equilibrium)
+
+    x_sym = ca.MX.sym("x", n_x)
+    cost = _CostCallback("reduced_cost", n_x, residuals, gauss_newton)
+    solver = ca.nlpsol("reduced_inverse_statics", "ipopt", {"x": x_sym, "f": cost(x_sym)}, {
+        "ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
+        "ipopt.max_iter": max_iterations, "ipopt.tol": tolerance,
+        "ipopt.bound_relax_factor": 0.0, "ipopt.hessian_approximation": "exact"})
+    lb, ub = lower / scale, upper / scale
+    solution = solver(x0=np.clip(start.moments / scale, lb, ub), lbx=lb, ubx=ub)
+    stats = solver.stats()
+    x = np.array(solution["x"]).ravel()
+    final = evaluations.with_sensitivity(x)
+    res, jacobian = objective.residuals(final), objective.jacobian(final)
+    active, stationary = _active_and_stationary(x, lb, ub, res, jacobian)
+    return ReducedOutcome(final, bool(stats["success"]), stationary,
+                          f"IPOPT (reduced): {stats['return_status']}",
+                          int(stats["iter_count"]), equilibria.evaluations - before, active,
+                          objective.tip_error_L(final, target_tip))
+
+
+class _CostCallback(ca.Callback):
+    """f(x) = |r(x)|^2 (order 0), its gradient 2 J^T r (order 1) and the Gauss-Newton
+    Hessian 2 J^T J (order 2). A CasADi Jacobian function takes the nominal inputs, then
+    the nominal outputs, and returns d(output)/d(input) for every pair."""
+
+    def __init__(self, name, n_x, residuals, gauss_newton, order: int = 0):
+        ca.Callback.__init__(self)
+        self._n_x, self._residuals, self._gauss_newton = n_x, residuals, gauss_newton
+        self._order = order
+        self._derivative = None
+        self.construct(name, {})
+
+    def get_n_in(self): return self._order + 1
+    def get_n_out(self): return 1 if self._order < 2 else 2
+
+    def get_sparsity_in(self, i):
+        return [ca.Sparsity.dense(self._n_x), ca.Sparsity.dense(1, 1),
+                ca.Sparsity.dense(1, self._n_x)][i]
+
+    def get_sparsity_out(self, i):
+        if self._order == 0:
+            return ca.Sparsity.dense(1, 1)
+        if self._order == 1:
+            return ca.Sparsity.dense(1, self._n_x)
+        return ca.Sparsity.dense(self._n_x, self._n_x) if i == 0 else \
+            ca.Sparsity(self._n_x, 1)
+
+    def eval(self, arg):
+        x = np.array(arg[0]).ravel()
+        if self._order == 0:
+            r = self._residuals(x)
+            return [ca.DM(float(r @ r))]
+        jacobian, r = self._gauss_newton(x)
+        if self._order == 1:
+            return [ca.DM(2.0 * (jacobian.T @ r)).T]
+        return [ca.DM(2.0 * jacobian.T @ jacobian), ca.DM(self._n_x, 1)]
+
+    def has_jacobian(self): return self._order < 2
+
+    def get_jacobian(self, name, inames, onames, opts):
+        # Kept on self: CasADi holds only a reference, the Python object must live on.
+        self._derivative = _CostCallback(name, self._n_x, self._residuals,
+                                         self._gauss_newton, self._order + 1)
+        return self._derivative
