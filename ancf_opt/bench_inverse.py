@@ -1,12 +1,18 @@
-"""``ancf-opt bench inverse``: the ten-target trajectory timed cold and warm, both NLP
-formulations, the paper's ISM, and an actuator-limited variant.
+"""``ancf-opt bench inverse``: the inverse methods side by side in one run.
 
-Writes ``inverse.md``, ``inverse.json`` and ``inverse_times.png``. Times are medians of
-``repeats`` runs after the build; tip errors are those of the forward check.
+Sets: (a) the scene's target trajectory, warm-started in order (``repeats`` runs,
+medians per target); (b) ``random`` reachable targets (forward solves of random moments
+inside 0.8 x the bounds, seeded), each solved cold; (c) the same targets in sequence,
+warm-started. Methods: reduced with the trust region (the default), reduced with IPOPT,
+the full-space NLP, and, on (a), the paper's ISM. Times include the forward check. Also
+the trajectory under a 0.034 N m bound, and where the reduced method's time goes.
+
+Writes ``inverse.md``, ``inverse.json`` and ``inverse_times.png``.
 """
 from __future__ import annotations
 
 import dataclasses
+import os
 import platform
 import statistics
 import time
@@ -18,125 +24,227 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from .bench import write_report, _markdown  # noqa: E402
-from .inverse import InverseSolver  # noqa: E402
+from .bench import _markdown, write_report  # noqa: E402
+from .inverse import ActuatorBounds, InverseResult, InverseSolver  # noqa: E402
 from .scene import Scene, inverse_problem, target_shapes  # noqa: E402
+from .target import TargetShape, TipTarget, target_shape  # noqa: E402
+
+METHODS = {"reduced, trust region": {"method": "reduced", "reduced_solver": "trust-region"},
+           "reduced, IPOPT": {"method": "reduced", "reduced_solver": "ipopt"},
+           "full-space NLP": {"method": "nlp"}}
 
 
 def _solver(scene: Scene, **settings) -> tuple[InverseSolver, float]:
     start = time.perf_counter()
     problem = inverse_problem(scene)
-    if settings:
-        problem = dataclasses.replace(problem,
-                                      settings=dataclasses.replace(problem.settings, **settings))
+    problem = dataclasses.replace(problem,
+                                  settings=dataclasses.replace(problem.settings, **settings))
     solver = InverseSolver(problem)
+    if problem.settings.method == "nlp":
+        solver.nlp  # built on first use otherwise: count it in the build
     return solver, time.perf_counter() - start
 
 
-def _trajectory_rows(solver: InverseSolver, targets, repeats: int, method: str) -> dict:
-    """Per target: median warm solve and check times over ``repeats`` trajectory runs."""
-    runs = []
-    totals = []
+def random_reachable_targets(solver: InverseSolver, scene: Scene, count: int, seed: int,
+                             fraction: float = 0.8) -> list[TargetShape]:
+    """Tip targets of forward solves under random moments inside ``fraction`` x the
+    bounds (reachable by construction)."""
+    problem = solver.problem
+    rng = np.random.default_rng(seed)
+    lower, upper = (fraction * b for b in problem.actuation.bounds.arrays)
+    arc = np.linspace(0.0, scene.length, scene.n_elements + 1)
+    targets = []
+    for k in range(count):
+        forward = solver.forward.solve(problem.loads(rng.uniform(lower, upper)))
+        tip = problem.tip(forward.nodal_coordinates)
+        targets.append(target_shape(TipTarget(tuple(tip), name=f"random {k}"),
+                                    np.array(scene.base_position),
+                                    np.array(scene.base_rotation), scene.length, arc))
+    return targets
+
+
+def _summary(results: list[InverseResult], times_ms: list[float]) -> dict:
+    return {"targets": len(results), "reached": sum(r.reached for r in results),
+            "outcomes": {o: sum(r.outcome == o for r in results)
+                         for o in ("reached", "unreachable", "failed")},
+            "worst_tip_error_L": max(r.tip_error_L for r in results),
+            "median_ms": statistics.median(times_ms), "max_ms": max(times_ms),
+            "median_iterations": statistics.median(r.iterations for r in results),
+            "max_iterations": max(r.iterations for r in results),
+            "median_evaluations": statistics.median(r.evaluations for r in results)}
+
+
+def _trajectory(solver: InverseSolver, targets, repeats: int, method: str | None = None):
+    """Per-target median total time [ms] over ``repeats`` warm trajectories, and the
+    median wall time of a whole trajectory [s]."""
+    runs, walls = [], []
     for _ in range(repeats):
         start = time.perf_counter()
         runs.append(solver.trajectory(targets, method))
-        totals.append(time.perf_counter() - start)
-    rows = []
-    for k, target in enumerate(targets):
-        results = [run[k] for run in runs]
-        rows.append({"target": target.name, "reached": results[-1].reached,
-                     "tip_error_L": results[-1].tip_error_L,
-                     "iterations": results[-1].iterations,
-                     "solve_ms": 1e3 * statistics.median(r.solve_time_s for r in results),
-                     "check_ms": 1e3 * statistics.median(r.forward_time_s for r in results),
-                     "max_moment_Nm": float(np.max(np.abs(results[-1].moments))),
-                     "active_bounds": results[-1].active_bounds,
-                     "status": results[-1].status})
-    return {"rows": rows, "total_s_median": statistics.median(totals)}
+        walls.append(time.perf_counter() - start)
+    times = [1e3 * statistics.median(run[k].total_time_s for run in runs)
+             for k in range(len(targets))]
+    return runs[-1], times, statistics.median(walls)
 
 
-def run_inverse_benchmark(scene: Scene, out: Path, repeats: int = 5) -> dict:
+def _time_shares(solver: InverseSolver, run) -> dict:
+    """Where the time of ``run()`` goes: forward solves, sensitivities, the rest."""
+    equilibria = solver.equilibria
+    forward0, sensitivity0, evaluations0 = (equilibria.forward_time_s,
+                                            equilibria.sensitivity_time_s,
+                                            equilibria.evaluations)
+    start = time.perf_counter()
+    results = run()
+    total = time.perf_counter() - start
+    forward = equilibria.forward_time_s - forward0
+    sensitivity = equilibria.sensitivity_time_s - sensitivity0
+    evaluations = equilibria.evaluations - evaluations0
+    return {"targets": len(results), "total_ms_per_target": 1e3 * total / len(results),
+            "evaluations_per_target": evaluations / len(results),
+            "forward_ms_per_evaluation": 1e3 * forward / max(evaluations, 1),
+            "sensitivity_ms_per_evaluation": 1e3 * sensitivity / max(evaluations, 1),
+            "forward_share": forward / total, "sensitivity_share": sensitivity / total,
+            "minimizer_and_glue_share": 1 - (forward + sensitivity) / total}
+
+
+def run_inverse_benchmark(scene: Scene, out: Path, repeats: int = 5, random: int = 50,
+                          seed: int = 2026) -> dict:
     """Benchmark the inverse scene ``scene`` (the shipped trajectory by default)."""
     out.mkdir(parents=True, exist_ok=True)
-    targets = target_shapes(scene)
-    report: dict = {"machine": f"{platform.platform()}, {platform.processor() or 'cpu'}",
-                    "repeats": repeats, "scene": scene.name, "targets": len(targets)}
-    solver, build = _solver(scene)
-    report["build_s"] = build
-    print(f"  built in {build:.2f} s; warm trajectories ...", flush=True)
-    report["nlp"] = _trajectory_rows(solver, targets, repeats, "nlp")
-    report["ism"] = _trajectory_rows(solver, targets, 1, "ism")
-    print("  cold solves ...", flush=True)
-    report["cold"] = []
-    for target in targets:
-        times, result = [], None
-        for _ in range(repeats):
-            result = solver.solve(target)
-            times.append(result.solve_time_s)
-        report["cold"].append({"target": target.name, "iterations": result.iterations,
-                               "solve_ms": 1e3 * statistics.median(times),
-                               "tip_error_L": result.tip_error_L, "reached": result.reached})
-    print("  penalty formulation and a 0.034 N m bound ...", flush=True)
-    penalty, penalty_build = _solver(scene, formulation="penalty")
-    report["penalty"] = _trajectory_rows(penalty, targets, 1, "nlp")
-    report["penalty"]["build_s"] = penalty_build
-    limited_scene = dataclasses.replace(scene, inverse=dataclasses.replace(
-        scene.inverse, lower=(-0.034,) * len(scene.inverse.nodes),
-        upper=(0.034,) * len(scene.inverse.nodes)))
-    limited, _ = _solver(limited_scene)
-    report["limited"] = _trajectory_rows(limited, targets, 1, "nlp")
+    trajectory = target_shapes(scene)
+    report: dict = {"machine": f"{platform.platform()}, {platform.processor() or 'cpu'}, "
+                               f"{os.cpu_count()} cores",
+                    "load_average_start": os.getloadavg()[0], "repeats": repeats,
+                    "scene": scene.name, "trajectory_targets": len(trajectory),
+                    "random_targets": random, "seed": seed, "methods": {}}
+    maker, _ = _solver(scene)
+    randoms = random_reachable_targets(maker, scene, random, seed)
+    for name, settings in METHODS.items():
+        print(f"  {name}: build, trajectory, {random} cold, {random} warm ...", flush=True)
+        solver, build = _solver(scene, **settings)
+        entry = {"settings": settings, "build_s": build}
+        results, times, wall = _trajectory(solver, trajectory, repeats)
+        entry["trajectory"] = {**_summary(results, times), "wall_s_median": wall,
+                               "per_target": [{"target": r.name, "ms": t,
+                                               "iterations": r.iterations,
+                                               "evaluations": r.evaluations,
+                                               "tip_error_L": r.tip_error_L,
+                                               "max_moment_Nm": float(np.max(np.abs(r.moments))),
+                                               "outcome": r.outcome}
+                                              for r, t in zip(results, times)]}
+        cold = [solver.solve(t) for t in randoms]
+        entry["random_cold"] = _summary(cold, [1e3 * r.total_time_s for r in cold])
+        entry["random_cold"]["ms"] = [1e3 * r.total_time_s for r in cold]
+        warm = solver.trajectory(randoms)
+        entry["random_warm"] = _summary(warm, [1e3 * r.total_time_s for r in warm])
+        entry["random_warm"]["ms"] = [1e3 * r.total_time_s for r in warm]
+        report["methods"][name] = entry
+    solver, _ = _solver(scene)
+    ism, ism_times, _ = _trajectory(solver, trajectory, 1, "ism")
+    report["ism_trajectory"] = {**_summary(ism, ism_times), "per_target": [
+        {"target": r.name, "tip_error_L": r.tip_error_L,
+         "max_moment_Nm": float(np.max(np.abs(r.moments)))} for r in ism]}
+    report["time_shares_random_warm"] = _time_shares(solver,
+                                                     lambda: solver.trajectory(randoms))
+    report["time_shares_trajectory"] = _time_shares(solver,
+                                                    lambda: solver.trajectory(trajectory))
+    bound = ActuatorBounds.symmetric(0.034, solver.problem.actuation.count)
+    limited = solver.trajectory(trajectory, bounds=bound)
+    report["bound_0.034"] = [{"target": r.name, "outcome": r.outcome,
+                              "tip_error_L": r.tip_error_L, "active_bounds": r.active_bounds}
+                             for r in limited]
+    report["load_average_end"] = os.getloadavg()[0]
     write_report(out, "inverse", report, _report_markdown(report),
                  lambda: _plot(report, out / "inverse_times.png"))
     return report
 
 
 def _report_markdown(report: dict) -> str:
-    nlp, cold = report["nlp"], report["cold"]
-    warm = [r["solve_ms"] for r in nlp["rows"][2:]]
-    parts = [f"Machine: {report['machine']}. Produced by `ancf-opt bench inverse` (repeats "
-             f"{report['repeats']}, medians). Scene `{report['scene']}`, build (symbolic "
-             f"functions, the IPOPT instance, forward solver) {report['build_s']:.2f} s.",
-             "",
-             f"Whole trajectory with forward checks, warm-started: "
-             f"{nlp['total_s_median']:.3f} s; warm solves from target #3 on (secant "
-             f"predictor): median {statistics.median(warm):.1f} ms per target.", "",
-             "### Per target: NLP (default: equality formulation) against the paper's ISM",
-             ""]
-    parts.append(_markdown(
-        ["target", "cold ms", "cold it.", "warm ms", "warm it.", "check ms",
-         "tip error / L", "max moment [N m]", "ISM tip error / L", "ISM max moment [N m]"],
-        [[w["target"], c["solve_ms"], c["iterations"], w["solve_ms"], w["iterations"],
-          w["check_ms"], w["tip_error_L"], w["max_moment_Nm"], i["tip_error_L"],
-          i["max_moment_Nm"]]
-         for w, c, i in zip(nlp["rows"], cold, report["ism"]["rows"])]))
-    parts += ["", "### Formulations and bounds (warm trajectory, tip error / L after the "
-              "forward check)", ""]
+    methods = report["methods"]
+    parts = [f"Machine: {report['machine']}; load average {report['load_average_start']:.2f} "
+             f"at the start, {report['load_average_end']:.2f} at the end. Produced by "
+             f"`ancf-opt bench inverse` (trajectory repeats {report['repeats']}, medians; "
+             f"{report['random_targets']} random reachable targets, seed {report['seed']}, "
+             f"one solve each). Scene `{report['scene']}`. Times include the forward check.",
+             "", "### Methods side by side", ""]
     rows = []
-    for name, key in (("equality (default)", "nlp"), ("penalty", "penalty"),
-                      ("equality, bound 0.034 N m", "limited")):
-        data = report[key]["rows"]
-        rows.append([name, sum(r["reached"] for r in data),
-                     max(r["tip_error_L"] for r in data),
-                     sum(r["iterations"] for r in data),
-                     sum(r["solve_ms"] for r in data),
-                     ", ".join(r["target"] for r in data if not r["reached"]) or "-"])
-    parts.append(_markdown(["formulation", "reached of 10", "max tip error / L",
-                            "IPOPT it. (sum)", "solve ms (sum)", "not reached"], rows))
+    for name, entry in methods.items():
+        for key, label in (("trajectory", f"(a) trajectory ({report['trajectory_targets']}, "
+                                          f"warm)"),
+                           ("random_cold", f"(b) {report['random_targets']} random, cold"),
+                           ("random_warm", f"(c) {report['random_targets']} random, warm")):
+            s = entry[key]
+            rows.append([name, label, f"{s['reached']}/{s['targets']}",
+                         s["worst_tip_error_L"], s["median_ms"], s["max_ms"],
+                         s["median_iterations"], s["max_iterations"],
+                         s["median_evaluations"]])
+    parts.append(_markdown(["method", "set", "reached", "worst tip error / L", "median ms",
+                            "max ms", "median it.", "max it.", "median forward solves"],
+                           rows))
+    parts += ["", "Build and whole trajectory (warm, after the build): " + "; ".join(
+        f"{name}: build {e['build_s']:.2f} s, trajectory {e['trajectory']['wall_s_median']:.3f} s"
+        for name, e in methods.items()) + ".", "",
+        "### The trajectory per target", ""]
+    names = list(methods)
+    ism = report["ism_trajectory"]["per_target"]
+    rows = []
+    for k, target in enumerate(methods[names[0]]["trajectory"]["per_target"]):
+        row = [target["target"]]
+        for name in names:
+            t = methods[name]["trajectory"]["per_target"][k]
+            row += [t["ms"], t["iterations"]]
+        row += [target["tip_error_L"], target["max_moment_Nm"], ism[k]["tip_error_L"],
+                ism[k]["max_moment_Nm"]]
+        rows.append(row)
+    header = ["target"]
+    for name in names:
+        header += [f"{name} ms", "it."]
+    header += ["tip error / L", "max moment [N m]", "ISM tip error / L",
+               "ISM max moment [N m]"]
+    parts.append(_markdown(header, rows))
+    parts += ["", "### Where the reduced method's time goes (trust region)", ""]
+    rows = []
+    for key, label in (("time_shares_trajectory", "(a) trajectory"),
+                       ("time_shares_random_warm", "(c) random, warm")):
+        s = report[key]
+        rows.append([label, s["total_ms_per_target"], s["evaluations_per_target"],
+                     s["forward_ms_per_evaluation"], s["sensitivity_ms_per_evaluation"],
+                     f"{100 * s['forward_share']:.0f} %", f"{100 * s['sensitivity_share']:.0f} %",
+                     f"{100 * s['minimizer_and_glue_share']:.0f} %"])
+    parts.append(_markdown(["set", "ms per target", "forward solves per target",
+                            "ms per forward solve", "ms per sensitivity", "forward",
+                            "sensitivity", "minimizer and glue"], rows))
+    parts += ["", "### The trajectory with |M| <= 0.034 N m (reduced)", ""]
+    parts.append(_markdown(["target", "outcome", "tip error / L", "bounds active at nodes"],
+                           [[r["target"], r["outcome"], r["tip_error_L"],
+                             " ".join(map(str, r["active_bounds"])) or "-"]
+                            for r in report["bound_0.034"]]))
     return "\n".join(parts) + "\n"
 
 
-def _plot(report: dict, path: Path) -> None:
-    fig, ax = plt.subplots(figsize=(6.5, 4.2), layout="constrained")
-    names = [r["target"] for r in report["nlp"]["rows"]]
-    x = np.arange(len(names))
-    ax.bar(x - 0.2, [r["solve_ms"] for r in report["cold"]], 0.4, label="cold (continuation)")
-    ax.bar(x + 0.2, [r["solve_ms"] for r in report["nlp"]["rows"]], 0.4, label="warm")
-    ax.set_xticks(x, names)
+def _plot(report: dict, path: Path) -> Path:
+    fig, ax = plt.subplots(figsize=(8.0, 4.4), layout="constrained")
+    names = list(report["methods"])
+    sets = [("trajectory", "(a) trajectory"), ("random_cold", "(b) random, cold"),
+            ("random_warm", "(c) random, warm")]
+    width = 0.8 / len(names)
+    for j, name in enumerate(names):
+        entry = report["methods"][name]
+        data = [[t["ms"] for t in entry["trajectory"]["per_target"]],
+                entry["random_cold"]["ms"], entry["random_warm"]["ms"]]
+        positions = np.arange(len(sets)) + (j - (len(names) - 1) / 2) * width
+        box = ax.boxplot(data, positions=positions, widths=0.9 * width, patch_artist=True,
+                         showfliers=True)
+        for patch in box["boxes"]:
+            patch.set_facecolor(f"C{j}")
+            patch.set_alpha(0.6)
+        ax.plot([], [], "s", color=f"C{j}", label=name)
+    ax.set_xticks(range(len(sets)), [label for _, label in sets])
     ax.set_yscale("log")
-    ax.set_ylabel("IPOPT solve time [ms] (median)")
-    ax.set_title("Inverse statics per target, NLP equality formulation", fontsize=10)
+    ax.set_ylabel("time per target incl. forward check [ms]")
+    ax.set_title(f"Inverse statics per target, scene {report['scene']}", fontsize=10)
     ax.grid(alpha=0.3, axis="y", which="both")
-    ax.legend()
+    ax.legend(fontsize=8)
     fig.savefig(path, dpi=120)
     plt.close(fig)
     return path

@@ -113,11 +113,12 @@ def _study(args: argparse.Namespace) -> int:
     print(f"{study.name}: {len(study.designs)} designs on {where}")
     document = run_study(study, out, workers=args.workers, scheduler=args.scheduler,
                          progress=progress)
-    tolerance = parse_scene({k: v for k, v in data.items() if k != "study"}) \
-        .inverse.settings.tip_tolerance
+    scene = parse_scene({k: v for k, v in data.items() if k != "study"})
     if study.workspace is not None:
         plot_workspaces(document["rows"], document["designs"], out / "workspace.png",
-                        f"{study.name}: reachable workspace per design", tolerance)
+                        f"{study.name}: reachable workspace per design",
+                        scene.inverse.settings.tip_tolerance,
+                        (scene.base_position[0], scene.base_position[2]))
     plot_study_summary(document["designs"], out / "summary.png",
                        f"{study.name}: workspace and required actuation")
     print(f"wrote {out / 'study.csv'}, {out / 'designs.csv'}, {out / 'study.json'}, plots; "

@@ -210,36 +210,55 @@ def plot_inverse_tip_error(results: dict[str, list], tolerance: float, path: Pat
     plt.close(fig)
 
 
+def reached_region(points: np.ndarray, reached: np.ndarray):
+    """The filled region {f >= 1/2} of the reached indicator f (1 reached, 0 not),
+    interpolated linearly on a triangulation of the grid points (n, 2) [m]: it holds
+    every reached point and no unreached one, whatever the region's shape (a convex
+    hull would enclose the unreached points of a curved workspace). Returns the
+    matplotlib Triangulation and the values, or None for fewer than 3 points."""
+    import matplotlib.tri as mtri
+    if len(points) < 3 or not reached.any():
+        return None
+    try:
+        triangulation = mtri.Triangulation(points[:, 0], points[:, 1])
+    except (ValueError, RuntimeError):   # collinear grid (one row of targets)
+        return None
+    return triangulation, reached.astype(float)
+
+
 def plot_workspaces(rows: list[dict], designs: list[dict], path: Path, title: str,
-                    tolerance: float) -> None:
+                    tolerance: float, base_xz: tuple[float, float] = (0.0, 0.0)) -> list:
     """Reachable workspace per design: reached grid targets coloured by the forward-checked
-    tip error, the rest as grey crosses, and the reached region's outline (the convex hull
-    of the reached targets)."""
+    tip error, unreachable ones as grey crosses, failed solves as red crosses, and the
+    reached region (:func:`reached_region`) shaded and outlined. Returns the filled
+    region's contour set per design (None where there is none)."""
     from matplotlib.colors import LogNorm
-    from scipy.spatial import ConvexHull, QhullError
     count = len(designs)
     columns = min(count, 5)
     lines = -(-count // columns)
-    fig, axes = plt.subplots(lines, columns, figsize=(3.2 * columns + 1.0, 3.4 * lines),
+    fig, axes = plt.subplots(lines, columns, figsize=(3.2 * columns + 1.0, 3.6 * lines),
                              squeeze=False, layout="constrained", sharex=True, sharey=True)
     norm = LogNorm(1e-10, tolerance)
-    scatter = None
+    scatter, regions = None, []
     for ax, design in zip(axes.ravel(), designs):
         mine = [r for r in rows if r["design"] == design["design"]]
-        reached = np.array([[r["x"], r["z"]] for r in mine if r["reached"]]).reshape(-1, 2)
-        missed = np.array([[r["x"], r["z"]] for r in mine if not r["reached"]]).reshape(-1, 2)
-        ax.plot(missed[:, 0], missed[:, 1], "x", color="0.75", ms=3)
-        if len(reached):
+        points = np.array([[r["x"], r["z"]] for r in mine]).reshape(-1, 2)
+        reached = np.array([bool(r["reached"]) for r in mine])
+        failed = np.array([r.get("outcome") == "failed" for r in mine])
+        region = reached_region(points, reached)
+        filled = None
+        if region is not None:
+            filled = ax.tricontourf(*region, levels=[0.5, 1.5], colors=["C0"], alpha=0.12)
+            ax.tricontour(*region, levels=[0.5], colors="k", linewidths=0.8)
+        regions.append(filled)
+        unreached = ~reached & ~failed
+        ax.plot(points[unreached, 0], points[unreached, 1], "x", color="0.7", ms=3)
+        ax.plot(points[failed, 0], points[failed, 1], "x", color="C3", ms=4)
+        if reached.any():
             errors = [max(r["tip_error_L"], 1e-10) for r in mine if r["reached"]]
-            scatter = ax.scatter(reached[:, 0], reached[:, 1], c=errors, s=10, norm=norm,
-                                 cmap="viridis")
-        if len(reached) >= 3:
-            try:
-                hull = ConvexHull(reached)
-                loop = np.append(hull.vertices, hull.vertices[0])
-                ax.plot(reached[loop, 0], reached[loop, 1], "k-", lw=0.8)
-            except QhullError:
-                pass
+            scatter = ax.scatter(points[reached, 0], points[reached, 1], c=errors, s=10,
+                                 norm=norm, cmap="viridis")
+        ax.plot([base_xz[0]], [base_xz[1]], "ks", ms=5)   # the clamp at the base
         label = ", ".join(f"{k} {v}" for k, v in design.items()
                           if k not in ("design", "targets", "reached", "required_bound_Nm",
                                        "peak_moment_per_node_Nm"))
@@ -254,9 +273,11 @@ def plot_workspaces(rows: list[dict], designs: list[dict], path: Path, title: st
         ax.set_ylabel("Z [m]")
     if scatter is not None:
         fig.colorbar(scatter, ax=axes.ravel().tolist(), label="tip error / L (reached)")
-    fig.suptitle(title, fontsize=10)
+    fig.suptitle(f"{title} (shaded: reached region; grey x: unreachable within the bounds; "
+                 f"red x: solver failed; square: base)", fontsize=9)
     fig.savefig(path, dpi=110)
     plt.close(fig)
+    return regions
 
 
 def plot_study_summary(designs: list[dict], path: Path, title: str) -> None:

@@ -12,6 +12,7 @@ import pytest
 
 import ancf_opt.study
 from ancf_opt.inverse import ActuatorBounds, InverseSolver
+from ancf_opt.plots import plot_workspaces
 from ancf_opt.scene import SceneError, inverse_problem, parse_scene, target_shapes
 from ancf_opt.study import design_scene, parse_study, run_study
 from ancf_opt.target import TipTarget, target_shape
@@ -116,6 +117,24 @@ def test_required_actuation_is_the_smallest_bound_that_reaches_all_targets(tmp_p
     results = solver.trajectory(target_shapes(scene), bounds=ActuatorBounds.symmetric(low, 4))
     assert not all(r.reached for r in results)
     assert all(r.outcome == "unreachable" for r in results if not r.reached)
+
+
+def test_the_reached_region_encloses_no_unreached_grid_point(tmp_path):
+    """A curved workspace (a band of a polar grid, its inner and outer rows unreached and
+    one hole): the drawn region holds every reached point and no unreached one."""
+    radius, angle = np.meshgrid(np.linspace(0.3, 0.4, 6), np.radians(np.linspace(0, 80, 15)))
+    x, z = (radius * np.sin(angle)).ravel(), (radius * np.cos(angle)).ravel()
+    reached = ((radius > 0.31) & (radius < 0.39)).ravel()
+    reached[40] = False
+    rows = [{"design": "d", "x": float(a), "y": 0.0, "z": float(b), "reached": bool(r),
+             "outcome": "reached" if r else "unreachable", "tip_error_L": 1e-8}
+            for a, b, r in zip(x, z, reached)]
+    design = {"design": "d", "targets": len(rows), "reached": int(reached.sum())}
+    (region,) = plot_workspaces(rows, [design], tmp_path / "w.png", "test", 1e-4)
+    paths = region.get_paths()
+    inside = [any(p.contains_point((a, b)) for p in paths) for a, b in zip(x, z)]
+    assert all(inside[k] for k in np.flatnonzero(reached))
+    assert not any(inside[k] for k in np.flatnonzero(~reached))
 
 
 @pytest.mark.parametrize("change, message", [

@@ -16,6 +16,7 @@ reduced NLP (the equilibrium as a callback, its Gauss-Newton Hessian J^T J).
 """
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 
 import casadi as ca
@@ -68,27 +69,36 @@ class EquilibriumMap:
         self.problem = problem
         self.forward = forward
         self.evaluations = 0
+        # Cumulative wall time [s] of the forward solves and of the sensitivities: what a
+        # benchmark subtracts from the solve time to find the minimizer's own share.
+        self.forward_time_s = 0.0
+        self.sensitivity_time_s = 0.0
 
     def at(self, moments: np.ndarray, anchor: Equilibrium | None) -> Equilibrium:
         """The equilibrium under ``moments``, continued from ``anchor`` (with its
         first-order prediction when the anchor has a sensitivity), else from the straight
         robot along the load path."""
         self.evaluations += 1
+        start = time.perf_counter()
         loads = self.problem.loads(moments)
         if anchor is None:
-            return Equilibrium(moments, self.forward.solve(loads))
-        guess = None
-        if anchor.sensitivity is not None:
-            guess = anchor.forward.free_coordinates + anchor.sensitivity @ (moments
-                                                                            - anchor.moments)
-        return Equilibrium(moments, self.forward.solve(loads, initial=anchor.forward,
-                                                       guess=guess))
+            forward = self.forward.solve(loads)
+        else:
+            guess = None
+            if anchor.sensitivity is not None:
+                guess = anchor.forward.free_coordinates + anchor.sensitivity @ (
+                    moments - anchor.moments)
+            forward = self.forward.solve(loads, initial=anchor.forward, guess=guess)
+        self.forward_time_s += time.perf_counter() - start
+        return Equilibrium(moments, forward)
 
     def with_sensitivity(self, equilibrium: Equilibrium) -> Equilibrium:
         if equilibrium.sensitivity is not None:
             return equilibrium
+        start = time.perf_counter()
         sensitivity = self.forward.load_sensitivity(equilibrium.forward,
                                                     self.problem.moment_directions)
+        self.sensitivity_time_s += time.perf_counter() - start
         return Equilibrium(equilibrium.moments, equilibrium.forward, sensitivity)
 
 
