@@ -70,16 +70,17 @@ def _inverse(data: dict, repeats: int) -> dict:
     solver = InverseSolver(inverse_problem(scene))
     build = time.perf_counter() - start
     targets = target_shapes(scene)
-    warm, iterations = [], []
+    warm, evaluations = [], []
     for _ in range(repeats):
         results = solver.trajectory(targets)
-        warm.append(statistics.median(r.solve_time_s for r in results[2:]))
-        iterations.append(statistics.median(r.iterations for r in results[2:]))
+        warm.append(statistics.median(r.total_time_s for r in results[2:]))
+        evaluations.append(statistics.median(r.evaluations for r in results[2:]))
     solve = statistics.median(warm)
-    its = statistics.median(iterations)
+    count = statistics.median(evaluations)
+    # The reduced method's unit of work is a forward solve (with its sensitivity).
     return {"elements": scene.n_elements, "free": solver.problem.model.n_free,
-            "build_s": build, "warm_ms": 1e3 * solve, "iterations": its,
-            "ms_per_iteration": 1e3 * solve / its,
+            "build_s": build, "warm_ms": 1e3 * solve, "iterations": count,
+            "ms_per_iteration": 1e3 * solve / count,
             "reached": all(r.reached for r in results)}
 
 
@@ -144,10 +145,11 @@ def _report_markdown(report: dict) -> str:
                             "Newton it.", "ms per iteration"],
                            [[r["elements"], r["free"], r["build_s"], r["solve_ms"],
                              r["iterations"], r["ms_per_iteration"]] for r in fwd]))
-    parts += ["", "### Inverse statics, stepped robot, moments at every even node, warm "
-              "targets", ""]
-    parts.append(_markdown(["elements", "free coordinates", "build s", "warm ms per target",
-                            "IPOPT it.", "ms per iteration", "all reached"],
+    parts += ["", "### Inverse statics (reduced method), stepped robot, moments at every even "
+              "node, warm targets", ""]
+    parts.append(_markdown(["elements", "free coordinates", "build s",
+                            "warm ms per target (with check)", "forward solves",
+                            "ms per forward solve", "all reached"],
                            [[r["elements"], r["free"], r["build_s"], r["warm_ms"],
                              r["iterations"], r["ms_per_iteration"], r["reached"]]
                             for r in inv]))
@@ -159,7 +161,7 @@ def _report_markdown(report: dict) -> str:
 def _plot(report: dict, path: Path) -> None:
     fig, ax = plt.subplots(figsize=(6.5, 4.5), layout="constrained")
     for key, label in (("forward", "forward (Newton iteration)"),
-                       ("inverse", "inverse (IPOPT iteration)")):
+                       ("inverse", "inverse (reduced: forward solve with sensitivity)")):
         rows = report[key]
         n = np.array([r["elements"] for r in rows])
         cost = np.array([r["ms_per_iteration"] for r in rows])

@@ -164,11 +164,15 @@ def _run_inverse(scene_dict: dict, reachable: bool) -> dict:
                 "status": f"scene rejected: {err}"}
     solver = InverseSolver(inverse_problem(scene))
     (result,) = solver.trajectory(target_shapes(scene))
-    record = {"converged": result.reached, "status": result.status,
+    record = {"converged": result.reached, "outcome": result.outcome, "status": result.status,
               "newton_iterations": result.iterations, "error_L": result.tip_error_L,
-              "solve_s": result.solve_time_s, "active_bounds": result.active_bounds,
+              "solve_s": result.total_time_s, "active_bounds": result.active_bounds,
               "finite": bool(np.all(np.isfinite(result.moments)))}
-    record["verdict"] = "ok" if result.reached else "reported"
+    # Reached where expected, or decided unreachable where expected: ok. Reached where
+    # the target is known to be out of reach: wrong. Anything else is reported.
+    expected = result.reached if reachable else result.outcome == "unreachable"
+    wrong = not reachable and result.reached
+    record["verdict"] = "WRONG" if wrong else "ok" if expected else "reported"
     return record
 
 

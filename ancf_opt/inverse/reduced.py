@@ -166,24 +166,39 @@ class _Evaluations:
         return self.anchor
 
 
-def _active_and_stationary(x, lower, upper, residuals, jacobian):
-    """Which bounds the objective presses against, and whether the projected gradient
-    vanishes: g_i = (J^T r)_i counts unless x_i sits on a bound that g pushes against."""
+BOUND_PROXIMITY = 1e-4
+"""Distance to a bound, relative to the bound interval, within which a moment that the
+objective presses outwards counts as pressed against it (and is put on it)."""
+
+
+def _pressed(x, lower, upper, gradient) -> np.ndarray:
+    """-1 / +1 where x_i is (within BOUND_PROXIMITY) at its lower / upper bound and the
+    gradient g = J^T r pushes it outwards, 0 elsewhere."""
+    span = np.where(np.isfinite(upper - lower), upper - lower, 1.0)
+    at_lower = (x - lower <= BOUND_PROXIMITY * span) & (gradient > 0)
+    at_upper = (upper - x <= BOUND_PROXIMITY * span) & (gradient < 0)
+    return np.where(at_lower, -1, np.where(at_upper, 1, 0))
+
+
+def _stationary(active, residuals, jacobian) -> bool:
+    """The projected gradient (g without the pressed components) vanishes relative to
+    |r| |J|: a first-order point of min |r|^2 within the bounds."""
     gradient = jacobian.T @ residuals
     size = float(np.linalg.norm(residuals) * np.linalg.norm(jacobian, 2)) or 1.0
-    span = np.where(np.isfinite(upper - lower), upper - lower, 1.0)
-    at_lower = (x - lower <= 1e-9 * span) & (gradient > 0)
-    at_upper = (upper - x <= 1e-9 * span) & (gradient < 0)
-    projected = np.where(at_lower | at_upper, 0.0, gradient)
-    active = np.where(at_lower, -1, np.where(at_upper, 1, 0))
-    return active, bool(np.max(np.abs(projected), initial=0.0) <= STATIONARITY * size)
+    projected = np.where(active != 0, 0.0, gradient)
+    return bool(np.max(np.abs(projected), initial=0.0) <= STATIONARITY * size)
 
 
 def minimize_trust_region(equilibria: EquilibriumMap, objective: ReducedObjective,
                           start: Equilibrium, lower: np.ndarray, upper: np.ndarray,
                           target_tip: np.ndarray, max_iterations: int,
                           tolerance: float) -> ReducedOutcome:
-    """Bounded Gauss-Newton trust region (``least_squares``, ``trf``) from ``start``."""
+    """Bounded Gauss-Newton trust region (``least_squares``, ``trf``) from ``start``.
+
+    The trust region keeps its iterates strictly inside the box and approaches a bound
+    only slowly; so the moments it leaves pressed against a bound are put on it and the
+    others are minimized once more with those held, which makes "at a bound" exact and
+    the end point a first-order point of the bounded problem."""
     scale = equilibria.problem.moment_scale
     evaluations = _Evaluations(equilibria, start, scale)
     before = equilibria.evaluations
@@ -197,30 +212,52 @@ def minimize_trust_region(equilibria: EquilibriumMap, objective: ReducedObjectiv
     def jac(x):
         return objective.jacobian(evaluations.with_sensitivity(x))
 
+    def gradient(x):
+        equilibrium = evaluations.with_sensitivity(x)
+        return objective.jacobian(equilibrium).T @ objective.residuals(equilibrium)
+
     lb, ub = lower / scale, upper / scale
-    x0 = np.clip(start.moments / scale, lb, ub)
-    solution = least_squares(fun, x0, jac=jac, bounds=(lb, ub), method="trf",
-                             tr_solver="exact", x_scale=1.0, ftol=tolerance ** 1.2,
-                             xtol=tolerance ** 1.2, gtol=tolerance ** 1.2,
-                             max_nfev=max_iterations)
-    x = _snap_to_bounds(solution.x, solution.active_mask, lb, ub)
-    final = evaluations.at(x)
-    if final is None:   # the snapped point did not solve: keep the minimizer's own
+    x = np.clip(start.moments / scale, lb, ub)
+    free = np.ones(x.size, dtype=bool)
+    iterations, messages, success = 0, [], True
+    for _ in range(2):
+        solution = _least_squares(fun, jac, x, free, lb, ub, tolerance,
+                                  max(1, max_iterations - iterations))
         x = solution.x
-        final = evaluations.at(x)
+        iterations += solution.nfev
+        messages.append(solution.message)
+        success = solution.status > 0
+        active = _pressed(x, lb, ub, gradient(x))
+        snapped = np.where(active < 0, lb, np.where(active > 0, ub, x))
+        if np.array_equal(snapped, x) or evaluations.at(snapped) is None:
+            break
+        x, free = snapped, active == 0
+        if not free.any():
+            break
     final = evaluations.with_sensitivity(x)
-    residuals, jacobian = objective.residuals(final), objective.jacobian(final)
-    active, stationary = _active_and_stationary(x, lb, ub, residuals, jacobian)
-    return ReducedOutcome(final, solution.status > 0, stationary,
-                          f"trust region: {solution.message}", solution.nfev,
+    active = _pressed(x, lb, ub, gradient(x))
+    stationary = _stationary(active, objective.residuals(final), objective.jacobian(final))
+    return ReducedOutcome(final, success, stationary,
+                          "trust region: " + "; then with the pressed bounds held: ".join(
+                              messages), iterations,
                           equilibria.evaluations - before, active,
                           objective.tip_error_L(final, target_tip))
 
 
-def _snap_to_bounds(x, active_mask, lb, ub) -> np.ndarray:
-    """The trust region keeps its iterates strictly inside the box; put the moments it
-    found at a bound exactly on it, so that "at a bound" means at it."""
-    return np.where(active_mask < 0, lb, np.where(active_mask > 0, ub, x))
+def _least_squares(fun, jac, x, free, lb, ub, tolerance, max_nfev):
+    """``least_squares`` over x[free] with the other components held at their values;
+    the returned solution's x is the whole vector."""
+    def embed(y):
+        full = x.copy()
+        full[free] = y
+        return full
+
+    solution = least_squares(lambda y: fun(embed(y)), x[free],
+                             jac=lambda y: jac(embed(y))[:, free],
+                             bounds=(lb[free], ub[free]), method="trf", tr_solver="exact",
+                             ftol=tolerance, xtol=tolerance, gtol=tolerance, max_nfev=max_nfev)
+    solution.x = embed(solution.x)
+    return solution
 
 
 def minimize_ipopt(equilibria: EquilibriumMap, objective: ReducedObjective,
@@ -256,9 +293,15 @@ def minimize_ipopt(equilibria: EquilibriumMap, objective: ReducedObjective,
     solution = solver(x0=np.clip(start.moments / scale, lb, ub), lbx=lb, ubx=ub)
     stats = solver.stats()
     x = np.array(solution["x"]).ravel()
+    # IPOPT's interior point leaves bound-pressed moments a barrier distance inside.
+    grad = objective.jacobian(evaluations.with_sensitivity(x)).T @ objective.residuals(
+        evaluations.with_sensitivity(x))
+    active = _pressed(x, lb, ub, grad)
+    snapped = np.where(active < 0, lb, np.where(active > 0, ub, x))
+    if evaluations.at(snapped) is not None:
+        x = snapped
     final = evaluations.with_sensitivity(x)
-    res, jacobian = objective.residuals(final), objective.jacobian(final)
-    active, stationary = _active_and_stationary(x, lb, ub, res, jacobian)
+    stationary = _stationary(active, objective.residuals(final), objective.jacobian(final))
     return ReducedOutcome(final, bool(stats["success"]), stationary,
                           f"IPOPT (reduced): {stats['return_status']}",
                           int(stats["iter_count"]), equilibria.evaluations - before, active,
