@@ -180,6 +180,32 @@ def _pressed(x, lower, upper, gradient) -> np.ndarray:
     return np.where(at_lower, -1, np.where(at_upper, 1, 0))
 
 
+POLISH_SWEEPS = 3
+"""Times the trust region is restarted with the moments it pressed against a bound
+held there."""
+
+SNAP_REACH = 1e-2
+"""Largest distance to a bound, relative to the bound interval, from which a moment
+pressed outwards is tried on the bound."""
+
+
+def _snapped(x, lower, upper, gradient, cost):
+    """x with the moments that the gradient presses against a nearby bound put on it, if
+    that does not raise the cost (else with only those within BOUND_PROXIMITY); None if
+    nothing moves."""
+    current = cost(x)
+    for reach in (SNAP_REACH, BOUND_PROXIMITY):
+        span = np.where(np.isfinite(upper - lower), upper - lower, 1.0)
+        down = (x - lower <= reach * span) & (gradient > 0) & (x > lower)
+        up = (upper - x <= reach * span) & (gradient < 0) & (x < upper)
+        if not (down | up).any():
+            continue
+        trial = np.where(down, lower, np.where(up, upper, x))
+        if cost(trial) <= current * (1 + 1e-12) or reach == BOUND_PROXIMITY:
+            return trial if np.isfinite(cost(trial)) else None
+    return None
+
+
 def _stationary(active, residuals, jacobian) -> bool:
     """The projected gradient (g without the pressed components) vanishes relative to
     |r| |J|: a first-order point of min |r|^2 within the bounds."""
@@ -216,22 +242,31 @@ def minimize_trust_region(equilibria: EquilibriumMap, objective: ReducedObjectiv
         equilibrium = evaluations.with_sensitivity(x)
         return objective.jacobian(equilibrium).T @ objective.residuals(equilibrium)
 
+    def cost(x):
+        r = fun(x)
+        return float(r @ r) if np.all(np.isfinite(r)) else np.inf
+
     lb, ub = lower / scale, upper / scale
     x = np.clip(start.moments / scale, lb, ub)
     free = np.ones(x.size, dtype=bool)
     iterations, messages, success = 0, [], True
-    for _ in range(2):
-        solution = _least_squares(fun, jac, x, free, lb, ub, tolerance,
-                                  max(1, max_iterations - iterations))
+    for sweep in range(POLISH_SWEEPS + 1):
+        # The first sweeps get a share of the budget: near a bound the trust region
+        # creeps, and putting the pressed moments on their bounds ends that.
+        budget = max_iterations - iterations if sweep == POLISH_SWEEPS else \
+            max(1, (max_iterations - iterations) // 4)
+        solution = _least_squares(fun, jac, x, free, lb, ub, tolerance, budget)
         x = solution.x
         iterations += solution.nfev
         messages.append(solution.message)
         success = solution.status > 0
-        active = _pressed(x, lb, ub, gradient(x))
-        snapped = np.where(active < 0, lb, np.where(active > 0, ub, x))
-        if np.array_equal(snapped, x) or evaluations.at(snapped) is None:
-            break
-        x, free = snapped, active == 0
+        snapped = _snapped(x, lb, ub, gradient(x), cost)
+        if snapped is None:
+            if solution.status > 0:
+                break
+            continue
+        x = snapped
+        free = (x > lb) & (x < ub)
         if not free.any():
             break
     final = evaluations.with_sensitivity(x)
