@@ -223,6 +223,11 @@ def reached_region(points: np.ndarray, reached: np.ndarray):
         triangulation = mtri.Triangulation(points[:, 0], points[:, 1])
     except (ValueError, RuntimeError):   # collinear grid (one row of targets)
         return None
+    # Delaunay fills the convex hull: across the concave side of a polar grid it makes
+    # triangles far larger than a grid cell, which would shade ground with no grid point.
+    corners = points[triangulation.triangles]
+    longest = np.max(np.linalg.norm(corners - np.roll(corners, 1, axis=1), axis=2), axis=1)
+    triangulation.set_mask(longest > 2.0 * np.median(longest))
     return triangulation, reached.astype(float)
 
 

@@ -120,11 +120,12 @@ def test_required_actuation_is_the_smallest_bound_that_reaches_all_targets(tmp_p
 
 
 def test_the_reached_region_encloses_no_unreached_grid_point(tmp_path):
-    """A curved workspace (a band of a polar grid, its inner and outer rows unreached and
-    one hole): the drawn region holds every reached point and no unreached one."""
+    """A curved workspace (a polar grid, its outer row and the inner row's first angles
+    unreached, one hole): the drawn region holds every reached point and no unreached
+    one."""
     radius, angle = np.meshgrid(np.linspace(0.3, 0.4, 6), np.radians(np.linspace(0, 80, 15)))
     x, z = (radius * np.sin(angle)).ravel(), (radius * np.cos(angle)).ravel()
-    reached = ((radius > 0.31) & (radius < 0.39)).ravel()
+    reached = ((radius < 0.39) & ((radius > 0.31) | (angle > 0.3))).ravel()
     reached[40] = False
     rows = [{"design": "d", "x": float(a), "y": 0.0, "z": float(b), "reached": bool(r),
              "outcome": "reached" if r else "unreachable", "tip_error_L": 1e-8}
@@ -132,9 +133,16 @@ def test_the_reached_region_encloses_no_unreached_grid_point(tmp_path):
     design = {"design": "d", "targets": len(rows), "reached": int(reached.sum())}
     (region,) = plot_workspaces(rows, [design], tmp_path / "w.png", "test", 1e-4)
     paths = region.get_paths()
-    inside = [any(p.contains_point((a, b)) for p in paths) for a, b in zip(x, z)]
+    # within 1 um of the region (a reached point on the grid's edge is on its boundary)
+    inside = [any(p.contains_point((a, b), radius=r) for p in paths for r in (1e-6, -1e-6))
+              for a, b in zip(x, z)]
     assert all(inside[k] for k in np.flatnonzero(reached))
     assert not any(inside[k] for k in np.flatnonzero(~reached))
+    # nor does it shade ground off the grid (Delaunay spans the band's concave side):
+    # nothing inside the inner arc's chords between neighbouring grid points
+    corners = np.concatenate([p.vertices for p in paths])
+    chord = 0.3 * np.cos(np.radians(80 / 14 / 2))
+    assert np.all(np.hypot(corners[:, 0], corners[:, 1]) >= chord - 1e-9)
 
 
 @pytest.mark.parametrize("change, message", [
