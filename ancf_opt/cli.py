@@ -66,7 +66,7 @@ def _progress_bar(method: str, k: int, n: int, result) -> None:
     state = "reached" if result.reached else result.outcome.upper()
     print(f"  {method:7s} [{'#' * done}{'.' * (20 - done)}] {k + 1}/{n} {result.name}: "
           f"{state}, tip error {result.tip_error_L:.2e} L, {result.iterations} it, "
-          f"{1e3 * result.solve_time_s:.1f} ms + check {1e3 * result.check_time_s:.1f} ms",
+          f"{result.evaluations} forward solves, {1e3 * result.total_time_s:.1f} ms",
           flush=True)
 
 

@@ -59,7 +59,7 @@ class ReducedOutcome:
 
 
 STATIONARITY = 1e-6
-"""Largest |projected gradient| / (|r| |J|) of a stationary point."""
+"""Largest |projected gradient| / (|r| |J|_F) of a stationary point."""
 
 
 class EquilibriumMap:
@@ -184,6 +184,10 @@ POLISH_SWEEPS = 3
 """Times the trust region is restarted with the moments it pressed against a bound
 held there."""
 
+EXACT_SUBPROBLEM = 30
+"""Most moments for which the trust-region subproblem is solved exactly (SVD); beyond,
+by LSMR iterations."""
+
 SNAP_REACH = 1e-2
 """Largest distance to a bound, relative to the bound interval, from which a moment
 pressed outwards is tried on the bound."""
@@ -208,9 +212,10 @@ def _snapped(x, lower, upper, gradient, cost):
 
 def _stationary(active, residuals, jacobian) -> bool:
     """The projected gradient (g without the pressed components) vanishes relative to
-    |r| |J|: a first-order point of min |r|^2 within the bounds."""
+    |r| |J|_F: a first-order point of min |r|^2 within the bounds."""
     gradient = jacobian.T @ residuals
-    size = float(np.linalg.norm(residuals) * np.linalg.norm(jacobian, 2)) or 1.0
+    # Frobenius norm: a scale, and an SVD of J would cost more than the forward solve.
+    size = float(np.linalg.norm(residuals) * np.linalg.norm(jacobian)) or 1.0
     projected = np.where(active != 0, 0.0, gradient)
     return bool(np.max(np.abs(projected), initial=0.0) <= STATIONARITY * size)
 
@@ -253,8 +258,10 @@ def minimize_trust_region(equilibria: EquilibriumMap, objective: ReducedObjectiv
     for sweep in range(POLISH_SWEEPS + 1):
         # The first sweeps get a share of the budget: near a bound the trust region
         # creeps, and putting the pressed moments on their bounds ends that.
-        budget = max_iterations - iterations if sweep == POLISH_SWEEPS else \
-            max(1, (max_iterations - iterations) // 4)
+        remaining = max_iterations - iterations
+        if remaining < 1:
+            break
+        budget = remaining if sweep == POLISH_SWEEPS else max(1, remaining // 4)
         solution = _least_squares(fun, jac, x, free, lb, ub, tolerance, budget)
         x = solution.x
         iterations += solution.nfev
@@ -289,7 +296,10 @@ def _least_squares(fun, jac, x, free, lb, ub, tolerance, max_nfev):
 
     solution = least_squares(lambda y: fun(embed(y)), x[free],
                              jac=lambda y: jac(embed(y))[:, free],
-                             bounds=(lb[free], ub[free]), method="trf", tr_solver="exact",
+                             bounds=(lb[free], ub[free]), method="trf",
+                             # the exact subproblem takes an SVD of J per iteration:
+                             # cheap for the few moments it is meant for, not for many
+                             tr_solver="exact" if free.sum() <= EXACT_SUBPROBLEM else "lsmr",
                              ftol=tolerance, xtol=tolerance, gtol=tolerance, max_nfev=max_nfev)
     solution.x = embed(solution.x)
     return solution
