@@ -13,22 +13,19 @@ import statistics
 import time
 from pathlib import Path
 
-import matplotlib
+import matplotlib.pyplot as plt
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from .elastic import LOCKING_REMEDIES  # noqa: E402
-from .forward import ForwardSettings, ForwardSolver  # noqa: E402
-from .codegen import DEFAULT_FLAGS, NATIVE_FLAGS, NativeFunction, temporary_cache  # noqa: E402
-from .model import ElementFunctions  # noqa: E402
-from .cross_section import AVERAGE_SECOND_MOMENTS  # noqa: E402
+from .elastic import LOCKING_REMEDIES
+from .forward import ForwardSettings, ForwardSolver
+from .codegen import DEFAULT_FLAGS, NATIVE_FLAGS, NativeFunction, temporary_cache
+from .model import ElementFunctions
+from .cross_section import AVERAGE_SECOND_MOMENTS
 from .paper_problems import stepped_robot_exact_strain_range, stepped_robot_exact_tip, \
-    stepped_robot_scene  # noqa: E402
-from .references import circular_arc_tip, elastica_tip_force  # noqa: E402
-from .strain import outer_surface_axial_strain  # noqa: E402
-from .scene import build_model, load_cases, parse_scene  # noqa: E402
+    stepped_robot_scene
+from .references import circular_arc_tip, elastica_tip_force
+from .strain import outer_surface_axial_strain
+from .scene import build_model, load_cases, parse_scene
 
 LENGTH, DIAMETER, YOUNG = 0.4, 0.02, 40.0e6
 EI = YOUNG * np.pi * (DIAMETER / 2) ** 4 / 4

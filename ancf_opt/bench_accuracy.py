@@ -16,18 +16,15 @@ import statistics
 import time
 from pathlib import Path
 
-import matplotlib
+import matplotlib.pyplot as plt
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from .bench import write_report, EA, EI, LENGTH, ROLLING_UP, _markdown, _order  # noqa: E402
-from .forward import ForwardSolver  # noqa: E402
-from .model import ElementFunctions  # noqa: E402
-from .paper_problems import stepped_robot_exact_tip, stepped_robot_scene  # noqa: E402
-from .references import circular_arc_tip, elastica_tip_force  # noqa: E402
-from .scene import build_model, load_cases, parse_scene  # noqa: E402
+from .bench import write_report, EA, EI, LENGTH, ROLLING_UP, _markdown, _order
+from .forward import ForwardSolver
+from .model import ElementFunctions
+from .paper_problems import stepped_robot_exact_tip, stepped_robot_scene
+from .references import circular_arc_tip, elastica_tip_force
+from .scene import build_model, load_cases, parse_scene
 
 FORMULATIONS = {
     "structural, 2 Gauss points": ({"model": "structural", "axial_points": 2}, True),

@@ -18,16 +18,13 @@ import statistics
 import time
 from pathlib import Path
 
-import matplotlib
+import matplotlib.pyplot as plt
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from .bench import _markdown, write_report  # noqa: E402
-from .inverse import ActuatorBounds, InverseResult, InverseSolver  # noqa: E402
-from .scene import Scene, inverse_problem, target_shapes  # noqa: E402
-from .target import TargetShape, TipTarget, target_shape  # noqa: E402
+from .bench import _markdown, write_report
+from .inverse import ActuatorBounds, InverseResult, InverseSolver
+from .scene import Scene, inverse_problem, target_shapes
+from .target import TargetShape, TipTarget, target_shape
 
 METHODS = {"reduced, trust region": {"method": "reduced", "reduced_solver": "trust-region"},
            "reduced, IPOPT": {"method": "reduced", "reduced_solver": "ipopt"},

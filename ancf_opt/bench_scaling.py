@@ -14,19 +14,16 @@ import statistics
 import time
 from pathlib import Path
 
-import matplotlib
+import matplotlib.pyplot as plt
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from .bench import write_report, ROLLING_UP, _markdown  # noqa: E402
-from .codegen import temporary_cache  # noqa: E402
-from .forward import ForwardSolver  # noqa: E402
-from .inverse import InverseSolver  # noqa: E402
-from .model import ElementFunctions  # noqa: E402
+from .bench import write_report, ROLLING_UP, _markdown
+from .codegen import temporary_cache
+from .forward import ForwardSolver
+from .inverse import InverseSolver
+from .model import ElementFunctions
 from .scene import build_model, inverse_problem, load_cases, parse_scene, \
-    read_scene_file, target_shapes  # noqa: E402
+    read_scene_file, target_shapes
 
 
 def _exponent(counts, costs) -> float:

@@ -1,27 +1,59 @@
-"""Command line: ``ancf-opt solve SCENE``, ``ancf-opt check SCENE``, ``ancf-opt bench``."""
+"""ancf-opt: statics of ANCF continuum robots.
+
+  solve SCENE   forward scenes: equilibrium of every load case; target scenes: the
+                B-spline target shapes; inverse scenes ([inverse]): the actuation that
+                reaches every target, checked by forward solves
+  study SCENE   design study ([study]): workspace maps and required actuation
+  check SCENE   read and check a scene or study file, solve nothing
+  bench SUITE   benchmarks (forward, accuracy, stress, scaling, inverse) under results/bench
+
+Exit codes: 0 done; 1 solved but not converged or a target not reached; 2 bad input
+(scene, options, output folder); 3 internal error (a bug: the traceback with --debug);
+130 interrupted (Ctrl-C), the previous result set kept.
+"""
 from __future__ import annotations
 
 import argparse
 import sys
 import time
+import traceback
+import warnings
 from pathlib import Path
 
-from .plots import plot_axial_strain, plot_inverse_moments, plot_inverse_shapes, \
-    plot_inverse_tip_error, plot_shapes, plot_targets
-from .results import write_json_atomically
-from .run import run_inverse_scene, run_scene
-from .scene import SceneError, load_scene, parse_scene, read_scene_file
+from . import __version__
+from .output import OutputError, ResultFolder, write_json_atomically
+from .scene import SceneError, load_scene, parse_scene, read_scene_file, target_shapes
 
 RESULT_FILES = ("result.json", "shape.png", "strain.png", "target.png", "inverse_shapes.png",
                 "inverse_moments.png", "inverse_tip_error.png")
+"""The files of a solve's result set (an output folder holds these and nothing else)."""
+
+EXIT_NOT_CONVERGED, EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_INTERRUPTED = 1, 2, 3, 130
 
 
 def _solve(args: argparse.Namespace) -> int:
     scene = load_scene(args.scene)
     out = Path(args.out) if args.out else Path("results") / scene.name
-    # Remove the previous run's files first, so a failure never leaves them looking current.
-    for name in RESULT_FILES:
-        (out / name).unlink(missing_ok=True)
+    # Staged beside the output folder (checked writable now, before any solving) and
+    # swapped into place only when the whole set is written.
+    with ResultFolder(out, RESULT_FILES) as folder:
+        print(f"{scene.name}: {scene.n_elements} elements, {scene.elastic.name} model")
+        if scene.inverse is not None:
+            status = _solve_inverse(scene, folder, args.no_plot)
+        else:
+            status = _solve_forward(scene, folder, args.no_plot)
+        folder.commit()
+    print("wrote " + ", ".join(str(out / p.name) for p in sorted(out.iterdir())))
+    if status:
+        what = "some targets were not reached" if scene.inverse is not None else \
+            "some load cases did not converge"
+        print(f"error: {what} (see 'status' in {out / 'result.json'})", file=sys.stderr)
+    return status
+
+
+def _solve_forward(scene, folder: ResultFolder, no_plot: bool) -> int:
+    from .plots import plot_axial_strain, plot_shapes, plot_targets
+    from .run import run_scene
 
     def progress(name, result):
         state = "converged" if result.converged else f"NOT CONVERGED: {result.status}"
@@ -29,36 +61,25 @@ def _solve(args: argparse.Namespace) -> int:
               f"{result.load_steps} load steps, {result.solve_time_s * 1e3:.1f} ms",
               flush=True)
 
-    print(f"{scene.name}: {scene.n_elements} elements, {scene.elastic.name} model")
-    if scene.inverse is not None:
-        return _solve_inverse(scene, out, args.no_plot)
     run = run_scene(scene, progress)
     for record in run.document["cases"]:
         if record["outer_surface_axial_strain"]:
             strain = record["outer_surface_axial_strain"]
             print(f"  {record['name']}: outer-surface axial strain {strain['min']:+.4f} .. "
                   f"{strain['max']:+.4f}")
-    written = [out / "result.json"]
-    write_json_atomically(written[0], run.document)
-    if not args.no_plot:
+    write_json_atomically(folder.path("result.json"), run.document)
+    if not no_plot:
         lengths = run.model.properties[:, 0]
         what = f"{scene.elastic.name} model, {scene.n_elements} elements"
         if run.shapes:
-            written += [out / "shape.png", out / "strain.png"]
-            plot_shapes(run.shapes, lengths, written[-2], f"{scene.name}: deformed shapes "
-                        f"({what})")
-            plot_axial_strain(run.model, run.shapes, written[-1],
+            plot_shapes(run.shapes, lengths, folder.path("shape.png"),
+                        f"{scene.name}: deformed shapes ({what})")
+            plot_axial_strain(run.model, run.shapes, folder.path("strain.png"),
                               f"{scene.name}: axial Green-Lagrange strain ({what})")
         if run.targets:
-            written.append(out / "target.png")
-            plot_targets(run.targets, lengths, written[-1],
+            plot_targets(run.targets, lengths, folder.path("target.png"),
                          f"{scene.name}: B-spline target shapes ({scene.n_elements} elements)")
-    print("wrote " + ", ".join(str(p) for p in written))
-    if not run.all_converged:
-        print("error: some load cases did not converge (see 'status' in result.json)",
-              file=sys.stderr)
-        return 1
-    return 0
+    return 0 if run.all_converged else EXIT_NOT_CONVERGED
 
 
 def _progress_bar(method: str, k: int, n: int, result) -> None:
@@ -70,33 +91,32 @@ def _progress_bar(method: str, k: int, n: int, result) -> None:
           flush=True)
 
 
-def _solve_inverse(scene, out: Path, no_plot: bool) -> int:
+def _solve_inverse(scene, folder: ResultFolder, no_plot: bool) -> int:
+    from .plots import plot_inverse_moments, plot_inverse_shapes, plot_inverse_tip_error, \
+        plot_targets
+    from .run import run_inverse_scene
     run = run_inverse_scene(scene, _progress_bar)
-    written = [out / "result.json"]
-    write_json_atomically(written[0], run.document)
+    write_json_atomically(folder.path("result.json"), run.document)
     if not no_plot:
         what = f"{scene.name}, {scene.n_elements} elements"
-        written += [out / "inverse_shapes.png", out / "inverse_moments.png",
-                    out / "inverse_tip_error.png", out / "target.png"]
-        plot_inverse_shapes(run.model, run.targets, run.results, written[1],
-                            f"{what}: forward-verified shapes")
+        plot_inverse_shapes(run.model, run.targets, run.results,
+                            folder.path("inverse_shapes.png"), f"{what}: forward-verified shapes")
         plot_inverse_moments(run.document["actuated_nodes"], run.document["moment_bounds"],
-                             run.results, written[2], f"{what}: moments per actuated node")
-        plot_inverse_tip_error(run.results, run.document["tip_tolerance_L"], written[3],
+                             run.results, folder.path("inverse_moments.png"),
+                             f"{what}: moments per actuated node")
+        plot_inverse_tip_error(run.results, run.document["tip_tolerance_L"],
+                               folder.path("inverse_tip_error.png"),
                                f"{what}: tip error after the forward check")
-        plot_targets(run.targets, run.model.properties[:, 0], written[4],
+        plot_targets(run.targets, run.model.properties[:, 0], folder.path("target.png"),
                      f"{scene.name}: B-spline target shapes ({scene.n_elements} elements)")
-    print("wrote " + ", ".join(str(p) for p in written))
-    if not run.all_reached:
-        print(f"error: some targets were not reached by {run.document['method']} (see "
-              f"'status' in result.json)", file=sys.stderr)
-        return 1
-    return 0
+    return 0 if run.all_reached else EXIT_NOT_CONVERGED
 
 
 def _study(args: argparse.Namespace) -> int:
     from .plots import plot_study_summary, plot_workspaces
     from .study import parse_study, run_study
+    if args.workers < 1:
+        raise SceneError(f"--workers: must be >= 1, got {args.workers}")
     path = Path(args.scene)
     data = read_scene_file(path)
     study = parse_study(data, name=path.stem)
@@ -134,8 +154,10 @@ def _check(args: argparse.Namespace) -> int:
         print(f"{args.scene}: ok (design study, {len(study.designs)} designs)")
         return 0
     scene = load_scene(args.scene)
+    targets = target_shapes(scene)   # everything solve builds before solving
     print(f"{args.scene}: ok ({scene.n_elements} elements, {len(scene.loads)} loads, "
-          f"{len(scene.cases.values)} cases)")
+          f"{len(scene.cases.values)} cases, {len(targets)} targets"
+          + (", inverse" if scene.inverse is not None else "") + ")")
     return 0
 
 
@@ -162,21 +184,40 @@ def _bench(args: argparse.Namespace) -> int:
     return 0
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="ancf-opt", description=__doc__)
-    sub = parser.add_subparsers(dest="command", required=True)
-    solve = sub.add_parser("solve", help="forward statics of every load case of a scene")
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
+    return value
+
+
+def parser() -> argparse.ArgumentParser:
+    top = argparse.ArgumentParser(prog="ancf-opt", description=__doc__,
+                                  formatter_class=argparse.RawDescriptionHelpFormatter)
+    top.add_argument("--version", action="version", version=f"ancf-opt {__version__}")
+    top.add_argument("--debug", action="store_true",
+                     help="show the traceback of an internal error")
+    sub = top.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    solve = sub.add_parser("solve", help="solve a scene: forward load cases, target shapes, "
+                           "or inverse statics over its targets")
     solve.add_argument("scene")
-    solve.add_argument("--out", help="output folder (default results/<scene name>)")
-    solve.add_argument("--no-plot", action="store_true", help="skip shape.png")
+    solve.add_argument("--out", help="output folder (default results/<scene name>); it must "
+                       "be new, empty or an earlier result set")
+    solve.add_argument("--no-plot", action="store_true",
+                       help="write result.json only, no figures")
     solve.set_defaults(run=_solve)
-    check = sub.add_parser("check", help="read and check a scene file only")
+    check = sub.add_parser("check", help="read and check a scene or study file only")
     check.add_argument("scene")
     check.set_defaults(run=_check)
     study = sub.add_parser("study", help="design study: workspace and required actuation")
     study.add_argument("scene")
     study.add_argument("--out", help="output folder (default results/<study name>)")
-    study.add_argument("--workers", type=int, default=1, help="local worker processes")
+    study.add_argument("--workers", type=int, default=1,
+                       help="local worker processes (default 1; at most the core count "
+                       "helps)")
     study.add_argument("--scheduler", help="Dask scheduler address, or 'local' for a "
                        "distributed.LocalCluster of --workers processes")
     study.set_defaults(run=_study)
@@ -185,17 +226,35 @@ def main(argv: list[str] | None = None) -> int:
     bench.add_argument("--scene", default="problems/inverse_trajectory.toml",
                        help="inverse, stress, scaling: the inverse scene to start from")
     bench.add_argument("--out", default="results/bench")
-    bench.add_argument("--repeats", type=int, default=5)
-    bench.add_argument("--elements", type=int, nargs="+", default=[4, 8, 16, 32, 64])
+    bench.add_argument("--repeats", type=_positive_int, default=5)
+    bench.add_argument("--elements", type=_positive_int, nargs="+", default=[4, 8, 16, 32, 64])
     bench.add_argument("--no-compile", action="store_true",
                        help="evaluate element functions in CasADi's virtual machine only")
     bench.set_defaults(run=_bench)
-    args = parser.parse_args(argv)
+    return top
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run one command; returns the exit code (see the module docstring)."""
+    args = parser().parse_args(argv)
+    import matplotlib
+    matplotlib.use("Agg")   # files only; chosen here, not at import of library modules
+    warnings.formatwarning = lambda message, *_, **__: f"warning: {message}\n"
     try:
         return args.run(args)
-    except SceneError as err:
+    except (SceneError, OutputError) as err:
         print(f"error: {err}", file=sys.stderr)
-        return 2
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        print("interrupted: nothing written; an earlier result set is kept as it was",
+              file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except Exception as err:   # a bug: one line, the traceback on request
+        if args.debug:
+            traceback.print_exc()
+        print(f"internal error: {type(err).__name__}: {err} (ancf-opt {__version__}; "
+              f"rerun with --debug for the traceback)", file=sys.stderr)
+        return EXIT_INTERNAL
 
 
 if __name__ == "__main__":

@@ -13,6 +13,7 @@ import hashlib
 import os
 import shutil
 import subprocess
+import sys
 import tempfile
 from pathlib import Path
 
@@ -48,35 +49,72 @@ def temporary_cache():
                 os.environ["ANCF_OPT_CACHE"] = previous
 
 
-def compiler_available() -> bool:
-    """True when a C compiler (gcc or cc) is on PATH."""
-    return shutil.which("gcc") is not None or shutil.which("cc") is not None
+class CompileError(RuntimeError):
+    """Compiling or caching a library failed; callers fall back to CasADi's VM."""
+
+
+def _digest(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def _loads_in_a_child(library: Path) -> bool:
+    """Whether the library loads, tried in a child process: a broken shared object can
+    kill the process that maps it (SIGBUS), and that must not be this one."""
+    probe = subprocess.run([sys.executable, "-c", "import ctypes, sys; ctypes.CDLL(sys.argv[1])",
+                            str(library)], capture_output=True, timeout=60)
+    return probe.returncode == 0
+
+
+def _write_atomically(path: Path, data: bytes) -> None:
+    tmp = path.with_name(f"{path.name}.{os.getpid()}.tmp")
+    tmp.write_bytes(data)
+    os.replace(tmp, path)
 
 
 def compile_library(function: ca.Function, flags: tuple[str, ...] = DEFAULT_FLAGS) -> Path:
     """The shared library of ``function``'s generated C code, compiled on first use and
-    cached by a hash of the serialized function, the flags and the CasADi version."""
+    cached by a hash of the serialized function, the flags and the CasADi version.
+
+    A cached library is used only if its SHA-256 matches the one recorded when it was
+    built (a truncated or overwritten file is rebuilt); a new library is loaded once in a
+    child process before it enters the cache. CompileError when there is no compiler,
+    the compiler fails or writes something that does not load, or the cache folder
+    cannot be written."""
     compiler = shutil.which("gcc") or shutil.which("cc")
     if compiler is None:
-        raise RuntimeError("compiling element functions needs a C compiler (gcc or cc) on PATH")
+        raise CompileError("no C compiler (gcc or cc) on PATH")
     key = hashlib.sha256("\n".join([function.serialize(), " ".join(flags),
                                     ca.__version__]).encode()).hexdigest()[:20]
     name = function.name()
     library = cache_directory() / f"{name}_{key}.so"
-    if not library.exists():
+    checksum = library.with_name(library.name + ".sha256")
+    try:
+        if library.is_file() and checksum.is_file() and \
+                checksum.read_text().strip() == _digest(library):
+            return library
         library.parent.mkdir(parents=True, exist_ok=True)
         with tempfile.TemporaryDirectory() as work:
             source = Path(work) / f"{name}.c"
             generator = ca.CodeGenerator(source.name, {"with_header": False})
             generator.add(function)
             generator.generate(work + os.sep)
-            partial = Path(work) / "lib.so"
-            subprocess.run([compiler, "-shared", "-fPIC", *flags, str(source), "-o",
-                            str(partial), "-lm"], check=True, capture_output=True)
-            # Move into place atomically so a concurrent run never loads a partial file.
-            tmp = library.with_suffix(f".{os.getpid()}.tmp")
-            shutil.copyfile(partial, tmp)
-            os.replace(tmp, library)
+            built = Path(work) / "lib.so"
+            try:
+                subprocess.run([compiler, "-shared", "-fPIC", *flags, str(source), "-o",
+                                str(built), "-lm"], check=True, capture_output=True,
+                               timeout=3600)
+            except subprocess.CalledProcessError as err:
+                raise CompileError(f"{Path(compiler).name} failed: "
+                                   f"{err.stderr.decode(errors='replace')[-300:]}") from None
+            if not built.is_file() or not _loads_in_a_child(built):
+                raise CompileError(f"{Path(compiler).name} wrote a library that does not load")
+            data = built.read_bytes()
+        # The library first, then its checksum: a reader never trusts a partial library.
+        _write_atomically(library, data)
+        _write_atomically(checksum, hashlib.sha256(data).hexdigest().encode())
+    except OSError as err:
+        raise CompileError(f"compiled-code cache {cache_directory()}: "
+                           f"{err.strerror or err}") from None
     return library
 
 
@@ -95,7 +133,11 @@ class NativeFunction:
         outputs = function.call(inputs)
         dense = ca.Function(f"native_{function.name()}", inputs,
                             [ca.densify(o) for o in outputs])
-        self._library = ctypes.CDLL(str(compile_library(dense, flags)))
+        library = compile_library(dense, flags)
+        try:
+            self._library = ctypes.CDLL(str(library))
+        except OSError as err:
+            raise CompileError(f"{library}: does not load: {err}") from None
         name = dense.name()
         self._eval = getattr(self._library, name)
         self._eval.restype = ctypes.c_int

@@ -36,6 +36,7 @@ import numpy as np
 from scipy.linalg import solve_banded
 
 from .element import COORDINATES_PER_NODE, POSITION
+from .interrupts import solver_call
 from .model import HALF_BANDWIDTH, BeamModel
 
 Method = Literal["mip", "displacement", "rootfinder"]
@@ -158,7 +159,8 @@ class ForwardSolver:
                 residual_limit: float, step_limit: float) -> _Newton:
         model, settings = self.model, self.settings
         if settings.method == "rootfinder":
-            p_new = np.array(self._rootfinder(p, u)).ravel()
+            with solver_call():
+                p_new = np.array(self._rootfinder(p, u)).ravel()
             stats = self._rootfinder.stats()
             residual = self._scaled_residual(p_new, u)
             ok = bool(stats["success"]) and residual <= residual_limit
@@ -215,9 +217,18 @@ class ForwardSolver:
         shorter from the prediction p0 + s (guess - p0).
         """
         model, settings = self.model, self.settings
+        if np.iscomplexobj(loads):
+            raise ValueError(f"loads: must be {model.n_load_parameters} real numbers, got "
+                             f"complex values")
         u_full = np.asarray(loads, dtype=float)
         if u_full.shape != (model.n_load_parameters,) or not np.all(np.isfinite(u_full)):
-            raise ValueError(f"loads must be {model.n_load_parameters} finite numbers")
+            raise ValueError(f"loads: must be {model.n_load_parameters} finite numbers (3 per "
+                             f"load), got shape {np.shape(loads)}")
+        if initial is not None and (initial.free_coordinates.shape != (model.n_free,)
+                                    or initial.loads.shape != u_full.shape):
+            raise ValueError(f"initial: a result of this model is needed ({model.n_free} free "
+                             f"coordinates), got one with "
+                             f"{initial.free_coordinates.size}")
         start = time.perf_counter()
         if initial is not None:
             p0, sigma0 = initial.free_coordinates, initial.stresses

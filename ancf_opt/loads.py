@@ -13,6 +13,20 @@ import numpy as np
 from .element import COORDINATES_PER_ELEMENT, gradient_matrix, shape_function_matrix
 
 
+def unit_direction(vector) -> np.ndarray:
+    """The unit vector (3,) along a load direction or moment axis of any finite size:
+    divided by its largest component first, so that |v| cannot overflow (a plain norm
+    does above ~1e154). ValueError for a zero or non-finite vector."""
+    v = np.asarray(vector, dtype=float)
+    if v.shape != (3,) or not np.all(np.isfinite(v)):
+        raise ValueError(f"expected three finite numbers, got {vector!r}")
+    largest = np.max(np.abs(v))
+    if largest == 0:
+        raise ValueError("must not be zero")
+    v = v / largest
+    return v / np.linalg.norm(v)
+
+
 def angular_velocity(e: ca.SX, e_dot: ca.SX, xi: ca.SX, length) -> ca.SX:
     """omega (3,) [rad/s] of the material frame on the centre line (Eq. 29).
 

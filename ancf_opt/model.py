@@ -25,7 +25,7 @@ import casadi as ca
 import numpy as np
 
 from .element import COORDINATES_PER_ELEMENT, COORDINATES_PER_NODE, shape_function_matrix
-from .codegen import NativeFunction, compiler_available
+from .codegen import CompileError, NativeFunction
 from .elastic import PROPERTY_NAMES, ElasticModel
 from .loads import gravity_generalized_forces, velocity_transformation_function
 
@@ -207,11 +207,14 @@ class BeamModel:
     def _numeric(self, function: ca.Function, count: int):
         """``function`` mapped over ``count`` elements: compiled and called through ctypes
         (:class:`.codegen.NativeFunction`) with ``compile``, else in CasADi's VM."""
-        if self.compile and not compiler_available():
-            warnings.warn("solver.compile: no C compiler found, evaluating element functions "
-                          "in CasADi's virtual machine instead", RuntimeWarning, stacklevel=3)
-            self.compile = False
-        return NativeFunction(function.map(count)) if self.compile else function.map(count)
+        if self.compile:
+            try:
+                return NativeFunction(function.map(count))
+            except CompileError as err:
+                warnings.warn(f"solver.compile: {err}; evaluating element functions in "
+                              f"CasADi's virtual machine instead", RuntimeWarning, stacklevel=3)
+                self.compile = False
+        return function.map(count)
 
     @cached_property
     def _mapped_tangent(self) -> ca.Function:

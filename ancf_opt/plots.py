@@ -4,17 +4,14 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
 
 from .element import COORDINATES_PER_ELEMENT, COORDINATES_PER_NODE, centre_line, \
-    position  # noqa: E402
-from .model import BeamModel  # noqa: E402
-from .strain import green_lagrange_strains  # noqa: E402
-from .target import TargetShape  # noqa: E402
+    position
+from .model import BeamModel
+from .strain import green_lagrange_strains
+from .target import TargetShape
 
 AXES = "XYZ"
 

@@ -1,10 +1,5 @@
-"""Result records and files: one JSON document per run, written atomically."""
+"""Result records: the JSON documents of a run (written by :mod:`.output`)."""
 from __future__ import annotations
-
-import json
-import os
-import tempfile
-from pathlib import Path
 
 import numpy as np
 
@@ -58,19 +53,6 @@ def target_record(target: TargetShape) -> dict:
         "arc_length": target.arc_length,
         "nodal_coordinates": target.nodal_coordinates.tolist(),
     }
-
-
-def write_json_atomically(path: Path, document: dict) -> None:
-    """Write JSON through a temporary file and rename, so no half-written file remains."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w") as f:
-            json.dump(document, f, indent=1, allow_nan=False)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
 
 
 def inverse_record(result: InverseResult) -> dict:

@@ -60,7 +60,7 @@ def run_scene(scene: Scene, progress=None) -> SceneRun:
         "elastic_model": scene.elastic.name,
         "elements": scene.n_elements,
         "solver_method": scene.solver.method,
-        "compiled": scene.compile,
+        "compiled": model.compile,   # false when compiling fell back to the VM
         "build_time_s": build_time,
         "all_converged": all(r["converged"] for r in records),
         "cases": records,
@@ -109,7 +109,7 @@ def run_inverse_scene(scene: Scene, progress=None) -> InverseRun:
         "elastic_model": scene.elastic.name,
         "elements": scene.n_elements,
         "free_coordinates": problem.model.n_free,
-        "compiled": scene.compile,
+        "compiled": problem.model.compile,   # false when compiling fell back to the VM
         "actuated_nodes": list(problem.actuation.nodes),
         "moment_axes": [list(a) for a in problem.actuation.axes],
         "moment_bounds": [list(problem.actuation.lower), list(problem.actuation.upper)],

@@ -7,6 +7,7 @@ names the offending key), ``build_model(scene) -> BeamModel``, ``load_cases(scen
 from __future__ import annotations
 
 import math
+import re
 import tomllib
 from dataclasses import dataclass, fields
 from pathlib import Path
@@ -20,6 +21,7 @@ from .element import COORDINATES_PER_NODE, straight_nodal_coordinates
 from .forward import ForwardSettings
 from .inverse import Actuation, InverseProblem, InverseSettings
 from .material import Material
+from .loads import unit_direction
 from .model import BeamModel, Load
 from .target import PARAMETERIZATIONS, TargetError, TargetShape, TipTarget, control_points, \
     target_shape
@@ -29,6 +31,25 @@ LOAD_UNITS = ("1", "EI/L", "pi*EI/L", "EI/L^2", "EI_ave/L", "pi*EI_ave/L")
 geometry.average_second_moment, L is the length."""
 
 COORDINATE_NAMES = {"r": 0, "r_x": 3, "r_y": 6, "r_z": 9}
+
+LIMITS = {"geometry.length": (1e-4, 1e2, "m"),
+          "geometry.outer_diameter": (1e-6, 10.0, "m"),
+          "geometry.inner_diameter": (0.0, 10.0, "m"),
+          "material.youngs_modulus": (1.0, 1e13, "Pa"),
+          "material.density": (0.0, 1e5, "kg/m^3"),
+          "mesh.elements": (1, 1000, "")}
+"""Accepted ranges [low, high] of the scene's physical numbers: beyond them the robot is
+not a slender body of this toolkit's kind, or its numbers overflow in double precision
+(a 1e300 m diameter, a 1e-300 m length). mesh.elements is capped so that a scene cannot
+ask for gigabytes of compiled code."""
+
+MAX_LOAD = 1e12
+"""Largest load vector component [N, N m, m/s^2] a scene may produce (loads beyond it
+overflow the residual's squares)."""
+
+NAME_PATTERN = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,99}")
+"""A scene name: it becomes a folder name under results/, so no separators, no '..',
+no leading dot, at most 100 characters."""
 
 CONTINUUM_MAX_POISSON = 0.4
 """Above this Poisson's ratio the continuum element's volumetric locking makes its answers
@@ -180,10 +201,22 @@ def _check_type(value: Any, kind: str, key: str) -> Any:
     return value
 
 
-def _positive(value: float, key: str, unit: str) -> float:
-    if not value > 0:
-        raise SceneError(f"{key}: must be > 0 {unit}, got {value}")
+def _in_range(value: float, key: str) -> float:
+    """value within LIMITS[key], else SceneError naming the key and the range."""
+    low, high, unit = LIMITS[key]
+    if not low <= value <= high:
+        raise SceneError(f"{key}: must lie in [{low:g}, {high:g}] {unit}".rstrip()
+                         + f", got {value:g}")
     return value
+
+
+def _direction(value: Any, key: str) -> tuple[float, float, float]:
+    """A direction of any finite size as the unit vector along it."""
+    vector = _check_type(value, "vector", key)
+    try:
+        return tuple(unit_direction(vector).tolist())
+    except ValueError as err:
+        raise SceneError(f"{key}: {err}") from None
 
 
 def _per_element(value: Any, n: int, key: str) -> list[float]:
@@ -200,9 +233,11 @@ def _per_element(value: Any, n: int, key: str) -> list[float]:
 # -- the sections of a scene ------------------------------------------------------------
 def _read_material(t: _Table) -> Material:
     try:
-        material = Material(youngs_modulus=t.get("youngs_modulus", kind="number"),
-                            poissons_ratio=t.get("poissons_ratio", kind="number"),
-                            density=t.get("density", 0.0, kind="number"))
+        material = Material(
+            youngs_modulus=_in_range(t.get("youngs_modulus", kind="number"),
+                                     "material.youngs_modulus"),
+            poissons_ratio=t.get("poissons_ratio", kind="number"),
+            density=_in_range(t.get("density", 0.0, kind="number"), "material.density"))
     except ValueError as err:
         raise SceneError(str(err)) from None
     t.finish()
@@ -210,9 +245,11 @@ def _read_material(t: _Table) -> Material:
 
 
 def _read_sections(t: _Table, n: int) -> tuple[float, tuple[CircularSection, ...], str]:
-    length = _positive(t.get("length", kind="number"), "geometry.length", "m")
-    outer = _per_element(t.get("outer_diameter"), n, "geometry.outer_diameter")
-    inner = _per_element(t.get("inner_diameter", 0.0), n, "geometry.inner_diameter")
+    length = _in_range(t.get("length", kind="number"), "geometry.length")
+    outer = [_in_range(v, "geometry.outer_diameter")
+             for v in _per_element(t.get("outer_diameter"), n, "geometry.outer_diameter")]
+    inner = [_in_range(v, "geometry.inner_diameter")
+             for v in _per_element(t.get("inner_diameter", 0.0), n, "geometry.inner_diameter")]
     average = t.get("average_second_moment", "mean_diameter", kind="str")
     if average not in AVERAGE_SECOND_MOMENTS:
         raise SceneError(f"geometry.average_second_moment: unknown {average!r}; choose one "
@@ -296,9 +333,7 @@ def _read_load(t: _Table, index: int, n_elements: int) -> LoadSpec:
     kind = t.get("kind", kind="str")
     if kind not in ("force", "moment", "gravity"):
         raise SceneError(f"{key}.kind: unknown {kind!r}; choose force, moment or gravity")
-    direction = t.get("direction", kind="vector")
-    if np.linalg.norm(direction) == 0:
-        raise SceneError(f"{key}.direction: must not be zero")
+    direction = _direction(t.get("direction"), f"{key}.direction")
     magnitude = t.get("magnitude", kind="number")
     unit = t.get("unit", "1", kind="str")
     if unit not in LOAD_UNITS:
@@ -358,9 +393,7 @@ def _read_targets(raw: Any, base, rotation, length: float) -> tuple[TipTarget, .
         tip = t.get("tip", kind="vector")
         direction = t.get("tip_direction", None)
         if direction is not None:
-            direction = _check_type(direction, "vector", f"{key}.tip_direction")
-            if np.linalg.norm(direction) == 0:
-                raise SceneError(f"{key}.tip_direction: must not be zero")
+            direction = _direction(direction, f"{key}.tip_direction")
         via = t.get("intermediate_points", [])
         if not isinstance(via, list):
             raise SceneError(f"{key}.intermediate_points: expected a list of points")
@@ -399,9 +432,7 @@ def _read_inverse(t: _Table, n_elements: int) -> InverseSpec:
         if not 2 <= node <= n_elements + 1:
             raise SceneError(f"inverse.actuated_nodes: node {node} is not a free node "
                              f"(2..{n_elements + 1})")
-    axis = t.get("axis", (0.0, 1.0, 0.0), kind="vector")
-    if np.linalg.norm(axis) == 0:
-        raise SceneError("inverse.axis: must not be zero")
+    axis = _direction(t.get("axis", [0.0, 1.0, 0.0]), "inverse.axis")
     frame = t.get("frame", "body", kind="str")
     if frame not in ("body", "structure"):
         raise SceneError(f"inverse.frame: choose body or structure, got {frame!r}")
@@ -452,13 +483,18 @@ def parse_scene(data: dict, name: str = "scene", source: str = "") -> Scene:
     top = _Table(data, "")
     if "study" in data:
         raise SceneError("study: this is a design study scene; run `ancf-opt study SCENE`")
-    scene_name = top.get("name", name, kind="str")
+    if "name" in data:
+        scene_name = top.get("name", kind="str")
+        if not NAME_PATTERN.fullmatch(scene_name):
+            raise SceneError(f"name: {scene_name[:40]!r} cannot name a results folder; use "
+                             f"1-100 letters, digits, '.', '_' or '-', starting with a "
+                             f"letter or digit")
+    else:   # the file's stem, made folder-safe
+        scene_name = re.sub(r"[^A-Za-z0-9._-]", "_", name)[:100].lstrip(".") or "scene"
     top.get("description", "", kind="str")
     material = _read_material(top.table("material", required=True))
     mesh = top.table("mesh", required=True)
-    n_elements = mesh.get("elements", kind="int")
-    if n_elements < 1:
-        raise SceneError(f"mesh.elements: must be >= 1, got {n_elements}")
+    n_elements = int(_in_range(mesh.get("elements", kind="int"), "mesh.elements"))
     planar = mesh.get("planar", "auto")
     if planar not in ("auto", True, False):
         raise SceneError(f"mesh.planar: choose \"auto\", true or false, got {planar!r}")
@@ -500,18 +536,64 @@ def parse_scene(data: dict, name: str = "scene", source: str = "") -> Scene:
     if planar is True and not is_planar(scene):
         raise SceneError("mesh.planar: the loads or moment axes leave the body x-z plane, "
                          "or body y is not a structure axis; use planar = \"auto\"")
+    _check_load_sizes(scene)
     return scene
 
 
+def _check_load_sizes(scene: Scene) -> None:
+    """Every case's load vectors finite and within MAX_LOAD, so that no load overflows
+    into inf or rounds to zero in the solvers; the error names the load."""
+    with np.errstate(over="ignore", invalid="ignore"):
+        for case in load_cases(scene):
+            for k, spec in enumerate(scene.loads):
+                u = case.loads[3 * k:3 * k + 3]
+                if not (np.all(np.isfinite(u)) and np.max(np.abs(u)) <= MAX_LOAD):
+                    raise SceneError(
+                        f"loads[{k}].magnitude: {spec.magnitude:g} {spec.unit} gives a load "
+                        f"of {np.max(np.abs(u)):.3g} in case {case.name}, beyond "
+                        f"{MAX_LOAD:g} (N, N m or m/s^2)")
+
+
+MAX_SCENE_BYTES = 10_000_000
+"""A scene file larger than this is not a scene (10 MB)."""
+
+
 def read_scene_file(path: str | Path) -> dict:
-    """The TOML document of a scene (or study) file; SceneError if missing or invalid."""
+    """The TOML document of a scene (or study) file; SceneError naming the cause if it is
+    missing, not a file, unreadable, not UTF-8, too large, too deeply nested or not TOML."""
     path = Path(path)
     try:
-        return tomllib.loads(path.read_text())
+        if path.is_dir():
+            raise SceneError(f"{path}: is a folder, not a scene file")
+        if path.stat().st_size > MAX_SCENE_BYTES:
+            raise SceneError(f"{path}: larger than {MAX_SCENE_BYTES // 1_000_000} MB, not a "
+                             f"scene file")
+        text = path.read_bytes().decode("utf-8")
     except FileNotFoundError:
         raise SceneError(f"{path}: no such scene file") from None
+    except PermissionError:
+        raise SceneError(f"{path}: not readable (permission denied)") from None
+    except UnicodeDecodeError as err:
+        raise SceneError(f"{path}: not UTF-8 text (byte {err.start})") from None
+    except OSError as err:
+        raise SceneError(f"{path}: cannot be read: {err.strerror or err}") from None
+    try:
+        return tomllib.loads(text)
+    except RecursionError:
+        raise SceneError(f"{path}: not a scene: tables or arrays nested too deeply") from None
     except tomllib.TOMLDecodeError as err:
-        raise SceneError(f"{path}: not valid TOML: {err}") from None
+        raise SceneError(f"{path}: not valid TOML: {_toml_error(err, text)}") from None
+
+
+def _toml_error(err: tomllib.TOMLDecodeError, text: str) -> str:
+    """tomllib's message, with the key named where it reports a redefinition."""
+    message = str(err)
+    where = re.search(r"line (\d+)", message)
+    if "overwrite" in message and where:
+        line = text.splitlines()[int(where.group(1)) - 1]
+        key = line.split("=")[0].strip().strip("[]").strip()
+        return f"key {key!r} is defined twice ({message})"
+    return message
 
 
 def load_scene(path: str | Path) -> Scene:
@@ -543,7 +625,7 @@ def _load_location(spec: LoadSpec, n_elements: int) -> tuple[int, float]:
 
 def _structure_direction(direction, frame: str, scene: Scene) -> np.ndarray:
     """A unit direction (3,) in the structure frame from a body- or structure-frame one."""
-    d = np.asarray(direction, dtype=float) / np.linalg.norm(direction)
+    d = unit_direction(direction)
     return np.array(scene.base_rotation) @ d if frame == "body" else d
 
 

@@ -16,21 +16,27 @@ from __future__ import annotations
 
 import copy
 import csv
+import dataclasses
 import hashlib
 import itertools
 import json
 import math
+import os
+import threading
 import time
+import warnings
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from multiprocessing import get_context
 from pathlib import Path
 from typing import Any, Callable
 
+import casadi
 import numpy as np
 
+from . import __version__
 from .inverse import ActuatorBounds, InverseResult, InverseSolver
-from .results import write_json_atomically
+from .output import write_json_atomically
 from .scene import SceneError, inverse_problem, parse_scene, target_shapes
 from .target import TargetError, TipTarget, target_shape
 
@@ -253,47 +259,92 @@ def required_task(base: dict, design: dict, steps: int) -> dict:
 
 
 def _run_task(task: tuple) -> dict:
-    kind, base, design, extra = task
+    kind, base, design, extra, _ = task
     if kind == "workspace":
         return workspace_task(base, design, extra)
     return required_task(base, design, extra)
 
 
 # -- running a study ---------------------------------------------------------------------
+def _task_key(kind: str, scene: dict, extra: Any) -> str:
+    """SHA-256 of everything a task's result depends on: its kind, the design's whole
+    scene (material, geometry, mesh, settings, targets), the grid or bisection steps,
+    and the versions of ancf-opt and CasADi."""
+    content = {"kind": kind, "scene": scene,
+               "extra": dataclasses.asdict(extra) if dataclasses.is_dataclass(extra) else extra,
+               "ancf_opt": __version__, "casadi": casadi.__version__}
+    return hashlib.sha256(json.dumps(content, sort_keys=True, default=str).encode()).hexdigest()
+
+
 def study_tasks(study: Study) -> list[tuple[str, tuple]]:
-    """(file id, task) for every task; the required-actuation task ignores max_moment."""
+    """(file id, task) for every task; the required-actuation task ignores max_moment.
+    The file id carries the task key, so a task file from other inputs is another file."""
     tasks = []
     if study.workspace is not None:
         for design in study.designs:
-            tasks.append((f"workspace_{_design_id(design)}",
-                          ("workspace", study.base, design, study.workspace)))
+            key = _task_key("workspace", design_scene(study.base, design), study.workspace)
+            tasks.append((f"workspace_{key[:20]}",
+                          ("workspace", study.base, design, study.workspace, key)))
     if study.required:
         seen = set()
         for design in study.designs:
             structure = {k: v for k, v in design.items() if k != "max_moment"}
-            key = _design_id(structure)
+            key = _task_key("required", design_scene(study.base, structure),
+                            study.bisection_steps)
             if key not in seen:
                 seen.add(key)
-                tasks.append((f"required_{key}",
-                              ("required", study.base, structure, study.bisection_steps)))
+                tasks.append((f"required_{key[:20]}",
+                              ("required", study.base, structure, study.bisection_steps, key)))
     return tasks
+
+
+def _finished(path: Path, key: str) -> dict | None:
+    """The record of a finished task file, if it is one: readable JSON of this task key
+    with its results; anything else (truncated, empty, from other inputs) is recomputed,
+    with a warning."""
+    if not path.exists():
+        return None
+    try:
+        record = json.loads(path.read_text())
+        complete = isinstance(record, dict) and record.get("task_key") == key and (
+            isinstance(record.get("rows"), list) if record.get("kind") == "workspace"
+            else "required_bound_Nm" in record)
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError):
+        complete = False
+    if not complete:
+        warnings.warn(f"{path}: not a complete result of this task; computing it again",
+                      RuntimeWarning, stacklevel=2)
+        return None
+    return record
+
+
+def _exit_with_parent(parent: int) -> None:
+    """Worker initializer: end this worker when the process that started it is gone."""
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(1.0)
+        os._exit(1)
+    threading.Thread(target=watch, daemon=True).start()
 
 
 def run_study(study: Study, out: Path, workers: int = 1, scheduler: str | None = None,
               progress: Callable[[int, int, str], None] | None = None) -> dict:
     """Run the tasks not yet in ``out/tasks``, then write the tables; ``scheduler`` is a
     Dask scheduler address or "local" (a distributed.LocalCluster of ``workers``)."""
+    if workers < 1:
+        raise ValueError(f"workers: must be >= 1, got {workers}")
     folder = out / "tasks"
     folder.mkdir(parents=True, exist_ok=True)
     tasks = study_tasks(study)
-    todo = [(name, task) for name, task in tasks if not (folder / f"{name}.json").exists()]
+    todo = [(name, task) for name, task in tasks
+            if _finished(folder / f"{name}.json", task[-1]) is None]
     done = len(tasks) - len(todo)
     if progress is not None:
         progress(done, len(tasks), "resumed" if done else "start")
 
-    def finish(name: str, record: dict) -> None:
+    def finish(name: str, record: dict, key: str) -> None:
         nonlocal done
-        write_json_atomically(folder / f"{name}.json", record)
+        write_json_atomically(folder / f"{name}.json", {**record, "task_key": key})
         done += 1
         if progress is not None:
             progress(done, len(tasks), name)
@@ -303,19 +354,24 @@ def run_study(study: Study, out: Path, workers: int = 1, scheduler: str | None =
         cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True) \
             if scheduler == "local" else None
         with Client(cluster if cluster is not None else scheduler) as client:
-            futures = {client.submit(_run_task, task, pure=False): name for name, task in todo}
+            futures = {client.submit(_run_task, task, pure=False): (name, task[-1])
+                       for name, task in todo}
             for future in dask_completed(futures):
-                finish(futures[future], future.result())
+                name, key = futures[future]
+                finish(name, future.result(), key)
         if cluster is not None:
             cluster.close()
     elif workers > 1:
-        with ProcessPoolExecutor(workers, mp_context=get_context("spawn")) as pool:
-            futures = {pool.submit(_run_task, task): name for name, task in todo}
+        with ProcessPoolExecutor(workers, mp_context=get_context("spawn"),
+                                 initializer=_exit_with_parent,
+                                 initargs=(os.getpid(),)) as pool:
+            futures = {pool.submit(_run_task, task): (name, task[-1]) for name, task in todo}
             for future in as_completed(futures):
-                finish(futures[future], future.result())
+                name, key = futures[future]
+                finish(name, future.result(), key)
     else:
         for name, task in todo:
-            finish(name, _run_task(task))
+            finish(name, _run_task(task), task[-1])
     return write_tables(study, out, [name for name, _ in tasks])
 
 

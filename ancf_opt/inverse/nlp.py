@@ -25,6 +25,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from ..interrupts import solver_call
 from .problem import InverseProblem, Weights
 from .result import NlpState
 
@@ -122,7 +123,8 @@ class FullSpaceNlp:
                 "lam_x0": multipliers[0], "lam_g0": multipliers[1]}
         if self.n_constraints:
             args.update(lbg=0.0, ubg=0.0)
-        solution = self._solver(**args)
+        with solver_call():
+            solution = self._solver(**args)
         stats = self._solver.stats()
         x = np.array(solution["x"]).ravel()
         state = NlpState(x, np.array(solution["lam_x"]).ravel(),

@@ -11,6 +11,7 @@ import numpy as np
 
 from ..element import COORDINATES_PER_NODE, POSITION
 from ..forward import ForwardSettings
+from ..loads import unit_direction
 from ..model import BeamModel
 
 Method = Literal["reduced", "nlp", "ism"]
@@ -68,6 +69,11 @@ class Actuation:
             raise ValueError("inverse.actuated_nodes: a node is listed twice")
         if not (len(self.axes) == len(self.lower) == len(self.upper) == n):
             raise ValueError("actuation: axes and bounds need one entry per node")
+        for node, axis in zip(self.nodes, self.axes):
+            try:
+                unit_direction(axis)
+            except ValueError as err:
+                raise ValueError(f"actuation axis of node {node}: {err}") from None
         self.bounds  # checks the bounds
 
     @property
@@ -82,7 +88,7 @@ class Actuation:
         """B (3 n_act, n_act): the moment vectors u = B m of signed moments m [N m]."""
         b = np.zeros((3 * self.count, self.count))
         for k, axis in enumerate(self.axes):
-            b[3 * k:3 * k + 3, k] = np.asarray(axis) / np.linalg.norm(axis)
+            b[3 * k:3 * k + 3, k] = unit_direction(axis)
         return b
 
 

@@ -24,6 +24,7 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from ..forward import ForwardResult, ForwardSolver
+from ..interrupts import solver_call
 from .problem import InverseProblem, Weights
 
 
@@ -335,7 +336,8 @@ def minimize_ipopt(equilibria: EquilibriumMap, objective: ReducedObjective,
         "ipopt.max_iter": max_iterations, "ipopt.tol": tolerance,
         "ipopt.bound_relax_factor": 0.0, "ipopt.hessian_approximation": "exact"})
     lb, ub = lower / scale, upper / scale
-    solution = solver(x0=np.clip(start.moments / scale, lb, ub), lbx=lb, ubx=ub)
+    with solver_call():
+        solution = solver(x0=np.clip(start.moments / scale, lb, ub), lbx=lb, ubx=ub)
     stats = solver.stats()
     x = np.array(solution["x"]).ravel()
     # IPOPT's interior point leaves bound-pressed moments a barrier distance inside.

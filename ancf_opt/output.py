@@ -1,0 +1,108 @@
+"""Where a run's files go: nothing lost, nothing half-written, nothing outside the folder
+the user named.
+
+A run writes its whole result set into a staging folder beside the output folder and,
+only when every file is written, swaps it into place; an interrupted or failed run
+removes its staging folder and leaves the previous complete set untouched. The output
+folder must be new, empty, or an earlier result set of ancf-opt (only its own file
+names), so that the swap can never delete a user's other files. Files get the
+permissions the umask gives (not mkstemp's 0600).
+"""
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import signal
+import tempfile
+from pathlib import Path
+
+
+class OutputError(ValueError):
+    """An output folder that cannot be used; the message says why (bad input, exit 2)."""
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+def file_mode() -> int:
+    """0666 less the process umask: the mode an ordinary ``open`` would give."""
+    return 0o666 & ~_umask()
+
+
+def write_json_atomically(path: Path, document: dict) -> None:
+    """Write JSON through a temporary file and rename, so no half-written file remains."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w") as f:
+            json.dump(document, f, indent=1, allow_nan=False)
+        os.chmod(tmp, file_mode())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+class ResultFolder:
+    """A result set being written: ``path(name)`` inside a staging folder, ``commit()``
+    swaps it into ``out``. Use as a context manager: leaving it without ``commit``
+    (an exception, Ctrl-C) removes the staging folder."""
+
+    def __init__(self, out: Path, own_files: tuple[str, ...]):
+        self.out = Path(out)
+        self.own_files = own_files
+        self._check_target()
+        try:
+            self.out.parent.mkdir(parents=True, exist_ok=True)
+            self.staging = Path(tempfile.mkdtemp(dir=self.out.parent,
+                                                 prefix=f".{self.out.name}.partial-"))
+            os.chmod(self.staging, 0o777 & ~_umask())   # mkdtemp makes it 0700
+        except OSError as err:
+            raise OutputError(f"--out {self.out}: cannot write there: "
+                              f"{err.strerror or err}") from None
+        self.committed = False
+
+    def _check_target(self) -> None:
+        out = self.out
+        if out.exists() and not out.is_dir():
+            raise OutputError(f"--out {out}: exists and is not a folder")
+        if out.is_dir():
+            foreign = sorted(p.name for p in out.iterdir() if p.name not in self.own_files)
+            if foreign:
+                raise OutputError(
+                    f"--out {out}: holds files that are not an ancf-opt result set "
+                    f"({', '.join(foreign[:3])}{', ...' if len(foreign) > 3 else ''}); "
+                    f"choose a new or empty folder")
+
+    def path(self, name: str) -> Path:
+        if name not in self.own_files:
+            raise ValueError(f"{name}: not a file of this result set")
+        return self.staging / name
+
+    def commit(self) -> None:
+        """Swap the staging folder into place. SIGINT is held off between the two
+        renames, so the folder holds the old set or the new one."""
+        old = self.out.parent / f".{self.out.name}.previous-{os.getpid()}"
+        blocked = hasattr(signal, "pthread_sigmask")
+        if blocked:
+            signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
+        try:
+            if self.out.exists():
+                os.rename(self.out, old)
+            os.rename(self.staging, self.out)
+            self.committed = True
+        finally:
+            if blocked:
+                signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT, signal.SIGTERM})
+        shutil.rmtree(old, ignore_errors=True)
+
+    def __enter__(self) -> "ResultFolder":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        if not self.committed:
+            shutil.rmtree(self.staging, ignore_errors=True)
