@@ -589,7 +589,7 @@ def _toml_error(err: tomllib.TOMLDecodeError, text: str) -> str:
     """tomllib's message, with the key named where it reports a redefinition."""
     message = str(err)
     where = re.search(r"line (\d+)", message)
-    if "overwrite" in message and where:
+    if ("overwrite" in message or "twice" in message) and where:
         line = text.splitlines()[int(where.group(1)) - 1]
         key = line.split("=")[0].strip().strip("[]").strip()
         return f"key {key!r} is defined twice ({message})"

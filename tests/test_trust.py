@@ -1,0 +1,338 @@
+"""A tool users can trust with their files and their time (issue 11): one test per finding,
+each failing on the code before the fix."""
+import copy
+import ctypes
+import json
+import os
+import re
+import signal
+import stat
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from ancf_opt import codegen
+from ancf_opt.cli import main
+from ancf_opt.codegen import CompileError, compile_library
+from ancf_opt.forward import ForwardSolver
+from ancf_opt.scene import SceneError, build_model, load_cases, parse_scene, read_scene_file
+from ancf_opt.study import parse_study, run_study
+
+from conftest import scene_dict
+from test_study import small_study, table
+
+ROOT = Path(__file__).resolve().parents[1]
+GOOD = """
+name = "small"
+[material]
+youngs_modulus = 40.0e6
+poissons_ratio = 0.4
+[geometry]
+length = 0.4
+outer_diameter = 0.02
+[mesh]
+elements = 4
+[[loads]]
+kind = "moment"
+node = "tip"
+direction = [0.0, 1.0, 0.0]
+magnitude = 1.0
+unit = "pi*EI/L"
+[cases]
+parameter = "lambda"
+values = [0.0, 0.5]
+"""
+
+
+def write(path: Path, text: str) -> Path:
+    path.write_text(textwrap.dedent(text))
+    return path
+
+
+# -- 1. a resumed study never reuses a task computed from other inputs -------------------
+def test_a_resumed_study_recomputes_tasks_whose_inputs_changed(tmp_path):
+    data = small_study(max_moment=[0.01])
+    run_study(parse_study(data), tmp_path)
+    first = table(tmp_path)
+    stiffer = copy.deepcopy(data)
+    stiffer["material"]["youngs_modulus"] = 4.0e5      # 100x softer: more is reached
+    calls = []
+    run_study(parse_study(stiffer), tmp_path, progress=lambda d, t, n: calls.append((d, n)))
+    assert calls[0] == (0, "start")                    # nothing reused
+    assert table(tmp_path) != first
+    assert sum(r["reached"] == "True" for r in table(tmp_path)) > \
+        sum(r["reached"] == "True" for r in first)
+
+
+@pytest.mark.parametrize("content", ["", "{\"kind\": \"workspace\", \"rows\": [", "{}",
+                                     "\xff\xfe garbage"])
+def test_a_broken_task_file_is_recomputed_with_a_warning(tmp_path, content):
+    study = parse_study(small_study(max_moment=[0.01]))
+    run_study(study, tmp_path)
+    first = table(tmp_path)
+    (task,) = (tmp_path / "tasks").glob("*.json")
+    task.write_text(content, errors="surrogateescape")
+    with pytest.warns(RuntimeWarning, match="not a complete result of this task"):
+        run_study(study, tmp_path)
+    assert table(tmp_path) == first
+
+
+# -- 2. the scene name is not a path -------------------------------------------------------
+@pytest.mark.parametrize("name", ["/some/dir/victim", "../x", "..", "", "a\x00b", "x" * 300,
+                                  ".hidden", "a/b"])
+def test_a_scene_name_that_is_not_a_folder_name_is_rejected(tmp_path, name, capsys):
+    text = GOOD.replace('name = "small"', f"name = {json.dumps(name)}")
+    scene = write(tmp_path / "s.toml", text)
+    assert main(["check", str(scene)]) == 2
+    assert "error: name:" in capsys.readouterr().err
+
+
+def test_a_file_stem_becomes_a_safe_default_name(tmp_path):
+    scene = write(tmp_path / "my robot (v2).toml", GOOD.replace('name = "small"\n', ""))
+    assert parse_scene(read_scene_file(scene), name=scene.stem).name == "my_robot__v2_"
+
+
+# -- 3. huge and tiny numbers -----------------------------------------------------------------
+def test_a_huge_direction_is_a_direction_not_a_zero_load():
+    data = scene_dict(loads=[{"kind": "moment", "node": "tip", "direction": [0, 1e300, 0],
+                              "magnitude": 0.01}])
+    (case,) = load_cases(parse_scene(data))[:1]
+    assert np.allclose(case.loads, [0.0, 0.01 * 0.5, 0.0])     # cases scale by lambda 0.5
+
+
+@pytest.mark.parametrize("change, key", [
+    ({"loads": [{"kind": "moment", "node": "tip", "direction": [0, 1, 0],
+                 "magnitude": 1.7e308}]}, "loads[0].magnitude"),
+    ({"loads": [{"kind": "moment", "node": "tip", "direction": [0, 1, 0], "magnitude": 1e300,
+                 "unit": "pi*EI/L"}]}, "loads[0].magnitude"),
+    ({"geometry": {"length": 1e-300}}, "geometry.length"),
+    ({"geometry": {"outer_diameter": 1e300}}, "geometry.outer_diameter"),
+    ({"material": {"youngs_modulus": 1e300}}, "material.youngs_modulus"),
+    ({"mesh": {"elements": 9223372036854775807}}, "mesh.elements"),
+    ({"mesh": {"elements": 100000}}, "mesh.elements"),
+])
+def test_numbers_that_would_break_a_solve_are_rejected_at_check(change, key):
+    with pytest.raises(SceneError, match="^" + re.escape(key) + ":"):
+        parse_scene(scene_dict(**change))
+
+
+# -- 4. Ctrl-C ---------------------------------------------------------------------------------
+def _solve_process(scene: Path, out: Path) -> subprocess.Popen:
+    return subprocess.Popen([sys.executable, "-m", "ancf_opt.cli", "solve", str(scene),
+                             "--out", str(out)], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, cwd=ROOT)
+
+
+def _complete_set(out: Path) -> set[str]:
+    return {p.name for p in out.iterdir()}
+
+
+@pytest.mark.parametrize("method", ["reduced", "nlp"])
+def test_ctrl_c_stops_promptly_and_keeps_the_previous_result_set(tmp_path, method):
+    text = (ROOT / "problems" / "inverse_trajectory.toml").read_text()
+    text = text.replace("compare_ism = true", f"compare_ism = true\nmethod = \"{method}\"")
+    scene = write(tmp_path / "trajectory.toml", text)
+    out = tmp_path / "out"
+    first = _solve_process(scene, out)
+    assert first.wait(timeout=300) == 0
+    previous = {name: (out / name).read_bytes() for name in _complete_set(out)}
+    assert "result.json" in previous and len(previous) == 5
+    for delay in (0.5, 1.5, 3.0):
+        run = _solve_process(scene, out)
+        time.sleep(delay)
+        run.send_signal(signal.SIGINT)
+        start = time.perf_counter()
+        code = run.wait(timeout=60)
+        stderr = run.stderr.read()
+        if code == 0:              # it had finished: then the new set is complete
+            assert _complete_set(out) == set(previous)
+            continue
+        assert code == 130, stderr
+        assert time.perf_counter() - start < 10
+        assert stderr.strip().splitlines()[-1].startswith("interrupted:")
+        assert "Traceback" not in stderr
+        now = {name: (out / name).read_bytes() for name in _complete_set(out)}
+        assert now == previous
+        assert not [p for p in tmp_path.iterdir() if p.name.startswith(".out.")]
+
+
+def test_an_output_folder_with_other_files_is_refused(tmp_path, capsys):
+    scene = write(tmp_path / "s.toml", GOOD)
+    out = tmp_path / "mine"
+    out.mkdir()
+    (out / "thesis.tex").write_text("precious")
+    assert main(["solve", str(scene), "--out", str(out)]) == 2
+    assert "holds files that are not an ancf-opt result set" in capsys.readouterr().err
+    assert (out / "thesis.tex").read_text() == "precious"
+
+
+def test_an_unwritable_output_is_found_before_solving(tmp_path, capsys):
+    scene = write(tmp_path / "s.toml", GOOD)
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    start = time.perf_counter()
+    assert main(["solve", str(scene), "--out", str(blocker / "out")]) == 2
+    assert "--out" in capsys.readouterr().err
+    assert time.perf_counter() - start < 5
+
+
+# -- 5. / 6. compiled code: honest flag, a verified cache, a fallback -----------------------
+def _tiny_function(name="tiny"):
+    x = ca.SX.sym("x", 2)
+    return ca.Function(name, [x], [ca.sin(x) * 3])
+
+
+def _fake_compiler(folder: Path, body: str) -> None:
+    folder.mkdir()
+    gcc = folder / "gcc"
+    gcc.write_text("#!/bin/sh\n" + body + "\n")
+    gcc.chmod(0o755)
+
+
+def test_a_truncated_cached_library_is_rebuilt(tmp_path, monkeypatch):
+    monkeypatch.setenv("ANCF_OPT_CACHE", str(tmp_path / "cache"))
+    library = compile_library(_tiny_function())
+    library.write_bytes(library.read_bytes()[:1000])      # a crash mid-copy
+    rebuilt = compile_library(_tiny_function())
+    assert rebuilt == library and len(rebuilt.read_bytes()) > 1000
+    ctypes.CDLL(str(rebuilt))
+
+
+@pytest.mark.parametrize("body, message", [
+    ("exit 1", "failed"),
+    ('for a; do case "$prev" in -o) echo garbage > "$a";; esac; prev="$a"; done',
+     "does not load"),
+])
+def test_a_broken_compiler_gives_a_compile_error_and_no_cache_entry(tmp_path, monkeypatch,
+                                                                    body, message):
+    monkeypatch.setenv("ANCF_OPT_CACHE", str(tmp_path / "cache"))
+    _fake_compiler(tmp_path / "bin", body)
+    monkeypatch.setenv("PATH", f"{tmp_path / 'bin'}:{os.environ['PATH']}")
+    with pytest.raises(CompileError, match=message):
+        compile_library(_tiny_function("broken"))
+    assert not list((tmp_path / "cache").glob("broken_*"))
+
+
+def test_an_unusable_cache_falls_back_to_the_vm_and_says_so(tmp_path, monkeypatch):
+    cache = tmp_path / "cache-is-a-file"
+    cache.write_text("")
+    monkeypatch.setenv("ANCF_OPT_CACHE", str(cache))
+    scene = write(tmp_path / "s.toml", GOOD + "[solver]\ncompile = true\n")
+    out = tmp_path / "out"
+    with pytest.warns(RuntimeWarning, match="virtual machine"):
+        assert main(["solve", str(scene), "--out", str(out), "--no-plot"]) == 0
+    document = json.loads((out / "result.json").read_text())
+    assert document["compiled"] is False and document["all_converged"]
+
+
+# -- 8. files the reader chokes on ---------------------------------------------------------------
+@pytest.mark.parametrize("make, message", [
+    (lambda p: p.write_text("a = " + "[" * 1200 + "]" * 1200), "nested too deeply"),
+    (lambda p: p.write_bytes(b"name = \"\xff\xfe\"\n"), "not UTF-8"),
+    (lambda p: p.mkdir(), "is a folder"),
+    (lambda p: p.write_text(GOOD + "[material]\nyoungs_modulus = 1.0\n"), "defined twice"),
+    (lambda p: p.write_text(GOOD.replace("length = 0.4", "length = 0.4\nlength = 0.5")),
+     "key 'length' is defined twice"),
+])
+def test_unreadable_scene_files_give_one_line_errors(tmp_path, make, message, capsys):
+    path = tmp_path / "scene.toml"
+    make(path)
+    assert main(["check", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert message in err and "Traceback" not in err
+
+
+# -- 9. options -----------------------------------------------------------------------------------
+@pytest.mark.parametrize("workers", ["0", "-3"])
+def test_study_workers_must_be_positive(tmp_path, workers, capsys):
+    assert main(["study", str(ROOT / "problems" / "design_study.toml"), "--workers", workers,
+                 "--out", str(tmp_path)]) == 2
+    assert "--workers: must be >= 1" in capsys.readouterr().err
+
+
+def test_bench_repeats_must_be_positive(capsys):
+    with pytest.raises(SystemExit) as exit_:
+        main(["bench", "forward", "--repeats", "0"])
+    assert exit_.value.code == 2 and "must be >= 1" in capsys.readouterr().err
+
+
+def test_study_workers_end_with_their_parent(tmp_path):
+    script = tmp_path / "parent.py"
+    script.write_text(textwrap.dedent(f"""
+        import os, sys, time
+        from concurrent.futures import ProcessPoolExecutor
+        from multiprocessing import get_context
+        sys.path.insert(0, {str(ROOT)!r})
+        from ancf_opt.study import _exit_with_parent
+        if __name__ == "__main__":
+            pool = ProcessPoolExecutor(1, mp_context=get_context("spawn"),
+                                       initializer=_exit_with_parent, initargs=(os.getpid(),))
+            print(pool.submit(os.getpid).result(), flush=True)
+            pool.submit(time.sleep, 600)
+            time.sleep(0.5)
+            os.kill(os.getpid(), 9)
+    """))
+    parent = subprocess.run([sys.executable, str(script)], capture_output=True, text=True,
+                            timeout=120)
+    worker = int(parent.stdout.split()[0])
+    for _ in range(50):
+        try:
+            os.kill(worker, 0)
+        except ProcessLookupError:
+            return
+        time.sleep(0.1)
+    os.kill(worker, 9)
+    pytest.fail("the worker outlived its parent by 5 s")
+
+
+# -- 10. the Python API names bad arguments ----------------------------------------------------
+def test_forward_solve_rejects_complex_loads_and_another_mesh(make_scene):
+    scene = make_scene()
+    solver = ForwardSolver(build_model(scene), scene.solver)
+    u = load_cases(scene)[0].loads
+    with pytest.raises(ValueError, match="loads: must be 3 real numbers"):
+        solver.solve(u * (1 + 1j))
+    other = make_scene(mesh={"elements": 8})
+    first = ForwardSolver(build_model(other), other.solver).solve(load_cases(other)[0].loads)
+    with pytest.raises(ValueError, match="initial: a result of this model is needed"):
+        solver.solve(u, initial=first)
+
+
+# -- 11. exit codes and file modes ----------------------------------------------------------------
+def test_an_internal_error_is_one_line_and_exit_3(tmp_path, monkeypatch, capsys):
+    import ancf_opt.run as run
+
+    def broken(*args, **kwargs):
+        raise ZeroDivisionError("a bug")
+
+    monkeypatch.setattr(run, "run_scene", broken)
+    scene = write(tmp_path / "s.toml", GOOD)
+    assert main(["solve", str(scene), "--out", str(tmp_path / "out")]) == 3
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "internal error: ZeroDivisionError: a bug" in err
+    assert main(["--debug", "solve", str(scene), "--out", str(tmp_path / "out")]) == 3
+    assert "Traceback" in capsys.readouterr().err
+    assert not (tmp_path / "out").exists()
+
+
+def test_result_files_follow_the_umask(tmp_path):
+    scene = write(tmp_path / "s.toml", GOOD)
+    old = os.umask(0o022)
+    try:
+        assert main(["solve", str(scene), "--out", str(tmp_path / "out")]) == 0
+    finally:
+        os.umask(old)
+    for name in ("result.json", "shape.png"):
+        assert stat.S_IMODE((tmp_path / "out" / name).stat().st_mode) == 0o644
+
+
+def test_version():
+    output = subprocess.run([sys.executable, "-m", "ancf_opt.cli", "--version"],
+                            capture_output=True, text=True, cwd=ROOT)
+    assert output.returncode == 0 and output.stdout.startswith("ancf-opt ")
