@@ -16,10 +16,10 @@ class CircularSection:
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.outer_diameter) and self.outer_diameter > 0):
-            raise ValueError(f"outer_diameter must be > 0 m, got {self.outer_diameter}")
+            raise ValueError(f"outer_diameter: must be > 0 m, got {self.outer_diameter}")
         if not (math.isfinite(self.inner_diameter)
                 and 0 <= self.inner_diameter < self.outer_diameter):
-            raise ValueError("inner_diameter must satisfy 0 <= inner_diameter < outer_diameter, "
+            raise ValueError("inner_diameter: must satisfy 0 <= inner_diameter < outer_diameter, "
                              f"got {self.inner_diameter} (outer {self.outer_diameter})")
 
     @property

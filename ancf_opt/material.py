@@ -15,12 +15,12 @@ class Material:
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.youngs_modulus) and self.youngs_modulus > 0):
-            raise ValueError(f"material.youngs_modulus must be > 0 Pa, got {self.youngs_modulus}")
+            raise ValueError(f"material.youngs_modulus: must be > 0 Pa, got {self.youngs_modulus}")
         if not (math.isfinite(self.poissons_ratio) and -1.0 < self.poissons_ratio < 0.5):
-            raise ValueError("material.poissons_ratio must lie in (-1, 0.5), "
+            raise ValueError("material.poissons_ratio: must lie in (-1, 0.5), "
                              f"got {self.poissons_ratio}")
         if not (math.isfinite(self.density) and self.density >= 0):
-            raise ValueError(f"material.density must be >= 0 kg/m^3, got {self.density}")
+            raise ValueError(f"material.density: must be >= 0 kg/m^3, got {self.density}")
 
     @property
     def shear_modulus(self) -> float:

@@ -43,6 +43,9 @@ not a slender body of this toolkit's kind, or its numbers overflow in double pre
 (a 1e300 m diameter, a 1e-300 m length). mesh.elements is capped so that a scene cannot
 ask for gigabytes of compiled code."""
 
+MAX_COORDINATE = 1e6
+"""Largest position coordinate [m] of a base, tip target or via-point."""
+
 MAX_LOAD = 1e12
 """Largest load vector component [N, N m, m/s^2] a scene may produce (loads beyond it
 overflow the residual's squares)."""
@@ -192,6 +195,11 @@ def _check_type(value: Any, kind: str, key: str) -> Any:
         if not isinstance(value, bool):
             raise SceneError(f"{key}: expected true or false, got {value!r}")
         return value
+    if kind == "point":
+        point = _check_type(value, "vector", key)
+        if max(abs(v) for v in point) > MAX_COORDINATE:
+            raise SceneError(f"{key}: coordinates beyond {MAX_COORDINATE:g} m, got {value!r}")
+        return point
     if kind == "vector":
         if (not isinstance(value, list) or len(value) != 3
                 or any(isinstance(v, bool) or not isinstance(v, (int, float)) for v in value)
@@ -265,7 +273,7 @@ def _read_sections(t: _Table, n: int) -> tuple[float, tuple[CircularSection, ...
 
 
 def _read_base(t: _Table):
-    position = t.get("position", (0.0, 0.0, 0.0), kind="vector")
+    position = t.get("position", (0.0, 0.0, 0.0), kind="point")
     rotation = t.get("rotation", [[1.0, 0, 0], [0, 1.0, 0], [0, 0, 1.0]])
     t.finish()
     try:
@@ -274,7 +282,9 @@ def _read_base(t: _Table):
         raise SceneError("base.rotation: expected a 3 x 3 matrix of numbers") from None
     if a.shape != (3, 3) or not np.all(np.isfinite(a)):
         raise SceneError("base.rotation: expected a 3 x 3 matrix of numbers")
-    if not (np.allclose(a.T @ a, np.eye(3), atol=1e-9) and np.linalg.det(a) > 0):
+    # Entries beyond 1 cannot be a rotation's (and would overflow the products below).
+    if np.max(np.abs(a)) > 1.0 + 1e-9 or not (
+            np.allclose(a.T @ a, np.eye(3), atol=1e-9) and np.linalg.det(a) > 0):
         raise SceneError("base.rotation: must be a rotation (orthonormal, det = +1); its "
                          "columns are the body axes in the structure frame (A_o, Eq. 2)")
     return position, tuple(tuple(row) for row in a.tolist())
@@ -390,14 +400,14 @@ def _read_targets(raw: Any, base, rotation, length: float) -> tuple[TipTarget, .
     for i, entry in enumerate(raw):
         key = f"targets[{i}]"
         t = _Table(entry, key)
-        tip = t.get("tip", kind="vector")
+        tip = t.get("tip", kind="point")
         direction = t.get("tip_direction", None)
         if direction is not None:
             direction = _direction(direction, f"{key}.tip_direction")
         via = t.get("intermediate_points", [])
         if not isinstance(via, list):
             raise SceneError(f"{key}.intermediate_points: expected a list of points")
-        via = tuple(_check_type(p, "vector", f"{key}.intermediate_points[{k}]")
+        via = tuple(_check_type(p, "point", f"{key}.intermediate_points[{k}]")
                     for k, p in enumerate(via))
         parameterization = t.get("parameterization", "arc_length", kind="str")
         if parameterization not in PARAMETERIZATIONS:
