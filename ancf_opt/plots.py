@@ -175,9 +175,10 @@ def plot_inverse_moments(nodes: tuple[int, ...], bounds: tuple[list, list],
         colours = plt.cm.viridis(np.linspace(0, 1, len(rs)))
         for result, colour in zip(rs, colours):
             ax.plot(nodes, result.moments, "o-", color=colour, ms=3, lw=1, label=result.name)
-        for bound in bounds:
-            if np.all(np.isfinite(bound)):
-                ax.plot(nodes, bound, "k--", lw=0.8)
+        for bound in bounds:   # None (no bound) is not drawn
+            values = np.array([np.nan if b is None else b for b in bound], dtype=float)
+            if np.any(np.isfinite(values)):
+                ax.plot(nodes, values, "k--", lw=0.8)
         ax.set_xlabel("actuated node")
         ax.set_ylabel("moment about the axis [N m]")
         ax.set_title(f"{method} (dashed: actuator bounds)", fontsize=9)

@@ -2,6 +2,7 @@
 result document (CLI ``solve``)."""
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass
 
@@ -112,7 +113,9 @@ def run_inverse_scene(scene: Scene, progress=None) -> InverseRun:
         "compiled": problem.model.compile,   # false when compiling fell back to the VM
         "actuated_nodes": list(problem.actuation.nodes),
         "moment_axes": [list(a) for a in problem.actuation.axes],
-        "moment_bounds": [list(problem.actuation.lower), list(problem.actuation.upper)],
+        # JSON has no infinity: an absent bound is null.
+        "moment_bounds": [[b if math.isfinite(b) else None for b in bounds]
+                          for bounds in (problem.actuation.lower, problem.actuation.upper)],
         "method": methods[0],
         "formulation": problem.settings.formulation,
         "tip_tolerance_L": problem.settings.tip_tolerance,

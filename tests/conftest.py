@@ -1,8 +1,10 @@
 """Shared scene builders: scenes are dicts checked by the same parser as TOML files."""
 import copy
+import json
 import tomllib
 from pathlib import Path
 
+import jsonschema
 import pytest
 
 from ancf_opt.scene import parse_scene
@@ -36,3 +38,26 @@ def make_scene():
     def make(**changes):
         return parse_scene(scene_dict(**changes))
     return make
+
+
+SCHEMA = json.loads((Path(__file__).resolve().parents[1] / "ancf_opt" / "result.schema.json")
+                    .read_text())
+
+
+def validate_result(document: dict) -> None:
+    """Raise if ``document`` does not follow the shipped result.json schema."""
+    jsonschema.Draft202012Validator(SCHEMA).validate(document)
+
+
+@pytest.fixture(autouse=True)
+def every_result_json_follows_the_schema(monkeypatch):
+    """Every result.json the CLI writes during the tests is validated before it is written."""
+    import ancf_opt.cli as cli
+    write = cli.write_json_atomically
+
+    def validated(path, document):
+        if Path(path).name == "result.json":
+            validate_result(document)
+        write(path, document)
+
+    monkeypatch.setattr(cli, "write_json_atomically", validated)

@@ -336,3 +336,26 @@ def test_version():
     output = subprocess.run([sys.executable, "-m", "ancf_opt.cli", "--version"],
                             capture_output=True, text=True, cwd=ROOT)
     assert output.returncode == 0 and output.stdout.startswith("ancf-opt ")
+
+
+def test_the_schema_rejects_what_it_should():
+    """The schema is not vacuous: a result without its cases, or with a wrong outcome,
+    fails; the inverse trajectory's shipped result passes."""
+    import jsonschema
+    from conftest import validate_result
+    shipped = json.loads((ROOT / "results" / "inverse_trajectory" / "result.json").read_text())
+    validate_result(shipped)
+    broken = copy.deepcopy(shipped)
+    broken["methods"]["reduced"][0]["outcome"] = "probably"
+    with pytest.raises(jsonschema.ValidationError):
+        validate_result(broken)
+    del broken["methods"]
+    with pytest.raises(jsonschema.ValidationError):
+        validate_result(broken)
+
+
+@pytest.mark.parametrize("path", sorted((ROOT / "results").glob("*/result.json")),
+                         ids=lambda p: p.parent.name)
+def test_shipped_results_follow_the_schema(path):
+    from conftest import validate_result
+    validate_result(json.loads(path.read_text()))
