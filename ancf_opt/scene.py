@@ -145,6 +145,10 @@ class LoadCase:
 class _Table:
     """A TOML table that hands out keys once and complains about the ones left over."""
 
+    read: list | None = None
+    """When a list: every (key, default, kind) handed out is appended (the tests compare
+    them with :mod:`.scene_keys`, the scene reference's table)."""
+
     def __init__(self, data: Any, path: str):
         if not isinstance(data, dict):
             raise SceneError(f"{path}: expected a table")
@@ -155,6 +159,8 @@ class _Table:
 
     def get(self, key: str, default: Any = ..., kind: str = "any") -> Any:
         self.used.add(key)
+        if _Table.read is not None:
+            _Table.read.append((self._key(key), default, kind))
         if key not in self.data:
             if default is ...:
                 raise SceneError(f"{self._key(key)}: missing required key")

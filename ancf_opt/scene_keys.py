@@ -1,0 +1,202 @@
+"""Every key a scene file may hold: type, unit, default, accepted values and meaning.
+
+The scene reference (``docs/scene-reference.md``) is generated from this table
+(``python -m ancf_opt.scene_keys > docs/scene-reference.md``), and the tests check the
+table against the reader itself (every key it reads, with the default it uses, is here,
+and nothing else), so the reference cannot drift from the code. Defaults of the
+``[solver]`` and ``[inverse]`` settings come from their dataclasses.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import MISSING, dataclass, fields
+from typing import Any
+
+from .forward import ForwardSettings
+from .inverse import InverseSettings
+
+REQUIRED = "required"
+
+
+class Described(str):
+    """A default that depends on other keys, given in words."""
+
+
+@dataclass(frozen=True)
+class Key:
+    """One scene key: ``name`` as written (``loads[].kind`` for arrays of tables), its
+    TOML type, unit, default (REQUIRED if it must be given), accepted values, meaning."""
+
+    name: str
+    kind: str
+    unit: str
+    default: Any
+    accepted: str
+    meaning: str
+
+
+SCENE_KEYS: tuple[Key, ...] = (
+    Key("name", "string", "", Described("the file name's stem"), "1-100 of A-Z a-z 0-9 . _ -, not starting with . _ -",
+        "the run's name; results go to results/<name>/"),
+    Key("description", "string", "", "", "any", "free text"),
+    Key("material.youngs_modulus", "number", "Pa", REQUIRED, "[1, 1e13]", "Young's modulus E"),
+    Key("material.poissons_ratio", "number", "-", REQUIRED, "(-1, 0.5); <= 0.4 for the continuum model",
+        "Poisson's ratio nu"),
+    Key("material.density", "number", "kg/m^3", 0.0, "[0, 1e5]; > 0 with gravity", "density rho"),
+    Key("geometry.length", "number", "m", REQUIRED, "[1e-4, 100]", "robot length L"),
+    Key("geometry.outer_diameter", "number or list", "m", REQUIRED,
+        "[1e-6, 10]; a list is a pattern repeated along the mesh (its length divides mesh.elements)",
+        "outer diameter per element"),
+    Key("geometry.inner_diameter", "number or list", "m", 0.0, "[0, outer diameter); 0 is solid",
+        "bore of a tube, per element like outer_diameter"),
+    Key("geometry.average_second_moment", "string", "", "mean_diameter",
+        "mean_diameter, arithmetic, harmonic", "how EI_ave of the load units averages the sections"),
+    Key("mesh.elements", "integer", "", REQUIRED, "[1, 1000]", "number of ANCF elements"),
+    Key("mesh.planar", "string or bool", "", "auto", "\"auto\", true, false",
+        "fix the out-of-plane coordinates of a planar scene (auto: when loads allow)"),
+    Key("base.position", "3 numbers", "m", [0.0, 0.0, 0.0], "|x_i| <= 1e6",
+        "clamp position in the structure frame"),
+    Key("base.rotation", "3 x 3 numbers", "-", [[1, 0, 0], [0, 1, 0], [0, 0, 1]],
+        "a rotation (orthonormal, det +1)", "A_o: its columns are the body axes in the structure frame (Eq. 2)"),
+    Key("boundary.clamp", "list of integers", "", [1], "node numbers 1..elements+1", "clamped nodes"),
+    Key("boundary.fix[].node", "integer", "", REQUIRED, "1..elements+1", "a node with fixed coordinates"),
+    Key("boundary.fix[].coordinates", "list of strings", "", REQUIRED, "r, r_x, r_y, r_z",
+        "which 3-vectors of that node are held"),
+    Key("elastic.model", "string", "", "structural", "structural, continuum",
+        "Kirchhoff rod from ANCF coordinates, or the paper's Green-Lagrange continuum"),
+    Key("elastic.axial_points", "integer", "", Described("3 (structural), 5 (continuum)"), ">= 1",
+        "Gauss points along an element"),
+    Key("elastic.penalty_factor", "number", "-", 1e3, "> 0", "structural: director penalty in EI/l^2"),
+    Key("elastic.locking_remedy", "string", "", "split_axial",
+        "none, split_axial, centreline_poisson, poisson_free", "continuum: Poisson-locking remedy"),
+    Key("elastic.radial_points", "integer", "", 3, ">= 1", "continuum: Gauss points across the radius"),
+    Key("elastic.angular_points", "integer", "", 5, ">= 1", "continuum: points around the section"),
+    Key("loads[].kind", "string", "", REQUIRED, "force, moment, gravity", "what the load is"),
+    Key("loads[].direction", "3 numbers", "-", REQUIRED, "finite, not zero (any length: it is normalized)",
+        "direction of the force, moment axis or gravity"),
+    Key("loads[].magnitude", "number", "unit", REQUIRED, "finite; the load vector within 1e12",
+        "size, in `unit`"),
+    Key("loads[].unit", "string", "", "1", "1, EI/L, pi*EI/L, EI/L^2, EI_ave/L, pi*EI_ave/L",
+        "unit of magnitude: 1 is N, N m or m/s^2; EI of element 1"),
+    Key("loads[].frame", "string", "", "body", "body, structure", "frame of direction"),
+    Key("loads[].node", "integer or \"tip\"", "", Described("(element and xi instead)"), "1..elements+1",
+        "node the load acts at (force, moment)"),
+    Key("loads[].element", "integer", "", Described(REQUIRED + " without node"), "1..elements",
+        "element the load acts on (force, moment)"),
+    Key("loads[].xi", "number", "-", 0.0, "[0, 1]", "position along that element"),
+    Key("loads[].y", "number", "m", 0.0, "any", "force: material point in the section, body y"),
+    Key("loads[].z", "number", "m", 0.0, "any", "force: material point in the section, body z"),
+    Key("loads[].scaled", "bool", "", Described("true (false for gravity)"), "true, false",
+        "multiplied by the cases' parameter"),
+    Key("loads[].name", "string", "", Described("\"<kind> <k>\""), "any", "label in results"),
+    Key("cases.parameter", "string", "", "scale", "any", "name of the load parameter (e.g. lambda)"),
+    Key("cases.values", "list of numbers", "-", [1.0], "finite", "one load case per value"),
+    Key("targets[].tip", "3 numbers", "m", REQUIRED, "within L of the base, in the plane of motion",
+        "tip target"),
+    Key("targets[].tip_direction", "3 numbers", "-", Described("the circular arc's"), "not zero",
+        "tangent at the tip of the target curve"),
+    Key("targets[].intermediate_points", "list of 3 numbers", "m", [], "|x_i| <= 1e6",
+        "extra B-spline control points between the handles"),
+    Key("targets[].parameterization", "string", "", "arc_length", "arc_length, uniform",
+        "nodes equally spaced in arc length or in the B-spline parameter"),
+    Key("targets[].name", "string", "", Described("\"target <k>\""), "any", "label in results"),
+    Key("inverse.actuated_nodes", "list of integers", "", REQUIRED, "2..elements+1, each once",
+        "nodes that carry an actuated moment"),
+    Key("inverse.axis", "3 numbers", "-", [0.0, 1.0, 0.0], "not zero", "moment axis"),
+    Key("inverse.frame", "string", "", "body", "body, structure", "frame of axis"),
+    Key("inverse.max_moment", "number or list", "N m", Described("(lower/upper instead)"), "> 0",
+        "|M| <= max_moment per node"),
+    Key("inverse.lower", "number or list", "N m", -math.inf, "<= upper", "lower bound per node"),
+    Key("inverse.upper", "number or list", "N m", math.inf, ">= lower", "upper bound per node"),
+    Key("inverse.compare_ism", "bool", "", True, "true, false", "also run the paper's ISM"),
+    Key("solver.compile", "bool", "", False, "true, false",
+        "compile the element functions to C (cached; falls back to the VM with a warning)"),
+)
+
+SETTING_MEANINGS = {
+    "solver.method": "inner Newton iteration: mip, displacement, rootfinder",
+    "solver.predictor_order": "load steps the next start is extrapolated from (0 none, 1 secant)",
+    "solver.step_tolerance": "|dp| (positions / L) that ends a Newton solve (Eq. 41)",
+    "solver.residual_tolerance": "|Q| relative to the load scale that ends it",
+    "solver.path_tolerance": "both tolerances for intermediate load steps",
+    "solver.initial_load_step": "first load-factor increment",
+    "solver.min_load_step": "smallest increment before giving up",
+    "solver.max_step_iterations": "Newton iterations before a step counts as failed",
+    "solver.grow_below": "a step converged in at most this many doubles the next",
+    "solver.max_iterations": "Newton iterations over the whole solve",
+    "solver.time_limit_s": "wall time of one solve [s]",
+    "inverse.method": "reduced, nlp or ism",
+    "inverse.reduced_solver": "trust-region or ipopt (reduced method)",
+    "inverse.formulation": "equality or penalty (nlp)",
+    "inverse.tip_weight": "weight of |r_tip - r*|^2 / L^2",
+    "inverse.shape_weight": "weight of the mean squared node distance to the target shape / L^2",
+    "inverse.effort_weight": "weight of mean (M / M_scale)^2",
+    "inverse.residual_weight": "weight of the equilibrium residual (penalty formulation)",
+    "inverse.tip_tolerance": "forward-verified tip error / L that counts as reached",
+    "inverse.continuation_step": "tip step / L of the NLP's cold continuation",
+    "inverse.refine_tip_above": "tip error / L above which a solution is refined",
+    "inverse.refine_factor": "factor on the shape and effort weights when refining",
+    "inverse.max_iterations": "IPOPT iterations or trust-region evaluations per solve",
+    "inverse.tolerance": "IPOPT tol and the trust region's relative tolerances",
+    "inverse.warm_start": "start each target from the previous solution",
+    "inverse.retry_cold": "retry a missed warm start from the zero-moment equilibrium",
+    "inverse.warm_mu_init": "IPOPT barrier parameter for warm starts",
+    "inverse.hessian": "exact or limited-memory (nlp)",
+}
+
+
+def _kind(type_name: str) -> str:
+    return {"float": "number", "int": "integer", "bool": "bool"}.get(type_name, "string")
+
+
+def setting_keys() -> tuple[Key, ...]:
+    """The [solver] and [inverse] settings, defaults from ForwardSettings and
+    InverseSettings."""
+    keys = []
+    for table, settings in (("solver", ForwardSettings), ("inverse", InverseSettings)):
+        for f in fields(settings):
+            name = f"{table}.{f.name}"
+            default = f.default if f.default is not MISSING else REQUIRED
+            keys.append(Key(name, _kind(str(f.type)), "", default, "see meaning",
+                            SETTING_MEANINGS[name]))
+    return tuple(keys)
+
+
+def all_keys() -> tuple[Key, ...]:
+    return SCENE_KEYS + setting_keys()
+
+
+def reference_markdown() -> str:
+    """The scene reference page, one table per scene table."""
+    def shown(value: Any) -> str:
+        if isinstance(value, bool):
+            return "true" if value else "false"
+        if isinstance(value, float) and math.isinf(value):
+            return "none (-inf)" if value < 0 else "none (inf)"
+        return "" if value == "" else f"`{value}`" if not isinstance(value, str) else value
+
+    lines = ["# Scene reference", "",
+             "Generated from `ancf_opt/scene_keys.py` by "
+             "`python -m ancf_opt.scene_keys > docs/scene-reference.md`; the tests check that "
+             "this page, that table and the scene reader agree. A scene is a TOML file; "
+             "`ancf-opt check SCENE` checks it without solving. Unknown keys are errors. "
+             "Units are SI. Design-study keys (`[study]`) are in the README.", ""]
+    groups: dict[str, list[Key]] = {}
+    for key in all_keys():
+        table = key.name.split(".")[0] if "." in key.name else "(top level)"
+        groups.setdefault(table, []).append(key)
+    for table, keys in groups.items():
+        heading = table if table == "(top level)" else (
+            f"[[{table[:-2]}]]" if table.endswith("[]") else f"[{table}]")
+        lines += [f"## {heading}", "", "| key | type | unit | default | accepted | meaning |",
+                  "|---|---|---|---|---|---|"]
+        for key in keys:
+            name = key.name.split(".", 1)[1] if "." in key.name else key.name
+            lines.append(f"| `{name}` | {key.kind} | {key.unit} | {shown(key.default)} | "
+                         f"{key.accepted} | {key.meaning} |")
+        lines.append("")
+    return "\n".join(lines)
+
+
+if __name__ == "__main__":
+    print(reference_markdown(), end="")

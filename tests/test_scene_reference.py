@@ -1,0 +1,95 @@
+"""The scene reference cannot drift: docs/scene-reference.md is what scene_keys.py
+generates, and scene_keys.py lists exactly the keys the reader reads, with its defaults."""
+import copy
+import re
+import tomllib
+from pathlib import Path
+
+import pytest
+
+from ancf_opt import scene as scene_module
+from ancf_opt.scene import parse_scene
+from ancf_opt.scene_keys import Described, all_keys, reference_markdown
+
+from conftest import scene_dict
+
+ROOT = Path(__file__).resolve().parents[1]
+TRAJECTORY = tomllib.loads((ROOT / "problems" / "inverse_trajectory.toml").read_text())
+
+
+def every_key_scenes() -> list[dict]:
+    """Scenes that between them use every key the reader knows."""
+    forward = scene_dict(
+        name="every_key", description="d",
+        material={"youngs_modulus": 4e7, "poissons_ratio": 0.3, "density": 1200.0},
+        geometry={"length": 0.4, "outer_diameter": [0.02, 0.01], "inner_diameter": 0.002,
+                  "average_second_moment": "arithmetic"},
+        mesh={"elements": 4, "planar": "auto"},
+        base={"position": [0.0, 0.0, 0.0], "rotation": [[1, 0, 0], [0, 1, 0], [0, 0, 1]]},
+        boundary={"clamp": [1], "fix": [{"node": 2, "coordinates": ["r_y"]}]},
+        elastic={"model": "structural", "axial_points": 3, "penalty_factor": 1e3},
+        loads=[{"kind": "force", "element": 2, "xi": 0.5, "y": 0.0, "z": 0.0,
+                "direction": [0, 0, 1], "magnitude": 0.01, "unit": "1", "frame": "body",
+                "scaled": True, "name": "f"},
+               {"kind": "moment", "node": "tip", "direction": [0, 1, 0], "magnitude": 0.1}],
+        cases={"parameter": "lambda", "values": [0.5]},
+        targets=[{"tip": [0.3, 0.0, -0.2], "tip_direction": [1, 0, 0],
+                  "intermediate_points": [], "parameterization": "arc_length", "name": "t"}],
+        solver={"compile": False, "method": "mip", "predictor_order": 1,
+                "step_tolerance": 1e-9, "residual_tolerance": 1e-8, "path_tolerance": 1e-5,
+                "initial_load_step": 0.015625, "min_load_step": 1e-4,
+                "max_step_iterations": 15, "grow_below": 8, "max_iterations": 2000,
+                "time_limit_s": 120.0})
+    continuum = scene_dict(elastic={"model": "continuum", "locking_remedy": "split_axial",
+                                    "axial_points": 5, "radial_points": 3,
+                                    "angular_points": 5})
+    inverse = copy.deepcopy(TRAJECTORY)
+    inverse["inverse"] = {"actuated_nodes": [2, 4], "axis": [0, 1, 0], "frame": "body",
+                          "lower": -0.1, "upper": 0.1, "compare_ism": False,
+                          **{k.name.split(".")[1]: k.default for k in all_keys()
+                             if k.name.startswith("inverse.") and k.meaning
+                             and k.name.split(".")[1] not in
+                             ("actuated_nodes", "axis", "frame", "max_moment", "lower",
+                              "upper", "compare_ism")}}
+    bounded = copy.deepcopy(TRAJECTORY)
+    gravity = scene_dict(material={"density": 1200.0},
+                         loads=[{"kind": "gravity", "direction": [0, 0, -1],
+                                 "magnitude": 9.81}])
+    return [forward, continuum, inverse, bounded, gravity]
+
+
+def read_keys() -> list[tuple[str, object, str]]:
+    scene_module._Table.read = []
+    try:
+        for data in every_key_scenes():
+            parse_scene(data)
+        # arrays of tables ([[loads]], boundary.fix) are listed by their entries' keys
+        containers = {k.name.split("[]")[0] for k in all_keys() if "[]" in k.name}
+        return [(re.sub(r"\[\d+\]", "[]", key), default, kind)
+                for key, default, kind in scene_module._Table.read if key not in containers]
+    finally:
+        scene_module._Table.read = None
+
+
+def test_the_reference_lists_exactly_the_keys_the_reader_reads():
+    read = {key for key, _, _ in read_keys()}
+    listed = {key.name for key in all_keys()}
+    assert read - listed == set(), "read but not in scene_keys.py"
+    assert listed - read == set(), "in scene_keys.py but never read"
+
+
+def test_the_reference_gives_the_reader_s_defaults():
+    listed = {key.name: key.default for key in all_keys()}
+    for key, default, _ in read_keys():
+        documented = listed[key]
+        if default is ... or isinstance(documented, Described):
+            continue          # required, or a default that depends on other keys
+        if isinstance(default, tuple):
+            default = list(default)
+        assert documented == default or str(documented) == str(default), key
+
+
+def test_the_reference_page_is_generated_from_the_table():
+    page = (ROOT / "docs" / "scene-reference.md").read_text()
+    assert page == reference_markdown(), \
+        "regenerate: python -m ancf_opt.scene_keys > docs/scene-reference.md"
