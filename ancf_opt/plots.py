@@ -297,7 +297,7 @@ def plot_study_summary(designs: list[dict], path: Path, title: str) -> None:
         members = sorted(members, key=lambda d: d.get("max_moment", 0.0))
         if "max_moment" in members[0]:
             left.plot([d["max_moment"] for d in members],
-                      [d["reached"] / max(d["targets"], 1) for d in members], "o-", label=key)
+                      [d["reached"] / max(d["targets"], 1) for d in members], "o-", label=key or "every design")
     left.set_xlabel("moment bound per actuated node [N m]")
     left.set_ylabel("fraction of workspace grid reached")
     left.grid(alpha=0.3)
