@@ -4,22 +4,29 @@ Forward and inverse statics of cantilevered robots meshed with fully parameteriz
 ANCF beam elements (circular, solid or tubular sections), validated against exact
 solutions; B-spline target shapes; cable moments by a reduced-space trust region or IPOPT.
 Data flows one way: scene -> model -> symbolic functions -> solvers -> results.
+
+The names below are imported on first use, so that ``import ancf_opt`` (and the
+command line's start, ``--help`` and ``--version``) does not load CasADi.
 """
+from importlib import import_module
+
 __version__ = "0.1.0"
 
-from .cross_section import CircularSection
-from .elastic import ContinuumModel, StructuralModel
-from .forward import ForwardResult, ForwardSettings, ForwardSolver
-from .inverse import (ActuatorBounds, Actuation, InverseProblem, InverseResult, InverseSettings,
-                      InverseSolver)
-from .material import Material
-from .model import BeamModel, Load
-from .scene import Scene, SceneError, build_model, inverse_problem, load_cases, load_scene, \
-    target_shapes
-from .target import TargetShape, TipTarget, target_shape
+_EXPORTS = {
+    "CircularSection": "cross_section", "ContinuumModel": "elastic",
+    "StructuralModel": "elastic", "ForwardResult": "forward", "ForwardSettings": "forward",
+    "ForwardSolver": "forward", "ActuatorBounds": "inverse", "Actuation": "inverse",
+    "InverseProblem": "inverse", "InverseResult": "inverse", "InverseSettings": "inverse",
+    "InverseSolver": "inverse", "Material": "material", "BeamModel": "model", "Load": "model",
+    "Scene": "scene", "SceneError": "scene", "build_model": "scene",
+    "inverse_problem": "scene", "load_cases": "scene", "load_scene": "scene",
+    "target_shapes": "scene", "TargetShape": "target", "TipTarget": "target",
+    "target_shape": "target"}
 
-__all__ = ["ActuatorBounds", "Actuation", "BeamModel", "CircularSection", "ContinuumModel", "ForwardResult",
-           "ForwardSettings", "ForwardSolver", "InverseProblem", "InverseResult",
-           "InverseSettings", "InverseSolver", "Load", "Material", "Scene", "SceneError",
-           "StructuralModel", "TargetShape", "TipTarget", "build_model", "inverse_problem",
-           "load_cases", "load_scene", "target_shape", "target_shapes", "__version__"]
+__all__ = sorted(_EXPORTS) + ["__version__"]
+
+
+def __getattr__(name: str):
+    if name in _EXPORTS:
+        return getattr(import_module(f".{_EXPORTS[name]}", __name__), name)
+    raise AttributeError(f"module 'ancf_opt' has no attribute {name!r}")

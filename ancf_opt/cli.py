@@ -21,8 +21,7 @@ import warnings
 from pathlib import Path
 
 from . import __version__
-from .output import OutputError, ResultFolder, write_json_atomically
-from .scene import SceneError, load_scene, parse_scene, read_scene_file, target_shapes
+from .errors import BadInput
 
 RESULT_FILES = ("result.json", "shape.png", "strain.png", "target.png", "inverse_shapes.png",
                 "inverse_moments.png", "inverse_tip_error.png")
@@ -32,6 +31,8 @@ EXIT_NOT_CONVERGED, EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_INTERRUPTED = 1, 2, 3, 1
 
 
 def _solve(args: argparse.Namespace) -> int:
+    from .output import ResultFolder
+    from .scene import load_scene
     scene = load_scene(args.scene)
     out = Path(args.out) if args.out else Path("results") / scene.name
     # Staged beside the output folder (checked writable now, before any solving) and
@@ -52,6 +53,7 @@ def _solve(args: argparse.Namespace) -> int:
 
 
 def _solve_forward(scene, folder: ResultFolder, no_plot: bool) -> int:
+    from . import output
     from .plots import plot_axial_strain, plot_shapes, plot_targets
     from .run import run_scene
 
@@ -67,7 +69,7 @@ def _solve_forward(scene, folder: ResultFolder, no_plot: bool) -> int:
             strain = record["outer_surface_axial_strain"]
             print(f"  {record['name']}: outer-surface axial strain {strain['min']:+.4f} .. "
                   f"{strain['max']:+.4f}")
-    write_json_atomically(folder.path("result.json"), run.document)
+    output.write_json_atomically(folder.path("result.json"), run.document)
     if not no_plot:
         lengths = run.model.properties[:, 0]
         what = f"{scene.elastic.name} model, {scene.n_elements} elements"
@@ -92,11 +94,12 @@ def _progress_bar(method: str, k: int, n: int, result) -> None:
 
 
 def _solve_inverse(scene, folder: ResultFolder, no_plot: bool) -> int:
+    from . import output
     from .plots import plot_inverse_moments, plot_inverse_shapes, plot_inverse_tip_error, \
         plot_targets
     from .run import run_inverse_scene
     run = run_inverse_scene(scene, _progress_bar)
-    write_json_atomically(folder.path("result.json"), run.document)
+    output.write_json_atomically(folder.path("result.json"), run.document)
     if not no_plot:
         what = f"{scene.name}, {scene.n_elements} elements"
         plot_inverse_shapes(run.model, run.targets, run.results,
@@ -114,9 +117,10 @@ def _solve_inverse(scene, folder: ResultFolder, no_plot: bool) -> int:
 
 def _study(args: argparse.Namespace) -> int:
     from .plots import plot_study_summary, plot_workspaces
+    from .scene import parse_scene, read_scene_file
     from .study import parse_study, run_study
     if args.workers < 1:
-        raise SceneError(f"--workers: must be >= 1, got {args.workers}")
+        raise BadInput(f"--workers: must be >= 1, got {args.workers}")
     path = Path(args.scene)
     data = read_scene_file(path)
     study = parse_study(data, name=path.stem)
@@ -147,6 +151,7 @@ def _study(args: argparse.Namespace) -> int:
 
 
 def _check(args: argparse.Namespace) -> int:
+    from .scene import load_scene, read_scene_file, target_shapes
     data = read_scene_file(Path(args.scene))
     if "study" in data:
         from .study import parse_study
@@ -162,6 +167,7 @@ def _check(args: argparse.Namespace) -> int:
 
 
 def _bench(args: argparse.Namespace) -> int:
+    from .scene import load_scene, read_scene_file
     if args.suite == "accuracy":
         from .bench_accuracy import run_accuracy_benchmark
         run_accuracy_benchmark(Path(args.out), repeats=args.repeats, elements=args.elements)
@@ -235,14 +241,17 @@ def parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Run one command; returns the exit code (see the module docstring)."""
-    args = parser().parse_args(argv)
-    import matplotlib
-    matplotlib.use("Agg")   # files only; chosen here, not at import of library modules
-    warnings.formatwarning = lambda message, *_, **__: f"warning: {message}\n"
+    """Run one command; returns the exit code (see the module docstring). Everything that
+    loads the solvers happens inside the handlers, so Ctrl-C during start-up is also a
+    clean exit 130."""
+    args = None
     try:
+        args = parser().parse_args(argv)
+        import matplotlib
+        matplotlib.use("Agg")   # files only; chosen here, not at import of library modules
+        warnings.formatwarning = lambda message, *_, **__: f"warning: {message}\n"
         return args.run(args)
-    except (SceneError, OutputError) as err:
+    except BadInput as err:
         print(f"error: {err}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:
@@ -250,7 +259,7 @@ def main(argv: list[str] | None = None) -> int:
               file=sys.stderr)
         return EXIT_INTERRUPTED
     except Exception as err:   # a bug: one line, the traceback on request
-        if args.debug:
+        if args is not None and args.debug:
             traceback.print_exc()
         print(f"internal error: {type(err).__name__}: {err} (ancf-opt {__version__}; "
               f"rerun with --debug for the traceback)", file=sys.stderr)

@@ -17,8 +17,10 @@ import signal
 import tempfile
 from pathlib import Path
 
+from .errors import BadInput
 
-class OutputError(ValueError):
+
+class OutputError(BadInput):
     """An output folder that cannot be used; the message says why (bad input, exit 2)."""
 
 

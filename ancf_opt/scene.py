@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 
 from .cross_section import AVERAGE_SECOND_MOMENTS, CircularSection, average_second_moment
+from .errors import BadInput
 from .elastic import LOCKING_REMEDIES, ContinuumModel, ElasticModel, StructuralModel
 from .element import COORDINATES_PER_NODE, straight_nodal_coordinates
 from .forward import ForwardSettings
@@ -59,7 +60,7 @@ CONTINUUM_MAX_POISSON = 0.4
 wrong by more than its accuracy at the paper's nu = 0.4 (see ``ancf-opt bench stress``)."""
 
 
-class SceneError(ValueError):
+class SceneError(BadInput):
     """A scene file that cannot be used; the message names the key."""
 
 

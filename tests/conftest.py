@@ -52,12 +52,12 @@ def validate_result(document: dict) -> None:
 @pytest.fixture(autouse=True)
 def every_result_json_follows_the_schema(monkeypatch):
     """Every result.json the CLI writes during the tests is validated before it is written."""
-    import ancf_opt.cli as cli
-    write = cli.write_json_atomically
+    import ancf_opt.output as output
+    write = output.write_json_atomically
 
     def validated(path, document):
         if Path(path).name == "result.json":
             validate_result(document)
         write(path, document)
 
-    monkeypatch.setattr(cli, "write_json_atomically", validated)
+    monkeypatch.setattr(output, "write_json_atomically", validated)

@@ -143,7 +143,7 @@ def test_ctrl_c_stops_promptly_and_keeps_the_previous_result_set(tmp_path, metho
     assert first.wait(timeout=300) == 0
     previous = {name: (out / name).read_bytes() for name in _complete_set(out)}
     assert "result.json" in previous and len(previous) == 5
-    for delay in (0.5, 1.5, 3.0):
+    for delay in (0.1, 0.5, 1.5, 3.0):   # start-up, imports, solving
         run = _solve_process(scene, out)
         time.sleep(delay)
         run.send_signal(signal.SIGINT)
