@@ -14,6 +14,7 @@ Exit codes: 0 done; 1 solved but not converged or a target not reached; 2 bad in
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 import traceback
@@ -24,7 +25,7 @@ from . import __version__
 from .errors import BadInput
 
 RESULT_FILES = ("result.json", "shape.png", "strain.png", "target.png", "inverse_shapes.png",
-                "inverse_moments.png", "inverse_tip_error.png")
+                "inverse_moments.png", "inverse_tip_error.png", "shapes.vtu")
 """The files of a solve's result set (an output folder holds these and nothing else)."""
 
 EXIT_NOT_CONVERGED, EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_INTERRUPTED = 1, 2, 3, 130
@@ -54,6 +55,7 @@ def _solve(args: argparse.Namespace) -> int:
 
 def _solve_forward(scene, folder: ResultFolder, no_plot: bool) -> int:
     from . import output
+    from .export import write_shapes_vtk
     from .plots import plot_axial_strain, plot_shapes, plot_targets
     from .run import run_scene
 
@@ -70,6 +72,8 @@ def _solve_forward(scene, folder: ResultFolder, no_plot: bool) -> int:
             print(f"  {record['name']}: outer-surface axial strain {strain['min']:+.4f} .. "
                   f"{strain['max']:+.4f}")
     output.write_json_atomically(folder.path("result.json"), run.document)
+    if run.shapes:
+        write_shapes_vtk(run.shapes, run.model.properties[:, 0], folder.path("shapes.vtu"))
     if not no_plot:
         lengths = run.model.properties[:, 0]
         what = f"{scene.elastic.name} model, {scene.n_elements} elements"
@@ -95,11 +99,15 @@ def _progress_bar(method: str, k: int, n: int, result) -> None:
 
 def _solve_inverse(scene, folder: ResultFolder, no_plot: bool) -> int:
     from . import output
+    from .export import write_shapes_vtk
     from .plots import plot_inverse_moments, plot_inverse_shapes, plot_inverse_tip_error, \
         plot_targets
     from .run import run_inverse_scene
     run = run_inverse_scene(scene, _progress_bar)
     output.write_json_atomically(folder.path("result.json"), run.document)
+    main = run.results[run.document["method"]]
+    write_shapes_vtk([(r.name, r.forward.nodal_coordinates) for r in main],
+                     run.model.properties[:, 0], folder.path("shapes.vtu"))
     if not no_plot:
         what = f"{scene.name}, {scene.n_elements} elements"
         plot_inverse_shapes(run.model, run.targets, run.results,
@@ -127,14 +135,28 @@ def _study(args: argparse.Namespace) -> int:
     out = Path(args.out) if args.out else Path("results") / study.name
     start = time.perf_counter()
 
+    resumed = []
+
     def progress(done: int, total: int, name: str) -> None:
         bar = int(20 * done / max(total, 1))
+        elapsed = time.perf_counter() - start
+        if not resumed:
+            resumed.append(done)   # tasks found finished take no time: not in the rate
+        solved = done - resumed[0]
+        eta = f", about {elapsed / solved * (total - done):.0f} s left" \
+            if solved and done < total else ""
         print(f"  [{'#' * bar}{'.' * (20 - bar)}] {done}/{total} tasks ({name}), "
-              f"{time.perf_counter() - start:.0f} s", flush=True)
+              f"{elapsed:.0f} s{eta}", flush=True)
 
     where = f"Dask scheduler {args.scheduler}" if args.scheduler else \
         f"{args.workers} local worker{'s' if args.workers > 1 else ''}"
     print(f"{study.name}: {len(study.designs)} designs on {where}")
+    cores = os.cpu_count() or 1
+    if args.scheduler is None and args.workers > cores:
+        print(f"  note: {args.workers} workers on {cores} cores share them: no faster than "
+              f"--workers {cores}")
+    elif args.scheduler is None and args.workers == 1 and cores > 1 and len(study.designs) > 1:
+        print(f"  tip: designs are independent; --workers {cores} runs {cores} at once")
     document = run_study(study, out, workers=args.workers, scheduler=args.scheduler,
                          progress=progress)
     scene = parse_scene({k: v for k, v in data.items() if k != "study"})

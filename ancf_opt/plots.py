@@ -14,6 +14,7 @@ from .strain import green_lagrange_strains
 from .target import TargetShape
 
 AXES = "XYZ"
+SWEEP_UNITS = {"max_moment": "N m", "youngs_modulus": "Pa", "outer_diameter": "m"}
 
 
 def centre_line_points(e: np.ndarray, lengths: np.ndarray, per_element: int = 8) -> np.ndarray:
@@ -47,7 +48,13 @@ def plot_shapes(shapes: list[tuple[str, np.ndarray]], lengths: np.ndarray, path:
                         xytext=(tip[i], tip[j]),
                         arrowprops={"arrowstyle": "->", "color": line.get_color(),
                                     "linestyle": style})
+    _draw_base(ax, shapes[0][1], i, j)
     _finish(fig, ax, (i, j), path, title)
+
+
+def _draw_base(ax, e: np.ndarray, i: int, j: int) -> None:
+    """The clamp: a black square at the first node."""
+    ax.plot([e[i]], [e[j]], "ks", ms=7, label="clamp (base)")
 
 
 def _plane_axes(curves: list[np.ndarray]) -> tuple[int, int]:
@@ -149,18 +156,19 @@ def plot_inverse_shapes(model: BeamModel, targets: list[TargetShape],
     i, j = _plane_axes([c for cs in curves.values() for c in cs] + [tips])
     for ax, (method, rs) in zip(axes[0], results.items()):
         colours = plt.cm.viridis(np.linspace(0, 1, len(rs)))
-        for result, curve, colour in zip(rs, curves[method], colours):
+        for result, curve, colour, tip in zip(rs, curves[method], colours, tips):
             ax.plot(curve[:, i], curve[:, j], color=colour, lw=1.5,
-                    ls="-" if result.reached else ":")
-        ax.plot(tips[:, i], tips[:, j], "kx", ms=6, label="tip targets")
+                    ls="-" if result.reached else ":", label=result.name)
+            ax.plot(tip[i], tip[j], "x", color=colour, ms=7, mew=2)
+        _draw_base(ax, rs[0].forward.nodal_coordinates, i, j)
         reached = sum(r.reached for r in rs)
-        ax.set_title(f"{method}: {reached}/{len(rs)} reached (dotted: not reached)",
-                     fontsize=9)
+        ax.set_title(f"{method}: {reached}/{len(rs)} reached (x: its target; dotted: not "
+                     f"reached)", fontsize=9)
         ax.set_xlabel(f"{AXES[i]} [m]")
         ax.set_ylabel(f"{AXES[j]} [m]")
         ax.set_aspect("equal", adjustable="datalim")
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=8)
+        ax.legend(fontsize=7, ncol=2, title="target", title_fontsize=7)
     fig.suptitle(title, fontsize=10)
     fig.savefig(path, dpi=120)
     plt.close(fig)
@@ -262,7 +270,8 @@ def plot_workspaces(rows: list[dict], designs: list[dict], path: Path, title: st
             scatter = ax.scatter(points[reached, 0], points[reached, 1], c=errors, s=10,
                                  norm=norm, cmap="viridis")
         ax.plot([base_xz[0]], [base_xz[1]], "ks", ms=5)   # the clamp at the base
-        label = ", ".join(f"{k} {v}" for k, v in design.items()
+        label = "\n".join(f"{k} {v} {SWEEP_UNITS.get(k, '')}".rstrip()
+                          for k, v in design.items()
                           if k not in ("design", "targets", "reached", "required_bound_Nm",
                                        "peak_moment_per_node_Nm"))
         ax.set_title(f"{label}\n{design['reached']}/{design['targets']} reached", fontsize=7)

@@ -48,7 +48,8 @@ def run_scene(scene: Scene, progress=None) -> SceneRun:
         strain_range = None
         if result.converged:
             previous = result
-            shapes.append((case.name, result.nodal_coordinates))
+            shapes.append((f"{case.name}: {_loads_label(scene, case.loads)}",
+                           result.nodal_coordinates))
             strain_range = outer_surface_axial_strain(model, result.nodal_coordinates).range
         records.append(case_record(case, result, strain_range))
         if progress is not None:
@@ -68,6 +69,16 @@ def run_scene(scene: Scene, progress=None) -> SceneRun:
         "targets": [target_record(t) for t in targets],
     }
     return SceneRun(document, shapes, model, targets)
+
+
+LOAD_UNITS = {"force": "N", "moment": "N m", "gravity": "m/s^2"}
+
+
+def _loads_label(scene: Scene, loads: np.ndarray) -> str:
+    """The case's loads in SI units, for a legend: 'tip moment 0.0987 N m'."""
+    parts = [f"{spec.name} {np.linalg.norm(loads[3 * k:3 * k + 3]):.3g} "
+             f"{LOAD_UNITS[spec.kind]}" for k, spec in enumerate(scene.loads)]
+    return ", ".join(parts)
 
 
 @dataclass

@@ -142,7 +142,7 @@ def test_ctrl_c_stops_promptly_and_keeps_the_previous_result_set(tmp_path, metho
     first = _solve_process(scene, out)
     assert first.wait(timeout=300) == 0
     previous = {name: (out / name).read_bytes() for name in _complete_set(out)}
-    assert "result.json" in previous and len(previous) == 5
+    assert "result.json" in previous and len(previous) == 6   # json, 4 figures, vtu
     for delay in (0.1, 0.5, 1.5, 3.0):   # start-up, imports, solving
         run = _solve_process(scene, out)
         time.sleep(delay)
@@ -359,3 +359,19 @@ def test_the_schema_rejects_what_it_should():
 def test_shipped_results_follow_the_schema(path):
     from conftest import validate_result
     validate_result(json.loads(path.read_text()))
+
+
+def test_solve_exports_the_shapes_for_paraview(tmp_path):
+    import meshio
+    scene = write(tmp_path / "s.toml", GOOD)
+    out = tmp_path / "out"
+    assert main(["solve", str(scene), "--out", str(out), "--no-plot"]) == 0
+    mesh = meshio.read(out / "shapes.vtu")
+    document = json.loads((out / "result.json").read_text())
+    tips = [case["tip_position"] for case in document["cases"]]
+    shape = mesh.cell_data["shape"][0]
+    assert sorted(set(shape.tolist())) == list(range(len(tips)))
+    lines = mesh.cells_dict["line"]
+    for k, tip in enumerate(tips):      # each polyline ends at its case's tip
+        last = lines[shape == k][-1, 1]
+        assert np.allclose(mesh.points[last], tip, atol=1e-12)
