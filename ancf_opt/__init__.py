@@ -14,7 +14,7 @@ __version__ = "0.1.0"
 
 _EXPORTS = {
     "CircularSection": "cross_section", "ContinuumModel": "elastic",
-    "StructuralModel": "elastic", "ForwardResult": "forward", "ForwardSettings": "forward",
+    "StructuralModel": "elastic", "ForwardResult": "forward", "ForwardSettings": "settings",
     "ForwardSolver": "forward", "ActuatorBounds": "inverse", "Actuation": "inverse",
     "InverseProblem": "inverse", "InverseResult": "inverse", "InverseSettings": "inverse",
     "InverseSolver": "inverse", "Material": "material", "BeamModel": "model", "Load": "model",

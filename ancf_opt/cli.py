@@ -21,8 +21,13 @@ import traceback
 import warnings
 from pathlib import Path
 
+from typing import TYPE_CHECKING
+
 from . import __version__
 from .errors import BadInput
+
+if TYPE_CHECKING:
+    from .output import ResultFolder
 
 RESULT_FILES = ("result.json", "shape.png", "strain.png", "target.png", "inverse_shapes.png",
                 "inverse_moments.png", "inverse_tip_error.png", "shapes.vtu")
@@ -191,22 +196,22 @@ def _check(args: argparse.Namespace) -> int:
 def _bench(args: argparse.Namespace) -> int:
     from .scene import load_scene, read_scene_file
     if args.suite == "accuracy":
-        from .bench_accuracy import run_accuracy_benchmark
+        from .bench.accuracy import run_accuracy_benchmark
         run_accuracy_benchmark(Path(args.out), repeats=args.repeats, elements=args.elements)
         return 0
     if args.suite == "scaling":
-        from .bench_scaling import run_scaling_benchmark
+        from .bench.scaling import run_scaling_benchmark
         run_scaling_benchmark(Path(args.scene), Path(args.out), repeats=args.repeats)
         return 0
     if args.suite == "stress":
-        from .bench_stress import run_stress_benchmark
+        from .bench.stress import run_stress_benchmark
         report = run_stress_benchmark(read_scene_file(args.scene), Path(args.out))
         return 1 if report["wrong"] else 0
     if args.suite == "inverse":
-        from .bench_inverse import run_inverse_benchmark
+        from .bench.inverse import run_inverse_benchmark
         run_inverse_benchmark(load_scene(args.scene), Path(args.out), repeats=args.repeats)
         return 0
-    from .bench import run_forward_benchmark
+    from .bench.forward import run_forward_benchmark
     run_forward_benchmark(Path(args.out), repeats=args.repeats, elements=args.elements,
                           compile_functions=not args.no_compile)
     return 0

@@ -193,6 +193,27 @@ class BeamModel:
         """(n_nodes, 3) nodal positions [m] of a full coordinate vector."""
         return np.asarray(e).reshape(-1, COORDINATES_PER_NODE)[:, :3]
 
+    def tip_position(self, e: np.ndarray) -> np.ndarray:
+        """(3,) position [m] of the last node of a full coordinate vector."""
+        return np.asarray(e)[-COORDINATES_PER_NODE:][:3]
+
+    @cached_property
+    def tip_index(self) -> np.ndarray:
+        """(3,) index into p of the tip position's components, -1 where fixed."""
+        return self.free_index[-COORDINATES_PER_NODE:][:3]
+
+    @property
+    def length(self) -> float:
+        """Robot length L [m]: the sum of the element lengths."""
+        return float(np.sum(self.properties[:, 0]))
+
+    @property
+    def bending_stiffness(self) -> np.ndarray:
+        """(n_elements,) E I [N m^2] per element, I = pi (R_o^4 - R_i^4) / 4."""
+        young, r_out, r_in = (self.properties[:, PROPERTY_NAMES.index(name)]
+                              for name in ("youngs_modulus", "outer_radius", "inner_radius"))
+        return young * np.pi * (r_out**4 - r_in**4) / 4
+
     def prepare(self) -> None:
         """Build (and, with ``compile``, compile) the numeric functions now, not on first use."""
         for name in ("_mapped_tangent", "_mapped_forces", "_mapped_stress", "_moment_jacobian",

@@ -3,9 +3,10 @@ import numpy as np
 import pytest
 
 from ancf_opt.elastic import ContinuumModel, StructuralModel
-from ancf_opt.forward import ForwardSettings, ForwardSolver
+from ancf_opt.forward import ForwardSolver
+from ancf_opt.settings import ForwardSettings
 from ancf_opt.model import BeamModel, Load
-from ancf_opt.references import circular_arc_tip, elastica_tip_force
+from ancf_opt.validation.references import circular_arc_tip, elastica_tip_force
 from ancf_opt.scene import build_model, load_cases
 
 from conftest import DIAMETER, LENGTH, YOUNG

@@ -1,15 +1,14 @@
-"""The scene reference cannot drift: docs/scene-reference.md is what scene_keys.py
-generates, and scene_keys.py lists exactly the keys the reader reads, with its defaults."""
+"""The scene reference cannot drift: docs/scene-reference.md is what scene/keys.py
+generates, and scene/keys.py lists exactly the keys the reader reads, with its defaults."""
 import copy
 import re
 import tomllib
 from pathlib import Path
 
-import pytest
 
-from ancf_opt import scene as scene_module
+from ancf_opt.scene import read as scene_module
 from ancf_opt.scene import parse_scene
-from ancf_opt.scene_keys import Described, all_keys, reference_markdown
+from ancf_opt.scene.keys import Described, all_keys, reference_markdown
 
 from conftest import scene_dict
 
@@ -74,8 +73,8 @@ def read_keys() -> list[tuple[str, object, str]]:
 def test_the_reference_lists_exactly_the_keys_the_reader_reads():
     read = {key for key, _, _ in read_keys()}
     listed = {key.name for key in all_keys()}
-    assert read - listed == set(), "read but not in scene_keys.py"
-    assert listed - read == set(), "in scene_keys.py but never read"
+    assert read - listed == set(), "read but not in scene/keys.py"
+    assert listed - read == set(), "in scene/keys.py but never read"
 
 
 def test_the_reference_gives_the_reader_s_defaults():
@@ -92,4 +91,4 @@ def test_the_reference_gives_the_reader_s_defaults():
 def test_the_reference_page_is_generated_from_the_table():
     page = (ROOT / "docs" / "scene-reference.md").read_text()
     assert page == reference_markdown(), \
-        "regenerate: python -m ancf_opt.scene_keys > docs/scene-reference.md"
+        "regenerate: python -m ancf_opt.scene.keys > docs/scene-reference.md"

@@ -2,7 +2,7 @@
 tolerance or reported with a reason; none is silently wrong."""
 import pytest
 
-from ancf_opt.bench_stress import _run_forward, forward_cases
+from ancf_opt.bench.stress import _run_forward, forward_cases
 
 
 @pytest.mark.parametrize("case", forward_cases(), ids=lambda c: c.name)

@@ -17,7 +17,6 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from ancf_opt import codegen
 from ancf_opt.cli import main
 from ancf_opt.codegen import CompileError, compile_library
 from ancf_opt.forward import ForwardSolver

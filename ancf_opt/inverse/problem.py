@@ -10,7 +10,7 @@ from typing import Literal
 import numpy as np
 
 from ..element import COORDINATES_PER_NODE, POSITION
-from ..forward import ForwardSettings
+from ..settings import ForwardSettings
 from ..loads import unit_direction
 from ..model import BeamModel
 
@@ -208,7 +208,7 @@ class InverseProblem:
 
     @property
     def length(self) -> float:
-        return float(np.sum(self.model.properties[:, 0]))
+        return self.model.length
 
     @property
     def moment_scale(self) -> float:
@@ -219,8 +219,7 @@ class InverseProblem:
 
     @property
     def bending_moment_scale(self) -> float:
-        young, r_out, r_in = (self.model.properties[:, k] for k in (1, 3, 4))
-        return float(np.max(young * np.pi * (r_out**4 - r_in**4) / 4)) / self.length
+        return float(np.max(self.model.bending_stiffness)) / self.length
 
     @cached_property
     def coordinate_scale(self) -> np.ndarray:
@@ -235,11 +234,11 @@ class InverseProblem:
         """Indices into p of the free nodal positions (the shape distance's rows)."""
         return np.flatnonzero(self.coordinate_scale != 1.0)
 
-    @cached_property
+    @property
     def tip_index(self) -> np.ndarray:
         """(3,) index into p of the tip position's components, -1 where fixed."""
-        return self.model.free_index[-COORDINATES_PER_NODE:][:3]
+        return self.model.tip_index
 
     def tip(self, e: np.ndarray) -> np.ndarray:
         """Tip position (3,) [m] of full coordinates e."""
-        return np.asarray(e)[-COORDINATES_PER_NODE:][:3]
+        return self.model.tip_position(e)

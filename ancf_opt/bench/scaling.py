@@ -17,12 +17,12 @@ from pathlib import Path
 import matplotlib.pyplot as plt
 import numpy as np
 
-from .bench import write_report, ROLLING_UP, _markdown
-from .codegen import temporary_cache
-from .forward import ForwardSolver
-from .inverse import InverseSolver
-from .model import ElementFunctions
-from .scene import build_model, inverse_problem, load_cases, parse_scene, \
+from .common import write_report, ROLLING_UP, markdown_table
+from ..codegen import temporary_cache
+from ..forward import ForwardSolver
+from ..inverse import InverseSolver
+from ..model import ElementFunctions
+from ..scene import build_model, inverse_problem, load_cases, parse_scene, \
     read_scene_file, target_shapes
 
 
@@ -118,12 +118,12 @@ def run_scaling_benchmark(trajectory_scene: Path, out: Path, repeats: int = 5,
     measures.append(["forward build: compiled code from the disk cache (second run)",
                      f"{cached['build_s']:.3f} s", f"{cold['build_s']:.2f} s (empty cache)"])
     report["measures"] = measures
-    write_report(out, "scaling", report, _report_markdown(report),
+    write_report(out, "scaling", report, _reportmarkdown_table(report),
                  lambda: _plot(report, out / "scaling.png"))
     return report
 
 
-def _report_markdown(report: dict) -> str:
+def _reportmarkdown_table(report: dict) -> str:
     fwd, inv = report["forward"], report["inverse"]
     e_fwd = _exponent([r["elements"] for r in fwd], [r["ms_per_iteration"] for r in fwd])
     e_fwd_big = _exponent([r["elements"] for r in fwd if r["elements"] >= 32],
@@ -138,20 +138,20 @@ def _report_markdown(report: dict) -> str:
              f"({e_fwd_big:.2f} from 32 on); inverse {e_inv:.2f} over "
              f"{inv[0]['elements']}-{inv[-1]['elements']} ({e_inv_big:.2f} from 32 on).", "",
              "### Forward statics, rolling-up lambda = 1 (structural, compiled, planar)", ""]
-    parts.append(_markdown(["elements", "free coordinates", "build s", "solve ms",
+    parts.append(markdown_table(["elements", "free coordinates", "build s", "solve ms",
                             "Newton it.", "ms per iteration"],
                            [[r["elements"], r["free"], r["build_s"], r["solve_ms"],
                              r["iterations"], r["ms_per_iteration"]] for r in fwd]))
     parts += ["", "### Inverse statics (reduced method), stepped robot, moments at every even "
               "node, warm targets", ""]
-    parts.append(_markdown(["elements", "free coordinates", "build s",
+    parts.append(markdown_table(["elements", "free coordinates", "build s",
                             "warm ms per target (with check)", "forward solves",
                             "ms per forward solve", "all reached"],
                            [[r["elements"], r["free"], r["build_s"], r["warm_ms"],
                              r["iterations"], r["ms_per_iteration"], r["reached"]]
                             for r in inv]))
     parts += ["", "### Build only what the scene needs (16 elements)", ""]
-    parts.append(_markdown(["measure", "with", "without"], report["measures"]))
+    parts.append(markdown_table(["measure", "with", "without"], report["measures"]))
     return "\n".join(parts) + "\n"
 
 

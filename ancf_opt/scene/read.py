@@ -1,37 +1,29 @@
-"""Scene files (TOML): read, check once, and turn into a BeamModel and load cases.
+"""Reading a scene: TOML to a checked :class:`.Scene`, every error naming its key.
 
-Data flows one way: ``load_scene(path) -> Scene`` (all checking happens here, every error
-names the offending key), ``build_model(scene) -> BeamModel``, ``load_cases(scene, model)
--> [LoadCase]``. The format is documented in the README ("Scene files").
+``read_scene_file(path) -> dict`` (the TOML document), ``parse_scene(dict) -> Scene``
+(all checks happen here, once), ``load_scene(path) -> Scene`` (both).
 """
 from __future__ import annotations
 
 import math
 import re
 import tomllib
-from dataclasses import dataclass, fields
+from dataclasses import fields
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from .cross_section import AVERAGE_SECOND_MOMENTS, CircularSection, average_second_moment
-from .errors import BadInput
-from .elastic import LOCKING_REMEDIES, ContinuumModel, ElasticModel, StructuralModel
-from .element import COORDINATES_PER_NODE, straight_nodal_coordinates
-from .forward import ForwardSettings
-from .inverse import Actuation, InverseProblem, InverseSettings
-from .material import Material
-from .loads import unit_direction
-from .model import BeamModel, Load
-from .target import PARAMETERIZATIONS, TargetError, TargetShape, TipTarget, control_points, \
-    target_shape
-
-LOAD_UNITS = ("1", "EI/L", "pi*EI/L", "EI/L^2", "EI_ave/L", "pi*EI_ave/L")
-"""Units a load magnitude may be given in: EI is that of element 1 [N m^2], EI_ave uses
-geometry.average_second_moment, L is the length."""
-
-COORDINATE_NAMES = {"r": 0, "r_x": 3, "r_y": 6, "r_z": 9}
+from ..cross_section import AVERAGE_SECOND_MOMENTS, CircularSection
+from ..elastic import LOCKING_REMEDIES, ContinuumModel, ElasticModel, StructuralModel
+from ..settings import ForwardSettings
+from ..inverse import InverseSettings
+from ..loads import unit_direction
+from ..material import Material
+from ..target import PARAMETERIZATIONS, TargetError, TipTarget, control_points
+from .build import is_planar, load_cases
+from .spec import (COORDINATE_NAMES, LOAD_UNITS, CaseSpec, InverseSpec, LoadSpec, Scene,
+                   SceneError)
 
 LIMITS = {"geometry.length": (1e-4, 1e2, "m"),
           "geometry.outer_diameter": (1e-6, 10.0, "m"),
@@ -60,95 +52,13 @@ CONTINUUM_MAX_POISSON = 0.4
 wrong by more than its accuracy at the paper's nu = 0.4 (see ``ancf-opt bench stress``)."""
 
 
-class SceneError(BadInput):
-    """A scene file that cannot be used; the message names the key."""
-
-
-@dataclass(frozen=True)
-class LoadSpec:
-    """One [[loads]] entry as written (node numbers 1-based, as in the paper)."""
-
-    kind: str
-    direction: tuple[float, float, float]
-    magnitude: float
-    unit: str
-    frame: str
-    node: int | None
-    element: int | None
-    xi: float
-    y: float
-    z: float
-    scaled: bool
-    name: str
-
-
-@dataclass(frozen=True)
-class CaseSpec:
-    """The [cases] table: a parameter name and the values it takes."""
-
-    parameter: str
-    values: tuple[float, ...]
-
-
-@dataclass(frozen=True)
-class InverseSpec:
-    """The [inverse] table: actuated nodes (1-based), the moment axis (3,) in ``frame``,
-    bounds per node [N m], the settings, and whether to run the paper's ISM alongside."""
-
-    nodes: tuple[int, ...]
-    axis: tuple[float, float, float]
-    frame: str
-    lower: tuple[float, ...]
-    upper: tuple[float, ...]
-    settings: InverseSettings
-    compare_ism: bool
-
-
-@dataclass(frozen=True)
-class Scene:
-    """A checked scene; see the README for every key and its unit."""
-
-    name: str
-    material: Material
-    length: float
-    sections: tuple[CircularSection, ...]
-    average_second_moment: str
-    base_position: tuple[float, float, float]
-    base_rotation: tuple[tuple[float, float, float], ...]
-    clamped_nodes: tuple[int, ...]
-    fixed_coordinates: tuple[tuple[int, str], ...]
-    elastic: ElasticModel
-    loads: tuple[LoadSpec, ...]
-    cases: CaseSpec
-    targets: tuple[TipTarget, ...]
-    solver: ForwardSettings
-    compile: bool
-    planar: str = "auto"
-    inverse: InverseSpec | None = None
-    source: str = ""
-
-    @property
-    def n_elements(self) -> int:
-        return len(self.sections)
-
-
-@dataclass(frozen=True)
-class LoadCase:
-    """A named case: the parameter value and the load vector u (3 n_loads,)."""
-
-    name: str
-    parameter: str
-    value: float
-    loads: np.ndarray
-
-
 # -- reading helpers ------------------------------------------------------------------
 class _Table:
     """A TOML table that hands out keys once and complains about the ones left over."""
 
     read: list | None = None
     """When a list: every (key, default, kind) handed out is appended (the tests compare
-    them with :mod:`.scene_keys`, the scene reference's table)."""
+    them with :mod:`.keys`, the scene reference's table)."""
 
     def __init__(self, data: Any, path: str):
         if not isinstance(data, dict):
@@ -619,146 +529,3 @@ def load_scene(path: str | Path) -> Scene:
     return parse_scene(read_scene_file(path), name=path.stem, source=str(path))
 
 
-# -- scene -> model -------------------------------------------------------------------
-def reference_bending_stiffness(scene: Scene) -> float:
-    """E I [N m^2] of element 1, the EI of the load units."""
-    return scene.material.youngs_modulus * scene.sections[0].second_moment
-
-
-def average_bending_stiffness(scene: Scene) -> float:
-    """E I_ave [N m^2] by geometry.average_second_moment, the EI_ave of the load units."""
-    return scene.material.youngs_modulus * average_second_moment(
-        list(scene.sections), scene.average_second_moment)
-
-
-def _load_location(spec: LoadSpec, n_elements: int) -> tuple[int, float]:
-    """(element, xi) 0-based of a load given by node or by element (gravity: unused)."""
-    if spec.kind == "gravity":
-        return 0, 0.0
-    if spec.node is None:
-        return spec.element - 1, spec.xi
-    return _node_location(spec.node, n_elements)
-
-
-def _structure_direction(direction, frame: str, scene: Scene) -> np.ndarray:
-    """A unit direction (3,) in the structure frame from a body- or structure-frame one."""
-    d = unit_direction(direction)
-    return np.array(scene.base_rotation) @ d if frame == "body" else d
-
-
-def _plane_normal_axis(scene: Scene) -> int | None:
-    """The structure axis along body y (the normal of the plane of motion), if any."""
-    normal = np.array(scene.base_rotation)[:, 1]
-    axis = int(np.argmax(np.abs(normal)))
-    return axis if abs(abs(normal[axis]) - 1.0) < 1e-12 else None
-
-
-def is_planar(scene: Scene) -> bool:
-    """True when every load and moment axis keeps the robot in its body x-z plane (forces
-    and gravity in the plane, at y = 0; moments about body y) and body y is a structure
-    axis, so the out-of-plane coordinates can be fixed exactly."""
-    axis = _plane_normal_axis(scene)
-    if axis is None:
-        return False
-    normal = np.array(scene.base_rotation)[:, 1]
-    moment_axes = [(spec.direction, spec.frame) for spec in scene.loads if spec.kind == "moment"]
-    if scene.inverse is not None:
-        moment_axes.append((scene.inverse.axis, scene.inverse.frame))
-    for direction, frame in moment_axes:
-        if np.linalg.norm(np.cross(_structure_direction(direction, frame, scene), normal)) > 1e-12:
-            return False
-    for spec in scene.loads:
-        if spec.kind != "moment" and (
-                abs(np.dot(_structure_direction(spec.direction, spec.frame, scene), normal))
-                > 1e-12 or spec.y != 0.0):
-            return False
-    return True
-
-
-PLANAR_FIXED = {"r": "normal", "r_x": "normal", "r_y": "in_plane", "r_z": "normal"}
-"""Coordinates a planar scene holds: the normal component of r, r_x, r_z and the in-plane
-components of r_y (7 of 12 per node stay free)."""
-
-
-def build_model(scene: Scene, extra_loads: tuple[Load, ...] = ()) -> BeamModel:
-    """The BeamModel of a scene: straight reference along the body x axis, clamped; the
-    scene's loads followed by ``extra_loads``. A planar scene (``mesh.planar``, by default
-    detected by :func:`is_planar`) keeps only the in-plane coordinates free."""
-    n = scene.n_elements
-    rotation = np.array(scene.base_rotation)
-    e0 = straight_nodal_coordinates(np.array(scene.base_position), rotation,
-                                    np.linspace(0.0, scene.length, n + 1))
-    props = np.array([[scene.length / n, scene.material.youngs_modulus,
-                       scene.material.poissons_ratio, s.outer_radius, s.inner_radius]
-                      for s in scene.sections])
-    fixed = np.zeros(e0.size, dtype=bool)
-    for node in scene.clamped_nodes:
-        fixed[COORDINATES_PER_NODE * (node - 1):COORDINATES_PER_NODE * node] = True
-    for node, name in scene.fixed_coordinates:
-        start = COORDINATES_PER_NODE * (node - 1) + COORDINATE_NAMES[name]
-        fixed[start:start + 3] = True
-    if scene.planar is True or (scene.planar == "auto" and is_planar(scene)):
-        axis = _plane_normal_axis(scene)
-        per_node = fixed.reshape(-1, COORDINATES_PER_NODE)
-        for name, which in PLANAR_FIXED.items():
-            start = COORDINATE_NAMES[name]
-            columns = [start + axis] if which == "normal" else \
-                [start + k for k in range(3) if k != axis]
-            per_node[:, columns] = True
-    loads = []
-    for spec in scene.loads:
-        element, xi = _load_location(spec, n)
-        loads.append(Load(spec.kind, element, xi, spec.y, spec.z))
-    return BeamModel(e0, props, scene.elastic, fixed, loads + list(extra_loads),
-                     densities=np.full(n, scene.material.density), compile=scene.compile)
-
-
-def _node_location(node: int, n_elements: int) -> tuple[int, float]:
-    """(element, xi) 0-based of a node number (1-based): node (i) of its element, or the
-    last element's node (j) for the tip (the moment acts on node (i), Eq. 59)."""
-    return (node - 1, 0.0) if node <= n_elements else (n_elements - 1, 1.0)
-
-
-def inverse_problem(scene: Scene) -> InverseProblem:
-    """The inverse statics problem of a scene with an [inverse] table: its [[loads]] act
-    as constant loads (at their magnitude), one moment load per actuated node follows."""
-    spec = scene.inverse
-    if spec is None:
-        raise SceneError("inverse: the scene has no [inverse] table")
-    moments = tuple(Load("moment", *_node_location(node, scene.n_elements))
-                    for node in spec.nodes)
-    model = build_model(scene, moments)
-    axis = tuple(_structure_direction(spec.axis, spec.frame, scene).tolist())
-    actuation = Actuation(spec.nodes, (axis,) * len(spec.nodes), spec.lower, spec.upper)
-    fixed_loads = load_cases(scene)[0].loads if scene.loads else np.zeros(0)
-    return InverseProblem(model, actuation, spec.settings, scene.solver, fixed_loads)
-
-
-def load_cases(scene: Scene) -> list[LoadCase]:
-    """The load vector u of every case: direction x magnitude x unit (x parameter); no
-    cases for a scene without loads (a target-shape scene)."""
-    if not scene.loads:
-        return []
-    ei = reference_bending_stiffness(scene)
-    ei_ave = average_bending_stiffness(scene)
-    unit_values = {"1": 1.0, "EI/L": ei / scene.length, "pi*EI/L": math.pi * ei / scene.length,
-                   "EI/L^2": ei / scene.length**2, "EI_ave/L": ei_ave / scene.length,
-                   "pi*EI_ave/L": math.pi * ei_ave / scene.length}
-    cases = []
-    for value in scene.cases.values:
-        u = []
-        for spec in scene.loads:
-            direction = _structure_direction(spec.direction, spec.frame, scene)
-            factor = spec.magnitude * unit_values[spec.unit] * (value if spec.scaled else 1.0)
-            u.append(direction * factor)
-        cases.append(LoadCase(f"{scene.cases.parameter}={value:g}", scene.cases.parameter,
-                              value, np.concatenate(u)))
-    return cases
-
-
-def target_shapes(scene: Scene) -> list[TargetShape]:
-    """The [[targets]] as B-spline target shapes on the scene's mesh (Section 4)."""
-    arc_positions = np.linspace(0.0, scene.length, scene.n_elements + 1)
-    return [target_shape(t, np.array(scene.base_position), np.array(scene.base_rotation),
-                         scene.length, arc_positions)
-            for t in scene.targets]

@@ -18,11 +18,11 @@ from typing import Callable
 
 import numpy as np
 
-from .bench import write_report, EA, EI, LENGTH, ROLLING_UP, _markdown
-from .forward import ForwardSolver
-from .inverse import InverseSolver
-from .references import circular_arc_tip, elastica_tip_force
-from .scene import SceneError, build_model, inverse_problem, load_cases, parse_scene, \
+from .common import write_report, EA, EI, LENGTH, ROLLING_UP, markdown_table
+from ..forward import ForwardSolver
+from ..inverse import InverseSolver
+from ..validation.references import circular_arc_tip, elastica_tip_force
+from ..scene import SceneError, build_model, inverse_problem, load_cases, parse_scene, \
     target_shapes
 
 BUDGET = {"max_iterations": 2000, "time_limit_s": 60.0}
@@ -195,16 +195,16 @@ def run_stress_benchmark(trajectory_scene: dict, out: Path) -> dict:
               "ok": sum(r["verdict"] == "ok" for r in rows),
               "reported": sum(r["verdict"] == "reported" for r in rows),
               "wrong": sum(r["verdict"] == "WRONG" for r in rows)}
-    write_report(out, "stress", report, _report_markdown(report))
+    write_report(out, "stress", report, _reportmarkdown_table(report))
     return report
 
 
-def _report_markdown(report: dict) -> str:
+def _reportmarkdown_table(report: dict) -> str:
     rows = report["rows"]
     parts = [f"Machine: {report['machine']}. Produced by `ancf-opt bench stress`. "
              f"{len(rows)} cases: {report['ok']} ok, {report['reported']} reported as not "
              f"converged or not reached (with the reason), {report['wrong']} wrong.", ""]
-    parts.append(_markdown(
+    parts.append(markdown_table(
         ["case", "verdict", "iterations", "load steps", "residual", "error / L",
          "tolerance / L", "wall s", "status"],
         [[r["case"], r["verdict"], r.get("newton_iterations", ""), r.get("load_steps", ""),

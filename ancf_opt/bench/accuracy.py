@@ -19,12 +19,12 @@ from pathlib import Path
 import matplotlib.pyplot as plt
 import numpy as np
 
-from .bench import write_report, EA, EI, LENGTH, ROLLING_UP, _markdown, _order
-from .forward import ForwardSolver
-from .model import ElementFunctions
-from .paper_problems import stepped_robot_exact_tip, stepped_robot_scene
-from .references import circular_arc_tip, elastica_tip_force
-from .scene import build_model, load_cases, parse_scene
+from .common import write_report, EA, EI, LENGTH, ROLLING_UP, markdown_table, observed_order
+from ..forward import ForwardSolver
+from ..model import ElementFunctions
+from ..validation.paper_problems import stepped_robot_exact_tip, stepped_robot_scene
+from ..validation.references import circular_arc_tip, elastica_tip_force
+from ..scene import build_model, load_cases, parse_scene
 
 FORMULATIONS = {
     "structural, 2 Gauss points": ({"model": "structural", "axial_points": 2}, True),
@@ -97,7 +97,7 @@ def run_accuracy_benchmark(out: Path, repeats: int = 5,
                                  "solve_ms": 1e3 * statistics.median(times)})
                 print(f"  {family:10s} {name:40s} {n:3d} el.", flush=True)
     report = {"machine": platform.platform(), "repeats": repeats, "rows": rows}
-    write_report(out, "accuracy", report, _report_markdown(report),
+    write_report(out, "accuracy", report, _reportmarkdown_table(report),
                  lambda: _plot(report, out / "accuracy_pareto.png"))
     return report
 
@@ -108,7 +108,7 @@ def _pareto(rows: list[dict]) -> list[dict]:
                                        and o["solve_ms"] < r["solve_ms"] for o in rows)]
 
 
-def _report_markdown(report: dict) -> str:
+def _reportmarkdown_table(report: dict) -> str:
     rows = report["rows"]
     parts = [f"Machine: {report['machine']}. Produced by `ancf-opt bench accuracy` (solve "
              f"times: median of {report['repeats']} solves after the build; structural "
@@ -123,10 +123,10 @@ def _report_markdown(report: dict) -> str:
         for name in FORMULATIONS:
             sel = [r for r in rows if r["case"] == case and r["formulation"] == name
                    and r["converged"] and (8 <= r["elements"] <= 32 or r["family"] == "stepped")]
-            cells.append(_order([r["elements"] for r in sel], [r["tip_error_L"] for r in sel])
+            cells.append(observed_order([r["elements"] for r in sel], [r["tip_error_L"] for r in sel])
                          if len(sel) > 1 and min(r["tip_error_L"] for r in sel) > 0 else "")
         order_rows.append(cells)
-    parts.append(_markdown(["case", *FORMULATIONS], order_rows))
+    parts.append(markdown_table(["case", *FORMULATIONS], order_rows))
     parts += ["", "### Pareto front per case (no other run is both faster and more "
               "accurate)", ""]
     front_rows = []
@@ -135,10 +135,10 @@ def _report_markdown(report: dict) -> str:
                         key=lambda x: x["solve_ms"]):
             front_rows.append([case, r["formulation"], r["elements"], r["tip_error_L"],
                                r["solve_ms"]])
-    parts.append(_markdown(["case", "formulation", "elements", "tip error / L",
+    parts.append(markdown_table(["case", "formulation", "elements", "tip error / L",
                             "solve ms"], front_rows))
     parts += ["", "### All runs", ""]
-    parts.append(_markdown(
+    parts.append(markdown_table(
         ["case", "formulation", "elements", "tip error / L", "Newton it.", "build s",
          "solve ms"],
         [[r["case"], r["formulation"], r["elements"],

@@ -1,7 +1,7 @@
 """Every key a scene file may hold: type, unit, default, accepted values and meaning.
 
 The scene reference (``docs/scene-reference.md``) is generated from this table
-(``python -m ancf_opt.scene_keys > docs/scene-reference.md``), and the tests check the
+(``python -m ancf_opt.scene.keys > docs/scene-reference.md``), and the tests check the
 table against the reader itself (every key it reads, with the default it uses, is here,
 and nothing else), so the reference cannot drift from the code. Defaults of the
 ``[solver]`` and ``[inverse]`` settings come from their dataclasses.
@@ -12,8 +12,8 @@ import math
 from dataclasses import MISSING, dataclass, fields
 from typing import Any
 
-from .forward import ForwardSettings
-from .inverse import InverseSettings
+from ..settings import ForwardSettings
+from ..inverse import InverseSettings
 
 REQUIRED = "required"
 
@@ -176,8 +176,8 @@ def reference_markdown() -> str:
         return "" if value == "" else f"`{value}`" if not isinstance(value, str) else value
 
     lines = ["# Scene reference", "",
-             "Generated from `ancf_opt/scene_keys.py` by "
-             "`python -m ancf_opt.scene_keys > docs/scene-reference.md`; the tests check that "
+             "Generated from `ancf_opt/scene/keys.py` by "
+             "`python -m ancf_opt.scene.keys > docs/scene-reference.md`; the tests check that "
              "this page, that table and the scene reader agree. A scene is a TOML file; "
              "`ancf-opt check SCENE` checks it without solving. Unknown keys are errors. "
              "Units are SI. Design-study keys (`[study]`) are in the README.", ""]

@@ -7,7 +7,6 @@ solves after the build (symbolic build and compilation are reported separately).
 from __future__ import annotations
 
 import copy
-import json
 import platform
 import statistics
 import time
@@ -16,29 +15,20 @@ from pathlib import Path
 import matplotlib.pyplot as plt
 import numpy as np
 
-from .elastic import LOCKING_REMEDIES
-from .forward import ForwardSettings, ForwardSolver
-from .codegen import DEFAULT_FLAGS, NATIVE_FLAGS, NativeFunction, temporary_cache
-from .model import ElementFunctions
-from .cross_section import AVERAGE_SECOND_MOMENTS
-from .paper_problems import stepped_robot_exact_strain_range, stepped_robot_exact_tip, \
+from .common import EA, EI, LENGTH, ROLLING_UP, markdown_table, observed_order, \
+    write_report
+from ..elastic import LOCKING_REMEDIES
+from ..forward import ForwardSolver
+from ..settings import ForwardSettings
+from ..codegen import DEFAULT_FLAGS, NATIVE_FLAGS, NativeFunction, temporary_cache
+from ..model import ElementFunctions
+from ..cross_section import AVERAGE_SECOND_MOMENTS
+from ..validation.paper_problems import stepped_robot_exact_strain_range, stepped_robot_exact_tip, \
     stepped_robot_scene
-from .references import circular_arc_tip, elastica_tip_force
-from .strain import outer_surface_axial_strain
-from .scene import build_model, load_cases, parse_scene
+from ..validation.references import circular_arc_tip, elastica_tip_force
+from ..strain import outer_surface_axial_strain
+from ..scene import build_model, load_cases, parse_scene
 
-LENGTH, DIAMETER, YOUNG = 0.4, 0.02, 40.0e6
-EI = YOUNG * np.pi * (DIAMETER / 2) ** 4 / 4
-EA = YOUNG * np.pi * (DIAMETER / 2) ** 2
-ROLLING_UP = {
-    "material": {"youngs_modulus": YOUNG, "poissons_ratio": 0.4, "density": 1200.0},
-    "geometry": {"length": LENGTH, "outer_diameter": DIAMETER},
-    "mesh": {"elements": 16},
-    "elastic": {"model": "structural"},
-    "loads": [{"kind": "moment", "node": "tip", "direction": [0.0, 1.0, 0.0],
-               "magnitude": 1.0, "unit": "pi*EI/L"}],
-    "cases": {"parameter": "lambda", "values": [0.5, 1.0, 2.0]},
-}
 MODELS = {"structural": {"model": "structural"},
           "continuum": {"model": "continuum", "locking_remedy": "split_axial"}}
 
@@ -50,16 +40,6 @@ def _scene(elements: int, elastic: dict, compile_functions: bool, **changes):
     data["solver"] = {"compile": compile_functions}
     data.update(changes)
     return parse_scene(data)
-
-
-def write_report(out: Path, stem: str, report: dict, markdown: str, plot=None) -> None:
-    """``stem``.json and ``stem``.md (and the figure ``plot(path)`` draws) under ``out``."""
-    written = [out / f"{stem}.json", out / f"{stem}.md"]
-    written[0].write_text(json.dumps(report, indent=1))
-    written[1].write_text(markdown)
-    if plot is not None:
-        written.append(plot())
-    print("wrote " + ", ".join(str(p) for p in written))
 
 
 def _tip_error(result, exact) -> float:
@@ -93,21 +73,6 @@ def _median_call(function, args, repeats: int, calls: int = 20) -> float:
             function(*args)
         samples.append((time.perf_counter() - start) / calls)
     return statistics.median(samples)
-
-
-def _markdown(header: list[str], rows: list[list]) -> str:
-    def fmt(v):
-        if isinstance(v, float):
-            return f"{v:.2e}" if (abs(v) < 1e-2 or abs(v) >= 1e4) and v != 0 else f"{v:.3g}"
-        return str(v)
-    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-    lines += ["| " + " | ".join(fmt(v) for v in row) + " |" for row in rows]
-    return "\n".join(lines)
-
-
-def _order(elements: list[int], errors: list[float]) -> float:
-    """Least-squares slope of log(error) against log(1/elements)."""
-    return float(-np.polyfit(np.log(elements), np.log(errors), 1)[0])
 
 
 def run_forward_benchmark(out: Path, repeats: int = 5, elements=(4, 8, 16, 32, 64),
@@ -234,12 +199,12 @@ def run_forward_benchmark(out: Path, repeats: int = 5, elements=(4, 8, 16, 32, 6
             "vm_ms": 1e3 * _median_call(vm, args, repeats),
             "compiled_ms": 1e3 * _median_call(native, args, repeats), "compile_s": compile_s})
 
-    write_report(out, "forward", report, _report_markdown(report, elements),
+    write_report(out, "forward", report, _reportmarkdown_table(report, elements),
                  lambda: _plot(report, out / "forward_error_vs_time.png"))
     return report
 
 
-def _report_markdown(report: dict, elements: list[int]) -> str:
+def _reportmarkdown_table(report: dict, elements: list[int]) -> str:
     parts = [f"Machine: {report['machine']}; times are medians of {report['repeats']} solves "
              "after the build. Produced by `ancf-opt bench forward`.", ""]
     if "cold_compile_s" in report:
@@ -248,7 +213,7 @@ def _report_markdown(report: dict, elements: list[int]) -> str:
                   f"{report['cold_compile_s']:.2f} s; with the cache filled (every later run) "
                   "the `compile s` column applies.", ""]
     parts += ["### Rolling-up, lambda = 2 (closed circle)", ""]
-    parts.append(_markdown(
+    parts.append(markdown_table(
         ["model", "elements", "compiled", "tip error / L", "Newton it.", "load steps",
          "failed steps", "build s", "compile s", "solve ms (median)", "solve ms (min)"],
         [[r["model"], r["elements"], r["compiled"], r["tip_error_L"], r["newton_iterations"],
@@ -261,19 +226,19 @@ def _report_markdown(report: dict, elements: list[int]) -> str:
             errs = [r["tip_error_L"] for r in report["accuracy"]
                     if r["model"] == model and r["lambda"] == lam]
             mid = [e for n, e in zip(elements, errs) if 8 <= n <= 32]
-            order = _order([n for n in elements if 8 <= n <= 32], mid) if len(mid) > 1 else np.nan
+            order = observed_order([n for n in elements if 8 <= n <= 32], mid) if len(mid) > 1 else np.nan
             rows.append([model, lam, *errs, order])
-    parts.append(_markdown(["model", "lambda", *[f"{n} el." for n in elements],
+    parts.append(markdown_table(["model", "lambda", *[f"{n} el." for n in elements],
                             "order (8-32)"], rows))
     parts += ["", "### Continuum model: locking remedies, 16 elements, tip error / L", ""]
     rows = []
     for remedy in LOCKING_REMEDIES:
         rows.append([remedy] + [r["tip_error_L"] for r in report["remedies"]
                                 if r["remedy"] == remedy])
-    parts.append(_markdown(["locking remedy", "lambda 0.5", "lambda 1", "lambda 2"], rows))
+    parts.append(markdown_table(["locking remedy", "lambda 0.5", "lambda 1", "lambda 2"], rows))
     parts += ["", "### Inner Newton iteration, structural, 16 elements, lambda = 2 (VM)", ""]
     base = report["methods"][0]["solve_ms_median"]
-    parts.append(_markdown(["method", "Newton it.", "load steps", "failed steps",
+    parts.append(markdown_table(["method", "Newton it.", "load steps", "failed steps",
                             "solve ms (median)", "time / mip"],
                            [[r["method"], r["newton_iterations"], r["load_steps"],
                              r["failed_steps"], r["solve_ms_median"],
@@ -281,13 +246,13 @@ def _report_markdown(report: dict, elements: list[int]) -> str:
     parts += ["", "### Other exact references (structural model)", ""]
     rows = [[r["case"], r["elements"], r["error_vs_extensible_elastica_L"],
              r["error_vs_inextensible_elastica_L"]] for r in report["validation"]]
-    parts.append(_markdown(["case", "elements", "vs extensible elastica / L",
+    parts.append(markdown_table(["case", "elements", "vs extensible elastica / L",
                             "vs inextensible elastica / L"], rows))
     parts += ["", "### Stepped robot (Section 6.2): tip error / L against the chain of arcs, "
               "outer-surface axial strain", "",
               "Paper, lambda = 1/2: ANCF -0.0908 .. +0.0901, ANSYS -0.08877 .. +0.08596. "
               "'exact' is the chain of arcs' outer fibre, +-k R + (k R)^2 / 2.", ""]
-    parts.append(_markdown(
+    parts.append(markdown_table(
         ["I_ave", "model", "elements", "lambda", "M [N m]", "tip error / L", "strain min",
          "strain max", "exact min", "exact max"],
         [[r["average_second_moment"], r["model"], r["elements"], r["lambda"], r["moment_Nm"],
@@ -295,7 +260,7 @@ def _report_markdown(report: dict, elements: list[int]) -> str:
           r["strain_max"], r["exact_strain_min"], r["exact_strain_max"]]
          for r in report["stepped"]]))
     parts += ["", "### Element tangent, one mapped call over 16 elements", ""]
-    parts.append(_markdown(["model", "SX instructions per element", "VM ms", "compiled ms",
+    parts.append(markdown_table(["model", "SX instructions per element", "VM ms", "compiled ms",
                             "compiled / VM", "compile s (empty cache; structural -O1, continuum -O0)"],
                            [[r["model"], r["instructions"], r["vm_ms"], r["compiled_ms"],
                              r["compiled_ms"] / r["vm_ms"], r["compile_s"]]

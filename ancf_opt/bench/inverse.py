@@ -21,10 +21,10 @@ from pathlib import Path
 import matplotlib.pyplot as plt
 import numpy as np
 
-from .bench import _markdown, write_report
-from .inverse import ActuatorBounds, InverseResult, InverseSolver
-from .scene import Scene, inverse_problem, target_shapes
-from .target import TargetShape, TipTarget, target_shape
+from .common import markdown_table, write_report
+from ..inverse import ActuatorBounds, InverseResult, InverseSolver
+from ..scene import Scene, inverse_problem, target_shapes
+from ..target import TargetShape, TipTarget, target_shape
 
 METHODS = {"reduced, trust region": {"method": "reduced", "reduced_solver": "trust-region"},
            "reduced, IPOPT": {"method": "reduced", "reduced_solver": "ipopt"},
@@ -151,12 +151,12 @@ def run_inverse_benchmark(scene: Scene, out: Path, repeats: int = 5, random: int
                               "tip_error_L": r.tip_error_L, "active_bounds": r.active_bounds}
                              for r in limited]
     report["load_average_end"] = os.getloadavg()[0]
-    write_report(out, "inverse", report, _report_markdown(report),
+    write_report(out, "inverse", report, _reportmarkdown_table(report),
                  lambda: _plot(report, out / "inverse_times.png"))
     return report
 
 
-def _report_markdown(report: dict) -> str:
+def _reportmarkdown_table(report: dict) -> str:
     methods = report["methods"]
     parts = [f"Machine: {report['machine']}; load average {report['load_average_start']:.2f} "
              f"at the start, {report['load_average_end']:.2f} at the end. Produced by "
@@ -175,7 +175,7 @@ def _report_markdown(report: dict) -> str:
                          s["worst_tip_error_L"], s["median_ms"], s["max_ms"],
                          s["median_iterations"], s["max_iterations"],
                          s["median_evaluations"]])
-    parts.append(_markdown(["method", "set", "reached", "worst tip error / L", "median ms",
+    parts.append(markdown_table(["method", "set", "reached", "worst tip error / L", "median ms",
                             "max ms", "median it.", "max it.", "median forward solves"],
                            rows))
     parts += ["", "Build and whole trajectory (warm, after the build): " + "; ".join(
@@ -198,7 +198,7 @@ def _report_markdown(report: dict) -> str:
         header += [f"{name} ms", "it."]
     header += ["tip error / L", "max moment [N m]", "ISM tip error / L",
                "ISM max moment [N m]"]
-    parts.append(_markdown(header, rows))
+    parts.append(markdown_table(header, rows))
     parts += ["", "### Where the reduced method's time goes (trust region)", ""]
     rows = []
     for key, label in (("time_shares_trajectory", "(a) trajectory"),
@@ -208,11 +208,11 @@ def _report_markdown(report: dict) -> str:
                      s["forward_ms_per_evaluation"], s["sensitivity_ms_per_evaluation"],
                      f"{100 * s['forward_share']:.0f} %", f"{100 * s['sensitivity_share']:.0f} %",
                      f"{100 * s['minimizer_and_glue_share']:.0f} %"])
-    parts.append(_markdown(["set", "ms per target", "forward solves per target",
+    parts.append(markdown_table(["set", "ms per target", "forward solves per target",
                             "ms per forward solve", "ms per sensitivity", "forward",
                             "sensitivity", "minimizer and glue"], rows))
     parts += ["", "### The trajectory with |M| <= 0.034 N m (reduced)", ""]
-    parts.append(_markdown(["target", "outcome", "tip error / L", "bounds active at nodes"],
+    parts.append(markdown_table(["target", "outcome", "tip error / L", "bounds active at nodes"],
                            [[r["target"], r["outcome"], r["tip_error_L"],
                              " ".join(map(str, r["active_bounds"])) or "-"]
                             for r in report["bound_0.034"]]))

@@ -1,0 +1,58 @@
+"""Forward statics settings, checked once; the solver (:mod:`.forward`) is made from them.
+
+(The inverse settings live with the inverse problem, :mod:`.inverse.problem`.)
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Literal
+
+Method = Literal["mip", "displacement", "rootfinder"]
+
+
+@dataclass(frozen=True)
+class ForwardSettings:
+    """Newton and load-stepping controls; tolerances are dimensionless.
+
+    predictor_order: load steps the start of the next step is extrapolated from (1: secant);
+    step_tolerance: |dp| (Euclidean, positions / length_scale) that ends a Newton solve;
+    residual_tolerance: |Q|_inf relative to the force scale (max of the generalized
+    load and EI / L^2); path_tolerance: both tolerances for the intermediate load steps,
+    which only start the next step; initial_load_step, min_load_step: load-factor increments;
+    max_step_iterations: Newton iterations before a step counts as failed;
+    grow_below: a step that converged in at most this many iterations doubles the next
+    (in at most half as many: quadruples it);
+    max_iterations and time_limit_s [s]: budget of one solve over all steps.
+    """
+
+    method: Method = "mip"
+    predictor_order: int = 1
+    step_tolerance: float = 1e-9
+    residual_tolerance: float = 1e-8
+    path_tolerance: float = 1e-5
+    initial_load_step: float = 1.0 / 64
+    min_load_step: float = 1e-4
+    max_step_iterations: int = 15
+    grow_below: int = 8
+    max_iterations: int = 2000
+    time_limit_s: float = 120.0
+
+    def __post_init__(self) -> None:
+        if self.method not in ("mip", "displacement", "rootfinder"):
+            raise ValueError(f"solver.method must be mip, displacement or rootfinder, "
+                             f"got {self.method!r}")
+        for name in ("step_tolerance", "residual_tolerance", "path_tolerance", "min_load_step",
+                     "time_limit_s"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise ValueError(f"solver.{name} must be > 0, got {value}")
+        if not 0 < self.initial_load_step <= 1:
+            raise ValueError(f"solver.initial_load_step must lie in (0, 1], "
+                             f"got {self.initial_load_step}")
+        if self.predictor_order not in (0, 1, 2, 3):
+            raise ValueError(f"solver.predictor_order must be 0 (none), 1 (secant), 2 or 3, "
+                             f"got {self.predictor_order}")
+        for name in ("max_step_iterations", "grow_below", "max_iterations"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"solver.{name} must be >= 1, got {getattr(self, name)}")
