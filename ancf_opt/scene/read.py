@@ -28,8 +28,6 @@ from .spec import (COORDINATE_NAMES, LOAD_UNITS, CaseSpec, InverseSpec, LoadSpec
 LIMITS = {"geometry.length": (1e-4, 1e2, "m"),
           "geometry.outer_diameter": (1e-6, 10.0, "m"),
           "geometry.inner_diameter": (0.0, 10.0, "m"),
-          "material.youngs_modulus": (1.0, 1e13, "Pa"),
-          "material.density": (0.0, 1e5, "kg/m^3"),
           "mesh.elements": (1, 1000, "")}
 """Accepted ranges [low, high] of the scene's physical numbers: beyond them the robot is
 not a slender body of this toolkit's kind, or its numbers overflow in double precision
@@ -158,11 +156,9 @@ def _per_element(value: Any, n: int, key: str) -> list[float]:
 # -- the sections of a scene ------------------------------------------------------------
 def _read_material(t: _Table) -> Material:
     try:
-        material = Material(
-            youngs_modulus=_in_range(t.get("youngs_modulus", kind="number"),
-                                     "material.youngs_modulus"),
-            poissons_ratio=t.get("poissons_ratio", kind="number"),
-            density=_in_range(t.get("density", 0.0, kind="number"), "material.density"))
+        material = Material(youngs_modulus=t.get("youngs_modulus", kind="number"),
+                            poissons_ratio=t.get("poissons_ratio", kind="number"),
+                            density=t.get("density", 0.0, kind="number"))
     except ValueError as err:
         raise SceneError(str(err)) from None
     t.finish()
