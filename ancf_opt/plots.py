@@ -141,6 +141,7 @@ def plot_targets(targets: list[TargetShape], lengths: np.ndarray, path: Path,
         cp = target.control_points
         ax.plot(cp[:, i], cp[:, j], "s--", color=line.get_color(), lw=0.8, ms=5, mfc="none")
     ax.plot([], [], "s--", color="grey", lw=0.8, mfc="none", label="control points")
+    _draw_base(ax, targets[0].nodal_coordinates, i, j)
     _finish(fig, ax, (i, j), path, title)
 
 

@@ -35,8 +35,8 @@ class ActuatorBounds:
             raise ValueError("actuator bounds: lower and upper need one entry per node")
         for k, (lo, hi) in enumerate(zip(self.lower, self.upper)):
             if math.isnan(lo) or math.isnan(hi) or not lo <= hi:
-                raise ValueError(f"actuator bounds of actuator {k + 1}: need lower <= upper, "
-                                 f"got [{lo}, {hi}] N m")
+                raise ValueError(f"inverse.lower: above inverse.upper for actuator {k + 1} "
+                                 f"([{lo}, {hi}] N m)")
 
     @classmethod
     def symmetric(cls, limit: float, count: int) -> "ActuatorBounds":

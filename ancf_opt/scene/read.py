@@ -17,7 +17,7 @@ import numpy as np
 from ..cross_section import AVERAGE_SECOND_MOMENTS, CircularSection
 from ..elastic import LOCKING_REMEDIES, ContinuumModel, ElasticModel, StructuralModel
 from ..settings import ForwardSettings
-from ..inverse import InverseSettings
+from ..inverse import ActuatorBounds, InverseSettings
 from ..loads import unit_direction
 from ..material import Material
 from ..target import PARAMETERIZATIONS, TargetError, TipTarget, control_points
@@ -370,10 +370,10 @@ def _read_inverse(t: _Table, n_elements: int) -> InverseSpec:
     else:
         lower = _bounds(t.get("lower", -math.inf), n, "inverse.lower")
         upper = _bounds(t.get("upper", math.inf), n, "inverse.upper")
-    for node, lo, hi in zip(nodes, lower, upper):
-        if not lo <= hi:
-            raise SceneError(f"inverse.lower: above inverse.upper at node {node} "
-                             f"([{lo}, {hi}] N m)")
+    try:
+        ActuatorBounds(lower, upper)   # the bounds' own check, named by actuator
+    except ValueError as err:
+        raise SceneError(str(err)) from None
     kinds = {"str": "str", "float": "number", "int": "int", "bool": "bool",
              "Method": "str", "Formulation": "str"}
     kwargs = {f.name: t.get(f.name, kind=kinds.get(f.type, "str"))
