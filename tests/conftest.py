@@ -22,6 +22,29 @@ for key in ("name", "description", "solver", "boundary"):
 BASE["cases"]["values"] = [0.5, 1.0, 2.0]
 
 
+GOOD_TOML = """
+name = "small"
+[material]
+youngs_modulus = 40.0e6
+poissons_ratio = 0.4
+[geometry]
+length = 0.4
+outer_diameter = 0.02
+[mesh]
+elements = 4
+[[loads]]
+kind = "moment"
+node = "tip"
+direction = [0.0, 1.0, 0.0]
+magnitude = 1.0
+unit = "pi*EI/L"
+[cases]
+parameter = "lambda"
+values = [0.0, 0.5]
+"""
+"""A small forward scene as a TOML file would hold it (4 elements, two cases)."""
+
+
 def scene_dict(**changes):
     """BASE with top-level tables replaced or updated: scene_dict(mesh={"elements": 8})."""
     data = copy.deepcopy(BASE)

@@ -7,7 +7,7 @@ import pytest
 from ancf_opt.cli import main
 from ancf_opt.scene import SceneError, load_scene, parse_scene
 
-from conftest import scene_dict
+from conftest import GOOD_TOML, scene_dict
 
 PROBLEMS = sorted(Path(__file__).resolve().parents[1].joinpath("problems").glob("*.toml"))
 
@@ -65,26 +65,7 @@ def _write_toml(path: Path, text: str) -> Path:
     return path
 
 
-GOOD_TOML = """
-name = "small"
-[material]
-youngs_modulus = 40.0e6
-poissons_ratio = 0.4
-[geometry]
-length = 0.4
-outer_diameter = 0.02
-[mesh]
-elements = 4
-[[loads]]
-kind = "moment"
-node = "tip"
-direction = [0.0, 1.0, 0.0]
-magnitude = 1.0
-unit = "pi*EI/L"
-[cases]
-parameter = "lambda"
-values = [0.0, 0.5]
-"""
+
 
 
 def test_cli_solve_writes_result_schema_and_plot(tmp_path, capsys):

@@ -23,30 +23,11 @@ from ancf_opt.forward import ForwardSolver
 from ancf_opt.scene import SceneError, build_model, load_cases, parse_scene, read_scene_file
 from ancf_opt.study import parse_study, run_study
 
-from conftest import scene_dict
+from conftest import GOOD_TOML, scene_dict
 from test_study import small_study, table
 
 ROOT = Path(__file__).resolve().parents[1]
-GOOD = """
-name = "small"
-[material]
-youngs_modulus = 40.0e6
-poissons_ratio = 0.4
-[geometry]
-length = 0.4
-outer_diameter = 0.02
-[mesh]
-elements = 4
-[[loads]]
-kind = "moment"
-node = "tip"
-direction = [0.0, 1.0, 0.0]
-magnitude = 1.0
-unit = "pi*EI/L"
-[cases]
-parameter = "lambda"
-values = [0.0, 0.5]
-"""
+GOOD = GOOD_TOML
 
 
 def write(path: Path, text: str) -> Path:
