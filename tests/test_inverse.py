@@ -260,3 +260,26 @@ def test_cli_inverse_writes_moments_errors_and_plots(tmp_path, capsys):
     for name in ("inverse_shapes.png", "inverse_moments.png", "inverse_tip_error.png"):
         assert (out / name).stat().st_size > 0
     assert "3/3" in capsys.readouterr().out
+
+
+def test_each_actuated_node_may_have_its_own_axis():
+    """inverse.axis as a list: one axis per node (issue 12); an axis out of the plane of
+    motion turns the planar restriction off and bends the robot out of that plane."""
+    data = copy.deepcopy(DATA)
+    data["inverse"].update(actuated_nodes=[8, 16], axis=[[0, 1, 0], [0, 0, 1]],
+                           compare_ism=False)
+    scene = parse_scene(data)
+    problem = inverse_problem(scene)
+    rotation = np.array(scene.base_rotation)
+    assert np.allclose(problem.actuation.axes, [rotation[:, 1], rotation[:, 2]])
+    assert problem.model.n_free == 192                  # all 12 per node: not planar
+    forward = ForwardSolver(problem.model, scene.solver)
+    in_plane = forward.solve(problem.loads(np.array([0.02, 0.0])))
+    out_of_plane = forward.solve(problem.loads(np.array([0.0, 0.02])))
+    assert abs(in_plane.nodal_coordinates[-11]) < 1e-9          # tip y stays 0
+    assert abs(out_of_plane.nodal_coordinates[-11]) > 1e-3      # body z moment: tip y moves
+    with pytest.raises(SceneError, match=r"inverse.axis: give one axis for all nodes or one "
+                                         r"per actuated node \(2\), got 3"):
+        bad = copy.deepcopy(data)
+        bad["inverse"]["axis"] = [[0, 1, 0]] * 3
+        parse_scene(bad)

@@ -57,7 +57,7 @@ def is_planar(scene: Scene) -> bool:
     normal = np.array(scene.base_rotation)[:, 1]
     moment_axes = [(spec.direction, spec.frame) for spec in scene.loads if spec.kind == "moment"]
     if scene.inverse is not None:
-        moment_axes.append((scene.inverse.axis, scene.inverse.frame))
+        moment_axes += [(axis, scene.inverse.frame) for axis in scene.inverse.axes]
     for direction, frame in moment_axes:
         if np.linalg.norm(np.cross(_structure_direction(direction, frame, scene), normal)) > 1e-12:
             return False
@@ -122,8 +122,9 @@ def inverse_problem(scene: Scene) -> InverseProblem:
     moments = tuple(Load("moment", *_node_location(node, scene.n_elements))
                     for node in spec.nodes)
     model = build_model(scene, moments)
-    axis = tuple(_structure_direction(spec.axis, spec.frame, scene).tolist())
-    actuation = Actuation(spec.nodes, (axis,) * len(spec.nodes), spec.lower, spec.upper)
+    axes = tuple(tuple(_structure_direction(axis, spec.frame, scene).tolist())
+                 for axis in spec.axes)
+    actuation = Actuation(spec.nodes, axes, spec.lower, spec.upper)
     fixed_loads = load_cases(scene)[0].loads if scene.loads else np.zeros(0)
     return InverseProblem(model, actuation, spec.settings, scene.solver, fixed_loads)
 

@@ -355,7 +355,14 @@ def _read_inverse(t: _Table, n_elements: int) -> InverseSpec:
         if not 2 <= node <= n_elements + 1:
             raise SceneError(f"inverse.actuated_nodes: node {node} is not a free node "
                              f"(2..{n_elements + 1})")
-    axis = _direction(t.get("axis", [0.0, 1.0, 0.0]), "inverse.axis")
+    raw_axis = t.get("axis", [0.0, 1.0, 0.0])
+    if isinstance(raw_axis, list) and raw_axis and all(isinstance(a, list) for a in raw_axis):
+        if len(raw_axis) != len(nodes):
+            raise SceneError(f"inverse.axis: give one axis for all nodes or one per actuated "
+                             f"node ({len(nodes)}), got {len(raw_axis)}")
+        axes = tuple(_direction(a, f"inverse.axis[{k}]") for k, a in enumerate(raw_axis))
+    else:
+        axes = (_direction(raw_axis, "inverse.axis"),) * len(nodes)
     frame = t.get("frame", "body", kind="str")
     if frame not in ("body", "structure"):
         raise SceneError(f"inverse.frame: choose body or structure, got {frame!r}")
@@ -384,7 +391,7 @@ def _read_inverse(t: _Table, n_elements: int) -> InverseSpec:
         settings = InverseSettings(**kwargs)
     except ValueError as err:
         raise SceneError(str(err)) from None
-    return InverseSpec(tuple(nodes), axis, frame, lower, upper, settings, compare)
+    return InverseSpec(tuple(nodes), axes, frame, lower, upper, settings, compare)
 
 
 _SETTING_KINDS = {"str": "str", "float": "number", "int": "int", "Method": "str"}

@@ -52,11 +52,12 @@ class CaseSpec:
 
 @dataclass(frozen=True)
 class InverseSpec:
-    """The [inverse] table: actuated nodes (1-based), the moment axis (3,) in ``frame``,
-    bounds per node [N m], the settings, and whether to run the paper's ISM alongside."""
+    """The [inverse] table: actuated nodes (1-based), the unit moment axis (3,) of each
+    node in ``frame``, bounds per node [N m], the settings, and whether to run the
+    paper's ISM alongside."""
 
     nodes: tuple[int, ...]
-    axis: tuple[float, float, float]
+    axes: tuple[tuple[float, float, float], ...]
     frame: str
     lower: tuple[float, ...]
     upper: tuple[float, ...]
