@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import signal
 import sys
 import time
 import traceback
@@ -282,6 +283,9 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {err}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:
+        # A SIGINT that CasADi consumed in C code can still be pending for Python; ignore
+        # it, or it would kill the process on its way out instead of exiting 130.
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
         print("interrupted: nothing written; an earlier result set is kept as it was",
               file=sys.stderr)
         return EXIT_INTERRUPTED

@@ -22,9 +22,12 @@ robot's axis at the clamp (so the curve leaves the clamp along it), t the tip di
 through the tip: a reflected about the chord), and the handle length alpha > 0 solved so
 that the curve's arc length equals L to ``ARC_LENGTH_TOLERANCE`` L. Extra intermediate
 points are inserted as control points between P1 and P2 (the curve is pulled towards
-them, it does not pass through them), with a clamped uniform cubic knot vector. The plane
-of motion is the body x-z plane through the base; targets must lie in it. A tip farther
-than L from the base is an error: no inextensible robot reaches it.
+them, it does not pass through them), with a clamped uniform cubic knot vector. Targets
+may lie anywhere in 3D: the default tip direction is in the plane of the base axis and
+the chord, and the cross-section gradients follow a rotation-minimizing frame from the
+base's body y, so a target in the body x-z plane gets r_y = body y everywhere (the
+paper's targets). A tip farther than L from the base is an error: no inextensible robot
+reaches it.
 """
 from __future__ import annotations
 
@@ -38,9 +41,6 @@ from .bspline import BSplineCurve, BSplineSurface
 
 ARC_LENGTH_TOLERANCE = 1e-9
 """Relative tolerance of the target curve's arc length against the robot length."""
-
-PLANE_TOLERANCE = 1e-9
-"""Largest distance [in units of L] of a target point from the plane of motion."""
 
 PARAMETERIZATIONS = ("arc_length", "uniform")
 Parameterization = Literal["arc_length", "uniform"]
@@ -167,9 +167,49 @@ def surface_nodal_coordinates(surface: BSplineSurface, arc_positions: np.ndarray
         du_dx = ((high - low) / length if parameterization == "uniform"
                  else total / length / np.linalg.norm(r_u))
         r_x = r_u * du_dx
-        r_y = omega_v(u, v0) / width
-        nodes.append(np.concatenate([surface(u, v0), r_x, r_y, np.cross(r_x, r_y)]))
-    return np.concatenate(nodes), total
+        nodes.append((u, surface(u, v0), r_x))
+    # The cross-section direction r_y: Omega_v / width at the base (Eq. 52), carried
+    # along the centre line by a rotation-minimizing frame, so a target curve out of the
+    # plane of motion gets sections that do not twist (for a curve in that plane it stays
+    # Omega_v / width).
+    r_y0 = omega_v(nodes[0][0], v0) / width
+    directions = _rotation_minimizing(centre, [u for u, _, _ in nodes], r_y0)
+    coordinates = [np.concatenate([r, r_x, r_y, np.cross(r_x, r_y)])
+                   for (_, r, r_x), r_y in zip(nodes, directions)]
+    return np.concatenate(coordinates), total
+
+
+RMF_SUBSTEPS = 8
+"""Double-reflection steps of the rotation-minimizing frame between two nodes."""
+
+
+def _rotation_minimizing(curve: BSplineCurve, parameters: list[float],
+                         start: np.ndarray) -> list[np.ndarray]:
+    """``start`` (3,) carried along ``curve`` to the increasing ``parameters`` by the
+    double-reflection method of Wang, Juettler, Zheng and Liu (2008): a frame with no
+    rotation about the tangent, exact for a curve in a plane normal to ``start``."""
+    start = np.asarray(start, dtype=float)
+    if np.allclose((curve.control_points - curve.control_points[0]) @ start, 0.0,
+                   atol=1e-15 * np.max(np.abs(curve.control_points), initial=1.0)):
+        return [start] * len(parameters)   # a plane curve normal to start: it stays
+    tangent = curve.derivative()
+    frames = [start]
+    r = frames[0]
+    for a, b in zip(parameters[:-1], parameters[1:]):
+        steps = np.linspace(a, b, RMF_SUBSTEPS + 1)
+        for u0, u1 in zip(steps[:-1], steps[1:]):
+            v1 = curve(u1) - curve(u0)
+            c1 = np.dot(v1, v1)
+            if c1 == 0:
+                continue
+            r_l = r - 2 * np.dot(v1, r) / c1 * v1
+            t_l = _unit(tangent(u0))
+            t_l = t_l - 2 * np.dot(v1, t_l) / c1 * v1
+            v2 = _unit(tangent(u1)) - t_l
+            c2 = np.dot(v2, v2)
+            r = r_l - 2 * np.dot(v2, r_l) / c2 * v2 if c2 > 0 else r_l
+        frames.append(r)
+    return frames
 
 
 def _unit(v: np.ndarray) -> np.ndarray:
@@ -190,15 +230,9 @@ def control_points(target: TipTarget, base: np.ndarray, rotation: np.ndarray,
     Raises TargetError when no such curve of arc length L exists.
     """
     base = np.asarray(base, dtype=float)
-    axis, normal = rotation[:, 0], rotation[:, 1]
+    axis = rotation[:, 0]
     tip = np.asarray(target.tip, dtype=float)
     via = np.array(target.intermediate_points, dtype=float).reshape(-1, 3)
-    for point, what in [(tip, "tip")] + [(p, f"intermediate point {i + 1}")
-                                        for i, p in enumerate(via)]:
-        off_plane = abs(np.dot(point - base, normal))
-        if off_plane > PLANE_TOLERANCE * length:
-            raise TargetError(f"{what} {point.tolist()} is {off_plane:.3g} m out of the plane "
-                              f"of motion (the body x-z plane through the base)")
     chord = tip - base
     distance = np.linalg.norm(chord)
     if distance > length * (1 + ARC_LENGTH_TOLERANCE):
@@ -207,9 +241,6 @@ def control_points(target: TipTarget, base: np.ndarray, rotation: np.ndarray,
                           f"cannot reach it")
     if target.tip_direction is not None:
         direction = _unit(np.asarray(target.tip_direction, dtype=float))
-        if abs(np.dot(direction, normal)) > PLANE_TOLERANCE:
-            raise TargetError(f"tip_direction {list(target.tip_direction)} is not in the "
-                              f"plane of motion")
     elif distance > 0 and np.linalg.norm(np.cross(chord / distance, axis)) < 1e-9:
         if np.dot(chord, axis) < 0 or distance < length * (1 - ARC_LENGTH_TOLERANCE):
             raise TargetError(f"tip {tip.tolist()} lies on the robot's axis at "

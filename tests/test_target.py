@@ -108,13 +108,48 @@ def test_a_tip_direction_and_intermediate_points_are_honoured():
 @pytest.mark.parametrize("target, message", [
     (TipTarget((0.5, 0.0, 0.0)), "farther than the robot length"),
     (TipTarget((0.3, 0.0, -0.3)), "farther than the robot length"),
-    (TipTarget((0.2, 0.05, -0.1)), "out of the plane of motion"),
     (TipTarget((0.2, 0.0, 0.0)), "lies on the robot's axis"),
-    (TipTarget((0.2, 0.0, -0.1), tip_direction=(0.0, 1.0, 0.0)), "not in the plane"),
 ])
 def test_an_unreachable_target_is_rejected(target, message):
     with pytest.raises(TargetError, match=message):
         control_points(target, np.zeros(3), np.eye(3), LENGTH)
+
+
+def test_paper_targets_keep_the_body_y_section_direction_exactly():
+    """Planar targets come out as before the 3D mapping: r_y is body y at every node."""
+    for tip in ((0.0303, 0.0, 0.3986), (0.0599, 0.0, 0.3945), (0.2582, 0.0, 0.2753)):
+        shape = target_shape(TipTarget(tip), np.zeros(3), HANGING, LENGTH, nodes(16))
+        e = shape.nodal_coordinates.reshape(-1, 12)
+        assert np.allclose(e[:, 6:9], HANGING[:, 1], atol=1e-14)
+        assert np.allclose(e[:, 9:12], np.cross(e[:, 3:6], e[:, 6:9]), atol=1e-15)
+
+
+def test_a_3d_target_gets_a_rotation_minimizing_section_frame():
+    """A tip out of the base's x-z plane: the curve reaches it with arc length L, and r_y
+    follows the rotation-minimizing (Bishop) frame, checked against its transport
+    equation dr/ds = -(r . dt/ds) t integrated independently by scipy."""
+    from scipy.integrate import solve_ivp
+    from ancf_opt.bspline import BSplineCurve
+    target = TipTarget((0.15, 0.12, -0.28))
+    shape = target_shape(target, np.zeros(3), np.eye(3), LENGTH, nodes(16))
+    assert shape.arc_length == pytest.approx(LENGTH, rel=1e-9)
+    e = shape.nodal_coordinates.reshape(-1, 12)
+    assert np.allclose(e[-1, :3], target.tip, atol=1e-12)
+    r_x, r_y = e[:, 3:6], e[:, 6:9]
+    assert np.allclose(np.linalg.norm(r_y, axis=1), 1.0, atol=1e-6)
+    assert np.allclose(np.sum(r_x * r_y, axis=1), 0.0, atol=1e-6)
+    assert np.max(np.abs(r_y[-1] - [0.0, 1.0, 0.0])) > 1e-2     # it did turn
+    curve = BSplineCurve.from_knots(shape.control_points, (0, 0, 0, 0, 1, 1, 1, 1), 3)
+    d1, d2 = curve.derivative(), curve.derivative().derivative()
+
+    def transport(u, r):
+        v, a = d1(u), d2(u)
+        t = v / np.linalg.norm(v)
+        dt_du = (a - np.dot(a, t) * t) / np.linalg.norm(v)
+        return -np.dot(r, dt_du) * t
+
+    reference = solve_ivp(transport, (0.0, 1.0), [0.0, 1.0, 0.0], rtol=1e-11, atol=1e-12)
+    assert np.allclose(r_y[-1], reference.y[:, -1], atol=1e-6)
 
 
 def test_scene_targets_are_checked_once_and_mapped_on_the_scene_mesh():

@@ -91,7 +91,7 @@ SCENE_KEYS: tuple[Key, ...] = (
     Key("loads[].name", "string", "", Described("\"<kind> <k>\""), "any", "label in results"),
     Key("cases.parameter", "string", "", "scale", "any", "name of the load parameter (e.g. lambda)"),
     Key("cases.values", "list of numbers", "-", [1.0], "finite", "one load case per value"),
-    Key("targets[].tip", "3 numbers", "m", REQUIRED, "within L of the base, in the plane of motion",
+    Key("targets[].tip", "3 numbers", "m", REQUIRED, "within L of the base (anywhere in 3D)",
         "tip target"),
     Key("targets[].tip_direction", "3 numbers", "-", Described("the circular arc's"), "not zero",
         "tangent at the tip of the target curve"),
