@@ -172,13 +172,18 @@ BOUND_PROXIMITY = 1e-4
 objective presses outwards counts as pressed against it (and is put on it)."""
 
 
-def _pressed(x, lower, upper, gradient) -> np.ndarray:
-    """-1 / +1 where x_i is (within BOUND_PROXIMITY) at its lower / upper bound and the
-    gradient g = J^T r pushes it outwards, 0 elsewhere."""
+def _pressed(x, lower, upper, gradient, reach: float = BOUND_PROXIMITY) -> np.ndarray:
+    """-1 / +1 where x_i is within ``reach`` (relative to the bound interval) of its
+    lower / upper bound and the gradient g = J^T r pushes it outwards, 0 elsewhere."""
     span = np.where(np.isfinite(upper - lower), upper - lower, 1.0)
-    at_lower = (x - lower <= BOUND_PROXIMITY * span) & (gradient > 0)
-    at_upper = (upper - x <= BOUND_PROXIMITY * span) & (gradient < 0)
+    at_lower = (x - lower <= reach * span) & (gradient > 0)
+    at_upper = (upper - x <= reach * span) & (gradient < 0)
     return np.where(at_lower, -1, np.where(at_upper, 1, 0))
+
+
+def _on_bounds(x, lower, upper, pressed) -> np.ndarray:
+    """x with the pressed components put on their bounds."""
+    return np.where(pressed < 0, lower, np.where(pressed > 0, upper, x))
 
 
 POLISH_SWEEPS = 3
@@ -200,15 +205,27 @@ def _snapped(x, lower, upper, gradient, cost):
     nothing moves."""
     current = cost(x)
     for reach in (SNAP_REACH, BOUND_PROXIMITY):
-        span = np.where(np.isfinite(upper - lower), upper - lower, 1.0)
-        down = (x - lower <= reach * span) & (gradient > 0) & (x > lower)
-        up = (upper - x <= reach * span) & (gradient < 0) & (x < upper)
-        if not (down | up).any():
+        trial = _on_bounds(x, lower, upper, _pressed(x, lower, upper, gradient, reach))
+        if np.array_equal(trial, x):
             continue
-        trial = np.where(down, lower, np.where(up, upper, x))
-        if cost(trial) <= current * (1 + 1e-12) or reach == BOUND_PROXIMITY:
-            return trial if np.isfinite(cost(trial)) else None
+        trial_cost = cost(trial)
+        if trial_cost <= current * (1 + 1e-12) or reach == BOUND_PROXIMITY:
+            return trial if np.isfinite(trial_cost) else None
     return None
+
+
+def _end_point(evaluations: "_Evaluations", objective: ReducedObjective, x, lb, ub):
+    """(equilibrium with sensitivity, pressed bounds, stationary) at a minimizer's end
+    point x, with the pressed moments put on their bounds when that still solves."""
+    equilibrium = evaluations.with_sensitivity(x)
+    gradient = objective.jacobian(equilibrium).T @ objective.residuals(equilibrium)
+    active = _pressed(x, lb, ub, gradient)
+    snapped = _on_bounds(x, lb, ub, active)
+    if not np.array_equal(snapped, x) and evaluations.at(snapped) is not None:
+        equilibrium = evaluations.with_sensitivity(snapped)
+    stationary = _stationary(active, objective.residuals(equilibrium),
+                             objective.jacobian(equilibrium))
+    return equilibrium, active, stationary
 
 
 def _stationary(active, residuals, jacobian) -> bool:
@@ -277,9 +294,7 @@ def minimize_trust_region(equilibria: EquilibriumMap, objective: ReducedObjectiv
         free = (x > lb) & (x < ub)
         if not free.any():
             break
-    final = evaluations.with_sensitivity(x)
-    active = _pressed(x, lb, ub, gradient(x))
-    stationary = _stationary(active, objective.residuals(final), objective.jacobian(final))
+    final, active, stationary = _end_point(evaluations, objective, x, lb, ub)
     return ReducedOutcome(final, success, stationary,
                           "trust region: " + "; then with the pressed bounds held: ".join(
                               messages), iterations,
@@ -339,16 +354,9 @@ def minimize_ipopt(equilibria: EquilibriumMap, objective: ReducedObjective,
     with solver_call():
         solution = solver(x0=np.clip(start.moments / scale, lb, ub), lbx=lb, ubx=ub)
     stats = solver.stats()
-    x = np.array(solution["x"]).ravel()
     # IPOPT's interior point leaves bound-pressed moments a barrier distance inside.
-    grad = objective.jacobian(evaluations.with_sensitivity(x)).T @ objective.residuals(
-        evaluations.with_sensitivity(x))
-    active = _pressed(x, lb, ub, grad)
-    snapped = np.where(active < 0, lb, np.where(active > 0, ub, x))
-    if evaluations.at(snapped) is not None:
-        x = snapped
-    final = evaluations.with_sensitivity(x)
-    stationary = _stationary(active, objective.residuals(final), objective.jacobian(final))
+    final, active, stationary = _end_point(evaluations, objective,
+                                           np.array(solution["x"]).ravel(), lb, ub)
     return ReducedOutcome(final, bool(stats["success"]), stationary,
                           f"IPOPT (reduced): {stats['return_status']}",
                           int(stats["iter_count"]), equilibria.evaluations - before, active,

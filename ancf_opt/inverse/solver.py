@@ -281,8 +281,7 @@ class InverseSolver:
     def _nlp_refined(self, target: _Target, start: Equilibrium, multipliers, lower,
                      upper) -> NlpOutcome:
         settings, nlp = self.problem.settings, self.nlp
-        x0 = nlp.primal(start.forward.free_coordinates, start.moments)
-        outcome = nlp.solve(target.coordinates, settings.weights, lower, upper, x0, multipliers)
+        outcome = self._nlp_plain(target, start, multipliers, lower, upper)
         if outcome.success and nlp.tip_error_L(outcome, target.tip) > settings.refine_tip_above:
             # The shape and effort terms make the problem well posed (8 moments for a
             # 2-coordinate tip) but pull the tip off the target in proportion to their
