@@ -158,6 +158,8 @@ class ContinuumModel:
     angular_points: int = 5
 
     name = "continuum"
+    rigid_section = False
+    """The section deforms: a cable sits at its material point (:mod:`.cables`)."""
 
     def __post_init__(self) -> None:
         if self.locking_remedy not in LOCKING_REMEDIES:
@@ -269,6 +271,8 @@ class StructuralModel:
     penalty_factor: float = 1.0e3
 
     name = "structural"
+    rigid_section = True
+    """The section stays rigid and normal to the centre line (:mod:`.cables`)."""
 
     def __post_init__(self) -> None:
         if self.axial_points < 1:

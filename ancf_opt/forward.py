@@ -37,7 +37,7 @@ from scipy.linalg import solve_banded
 from .element import COORDINATES_PER_NODE, POSITION
 from .interrupts import solver_call
 from .settings import ForwardSettings
-from .model import HALF_BANDWIDTH, BeamModel
+from .model import BeamModel
 
 @dataclass
 class ForwardResult:
@@ -129,7 +129,7 @@ class ForwardSolver:
                                f"no progress in {iteration - 1} Newton iterations "
                                f"(scaled residual {size:.3g})")
             try:
-                dp = solve_banded((HALF_BANDWIDTH, HALF_BANDWIDTH), band, -r,
+                dp = solve_banded((model.half_bandwidth,) * 2, band, -r,
                                   overwrite_ab=True, check_finite=False)
             except (np.linalg.LinAlgError, ValueError) as err:
                 return _Newton(False, p, sigma, iteration, math.inf, f"singular tangent: {err}")
@@ -170,7 +170,7 @@ class ForwardSolver:
         u_full = np.asarray(loads, dtype=float)
         if u_full.shape != (model.n_load_parameters,) or not np.all(np.isfinite(u_full)):
             raise ValueError(f"loads: must be {model.n_load_parameters} finite numbers (3 per "
-                             f"load), got shape {np.shape(loads)}")
+                             f"vector load, 1 per cable), got shape {np.shape(loads)}")
         if initial is not None and (initial.free_coordinates.shape != (model.n_free,)
                                     or initial.loads.shape != u_full.shape):
             raise ValueError(f"initial: a result of this model is needed ({model.n_free} free "
@@ -266,7 +266,7 @@ class ForwardSolver:
         _, band = model.residual_and_tangent(result.free_coordinates, result.loads,
                                              model.stresses(e))
         rhs = model.load_matrix(e) @ np.asarray(directions, dtype=float)
-        return solve_banded((HALF_BANDWIDTH, HALF_BANDWIDTH), band, rhs, overwrite_ab=True,
+        return solve_banded((model.half_bandwidth,) * 2, band, rhs, overwrite_ab=True,
                             check_finite=False)
 
 

@@ -10,9 +10,11 @@ elastic model. Solvers ask it for
   for CasADi's rootfinder and for optimization.
 
 Coordinates are numbered node by node (12 per node, Eq. 1); element j joins nodes j and
-j + 1, so the connectivity B1 is a slice and the tangent has half-bandwidth 23.
+j + 1, so the connectivity B1 is a slice and the tangent is banded (half-bandwidth 23,
+wider only where a cable span joins elements further apart).
 p is the vector of free coordinates (B2 selects them); u is the vector of all load
-vectors, 3 per load: force [N], moment [N m] or gravitational acceleration [m/s^2].
+parameters, 3 per Cartesian load (force [N], moment [N m] or gravitational acceleration
+[m/s^2]) and 1 per cable (its tension [N]).
 """
 from __future__ import annotations
 
@@ -26,27 +28,38 @@ import numpy as np
 
 from .element import COORDINATES_PER_ELEMENT, COORDINATES_PER_NODE, shape_function_matrix
 from .codegen import CompileError, NativeFunction
+from .cables import CHANNEL_POINTS, Cable, CablePieces, cable_pieces, cable_point, \
+    channel_functions, span_functions
 from .elastic import PROPERTY_NAMES, ElasticModel
 from .loads import gravity_generalized_forces, velocity_transformation_function
 
 HALF_BANDWIDTH = COORDINATES_PER_ELEMENT - 1
+"""The tangent's half-bandwidth from the element connectivity alone."""
 
 
 @dataclass(frozen=True)
 class Load:
-    """Where and how a Cartesian load acts; its vector (3,) in the structure frame is an
-    input of every residual evaluation (the load vector u holds one per load).
+    """Where and how a load acts; its parameters are an input of every residual
+    evaluation (the load vector u holds them, load by load).
 
     kind ``force`` [N] acts at the material point (xi * l, y, z) of element ``element``
     (0-based, Eq. 20); ``moment`` [N m] acts on the centre line at xi through G (Eq. 34);
-    ``gravity`` [m/s^2] acts on every element (location ignored).
+    ``gravity`` [m/s^2] acts on every element (location ignored): each a 3-vector in the
+    structure frame. ``cable``: the tension T [N] (1 parameter) of ``cable``, with the
+    generalized forces -T dl/dq of its length l(q) (:mod:`.cables`; location ignored).
     """
 
-    kind: Literal["force", "moment", "gravity"]
+    kind: Literal["force", "moment", "gravity", "cable"]
     element: int = 0
     xi: float = 0.0
     y: float = 0.0
     z: float = 0.0
+    cable: Cable | None = None
+
+    @property
+    def n_parameters(self) -> int:
+        """Entries of u this load takes: 1 (a tension) or 3 (a vector)."""
+        return 1 if self.kind == "cable" else 3
 
 
 @dataclass(frozen=True)
@@ -149,7 +162,14 @@ class BeamModel:
         if not self.fixed.any():
             raise ValueError("boundary conditions: no coordinate is fixed, the robot is free")
         for load in self.loads:
-            if load.kind != "gravity" and not 0 <= load.element < self.n_elements:
+            if load.kind == "cable":
+                if load.cable is None:
+                    raise ValueError("a cable load needs its cable")
+                if load.cable.termination > self.length * (1 + 1e-12):
+                    raise ValueError(f"cable {load.cable.name}: terminates at "
+                                     f"{load.cable.termination:g} m, beyond the robot's "
+                                     f"length {self.length:g} m")
+            elif load.kind != "gravity" and not 0 <= load.element < self.n_elements:
                 raise ValueError(f"load on element {load.element}: the mesh has "
                                  f"{self.n_elements} elements")
 
@@ -164,7 +184,14 @@ class BeamModel:
 
     @property
     def n_load_parameters(self) -> int:
-        return 3 * len(self.loads)
+        return sum(load.n_parameters for load in self.loads)
+
+    @cached_property
+    def load_slices(self) -> list[slice]:
+        """Where each load's parameters sit in u."""
+        ends = np.cumsum([load.n_parameters for load in self.loads], dtype=int)
+        return [slice(int(end) - load.n_parameters, int(end))
+                for end, load in zip(ends, self.loads)]
 
     @cached_property
     def free_index(self) -> np.ndarray:
@@ -217,7 +244,8 @@ class BeamModel:
     def prepare(self) -> None:
         """Build (and, with ``compile``, compile) the numeric functions now, not on first use."""
         for name in ("_mapped_tangent", "_mapped_forces", "_mapped_stress", "_moment_jacobian",
-                     "_moment_forces", "_moment_matrices", "_constant_load_matrices"):
+                     "_moment_forces", "_moment_matrices", "_constant_load_matrices",
+                     "_cable_functions"):
             getattr(self, name)
 
     # -- element functions -------------------------------------------------------------
@@ -277,14 +305,14 @@ class BeamModel:
         return self._numeric(velocity_transformation_function(), len(self._moment_loads))
 
     @cached_property
-    def _constant_load_matrices(self) -> list[tuple[int, np.ndarray, np.ndarray]]:
-        """(load index, global dofs, (n_dofs, 3) matrix) of loads independent of e."""
+    def _constant_load_matrices(self) -> list[tuple[slice, np.ndarray, np.ndarray]]:
+        """(slice of u, global dofs, (n_dofs, 3) matrix) of loads independent of e."""
         out = []
         for k, load in enumerate(self.loads):
             if load.kind == "force":
                 length = self.properties[load.element, 0]
                 s = shape_function_matrix(load.xi, load.y, load.z, length)
-                out.append((k, self.element_dofs[load.element], s.T))
+                out.append((self.load_slices[k], self.element_dofs[load.element], s.T))
             elif load.kind == "gravity":
                 if self.densities is None:
                     raise ValueError("gravity needs material.density")
@@ -295,8 +323,76 @@ class BeamModel:
                     area = np.pi * (r_out**2 - r_in**2)
                     w[self.element_dofs[j]] += np.array(gravity_generalized_forces(
                         length, area, self.densities[j], ca.DM.eye(3)))
-                out.append((k, np.arange(n_coords), w))
+                out.append((self.load_slices[k], np.arange(n_coords), w))
         return out
+
+    @cached_property
+    def _cable_loads(self) -> list[int]:
+        return [k for k, l in enumerate(self.loads) if l.kind == "cable"]
+
+    @cached_property
+    def _cable_set(self) -> "_CablePieceSet":
+        return _CablePieceSet.build([self.loads[k].cable for k in self._cable_loads],
+                                    [self.load_slices[k].start for k in self._cable_loads],
+                                    self.properties[:, 0], self.element_dofs)
+
+    @cached_property
+    def _cable_functions(self) -> tuple:
+        """(span, channel) derivative Functions mapped over the pieces (None if absent)."""
+        rigid = self.elastic.rigid_section
+        return tuple(None if dofs.shape[0] == 0 else self._numeric(f.derivatives, dofs.shape[0])
+                     for f, (dofs, _, _, _) in zip(
+                         (span_functions(rigid), channel_functions(rigid)), self._cable_set.kinds))
+
+    def _cable_derivatives(self, e: np.ndarray):
+        """Per piece kind: (dofs (n, k), u index (n,), cable (n,), l (n,), dl/dq (n, k),
+        d^2 l/dq^2 (n, k, k)) at full coordinates e; kinds without pieces are skipped."""
+        out = []
+        for function, (dofs, slot, cable, geometry) in zip(self._cable_functions,
+                                                          self._cable_set.kinds):
+            if function is None:
+                continue
+            n, k = dofs.shape
+            value, gradient, hessian = function(e[dofs].T, geometry.T)
+            out.append((dofs, slot, cable, np.array(value).ravel(), np.array(gradient).T,
+                        np.array(hessian).reshape(k, n, k).transpose(1, 0, 2)))
+        return out
+
+    def cable_lengths(self, e: np.ndarray) -> np.ndarray:
+        """(n_cables,) length l(q) [m] of every cable, in the order of the cable loads."""
+        lengths = np.zeros(len(self._cable_loads))
+        for _, _, cable, value, _, _ in self._cable_derivatives(np.asarray(e, dtype=float)):
+            np.add.at(lengths, cable, value)
+        return lengths
+
+    @property
+    def cables(self) -> list[Cable]:
+        """The cables of the cable loads, in order."""
+        return [self.loads[k].cable for k in self._cable_loads]
+
+    def cable_paths(self, e: np.ndarray, per_element: int = 8) -> list[np.ndarray]:
+        """(n_points, 3) [m] polyline of every cable at full coordinates e: its guide
+        points, or for a channel ``per_element`` points per element."""
+        lengths = self.properties[:, 0]
+        ends = np.concatenate([[0.0], np.cumsum(lengths)])
+        paths = []
+        for cable in self.cables:
+            if cable.guides == "channel":
+                s = np.linspace(0.0, cable.termination,
+                                1 + per_element * int(np.searchsorted(ends, cable.termination
+                                                                      - 1e-12 * ends[-1])))
+            else:
+                s = np.concatenate([[0.0], cable.guides])
+            y, z = cable.section_point(s)
+            points = []
+            for s_k, y_k, z_k in zip(s, y, z):
+                j = min(int(np.searchsorted(ends, s_k, side="right")) - 1, self.n_elements - 1)
+                xi = float(np.clip((s_k - ends[j]) / lengths[j], 0.0, 1.0))
+                points.append(np.array(cable_point(
+                    ca.DM(e[self.element_dofs[j]]), xi, y_k, z_k, lengths[j],
+                    self.elastic.rigid_section)).ravel())
+            paths.append(np.array(points))
+        return paths
 
     # -- numeric residual and tangent --------------------------------------------------
     def stresses(self, e: np.ndarray, de: np.ndarray | None = None) -> np.ndarray:
@@ -306,38 +402,47 @@ class BeamModel:
         return np.array(self._mapped_stress(ee, self._element_reference, self.properties.T, dd))
 
     def external_forces(self, e: np.ndarray, u: np.ndarray, with_jacobian: bool):
-        """Q_ext (n_coords,) [N, N m] and, if asked, the e-Jacobian of each moment load
-        ((n_moment_loads, 24, 24), element coordinates; else None)."""
+        """Q_ext (n_coords,) [N, N m] and, if asked, the values of dQ_ext/de of the
+        configuration-dependent loads (moments, cables) in the order of the tangent
+        pattern (flat; else None)."""
         q = np.zeros(e.size)
-        for k, dofs, w in self._constant_load_matrices:
-            q[dofs] += w @ u[3 * k:3 * k + 3]
-        jm = None
+        for part, dofs, w in self._constant_load_matrices:
+            q[dofs] += w @ u[part]
+        jacobians = []
         if self._moment_jacobian is not None:
             idx = self._moment_loads
             elems = [self.loads[k].element for k in idx]
             ee = e[self.element_dofs[elems]].T
             xi = np.array([self.loads[k].xi for k in idx])
             length = self.properties[elems, 0]
-            moments = np.stack([u[3 * k:3 * k + 3] for k in idx], axis=1)
+            moments = np.stack([u[self.load_slices[k]] for k in idx], axis=1)
             if with_jacobian:
                 qm, jm = self._moment_jacobian(ee, xi, length, moments)
-                jm = np.array(jm).reshape(COORDINATES_PER_ELEMENT, len(idx),
-                                          COORDINATES_PER_ELEMENT).transpose(1, 0, 2)
+                jacobians.append(np.array(jm).reshape(COORDINATES_PER_ELEMENT, len(idx),
+                                                      COORDINATES_PER_ELEMENT)
+                                 .transpose(1, 0, 2).ravel())
             else:
                 qm = self._moment_forces(ee, xi, length, moments)
             np.add.at(q, self.element_dofs[elems].T, np.array(qm))
-        return q, jm
+        for dofs, slot, _, _, gradient, hessian in self._cable_derivatives(e):
+            tension = u[slot]
+            np.add.at(q, dofs, -tension[:, None] * gradient)
+            if with_jacobian:
+                jacobians.append((-tension[:, None, None] * hessian).ravel())
+        return q, (np.concatenate(jacobians) if with_jacobian and jacobians else
+                   np.zeros(0) if with_jacobian else None)
 
     def load_matrix(self, e: np.ndarray) -> np.ndarray:
-        """dQ_ext/du (n_free, 3 n_loads) [N/N, N/(m/s^2), N m/N m] at coordinates e.
+        """dQ_ext/du (n_free, n_load_parameters) [N/N, N/(m/s^2), N m/N m, N/N] at e.
 
-        Every load is linear in its vector, so this matrix maps load vectors to external
-        generalized forces exactly: Q_ext(e, u) = load_matrix(e) @ u. Forces and gravity
-        give constant columns; a moment's columns are G(e)^T (Eq. 34).
+        Every load is linear in its parameters, so this matrix maps load vectors to
+        external generalized forces exactly: Q_ext(e, u) = load_matrix(e) @ u. Forces
+        and gravity give constant columns; a moment's columns are G(e)^T (Eq. 34), a
+        cable's column is -dl/dq.
         """
         out = np.zeros((e.size, self.n_load_parameters))
-        for k, dofs, w in self._constant_load_matrices:
-            out[dofs, 3 * k:3 * k + 3] += w
+        for part, dofs, w in self._constant_load_matrices:
+            out[dofs, part] += w
         if self._moment_matrices is not None:
             idx = self._moment_loads
             elems = [self.loads[k].element for k in idx]
@@ -346,7 +451,9 @@ class BeamModel:
                 self.properties[elems, 0]))
             for j, (k, element) in enumerate(zip(idx, elems)):
                 g_j = g[:, COORDINATES_PER_ELEMENT * j:COORDINATES_PER_ELEMENT * (j + 1)]
-                out[self.element_dofs[element], 3 * k:3 * k + 3] += g_j.T
+                out[self.element_dofs[element], self.load_slices[k]] += g_j.T
+        for dofs, slot, _, _, gradient, _ in self._cable_derivatives(e):
+            np.add.at(out, (dofs, np.broadcast_to(slot[:, None], dofs.shape)), -gradient)
         return out[~self.fixed]
 
     def residual(self, p: np.ndarray, u: np.ndarray) -> np.ndarray:
@@ -358,7 +465,8 @@ class BeamModel:
         return r[~self.fixed]
 
     def residual_and_tangent(self, p: np.ndarray, u: np.ndarray, sigma: np.ndarray):
-        """(Q (n_free,), banded tangent dQ/dp in LAPACK layout (2*23+1, n_free)).
+        """(Q (n_free,), banded tangent dQ/dp in LAPACK layout (2 b + 1, n_free)), b the
+        :attr:`half_bandwidth`.
 
         The geometric part of the tangent uses the given stresses sigma (n_s, n_elements):
         C (s - s_0) gives the exact Jacobian, a linearized prediction the mixed
@@ -370,30 +478,39 @@ class BeamModel:
         r = self._assemble(qk)
         kk = np.array(kk).reshape(COORDINATES_PER_ELEMENT, self.n_elements,
                                   COORDINATES_PER_ELEMENT)
-        q_ext, jm = self.external_forces(e, u, with_jacobian=True)
+        q_ext, jacobians = self.external_forces(e, u, with_jacobian=True)
         r -= q_ext
-        values = kk.transpose(1, 0, 2).ravel()
-        if jm is not None:
-            values = np.concatenate([values, -jm.ravel()])
+        values = np.concatenate([kk.transpose(1, 0, 2).ravel(), -jacobians])
         flat, keep = self._band_index
         band = np.bincount(flat, weights=values[keep],
-                           minlength=(2 * HALF_BANDWIDTH + 1) * self.n_free)
-        return r[~self.fixed], band.reshape(2 * HALF_BANDWIDTH + 1, self.n_free)
+                           minlength=(2 * self.half_bandwidth + 1) * self.n_free)
+        return r[~self.fixed], band.reshape(2 * self.half_bandwidth + 1, self.n_free)
+
+    @cached_property
+    def _tangent_pattern(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(rows, columns) in p of every tangent entry (element stiffness, moment
+        Jacobians, cable pieces, in the order residual_and_tangent concatenates them),
+        -1 where a coordinate is fixed, and which entries couple two free coordinates;
+        the pattern is fixed, so it is computed once."""
+        blocks = [self.element_dofs] + \
+            [self.element_dofs[[self.loads[k].element]] for k in self._moment_loads] + \
+            [dofs for dofs, _, _, _ in self._cable_set.kinds]
+        rows = np.concatenate([np.repeat(b, b.shape[1], axis=1).ravel() for b in blocks])
+        cols = np.concatenate([np.tile(b, (1, b.shape[1])).ravel() for b in blocks])
+        fr, fc = self.free_index[rows], self.free_index[cols]
+        return fr, fc, (fr >= 0) & (fc >= 0)
+
+    @cached_property
+    def half_bandwidth(self) -> int:
+        """b: the tangent couples free coordinates at most b apart in p."""
+        fr, fc, keep = self._tangent_pattern
+        return int(np.max(np.abs(fr[keep] - fc[keep]), initial=0))
 
     @cached_property
     def _band_index(self) -> tuple[np.ndarray, np.ndarray]:
-        """Where each tangent entry (element stiffness, then moment Jacobians, in the order
-        residual_and_tangent concatenates them) lands in LAPACK band storage, and which
-        entries couple two free coordinates; the pattern is fixed, so it is computed once."""
-        rows = [self._stiffness_rows]
-        cols = [self._stiffness_cols]
-        for j in (self.loads[k].element for k in self._moment_loads):
-            dofs = self.element_dofs[j]
-            rows.append(np.repeat(dofs, COORDINATES_PER_ELEMENT))
-            cols.append(np.tile(dofs, COORDINATES_PER_ELEMENT))
-        fr, fc = self.free_index[np.concatenate(rows)], self.free_index[np.concatenate(cols)]
-        keep = (fr >= 0) & (fc >= 0)
-        flat = (HALF_BANDWIDTH + fr[keep] - fc[keep]) * self.n_free + fc[keep]
+        """Where each tangent entry lands in LAPACK band storage, and which are kept."""
+        fr, fc, keep = self._tangent_pattern
+        flat = (self.half_bandwidth + fr[keep] - fc[keep]) * self.n_free + fc[keep]
         return flat, keep
 
     def _assemble(self, element_vectors) -> np.ndarray:
@@ -401,14 +518,6 @@ class BeamModel:
         r = np.zeros(self.reference_coordinates.size)
         np.add.at(r, self.element_dofs.T, np.array(element_vectors))
         return r
-
-    @cached_property
-    def _stiffness_rows(self) -> np.ndarray:
-        return np.repeat(self.element_dofs, COORDINATES_PER_ELEMENT, axis=1).ravel()
-
-    @cached_property
-    def _stiffness_cols(self) -> np.ndarray:
-        return np.tile(self.element_dofs, (1, COORDINATES_PER_ELEMENT)).ravel()
 
     # -- symbolic residual --------------------------------------------------------------
     @cached_property
@@ -425,19 +534,62 @@ class BeamModel:
         qk = self.element_functions.elastic_forces.map(self.n_elements)(
             ee, ca.DM(self._element_reference), ca.DM(self.properties.T))
         r = gather.T @ ca.vec(qk)
-        for k, dofs, w in self._constant_load_matrices:
-            r -= _selection(dofs, n_coords) @ (ca.DM(w) @ u[3 * k:3 * k + 3])
+        for part, dofs, w in self._constant_load_matrices:
+            r -= _selection(dofs, n_coords) @ (ca.DM(w) @ u[part.start:part.stop])
         if self._moment_loads:
             moment_forces = _moment_functions()[0].map(len(self._moment_loads))
             elems = [self.loads[k].element for k in self._moment_loads]
             dofs = self.element_dofs[elems].ravel()
             pick = _selection(dofs, n_coords).T
-            moments = ca.horzcat(*[u[3 * k:3 * k + 3] for k in self._moment_loads])
+            moments = ca.horzcat(*[u[self.load_slices[k].start:self.load_slices[k].stop]
+                                   for k in self._moment_loads])
             qm = moment_forces(ca.reshape(pick @ e, COORDINATES_PER_ELEMENT, len(elems)),
                                ca.DM([self.loads[k].xi for k in self._moment_loads]).T,
                                ca.DM(self.properties[elems, 0]).T, moments)
             r -= pick.T @ ca.vec(qm)
+        rigid = self.elastic.rigid_section
+        for functions, (dofs, slot, _, geometry) in zip(
+                (span_functions(rigid), channel_functions(rigid)), self._cable_set.kinds):
+            if not dofs.size:
+                continue
+            n, k = dofs.shape
+            pick = _selection(dofs.ravel(), n_coords).T
+            gradient = functions.gradient.map(n)(ca.reshape(pick @ e, k, n), ca.DM(geometry.T))
+            tension = ca.vertcat(*[u[int(j)] for j in slot]).T
+            # Q_ext = -T dl/dq, so the residual Q_k - Q_ext gains +T dl/dq.
+            r += pick.T @ ca.vec(gradient * ca.repmat(tension, k, 1))
         return ca.Function("residual", [p, u], [r[free.tolist()]], ["p", "u"], ["Q"])
+
+
+@dataclass(frozen=True)
+class _CablePieceSet:
+    """All cables' pieces by kind (spans, channel elements): per piece its global dofs,
+    the index of its cable's tension in u, the cable's number and its geometry."""
+
+    kinds: tuple[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray], ...]
+
+    @staticmethod
+    def build(cables: list[Cable], slots: list[int], element_lengths: np.ndarray,
+              element_dofs: np.ndarray) -> "_CablePieceSet":
+        pieces: list[CablePieces] = [cable_pieces(c, element_lengths) for c in cables]
+        span_dofs = [np.hstack([element_dofs[a], element_dofs[b]])
+                     for p in pieces for a, b in p.spans]
+        channel_dofs = [element_dofs[j] for p in pieces for j in p.channel_elements]
+
+        def per_piece(count_of):
+            return (np.array([slot for p, slot in zip(pieces, slots)
+                              for _ in range(count_of(p))], dtype=int),
+                    np.array([c for c, p in enumerate(pieces) for _ in range(count_of(p))],
+                             dtype=int))
+
+        spans = (np.array(span_dofs, dtype=int).reshape(-1, 2 * COORDINATES_PER_ELEMENT),
+                 *per_piece(lambda p: len(p.spans)),
+                 np.vstack([p.span_geometry for p in pieces] or [np.zeros((0, 8))]))
+        channels = (np.array(channel_dofs, dtype=int).reshape(-1, COORDINATES_PER_ELEMENT),
+                    *per_piece(lambda p: p.channel_elements.size),
+                    np.vstack([p.channel_geometry for p in pieces]
+                              or [np.zeros((0, 1 + 6 * CHANNEL_POINTS))]))
+        return _CablePieceSet((spans, channels))
 
 
 def _selection(rows: np.ndarray, n_rows: int) -> ca.DM:

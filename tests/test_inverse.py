@@ -217,7 +217,8 @@ def test_planar_restriction_gives_the_3d_answer():
         model = build_model(scene)
         tips.append(ForwardSolver(model, scene.solver).solve(load_cases(scene)[0].loads)
                     .nodal_coordinates[-12:-9])
-        assert model.n_free == (112 if planar == "auto" else 192)
+        # 7 of 12 per free node when planar, and the clamp's axial stretch
+        assert model.n_free == (113 if planar == "auto" else 193)
     assert np.allclose(tips[0], tips[1], atol=1e-10)
 
 
@@ -272,7 +273,7 @@ def test_each_actuated_node_may_have_its_own_axis():
     problem = inverse_problem(scene)
     rotation = np.array(scene.base_rotation)
     assert np.allclose(problem.actuation.axes, [rotation[:, 1], rotation[:, 2]])
-    assert problem.model.n_free == 192                  # all 12 per node: not planar
+    assert problem.model.n_free == 193     # all 12 per free node and the clamp stretch: not planar
     forward = ForwardSolver(problem.model, scene.solver)
     in_plane = forward.solve(problem.loads(np.array([0.02, 0.0])))
     out_of_plane = forward.solve(problem.loads(np.array([0.0, 0.02])))

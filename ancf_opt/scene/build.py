@@ -40,11 +40,15 @@ def _structure_direction(direction, frame: str, scene: Scene) -> np.ndarray:
     return np.array(scene.base_rotation) @ d if frame == "body" else d
 
 
+def _structure_axis(direction: np.ndarray) -> int | None:
+    """The structure axis a unit direction lies along, if any."""
+    axis = int(np.argmax(np.abs(direction)))
+    return axis if abs(abs(direction[axis]) - 1.0) < 1e-12 else None
+
+
 def _plane_normal_axis(scene: Scene) -> int | None:
     """The structure axis along body y (the normal of the plane of motion), if any."""
-    normal = np.array(scene.base_rotation)[:, 1]
-    axis = int(np.argmax(np.abs(normal)))
-    return axis if abs(abs(normal[axis]) - 1.0) < 1e-12 else None
+    return _structure_axis(np.array(scene.base_rotation)[:, 1])
 
 
 def is_planar(scene: Scene) -> bool:
@@ -86,8 +90,14 @@ def build_model(scene: Scene, extra_loads: tuple[Load, ...] = ()) -> BeamModel:
                        scene.material.poissons_ratio, s.outer_radius, s.inner_radius]
                       for s in scene.sections])
     fixed = np.zeros(e0.size, dtype=bool)
+    axial = _structure_axis(rotation[:, 0])
     for node in scene.clamped_nodes:
         fixed[COORDINATES_PER_NODE * (node - 1):COORDINATES_PER_NODE * node] = True
+        if axial is not None:
+            # A clamp holds the section, not the axial strain under it: with r_x's axial
+            # component fixed, |r_x| = 1 would be forced at the clamp and an axially loaded
+            # robot would be O(eps h) too long (a cable's compression: 1e-4 L at 16 elements).
+            fixed[COORDINATES_PER_NODE * (node - 1) + COORDINATE_NAMES["r_x"] + axial] = False
     for node, name in scene.fixed_coordinates:
         start = COORDINATES_PER_NODE * (node - 1) + COORDINATE_NAMES[name]
         fixed[start:start + 3] = True

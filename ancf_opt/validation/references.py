@@ -81,3 +81,84 @@ def _elastica(force, length, bending_stiffness, axial_stiffness, s, guess):
     if not solution.success:
         raise RuntimeError(f"elastica BVP did not converge: {solution.message}")
     return solution
+
+
+def _hat(v: np.ndarray) -> np.ndarray:
+    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+
+
+def cosserat_tendon_tip(tendons, length: float, axial_stiffness: float,
+                        bending_stiffness: float, torsional_stiffness: float,
+                        rotation: np.ndarray | None = None) -> np.ndarray:
+    """Tip (3,) [m] of a clamped, initially straight, unshearable, extensible Cosserat rod
+    actuated by frictionless tendons (Rucker and Webster, IEEE T-RO 27(6), 2011).
+
+    ``tendons``: (tension [N], termination [m], routing) with routing(s) -> (y, z, y', z')
+    the tendon's section coordinates [m] and their arc derivatives [-] in the body
+    frame (body x along the rod). The rod: p' = R v, R' = R [u]x with v = (1 + eps) e1,
+    n = R EA eps e1 + shear reaction, m = R diag(GJ, EI, EI) u, all per reference arc s.
+
+    Rucker and Webster's tendon loads are distributed along the rod and their
+    termination loads close the tip; summing them over the distal part [s, L] of rod and
+    tendons, only each tendon's tension at the cut remains: the distal free body is in
+    equilibrium under the rod's internal force and moment and, per tendon still running,
+    the tension T pulling towards the base along the tendon's tangent t_i at its point
+    R r_i off the centre line. So n(s) = -sum T t_i and m(s) = -sum T (R r_i) x t_i, with
+    R^T t_i = w_i / |w_i|, w_i = v + u x r_i + r_i' (Rucker and Webster's Eq. 9): at each
+    s the axial and moment balances are four equations for (eps, u), solved by Newton,
+    and the clamp conditions make the rest an initial-value problem, integrated by
+    scipy's DOP853 to rtol 1e-11 piecewise between terminations.
+    """
+    from scipy.integrate import solve_ivp
+
+    stiffness = np.array([torsional_stiffness, bending_stiffness, bending_stiffness])
+    e1 = np.array([1.0, 0.0, 0.0])
+
+    def strains(s, active, guess):
+        geometry = [(t, np.array([0.0, *route(s)[:2]]), np.array([0.0, *route(s)[2:]]))
+                    for t, _, route in active]
+
+        def balance(x):
+            eps, u = x[0], x[1:]
+            out = np.concatenate([[axial_stiffness * eps], stiffness * u])
+            jac = np.diag(np.concatenate([[axial_stiffness], stiffness]))
+            for tension, r, r_s in geometry:
+                w = (1 + eps) * e1 + np.cross(u, r) + r_s
+                size = np.linalg.norm(w)
+                t = w / size
+                dt_dw = (np.eye(3) - np.outer(t, t)) / size
+                dw = np.column_stack([e1, -_hat(r)])          # d w / d(eps, u)
+                out[0] += tension * t[0]
+                out[1:] += tension * np.cross(r, t)
+                jac[0] += tension * (dt_dw @ dw)[0]
+                jac[1:] += tension * _hat(r) @ dt_dw @ dw
+            return out, jac
+
+        x = guess.copy()
+        for _ in range(50):
+            f, jac = balance(x)
+            dx = np.linalg.solve(jac, -f)
+            x += dx
+            if np.max(np.abs(dx)) < 1e-15:
+                break
+        return x
+
+    state_guess = [np.zeros(4)]
+
+    def rhs(s, y, active):
+        rot = y[3:].reshape(3, 3)
+        x = strains(s, active, state_guess[0])
+        state_guess[0] = x
+        return np.concatenate([rot @ ((1 + x[0]) * e1), (rot @ _hat(x[1:])).ravel()])
+
+    y = np.concatenate([np.zeros(3), (np.eye(3) if rotation is None else rotation).ravel()])
+    stops = sorted({float(t[1]) for t in tendons} | {length})
+    s0 = 0.0
+    for s1 in stops:
+        active = [t for t in tendons if t[1] >= s1 - 1e-12]
+        solution = solve_ivp(rhs, (s0, s1), y, method="DOP853", rtol=1e-11, atol=1e-13,
+                             args=(active,))
+        if not solution.success:
+            raise RuntimeError(f"Cosserat tendon IVP: {solution.message}")
+        y, s0 = solution.y[:, -1], s1
+    return y[:3]
