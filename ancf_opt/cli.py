@@ -30,8 +30,9 @@ from .errors import BadInput
 if TYPE_CHECKING:
     from .output import ResultFolder
 
-RESULT_FILES = ("result.json", "shape.png", "strain.png", "target.png", "inverse_shapes.png",
-                "inverse_moments.png", "inverse_tip_error.png", "shapes.vtu")
+RESULT_FILES = ("result.json", "shape.png", "shape_3d.png", "strain.png", "target.png",
+                "inverse_shapes.png", "inverse_shapes_3d.png", "inverse_moments.png",
+                "inverse_cables.png", "inverse_tip_error.png", "shapes.vtu")
 """The files of a solve's result set (an output folder holds these and nothing else)."""
 
 EXIT_NOT_CONVERGED, EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_INTERRUPTED = 1, 2, 3, 130
@@ -62,7 +63,7 @@ def _solve(args: argparse.Namespace) -> int:
 def _solve_forward(scene, folder: ResultFolder, no_plot: bool) -> int:
     from . import output
     from .export import write_shapes_vtk
-    from .plots import plot_axial_strain, plot_shapes, plot_targets
+    from .plots import plot_axial_strain, plot_robot_3d, plot_shapes, plot_targets
     from .run import run_scene
 
     def progress(name, result):
@@ -86,6 +87,9 @@ def _solve_forward(scene, folder: ResultFolder, no_plot: bool) -> int:
         if run.shapes:
             plot_shapes(run.shapes, lengths, folder.path("shape.png"),
                         f"{scene.name}: deformed shapes ({what})")
+            if scene.cables:
+                plot_robot_3d(run.model, run.shapes, folder.path("shape_3d.png"),
+                              f"{scene.name}: deformed shapes and cables ({what})")
             plot_axial_strain(run.model, run.shapes, folder.path("strain.png"),
                               f"{scene.name}: axial Green-Lagrange strain ({what})")
         if run.targets:
@@ -106,8 +110,9 @@ def _progress_bar(method: str, k: int, n: int, result) -> None:
 def _solve_inverse(scene, folder: ResultFolder, no_plot: bool) -> int:
     from . import output
     from .export import write_shapes_vtk
-    from .plots import plot_inverse_moments, plot_inverse_shapes, plot_inverse_tip_error, \
-        plot_targets
+    import numpy as np
+    from .plots import plot_cable_actuation, plot_inverse_moments, plot_inverse_shapes, \
+        plot_inverse_tip_error, plot_robot_3d, plot_targets
     from .run import run_inverse_scene
     run = run_inverse_scene(scene, _progress_bar)
     output.write_json_atomically(folder.path("result.json"), run.document)
@@ -118,9 +123,22 @@ def _solve_inverse(scene, folder: ResultFolder, no_plot: bool) -> int:
         what = f"{scene.name}, {scene.n_elements} elements"
         plot_inverse_shapes(run.model, run.targets, run.results,
                             folder.path("inverse_shapes.png"), f"{what}: forward-verified shapes")
-        plot_inverse_moments(run.document["actuated_nodes"], run.document["moment_bounds"],
-                             run.results, folder.path("inverse_moments.png"),
-                             f"{what}: moments per actuated node")
+        if run.document["actuation"] == "cables":
+            records = run.document["methods"][run.document["method"]]
+            plot_cable_actuation(run.document["cables"], run.document["actuator_bounds"][1],
+                                 np.array([r["tensions"] for r in records]),
+                                 np.array([r["cable_length_changes_mm"] for r in records]),
+                                 [r["name"] for r in records], folder.path("inverse_cables.png"),
+                                 f"{what}: cable tensions and length changes")
+            plot_robot_3d(run.model, [(r.name, r.forward.nodal_coordinates) for r in main],
+                          folder.path("inverse_shapes_3d.png"),
+                          f"{what}: forward-verified shapes and cables",
+                          np.array([t.control_points[-1] for t in run.targets]))
+        else:
+            plot_inverse_moments(run.document["actuated_nodes"],
+                                 run.document["actuator_bounds"], run.results,
+                                 folder.path("inverse_moments.png"),
+                                 f"{what}: moments per actuated node")
         plot_inverse_tip_error(run.results, run.document["tip_tolerance_L"],
                                folder.path("inverse_tip_error.png"),
                                f"{what}: tip error after the forward check")

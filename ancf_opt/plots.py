@@ -1,5 +1,6 @@
-"""Figures: deformed shapes with tip frames (paper Fig. 10), strain fields (Fig. 11b, d)
-and target shapes with their control points (Figs. 9, 12)."""
+"""Figures: deformed shapes with tip frames (paper Fig. 10), strain fields (Fig. 11b, d),
+target shapes with their control points (Figs. 9, 12), inverse results (Figs. 12-14),
+3D views with cables, cable tensions and length changes, and workspace maps."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -213,6 +214,71 @@ def plot_inverse_tip_error(results: dict[str, list], tolerance: float, path: Pat
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=8)
     ax.set_title(title, fontsize=10)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def plot_robot_3d(model: BeamModel, shapes: list[tuple[str, np.ndarray]], path: Path,
+                  title: str, targets: np.ndarray | None = None) -> None:
+    """3D view of deformed robots with their cables: centre line per shape (colour), its
+    cables as thin lines of the same colour, the clamp, and target tips (n, 3) [m] as x."""
+    lengths = model.properties[:, 0]
+    fig = plt.figure(figsize=(7.0, 6.0), layout="constrained")
+    ax = fig.add_subplot(projection="3d")
+    colours = plt.cm.viridis(np.linspace(0, 1, max(len(shapes), 1)))
+    points = []
+    for (name, e), colour in zip(shapes, colours):
+        curve = centre_line_points(e, lengths)
+        ax.plot(*curve.T, color=colour, lw=2.2, label=name)
+        for path_points in model.cable_paths(e):
+            ax.plot(*path_points.T, color=colour, lw=0.7, alpha=0.8)
+        points.append(curve)
+    if model.cables:
+        ax.plot([], [], color="grey", lw=0.7, label="cables")
+    if targets is not None and len(targets):
+        ax.scatter(*np.asarray(targets).T, marker="x", color="k", s=25, label="target tips")
+        points.append(np.asarray(targets))
+    base = shapes[0][1][:3]
+    ax.scatter(*base, marker="s", color="k", s=40, label="clamp (base)")
+    cloud = np.vstack(points + [base[None, :]])
+    centre, half = cloud.mean(axis=0), 0.55 * np.ptp(cloud, axis=0).max()
+    for setter, c in zip((ax.set_xlim, ax.set_ylim, ax.set_zlim), centre):
+        setter(c - half, c + half)
+    ax.set_box_aspect((1, 1, 1))
+    ax.set_xlabel("X [m]")
+    ax.set_ylabel("Y [m]")
+    ax.set_zlabel("Z [m]")
+    ax.legend(fontsize=7, loc="upper left", ncol=2)
+    ax.set_title(title, fontsize=10)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def plot_cable_actuation(names: list[str], max_tensions: list[float], tensions: np.ndarray,
+                         length_changes_mm: np.ndarray, target_names: list[str], path: Path,
+                         title: str) -> None:
+    """Tension [N] and length change [mm] of every cable along a trajectory of targets:
+    tensions (n_targets, n_cables) with their limits dashed, length changes
+    (n_targets, n_cables) (negative: reeled in)."""
+    fig, axes = plt.subplots(1, 2, figsize=(11.0, 4.2), layout="constrained")
+    steps = np.arange(1, len(target_names) + 1)
+    colours = plt.cm.tab10(np.arange(len(names)) % 10)
+    for k, (name, colour) in enumerate(zip(names, colours)):
+        axes[0].plot(steps, tensions[:, k], "o-", color=colour, ms=3, lw=1.2, label=name)
+        if np.isfinite(max_tensions[k]):
+            axes[0].axhline(max_tensions[k], color=colour, ls="--", lw=0.7)
+        axes[1].plot(steps, length_changes_mm[:, k], "o-", color=colour, ms=3, lw=1.2,
+                     label=name)
+    axes[0].set_ylabel("tension T [N] (dashed: max_tension)")
+    axes[1].set_ylabel("cable length change [mm] (< 0: reeled in)")
+    for ax in axes:
+        ax.set_xlabel("target")
+        ax.set_xticks(steps, target_names, rotation=45 if len(steps) > 8 else 0, fontsize=7)
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=7, ncol=2)
+    fig.suptitle(title, fontsize=10)
+    path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=120)
     plt.close(fig)
 

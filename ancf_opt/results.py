@@ -6,10 +6,11 @@ import numpy as np
 from .element import COORDINATES_PER_NODE
 from .forward import ForwardResult
 from .inverse import InverseResult
+from .model import BeamModel
 from .scene import LoadCase
 from .target import TargetShape
 
-SCHEMA_VERSION = 3
+SCHEMA_VERSION = 4
 
 
 def tip_frame(e: np.ndarray) -> dict[str, list[float]]:
@@ -19,15 +20,25 @@ def tip_frame(e: np.ndarray) -> dict[str, list[float]]:
             "r_y": tip[6:9].tolist(), "r_z": tip[9:12].tolist()}
 
 
+def cable_length_changes_mm(model: BeamModel, e: np.ndarray) -> np.ndarray:
+    """Delta l = l(q) - l(q0) (n_cables,) [mm] of every cable: negative when the motor has
+    reeled the cable in."""
+    return 1e3 * (model.cable_lengths(e) - model.cable_lengths(model.reference_coordinates))
+
+
 def case_record(case: LoadCase, result: ForwardResult,
-                strain_range: tuple[float, float] | None) -> dict:
+                strain_range: tuple[float, float] | None, model: BeamModel) -> dict:
     """The result schema of one load case (see README, "Result files"); strain_range is
     the outer-surface axial strain (min, max) [-] of a converged case, else None."""
     frame = tip_frame(result.nodal_coordinates)
     return {
         "name": case.name,
         "parameter": {case.parameter: case.value},
-        "loads": case.loads.reshape(-1, 3).tolist(),
+        "loads": case.vectors.tolist(),
+        "tensions": case.tensions.tolist(),
+        "cable_length_changes_mm": (cable_length_changes_mm(model, result.nodal_coordinates)
+                                    .tolist() if result.converged
+                                    else [None] * len(model.cables)),
         "converged": result.converged,
         "status": result.status,
         "newton_iterations": result.newton_iterations,
@@ -55,13 +66,22 @@ def target_record(target: TargetShape) -> dict:
     }
 
 
-def inverse_record(result: InverseResult) -> dict:
-    """One target of an inverse run (see README, "Inverse statics")."""
+def inverse_record(result: InverseResult, model: BeamModel, actuation_kind: str) -> dict:
+    """One target of an inverse run (see README, "Inverse statics"): the moments [N m],
+    or the tensions [N] with each cable's length change [mm] and the slack cables (at
+    zero tension; numbered 1..n)."""
+    if actuation_kind == "cables":
+        actuation = {"tensions": result.moments.tolist(),
+                     "cable_length_changes_mm": cable_length_changes_mm(
+                         model, result.forward.nodal_coordinates).tolist(),
+                     "slack_cables": [k + 1 for k, t in enumerate(result.moments) if t <= 0.0]}
+    else:
+        actuation = {"moments": result.moments.tolist()}
     return {
         "name": result.name,
         "method": result.method,
         "target_tip": result.target_tip.tolist(),
-        "moments": result.moments.tolist(),
+        **actuation,
         "reached": result.reached,
         "outcome": result.outcome,
         "status": result.status,

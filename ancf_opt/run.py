@@ -13,7 +13,7 @@ from .forward import ForwardResult, ForwardSolver
 from .model import BeamModel
 from .inverse import InverseResult, InverseSolver
 from .results import SCHEMA_VERSION, case_record, inverse_record, target_record
-from .scene import Scene, build_model, inverse_problem, load_cases, target_shapes
+from .scene import LoadCase, Scene, build_model, inverse_problem, load_cases, target_shapes
 from .strain import outer_surface_axial_strain
 from .target import TargetShape
 
@@ -48,10 +48,10 @@ def run_scene(scene: Scene, progress=None) -> SceneRun:
         strain_range = None
         if result.converged:
             previous = result
-            shapes.append((f"{case.name}: {_loads_label(scene, case.loads)}",
+            shapes.append((f"{case.name}: {_loads_label(scene, case)}",
                            result.nodal_coordinates))
             strain_range = outer_surface_axial_strain(model, result.nodal_coordinates).range
-        records.append(case_record(case, result, strain_range))
+        records.append(case_record(case, result, strain_range, model))
         if progress is not None:
             progress(case.name, result)
     document = {
@@ -74,10 +74,12 @@ def run_scene(scene: Scene, progress=None) -> SceneRun:
 LOAD_UNITS = {"force": "N", "moment": "N m", "gravity": "m/s^2"}
 
 
-def _loads_label(scene: Scene, loads: np.ndarray) -> str:
-    """The case's loads in SI units, for a legend: 'tip moment 0.0987 N m'."""
-    parts = [f"{spec.name} {np.linalg.norm(loads[3 * k:3 * k + 3]):.3g} "
-             f"{LOAD_UNITS[spec.kind]}" for k, spec in enumerate(scene.loads)]
+def _loads_label(scene: Scene, case: LoadCase) -> str:
+    """The case's loads in SI units, for a legend: 'tip moment 0.0987 N m, A1 12 N'."""
+    parts = [f"{spec.name} {np.linalg.norm(vector):.3g} {LOAD_UNITS[spec.kind]}"
+             for spec, vector in zip(scene.loads, case.vectors)]
+    cables = [c for c in scene.cables if c.tension is not None]
+    parts += [f"{c.name} {t:.3g} N" for c, t in zip(cables, case.tensions)]
     return ", ".join(parts)
 
 
@@ -112,6 +114,7 @@ def run_inverse_scene(scene: Scene, progress=None) -> InverseRun:
             targets, method, None if progress is None else
             lambda k, r, m=method: progress(m, k, len(targets), r))
     default = results[methods[0]]
+    actuation = problem.actuation
     document = {
         "schema_version": SCHEMA_VERSION,
         "ancf_opt_version": __version__,
@@ -122,17 +125,20 @@ def run_inverse_scene(scene: Scene, progress=None) -> InverseRun:
         "elements": scene.n_elements,
         "free_coordinates": problem.model.n_free,
         "compiled": problem.model.compile,   # false when compiling fell back to the VM
-        "actuated_nodes": list(problem.actuation.nodes),
-        "moment_axes": [list(a) for a in problem.actuation.axes],
+        "actuation": actuation.kind,
+        "actuated_nodes": list(getattr(actuation, "nodes", ())),
+        "moment_axes": [list(a) for a in getattr(actuation, "axes", ())],
+        "cables": list(getattr(actuation, "names", ())),
         # JSON has no infinity: an absent bound is null.
-        "moment_bounds": [[b if math.isfinite(b) else None for b in bounds]
-                          for bounds in (problem.actuation.lower, problem.actuation.upper)],
+        "actuator_bounds": [[b if math.isfinite(b) else None for b in bounds]
+                            for bounds in (actuation.lower, actuation.upper)],
         "method": methods[0],
         "formulation": problem.settings.formulation,
         "tip_tolerance_L": problem.settings.tip_tolerance,
         "build_time_s": build_time,
         "all_reached": all(r.reached for r in default),
         "targets": [target_record(t) for t in targets],
-        "methods": {m: [inverse_record(r) for r in rs] for m, rs in results.items()},
+        "methods": {m: [inverse_record(r, problem.model, actuation.kind) for r in rs]
+                    for m, rs in results.items()},
     }
     return InverseRun(document, results, problem.model, targets)

@@ -31,6 +31,9 @@ def every_key_scenes() -> list[dict]:
                 "direction": [0, 0, 1], "magnitude": 0.01, "unit": "1", "frame": "body",
                 "scaled": True, "name": "f"},
                {"kind": "moment", "node": "tip", "direction": [0, 1, 0], "magnitude": 0.1}],
+        cables=[{"name": "A", "offset": 0.004, "offset_end": 0.003, "angle": 90.0,
+                 "twist": 0.0, "termination": "tip", "guides": "nodes", "tension": 0.1,
+                 "max_tension": 1.0, "scaled": True}],
         cases={"parameter": "lambda", "values": [0.5]},
         targets=[{"tip": [0.3, 0.0, -0.2], "tip_direction": [1, 0, 0],
                   "intermediate_points": [], "parameterization": "arc_length", "name": "t"}],
@@ -51,10 +54,13 @@ def every_key_scenes() -> list[dict]:
                              ("actuated_nodes", "axis", "frame", "max_moment", "lower",
                               "upper", "compare_ism")}}
     bounded = copy.deepcopy(TRAJECTORY)
+    cable_actuated = copy.deepcopy(TRAJECTORY)
+    cable_actuated["inverse"] = {"actuation": "cables"}
+    cable_actuated["cables"] = [{"offset": 0.004, "max_tension": 10.0}]
     gravity = scene_dict(material={"density": 1200.0},
                          loads=[{"kind": "gravity", "direction": [0, 0, -1],
                                  "magnitude": 9.81}])
-    return [forward, continuum, inverse, bounded, gravity]
+    return [forward, continuum, inverse, bounded, gravity, cable_actuated]
 
 
 def read_keys() -> list[tuple[str, object, str]]:

@@ -22,8 +22,9 @@ ReducedSolverName = Literal["trust-region", "ipopt"]
 
 @dataclass(frozen=True)
 class ActuatorBounds:
-    """Bounds (n_act,) [N m] on the signed moment about each actuated axis (``-inf`` /
-    ``inf`` for none); solve-time data: a solver accepts other bounds for every target."""
+    """Bounds (n_act,) on each actuator: the signed moment about its axis [N m] or a
+    cable's tension [N] (``-inf`` / ``inf`` for none); solve-time data: a solver accepts
+    other bounds for every target."""
 
     lower: tuple[float, ...]
     upper: tuple[float, ...]
@@ -32,11 +33,11 @@ class ActuatorBounds:
         object.__setattr__(self, "lower", tuple(float(v) for v in self.lower))
         object.__setattr__(self, "upper", tuple(float(v) for v in self.upper))
         if len(self.lower) != len(self.upper):
-            raise ValueError("actuator bounds: lower and upper need one entry per node")
+            raise ValueError("actuator bounds: lower and upper need one entry per actuator")
         for k, (lo, hi) in enumerate(zip(self.lower, self.upper)):
             if math.isnan(lo) or math.isnan(hi) or not lo <= hi:
                 raise ValueError(f"inverse.lower: above inverse.upper for actuator {k + 1} "
-                                 f"([{lo}, {hi}] N m)")
+                                 f"([{lo}, {hi}])")
 
     @classmethod
     def symmetric(cls, limit: float, count: int) -> "ActuatorBounds":
@@ -84,12 +85,71 @@ class Actuation:
     def bounds(self) -> ActuatorBounds:
         return ActuatorBounds(self.lower, self.upper)
 
+    kind = "moments"
+    load_kind = "moment"
+    unit = "N m"
+    pull_only = False
+
+    @property
+    def identifiers(self) -> tuple[int, ...]:
+        """How results name the actuators: their node numbers."""
+        return self.nodes
+
     def load_matrix(self) -> np.ndarray:
         """B (3 n_act, n_act): the moment vectors u = B m of signed moments m [N m]."""
         b = np.zeros((3 * self.count, self.count))
         for k, axis in enumerate(self.axes):
             b[3 * k:3 * k + 3, k] = unit_direction(axis)
         return b
+
+
+@dataclass(frozen=True)
+class CableActuation:
+    """Cable tensions as the actuators: the cables' names and tension limits
+    (n_act,) [N]; a cable can only pull, so the bounds are 0 <= T_i <= max_tensions_i."""
+
+    names: tuple[str, ...]
+    max_tensions: tuple[float, ...]
+
+    kind = "cables"
+    load_kind = "cable"
+    unit = "N"
+    pull_only = True
+
+    def __post_init__(self) -> None:
+        if not self.names:
+            raise ValueError("inverse.actuation = \"cables\": the scene has no [[cables]]")
+        if len(self.max_tensions) != len(self.names):
+            raise ValueError("cable actuation: one tension limit per cable")
+        for name, limit in zip(self.names, self.max_tensions):
+            if not (limit > 0 and math.isfinite(limit)):
+                raise ValueError(f"cable {name}: max_tension must be a finite number > 0 N, "
+                                 f"got {limit}")
+
+    @property
+    def count(self) -> int:
+        return len(self.names)
+
+    @property
+    def identifiers(self) -> tuple[int, ...]:
+        """How results name the actuators: cable numbers 1..n, in scene order."""
+        return tuple(range(1, self.count + 1))
+
+    @property
+    def lower(self) -> tuple[float, ...]:
+        return (0.0,) * self.count
+
+    @property
+    def upper(self) -> tuple[float, ...]:
+        return tuple(self.max_tensions)
+
+    @property
+    def bounds(self) -> ActuatorBounds:
+        return ActuatorBounds(self.lower, self.upper)
+
+    def load_matrix(self) -> np.ndarray:
+        """The identity (n_act, n_act): a cable load's parameter is its tension [N]."""
+        return np.eye(self.count)
 
 
 @dataclass(frozen=True)
@@ -177,26 +237,32 @@ class Weights:
 @dataclass
 class InverseProblem:
     """What to solve: a model whose last ``actuation.count`` loads are the actuated
-    moments (any loads before them are constant, ``fixed_loads`` (3 n_fixed,) [N, N m,
-    m/s^2]), the actuation, the settings and the forward settings used to verify."""
+    moments or cables (any loads before them are constant, ``fixed_loads`` [N, N m,
+    m/s^2], 3 per vector load and 1 per cable), the actuation, the settings and the
+    forward settings used to verify."""
 
     model: BeamModel
-    actuation: Actuation
+    actuation: Actuation | CableActuation
     settings: InverseSettings = field(default_factory=InverseSettings)
     forward: ForwardSettings = field(default_factory=ForwardSettings)
     fixed_loads: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     def __post_init__(self) -> None:
-        n_moment = 3 * self.actuation.count
+        n_actuated = self.actuation.load_matrix().shape[0]
         self.fixed_loads = np.asarray(self.fixed_loads, dtype=float)
-        if self.fixed_loads.size + n_moment != self.model.n_load_parameters:
+        if self.fixed_loads.size + n_actuated != self.model.n_load_parameters:
             raise ValueError("the model's loads must be the fixed loads followed by one "
-                             "moment per actuated node")
+                             "load per actuator")
+        kinds = [load.kind for load in self.model.loads[-self.actuation.count:]]
+        if kinds != [self.actuation.load_kind] * self.actuation.count:
+            raise ValueError(f"the model's last {self.actuation.count} loads must be the "
+                             f"actuated {self.actuation.kind}")
         if np.all(self.tip_index < 0):
             raise ValueError("inverse statics needs a free tip position")
 
     def loads(self, moments: np.ndarray) -> np.ndarray:
-        """The model's load vector u for signed moments (n_act,) [N m]."""
+        """The model's load vector u for actuator values (n_act,): signed moments [N m]
+        or tensions [N] (the inverse modules call both ``moments``)."""
         return np.concatenate([self.fixed_loads, self.actuation.load_matrix() @ moments])
 
     @cached_property
@@ -212,7 +278,8 @@ class InverseProblem:
 
     @property
     def moment_scale(self) -> float:
-        """[N m]: the largest finite default bound, else E I / L of the stiffest element."""
+        """[N m or N]: the largest finite default bound, else E I / L of the stiffest
+        element (moments)."""
         bounds = np.abs(np.concatenate([self.actuation.lower, self.actuation.upper]))
         finite = bounds[np.isfinite(bounds) & (bounds > 0)]
         return float(finite.max()) if finite.size else self.bending_moment_scale

@@ -28,14 +28,16 @@ class NlpState:
 
 @dataclass
 class InverseResult:
-    """One target: moments (n_act,) [N m] and their forward check.
+    """One target: the actuator values ``moments`` (n_act,), moments [N m] or, for cable
+    actuation, tensions [N], and their forward check.
 
     outcome: see :data:`Outcome`; status: how the method ended, and why when not
     reached; solver_success: the method's own solver reported convergence; iterations:
     IPOPT or trust-region iterations; evaluations: forward solves of the reduced
     problem; tip_error_L: forward-verified |tip - target| / L; tip (3,) [m]: that
-    forward solve's tip; active_bounds: node numbers whose moment is at a bound that
-    the objective presses against; bounds_respected: every moment within its bounds;
+    forward solve's tip; active_bounds: the actuators (node numbers, or cable numbers
+    1..n) at a bound that the objective presses against; bounds_respected: every
+    actuator value within its bounds;
     solve_time_s, check_time_s [s]: the method, and the forward check after it (for the
     reduced method the final equilibrium is the check, so check time is 0).
     """

@@ -140,9 +140,13 @@ class InverseSolver:
     def _checked_bounds(self, bounds: ActuatorBounds | None) -> ActuatorBounds:
         if bounds is None:
             return self.problem.actuation.bounds
-        if len(bounds.lower) != self.problem.actuation.count:
-            raise ValueError(f"bounds: need {self.problem.actuation.count} entries (one per "
-                             f"actuated node), got {len(bounds.lower)}")
+        actuation = self.problem.actuation
+        if len(bounds.lower) != actuation.count:
+            raise ValueError(f"bounds: need {actuation.count} entries (one per actuator), "
+                             f"got {len(bounds.lower)}")
+        if actuation.pull_only and min(bounds.lower) < 0:
+            raise ValueError(f"bounds: a cable can only pull, so every lower bound must be "
+                             f">= 0 N, got {min(bounds.lower):g} N")
         return bounds
 
     def _previous_equilibrium(self, previous: InverseResult | None) -> Equilibrium | None:
@@ -353,7 +357,7 @@ class InverseSolver:
             pressed = attempt.closest.active != 0
         else:
             pressed = (moments - lower <= 1e-8 * span) | (upper - moments <= 1e-8 * span)
-        active = [node for node, flag in zip(problem.actuation.nodes, pressed) if flag]
+        active = [k for k, flag in zip(problem.actuation.identifiers, pressed) if flag]
         status = attempt.status
         outcome: Outcome
         if not forward.converged:

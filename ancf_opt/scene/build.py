@@ -8,7 +8,7 @@ import numpy as np
 
 from ..cross_section import average_second_moment
 from ..element import COORDINATES_PER_NODE, straight_nodal_coordinates
-from ..inverse import Actuation, InverseProblem
+from ..inverse import Actuation, CableActuation, InverseProblem
 from ..loads import unit_direction
 from ..model import BeamModel, Load
 from ..target import TargetShape, target_shape
@@ -52,9 +52,10 @@ def _plane_normal_axis(scene: Scene) -> int | None:
 
 
 def is_planar(scene: Scene) -> bool:
-    """True when every load and moment axis keeps the robot in its body x-z plane (forces
-    and gravity in the plane, at y = 0; moments about body y) and body y is a structure
-    axis, so the out-of-plane coordinates can be fixed exactly."""
+    """True when every load, moment axis and cable keeps the robot in its body x-z plane
+    (forces and gravity in the plane, at y = 0; moments about body y; cables at y = 0)
+    and body y is a structure axis, so the out-of-plane coordinates can be fixed
+    exactly."""
     axis = _plane_normal_axis(scene)
     if axis is None:
         return False
@@ -70,7 +71,9 @@ def is_planar(scene: Scene) -> bool:
                 abs(np.dot(_structure_direction(spec.direction, spec.frame, scene), normal))
                 > 1e-12 or spec.y != 0.0):
             return False
-    return True
+    # A cable stays in the x-z plane when it runs at y = 0: angle +-90 deg, no twist.
+    return all(c.cable.twist == 0.0 and abs(math.cos(c.cable.angle)) < 1e-12
+               for c in scene.cables)
 
 
 PLANAR_FIXED = {"r": "normal", "r_x": "normal", "r_y": "in_plane", "r_z": "normal"}
@@ -80,7 +83,7 @@ components of r_y (7 of 12 per node stay free)."""
 
 def build_model(scene: Scene, extra_loads: tuple[Load, ...] = ()) -> BeamModel:
     """The BeamModel of a scene: straight reference along the body x axis, clamped; the
-    scene's loads followed by ``extra_loads``. A planar scene (``mesh.planar``, by default
+    scene's loads, then its cables, then ``extra_loads``. A planar scene (``mesh.planar``, by default
     detected by :func:`is_planar`) keeps only the in-plane coordinates free."""
     n = scene.n_elements
     rotation = np.array(scene.base_rotation)
@@ -113,6 +116,7 @@ def build_model(scene: Scene, extra_loads: tuple[Load, ...] = ()) -> BeamModel:
     for spec in scene.loads:
         element, xi = _load_location(spec, n)
         loads.append(Load(spec.kind, element, xi, spec.y, spec.z))
+    loads += [Load("cable", cable=spec.cable) for spec in scene.cables]
     return BeamModel(e0, props, scene.elastic, fixed, loads + list(extra_loads),
                      densities=np.full(n, scene.material.density), compile=scene.compile)
 
@@ -124,25 +128,34 @@ def _node_location(node: int, n_elements: int) -> tuple[int, float]:
 
 
 def inverse_problem(scene: Scene) -> InverseProblem:
-    """The inverse statics problem of a scene with an [inverse] table: its [[loads]] act
-    as constant loads (at their magnitude), one moment load per actuated node follows."""
+    """The inverse statics problem of a scene with an [inverse] table. Actuated by
+    moments: its [[loads]] and cables act as constant loads (at their magnitude and
+    tension), one moment load per actuated node follows. Actuated by cables: the
+    [[loads]] are constant and every cable's tension is an actuator (pull-only)."""
     spec = scene.inverse
     if spec is None:
         raise SceneError("inverse: the scene has no [inverse] table")
+    fixed_loads = load_cases(scene)[0].loads if scene.loads or any(
+        c.tension is not None for c in scene.cables) else np.zeros(0)
+    if spec.actuation == "cables":
+        actuation = CableActuation(tuple(c.name for c in scene.cables), spec.upper)
+        return InverseProblem(build_model(scene), actuation, spec.settings, scene.solver,
+                              fixed_loads)
     moments = tuple(Load("moment", *_node_location(node, scene.n_elements))
                     for node in spec.nodes)
     model = build_model(scene, moments)
     axes = tuple(tuple(_structure_direction(axis, spec.frame, scene).tolist())
                  for axis in spec.axes)
     actuation = Actuation(spec.nodes, axes, spec.lower, spec.upper)
-    fixed_loads = load_cases(scene)[0].loads if scene.loads else np.zeros(0)
     return InverseProblem(model, actuation, spec.settings, scene.solver, fixed_loads)
 
 
 def load_cases(scene: Scene) -> list[LoadCase]:
-    """The load vector u of every case: direction x magnitude x unit (x parameter); no
-    cases for a scene without loads (a target-shape scene)."""
-    if not scene.loads:
+    """The load vector u of every case: direction x magnitude x unit (x parameter) per
+    [[loads]] entry, then each cable's tension (x parameter); no cases for a scene
+    without loads (a target-shape scene)."""
+    forward_cables = [c for c in scene.cables if c.tension is not None]
+    if not scene.loads and not forward_cables:
         return []
     ei = reference_bending_stiffness(scene)
     ei_ave = average_bending_stiffness(scene)
@@ -151,13 +164,12 @@ def load_cases(scene: Scene) -> list[LoadCase]:
                    "pi*EI_ave/L": math.pi * ei_ave / scene.length}
     cases = []
     for value in scene.cases.values:
-        u = []
-        for spec in scene.loads:
-            direction = _structure_direction(spec.direction, spec.frame, scene)
-            factor = spec.magnitude * unit_values[spec.unit] * (value if spec.scaled else 1.0)
-            u.append(direction * factor)
+        vectors = [_structure_direction(spec.direction, spec.frame, scene)
+                   * spec.magnitude * unit_values[spec.unit] * (value if spec.scaled else 1.0)
+                   for spec in scene.loads]
+        tensions = [c.tension * (value if c.scaled else 1.0) for c in forward_cables]
         cases.append(LoadCase(f"{scene.cases.parameter}={value:g}", scene.cases.parameter,
-                              value, np.concatenate(u)))
+                              value, np.array(vectors).reshape(-1, 3), np.array(tensions)))
     return cases
 
 

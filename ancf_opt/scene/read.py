@@ -14,6 +14,7 @@ from typing import Any
 
 import numpy as np
 
+from ..cables import Cable
 from ..cross_section import AVERAGE_SECOND_MOMENTS, CircularSection
 from ..elastic import LOCKING_REMEDIES, ContinuumModel, ElasticModel, StructuralModel
 from ..settings import ForwardSettings
@@ -22,8 +23,8 @@ from ..loads import unit_direction
 from ..material import Material
 from ..target import PARAMETERIZATIONS, TargetError, TipTarget, control_points
 from .build import is_planar, load_cases
-from .spec import (COORDINATE_NAMES, LOAD_UNITS, CaseSpec, InverseSpec, LoadSpec, Scene,
-                   SceneError)
+from .spec import (COORDINATE_NAMES, LOAD_UNITS, CableSpec, CaseSpec, InverseSpec, LoadSpec,
+                   Scene, SceneError)
 
 LIMITS = {"geometry.length": (1e-4, 1e2, "m"),
           "geometry.outer_diameter": (1e-6, 10.0, "m"),
@@ -305,6 +306,98 @@ def _read_cases(t: _Table) -> CaseSpec:
     return CaseSpec(parameter, values)
 
 
+def _read_cable(t: _Table, index: int, length: float,
+                sections: tuple[CircularSection, ...], cable_actuated: bool) -> CableSpec:
+    """One [[cables]] entry, checked against the mesh and the sections it runs through."""
+    key = f"cables[{index}]"
+    n = len(sections)
+    name = t.get("name", f"cable {index + 1}", kind="str")
+    offset = t.get("offset", kind="number")
+    offset_end = t.get("offset_end", offset, kind="number")
+    angle = math.radians(t.get("angle", 0.0, kind="number"))
+    twist = math.radians(t.get("twist", 0.0, kind="number"))
+    raw_end = t.get("termination", "tip")
+    if raw_end == "tip":
+        node = n + 1
+    elif isinstance(raw_end, int) and not isinstance(raw_end, bool):
+        node = raw_end
+    else:
+        raise SceneError(f"{key}.termination: expected a node number or 'tip', got {raw_end!r}")
+    if not 2 <= node <= n + 1:
+        raise SceneError(f"{key}.termination: node {node} does not exist beyond the clamp "
+                         f"(nodes 2..{n + 1})")
+    termination = length * (node - 1) / n
+    raw_guides = t.get("guides", "nodes")
+    if raw_guides == "nodes":
+        guides = tuple(length * k / n for k in range(1, node))
+    elif raw_guides == "channel":
+        guides = "channel"
+    elif isinstance(raw_guides, list):
+        if not raw_guides:
+            raise SceneError(f"{key}.guides: a cable needs at least one guide; give arc "
+                             f"positions [m], \"nodes\" or \"channel\"")
+        values = [_check_type(v, "number", f"{key}.guides[{i}]")
+                  for i, v in enumerate(raw_guides)]
+        if any(not 0 < v <= termination * (1 + 1e-12) for v in values) or \
+                any(b <= a for a, b in zip(values, values[1:])):
+            raise SceneError(f"{key}.guides: arc positions must increase within (0, "
+                             f"{termination:g}] m (the termination)")
+        # The termination is the cable's last guide, whether listed or not.
+        guides = tuple(values[:-1]) + (termination,) if math.isclose(
+            values[-1], termination, rel_tol=1e-12) else tuple(values) + (termination,)
+    else:
+        raise SceneError(f"{key}.guides: expected \"nodes\", \"channel\" or a list of arc "
+                         f"positions [m], got {raw_guides!r}")
+    tension = t.get("tension", None, kind="number")
+    if cable_actuated and tension is not None:
+        raise SceneError(f"{key}.tension: the tensions are the unknowns when "
+                         f"inverse.actuation = \"cables\"; remove it")
+    if not cable_actuated and tension is None:
+        raise SceneError(f"{key}.tension: missing required key (the cable's tension [N])")
+    if tension is not None and not (0 <= tension <= MAX_LOAD):
+        raise SceneError(f"{key}.tension: a cable can only pull: 0 <= tension <= "
+                         f"{MAX_LOAD:g} N, got {tension:g}")
+    max_tension = t.get("max_tension", math.inf if not cable_actuated else ..., kind="number")
+    if not max_tension > 0 or (cable_actuated and not math.isfinite(max_tension)) \
+            or (math.isfinite(max_tension) and max_tension > MAX_LOAD):
+        raise SceneError(f"{key}.max_tension: must be a finite number in (0, {MAX_LOAD:g}] N, "
+                         f"got {max_tension:g}")
+    if tension is not None and tension > max_tension:
+        raise SceneError(f"{key}.tension: {tension:g} N exceeds max_tension = "
+                         f"{max_tension:g} N")
+    scaled = t.get("scaled", True, kind="bool")
+    t.finish()
+    try:
+        cable = Cable(offset=offset, termination=termination, angle=angle, twist=twist,
+                      offset_end=offset_end, guides=guides, name=name)
+    except ValueError as err:
+        raise SceneError(f"{key}: {err}") from None
+    _check_cable_inside(cable, sections, length, key)
+    return CableSpec(cable, tension, scaled, max_tension)
+
+
+def _check_cable_inside(cable: Cable, sections: tuple[CircularSection, ...], length: float,
+                        key: str) -> None:
+    """The cable's offset within every section it runs through (the offset is linear in
+    s, so the ends of each element's stretch decide)."""
+    n = len(sections)
+    for j, section in enumerate(sections):
+        start = length * j / n
+        if start >= cable.termination * (1 - 1e-12):
+            break
+        for s in (start, min(length * (j + 1) / n, cable.termination)):
+            rho = float(cable.radius(s))
+            which = "offset_end" if s > 0.5 * cable.termination else "offset"
+            if rho < 0 or rho >= section.outer_radius:
+                raise SceneError(f"{key}.{which}: the cable runs {rho:g} m off the centre line "
+                                 f"at s = {s:g} m, outside the section of element {j + 1} "
+                                 f"(outer radius {section.outer_radius:g} m)")
+            if section.inner_radius > 0 and rho <= section.inner_radius:
+                raise SceneError(f"{key}.{which}: the cable runs {rho:g} m off the centre line "
+                                 f"at s = {s:g} m, inside the bore of element {j + 1} "
+                                 f"(inner radius {section.inner_radius:g} m)")
+
+
 def _read_targets(raw: Any, base, rotation, length: float) -> tuple[TipTarget, ...]:
     """[[targets]] entries; each is checked against the tip-target rule here, once."""
     if not isinstance(raw, list):
@@ -346,7 +439,33 @@ def _bounds(value: Any, n: int, key: str) -> tuple[float, ...]:
     return (_check_type(value, "number", key),) * n
 
 
-def _read_inverse(t: _Table, n_elements: int) -> InverseSpec:
+def _read_inverse(t: _Table, n_elements: int, cables: tuple[CableSpec, ...]) -> InverseSpec:
+    actuation = t.get("actuation", "moments", kind="str")
+    if actuation not in ("moments", "cables"):
+        raise SceneError(f"inverse.actuation: choose moments or cables, got {actuation!r}")
+    if actuation == "cables":
+        if not cables:
+            raise SceneError("inverse.actuation: \"cables\" needs [[cables]] entries")
+        nodes, axes, frame = (), (), "body"
+        lower = (0.0,) * len(cables)
+        upper = tuple(c.max_tension for c in cables)
+    else:
+        nodes, axes, frame, lower, upper = _read_moment_actuation(t, n_elements)
+    kinds = {"str": "str", "float": "number", "int": "int", "bool": "bool",
+             "Method": "str", "Formulation": "str"}
+    kwargs = {f.name: t.get(f.name, kind=kinds.get(f.type, "str"))
+              for f in fields(InverseSettings) if f.name in t.data}
+    compare = t.get("compare_ism", actuation == "moments", kind="bool")
+    t.finish()
+    try:
+        settings = InverseSettings(**kwargs)
+    except ValueError as err:
+        raise SceneError(str(err)) from None
+    return InverseSpec(actuation, tuple(nodes), axes, frame, lower, upper, settings, compare)
+
+
+def _read_moment_actuation(t: _Table, n_elements: int):
+    """(nodes, axes, frame, lower, upper) of moment actuation."""
     nodes = t.get("actuated_nodes")
     if (not isinstance(nodes, list) or not nodes
             or not all(isinstance(k, int) and not isinstance(k, bool) for k in nodes)):
@@ -381,17 +500,7 @@ def _read_inverse(t: _Table, n_elements: int) -> InverseSpec:
         ActuatorBounds(lower, upper)   # the bounds' own check, named by actuator
     except ValueError as err:
         raise SceneError(str(err)) from None
-    kinds = {"str": "str", "float": "number", "int": "int", "bool": "bool",
-             "Method": "str", "Formulation": "str"}
-    kwargs = {f.name: t.get(f.name, kind=kinds.get(f.type, "str"))
-              for f in fields(InverseSettings) if f.name in t.data}
-    compare = t.get("compare_ism", True, kind="bool")
-    t.finish()
-    try:
-        settings = InverseSettings(**kwargs)
-    except ValueError as err:
-        raise SceneError(str(err)) from None
-    return InverseSpec(tuple(nodes), axes, frame, lower, upper, settings, compare)
+    return tuple(nodes), axes, frame, lower, upper
 
 
 _SETTING_KINDS = {"str": "str", "float": "number", "int": "int", "Method": "str"}
@@ -441,8 +550,16 @@ def parse_scene(data: dict, name: str = "scene", source: str = "") -> Scene:
             f"at 0.49, against 2.3e-3 L at 0.4; `ancf-opt bench stress`); use "
             f"elastic.model = \"structural\" for nu = {material.poissons_ratio:g}")
     raw_loads = top.get("loads", [])
-    if not isinstance(raw_loads, list) or not (raw_loads or top.data.get("targets")):
-        raise SceneError("loads: at least one [[loads]] (or [[targets]]) entry is required")
+    raw_cables = top.get("cables", [])
+    if not isinstance(raw_cables, list):
+        raise SceneError("cables: expected [[cables]] entries")
+    if not isinstance(raw_loads, list) or not (raw_loads or raw_cables or top.data.get("targets")):
+        raise SceneError("loads: at least one [[loads]] (or [[cables]] or [[targets]]) entry "
+                         "is required")
+    cable_actuated = isinstance(top.data.get("inverse"), dict) and \
+        top.data["inverse"].get("actuation") == "cables"
+    cables = tuple(_read_cable(_Table(entry, f"cables[{i}]"), i, length, sections,
+                               cable_actuated) for i, entry in enumerate(raw_cables))
     loads = tuple(_read_load(_Table(entry, f"loads[{i}]"), i, n_elements)
                   for i, entry in enumerate(raw_loads))
     if any(l.kind == "gravity" for l in loads) and material.density <= 0:
@@ -452,7 +569,7 @@ def parse_scene(data: dict, name: str = "scene", source: str = "") -> Scene:
     solver, compile_functions = _read_solver(top.table("solver"))
     inverse = None
     if "inverse" in top.data:
-        inverse = _read_inverse(top.table("inverse"), n_elements)
+        inverse = _read_inverse(top.table("inverse"), n_elements, cables)
         if not targets:
             raise SceneError("inverse: needs [[targets]] to solve for")
         if "cases" in top.data:
@@ -462,7 +579,7 @@ def parse_scene(data: dict, name: str = "scene", source: str = "") -> Scene:
     scene = Scene(scene_name, material, length, sections, average, base_position,
                   base_rotation, clamped, fixed, elastic, loads, cases, targets, solver,
                   compile_functions, str(planar) if isinstance(planar, str) else planar,
-                  inverse, source)
+                  inverse, source, cables)
     if planar is True and not is_planar(scene):
         raise SceneError("mesh.planar: the loads or moment axes leave the body x-z plane, "
                          "or body y is not a structure axis; use planar = \"auto\"")
@@ -476,12 +593,19 @@ def _check_load_sizes(scene: Scene) -> None:
     with np.errstate(over="ignore", invalid="ignore"):
         for case in load_cases(scene):
             for k, spec in enumerate(scene.loads):
-                u = case.loads[3 * k:3 * k + 3]
+                u = case.vectors[k]
                 if not (np.all(np.isfinite(u)) and np.max(np.abs(u)) <= MAX_LOAD):
                     raise SceneError(
                         f"loads[{k}].magnitude: {spec.magnitude:g} {spec.unit} gives a load "
                         f"of {np.max(np.abs(u)):.3g} in case {case.name}, beyond "
                         f"{MAX_LOAD:g} (N, N m or m/s^2)")
+            forward_cables = [(k, c) for k, c in enumerate(scene.cables)
+                              if c.tension is not None]
+            for (k, spec), tension in zip(forward_cables, case.tensions):
+                if not (np.isfinite(tension) and 0 <= tension <= MAX_LOAD):
+                    raise SceneError(f"cables[{k}].tension: {spec.tension:g} N gives "
+                                     f"{tension:.3g} N in case {case.name}; a case needs "
+                                     f"0 <= tension <= {MAX_LOAD:g} N")
 
 
 MAX_SCENE_BYTES = 10_000_000

@@ -6,6 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..cables import Cable
 from ..elastic import ElasticModel
 from ..errors import BadInput
 from ..settings import ForwardSettings
@@ -43,6 +44,22 @@ class LoadSpec:
 
 
 @dataclass(frozen=True)
+class CableSpec:
+    """One [[cables]] entry: the cable on the mesh (arc positions in m, angles in rad),
+    its forward tension [N] (None in a cable-actuated inverse scene), whether the case
+    parameter scales it, and its tension limit [N] (pull-only: 0 <= T <= max)."""
+
+    cable: Cable
+    tension: float | None
+    scaled: bool
+    max_tension: float
+
+    @property
+    def name(self) -> str:
+        return self.cable.name
+
+
+@dataclass(frozen=True)
 class CaseSpec:
     """The [cases] table: a parameter name and the values it takes."""
 
@@ -52,10 +69,12 @@ class CaseSpec:
 
 @dataclass(frozen=True)
 class InverseSpec:
-    """The [inverse] table: actuated nodes (1-based), the unit moment axis (3,) of each
-    node in ``frame``, bounds per node [N m], the settings, and whether to run the
-    paper's ISM alongside."""
+    """The [inverse] table: what actuates (``moments`` or ``cables``); for moments the
+    actuated nodes (1-based), the unit moment axis (3,) of each node in ``frame`` and
+    bounds per node [N m]; for cables bounds per cable [N] (0 and max_tension); the
+    settings, and whether to run the paper's ISM alongside."""
 
+    actuation: str
     nodes: tuple[int, ...]
     axes: tuple[tuple[float, float, float], ...]
     frame: str
@@ -87,6 +106,7 @@ class Scene:
     planar: str = "auto"
     inverse: InverseSpec | None = None
     source: str = ""
+    cables: tuple[CableSpec, ...] = ()
 
     @property
     def n_elements(self) -> int:
@@ -95,11 +115,16 @@ class Scene:
 
 @dataclass(frozen=True)
 class LoadCase:
-    """A named case: the parameter value and the load vector u (3 n_loads,)."""
+    """A named case: the parameter value, the load vector (3,) of every [[loads]] entry
+    (n_loads, 3) [N, N m, m/s^2] and the tension of every cable (n_cables,) [N]."""
 
     name: str
     parameter: str
     value: float
-    loads: np.ndarray
+    vectors: np.ndarray
+    tensions: np.ndarray
 
-
+    @property
+    def loads(self) -> np.ndarray:
+        """The model's load vector u: the vectors, then the tensions."""
+        return np.concatenate([self.vectors.ravel(), self.tensions])
