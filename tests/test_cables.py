@@ -7,9 +7,8 @@ import numpy as np
 import pytest
 
 from ancf_opt.forward import ForwardSolver
-from ancf_opt.inverse import ActuatorBounds, InverseSettings, InverseSolver
+from ancf_opt.inverse import ActuatorBounds, InverseSolver
 from ancf_opt.scene import SceneError, build_model, inverse_problem, load_cases, parse_scene
-from ancf_opt.settings import ForwardSettings
 from ancf_opt.target import TipTarget, target_shape
 from ancf_opt.validation.references import chain_of_arcs_tip, cosserat_tendon_tip
 
