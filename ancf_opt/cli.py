@@ -30,6 +30,9 @@ from .errors import BadInput
 if TYPE_CHECKING:
     from .output import ResultFolder
 
+INVERSE_SCENE = "problems/inverse_trajectory.toml"
+"""The scene the inverse, stress and scaling benchmarks start from by default."""
+
 RESULT_FILES = ("result.json", "shape.png", "shape_3d.png", "strain.png", "target.png",
                 "inverse_shapes.png", "inverse_shapes_3d.png", "inverse_moments.png",
                 "inverse_cables.png", "inverse_tip_error.png", "shapes.vtu")
@@ -148,9 +151,9 @@ def _solve_inverse(scene, folder: ResultFolder, no_plot: bool) -> int:
 
 
 def _study(args: argparse.Namespace) -> int:
-    from .plots import plot_study_summary, plot_workspaces
+    from .plots import plot_study_summary, plot_workspaces, plot_workspaces_3d
     from .scene import parse_scene, read_scene_file
-    from .study import parse_study, run_study
+    from .study import BOUND_KEYS, COLUMNS, parse_study, run_study
     if args.workers < 1:
         raise BadInput(f"--workers: must be >= 1, got {args.workers}")
     path = Path(args.scene)
@@ -184,13 +187,19 @@ def _study(args: argparse.Namespace) -> int:
     document = run_study(study, out, workers=args.workers, scheduler=args.scheduler,
                          progress=progress)
     scene = parse_scene({k: v for k, v in data.items() if k != "study"})
-    if study.workspace is not None:
+    if study.workspace is not None and study.workspace.kind == "cap":
+        plot_workspaces_3d(document["rows"], document["designs"], out / "workspace.png",
+                           f"{study.name}: reachable workspace per design",
+                           scene.inverse.settings.tip_tolerance, scene.base_position)
+    elif study.workspace is not None:
         plot_workspaces(document["rows"], document["designs"], out / "workspace.png",
                         f"{study.name}: reachable workspace per design",
                         scene.inverse.settings.tip_tolerance,
                         (scene.base_position[0], scene.base_position[2]))
     plot_study_summary(document["designs"], out / "summary.png",
-                       f"{study.name}: workspace and required actuation")
+                       f"{study.name}: workspace and required actuation",
+                       BOUND_KEYS[study.actuation], COLUMNS[study.actuation][0],
+                       "N" if study.actuation == "cables" else "N m")
     print(f"wrote {out / 'study.csv'}, {out / 'designs.csv'}, {out / 'study.json'}, plots; "
           f"wall time {time.perf_counter() - start:.1f} s")
     return 0
@@ -207,8 +216,9 @@ def _check(args: argparse.Namespace) -> int:
     scene = load_scene(args.scene)
     targets = target_shapes(scene)   # everything solve builds before solving
     print(f"{args.scene}: ok ({scene.n_elements} elements, {len(scene.loads)} loads, "
-          f"{len(scene.cases.values)} cases, {len(targets)} targets"
-          + (", inverse" if scene.inverse is not None else "") + ")")
+          f"{len(scene.cables)} cables, {len(scene.cases.values)} cases, {len(targets)} "
+          f"targets" + (f", inverse by {scene.inverse.actuation}" if scene.inverse is not None
+                        else "") + ")")
     return 0
 
 
@@ -226,6 +236,11 @@ def _bench(args: argparse.Namespace) -> int:
         from .bench.stress import run_stress_benchmark
         report = run_stress_benchmark(read_scene_file(args.scene), Path(args.out))
         return 1 if report["wrong"] else 0
+    if args.suite == "tendon":
+        from .bench.tendon import run_tendon_benchmark
+        scene = args.scene if args.scene != INVERSE_SCENE else "problems/tendon_robot.toml"
+        run_tendon_benchmark(read_scene_file(scene), Path(args.out), repeats=args.repeats)
+        return 0
     if args.suite == "inverse":
         from .bench.inverse import run_inverse_benchmark
         run_inverse_benchmark(load_scene(args.scene), Path(args.out), repeats=args.repeats)
@@ -274,9 +289,11 @@ def parser() -> argparse.ArgumentParser:
                        "distributed.LocalCluster of --workers processes")
     study.set_defaults(run=_study)
     bench = sub.add_parser("bench", help="accuracy and run-time benchmarks")
-    bench.add_argument("suite", choices=["forward", "accuracy", "stress", "scaling", "inverse"])
-    bench.add_argument("--scene", default="problems/inverse_trajectory.toml",
-                       help="inverse, stress, scaling: the inverse scene to start from")
+    bench.add_argument("suite", choices=["forward", "accuracy", "stress", "scaling", "inverse",
+                                         "tendon"])
+    bench.add_argument("--scene", default=INVERSE_SCENE,
+                       help="inverse, stress, scaling: the inverse scene to start from "
+                            "(tendon: problems/tendon_robot.toml)")
     bench.add_argument("--out", default="results/bench")
     bench.add_argument("--repeats", type=_positive_int, default=5)
     bench.add_argument("--elements", type=_positive_int, nargs="+", default=[4, 8, 16, 32, 64])

@@ -15,7 +15,16 @@ from .strain import green_lagrange_strains
 from .target import TargetShape
 
 AXES = "XYZ"
-SWEEP_UNITS = {"max_moment": "N m", "youngs_modulus": "Pa", "outer_diameter": "m"}
+SWEEP_UNITS = {"max_moment": "N m", "youngs_modulus": "Pa", "outer_diameter": "m",
+               "max_tension": "N", "cable_offset": "m"}
+SUMMARY_COLUMNS = {"design", "targets", "reached", "required_bound_Nm", "required_bound_N",
+                   "peak_moment_per_node_Nm", "peak_tension_per_cable_N"}
+"""Columns of designs.csv that are results, not swept parameters."""
+
+
+def _design_label(design: dict, skip: tuple[str, ...] = ()) -> str:
+    return "\n".join(f"{k} {v} {SWEEP_UNITS.get(k, '')}".rstrip() for k, v in design.items()
+                     if k not in SUMMARY_COLUMNS and k not in skip)
 
 
 def centre_line_points(e: np.ndarray, lengths: np.ndarray, per_element: int = 8) -> np.ndarray:
@@ -337,11 +346,8 @@ def plot_workspaces(rows: list[dict], designs: list[dict], path: Path, title: st
             scatter = ax.scatter(points[reached, 0], points[reached, 1], c=errors, s=10,
                                  norm=norm, cmap="viridis")
         ax.plot([base_xz[0]], [base_xz[1]], "ks", ms=5)   # the clamp at the base
-        label = "\n".join(f"{k} {v} {SWEEP_UNITS.get(k, '')}".rstrip()
-                          for k, v in design.items()
-                          if k not in ("design", "targets", "reached", "required_bound_Nm",
-                                       "peak_moment_per_node_Nm"))
-        ax.set_title(f"{label}\n{design['reached']}/{design['targets']} reached", fontsize=7)
+        ax.set_title(f"{_design_label(design)}\n{design['reached']}/{design['targets']} reached",
+                     fontsize=7)
         ax.set_aspect("equal", adjustable="box")
         ax.grid(alpha=0.3)
     for ax in axes.ravel()[count:]:
@@ -359,30 +365,71 @@ def plot_workspaces(rows: list[dict], designs: list[dict], path: Path, title: st
     return regions
 
 
-def plot_study_summary(designs: list[dict], path: Path, title: str) -> None:
-    """Reached fraction against the moment bound per actuated-node set, and the required
-    uniform bound per set (when computed)."""
+def plot_workspaces_3d(rows: list[dict], designs: list[dict], path: Path, title: str,
+                       tolerance: float, base: tuple[float, float, float]) -> None:
+    """3D workspace per design: reached grid targets coloured by the forward-checked tip
+    error, unreachable ones as small grey dots, failed solves as red crosses, the base as
+    a black square."""
+    from matplotlib.colors import LogNorm
+    count = len(designs)
+    columns = min(count, 4)
+    lines = -(-count // columns)
+    fig = plt.figure(figsize=(3.6 * columns + 1.0, 3.8 * lines), layout="constrained")
+    norm = LogNorm(1e-10, tolerance)
+    scatter = None
+    for k, design in enumerate(designs):
+        ax = fig.add_subplot(lines, columns, k + 1, projection="3d")
+        mine = [r for r in rows if r["design"] == design["design"]]
+        points = np.array([[r["x"], r["y"], r["z"]] for r in mine]).reshape(-1, 3)
+        reached = np.array([bool(r["reached"]) for r in mine])
+        failed = np.array([r.get("outcome") == "failed" for r in mine])
+        unreached = ~reached & ~failed
+        ax.scatter(*points[unreached].T, color="0.75", s=3)
+        ax.scatter(*points[failed].T, color="C3", marker="x", s=12)
+        if reached.any():
+            errors = [max(r["tip_error_L"], 1e-10) for r in mine if r["reached"]]
+            scatter = ax.scatter(*points[reached].T, c=errors, s=8, norm=norm, cmap="viridis")
+        ax.scatter(*base, color="k", marker="s", s=25)
+        ax.set_title(f"{_design_label(design)}\n{design['reached']}/{design['targets']} "
+                     f"reached", fontsize=7)
+        ax.set_xlabel("X [m]", fontsize=7)
+        ax.set_ylabel("Y [m]", fontsize=7)
+        ax.set_zlabel("Z [m]", fontsize=7)
+        ax.tick_params(labelsize=6)
+    if scatter is not None:
+        fig.colorbar(scatter, ax=fig.axes, label="tip error / L (reached)", shrink=0.6)
+    fig.suptitle(f"{title} (grey: unreachable within the bounds; red x: solver failed; "
+                 f"square: base)", fontsize=9)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def plot_study_summary(designs: list[dict], path: Path, title: str,
+                       bound: str = "max_moment", required_column: str = "required_bound_Nm",
+                       unit: str = "N m") -> None:
+    """Reached fraction against the swept actuator bound (``bound``: max_moment [N m] or
+    max_tension [N]) per design structure, and the required uniform bound per structure
+    (when computed)."""
     fig, (left, right) = plt.subplots(1, 2, figsize=(10, 4), layout="constrained")
     groups: dict[str, list[dict]] = {}
     for d in designs:
-        key = "; ".join(f"{k} {v}" for k, v in d.items()
-                        if k not in ("design", "targets", "reached", "required_bound_Nm",
-                                     "peak_moment_per_node_Nm", "max_moment"))
+        key = _design_label(d, skip=(bound,)).replace("\n", "; ")
         groups.setdefault(key, []).append(d)
     for key, members in groups.items():
-        members = sorted(members, key=lambda d: d.get("max_moment", 0.0))
-        if "max_moment" in members[0]:
-            left.plot([d["max_moment"] for d in members],
-                      [d["reached"] / max(d["targets"], 1) for d in members], "o-", label=key or "every design")
-    left.set_xlabel("moment bound per actuated node [N m]")
+        members = sorted(members, key=lambda d: d.get(bound, 0.0))
+        if bound in members[0]:
+            left.plot([d[bound] for d in members],
+                      [d["reached"] / max(d["targets"], 1) for d in members], "o-",
+                      label=key or "every design")
+    left.set_xlabel(f"actuator bound ({bound}) [{unit}]")
     left.set_ylabel("fraction of workspace grid reached")
     left.grid(alpha=0.3)
     left.legend(fontsize=7)
     names = list(groups)
-    required = [groups[k][0]["required_bound_Nm"] for k in names]
+    required = [groups[k][0].get(required_column) for k in names]
     right.bar(range(len(names)), [r if r is not None else np.nan for r in required])
     right.set_xticks(range(len(names)), [n.replace("; ", "\n") for n in names], fontsize=7)
-    right.set_ylabel("required uniform bound [N m]")
+    right.set_ylabel(f"required uniform bound [{unit}]")
     right.set_title("smallest bound reaching all [[targets]]", fontsize=9)
     right.grid(alpha=0.3, axis="y")
     fig.suptitle(title, fontsize=10)

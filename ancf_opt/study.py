@@ -2,10 +2,12 @@
 
 A study scene is an inverse scene with a ``[study]`` table (README, "Design studies"):
 the parameters to sweep (moment bound, actuated node sets, Young's modulus, outer
-diameter pattern, element count) and what to compute for each design, namely the reachable
-workspace on a grid of tip targets in the plane of motion and, optionally, the required
-actuation for the scene's [[targets]]: the smallest uniform moment bound that reaches
-all of them (bisection) and the peak moment per node.
+diameter pattern, element count; for cable-actuated robots the tension limit, the cable
+offset and the number of cables per segment) and what to compute for each design, namely
+the reachable workspace on a grid of tip targets (in the plane of motion, or over a
+spherical cap in 3D) and, optionally, the required actuation for the scene's
+[[targets]]: the smallest uniform bound (moment or tension limit) that reaches all of
+them (bisection) and the peak moment per node or tension per cable.
 
 Designs are independent tasks. Each task builds its solver once and solves its targets
 warm-started in a serpentine order over the grid. Tasks run serially, in local worker
@@ -41,41 +43,103 @@ from .scene import SceneError, inverse_problem, parse_scene, target_shapes
 from .target import TargetError, TipTarget, target_shape
 
 AXES = "XYZ"
-SWEEPS = {"max_moment": ("inverse", "max_moment"),
-          "actuated_nodes": ("inverse", "actuated_nodes"),
-          "youngs_modulus": ("material", "youngs_modulus"),
-          "outer_diameter": ("geometry", "outer_diameter"),
-          "elements": ("mesh", "elements")}
-"""Sweepable parameters and where each lives in the scene."""
+def _setter(table: str, field: str) -> Callable[[dict, Any], None]:
+    def set_value(data: dict, value: Any) -> None:
+        data.setdefault(table, {})[field] = value
+    return set_value
+
+
+def _cable_tables(data: dict) -> list[dict]:
+    """The scene's [[cables]] entries, checked to be tables before a sweep changes them."""
+    cables = data.get("cables", [])
+    if not isinstance(cables, list) or not all(isinstance(c, dict) for c in cables):
+        raise SceneError("cables: expected [[cables]] tables")
+    return cables
+
+
+def _every_cable(field: str) -> Callable[[dict, Any], None]:
+    def set_value(data: dict, value: Any) -> None:
+        for cable in _cable_tables(data):
+            cable[field] = value
+            if field == "offset":
+                cable.pop("offset_end", None)
+    return set_value
+
+
+def _cable_count(data: dict, count: Any) -> None:
+    """``count`` cables per segment (cables sharing a termination), equally spaced around
+    the section from the segment's first cable, each a copy of that first cable."""
+    if isinstance(count, bool) or not isinstance(count, int) or count < 1:
+        raise SceneError(f"study.cable_count: expected integers >= 1, got {count!r}")
+    segments: dict[str, list[dict]] = {}
+    for cable in _cable_tables(data):
+        segments.setdefault(str(cable.get("termination", "tip")), []).append(cable)
+    cables = []
+    for s, members in enumerate(segments.values()):
+        first = members[0]
+        for k in range(count):
+            cables.append({**first, "name": f"S{s + 1}-{k + 1}",
+                           "angle": first.get("angle", 0.0) + 360.0 * k / count})
+    data["cables"] = cables
+
+
+SWEEPS: dict[str, Callable[[dict, Any], None]] = {
+    "max_moment": _setter("inverse", "max_moment"),
+    "actuated_nodes": _setter("inverse", "actuated_nodes"),
+    "youngs_modulus": _setter("material", "youngs_modulus"),
+    "outer_diameter": _setter("geometry", "outer_diameter"),
+    "elements": _setter("mesh", "elements"),
+    "max_tension": _every_cable("max_tension"),
+    "cable_offset": _every_cable("offset"),
+    "cable_count": _cable_count}
+"""Sweepable parameters and how each changes the scene."""
+
+BOUND_KEYS = {"moments": "max_moment", "cables": "max_tension"}
+"""The swept actuator bound of each actuation: the required-actuation task ignores it."""
+
+COLUMNS = {"moments": ("required_bound_Nm", "peak_moment_per_node_Nm", "max_abs_moment_Nm"),
+           "cables": ("required_bound_N", "peak_tension_per_cable_N", "max_tension_N")}
+"""Result columns per actuation: required bound, peak per actuator, peak per target."""
 
 
 @dataclass(frozen=True)
 class Workspace:
-    """A grid of tip targets [m] in the plane of motion: ``cartesian`` along two structure
-    axes (first, second = (min, max, points)), or polar about the base (first = distance
-    [m], second = angle from the robot axis towards body -z [deg])."""
+    """A grid of tip targets [m]: ``cartesian`` along two structure axes of the plane of
+    motion (first, second = (min, max, points)); ``polar`` about the base in that plane
+    (first = distance [m], second = angle from the robot axis towards body -z [deg]); or
+    ``cap``, a spherical cap in 3D (first = distance [m], second = polar angle from the
+    robot axis [deg], third = azimuth from body y towards body z [deg])."""
 
     kind: str
     axes: tuple[int, int]
     first: tuple[float, float, int]
     second: tuple[float, float, int]
+    third: tuple[float, float, int] | None = None
 
     def points(self, base: np.ndarray, rotation: np.ndarray) -> list[np.ndarray]:
         """Grid points (3,) in serpentine order, so each is next to the one before."""
         a = np.linspace(*self.first[:2], self.first[2])
         b = np.linspace(*self.second[:2], self.second[2])
+        c = np.linspace(*self.third[:2], self.third[2]) if self.third else np.zeros(1)
         out = []
-        for j, vb in enumerate(b):
-            for va in (a if j % 2 == 0 else a[::-1]):
-                if self.kind == "polar":
-                    angle = math.radians(vb)
-                    p = base + va * (math.cos(angle) * rotation[:, 0]
-                                     - math.sin(angle) * rotation[:, 2])
-                else:
-                    p = base.copy()
-                    p[self.axes[0]], p[self.axes[1]] = va, vb
-                out.append(p)
+        for i, vc in enumerate(c):
+            for j, vb in enumerate(b if i % 2 == 0 else b[::-1]):
+                for va in (a if (i * len(b) + j) % 2 == 0 else a[::-1]):
+                    out.append(self._point(base, rotation, va, vb, vc))
         return out
+
+    def _point(self, base, rotation, va, vb, vc) -> np.ndarray:
+        if self.kind == "cartesian":
+            p = base.copy()
+            p[self.axes[0]], p[self.axes[1]] = va, vb
+            return p
+        polar = math.radians(vb)
+        if self.kind == "polar":
+            return base + va * (math.cos(polar) * rotation[:, 0]
+                                - math.sin(polar) * rotation[:, 2])
+        azimuth = math.radians(vc)
+        return base + va * (math.cos(polar) * rotation[:, 0] + math.sin(polar) * (
+            math.cos(azimuth) * rotation[:, 1] + math.sin(azimuth) * rotation[:, 2]))
 
 
 @dataclass(frozen=True)
@@ -88,6 +152,7 @@ class Study:
     required: bool
     bisection_steps: int
     name: str
+    actuation: str = "moments"
 
 
 def _design_id(design: dict) -> str:
@@ -99,8 +164,7 @@ def design_scene(base: dict, design: dict) -> dict:
     data = copy.deepcopy(base)
     data.pop("study", None)
     for key, value in design.items():
-        table, field = SWEEPS[key]
-        data.setdefault(table, {})[field] = value
+        SWEEPS[key](data, value)
     return data
 
 
@@ -125,6 +189,9 @@ def parse_study(data: dict, name: str = "study") -> Study:
     if isinstance(steps, bool) or not isinstance(steps, int) or steps < 1:
         raise SceneError("study.bisection_steps: expected an integer >= 1")
     designs = tuple(dict(zip(sweeps, combo)) for combo in itertools.product(*sweeps.values()))
+    cable_sweeps = {"max_tension", "cable_offset", "cable_count"} & set(sweeps)
+    if cable_sweeps and not _cable_tables(data):
+        raise SceneError(f"study.{sorted(cable_sweeps)[0]}: the scene has no [[cables]]")
     scenes = []
     for design in designs:
         try:
@@ -140,7 +207,8 @@ def parse_study(data: dict, name: str = "study") -> Study:
     if workspace is None and not required:
         raise SceneError("study: nothing to compute; give study.workspace or "
                          "required_actuation = true")
-    return Study(data, designs, workspace, required, steps, data.get("name", name))
+    return Study(data, designs, workspace, required, steps, data.get("name", name),
+                 scene.inverse.actuation)
 
 
 def _read_range(values: Any, key: str) -> tuple[float, float, int]:
@@ -153,6 +221,13 @@ def _read_range(values: Any, key: str) -> tuple[float, float, int]:
 
 
 def _read_workspace(spec: Any, scene) -> Workspace:
+    if isinstance(spec, dict) and set(spec) == {"radius", "polar", "azimuth"}:
+        radius = _read_range(spec["radius"], "study.workspace.radius")
+        if radius[0] <= 0 or radius[1] > scene.length:
+            raise SceneError(f"study.workspace.radius: must lie in (0, L = {scene.length:g}] m")
+        return Workspace("cap", (0, 0), radius,
+                         _read_range(spec["polar"], "study.workspace.polar"),
+                         _read_range(spec["azimuth"], "study.workspace.azimuth"))
     if isinstance(spec, dict) and set(spec) == {"radius", "angle"}:
         radius = _read_range(spec["radius"], "study.workspace.radius")
         if radius[0] <= 0 or radius[1] > scene.length:
@@ -163,25 +238,27 @@ def _read_workspace(spec: Any, scene) -> Workspace:
     in_plane = [a for k, a in enumerate(AXES) if k != normal]
     if not isinstance(spec, dict) or sorted(spec) != in_plane:
         raise SceneError(f"study.workspace: give radius = [m, m, n] and angle = [deg, deg, n], "
-                         f"or the plane's axes {' and '.join(in_plane)} = [m, m, n]")
+                         f"the plane's axes {' and '.join(in_plane)} = [m, m, n], or in 3D "
+                         f"radius, polar and azimuth = [deg, deg, n]")
     first, second = (_read_range(spec[a], f"study.workspace.{a}") for a in in_plane)
     return Workspace("cartesian", tuple(AXES.index(a) for a in in_plane), first, second)
 
 
 # -- tasks -----------------------------------------------------------------------------
 def _target_row(design: dict, k: int, point: np.ndarray, result: InverseResult | None,
-                status: str) -> dict:
+                status: str, actuation: str) -> dict:
     row = {"design": _design_id(design), **{key: json.dumps(v) if isinstance(v, list) else v
                                             for key, v in design.items()},
            "target": k, "x": float(point[0]), "y": float(point[1]), "z": float(point[2])}
+    peak = COLUMNS[actuation][2]
     if result is None:
         row.update(reached=False, outcome="unreachable", tip_error_L=None,
-                   max_abs_moment_Nm=None, active_bounds="", iterations=0, evaluations=0,
+                   **{peak: None}, active_bounds="", iterations=0, evaluations=0,
                    status=status)
     else:
         row.update(reached=result.reached, outcome=result.outcome,
                    tip_error_L=round(result.tip_error_L, 12),
-                   max_abs_moment_Nm=round(float(np.max(np.abs(result.moments))), 12),
+                   **{peak: round(float(np.max(np.abs(result.moments))), 12)},
                    active_bounds=" ".join(map(str, result.active_bounds)),
                    iterations=result.iterations, evaluations=result.evaluations,
                    status=result.status)
@@ -192,6 +269,7 @@ def workspace_task(base: dict, design: dict, workspace: Workspace) -> dict:
     """Solve every grid target of one design; runs in a worker."""
     start = time.perf_counter()
     scene = parse_scene(design_scene(base, design))
+    actuation = scene.inverse.actuation
     solver = InverseSolver(inverse_problem(scene))
     base_point = np.array(scene.base_position)
     rotation = np.array(scene.base_rotation)
@@ -199,16 +277,18 @@ def workspace_task(base: dict, design: dict, workspace: Workspace) -> dict:
     rows, previous = [], None
     for k, point in enumerate(workspace.points(base_point, rotation)):
         if np.linalg.norm(point - base_point) > scene.length:
-            rows.append(_target_row(design, k, point, None, "beyond the robot length"))
+            rows.append(_target_row(design, k, point, None, "beyond the robot length",
+                                    actuation))
             continue
         try:
             shape = target_shape(TipTarget(tuple(point), name=f"grid {k}"), base_point,
                                  rotation, scene.length, arc)
         except TargetError as err:
-            rows.append(_target_row(design, k, point, None, f"no target shape: {err}"))
+            rows.append(_target_row(design, k, point, None, f"no target shape: {err}",
+                                    actuation))
             continue
         result = solver.solve(shape, previous)
-        rows.append(_target_row(design, k, point, result, result.status))
+        rows.append(_target_row(design, k, point, result, result.status, actuation))
         if result.outcome != "failed":   # a failed solve is no start for the next target
             previous = result
     return {"kind": "workspace", "design": design, "rows": rows,
@@ -216,21 +296,30 @@ def workspace_task(base: dict, design: dict, workspace: Workspace) -> dict:
 
 
 def required_task(base: dict, design: dict, steps: int) -> dict:
-    """Smallest uniform bound [N m] that reaches every [[targets]] entry: the scene's bound
-    doubled until all are reached (at most 4 times), then bisection from 0; and the peak
-    moment per node [N m] of the solution at that bound. One solver serves every probe:
-    the bounds are solve-time data."""
+    """Smallest uniform bound that reaches every [[targets]] entry, |M| <= bound [N m] per
+    node or 0 <= T <= bound [N] per cable: the scene's bound doubled until all are
+    reached (at most 4 times), then bisection from 0; and the peak moment per node or
+    tension per cable of the solution at that bound. One solver serves every probe: the
+    bounds are solve-time data."""
     start = time.perf_counter()
     scene = parse_scene(design_scene(base, design))
     solver = InverseSolver(inverse_problem(scene))
     targets = target_shapes(scene)
-    count = solver.problem.actuation.count
+    actuation = solver.problem.actuation
+    count = actuation.count
+    bound_column, peak_column, _ = COLUMNS[actuation.kind]
+
+    def bounds(bound: float) -> ActuatorBounds:
+        if actuation.pull_only:
+            return ActuatorBounds((0.0,) * count, (bound,) * count)
+        return ActuatorBounds.symmetric(bound, count)
 
     def reaches_all(bound: float) -> tuple[bool, list[InverseResult]]:
-        results = solver.trajectory(targets, bounds=ActuatorBounds.symmetric(bound, count))
+        results = solver.trajectory(targets, bounds=bounds(bound))
         return all(r.reached for r in results), results
 
-    high = float(design_scene(base, design)["inverse"].get("max_moment", 0.1))
+    high = float(np.max(actuation.upper)) if actuation.pull_only else \
+        float(design_scene(base, design)["inverse"].get("max_moment", 0.1))
     ok, results = reaches_all(high)
     for _ in range(4):
         if ok:
@@ -239,8 +328,9 @@ def required_task(base: dict, design: dict, steps: int) -> dict:
         ok, results = reaches_all(high)
     record = {"kind": "required", "design": design}
     if not ok:
-        record.update(required_bound_Nm=None, peak_moment_per_node_Nm=None,
-                      status=f"targets not all reached even with |M| <= {high:g} N m")
+        record.update({bound_column: None, peak_column: None,
+                       "status": f"targets not all reached even with a bound of {high:g} "
+                                 f"{actuation.unit}"})
     else:
         low = 0.0
         for _ in range(steps):
@@ -251,9 +341,9 @@ def required_task(base: dict, design: dict, steps: int) -> dict:
             else:
                 low = middle
         peak = np.max(np.abs([r.moments for r in results]), axis=0)
-        record.update(required_bound_Nm=round(high, 12),
-                      peak_moment_per_node_Nm=peak.round(12).tolist(),
-                      status=f"bisection, {steps} steps: bracket [{low:.4g}, {high:.4g}] N m")
+        record.update({bound_column: round(high, 12), peak_column: peak.round(12).tolist(),
+                       "status": f"bisection, {steps} steps: bracket [{low:.4g}, {high:.4g}] "
+                                 f"{actuation.unit}"})
     record["wall_s"] = time.perf_counter() - start
     return record
 
@@ -277,8 +367,9 @@ def _task_key(kind: str, scene: dict, extra: Any) -> str:
 
 
 def study_tasks(study: Study) -> list[tuple[str, tuple]]:
-    """(file id, task) for every task; the required-actuation task ignores max_moment.
-    The file id carries the task key, so a task file from other inputs is another file."""
+    """(file id, task) for every task; the required-actuation task ignores the swept bound
+    (max_moment or max_tension). The file id carries the task key, so a task file from
+    other inputs is another file."""
     tasks = []
     if study.workspace is not None:
         for design in study.designs:
@@ -288,7 +379,7 @@ def study_tasks(study: Study) -> list[tuple[str, tuple]]:
     if study.required:
         seen = set()
         for design in study.designs:
-            structure = {k: v for k, v in design.items() if k != "max_moment"}
+            structure = {k: v for k, v in design.items() if k != BOUND_KEYS[study.actuation]}
             key = _task_key("required", design_scene(study.base, structure),
                             study.bisection_steps)
             if key not in seen:
@@ -298,7 +389,7 @@ def study_tasks(study: Study) -> list[tuple[str, tuple]]:
     return tasks
 
 
-def _finished(path: Path, key: str) -> dict | None:
+def _finished(path: Path, key: str, actuation: str) -> dict | None:
     """The record of a finished task file, if it is one: readable JSON of this task key
     with its results; anything else (truncated, empty, from other inputs) is recomputed,
     with a warning."""
@@ -308,7 +399,7 @@ def _finished(path: Path, key: str) -> dict | None:
         record = json.loads(path.read_text())
         complete = isinstance(record, dict) and record.get("task_key") == key and (
             isinstance(record.get("rows"), list) if record.get("kind") == "workspace"
-            else "required_bound_Nm" in record)
+            else COLUMNS[actuation][0] in record)
     except (OSError, UnicodeDecodeError, json.JSONDecodeError):
         complete = False
     if not complete:
@@ -337,7 +428,7 @@ def run_study(study: Study, out: Path, workers: int = 1, scheduler: str | None =
     folder.mkdir(parents=True, exist_ok=True)
     tasks = study_tasks(study)
     todo = [(name, task) for name, task in tasks
-            if _finished(folder / f"{name}.json", task[-1]) is None]
+            if _finished(folder / f"{name}.json", task[-1], study.actuation) is None]
     done = len(tasks) - len(todo)
     if progress is not None:
         progress(done, len(tasks), "resumed" if done else "start")
@@ -381,17 +472,19 @@ def write_tables(study: Study, out: Path, names: list[str]) -> dict:
     records = [json.loads((out / "tasks" / f"{name}.json").read_text()) for name in names]
     rows = [row for r in records if r["kind"] == "workspace" for row in r["rows"]]
     required = {_design_id(r["design"]): r for r in records if r["kind"] == "required"}
+    bound_column, peak_column, _ = COLUMNS[study.actuation]
     summary = []
     for design in study.designs:
-        structure = _design_id({k: v for k, v in design.items() if k != "max_moment"})
+        structure = _design_id({k: v for k, v in design.items()
+                                if k != BOUND_KEYS[study.actuation]})
         mine = [r for r in rows if r["design"] == _design_id(design)]
         req = required.get(structure, {})
         summary.append({"design": _design_id(design),
                         **{k: json.dumps(v) if isinstance(v, list) else v
                            for k, v in design.items()},
                         "targets": len(mine), "reached": sum(r["reached"] for r in mine),
-                        "required_bound_Nm": req.get("required_bound_Nm"),
-                        "peak_moment_per_node_Nm": json.dumps(req.get("peak_moment_per_node_Nm"))})
+                        bound_column: req.get(bound_column),
+                        peak_column: json.dumps(req.get(peak_column))})
     _write_csv(out / "study.csv", rows)
     _write_csv(out / "designs.csv", summary)
     document = {"study": study.name, "designs": summary, "rows": rows,

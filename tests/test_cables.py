@@ -282,3 +282,18 @@ def test_a_cable_at_y_0_keeps_the_scene_planar_and_any_other_does_not():
                                                                              "planar": False})),
                        solve_tip(cable_scene([{"offset": OFFSET, "angle": 90.0,
                                                "tension": 20.0}], 4)), atol=1e-10)
+
+
+def test_the_full_space_nlp_takes_cables_too():
+    """IPOPT over coordinates and tensions (the symbolic residual with cable terms)
+    reaches a target made by a forward solve, with tensions inside [0, max]."""
+    data = copy.deepcopy(TENDON)
+    data["inverse"]["method"] = "nlp"
+    problem = inverse_problem(parse_scene(data))
+    made = ForwardSolver(problem.model, problem.forward).solve(
+        problem.loads(np.array([30.0, 0.0, 10.0, 0.0, 20.0, 0.0])))
+    shape = target_shape(TipTarget(tuple(problem.tip(made.nodal_coordinates))), np.zeros(3),
+                         np.eye(3), L, np.linspace(0.0, L, 17))
+    result = InverseSolver(problem).solve(shape)
+    assert result.reached and result.tip_error_L <= 1e-5 and result.method == "nlp"
+    assert np.all(result.moments >= 0) and np.all(result.moments <= problem.actuation.upper)

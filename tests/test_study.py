@@ -156,3 +156,65 @@ def test_the_reached_region_encloses_no_unreached_grid_point(tmp_path):
 def test_bad_study_tables_are_rejected(change, message):
     with pytest.raises(SceneError, match=message):
         parse_study(small_study(**change))
+
+
+TENDON_STUDY = tomllib.loads((ROOT / "problems" / "tendon_study.toml").read_text())
+
+
+def small_tendon_study(**study):
+    data = copy.deepcopy(TENDON_STUDY)
+    data["mesh"] = {"elements": 8}
+    for cable in data["cables"]:
+        if "termination" in cable:
+            cable["termination"] = 5
+    data["targets"] = data["targets"][:1]
+    data["study"] = {"cable_count": [3, 4], "max_tension": [5.0, 120.0],
+                     "workspace": {"radius": [0.39, 0.39, 1], "polar": [15.0, 15.0, 1],
+                                   "azimuth": [0.0, 180.0, 3]},
+                     "required_actuation": True, "bisection_steps": 3, **study}
+    return data
+
+
+def test_the_spherical_cap_grid_is_at_its_distance_and_angles():
+    study = parse_study(small_tendon_study(
+        workspace={"radius": [0.3, 0.39, 2], "polar": [0.0, 30.0, 2],
+                   "azimuth": [0.0, 90.0, 2]}))
+    rotation = np.array(parse_scene(design_scene(TENDON_STUDY, study.designs[0])).base_rotation)
+    points = np.array(study.workspace.points(np.zeros(3), rotation))
+    assert len(points) == 8
+    radius = np.linalg.norm(points, axis=1)
+    polar = np.degrees(np.arccos(np.clip(points @ rotation[:, 0] / radius, -1, 1)))
+    assert set(np.round(radius, 12)) == {0.3, 0.39}
+    assert set(np.round(polar, 9)) == {0.0, 30.0}
+    steps = np.linalg.norm(np.diff(points, axis=0), axis=1)   # serpentine: neighbours
+    assert np.max(steps) <= 0.39 * np.radians(90) + 1e-12
+
+
+def test_a_cable_study_sweeps_count_and_limit_and_reports_tensions(tmp_path):
+    """cable_count rebuilds every segment's cables; a 5 N limit reaches nothing that a
+    120 N one does not; the required limit is in N and reaches the target."""
+    study = parse_study(small_tendon_study())
+    counts = [len(design_scene(study.base, d)["cables"]) for d in study.designs]
+    assert counts == [6, 6, 8, 8]
+    document = run_study(study, tmp_path)
+    for count in (3, 4):
+        reached = {d["max_tension"]: d["reached"] for d in document["designs"]
+                   if d["cable_count"] == count}
+        assert reached[5.0] <= reached[120.0] and reached[120.0] > 0
+    rows = table(tmp_path)
+    assert "max_tension_N" in rows[0] and "max_abs_moment_Nm" not in rows[0]
+    for design in document["designs"]:
+        assert design["required_bound_N"] is not None and 0 < design["required_bound_N"] <= 120
+        scene = parse_scene(design_scene(study.base, {k: design[k] for k in ("cable_count",)}))
+        solver = InverseSolver(inverse_problem(scene))
+        count = solver.problem.actuation.count
+        result = solver.solve(target_shapes(scene)[0], bounds=ActuatorBounds(
+            (0.0,) * count, (design["required_bound_N"],) * count))
+        assert result.reached
+    assert (tmp_path / "study.json").exists()
+
+
+def test_cable_sweeps_need_cables():
+    data = small_study(max_tension=[1.0])
+    with pytest.raises(SceneError, match=r"study.max_tension: the scene has no \[\[cables\]\]"):
+        parse_study(data)

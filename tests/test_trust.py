@@ -355,3 +355,13 @@ def test_solve_exports_the_shapes_for_paraview(tmp_path):
     for k, tip in enumerate(tips):      # each polyline ends at its case's tip
         last = lines[shape == k][-1, 1]
         assert np.allclose(mesh.points[last], tip, atol=1e-12)
+
+
+def test_the_readme_python_example_runs(monkeypatch, capsys):
+    """The README's Python block is run as written, from the repository root."""
+    text = (ROOT / "README.md").read_text()
+    block = text.split("```python\n", 1)[1].split("```", 1)[0]
+    monkeypatch.chdir(ROOT)
+    exec(compile(block, "README.md", "exec"), {})
+    printed = capsys.readouterr().out
+    assert "reached" in printed and "unreachable" in printed

@@ -252,6 +252,17 @@ def _read_elastic(t: _Table) -> ElasticModel:
     return model
 
 
+def _node_number(raw: Any, key: str, first: int, last: int) -> int:
+    """A node number in first..last, or the tip (``"tip"`` = last)."""
+    if raw == "tip":
+        return last
+    if not isinstance(raw, int) or isinstance(raw, bool):
+        raise SceneError(f"{key}: expected a node number or 'tip', got {raw!r}")
+    if not first <= raw <= last:
+        raise SceneError(f"{key}: node {raw} does not exist (nodes {first}..{last})")
+    return raw
+
+
 def _read_load(t: _Table, index: int, n_elements: int) -> LoadSpec:
     key = f"loads[{index}]"
     kind = t.get("kind", kind="str")
@@ -270,15 +281,7 @@ def _read_load(t: _Table, index: int, n_elements: int) -> LoadSpec:
     if kind != "gravity":
         raw_node = t.get("node", None)
         if raw_node is not None:
-            if raw_node == "tip":
-                node = n_elements + 1
-            elif isinstance(raw_node, int) and not isinstance(raw_node, bool):
-                node = raw_node
-            else:
-                raise SceneError(f"{key}.node: expected a node number or 'tip', got {raw_node!r}")
-            if not 1 <= node <= n_elements + 1:
-                raise SceneError(f"{key}.node: node {node} does not exist "
-                                 f"(nodes 1..{n_elements + 1})")
+            node = _node_number(raw_node, f"{key}.node", 1, n_elements + 1)
         else:
             element = t.get("element", kind="int")
             if not 1 <= element <= n_elements:
@@ -316,16 +319,7 @@ def _read_cable(t: _Table, index: int, length: float,
     offset_end = t.get("offset_end", offset, kind="number")
     angle = math.radians(t.get("angle", 0.0, kind="number"))
     twist = math.radians(t.get("twist", 0.0, kind="number"))
-    raw_end = t.get("termination", "tip")
-    if raw_end == "tip":
-        node = n + 1
-    elif isinstance(raw_end, int) and not isinstance(raw_end, bool):
-        node = raw_end
-    else:
-        raise SceneError(f"{key}.termination: expected a node number or 'tip', got {raw_end!r}")
-    if not 2 <= node <= n + 1:
-        raise SceneError(f"{key}.termination: node {node} does not exist beyond the clamp "
-                         f"(nodes 2..{n + 1})")
+    node = _node_number(t.get("termination", "tip"), f"{key}.termination", 2, n + 1)
     termination = length * (node - 1) / n
     raw_guides = t.get("guides", "nodes")
     if raw_guides == "nodes":

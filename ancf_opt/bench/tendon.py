@@ -1,0 +1,130 @@
+"""``ancf-opt bench tendon``: the tendon robot (``problems/tendon_robot.toml``) at 16 and
+32 elements: cold forward solves under random tensions, the warm-started 3D trajectory
+(time per target and in total) and where a forward solve's time goes.
+
+Writes ``tendon.md`` and ``tendon.json``. Times are medians; the cables' termination
+nodes are moved with the mesh so that the robot stays the same. Accuracy of the cable
+model is tested against exact and independent references (``tests/test_cables.py``).
+"""
+from __future__ import annotations
+
+import copy
+import statistics
+import time
+from pathlib import Path
+
+import numpy as np
+
+from .common import markdown_table, write_report
+from ..forward import ForwardSolver
+from ..inverse import InverseSolver
+from ..scene import inverse_problem, parse_scene, target_shapes
+
+
+def _remeshed(data: dict, elements: int) -> dict:
+    """The scene on ``elements`` elements, cables ending at the same arc position."""
+    out = copy.deepcopy(data)
+    base = out["mesh"]["elements"]
+    out["mesh"]["elements"] = elements
+    for cable in out["cables"]:
+        node = cable.get("termination", "tip")
+        if node != "tip":
+            if (node - 1) * elements % base:
+                raise ValueError(f"cable {cable.get('name')}: node {node} of {base} elements "
+                                 f"is not a node of {elements}")
+            cable["termination"] = 1 + (node - 1) * elements // base
+    return out
+
+
+def _forward(problem, repeats: int, rng) -> dict:
+    solver = ForwardSolver(problem.model, problem.forward)
+    upper = np.array(problem.actuation.upper)
+    times, iterations, steps = [], [], []
+    for _ in range(repeats):
+        tensions = rng.uniform(0, 1, upper.size) * upper * (rng.uniform(size=upper.size) > 0.5)
+        result = solver.solve(problem.loads(tensions))
+        if not result.converged:
+            raise RuntimeError(f"tendon bench: forward solve failed: {result.status}")
+        times.append(result.solve_time_s)
+        iterations.append(result.newton_iterations)
+        steps.append(result.load_steps)
+    # Where a Newton iteration goes: the tangent with and without the cables' share.
+    p = problem.model.free_coordinates(result.nodal_coordinates)
+    sigma = problem.model.stresses(result.nodal_coordinates)
+    u = result.loads
+    e = result.nodal_coordinates
+
+    def median_call(function, count=30):
+        samples = []
+        for _ in range(count):
+            start = time.perf_counter()
+            function()
+            samples.append(time.perf_counter() - start)
+        return statistics.median(samples)
+
+    return {"solve_ms": 1e3 * statistics.median(times), "solve_ms_max": 1e3 * max(times),
+            "newton_iterations": statistics.median(iterations),
+            "load_steps": statistics.median(steps),
+            "tangent_ms": 1e3 * median_call(lambda: problem.model.residual_and_tangent(p, u, sigma)),
+            "cable_terms_ms": 1e3 * median_call(lambda: problem.model.external_forces(e, u, True))}
+
+
+def _trajectory(problem, targets) -> dict:
+    solver = InverseSolver(problem)
+    start = time.perf_counter()
+    results = solver.trajectory(targets)
+    total = time.perf_counter() - start
+    warm = [r.total_time_s for r in results[1:]]
+    return {"total_s": total, "targets": len(results),
+            "reached": sum(r.reached for r in results),
+            "worst_tip_error_L": max(r.tip_error_L for r in results),
+            "first_ms": 1e3 * results[0].total_time_s,
+            "warm_ms_median": 1e3 * statistics.median(warm), "warm_ms_max": 1e3 * max(warm),
+            "forward_solves_median": statistics.median(r.evaluations for r in results[1:]),
+            "min_tension_N": float(min(r.moments.min() for r in results))}
+
+
+def run_tendon_benchmark(data: dict, out: Path, repeats: int = 7,
+                         elements: tuple[int, ...] = (16, 32)) -> dict:
+    out.mkdir(parents=True, exist_ok=True)
+    rows = []
+    for n in elements:
+        scene = parse_scene(_remeshed(data, n))
+        problem = inverse_problem(scene)
+        problem.model.prepare()   # compiled (or loaded from the cache) before timing
+        forward = _forward(problem, repeats, np.random.default_rng(n))
+        trajectory = _trajectory(problem, target_shapes(scene))
+        rows.append({"elements": n, "free_coordinates": problem.model.n_free,
+                     "half_bandwidth": problem.model.half_bandwidth,
+                     "forward": forward, "trajectory": trajectory})
+        print(f"  {n} elements: forward {forward['solve_ms']:.1f} ms, trajectory "
+              f"{trajectory['total_s']:.2f} s ({trajectory['reached']}/"
+              f"{trajectory['targets']} reached)", flush=True)
+    table_forward = markdown_table(
+        ["elements", "free coordinates", "cold forward solve ms (median)", "max ms",
+         "Newton iterations", "load steps", "tangent assembly ms", "of which cable terms ms"],
+        [[r["elements"], r["free_coordinates"], r["forward"]["solve_ms"],
+          r["forward"]["solve_ms_max"], r["forward"]["newton_iterations"],
+          r["forward"]["load_steps"], r["forward"]["tangent_ms"],
+          r["forward"]["cable_terms_ms"]] for r in rows])
+    table_inverse = markdown_table(
+        ["elements", "reached", "worst tip error / L", "target #1 ms (cold)",
+         "warm target ms (median)", "warm max ms", "forward solves per warm target",
+         "trajectory total s", "lowest tension N"],
+        [[r["elements"], f"{r['trajectory']['reached']}/{r['trajectory']['targets']}",
+          r["trajectory"]["worst_tip_error_L"], r["trajectory"]["first_ms"], r["trajectory"]["warm_ms_median"],
+          r["trajectory"]["warm_ms_max"], r["trajectory"]["forward_solves_median"],
+          r["trajectory"]["total_s"], r["trajectory"]["min_tension_N"]] for r in rows])
+    markdown = (
+        "# Tendon robot benchmark\n\n"
+        "`ancf-opt bench tendon` (scene `problems/tendon_robot.toml`: six cables with spacer "
+        "discs at every node, two segments, gravity; compiled element and cable functions).\n\n"
+        "### Tendon robot: forward statics\n\n"
+        f"Cold solves from the straight robot under {repeats} random tension sets (each cable "
+        "slack with probability 1/2), medians.\n\n" + table_forward +
+        "\n\n### Tendon robot: inverse statics\n\n"
+        "The 12-target circle of `problems/tendon_robot.toml`, warm-started (reduced method)."
+        "\n\n" + table_inverse + "\n")
+    report = {"repeats": repeats, "rows": rows}
+    write_report(out, "tendon", report, markdown)
+    return report
