@@ -71,10 +71,12 @@ def _write_atomically(path: Path, data: bytes) -> None:
     os.replace(tmp, path)
 
 
-def compile_library(function: ca.Function, flags: tuple[str, ...] = DEFAULT_FLAGS) -> Path:
+def compile_library(function: ca.Function, flags: tuple[str, ...] = DEFAULT_FLAGS,
+                    extra_source: str = "") -> Path:
     """The shared library of ``function``'s generated C code, compiled on first use and
     cached by a hash of the serialized function, the flags and the CasADi version.
 
+    ``extra_source`` is C appended to the generated file (it may call the function).
     A cached library is used only if its SHA-256 matches the one recorded when it was
     built (a truncated or overwritten file is rebuilt); a new library is loaded once in a
     child process before it enters the cache. CompileError when there is no compiler,
@@ -83,7 +85,7 @@ def compile_library(function: ca.Function, flags: tuple[str, ...] = DEFAULT_FLAG
     compiler = shutil.which("gcc") or shutil.which("cc")
     if compiler is None:
         raise CompileError("no C compiler (gcc or cc) on PATH")
-    key = hashlib.sha256("\n".join([function.serialize(), " ".join(flags),
+    key = hashlib.sha256("\n".join([function.serialize(), " ".join(flags), extra_source,
                                     ca.__version__]).encode()).hexdigest()[:20]
     name = function.name()
     library = cache_directory() / f"{name}_{key}.so"
@@ -98,6 +100,9 @@ def compile_library(function: ca.Function, flags: tuple[str, ...] = DEFAULT_FLAG
             generator = ca.CodeGenerator(source.name, {"with_header": False})
             generator.add(function)
             generator.generate(work + os.sep)
+            if extra_source:
+                with source.open("a") as f:
+                    f.write(extra_source)
             built = Path(work) / "lib.so"
             try:
                 subprocess.run([compiler, "-shared", "-fPIC", *flags, str(source), "-o",
@@ -118,13 +123,40 @@ def compile_library(function: ca.Function, flags: tuple[str, ...] = DEFAULT_FLAG
     return library
 
 
-class NativeFunction:
-    """A CasADi function compiled to C and called through ctypes on numpy arrays.
+_MAP_DRIVER = """
+CASADI_SYMBOL_EXPORT int {name}_mapped(casadi_int n, const casadi_real** arg,
+    const casadi_int* arg_step, casadi_real** res, const casadi_int* res_step,
+    casadi_int* iw, casadi_real* w) {{
+  const casadi_real* a[{n_in}];
+  casadi_real* r[{n_out}];
+  casadi_int k;
+  int i, flag;
+  for (k = 0; k < n; ++k) {{
+    for (i = 0; i < {n_in}; ++i) a[i] = arg[i] + k * arg_step[i];
+    for (i = 0; i < {n_out}; ++i) r[i] = res[i] + k * res_step[i];
+    flag = {name}(a, r, iw, w, 0);
+    if (flag) return flag;
+  }}
+  return 0;
+}}
+"""
+"""A loop over the instances of a function, with the count as data: instance k reads
+input i at arg[i] + k arg_step[i] (step 0: the same value for all) and writes output j at
+res[j] + k res_step[j]."""
 
-    Calling a CasADi Function from Python converts every input to DM and every output
-    back through Python lists; for the element functions of a Newton iteration that costs
-    more than the arithmetic. Here inputs are float64 arrays of each input's (dense)
-    shape, outputs are fresh dense arrays, and nothing else is converted.
+
+class NativeFunction:
+    """A CasADi function compiled to C and called through ctypes on numpy arrays, mapped
+    over any number of instances (elements, loads) by one library.
+
+    ``function`` is the single-instance function. A call takes, per input, an array of
+    the input's shape or with its columns repeated n times, (rows, cols n) (a single
+    instance is broadcast to all), and returns per output a fresh (rows, cols n) array:
+    what ``function.map(n)`` returns, with n taken from the inputs, so a new mesh size
+    needs no new library. Calling a CasADi Function from Python converts every input to
+    DM and every output back through Python lists; for the element functions of a Newton
+    iteration that costs more than the arithmetic. Here nothing else is converted, and an
+    input that is already a Fortran-ordered float64 array is not copied.
     """
 
     def __init__(self, function: ca.Function, flags: tuple[str, ...] = NATIVE_FLAGS):
@@ -133,37 +165,52 @@ class NativeFunction:
         outputs = function.call(inputs)
         dense = ca.Function(f"native_{function.name()}", inputs,
                             [ca.densify(o) for o in outputs])
-        library = compile_library(dense, flags)
+        name = dense.name()
+        driver = _MAP_DRIVER.format(name=name, n_in=max(dense.n_in(), 1),
+                                    n_out=max(dense.n_out(), 1))
+        library = compile_library(dense, flags, driver)
         try:
             self._library = ctypes.CDLL(str(library))
         except OSError as err:
             raise CompileError(f"{library}: does not load: {err}") from None
-        name = dense.name()
-        self._eval = getattr(self._library, name)
+        self._eval = getattr(self._library, f"{name}_mapped")
         self._eval.restype = ctypes.c_int
+        self._eval.argtypes = [ctypes.c_longlong] + [ctypes.c_void_p] * 6
         sizes = [ctypes.c_longlong() for _ in range(4)]
         work = getattr(self._library, f"{name}_work")
         work(*[ctypes.byref(v) for v in sizes])
         n_arg, n_res, n_iw, n_w = (v.value for v in sizes)
         self._args = (ctypes.c_void_p * max(n_arg, 1))()
         self._res = (ctypes.c_void_p * max(n_res, 1))()
+        self._arg_step = np.zeros(max(n_arg, 1), dtype=np.int64)
+        self._res_step = np.zeros(max(n_res, 1), dtype=np.int64)
         self._iw = np.zeros(max(n_iw, 1), dtype=np.int64)
         self._w = np.zeros(max(n_w, 1))
         self._in_shapes = [dense.sparsity_in(i).shape for i in range(dense.n_in())]
         self._out_shapes = [dense.sparsity_out(i).shape for i in range(dense.n_out())]
-        self._n_in = dense.n_in()
+        self._res_step[:len(self._out_shapes)] = [r * c for r, c in self._out_shapes]
 
     def __call__(self, *inputs):
-        arrays = []
-        for k, (value, shape) in enumerate(zip(inputs, self._in_shapes)):
-            a = np.asfortranarray(np.broadcast_to(np.asarray(value, dtype=float), shape))
-            arrays.append(a)
+        arrays, count = [], 1
+        for value, (rows, cols) in zip(inputs, self._in_shapes):
+            a = np.asarray(value, dtype=float)
+            a = a.reshape(rows, -1, order="F") if a.size % max(rows * cols, 1) == 0 \
+                else np.broadcast_to(a, (rows, cols))
+            arrays.append(np.asfortranarray(a))
+            instances = a.shape[1] // max(cols, 1)
+            if instances != 1:
+                if count not in (1, instances):
+                    raise ValueError(f"inputs for {count} and {instances} instances")
+                count = instances
+        for k, (a, (rows, cols)) in enumerate(zip(arrays, self._in_shapes)):
             self._args[k] = a.ctypes.data
-        outputs = [np.empty(shape, order="F") for shape in self._out_shapes]
+            self._arg_step[k] = rows * cols if a.shape[1] != cols else 0
+        outputs = [np.empty((rows, cols * count), order="F") for rows, cols in self._out_shapes]
         for k, out in enumerate(outputs):
             self._res[k] = out.ctypes.data
-        status = self._eval(self._args, self._res, self._iw.ctypes.data_as(ctypes.c_void_p),
-                            self._w.ctypes.data_as(ctypes.c_void_p), 0)
+        status = self._eval(count, ctypes.addressof(self._args),
+                            self._arg_step.ctypes.data, ctypes.addressof(self._res),
+                            self._res_step.ctypes.data, self._iw.ctypes.data, self._w.ctypes.data)
         if status:
             raise RuntimeError(f"compiled function failed with status {status}")
         return outputs[0] if len(outputs) == 1 else tuple(outputs)

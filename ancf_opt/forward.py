@@ -32,7 +32,7 @@ from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
-from scipy.linalg import solve_banded
+from scipy.linalg.lapack import dgbtrf, dgbtrs
 
 from .element import COORDINATES_PER_NODE, POSITION
 from .interrupts import solver_call
@@ -55,6 +55,37 @@ class ForwardResult:
     loads: np.ndarray = field(repr=False)
     free_coordinates: np.ndarray = field(repr=False)
     stresses: np.ndarray = field(repr=False)
+    factorization: "BandedLU | None" = field(default=None, repr=False)
+    """The LU of the tangent at the last Newton iterate (the MIP or exact tangent one step
+    before the converged coordinates), reused for load sensitivities."""
+
+
+@dataclass(frozen=True)
+class BandedLU:
+    """LAPACK's gbtrf factors (3 b + 1, n) and pivots of a banded matrix, b its
+    half-bandwidth."""
+
+    factors: np.ndarray
+    pivots: np.ndarray
+    half_bandwidth: int
+
+    @staticmethod
+    def factorize(band: np.ndarray, half_bandwidth: int) -> "BandedLU":
+        """Factorize, in place, a band in the layout of BeamModel.residual_and_tangent;
+        LinAlgError if the matrix is singular."""
+        factors, pivots, info = dgbtrf(band, half_bandwidth, half_bandwidth, overwrite_ab=1)
+        if info != 0:
+            raise np.linalg.LinAlgError(f"banded LU: singular at pivot {info}" if info > 0
+                                        else f"banded LU: bad argument {-info}")
+        return BandedLU(factors, pivots, half_bandwidth)
+
+    def solve(self, rhs: np.ndarray) -> np.ndarray:
+        """x with A x = rhs, rhs (n,) or (n, k)."""
+        x, info = dgbtrs(self.factors, self.half_bandwidth, self.half_bandwidth, rhs,
+                         self.pivots)
+        if info != 0:
+            raise np.linalg.LinAlgError(f"banded solve: bad argument {-info}")
+        return x
 
 
 @dataclass
@@ -65,6 +96,7 @@ class _Newton:
     iterations: int
     residual: float
     reason: str
+    factorization: BandedLU | None = None
 
 
 class ForwardSolver:
@@ -129,8 +161,8 @@ class ForwardSolver:
                                f"no progress in {iteration - 1} Newton iterations "
                                f"(scaled residual {size:.3g})")
             try:
-                dp = solve_banded((model.half_bandwidth,) * 2, band, -r,
-                                  overwrite_ab=True, check_finite=False)
+                factorization = BandedLU.factorize(band, model.half_bandwidth)
+                dp = factorization.solve(-r)
             except (np.linalg.LinAlgError, ValueError) as err:
                 return _Newton(False, p, sigma, iteration, math.inf, f"singular tangent: {err}")
             if not np.all(np.isfinite(dp)):
@@ -146,7 +178,7 @@ class ForwardSolver:
             if step <= step_limit:
                 residual = self._scaled_residual(p, u)
                 if residual <= residual_limit:
-                    return _Newton(True, p, sigma, iteration, residual, "")
+                    return _Newton(True, p, sigma, iteration, residual, "", factorization)
         residual = self._scaled_residual(p, u)
         return _Newton(False, p, sigma, settings.max_step_iterations, residual,
                        f"no convergence in {settings.max_step_iterations} Newton iterations "
@@ -197,6 +229,7 @@ class ForwardSolver:
                        model.stresses(model.nodal_coordinates(guess)) - sigma0)
         iterations = steps = failed = 0
         status, residual = "", math.nan
+        factorization = None
         if np.array_equal(u_full, u_start):
             residual = self._scaled_residual(p0, u_full)
             if residual <= limit:
@@ -223,6 +256,7 @@ class ForwardSolver:
             iterations += outcome.iterations
             if outcome.converged:
                 s, steps, residual = s_try, steps + 1, outcome.residual
+                factorization = outcome.factorization
                 kept = history[len(history) - settings.predictor_order:] \
                     if settings.predictor_order else []
                 history = kept + [(s, outcome.p, outcome.sigma)]
@@ -248,26 +282,31 @@ class ForwardSolver:
             load_steps=steps, failed_steps=failed, load_factor=s,
             residual_norm=residual / force_scale,
             solve_time_s=time.perf_counter() - start,
-            loads=u_start + s * (u_full - u_start), free_coordinates=p, stresses=sigma)
+            loads=u_start + s * (u_full - u_start), free_coordinates=p, stresses=sigma,
+            factorization=factorization if converged else None)
 
 
     def load_sensitivity(self, result: ForwardResult, directions: np.ndarray) -> np.ndarray:
         """dp/du @ directions (n_free, k) [m/N, ...] at the equilibrium ``result``.
 
         Differentiating Q(p(u), u) = 0 gives K dp = dQ_ext/du du (implicit function
-        theorem), with K = dQ/dp the exact tangent at the equilibrium (true stresses) and
-        dQ_ext/du from :meth:`BeamModel.load_matrix`; one banded LU solves all k
-        directions (n_loads * 3, k) of the load vector.
+        theorem), with K = dQ/dp the tangent at the equilibrium and dQ_ext/du from
+        :meth:`BeamModel.load_matrix`; one banded solve serves all k directions
+        (n_load_parameters, k) of the load vector. K's LU is the one the solve's last
+        Newton iteration made (a step below the step tolerance from the equilibrium) when
+        the result carries it, else the exact tangent is factorized here.
         """
         if not result.converged:
             raise ValueError("load_sensitivity needs a converged equilibrium")
         model = self.model
         e = result.nodal_coordinates
-        _, band = model.residual_and_tangent(result.free_coordinates, result.loads,
-                                             model.stresses(e))
+        factorization = result.factorization
+        if factorization is None:
+            _, band = model.residual_and_tangent(result.free_coordinates, result.loads,
+                                                 model.stresses(e))
+            factorization = BandedLU.factorize(band, model.half_bandwidth)
         rhs = model.load_matrix(e) @ np.asarray(directions, dtype=float)
-        return solve_banded((model.half_bandwidth,) * 2, band, rhs, overwrite_ab=True,
-                            check_finite=False)
+        return factorization.solve(rhs)
 
 
 def _extrapolate(history, s_next: float):

@@ -258,7 +258,7 @@ class BeamModel:
         (:class:`.codegen.NativeFunction`) with ``compile``, else in CasADi's VM."""
         if self.compile:
             try:
-                return NativeFunction(function.map(count))
+                return NativeFunction(function)
             except CompileError as err:
                 warnings.warn(f"solver.compile: {err}; evaluating element functions in "
                               f"CasADi's virtual machine instead", RuntimeWarning, stacklevel=3)
@@ -346,7 +346,8 @@ class BeamModel:
 
     def _cable_derivatives(self, e: np.ndarray):
         """Per piece kind: (dofs (n, k), u index (n,), cable (n,), l (n,), dl/dq (n, k),
-        d^2 l/dq^2 (n, k, k)) at full coordinates e; kinds without pieces are skipped."""
+        d^2 l/dq^2 (n, k k), each row a piece's Hessian in column-major order) at full
+        coordinates e; kinds without pieces are skipped."""
         out = []
         for function, (dofs, slot, cable, geometry) in zip(self._cable_functions,
                                                           self._cable_set.kinds):
@@ -354,8 +355,8 @@ class BeamModel:
                 continue
             n, k = dofs.shape
             value, gradient, hessian = function(e[dofs].T, geometry.T)
-            out.append((dofs, slot, cable, np.array(value).ravel(), np.array(gradient).T,
-                        np.array(hessian).reshape(k, n, k).transpose(1, 0, 2)))
+            out.append((dofs, slot, cable, np.asarray(value).ravel(), np.asarray(gradient).T,
+                        np.asarray(hessian).ravel(order="F").reshape(n, k * k)))
         return out
 
     def cable_lengths(self, e: np.ndarray) -> np.ndarray:
@@ -418,9 +419,7 @@ class BeamModel:
             moments = np.stack([u[self.load_slices[k]] for k in idx], axis=1)
             if with_jacobian:
                 qm, jm = self._moment_jacobian(ee, xi, length, moments)
-                jacobians.append(np.array(jm).reshape(COORDINATES_PER_ELEMENT, len(idx),
-                                                      COORDINATES_PER_ELEMENT)
-                                 .transpose(1, 0, 2).ravel())
+                jacobians.append(np.asarray(jm).ravel(order="F"))
             else:
                 qm = self._moment_forces(ee, xi, length, moments)
             np.add.at(q, self.element_dofs[elems].T, np.array(qm))
@@ -428,7 +427,7 @@ class BeamModel:
             tension = u[slot]
             np.add.at(q, dofs, -tension[:, None] * gradient)
             if with_jacobian:
-                jacobians.append((-tension[:, None, None] * hessian).ravel())
+                jacobians.append((-tension[:, None] * hessian).ravel())
         return q, (np.concatenate(jacobians) if with_jacobian and jacobians else
                    np.zeros(0) if with_jacobian else None)
 
@@ -465,8 +464,9 @@ class BeamModel:
         return r[~self.fixed]
 
     def residual_and_tangent(self, p: np.ndarray, u: np.ndarray, sigma: np.ndarray):
-        """(Q (n_free,), banded tangent dQ/dp in LAPACK layout (2 b + 1, n_free)), b the
-        :attr:`half_bandwidth`.
+        """(Q (n_free,), banded tangent dQ/dp in the layout of LAPACK's gbtrf: (3 b + 1,
+        n_free), Fortran order, K[i, j] at [2 b + i - j, j], the first b rows left for the
+        factorization's fill-in), b the :attr:`half_bandwidth`.
 
         The geometric part of the tangent uses the given stresses sigma (n_s, n_elements):
         C (s - s_0) gives the exact Jacobian, a linearized prediction the mixed
@@ -476,27 +476,26 @@ class BeamModel:
         ee = e[self.element_dofs].T
         qk, kk = self._mapped_tangent(ee, self._element_reference, self.properties.T, sigma)
         r = self._assemble(qk)
-        kk = np.array(kk).reshape(COORDINATES_PER_ELEMENT, self.n_elements,
-                                  COORDINATES_PER_ELEMENT)
         q_ext, jacobians = self.external_forces(e, u, with_jacobian=True)
         r -= q_ext
-        values = np.concatenate([kk.transpose(1, 0, 2).ravel(), -jacobians])
+        values = np.concatenate([np.asarray(kk).ravel(order="F"), -jacobians])
         flat, keep = self._band_index
-        band = np.bincount(flat, weights=values[keep],
-                           minlength=(2 * self.half_bandwidth + 1) * self.n_free)
-        return r[~self.fixed], band.reshape(2 * self.half_bandwidth + 1, self.n_free)
+        rows = 3 * self.half_bandwidth + 1
+        band = np.bincount(flat, weights=values[keep], minlength=rows * self.n_free)
+        return r[~self.fixed], band.reshape(self.n_free, rows).T
 
     @cached_property
     def _tangent_pattern(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(rows, columns) in p of every tangent entry (element stiffness, moment
-        Jacobians, cable pieces, in the order residual_and_tangent concatenates them),
-        -1 where a coordinate is fixed, and which entries couple two free coordinates;
-        the pattern is fixed, so it is computed once."""
+        Jacobians, cable pieces, in the order residual_and_tangent concatenates them, each
+        block column-major as the compiled functions write it), -1 where a coordinate is
+        fixed, and which entries couple two free coordinates; the pattern is fixed, so it
+        is computed once."""
         blocks = [self.element_dofs] + \
             [self.element_dofs[[self.loads[k].element]] for k in self._moment_loads] + \
             [dofs for dofs, _, _, _ in self._cable_set.kinds]
-        rows = np.concatenate([np.repeat(b, b.shape[1], axis=1).ravel() for b in blocks])
-        cols = np.concatenate([np.tile(b, (1, b.shape[1])).ravel() for b in blocks])
+        rows = np.concatenate([np.tile(b, (1, b.shape[1])).ravel() for b in blocks])
+        cols = np.concatenate([np.repeat(b, b.shape[1], axis=1).ravel() for b in blocks])
         fr, fc = self.free_index[rows], self.free_index[cols]
         return fr, fc, (fr >= 0) & (fc >= 0)
 
@@ -508,16 +507,22 @@ class BeamModel:
 
     @cached_property
     def _band_index(self) -> tuple[np.ndarray, np.ndarray]:
-        """Where each tangent entry lands in LAPACK band storage, and which are kept."""
+        """Where each tangent entry lands in the gbtrf band storage (Fortran order, see
+        residual_and_tangent), and which are kept."""
         fr, fc, keep = self._tangent_pattern
-        flat = (self.half_bandwidth + fr[keep] - fc[keep]) * self.n_free + fc[keep]
+        b = self.half_bandwidth
+        flat = fc[keep] * (3 * b + 1) + 2 * b + fr[keep] - fc[keep]
         return flat, keep
 
     def _assemble(self, element_vectors) -> np.ndarray:
         """Sum element vectors (24, n_elements) into the full coordinate vector (B1^T)."""
-        r = np.zeros(self.reference_coordinates.size)
-        np.add.at(r, self.element_dofs.T, np.array(element_vectors))
-        return r
+        return np.bincount(self._element_dofs_flat,
+                           weights=np.asarray(element_vectors).ravel(order="F"),
+                           minlength=self.reference_coordinates.size)
+
+    @cached_property
+    def _element_dofs_flat(self) -> np.ndarray:
+        return self.element_dofs.ravel()
 
     # -- symbolic residual --------------------------------------------------------------
     @cached_property
@@ -590,6 +595,17 @@ class _CablePieceSet:
                     np.vstack([p.channel_geometry for p in pieces]
                               or [np.zeros((0, 1 + 6 * CHANNEL_POINTS))]))
         return _CablePieceSet((spans, channels))
+
+
+def dense_tangent(band: np.ndarray, half_bandwidth: int) -> np.ndarray:
+    """The (n, n) matrix of a band in the layout of BeamModel.residual_and_tangent (for
+    checks and small problems: the solvers never form it)."""
+    n = band.shape[1]
+    rows, cols = np.indices((n, n))
+    inside = np.abs(rows - cols) <= half_bandwidth
+    dense = np.zeros((n, n))
+    dense[inside] = band[2 * half_bandwidth + rows[inside] - cols[inside], cols[inside]]
+    return dense
 
 
 def _selection(rows: np.ndarray, n_rows: int) -> ca.DM:

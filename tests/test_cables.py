@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from ancf_opt.forward import ForwardSolver
+from ancf_opt.model import dense_tangent
 from ancf_opt.inverse import ActuatorBounds, InverseSolver
 from ancf_opt.scene import SceneError, build_model, inverse_problem, load_cases, parse_scene
 from ancf_opt.target import TipTarget, target_shape
@@ -152,11 +153,7 @@ def test_cable_forces_and_their_jacobian_are_exact_derivatives_of_T_l():
     u = load_cases(scene)[0].loads
     p = model.free_coordinates(e)
     _, band = model.residual_and_tangent(p, u, model.stresses(e))
-    b = model.half_bandwidth
-    dense = np.zeros((p.size, p.size))
-    for col in range(p.size):
-        for row in range(max(0, col - b), min(p.size, col + b + 1)):
-            dense[row, col] = band[b + row - col, col]
+    dense = dense_tangent(band, model.half_bandwidth)
     fd = np.empty_like(dense)
     for col in range(p.size):
         step = np.zeros(p.size)

@@ -5,7 +5,7 @@ import pytest
 from ancf_opt.elastic import ContinuumModel, StructuralModel
 from ancf_opt.forward import ForwardSolver
 from ancf_opt.settings import ForwardSettings
-from ancf_opt.model import BeamModel, Load
+from ancf_opt.model import BeamModel, Load, dense_tangent
 from ancf_opt.validation.references import circular_arc_tip, elastica_tip_force
 from ancf_opt.scene import build_model, load_cases
 
@@ -150,11 +150,8 @@ def test_assembled_tangent_is_symmetric_and_exact_for_conservative_loads(make_sc
     result = solver.solve(0.5 * case.loads)  # a deformed state, off equilibrium for case.loads
     p = result.free_coordinates
     _, band = model.residual_and_tangent(p, case.loads, model.stresses(result.nodal_coordinates))
-    n, half = p.size, (band.shape[0] - 1) // 2
-    dense = np.zeros((n, n))
-    for i in range(n):
-        for j in range(max(0, i - half), min(n, i + half + 1)):
-            dense[i, j] = band[half + i - j, j]
+    n = p.size
+    dense = dense_tangent(band, model.half_bandwidth)
     h = 1e-7
     fd = np.column_stack([(model.residual(p + h * d, case.loads)
                            - model.residual(p - h * d, case.loads)) / (2 * h) for d in np.eye(n)])

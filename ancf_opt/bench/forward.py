@@ -191,7 +191,7 @@ def run_forward_benchmark(out: Path, repeats: int = 5, elements=(4, 8, 16, 32, 6
         with temporary_cache():
             start = time.perf_counter()
             # The continuum tangent takes minutes to compile at -O1; -O0 shows the point.
-            native = NativeFunction(functions.tangent.map(model.n_elements),
+            native = NativeFunction(functions.tangent,
                                     NATIVE_FLAGS if name == "structural" else DEFAULT_FLAGS)
             compile_s = time.perf_counter() - start
         report["element_tangent"].append({
