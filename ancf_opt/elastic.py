@@ -252,6 +252,12 @@ def _split_function(name: str, strain, sizes: int, count: int) -> ca.Function:
     return ca.Function(name, [q, q0, props], [strain(*parts)])
 
 
+MIN_STRUCTURAL_POINTS = 3
+"""Fewest Gauss points of the structural element: 2 leave the axial strain a zero-energy
+mode (found when the clamp's axial stretch was freed: the rolling-up no longer converged
+at any mesh)."""
+
+
 @dataclass(frozen=True)
 class StructuralModel:
     """Geometrically exact Kirchhoff rod energy from the ANCF coordinates.
@@ -263,8 +269,10 @@ class StructuralModel:
     and the director strains g of :func:`director_strains` penalized at the two nodes only
     (integrated along the element they lock), k = ``penalty_factor`` EI / l^2 per unit
     length. ``axial_points`` Gauss-Legendre points integrate the rational integrand in x;
-    3 change the rolling-up and elastica errors by less than 1 % against 5 or 7 (2 double
-    them), so 3 is the default.
+    3 change the rolling-up and elastica errors by less than 1 % against 5 or 7, so 3 is
+    the default and the least: with 2, the axial strain (quadratic in x) can vanish at
+    both points, u' ~ (x - g1)(x - g2) in every element, a zero-energy mode of the chain
+    that only a clamp holding |r_x| suppresses (MIN_STRUCTURAL_POINTS).
     """
 
     axial_points: int = 3
@@ -275,8 +283,10 @@ class StructuralModel:
     """The section stays rigid and normal to the centre line (:mod:`.cables`)."""
 
     def __post_init__(self) -> None:
-        if self.axial_points < 1:
-            raise ValueError(f"elastic.axial_points must be >= 1, got {self.axial_points}")
+        if self.axial_points < MIN_STRUCTURAL_POINTS:
+            raise ValueError(f"elastic.axial_points must be >= {MIN_STRUCTURAL_POINTS} for the "
+                             f"structural model, got {self.axial_points}: with fewer the axial "
+                             f"strain has a zero-energy mode in every element")
         if not self.penalty_factor > 0:
             raise ValueError(f"elastic.penalty_factor must be > 0, got {self.penalty_factor}")
 

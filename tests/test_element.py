@@ -132,3 +132,33 @@ def test_eq_64_moment_about_y():
                      x[4] * x[8] - x[5] * x[7], 0, x[6] * x[8] - x[5] * x[9]]) * m_y / (2 * det)
     assert np.allclose(q_ad[:12], eq64, atol=1e-12)
     assert np.allclose(q_ad[12:], 0.0)
+
+
+def test_two_gauss_points_leave_a_zero_energy_axial_mode():
+    """Why the structural element needs 3 points: with 2 and the clamp's axial stretch free,
+    the tangent of the straight chain is singular (the axial strain u' ~ (x - g1)(x - g2)
+    vanishes at both points of every element); with 3 it is not. The model refuses 2."""
+    import dataclasses
+    from ancf_opt.elastic import StructuralModel
+    from ancf_opt.scene import build_model, parse_scene
+    from conftest import scene_dict
+    model = build_model(parse_scene(scene_dict(mesh={"elements": 4})))
+    smallest = {}
+    for points in (2, 3):
+        elastic = object.__new__(StructuralModel)          # past the check, on purpose
+        object.__setattr__(elastic, "axial_points", points)
+        object.__setattr__(elastic, "penalty_factor", 1e3)
+        chain = dataclasses.replace(model, elastic=elastic)
+        e = chain.reference_coordinates
+        _, band = chain.residual_and_tangent(chain.free_coordinates(e),
+                                             np.zeros(chain.n_load_parameters), chain.stresses(e))
+        b, n = chain.half_bandwidth, chain.n_free
+        dense = np.zeros((n, n))
+        for col in range(n):
+            for row in range(max(0, col - b), min(n, col + b + 1)):
+                dense[row, col] = band[b + row - col, col]
+        singular = np.linalg.svd(dense, compute_uv=False)
+        smallest[points] = singular[-1] / singular[0]
+    assert smallest[2] < 1e-12 < smallest[3]
+    with pytest.raises(ValueError, match="axial_points must be >= 3"):
+        StructuralModel(axial_points=2)

@@ -27,7 +27,6 @@ from ..validation.references import circular_arc_tip, elastica_tip_force
 from ..scene import build_model, load_cases, parse_scene
 
 FORMULATIONS = {
-    "structural, 2 Gauss points": ({"model": "structural", "axial_points": 2}, True),
     "structural, 3 Gauss points (default)": ({"model": "structural"}, True),
     "structural, 5 Gauss points": ({"model": "structural", "axial_points": 5}, True),
     "continuum split_axial, 3 axial points": (

@@ -64,7 +64,7 @@ SCENE_KEYS: tuple[Key, ...] = (
         "which 3-vectors of that node are held"),
     Key("elastic.model", "string", "", "structural", "structural, continuum",
         "Kirchhoff rod from ANCF coordinates, or the paper's Green-Lagrange continuum"),
-    Key("elastic.axial_points", "integer", "", Described("3 (structural), 5 (continuum)"), ">= 1",
+    Key("elastic.axial_points", "integer", "", Described("3 (structural), 5 (continuum)"), ">= 3 (structural), >= 1 (continuum)",
         "Gauss points along an element"),
     Key("elastic.penalty_factor", "number", "-", 1e3, "> 0", "structural: director penalty in EI/l^2"),
     Key("elastic.locking_remedy", "string", "", "split_axial",
