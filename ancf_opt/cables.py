@@ -184,16 +184,17 @@ def cable_point(e, xi, y, z, length, rigid_section: bool):
 
 
 class PieceFunctions(NamedTuple):
-    """A piece's length l [m] as Functions of (coordinates, geometry): its gradient
-    dl/dq alone (for symbolic residuals) and (l, dl/dq, d^2 l/dq^2)."""
+    """A piece's length l [m] as Functions of (coordinates, geometry): ``first`` gives
+    (l, dl/dq), ``second`` (l, dl/dq, d^2 l/dq^2); the Hessian only where a tangent is
+    assembled."""
 
-    gradient: ca.Function
-    derivatives: ca.Function
+    first: ca.Function
+    second: ca.Function
 
 
 def _piece_functions(name: str, x: ca.SX, geometry: ca.SX, length: ca.SX) -> PieceFunctions:
     hessian, gradient = ca.hessian(length, x)
-    return PieceFunctions(ca.Function(name + "_gradient", [x, geometry], [gradient]),
+    return PieceFunctions(ca.Function(name + "_first", [x, geometry], [length, gradient]),
                           ca.Function(name, [x, geometry], [length, gradient, hessian]))
 
 

@@ -338,24 +338,29 @@ class BeamModel:
 
     @cached_property
     def _cable_functions(self) -> tuple:
-        """(span, channel) derivative Functions mapped over the pieces (None if absent)."""
+        """Per piece kind (span, channel): its (first, second) derivative Functions mapped
+        over the pieces, or None without pieces of that kind."""
         rigid = self.elastic.rigid_section
-        return tuple(None if dofs.shape[0] == 0 else self._numeric(f.derivatives, dofs.shape[0])
+        return tuple(None if dofs.shape[0] == 0 else
+                     tuple(self._numeric(g, dofs.shape[0]) for g in (f.first, f.second))
                      for f, (dofs, _, _, _) in zip(
                          (span_functions(rigid), channel_functions(rigid)), self._cable_set.kinds))
 
-    def _cable_derivatives(self, e: np.ndarray):
+    def _cable_derivatives(self, e: np.ndarray, second: bool = False):
         """Per piece kind: (dofs (n, k), u index (n,), cable (n,), l (n,), dl/dq (n, k),
-        d^2 l/dq^2 (n, k, k)) at full coordinates e; kinds without pieces are skipped."""
+        d^2 l/dq^2 (n, k, k) if ``second`` else None) at full coordinates e; kinds without
+        pieces are skipped."""
         out = []
-        for function, (dofs, slot, cable, geometry) in zip(self._cable_functions,
-                                                          self._cable_set.kinds):
-            if function is None:
+        for functions, (dofs, slot, cable, geometry) in zip(self._cable_functions,
+                                                           self._cable_set.kinds):
+            if functions is None:
                 continue
             n, k = dofs.shape
-            value, gradient, hessian = function(e[dofs].T, geometry.T)
-            out.append((dofs, slot, cable, np.array(value).ravel(), np.array(gradient).T,
-                        np.array(hessian).reshape(k, n, k).transpose(1, 0, 2)))
+            values = functions[1 if second else 0](e[dofs].T, geometry.T)
+            hessian = (np.array(values[2]).reshape(k, n, k).transpose(1, 0, 2) if second
+                       else None)
+            out.append((dofs, slot, cable, np.array(values[0]).ravel(),
+                        np.array(values[1]).T, hessian))
         return out
 
     def cable_lengths(self, e: np.ndarray) -> np.ndarray:
@@ -424,7 +429,7 @@ class BeamModel:
             else:
                 qm = self._moment_forces(ee, xi, length, moments)
             np.add.at(q, self.element_dofs[elems].T, np.array(qm))
-        for dofs, slot, _, _, gradient, hessian in self._cable_derivatives(e):
+        for dofs, slot, _, _, gradient, hessian in self._cable_derivatives(e, with_jacobian):
             tension = u[slot]
             np.add.at(q, dofs, -tension[:, None] * gradient)
             if with_jacobian:
@@ -554,7 +559,7 @@ class BeamModel:
                 continue
             n, k = dofs.shape
             pick = _selection(dofs.ravel(), n_coords).T
-            gradient = functions.gradient.map(n)(ca.reshape(pick @ e, k, n), ca.DM(geometry.T))
+            gradient = functions.first.map(n)(ca.reshape(pick @ e, k, n), ca.DM(geometry.T))[1]
             tension = ca.vertcat(*[u[int(j)] for j in slot]).T
             # Q_ext = -T dl/dq, so the residual Q_k - Q_ext gains +T dl/dq.
             r += pick.T @ ca.vec(gradient * ca.repmat(tension, k, 1))
