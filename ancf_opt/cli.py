@@ -332,5 +332,27 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_INTERNAL
 
 
+def console() -> None:
+    """The ``ancf-opt`` command: :func:`main`, then exit with its code.
+
+    Once the work is done, Ctrl-C is ignored: Python restores the default SIGINT action
+    while it shuts down, and a Ctrl-C then would kill a finished run (exit -2). An
+    interrupted run leaves without the interpreter's shutdown: a Ctrl-C that stopped the
+    import of a C extension half-way (CasADi, SciPy) made the shutdown crash (exit -6 or
+    -2 instead of 130); its output is already settled (the result folder is swapped or
+    left as it was before main returns)."""
+    try:
+        code = main()
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+    except KeyboardInterrupt:   # in the instant between the two lines above
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        code = EXIT_INTERRUPTED
+    sys.stdout.flush()
+    sys.stderr.flush()
+    if code == EXIT_INTERRUPTED:
+        os._exit(code)
+    sys.exit(code)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    console()

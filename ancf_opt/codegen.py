@@ -11,6 +11,7 @@ import contextlib
 import ctypes
 import hashlib
 import os
+import platform
 import shutil
 import subprocess
 import sys
@@ -24,9 +25,24 @@ DEFAULT_FLAGS = ("-O0",)
 """-O0 compiles the 24-coordinate element tangent in about 1 s and runs it about 3.5x
 faster than CasADi's virtual machine."""
 
-NATIVE_FLAGS = ("-O1",)
-"""For the ctypes-called element functions: -O1 compiles the structural tangent in about
-3 s (once, then cached) and runs it about 2x faster than -O0; -O2 is no faster."""
+def _has_avx2_fma() -> bool:
+    """Whether this x86-64 CPU has AVX2 and FMA (Linux: /proc/cpuinfo), i.e. runs code
+    compiled for x86-64-v3."""
+    if platform.machine() not in ("x86_64", "AMD64"):
+        return False
+    try:
+        flags = Path("/proc/cpuinfo").read_text().split()
+    except OSError:
+        return False
+    return all(f in flags for f in ("avx2", "fma", "bmi2", "movbe"))
+
+
+NATIVE_FLAGS = ("-O3", "-march=x86-64-v3") if _has_avx2_fma() else ("-O1",)
+"""For the ctypes-called element functions. With AVX2 and FMA, -O3 for x86-64-v3 runs the
+16-element structural tangent in 84 us against 115 us at -O1 (-O2 and -O3 alone: 110 and
+113 us), compiling in about 4.5 s once (then cached; the flags are part of the cache key,
+so a CPU without these instructions never loads such a library). Elsewhere -O1, about
+2x faster than -O0."""
 
 
 def cache_directory() -> Path:
@@ -127,13 +143,14 @@ _MAP_DRIVER = """
 CASADI_SYMBOL_EXPORT int {name}_mapped(casadi_int n, const casadi_real** arg,
     const casadi_int* arg_step, casadi_real** res, const casadi_int* res_step,
     casadi_int* iw, casadi_real* w) {{
-  const casadi_real* a[{n_in}];
-  casadi_real* r[{n_out}];
+  const casadi_real* a[{sz_arg}];
+  casadi_real* r[{sz_res}];
   casadi_int k;
   int i, flag;
   for (k = 0; k < n; ++k) {{
     for (i = 0; i < {n_in}; ++i) a[i] = arg[i] + k * arg_step[i];
     for (i = 0; i < {n_out}; ++i) r[i] = res[i] + k * res_step[i];
+    /* the generated function uses a[n_in..sz_arg), r[n_out..sz_res) as scratch */
     flag = {name}(a, r, iw, w, 0);
     if (flag) return flag;
   }}
@@ -166,8 +183,8 @@ class NativeFunction:
         dense = ca.Function(f"native_{function.name()}", inputs,
                             [ca.densify(o) for o in outputs])
         name = dense.name()
-        driver = _MAP_DRIVER.format(name=name, n_in=max(dense.n_in(), 1),
-                                    n_out=max(dense.n_out(), 1))
+        driver = _MAP_DRIVER.format(name=name, n_in=dense.n_in(), n_out=dense.n_out(),
+                                    sz_arg=max(dense.sz_arg(), 1), sz_res=max(dense.sz_res(), 1))
         library = compile_library(dense, flags, driver)
         try:
             self._library = ctypes.CDLL(str(library))

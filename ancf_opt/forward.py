@@ -230,6 +230,7 @@ class ForwardSolver:
         iterations = steps = failed = 0
         status, residual = "", math.nan
         factorization = None
+        rate = None
         if np.array_equal(u_full, u_start):
             residual = self._scaled_residual(p0, u_full)
             if residual <= limit:
@@ -243,6 +244,12 @@ class ForwardSolver:
             s_try = min(1.0, s + ds)
             if guess is not None and len(history) == 1:
                 p_guess, sigma_guess = p0 + s_try * tangent[0], sigma0 + s_try * tangent[1]
+            elif settings.predictor == "tangent":
+                s_last, p_last, sigma_last = history[-1]
+                if rate is None or rate[0] != s_last:
+                    rate = (s_last, self._load_rate(p_last, sigma_last, u_start + s_last * (
+                        u_full - u_start), u_full - u_start, factorization))
+                p_guess, sigma_guess = self._predict(p_last, (s_try - s_last) * rate[1])
             else:
                 p_guess, sigma_guess = _extrapolate(history, s_try)
             u = u_start + s_try * (u_full - u_start)
@@ -285,6 +292,23 @@ class ForwardSolver:
             loads=u_start + s * (u_full - u_start), free_coordinates=p, stresses=sigma,
             factorization=factorization if converged else None)
 
+
+    def _load_rate(self, p: np.ndarray, sigma: np.ndarray, u: np.ndarray,
+                   du: np.ndarray, factorization: BandedLU | None) -> np.ndarray:
+        """dp/ds = K^-1 dQ_ext/du du along the load path u + s du at (p, u): the tangent
+        predictor's direction, with the LU of the step just converged when there is one."""
+        model = self.model
+        if factorization is None:
+            _, band = model.residual_and_tangent(p, u, sigma)
+            factorization = BandedLU.factorize(band, model.half_bandwidth)
+        return factorization.solve(model.load_matrix(model.nodal_coordinates(p)) @ du)
+
+    def _predict(self, p: np.ndarray, dp: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(p + dp, the stresses linearized along dp): a Newton start."""
+        model = self.model
+        de = np.zeros(model.reference_coordinates.size)
+        de[~model.fixed] = dp
+        return p + dp, model.stresses(model.nodal_coordinates(p), de)
 
     def load_sensitivity(self, result: ForwardResult, directions: np.ndarray) -> np.ndarray:
         """dp/du @ directions (n_free, k) [m/N, ...] at the equilibrium ``result``.

@@ -9,13 +9,17 @@ from dataclasses import dataclass
 from typing import Literal
 
 Method = Literal["mip", "displacement", "rootfinder"]
+Predictor = Literal["tangent", "extrapolation"]
 
 
 @dataclass(frozen=True)
 class ForwardSettings:
     """Newton and load-stepping controls; tolerances are dimensionless.
 
-    predictor_order: load steps the start of the next step is extrapolated from (1: secant);
+    predictor: how a load step's Newton iteration starts: ``tangent`` (the last
+    equilibrium moved along dp/ds = K^-1 dQ_ext/du du, the exact first-order prediction)
+    or ``extrapolation`` through the last load steps;
+    predictor_order: load steps extrapolated from (1: secant);
     step_tolerance: |dp| (Euclidean, positions / length_scale) that ends a Newton solve;
     residual_tolerance: |Q|_inf relative to the force scale (max of the generalized
     load and EI / L^2); path_tolerance: both tolerances for the intermediate load steps,
@@ -27,11 +31,12 @@ class ForwardSettings:
     """
 
     method: Method = "mip"
+    predictor: Predictor = "tangent"
     predictor_order: int = 1
     step_tolerance: float = 1e-9
     residual_tolerance: float = 1e-8
     path_tolerance: float = 1e-5
-    initial_load_step: float = 1.0 / 64
+    initial_load_step: float = 0.5
     min_load_step: float = 1e-4
     max_step_iterations: int = 15
     grow_below: int = 8
@@ -47,6 +52,9 @@ class ForwardSettings:
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise ValueError(f"solver.{name} must be > 0, got {value}")
+        if self.predictor not in ("tangent", "extrapolation"):
+            raise ValueError(f"solver.predictor must be tangent or extrapolation, "
+                             f"got {self.predictor!r}")
         if not 0 < self.initial_load_step <= 1:
             raise ValueError(f"solver.initial_load_step must lie in (0, 1], "
                              f"got {self.initial_load_step}")

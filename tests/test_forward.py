@@ -204,12 +204,52 @@ def test_fixed_coordinates_are_held(make_scene):
     assert np.allclose(node9, [LENGTH / 2, 0.0, 0.0])
 
 
-@pytest.mark.parametrize("order", [0, 2])
-def test_predictor_orders_reach_the_same_equilibrium(make_scene, order):
-    scene = make_scene(mesh={"elements": 4}, cases={"values": [1.0]})
+@pytest.mark.parametrize("order", [0, 1, 2])
+def test_predictors_reach_the_same_equilibrium(make_scene, order):
+    """The tangent predictor (default) and extrapolation of any order, from small and
+    full first steps, end at the same closed circle."""
+    scene = make_scene(mesh={"elements": 4}, cases={"values": [2.0]})
     (_, reference), = solve_cases(scene)
-    (_, other), = solve_cases(scene, ForwardSettings(predictor_order=order))
-    assert np.allclose(other.nodal_coordinates, reference.nodal_coordinates, atol=1e-8)
+    for step in (1.0 / 64, 1.0):
+        for settings in (ForwardSettings(predictor="extrapolation", predictor_order=order,
+                                         initial_load_step=step),
+                         ForwardSettings(initial_load_step=step)):
+            (_, other), = solve_cases(scene, settings)
+            assert np.allclose(other.nodal_coordinates, reference.nodal_coordinates,
+                               atol=1e-8)
+
+
+def test_one_compiled_library_serves_every_mesh_size(make_scene, tmp_path, monkeypatch):
+    """The element count is data: a second mesh size compiles nothing new, and its answer
+    is the VM's."""
+    monkeypatch.setenv("ANCF_OPT_CACHE", str(tmp_path))
+    tips = {}
+    for elements in (3, 5):
+        scene = make_scene(mesh={"elements": elements}, cases={"values": [1.0]},
+                           solver={"compile": True})
+        (_, compiled), = solve_cases(scene)
+        if elements == 3:
+            libraries = sorted(tmp_path.glob("*.so"))
+            assert libraries
+        tips[elements] = compiled.nodal_coordinates
+    assert sorted(tmp_path.glob("*.so")) == libraries
+    (_, vm), = solve_cases(make_scene(mesh={"elements": 5}, cases={"values": [1.0]}))
+    assert np.allclose(tips[5], vm.nodal_coordinates, atol=1e-12)
+
+
+def test_the_reused_factorization_gives_the_exact_load_sensitivity(make_scene):
+    """dp/du from the last Newton iteration's LU equals the one from the exact tangent at
+    the equilibrium, to the Newton step tolerance."""
+    import dataclasses
+    scene = make_scene(mesh={"elements": 6}, cases={"values": [1.0]})
+    model = build_model(scene)
+    solver = ForwardSolver(model)
+    result = solver.solve(load_cases(scene)[0].loads)
+    assert result.factorization is not None
+    directions = np.eye(model.n_load_parameters)
+    reused = solver.load_sensitivity(result, directions)
+    exact = solver.load_sensitivity(dataclasses.replace(result, factorization=None), directions)
+    assert np.allclose(reused, exact, rtol=1e-6, atol=1e-9 * np.abs(exact).max())
 
 
 def arc_nodal_coordinates(curvature, length, nodes):

@@ -123,7 +123,7 @@ def test_ctrl_c_stops_promptly_and_keeps_the_previous_result_set(tmp_path, metho
     assert first.wait(timeout=300) == 0
     previous = {name: (out / name).read_bytes() for name in _complete_set(out)}
     assert "result.json" in previous and len(previous) == 6   # json, 4 figures, vtu
-    for delay in (0.1, 0.5, 0.9, 1.5, 3.0):   # start-up, imports, building, solving
+    for delay in (0.1, 0.2, 0.3, 0.4, 0.5, 0.9, 1.5, 2.2, 3.0):   # imports, build, solve, exit
         run = _solve_process(scene, out)
         time.sleep(delay)
         run.send_signal(signal.SIGINT)

@@ -18,7 +18,7 @@ import numpy as np
 from .common import EA, EI, LENGTH, ROLLING_UP, markdown_table, observed_order, \
     write_report
 from ..elastic import LOCKING_REMEDIES
-from ..forward import ForwardSolver
+from ..forward import BandedLU, ForwardSolver
 from ..settings import ForwardSettings
 from ..codegen import DEFAULT_FLAGS, NATIVE_FLAGS, NativeFunction, temporary_cache
 from ..model import ElementFunctions
@@ -199,9 +199,47 @@ def run_forward_benchmark(out: Path, repeats: int = 5, elements=(4, 8, 16, 32, 6
             "vm_ms": 1e3 * _median_call(vm, args, repeats),
             "compiled_ms": 1e3 * _median_call(native, args, repeats), "compile_s": compile_s})
 
+    # 7. Where a Newton iteration goes: 16 elements, lambda = 2, planar and 3D.
+    report["iteration"] = [_iteration_breakdown(planar, repeats, compile_functions)
+                           for planar in ("auto", False)]
+
     write_report(out, "forward", report, _reportmarkdown_table(report, elements),
                  lambda: _plot(report, out / "forward_error_vs_time.png"))
     return report
+
+
+def _iteration_breakdown(planar, repeats: int, compile_functions: bool) -> dict:
+    """Per Newton iteration [us] of the cold closed-circle solve at 16 elements: the
+    element kernel (one mapped tangent call), the rest of the assembly (gather, external
+    loads, scatter into the band), the banded LU and solve, the stresses update, and the
+    loop (everything else: step control, convergence checks)."""
+    scene = _scene(16, MODELS["structural"], compile_functions,
+                   mesh={"elements": 16, "planar": planar})
+    model = build_model(scene)
+    solver = ForwardSolver(model, scene.solver)
+    loads = load_cases(scene)[2].loads
+    times = []
+    for _ in range(repeats):
+        result = solver.solve(loads)
+        times.append(result.solve_time_s)
+    e, p = result.nodal_coordinates, result.free_coordinates
+    sigma = model.stresses(e)
+    element_e = e[model.element_dofs].T
+    r, band = model.residual_and_tangent(p, loads, sigma)
+    kernel = _median_call(model._mapped_tangent, (element_e, model._element_reference,
+                                                  model.properties.T, sigma), repeats)
+    assembly = _median_call(model.residual_and_tangent, (p, loads, sigma), repeats) - kernel
+    solve = _median_call(lambda: BandedLU.factorize(np.array(band, order="F"),
+                                                    model.half_bandwidth).solve(-r), (), repeats)
+    stresses = _median_call(model.stresses, (e, np.zeros_like(e)), repeats)
+    iteration = statistics.median(times) / result.newton_iterations
+    return {"planar": planar == "auto", "free_coordinates": model.n_free,
+            "half_bandwidth": model.half_bandwidth, "solve_ms": 1e3 * statistics.median(times),
+            "newton_iterations": result.newton_iterations, "load_steps": result.load_steps,
+            "failed_steps": result.failed_steps, "iteration_us": 1e6 * iteration,
+            "kernel_us": 1e6 * kernel, "assembly_us": 1e6 * assembly, "solve_us": 1e6 * solve,
+            "stresses_us": 1e6 * stresses,
+            "loop_us": 1e6 * (iteration - kernel - assembly - solve - stresses)}
 
 
 def _reportmarkdown_table(report: dict, elements: list[int]) -> str:
@@ -265,6 +303,16 @@ def _reportmarkdown_table(report: dict, elements: list[int]) -> str:
                            [[r["model"], r["instructions"], r["vm_ms"], r["compiled_ms"],
                              r["compiled_ms"] / r["vm_ms"], r["compile_s"]]
                             for r in report["element_tangent"]]))
+    parts += ["", "### Where a Newton iteration goes (structural, 16 elements, lambda = 2, "
+              "cold from the straight robot)", ""]
+    parts.append(markdown_table(
+        ["coordinates", "free", "half-bandwidth", "solve ms", "Newton it.", "load steps",
+         "failed steps", "us per iteration", "element kernel us", "rest of assembly us",
+         "banded LU + solve us", "stresses us", "loop us"],
+        [["planar" if r["planar"] else "3D", r["free_coordinates"], r["half_bandwidth"],
+          r["solve_ms"], r["newton_iterations"], r["load_steps"], r["failed_steps"],
+          r["iteration_us"], r["kernel_us"], r["assembly_us"], r["solve_us"],
+          r["stresses_us"], r["loop_us"]] for r in report["iteration"]]))
     return "\n".join(parts) + "\n"
 
 

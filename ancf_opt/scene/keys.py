@@ -142,7 +142,8 @@ SCENE_KEYS: tuple[Key, ...] = (
 
 SETTING_MEANINGS = {
     "solver.method": "inner Newton iteration: mip, displacement, rootfinder",
-    "solver.predictor_order": "load steps the next start is extrapolated from (0 none, 1 secant)",
+    "solver.predictor": "Newton start of a load step: tangent (dp/ds by the tangent) or extrapolation",
+    "solver.predictor_order": "load steps extrapolation uses (0 none, 1 secant)",
     "solver.step_tolerance": "|dp| (positions / L) that ends a Newton solve (Eq. 41)",
     "solver.residual_tolerance": "|Q| relative to the load scale that ends it",
     "solver.path_tolerance": "both tolerances for intermediate load steps",
