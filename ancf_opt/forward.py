@@ -55,9 +55,6 @@ class ForwardResult:
     loads: np.ndarray = field(repr=False)
     free_coordinates: np.ndarray = field(repr=False)
     stresses: np.ndarray = field(repr=False)
-    factorization: "BandedLU | None" = field(default=None, repr=False)
-    """The LU of the tangent at the last Newton iterate (the MIP or exact tangent one step
-    before the converged coordinates), reused for load sensitivities."""
 
 
 @dataclass(frozen=True)
@@ -289,8 +286,7 @@ class ForwardSolver:
             load_steps=steps, failed_steps=failed, load_factor=s,
             residual_norm=residual / force_scale,
             solve_time_s=time.perf_counter() - start,
-            loads=u_start + s * (u_full - u_start), free_coordinates=p, stresses=sigma,
-            factorization=factorization if converged else None)
+            loads=u_start + s * (u_full - u_start), free_coordinates=p, stresses=sigma)
 
 
     def _load_rate(self, p: np.ndarray, sigma: np.ndarray, u: np.ndarray,
@@ -314,23 +310,23 @@ class ForwardSolver:
         """dp/du @ directions (n_free, k) [m/N, ...] at the equilibrium ``result``.
 
         Differentiating Q(p(u), u) = 0 gives K dp = dQ_ext/du du (implicit function
-        theorem), with K = dQ/dp the tangent at the equilibrium and dQ_ext/du from
-        :meth:`BeamModel.load_matrix`; one banded solve serves all k directions
-        (n_load_parameters, k) of the load vector. K's LU is the one the solve's last
-        Newton iteration made (a step below the step tolerance from the equilibrium) when
-        the result carries it, else the exact tangent is factorized here.
+        theorem), with K = dQ/dp the exact tangent at the equilibrium (true stresses) and
+        dQ_ext/du from :meth:`BeamModel.load_matrix`; one banded LU solves all k
+        directions (n_load_parameters, k) of the load vector. The LU of the last Newton
+        iteration is not reused: a MIP iteration's tangent carries its predicted stresses,
+        which a first-order start can leave inconsistent while the coordinates already
+        meet the step tolerance, and the inverse's stationarity test (closest points)
+        needs the exact derivative (one design-study target went from unreachable to
+        failed with the reused LU).
         """
         if not result.converged:
             raise ValueError("load_sensitivity needs a converged equilibrium")
         model = self.model
         e = result.nodal_coordinates
-        factorization = result.factorization
-        if factorization is None:
-            _, band = model.residual_and_tangent(result.free_coordinates, result.loads,
-                                                 model.stresses(e))
-            factorization = BandedLU.factorize(band, model.half_bandwidth)
+        _, band = model.residual_and_tangent(result.free_coordinates, result.loads,
+                                             model.stresses(e))
         rhs = model.load_matrix(e) @ np.asarray(directions, dtype=float)
-        return factorization.solve(rhs)
+        return BandedLU.factorize(band, model.half_bandwidth).solve(rhs)
 
 
 def _extrapolate(history, s_next: float):

@@ -237,19 +237,22 @@ def test_one_compiled_library_serves_every_mesh_size(make_scene, tmp_path, monke
     assert np.allclose(tips[5], vm.nodal_coordinates, atol=1e-12)
 
 
-def test_the_reused_factorization_gives_the_exact_load_sensitivity(make_scene):
-    """dp/du from the last Newton iteration's LU equals the one from the exact tangent at
-    the equilibrium, to the Newton step tolerance."""
-    import dataclasses
+def test_the_load_sensitivity_is_the_derivative_of_the_equilibrium(make_scene):
+    """dp/du by the implicit function theorem against central differences of converged
+    forward solves (warm-started, tight tolerances)."""
     scene = make_scene(mesh={"elements": 6}, cases={"values": [1.0]})
     model = build_model(scene)
-    solver = ForwardSolver(model)
-    result = solver.solve(load_cases(scene)[0].loads)
-    assert result.factorization is not None
-    directions = np.eye(model.n_load_parameters)
-    reused = solver.load_sensitivity(result, directions)
-    exact = solver.load_sensitivity(dataclasses.replace(result, factorization=None), directions)
-    assert np.allclose(reused, exact, rtol=1e-6, atol=1e-9 * np.abs(exact).max())
+    solver = ForwardSolver(model, ForwardSettings(step_tolerance=1e-12,
+                                                  residual_tolerance=1e-12))
+    u = load_cases(scene)[0].loads
+    result = solver.solve(u)
+    direction = np.zeros(model.n_load_parameters)
+    direction[1] = 1e-3                                   # about the moment axis, N m
+    h = 1e-2
+    plus, minus = (solver.solve(u + s * h * direction, initial=result) for s in (1, -1))
+    fd = (plus.free_coordinates - minus.free_coordinates) / (2 * h)
+    exact = solver.load_sensitivity(result, direction[:, None])[:, 0]
+    assert np.allclose(exact, fd, rtol=1e-4, atol=1e-6 * np.abs(fd).max())
 
 
 def arc_nodal_coordinates(curvature, length, nodes):

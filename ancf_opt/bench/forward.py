@@ -247,7 +247,7 @@ def _reportmarkdown_table(report: dict, elements: list[int]) -> str:
              "after the build. Produced by `ancf-opt bench forward`.", ""]
     if "cold_compile_s" in report:
         parts += [f"Symbolic build plus compilation of the structural element functions with an "
-                  f"empty cache (`gcc -O1`, called through ctypes): "
+                  f"empty cache (`gcc {' '.join(NATIVE_FLAGS)}`, called through ctypes): "
                   f"{report['cold_compile_s']:.2f} s; with the cache filled (every later run) "
                   "the `compile s` column applies.", ""]
     parts += ["### Rolling-up, lambda = 2 (closed circle)", ""]
@@ -299,7 +299,9 @@ def _reportmarkdown_table(report: dict, elements: list[int]) -> str:
          for r in report["stepped"]]))
     parts += ["", "### Element tangent, one mapped call over 16 elements", ""]
     parts.append(markdown_table(["model", "SX instructions per element", "VM ms", "compiled ms",
-                            "compiled / VM", "compile s (empty cache; structural -O1, continuum -O0)"],
+                            "compiled / VM",
+                            f"compile s (empty cache; structural {' '.join(NATIVE_FLAGS)}, "
+                            "continuum -O0)"],
                            [[r["model"], r["instructions"], r["vm_ms"], r["compiled_ms"],
                              r["compiled_ms"] / r["vm_ms"], r["compile_s"]]
                             for r in report["element_tangent"]]))
