@@ -15,6 +15,7 @@ from pathlib import Path
 import matplotlib.pyplot as plt
 import numpy as np
 
+from . import exudyn_reference
 from .common import EA, EI, LENGTH, ROLLING_UP, markdown_table, observed_order, \
     write_report
 from ..elastic import LOCKING_REMEDIES
@@ -203,6 +204,11 @@ def run_forward_benchmark(out: Path, repeats: int = 5, elements=(4, 8, 16, 32, 6
     report["iteration"] = [_iteration_breakdown(planar, repeats, compile_functions)
                            for planar in ("auto", False)]
 
+    # 8. Exudyn's planar ANCF cable on the same closed circle, in the same run (optional).
+    if exudyn_reference.available():
+        report["exudyn"] = [exudyn_reference.rolling_up(n, 2.0, max(repeats, 7))
+                            for n in elements]
+
     write_report(out, "forward", report, _reportmarkdown_table(report, elements),
                  lambda: _plot(report, out / "forward_error_vs_time.png"))
     return report
@@ -315,7 +321,39 @@ def _reportmarkdown_table(report: dict, elements: list[int]) -> str:
           r["solve_ms"], r["newton_iterations"], r["load_steps"], r["failed_steps"],
           r["iteration_us"], r["kernel_us"], r["assembly_us"], r["solve_us"],
           r["stresses_us"], r["loop_us"]] for r in report["iteration"]]))
+    parts += ["", "### Exudyn's ANCFCable2D on the same problem (same run)", ""]
+    if "exudyn" not in report:
+        parts.append("Exudyn is not installed (`pip install -e \".[compare]\"`); not compared.")
+    else:
+        ours = {r["elements"]: r for r in report["timing"] if r["model"] == "structural"}
+        rows = []
+        for r in report["exudyn"]:
+            mine = ours[r["elements"]]
+            rows.append([r["elements"], mine["tip_error_L"], mine["solve_ms_median"],
+                         r["tip_error_L"], r["solve_ms"], mine["solve_ms_median"] / r["solve_ms"],
+                         _time_at_error(report["timing"], r["tip_error_L"]) / r["solve_ms"]])
+        parts += ["Cold closed circle (lambda = 2); Exudyn 1 load step, Newton to relative "
+                  "tolerance 1e-10, EigenSparse; ancf-opt the structural 3D element with "
+                  "the planar restriction, compiled. Medians; the last column interpolates "
+                  "ancf-opt's time at Exudyn's error along its error-time curve.", ""]
+        parts.append(markdown_table(
+            ["elements", "ancf-opt tip error / L", "ancf-opt ms", "Exudyn tip error / L",
+             "Exudyn ms", "time ratio, equal elements", "time ratio, equal error"], rows))
     return "\n".join(parts) + "\n"
+
+
+def _time_at_error(timing: list[dict], error: float | None) -> float:
+    """ancf-opt's solve time [ms] at ``error`` (log-log interpolation over its meshes;
+    nan outside the errors it reached)."""
+    rows = sorted((r for r in timing if r["model"] == "structural" and r["converged"]),
+                  key=lambda r: -r["tip_error_L"])
+    if error is None or not rows:
+        return float("nan")
+    log_e = np.log([r["tip_error_L"] for r in rows])
+    log_t = np.log([r["solve_ms_median"] for r in rows])
+    # Outside ancf-opt's range of errors there is nothing to interpolate: nan, not a clamp.
+    return float(np.exp(np.interp(-np.log(error), -log_e, log_t, left=np.nan,
+                                  right=np.nan)))
 
 
 def _plot(report: dict, path: Path) -> None:
