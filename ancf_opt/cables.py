@@ -116,7 +116,7 @@ class CablePieces:
     channel_geometry: np.ndarray
 
 
-def _locate(s: float, element_lengths: np.ndarray, side: str) -> tuple[int, float]:
+def locate(s: float, element_lengths: np.ndarray, side: str = "start") -> tuple[int, float]:
     """(element, xi) of the reference arc position s [m]. A node is put in the element
     that starts there (``side="start"``) or ends there (``"end"``), so that a span
     between consecutive nodes lies in one element."""
@@ -151,7 +151,7 @@ def cable_pieces(cable: Cable, element_lengths: np.ndarray) -> CablePieces:
     for s_a, s_b in zip(points, points[1:]):
         ends = []
         for s, side in ((s_a, "start"), (s_b, "end")):
-            j, xi = _locate(s, element_lengths, side)
+            j, xi = locate(s, element_lengths, side)
             y, z = cable.section_point(s)
             ends.append((j, [xi, float(y), float(z), element_lengths[j]]))
         spans.append([ends[0][0], ends[1][0]])

@@ -165,10 +165,9 @@ class ForwardSolver:
             if not np.all(np.isfinite(dp)):
                 return _Newton(False, p, sigma, iteration, math.inf, "non-finite Newton step")
             if settings.method == "mip":
-                de = np.zeros(model.reference_coordinates.size)
-                de[~model.fixed] = dp
-                sigma = model.stresses(model.nodal_coordinates(p), de)
-            p = p + dp
+                p, sigma = self._predict(p, dp)
+            else:
+                p = p + dp
             step = float(np.linalg.norm(dp * self._step_weight))
             if step > 1e3:
                 return _Newton(False, p, sigma, iteration, math.inf, f"diverged (|dp| = {step:.3g})")
@@ -300,7 +299,7 @@ class ForwardSolver:
         return factorization.solve(model.load_matrix(model.nodal_coordinates(p)) @ du)
 
     def _predict(self, p: np.ndarray, dp: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(p + dp, the stresses linearized along dp): a Newton start."""
+        """(p + dp, the stresses linearized along dp): the MIP update, and a Newton start."""
         model = self.model
         de = np.zeros(model.reference_coordinates.size)
         de[~model.fixed] = dp

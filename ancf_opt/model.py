@@ -29,7 +29,7 @@ import numpy as np
 from .element import COORDINATES_PER_ELEMENT, COORDINATES_PER_NODE, shape_function_matrix
 from .codegen import CompileError, NativeFunction
 from .cables import CHANNEL_POINTS, Cable, CablePieces, cable_pieces, cable_point, \
-    channel_functions, span_functions
+    channel_functions, locate, span_functions
 from .elastic import PROPERTY_NAMES, ElasticModel
 from .loads import gravity_generalized_forces, velocity_transformation_function
 
@@ -391,8 +391,7 @@ class BeamModel:
             y, z = cable.section_point(s)
             points = []
             for s_k, y_k, z_k in zip(s, y, z):
-                j = min(int(np.searchsorted(ends, s_k, side="right")) - 1, self.n_elements - 1)
-                xi = float(np.clip((s_k - ends[j]) / lengths[j], 0.0, 1.0))
+                j, xi = locate(s_k, lengths)
                 points.append(np.array(cable_point(
                     ca.DM(e[self.element_dofs[j]]), xi, y_k, z_k, lengths[j],
                     self.elastic.rigid_section)).ravel())

@@ -78,8 +78,7 @@ def _loads_label(scene: Scene, case: LoadCase) -> str:
     """The case's loads in SI units, for a legend: 'tip moment 0.0987 N m, A1 12 N'."""
     parts = [f"{spec.name} {np.linalg.norm(vector):.3g} {LOAD_UNITS[spec.kind]}"
              for spec, vector in zip(scene.loads, case.vectors)]
-    cables = [c for c in scene.cables if c.tension is not None]
-    parts += [f"{c.name} {t:.3g} N" for c, t in zip(cables, case.tensions)]
+    parts += [f"{c.name} {t:.3g} N" for (_, c), t in zip(scene.loaded_cables, case.tensions)]
     return ", ".join(parts)
 
 

@@ -135,8 +135,8 @@ def inverse_problem(scene: Scene) -> InverseProblem:
     spec = scene.inverse
     if spec is None:
         raise SceneError("inverse: the scene has no [inverse] table")
-    fixed_loads = load_cases(scene)[0].loads if scene.loads or any(
-        c.tension is not None for c in scene.cables) else np.zeros(0)
+    cases = load_cases(scene)
+    fixed_loads = cases[0].loads if cases else np.zeros(0)
     if spec.actuation == "cables":
         actuation = CableActuation(tuple(c.name for c in scene.cables), spec.upper)
         return InverseProblem(build_model(scene), actuation, spec.settings, scene.solver,
@@ -154,7 +154,7 @@ def load_cases(scene: Scene) -> list[LoadCase]:
     """The load vector u of every case: direction x magnitude x unit (x parameter) per
     [[loads]] entry, then each cable's tension (x parameter); no cases for a scene
     without loads (a target-shape scene)."""
-    forward_cables = [c for c in scene.cables if c.tension is not None]
+    forward_cables = [c for _, c in scene.loaded_cables]
     if not scene.loads and not forward_cables:
         return []
     ei = reference_bending_stiffness(scene)

@@ -593,9 +593,7 @@ def _check_load_sizes(scene: Scene) -> None:
                         f"loads[{k}].magnitude: {spec.magnitude:g} {spec.unit} gives a load "
                         f"of {np.max(np.abs(u)):.3g} in case {case.name}, beyond "
                         f"{MAX_LOAD:g} (N, N m or m/s^2)")
-            forward_cables = [(k, c) for k, c in enumerate(scene.cables)
-                              if c.tension is not None]
-            for (k, spec), tension in zip(forward_cables, case.tensions):
+            for (k, spec), tension in zip(scene.loaded_cables, case.tensions):
                 if not (np.isfinite(tension) and 0 <= tension <= MAX_LOAD):
                     raise SceneError(f"cables[{k}].tension: {spec.tension:g} N gives "
                                      f"{tension:.3g} N in case {case.name}; a case needs "

@@ -112,6 +112,11 @@ class Scene:
     def n_elements(self) -> int:
         return len(self.sections)
 
+    @property
+    def loaded_cables(self) -> tuple[tuple[int, CableSpec], ...]:
+        """(index, spec) of the cables with a forward tension, in the load vector's order."""
+        return tuple((k, c) for k, c in enumerate(self.cables) if c.tension is not None)
+
 
 @dataclass(frozen=True)
 class LoadCase:
