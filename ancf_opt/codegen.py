@@ -161,6 +161,47 @@ CASADI_SYMBOL_EXPORT int {name}_mapped(casadi_int n, const casadi_real** arg,
 input i at arg[i] + k arg_step[i] (step 0: the same value for all) and writes output j at
 res[j] + k res_step[j]."""
 
+_ASSEMBLY_DRIVER = """
+static const casadi_int {name}_in_size[{n_in}] = {{{in_sizes}}};
+static const casadi_int {name}_out_size[{n_out}] = {{{out_sizes}}};
+CASADI_SYMBOL_EXPORT int {name}_assemble(casadi_int n, const casadi_real** arg,
+    const casadi_int* arg_step, const casadi_int** gather, casadi_real** res,
+    const casadi_int* res_step, const casadi_int** scatter, const casadi_real* scale,
+    casadi_int* iw, casadi_real* w) {{
+  const casadi_real* a[{sz_arg}];
+  casadi_real* r[{sz_res}];
+  casadi_real in_buffer[{in_total}], out_buffer[{out_total}];
+  casadi_int k, j, offset, index;
+  int i, flag;
+  for (k = 0; k < n; ++k) {{
+    for (i = 0, offset = 0; i < {n_in}; offset += {name}_in_size[i], ++i) {{
+      if (gather[i]) {{
+        for (j = 0; j < {name}_in_size[i]; ++j)
+          in_buffer[offset + j] = arg[i][gather[i][k * {name}_in_size[i] + j]];
+        a[i] = in_buffer + offset;
+      }} else a[i] = arg[i] + k * arg_step[i];
+    }}
+    for (i = 0, offset = 0; i < {n_out}; offset += {name}_out_size[i], ++i)
+      r[i] = scatter[i] ? out_buffer + offset : res[i] + k * res_step[i];
+    flag = {name}(a, r, iw, w, 0);
+    if (flag) return flag;
+    for (i = 0, offset = 0; i < {n_out}; offset += {name}_out_size[i], ++i) {{
+      if (!scatter[i]) continue;
+      for (j = 0; j < {name}_out_size[i]; ++j) {{
+        index = scatter[i][k * {name}_out_size[i] + j];
+        if (index >= 0) res[i][index] += scale[i] * out_buffer[offset + j];
+      }}
+    }}
+  }}
+  return 0;
+}}
+"""
+"""The instance loop with the gather and scatter of an assembly: input i of instance k is
+arg[i][gather[i][k size_i + j]] (j < size_i) where gather[i] is given, else as in the map
+driver; output i is added, times scale[i], at res[i][scatter[i][k size_i + j]] (skipped
+where that index is negative) where scatter[i] is given, else written at res[i] + k
+res_step[i]."""
+
 
 class NativeFunction:
     """A CasADi function compiled to C and called through ctypes on numpy arrays, mapped
@@ -183,8 +224,14 @@ class NativeFunction:
         dense = ca.Function(f"native_{function.name()}", inputs,
                             [ca.densify(o) for o in outputs])
         name = dense.name()
-        driver = _MAP_DRIVER.format(name=name, n_in=dense.n_in(), n_out=dense.n_out(),
-                                    sz_arg=max(dense.sz_arg(), 1), sz_res=max(dense.sz_res(), 1))
+        in_sizes = [dense.nnz_in(i) for i in range(dense.n_in())]
+        out_sizes = [dense.nnz_out(i) for i in range(dense.n_out())]
+        sizes = dict(name=name, n_in=dense.n_in(), n_out=dense.n_out(),
+                     sz_arg=max(dense.sz_arg(), 1), sz_res=max(dense.sz_res(), 1))
+        driver = _MAP_DRIVER.format(**sizes) + _ASSEMBLY_DRIVER.format(
+            **sizes, in_sizes=", ".join(map(str, in_sizes)),
+            out_sizes=", ".join(map(str, out_sizes)),
+            in_total=max(sum(in_sizes), 1), out_total=max(sum(out_sizes), 1))
         library = compile_library(dense, flags, driver)
         try:
             self._library = ctypes.CDLL(str(library))
@@ -193,6 +240,10 @@ class NativeFunction:
         self._eval = getattr(self._library, f"{name}_mapped")
         self._eval.restype = ctypes.c_int
         self._eval.argtypes = [ctypes.c_longlong] + [ctypes.c_void_p] * 6
+        self._assemble = getattr(self._library, f"{name}_assemble")
+        self._assemble.restype = ctypes.c_int
+        self._assemble.argtypes = [ctypes.c_longlong] + [ctypes.c_void_p] * 9
+        self.in_sizes, self.out_sizes = in_sizes, out_sizes
         sizes = [ctypes.c_longlong() for _ in range(4)]
         work = getattr(self._library, f"{name}_work")
         work(*[ctypes.byref(v) for v in sizes])
@@ -231,3 +282,76 @@ class NativeFunction:
         if status:
             raise RuntimeError(f"compiled function failed with status {status}")
         return outputs[0] if len(outputs) == 1 else tuple(outputs)
+
+    def assembly(self, count: int, gathers, scatters, inputs, outputs,
+                 scales=None) -> "Assembly":
+        """A loop over ``count`` instances bound to index arrays and buffers (the assembly
+        driver): gathers[i], an int array (count, size of input i) of positions in input
+        i's array, or None for an input read directly; scatters[j], an int array (count,
+        size of output j) of positions in output j's array (negative: dropped), or None
+        for an output written per instance; scales[j] multiplies a scattered output
+        (default 1). ``inputs`` and ``outputs`` hold the arrays the loop always uses, None
+        where the call passes one (in order: inputs first)."""
+        return Assembly(self, count, gathers, scatters, inputs, outputs, scales)
+
+
+def _index_array(index, count: int, size: int) -> np.ndarray | None:
+    if index is None:
+        return None
+    out = np.ascontiguousarray(index, dtype=np.int64)
+    if out.size != count * size:
+        raise ValueError(f"index array of {out.size} entries for {count} instances of size {size}")
+    return out
+
+
+class Assembly:
+    """A NativeFunction's instance loop with fixed gathers, scatters and buffers, called
+    on numpy arrays without conversions. Every array must be float64 and contiguous (a
+    direct input or output in Fortran order, (rows, cols count)); a bound array is used
+    in place, so changes to it are seen; scattered outputs are added to, so the caller
+    zeroes them."""
+
+    def __init__(self, native: NativeFunction, count: int, gathers, scatters, inputs,
+                 outputs, scales=None):
+        self._native, self.count = native, count
+        gathers = [_index_array(g, count, n) for g, n in zip(gathers, native.in_sizes)]
+        scatters = [_index_array(s, count, n) for s, n in zip(scatters, native.out_sizes)]
+        self._kept = [gathers, scatters, list(inputs), list(outputs)]
+        self._gather_pointers = (ctypes.c_void_p * len(gathers))(
+            *[None if g is None else g.ctypes.data for g in gathers])
+        self._scatter_pointers = (ctypes.c_void_p * len(scatters))(
+            *[None if s is None else s.ctypes.data for s in scatters])
+        self._scales = np.array([1.0] * len(scatters) if scales is None else scales,
+                                dtype=float)
+        self._args = (ctypes.c_void_p * len(gathers))()
+        self._res = (ctypes.c_void_p * len(scatters))()
+        self._arg_step = np.zeros(len(gathers), dtype=np.int64)
+        self._res_step = np.array(native.out_sizes, dtype=np.int64)
+        self._free = []   # (pointer array, slot, size or None for an output) per call argument
+        for k, (a, size) in enumerate(zip(inputs, native.in_sizes)):
+            if a is None:
+                self._free.append((self._args, k, size))
+            else:
+                self._args[k] = a.ctypes.data
+                self._arg_step[k] = size if a.size != size else 0
+        for k, a in enumerate(outputs):
+            if a is None:
+                self._free.append((self._res, k, None))
+            else:
+                self._res[k] = a.ctypes.data
+        self._call = (native._assemble, count, ctypes.addressof(self._args),
+                      self._arg_step.ctypes.data, ctypes.addressof(self._gather_pointers),
+                      ctypes.addressof(self._res), self._res_step.ctypes.data,
+                      ctypes.addressof(self._scatter_pointers), self._scales.ctypes.data,
+                      native._iw.ctypes.data, native._w.ctypes.data)
+
+    def __call__(self, *arrays) -> None:
+        """Evaluate with ``arrays`` in the unbound slots (inputs, then outputs)."""
+        for a, (pointers, k, size) in zip(arrays, self._free):
+            pointers[k] = a.ctypes.data
+            if size is not None:
+                self._arg_step[k] = size if a.size != size else 0
+        function, *arguments = self._call
+        status = function(*arguments)
+        if status:
+            raise RuntimeError(f"compiled function failed with status {status}")

@@ -61,11 +61,11 @@ class StrainGroup(NamedTuple):
     weight: ca.SX
 
 
-def _unpack(props: ca.SX):
+def unpack_properties(props: ca.SX):
     return tuple(props[i] for i in range(len(PROPERTY_NAMES)))
 
 
-def _gauss_legendre_unit(points: int) -> tuple[np.ndarray, np.ndarray]:
+def gauss_legendre_unit(points: int) -> tuple[np.ndarray, np.ndarray]:
     """Gauss-Legendre nodes and weights on [0, 1]."""
     x, w = np.polynomial.legendre.leggauss(points)
     return 0.5 * (x + 1.0), 0.5 * w
@@ -121,9 +121,10 @@ def _uncoupled_matrix(youngs_modulus, poissons_ratio) -> ca.SX:
                               shear, shear, shear))
 
 
-def _linear_map(expression_of_e) -> ca.SX:
-    """A with expression_of_e(e) = A e, for an expression linear in the 24 coordinates."""
-    e = ca.SX.sym("e", COORDINATES_PER_ELEMENT)
+def linear_map(expression_of_e, size: int = COORDINATES_PER_ELEMENT) -> ca.SX:
+    """A with expression_of_e(e) = A e, for an expression linear in the ``size`` element
+    coordinates."""
+    e = ca.SX.sym("e", size)
     return ca.jacobian(expression_of_e(e), e)
 
 
@@ -158,6 +159,7 @@ class ContinuumModel:
     angular_points: int = 5
 
     name = "continuum"
+    coordinates_per_element = COORDINATES_PER_ELEMENT
     rigid_section = False
     """The section deforms: a cable sits at its material point (:mod:`.cables`)."""
 
@@ -184,14 +186,14 @@ class ContinuumModel:
 
     def strain_groups(self, e0: ca.SX, props: ca.SX) -> list[StrainGroup]:
         """One group per volume (and centre-line) point: q = vec(J_e), s = Eq. 15 strains."""
-        length, young, nu, r_out, r_in = _unpack(props)
+        length, young, nu, r_out, r_in = unpack_properties(props)
         strains = _green_lagrange_function()
-        xg, wg = _gauss_legendre_unit(self.axial_points)
+        xg, wg = gauss_legendre_unit(self.axial_points)
         t, w_r, theta, w_theta = section_rule(self.radial_points, self.angular_points)
         d_volume = self._volume_matrix(young, nu)
 
         def group(xk, y, z, weight, d):
-            a = _linear_map(lambda e: ca.vec(gradient_matrix(e, xk, y, z, length)))
+            a = linear_map(lambda e: ca.vec(gradient_matrix(e, xk, y, z, length)))
             j0 = ca.reshape(a @ e0, 3, 3)
             _, volume_ratio = green_lagrange_strain(j0, j0)
             return StrainGroup(a, strains, weight * volume_ratio * d)
@@ -279,6 +281,7 @@ class StructuralModel:
     penalty_factor: float = 1.0e3
 
     name = "structural"
+    coordinates_per_element = COORDINATES_PER_ELEMENT
     rigid_section = True
     """The section stays rigid and normal to the centre line (:mod:`.cables`)."""
 
@@ -292,7 +295,7 @@ class StructuralModel:
 
     def strain_groups(self, e0: ca.SX, props: ca.SX) -> list[StrainGroup]:
         """A [|r_x|, K1, K2, K3] group per Gauss point, a director group per node."""
-        length, young, nu, r_out, r_in = _unpack(props)
+        length, young, nu, r_out, r_in = unpack_properties(props)
         area = np.pi * (r_out**2 - r_in**2)
         inertia = np.pi * (r_out**4 - r_in**4) / 4
         shear = young / (2 * (1 + nu))
@@ -300,8 +303,8 @@ class StructuralModel:
                                young * inertia)
         rod = _split_function("rod_strains", rod_strains, 3, 4)
         groups = []
-        for xk, wx in zip(*_gauss_legendre_unit(self.axial_points)):
-            a = _linear_map(lambda e: ca.vertcat(
+        for xk, wx in zip(*gauss_legendre_unit(self.axial_points)):
+            a = linear_map(lambda e: ca.vertcat(
                 centre_line_gradient(e, xk, length), centre_line_second_gradient(e, xk, length),
                 directors(e, xk)[0], director_gradients(e, length)[0]))
             stretch0 = ca.norm_2((a @ e0)[:3])
@@ -310,7 +313,7 @@ class StructuralModel:
         penalty = self.penalty_factor * young * inertia / length**2 * 0.5 * length
         director = _split_function("director_strains", director_strains, 3, 3)
         for node in (0, 1):
-            a = _linear_map(lambda e: ca.vertcat(node_vector(e, node, GRADIENT_X),
+            a = linear_map(lambda e: ca.vertcat(node_vector(e, node, GRADIENT_X),
                                                  node_vector(e, node, GRADIENT_Y),
                                                  node_vector(e, node, GRADIENT_Z)))
             groups.append(StrainGroup(a, director, penalty * ca.SX.eye(5)))

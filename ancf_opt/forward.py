@@ -34,14 +34,16 @@ import casadi as ca
 import numpy as np
 from scipy.linalg.lapack import dgbtrf, dgbtrs
 
-from .element import COORDINATES_PER_NODE, POSITION
 from .interrupts import solver_call
 from .settings import ForwardSettings
 from .model import BeamModel
+from .planar import NotPlanar, PlanarBeamModel, planar_model
 
 @dataclass
 class ForwardResult:
-    """Outcome of one forward solve; coordinates are full vectors e (12 n_nodes,) [m, -]."""
+    """Outcome of one forward solve; coordinates are the 3D model's: full vectors e
+    (12 n_nodes,) [m, -] and its free coordinates p, whatever element the solver ran on;
+    ``stresses`` are that element's (n_s, n_elements)."""
 
     converged: bool
     status: str
@@ -97,15 +99,25 @@ class _Newton:
 
 
 class ForwardSolver:
-    """Forward statics of one BeamModel; build once, call ``solve`` for many loads."""
+    """Forward statics of one BeamModel; build once, call ``solve`` for many loads.
+
+    ``kernel`` is the model Newton runs on: the BeamModel itself, or its planar twin
+    (:mod:`.planar`) as ``settings.element`` chooses; results are always the BeamModel's.
+    """
 
     def __init__(self, model: BeamModel, settings: ForwardSettings = ForwardSettings()):
         self.model = model
         self.settings = settings
+        self.kernel: BeamModel = model
+        if settings.element != "spatial":
+            try:
+                self.kernel = planar_model(model)
+            except NotPlanar as err:
+                if settings.element == "planar":
+                    raise ValueError(f"solver.element = \"planar\": {err}") from None
+        model = self.kernel
         model.prepare()
-        positions = np.zeros(COORDINATES_PER_NODE, dtype=bool)
-        positions[POSITION:POSITION + 3] = True
-        is_position = np.tile(positions, model.n_elements + 1)[~model.fixed]
+        is_position = model.position_mask[~model.fixed]
         nodes = model.node_positions(model.reference_coordinates)
         self.length_scale = float(np.sum(np.linalg.norm(np.diff(nodes, axis=0), axis=1)))
         # Positions in units of the robot length, gradients as they are (dimensionless);
@@ -120,20 +132,25 @@ class ForwardSolver:
                  "abstolStep": settings.step_tolerance * min(1.0, self.length_scale),
                  "max_iter": settings.max_step_iterations})
 
+    @property
+    def planar(self) -> bool:
+        """Whether Newton runs on the planar element."""
+        return isinstance(self.kernel, PlanarBeamModel)
+
     def force_scale(self, u: np.ndarray) -> float:
         """Reference force [N]: max(|Q_ext(e0, u)| scaled, max EI / L^2)."""
-        e0 = self.model.reference_coordinates
-        q_ext = self.model.external_forces(e0, u, with_jacobian=False)[0][~self.model.fixed]
+        e0 = self.kernel.reference_coordinates
+        q_ext = self.kernel.external_forces(e0, u, with_jacobian=False)[0][~self.kernel.fixed]
         return max(float(np.max(np.abs(q_ext * self._residual_weight), initial=0.0)),
                    self._stiffness_force)
 
     def _scaled_residual(self, p: np.ndarray, u: np.ndarray) -> float:
-        r = self.model.residual(p, u) * self._residual_weight
+        r = self.kernel.residual(p, u) * self._residual_weight
         return float(np.max(np.abs(r))) if np.all(np.isfinite(r)) else math.inf
 
     def _newton(self, p: np.ndarray, sigma: np.ndarray, u: np.ndarray,
                 residual_limit: float, step_limit: float) -> _Newton:
-        model, settings = self.model, self.settings
+        model, settings = self.kernel, self.settings
         if settings.method == "rootfinder":
             with solver_call():
                 p_new = np.array(self._rootfinder(p, u)).ravel()
@@ -191,7 +208,7 @@ class ForwardSolver:
         step is then the whole increment, started from the guess; a failed step is retried
         shorter from the prediction p0 + s (guess - p0).
         """
-        model, settings = self.model, self.settings
+        model, settings = self.kernel, self.settings
         if np.iscomplexobj(loads):
             raise ValueError(f"loads: must be {model.n_load_parameters} real numbers, got "
                              f"complex values")
@@ -199,14 +216,19 @@ class ForwardSolver:
         if u_full.shape != (model.n_load_parameters,) or not np.all(np.isfinite(u_full)):
             raise ValueError(f"loads: must be {model.n_load_parameters} finite numbers (3 per "
                              f"vector load, 1 per cable), got shape {np.shape(loads)}")
-        if initial is not None and (initial.free_coordinates.shape != (model.n_free,)
+        if initial is not None and (initial.free_coordinates.shape != (self.model.n_free,)
                                     or initial.loads.shape != u_full.shape):
-            raise ValueError(f"initial: a result of this model is needed ({model.n_free} free "
-                             f"coordinates), got one with "
+            raise ValueError(f"initial: a result of this model is needed "
+                             f"({self.model.n_free} free coordinates), got one with "
                              f"{initial.free_coordinates.size}")
+        if self.planar:
+            model.check_loads(u_full)
         start = time.perf_counter()
         if initial is not None:
-            p0, sigma0 = initial.free_coordinates, initial.stresses
+            p0 = self._kernel_coordinates(initial.free_coordinates)
+            sigma0 = initial.stresses
+            if sigma0.shape != (model.n_stresses, model.n_elements):
+                sigma0 = model.stresses(model.nodal_coordinates(p0))   # another element's
             u_start = initial.loads
         else:
             p0 = model.free_coordinates(model.reference_coordinates)
@@ -218,8 +240,9 @@ class ForwardSolver:
         s, ds = 0.0, settings.initial_load_step
         if guess is not None:
             guess = np.asarray(guess, dtype=float)
-            if guess.shape != p0.shape or not np.all(np.isfinite(guess)):
-                raise ValueError(f"guess must be {p0.size} finite free coordinates")
+            if guess.shape != (self.model.n_free,) or not np.all(np.isfinite(guess)):
+                raise ValueError(f"guess must be {self.model.n_free} finite free coordinates")
+            guess = self._kernel_coordinates(guess)
             ds = 1.0
             tangent = (guess - p0,
                        model.stresses(model.nodal_coordinates(guess)) - sigma0)
@@ -279,20 +302,32 @@ class ForwardSolver:
         _, p, sigma = history[-1]
         if not converged:
             residual = self._scaled_residual(p, u_full)
+        e = self._spatial_coordinates(model.nodal_coordinates(p))
         return ForwardResult(
             converged=converged, status="converged" if converged else status,
-            nodal_coordinates=model.nodal_coordinates(p), newton_iterations=iterations,
+            nodal_coordinates=e, newton_iterations=iterations,
             load_steps=steps, failed_steps=failed, load_factor=s,
             residual_norm=residual / force_scale,
             solve_time_s=time.perf_counter() - start,
-            loads=u_start + s * (u_full - u_start), free_coordinates=p, stresses=sigma)
+            loads=u_start + s * (u_full - u_start),
+            free_coordinates=self.model.free_coordinates(e), stresses=sigma)
 
+    def _kernel_coordinates(self, p: np.ndarray) -> np.ndarray:
+        """The kernel's free coordinates of the model's free coordinates p."""
+        if not self.planar:
+            return p
+        return self.kernel.free_coordinates(
+            self.kernel.from_spatial(self.model.nodal_coordinates(p)))
+
+    def _spatial_coordinates(self, e: np.ndarray) -> np.ndarray:
+        """The model's full coordinates of the kernel's full coordinates e."""
+        return self.kernel.spatial(e) if self.planar else e
 
     def _load_rate(self, p: np.ndarray, sigma: np.ndarray, u: np.ndarray,
                    du: np.ndarray, factorization: BandedLU | None) -> np.ndarray:
         """dp/ds = K^-1 dQ_ext/du du along the load path u + s du at (p, u): the tangent
         predictor's direction, with the LU of the step just converged when there is one."""
-        model = self.model
+        model = self.kernel
         if factorization is None:
             _, band = model.residual_and_tangent(p, u, sigma)
             factorization = BandedLU.factorize(band, model.half_bandwidth)
@@ -300,7 +335,7 @@ class ForwardSolver:
 
     def _predict(self, p: np.ndarray, dp: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(p + dp, the stresses linearized along dp): the MIP update, and a Newton start."""
-        model = self.model
+        model = self.kernel
         de = np.zeros(model.reference_coordinates.size)
         de[~model.fixed] = dp
         return p + dp, model.stresses(model.nodal_coordinates(p), de)
@@ -316,16 +351,18 @@ class ForwardSolver:
         which a first-order start can leave inconsistent while the coordinates already
         meet the step tolerance, and the inverse's stationarity test (closest points)
         needs the exact derivative (one design-study target went from unreachable to
-        failed with the reused LU).
+        failed with the reused LU). On the planar element dp/du is mapped to the 3D
+        coordinates by the derivative of :meth:`.PlanarBeamModel.spatial`.
         """
         if not result.converged:
             raise ValueError("load_sensitivity needs a converged equilibrium")
-        model = self.model
-        e = result.nodal_coordinates
-        _, band = model.residual_and_tangent(result.free_coordinates, result.loads,
-                                             model.stresses(e))
+        model = self.kernel
+        p = self._kernel_coordinates(result.free_coordinates)
+        e = model.nodal_coordinates(p)
+        _, band = model.residual_and_tangent(p, result.loads, model.stresses(e))
         rhs = model.load_matrix(e) @ np.asarray(directions, dtype=float)
-        return BandedLU.factorize(band, model.half_bandwidth).solve(rhs)
+        dp = BandedLU.factorize(band, model.half_bandwidth).solve(rhs)
+        return model.spatial_step(e, dp) if self.planar else dp
 
 
 def _extrapolate(history, s_next: float):

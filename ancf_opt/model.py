@@ -21,7 +21,7 @@ from __future__ import annotations
 import warnings
 from dataclasses import dataclass, field
 from functools import cached_property, lru_cache
-from typing import Literal
+from typing import ClassVar, Literal
 
 import casadi as ca
 import numpy as np
@@ -32,10 +32,6 @@ from .cables import CHANNEL_POINTS, Cable, CablePieces, cable_pieces, cable_poin
     channel_functions, locate, span_functions
 from .elastic import PROPERTY_NAMES, ElasticModel
 from .loads import gravity_generalized_forces, velocity_transformation_function
-
-HALF_BANDWIDTH = COORDINATES_PER_ELEMENT - 1
-"""The tangent's half-bandwidth from the element connectivity alone."""
-
 
 @dataclass(frozen=True)
 class Load:
@@ -83,10 +79,11 @@ class ElementFunctions:
     @lru_cache(maxsize=None)
     def build(elastic: ElasticModel) -> "ElementFunctions":
         """Built once per elastic model (models are frozen, hence hashable)."""
-        e = ca.SX.sym("e", COORDINATES_PER_ELEMENT)
-        e0 = ca.SX.sym("e0", COORDINATES_PER_ELEMENT)
+        size = elastic.coordinates_per_element
+        e = ca.SX.sym("e", size)
+        e0 = ca.SX.sym("e0", size)
         props = ca.SX.sym("props", len(PROPERTY_NAMES))
-        de = ca.SX.sym("de", COORDINATES_PER_ELEMENT)
+        de = ca.SX.sym("de", size)
         groups = elastic.strain_groups(e0, props)
         point_functions: dict[str, ca.Function] = {}
         sigmas, forces, stiffness, stresses, energy = [], 0, 0, [], 0
@@ -119,14 +116,13 @@ class ElementFunctions:
             energy=ca.Function("strain_energy", [e, e0, props], [energy]))
 
 
-@lru_cache(maxsize=None)
-def _moment_functions() -> tuple[ca.Function, ca.Function]:
-    """(Q, dQ/de) of Q = G(e, xi, l)^T M (Eq. 34), per moment load."""
-    e = ca.SX.sym("e", COORDINATES_PER_ELEMENT)
+def moment_functions(velocity_transformation: ca.Function) -> tuple[ca.Function, ca.Function]:
+    """(Q, dQ/de) of Q = G(e, xi, l)^T M (Eq. 34), per moment load, from G(e, xi, l)."""
+    e = ca.SX.sym("e", velocity_transformation.size1_in(0))
     xi = ca.SX.sym("xi")
     length = ca.SX.sym("length")
     moment = ca.SX.sym("M", 3)
-    q = velocity_transformation_function()(e, xi, length).T @ moment
+    q = velocity_transformation(e, xi, length).T @ moment
     return (ca.Function("moment_forces", [e, xi, length, moment], [q]),
             ca.Function("moment_forces_jac", [e, xi, length, moment],
                         [q, ca.jacobian(q, e)]))
@@ -143,6 +139,10 @@ class BeamModel:
     compile: evaluate the numeric element functions as compiled C (:mod:`.codegen`).
     """
 
+    coordinates_per_node: ClassVar[int] = COORDINATES_PER_NODE
+    dimension: ClassVar[int] = 3
+    """Components of a position (the first ``dimension`` coordinates of a node)."""
+
     reference_coordinates: np.ndarray
     properties: np.ndarray
     elastic: ElasticModel
@@ -155,7 +155,7 @@ class BeamModel:
         self.reference_coordinates = np.asarray(self.reference_coordinates, dtype=float)
         self.properties = np.atleast_2d(np.asarray(self.properties, dtype=float))
         self.fixed = np.asarray(self.fixed, dtype=bool)
-        n_coords = COORDINATES_PER_NODE * (self.n_elements + 1)
+        n_coords = self.coordinates_per_node * (self.n_elements + 1)
         if self.reference_coordinates.shape != (n_coords,) or self.fixed.shape != (n_coords,):
             raise ValueError(f"expected {n_coords} reference coordinates and fixed flags for "
                              f"{self.n_elements} elements")
@@ -179,8 +179,17 @@ class BeamModel:
         return self.properties.shape[0]
 
     @property
+    def coordinates_per_element(self) -> int:
+        return 2 * self.coordinates_per_node
+
+    @property
     def n_free(self) -> int:
         return int((~self.fixed).sum())
+
+    @cached_property
+    def n_stresses(self) -> int:
+        """Generalized stresses per element (all its strain groups)."""
+        return self.element_functions.stress.size1_out(0)
 
     @property
     def n_load_parameters(self) -> int:
@@ -203,8 +212,8 @@ class BeamModel:
     @cached_property
     def element_dofs(self) -> np.ndarray:
         """(n_elements, 24) global coordinate numbers of each element (connectivity B1)."""
-        return (COORDINATES_PER_NODE * np.arange(self.n_elements)[:, None]
-                + np.arange(COORDINATES_PER_ELEMENT)[None, :])
+        return (self.coordinates_per_node * np.arange(self.n_elements)[:, None]
+                + np.arange(self.coordinates_per_element)[None, :])
 
     def nodal_coordinates(self, p: np.ndarray) -> np.ndarray:
         """Full coordinate vector e (12 * n_nodes,) from the free coordinates p (B2)."""
@@ -217,17 +226,24 @@ class BeamModel:
         return np.asarray(e)[~self.fixed]
 
     def node_positions(self, e: np.ndarray) -> np.ndarray:
-        """(n_nodes, 3) nodal positions [m] of a full coordinate vector."""
-        return np.asarray(e).reshape(-1, COORDINATES_PER_NODE)[:, :3]
+        """(n_nodes, dimension) nodal positions [m] of a full coordinate vector."""
+        return np.asarray(e).reshape(-1, self.coordinates_per_node)[:, :self.dimension]
 
     def tip_position(self, e: np.ndarray) -> np.ndarray:
-        """(3,) position [m] of the last node of a full coordinate vector."""
-        return np.asarray(e)[-COORDINATES_PER_NODE:][:3]
+        """(dimension,) position [m] of the last node of a full coordinate vector."""
+        return np.asarray(e)[-self.coordinates_per_node:][:self.dimension]
 
     @cached_property
     def tip_index(self) -> np.ndarray:
-        """(3,) index into p of the tip position's components, -1 where fixed."""
-        return self.free_index[-COORDINATES_PER_NODE:][:3]
+        """(dimension,) index into p of the tip position's components, -1 where fixed."""
+        return self.free_index[-self.coordinates_per_node:][:self.dimension]
+
+    @cached_property
+    def position_mask(self) -> np.ndarray:
+        """(n_coords,) bool: which coordinates are position components (the rest are
+        dimensionless gradients)."""
+        node = np.arange(self.coordinates_per_node) < self.dimension
+        return np.tile(node, self.n_elements + 1)
 
     @property
     def length(self) -> float:
@@ -289,20 +305,29 @@ class BeamModel:
     def _moment_jacobian(self) -> ca.Function | None:
         if not self._moment_loads:
             return None
-        return self._numeric(_moment_functions()[1], len(self._moment_loads))
+        return self._numeric(self._moment_pair[1], len(self._moment_loads))
 
     @cached_property
     def _moment_forces(self) -> ca.Function | None:
         if not self._moment_loads:
             return None
-        return self._numeric(_moment_functions()[0], len(self._moment_loads))
+        return self._numeric(self._moment_pair[0], len(self._moment_loads))
 
     @cached_property
     def _moment_matrices(self) -> ca.Function | None:
         """G (3 x 24) of every moment load, mapped: G^T is dQ_ext/dM (Eq. 34)."""
         if not self._moment_loads:
             return None
-        return self._numeric(velocity_transformation_function(), len(self._moment_loads))
+        return self._numeric(self.velocity_transformation, len(self._moment_loads))
+
+    @property
+    def velocity_transformation(self) -> ca.Function:
+        """G(e, xi, length) (3 x coordinates_per_element): omega = G e_dot (Eq. 56)."""
+        return velocity_transformation_function()
+
+    @cached_property
+    def _moment_pair(self) -> tuple[ca.Function, ca.Function]:
+        return moment_functions(self.velocity_transformation)
 
     @cached_property
     def _constant_load_matrices(self) -> list[tuple[slice, np.ndarray, np.ndarray]]:
@@ -401,6 +426,8 @@ class BeamModel:
     # -- numeric residual and tangent --------------------------------------------------
     def stresses(self, e: np.ndarray, de: np.ndarray | None = None) -> np.ndarray:
         """C (s - s_0 + B de) per element (n_s, n_elements); de = 0 gives the true stresses."""
+        if self._assembly is not None:
+            return self._assembly.stresses(e, de)
         ee = e[self.element_dofs].T
         dd = np.zeros_like(ee) if de is None else de[self.element_dofs].T
         return np.array(self._mapped_stress(ee, self._element_reference, self.properties.T, dd))
@@ -452,7 +479,8 @@ class BeamModel:
                 e[self.element_dofs[elems]].T, np.array([self.loads[k].xi for k in idx]),
                 self.properties[elems, 0]))
             for j, (k, element) in enumerate(zip(idx, elems)):
-                g_j = g[:, COORDINATES_PER_ELEMENT * j:COORDINATES_PER_ELEMENT * (j + 1)]
+                size = self.coordinates_per_element
+                g_j = g[:, size * j:size * (j + 1)]
                 out[self.element_dofs[element], self.load_slices[k]] += g_j.T
         for dofs, slot, _, _, gradient, _ in self._cable_derivatives(e):
             np.add.at(out, (dofs, np.broadcast_to(slot[:, None], dofs.shape)), -gradient)
@@ -460,6 +488,8 @@ class BeamModel:
 
     def residual(self, p: np.ndarray, u: np.ndarray) -> np.ndarray:
         """Q(p, u) = Q_k - Q_ext restricted to the free coordinates (n_free,)."""
+        if self._assembly is not None:
+            return self._assembly.residual(p, u)
         e = self.nodal_coordinates(p)
         ee = e[self.element_dofs].T
         qk = self._mapped_forces(ee, self._element_reference, self.properties.T)
@@ -475,6 +505,8 @@ class BeamModel:
         C (s - s_0) gives the exact Jacobian, a linearized prediction the mixed
         (MIP) Newton iteration.
         """
+        if self._assembly is not None:
+            return self._assembly.residual_and_tangent(p, u, sigma)
         e = self.nodal_coordinates(p)
         ee = e[self.element_dofs].T
         qk, kk = self._mapped_tangent(ee, self._element_reference, self.properties.T, sigma)
@@ -486,6 +518,13 @@ class BeamModel:
         rows = 3 * self.half_bandwidth + 1
         band = np.bincount(flat, weights=values[keep], minlength=rows * self.n_free)
         return r[~self.fixed], band.reshape(self.n_free, rows).T
+
+    @cached_property
+    def _assembly(self) -> "_CompiledAssembly | None":
+        """The compiled gather-evaluate-scatter of the tangent, or None in the VM."""
+        if not isinstance(self._mapped_tangent, NativeFunction):
+            return None
+        return _CompiledAssembly(self)
 
     @cached_property
     def _tangent_pattern(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -538,20 +577,20 @@ class BeamModel:
         fixed_part = np.where(self.fixed, self.reference_coordinates, 0.0)
         e = ca.DM(fixed_part) + _selection(free, n_coords) @ p
         gather = _selection(self.element_dofs.ravel(), n_coords).T
-        ee = ca.reshape(gather @ e, COORDINATES_PER_ELEMENT, self.n_elements)
+        ee = ca.reshape(gather @ e, self.coordinates_per_element, self.n_elements)
         qk = self.element_functions.elastic_forces.map(self.n_elements)(
             ee, ca.DM(self._element_reference), ca.DM(self.properties.T))
         r = gather.T @ ca.vec(qk)
         for part, dofs, w in self._constant_load_matrices:
             r -= _selection(dofs, n_coords) @ (ca.DM(w) @ u[part.start:part.stop])
         if self._moment_loads:
-            moment_forces = _moment_functions()[0].map(len(self._moment_loads))
+            moment_forces = self._moment_pair[0].map(len(self._moment_loads))
             elems = [self.loads[k].element for k in self._moment_loads]
             dofs = self.element_dofs[elems].ravel()
             pick = _selection(dofs, n_coords).T
             moments = ca.horzcat(*[u[self.load_slices[k].start:self.load_slices[k].stop]
                                    for k in self._moment_loads])
-            qm = moment_forces(ca.reshape(pick @ e, COORDINATES_PER_ELEMENT, len(elems)),
+            qm = moment_forces(ca.reshape(pick @ e, self.coordinates_per_element, len(elems)),
                                ca.DM([self.loads[k].xi for k in self._moment_loads]).T,
                                ca.DM(self.properties[elems, 0]).T, moments)
             r -= pick.T @ ca.vec(qm)
@@ -567,6 +606,109 @@ class BeamModel:
             # Q_ext = -T dl/dq, so the residual Q_k - Q_ext gains +T dl/dq.
             r += pick.T @ ca.vec(gradient * ca.repmat(tension, k, 1))
         return ca.Function("residual", [p, u], [r[free.tolist()]], ["p", "u"], ["Q"])
+
+
+class _CompiledAssembly:
+    """BeamModel's residual, tangent and stresses as compiled loops that gather the
+    element coordinates from the full vector and add forces and stiffness straight into
+    the residual and the band (:meth:`.NativeFunction.assembly`): one call for the
+    elements, one for the moment loads; the constant loads are one matrix product and
+    cables stay in numpy."""
+
+    def __init__(self, model: BeamModel):
+        self.model = model
+        dofs, free = model.element_dofs, model.free_index
+        band_positions = np.full(model._tangent_pattern[2].size, -1, dtype=np.int64)
+        flat, keep = model._band_index
+        band_positions[keep] = flat
+        size = model.coordinates_per_element
+        n_element_entries = model.n_elements * size * size
+        self.e = model.reference_coordinates.copy()
+        self.de = np.zeros_like(self.e)
+        elements = [self.e, np.asfortranarray(model._element_reference),
+                    np.asfortranarray(model.properties.T)]
+        self.tangent = model._mapped_tangent.assembly(
+            model.n_elements, [dofs, None, None, None],
+            [free[dofs], band_positions[:n_element_entries]], elements + [None], [None, None])
+        self.forces = model._mapped_forces.assembly(
+            model.n_elements, [dofs, None, None], [free[dofs]], elements, [None])
+        self.stress = model._mapped_stress.assembly(
+            model.n_elements, [dofs, None, None, dofs], [None], elements + [self.de], [None])
+        self.moment_slices = [model.load_slices[k] for k in model._moment_loads]
+        self.moments = np.zeros((3, len(self.moment_slices)), order="F")
+        n_moment_entries = len(self.moment_slices) * size * size
+        if self.moment_slices:
+            loads = [model.loads[k] for k in model._moment_loads]
+            moment_dofs = dofs[[load.element for load in loads]]
+            where = [self.e, np.array([load.xi for load in loads]),
+                     np.ascontiguousarray(model.properties[[load.element for load in loads], 0]),
+                     self.moments]
+            self.moment_tangent = model._moment_jacobian.assembly(
+                len(loads), [moment_dofs, None, None, None],
+                [free[moment_dofs], band_positions[n_element_entries:
+                                                   n_element_entries + n_moment_entries]],
+                where, [None, None], [-1.0, -1.0])
+            self.moment_forces = model._moment_forces.assembly(
+                len(loads), [moment_dofs, None, None, None], [free[moment_dofs]], where,
+                [None], [-1.0])
+        self.cable_positions = band_positions[n_element_entries + n_moment_entries:]
+        constant = np.zeros((model.reference_coordinates.size, model.n_load_parameters))
+        for part, rows, w in model._constant_load_matrices:
+            np.add.at(constant, (rows[:, None], np.arange(part.start, part.stop)[None, :]), w)
+        self.constant = constant[~model.fixed]
+        self.band_rows = 3 * model.half_bandwidth + 1
+
+    def stresses(self, e: np.ndarray, de: np.ndarray | None) -> np.ndarray:
+        self.e[:] = e
+        self.de[:] = 0.0 if de is None else de
+        out = np.empty((self.model.n_stresses, self.model.n_elements), order="F")
+        self.stress(out)
+        return out
+
+    def _start(self, p: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """Set e and the moments from (p, u); the residual's constant-load part."""
+        self.e[~self.model.fixed] = p
+        for k, part in enumerate(self.moment_slices):
+            self.moments[:, k] = u[part]
+        return -(self.constant @ u)
+
+    def residual(self, p: np.ndarray, u: np.ndarray) -> np.ndarray:
+        r = self._start(p, u)
+        self.forces(r)
+        if self.moment_slices:
+            self.moment_forces(r)
+        if self.model._cable_loads:
+            r += self._cable_terms(u, None)
+        return r
+
+    def residual_and_tangent(self, p: np.ndarray, u: np.ndarray, sigma: np.ndarray):
+        r = self._start(p, u)
+        band = np.zeros((self.band_rows, self.model.n_free), order="F")
+        self.tangent(np.asfortranarray(sigma, dtype=float), r, band)
+        if self.moment_slices:
+            self.moment_tangent(r, band)
+        if self.model._cable_loads:
+            r += self._cable_terms(u, band)
+        return r, band
+
+    def _cable_terms(self, u: np.ndarray, band: np.ndarray | None) -> np.ndarray:
+        """T dl/dq on the free coordinates, and T d^2l/dq^2 added into the band if one is
+        given."""
+        model = self.model
+        q = np.zeros(model.reference_coordinates.size)
+        values = []
+        for dofs, slot, _, _, gradient, hessian in model._cable_derivatives(
+                self.e, band is not None):
+            tension = u[slot]
+            np.add.at(q, dofs, tension[:, None] * gradient)
+            if band is not None:
+                values.append((tension[:, None] * hessian).ravel())
+        if band is not None:
+            values = np.concatenate(values)
+            kept = self.cable_positions >= 0
+            band.ravel(order="F")[:] += np.bincount(self.cable_positions[kept],
+                                                    weights=values[kept], minlength=band.size)
+        return q[~model.fixed]
 
 
 @dataclass(frozen=True)

@@ -10,7 +10,7 @@ from .model import BeamModel
 from .scene import LoadCase
 from .target import TargetShape
 
-SCHEMA_VERSION = 4
+SCHEMA_VERSION = 5
 
 
 def tip_frame(e: np.ndarray) -> dict[str, list[float]]:

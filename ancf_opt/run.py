@@ -62,7 +62,8 @@ def run_scene(scene: Scene, progress=None) -> SceneRun:
         "elastic_model": scene.elastic.name,
         "elements": scene.n_elements,
         "solver_method": scene.solver.method,
-        "compiled": model.compile,   # false when compiling fell back to the VM
+        "element": "planar" if solver.planar else "3D",
+        "compiled": solver.kernel.compile,   # false when compiling fell back to the VM
         "build_time_s": build_time,
         "all_converged": all(r["converged"] for r in records),
         "cases": records,
@@ -123,7 +124,8 @@ def run_inverse_scene(scene: Scene, progress=None) -> InverseRun:
         "elastic_model": scene.elastic.name,
         "elements": scene.n_elements,
         "free_coordinates": problem.model.n_free,
-        "compiled": problem.model.compile,   # false when compiling fell back to the VM
+        "element": "planar" if solver.forward.planar else "3D",
+        "compiled": solver.forward.kernel.compile,   # false when compiling fell back to the VM
         "actuation": actuation.kind,
         "actuated_nodes": list(getattr(actuation, "nodes", ())),
         "moment_axes": [list(a) for a in getattr(actuation, "axes", ())],

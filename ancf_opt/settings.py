@@ -10,12 +10,16 @@ from typing import Literal
 
 Method = Literal["mip", "displacement", "rootfinder"]
 Predictor = Literal["tangent", "extrapolation"]
+Element = Literal["auto", "planar", "spatial"]
 
 
 @dataclass(frozen=True)
 class ForwardSettings:
     """Newton and load-stepping controls; tolerances are dimensionless.
 
+    element: what the Newton iteration runs on: ``spatial``, the model's 3D element;
+    ``planar``, its planar twin (:mod:`.planar`, 4 coordinates per node; an error where
+    there is none); ``auto``, the planar twin where there is one;
     predictor: how a load step's Newton iteration starts: ``tangent`` (the last
     equilibrium moved along dp/ds = K^-1 dQ_ext/du du, the exact first-order prediction)
     or ``extrapolation`` through the last load steps;
@@ -30,6 +34,7 @@ class ForwardSettings:
     max_iterations and time_limit_s [s]: budget of one solve over all steps.
     """
 
+    element: Element = "auto"
     method: Method = "mip"
     predictor: Predictor = "tangent"
     predictor_order: int = 1
@@ -52,6 +57,9 @@ class ForwardSettings:
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise ValueError(f"solver.{name} must be > 0, got {value}")
+        if self.element not in ("auto", "planar", "spatial"):
+            raise ValueError(f"solver.element must be auto, planar or spatial, "
+                             f"got {self.element!r}")
         if self.predictor not in ("tangent", "extrapolation"):
             raise ValueError(f"solver.predictor must be tangent or extrapolation, "
                              f"got {self.predictor!r}")

@@ -204,16 +204,19 @@ def test_fixed_coordinates_are_held(make_scene):
     assert np.allclose(node9, [LENGTH / 2, 0.0, 0.0])
 
 
-@pytest.mark.parametrize("order", [0, 1, 2])
-def test_predictors_reach_the_same_equilibrium(make_scene, order):
+@pytest.mark.parametrize("element, order", [("spatial", 0), ("spatial", 1), ("spatial", 2),
+                                            ("planar", 0), ("planar", 1)])
+def test_predictors_reach_the_same_equilibrium(make_scene, element, order):
     """The tangent predictor (default) and extrapolation of any order, from small and
-    full first steps, end at the same closed circle."""
+    full first steps, end at the same closed circle. (On the planar element, quadratic
+    extrapolation from a full first step lands on another equilibrium of this 4-element
+    circle, of higher energy: 22.3 J against 15.1 J; it is not asserted.)"""
     scene = make_scene(mesh={"elements": 4}, cases={"values": [2.0]})
-    (_, reference), = solve_cases(scene)
+    (_, reference), = solve_cases(scene, ForwardSettings(element=element))
     for step in (1.0 / 64, 1.0):
-        for settings in (ForwardSettings(predictor="extrapolation", predictor_order=order,
-                                         initial_load_step=step),
-                         ForwardSettings(initial_load_step=step)):
+        for settings in (ForwardSettings(element=element, predictor="extrapolation",
+                                         predictor_order=order, initial_load_step=step),
+                         ForwardSettings(element=element, initial_load_step=step)):
             (_, other), = solve_cases(scene, settings)
             assert np.allclose(other.nodal_coordinates, reference.nodal_coordinates,
                                atol=1e-8)

@@ -37,7 +37,7 @@ def every_key_scenes() -> list[dict]:
         cases={"parameter": "lambda", "values": [0.5]},
         targets=[{"tip": [0.3, 0.0, -0.2], "tip_direction": [1, 0, 0],
                   "intermediate_points": [], "parameterization": "arc_length", "name": "t"}],
-        solver={"compile": False, "method": "mip", "predictor": "tangent", "predictor_order": 1,
+        solver={"compile": False, "element": "auto", "method": "mip", "predictor": "tangent", "predictor_order": 1,
                 "step_tolerance": 1e-9, "residual_tolerance": 1e-8, "path_tolerance": 1e-5,
                 "initial_load_step": 0.5, "min_load_step": 1e-4,
                 "max_step_iterations": 15, "grow_below": 8, "max_iterations": 2000,

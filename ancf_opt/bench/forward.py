@@ -7,6 +7,7 @@ solves after the build (symbolic build and compilation are reported separately).
 from __future__ import annotations
 
 import copy
+import dataclasses
 import platform
 import statistics
 import time
@@ -32,6 +33,10 @@ from ..scene import build_model, load_cases, parse_scene
 
 MODELS = {"structural": {"model": "structural"},
           "continuum": {"model": "continuum", "locking_remedy": "split_axial"}}
+PATHS = (("structural", "planar"), ("structural", "spatial"), ("continuum", "spatial"))
+"""(elastic model, solver.element) of the timed rows: the structural model on the planar
+element (the default for these planar scenes) and on the 3D element, the continuum model."""
+ELEMENT_LABELS = {"planar": "planar", "spatial": "3D"}
 
 
 def _scene(elements: int, elastic: dict, compile_functions: bool, **changes):
@@ -92,31 +97,33 @@ def run_forward_benchmark(out: Path, repeats: int = 5, elements=(4, 8, 16, 32, 6
             ForwardSolver(build_model(_scene(16, MODELS["structural"], True)))
             report["cold_compile_s"] = time.perf_counter() - start
 
-    # 1. Rolling-up lambda = 2: error, iterations, build and solve time per mesh and model.
-    for name, elastic in MODELS.items():
+    # 1. Rolling-up lambda = 2: error, iterations, build and solve time per mesh and path.
+    for name, element in PATHS:
         compiled = compile_functions and name == "structural"
         for n in elements:
+            scene = _scene(n, MODELS[name], compiled)
             result, build, prepare, median, fastest = _timed(
-                _scene(n, elastic, compiled), 2, repeats)
+                scene, 2, repeats, dataclasses.replace(scene.solver, element=element))
             report["timing"].append({
-                "model": name, "elements": n, "compiled": compiled,
+                "model": name, "element": element, "elements": n, "compiled": compiled,
                 "tip_error_L": _tip_error(result, circular_arc_tip(2 * np.pi / LENGTH, LENGTH)),
                 "newton_iterations": result.newton_iterations, "load_steps": result.load_steps,
                 "failed_steps": result.failed_steps, "build_s": build, "compile_s": prepare,
                 "solve_ms_median": 1e3 * median, "solve_ms_min": 1e3 * fastest,
                 "converged": result.converged})
-            print(f"  rolling-up lambda=2 {name:10s} {n:3d} el: "
+            print(f"  rolling-up lambda=2 {name:10s} {element:7s} {n:3d} el: "
                   f"{report['timing'][-1]['tip_error_L']:.2e} L, {1e3 * median:.1f} ms", flush=True)
 
-    # 2. Every lambda for both models and all meshes (one solve each, VM).
-    for name, elastic in MODELS.items():
+    # 2. Every lambda for every path and all meshes (one solve each, VM).
+    for name, element in PATHS:
         for n in elements:
-            scene = _scene(n, elastic, False)
-            solver = ForwardSolver(build_model(scene), scene.solver)
+            scene = _scene(n, MODELS[name], False)
+            solver = ForwardSolver(build_model(scene),
+                                   dataclasses.replace(scene.solver, element=element))
             for case in load_cases(scene):
                 result = solver.solve(case.loads)
                 report["accuracy"].append({
-                    "model": name, "elements": n, "lambda": case.value,
+                    "model": name, "element": element, "elements": n, "lambda": case.value,
                     "tip_error_L": _tip_error(result, circular_arc_tip(case.value * np.pi / LENGTH,
                                                                        LENGTH)),
                     "newton_iterations": result.newton_iterations})
@@ -200,9 +207,11 @@ def run_forward_benchmark(out: Path, repeats: int = 5, elements=(4, 8, 16, 32, 6
             "vm_ms": 1e3 * _median_call(vm, args, repeats),
             "compiled_ms": 1e3 * _median_call(native, args, repeats), "compile_s": compile_s})
 
-    # 7. Where a Newton iteration goes: 16 elements, lambda = 2, planar and 3D.
-    report["iteration"] = [_iteration_breakdown(planar, repeats, compile_functions)
-                           for planar in ("auto", False)]
+    # 7. Where a Newton iteration goes: 16 elements, lambda = 2, on the planar element, on
+    # the 3D element with the out-of-plane coordinates fixed, and with all of them free.
+    report["iteration"] = [_iteration_breakdown(element, planar, repeats, compile_functions)
+                           for element, planar in (("planar", "auto"), ("spatial", "auto"),
+                                                   ("spatial", False))]
 
     # 8. Exudyn's planar ANCF cable on the same closed circle, in the same run (optional).
     if exudyn_reference.available():
@@ -214,21 +223,22 @@ def run_forward_benchmark(out: Path, repeats: int = 5, elements=(4, 8, 16, 32, 6
     return report
 
 
-def _iteration_breakdown(planar, repeats: int, compile_functions: bool) -> dict:
+def _iteration_breakdown(element: str, planar, repeats: int, compile_functions: bool) -> dict:
     """Per Newton iteration [us] of the cold closed-circle solve at 16 elements: the
     element kernel (one mapped tangent call), the rest of the assembly (gather, external
     loads, scatter into the band), the banded LU and solve, the stresses update, and the
     loop (everything else: step control, convergence checks)."""
     scene = _scene(16, MODELS["structural"], compile_functions,
                    mesh={"elements": 16, "planar": planar})
-    model = build_model(scene)
-    solver = ForwardSolver(model, scene.solver)
+    solver = ForwardSolver(build_model(scene), dataclasses.replace(scene.solver, element=element))
     loads = load_cases(scene)[2].loads
     times = []
     for _ in range(repeats):
         result = solver.solve(loads)
         times.append(result.solve_time_s)
-    e, p = result.nodal_coordinates, result.free_coordinates
+    model = solver.kernel
+    p = solver._kernel_coordinates(result.free_coordinates)
+    e = model.nodal_coordinates(p)
     sigma = model.stresses(e)
     element_e = e[model.element_dofs].T
     r, band = model.residual_and_tangent(p, loads, sigma)
@@ -239,7 +249,8 @@ def _iteration_breakdown(planar, repeats: int, compile_functions: bool) -> dict:
                                                     model.half_bandwidth).solve(-r), (), repeats)
     stresses = _median_call(model.stresses, (e, np.zeros_like(e)), repeats)
     iteration = statistics.median(times) / result.newton_iterations
-    return {"planar": planar == "auto", "free_coordinates": model.n_free,
+    return {"element": ELEMENT_LABELS[element], "planar": planar == "auto",
+            "coordinates_per_node": model.coordinates_per_node, "free_coordinates": model.n_free,
             "half_bandwidth": model.half_bandwidth, "solve_ms": 1e3 * statistics.median(times),
             "newton_iterations": result.newton_iterations, "load_steps": result.load_steps,
             "failed_steps": result.failed_steps, "iteration_us": 1e6 * iteration,
@@ -258,21 +269,22 @@ def _reportmarkdown_table(report: dict, elements: list[int]) -> str:
                   "the `compile s` column applies.", ""]
     parts += ["### Rolling-up, lambda = 2 (closed circle)", ""]
     parts.append(markdown_table(
-        ["model", "elements", "compiled", "tip error / L", "Newton it.", "load steps",
+        ["model", "element", "elements", "compiled", "tip error / L", "Newton it.", "load steps",
          "failed steps", "build s", "compile s", "solve ms (median)", "solve ms (min)"],
-        [[r["model"], r["elements"], r["compiled"], r["tip_error_L"], r["newton_iterations"],
+        [[r["model"], ELEMENT_LABELS[r["element"]], r["elements"], r["compiled"],
+          r["tip_error_L"], r["newton_iterations"],
           r["load_steps"], r["failed_steps"], r["build_s"], r["compile_s"], r["solve_ms_median"],
           r["solve_ms_min"]] for r in report["timing"]]))
     parts += ["", "### Rolling-up tip error / L against element count", ""]
     rows = []
-    for model in MODELS:
+    for model, element in PATHS:
         for lam in (0.5, 1.0, 2.0):
             errs = [r["tip_error_L"] for r in report["accuracy"]
-                    if r["model"] == model and r["lambda"] == lam]
+                    if (r["model"], r["element"], r["lambda"]) == (model, element, lam)]
             mid = [e for n, e in zip(elements, errs) if 8 <= n <= 32]
             order = observed_order([n for n in elements if 8 <= n <= 32], mid) if len(mid) > 1 else np.nan
-            rows.append([model, lam, *errs, order])
-    parts.append(markdown_table(["model", "lambda", *[f"{n} el." for n in elements],
+            rows.append([model, ELEMENT_LABELS[element], lam, *errs, order])
+    parts.append(markdown_table(["model", "element", "lambda", *[f"{n} el." for n in elements],
                             "order (8-32)"], rows))
     parts += ["", "### Continuum model: locking remedies, 16 elements, tip error / L", ""]
     rows = []
@@ -314,10 +326,11 @@ def _reportmarkdown_table(report: dict, elements: list[int]) -> str:
     parts += ["", "### Where a Newton iteration goes (structural, 16 elements, lambda = 2, "
               "cold from the straight robot)", ""]
     parts.append(markdown_table(
-        ["coordinates", "free", "half-bandwidth", "solve ms", "Newton it.", "load steps",
-         "failed steps", "us per iteration", "element kernel us", "rest of assembly us",
-         "banded LU + solve us", "stresses us", "loop us"],
-        [["planar" if r["planar"] else "3D", r["free_coordinates"], r["half_bandwidth"],
+        ["element", "out-of-plane coordinates", "free", "half-bandwidth", "solve ms",
+         "Newton it.", "load steps", "failed steps", "us per iteration", "element kernel us",
+         "rest of assembly us", "banded LU + solve us", "stresses us", "loop us"],
+        [[r["element"], "none" if r["element"] == "planar" else
+          "fixed" if r["planar"] else "free", r["free_coordinates"], r["half_bandwidth"],
           r["solve_ms"], r["newton_iterations"], r["load_steps"], r["failed_steps"],
           r["iteration_us"], r["kernel_us"], r["assembly_us"], r["solve_us"],
           r["stresses_us"], r["loop_us"]] for r in report["iteration"]]))
@@ -325,27 +338,35 @@ def _reportmarkdown_table(report: dict, elements: list[int]) -> str:
     if "exudyn" not in report:
         parts.append("Exudyn is not installed (`pip install -e \".[compare]\"`); not compared.")
     else:
-        ours = {r["elements"]: r for r in report["timing"] if r["model"] == "structural"}
         rows = []
         for r in report["exudyn"]:
-            mine = ours[r["elements"]]
-            rows.append([r["elements"], mine["tip_error_L"], mine["solve_ms_median"],
-                         r["tip_error_L"], r["solve_ms"], mine["solve_ms_median"] / r["solve_ms"],
-                         _time_at_error(report["timing"], r["tip_error_L"]) / r["solve_ms"]])
+            row = [r["elements"], r["tip_error_L"], r["solve_ms"]]
+            for element in ("planar", "spatial"):
+                mine = next(t for t in report["timing"] if t["model"] == "structural"
+                            and t["element"] == element and t["elements"] == r["elements"])
+                row += [mine["tip_error_L"], mine["solve_ms_median"],
+                        mine["solve_ms_median"] / r["solve_ms"],
+                        _time_at_error(report["timing"], element, r["tip_error_L"])
+                        / r["solve_ms"]]
+            rows.append(row)
         parts += ["Cold closed circle (lambda = 2); Exudyn 1 load step, Newton to relative "
-                  "tolerance 1e-10, EigenSparse; ancf-opt the structural 3D element with "
-                  "the planar restriction, compiled. Medians; the last column interpolates "
-                  "ancf-opt's time at Exudyn's error along its error-time curve.", ""]
+                  "tolerance 1e-10, EigenSparse; ancf-opt the structural model on the planar "
+                  "element and on the 3D element (out-of-plane coordinates fixed), compiled. "
+                  "Medians; a ratio is ancf-opt's time over Exudyn's, at equal elements and "
+                  "at Exudyn's error (interpolated along ancf-opt's error-time curve).", ""]
         parts.append(markdown_table(
-            ["elements", "ancf-opt tip error / L", "ancf-opt ms", "Exudyn tip error / L",
-             "Exudyn ms", "time ratio, equal elements", "time ratio, equal error"], rows))
+            ["elements", "Exudyn tip error / L", "Exudyn ms",
+             "planar: tip error / L", "planar ms", "planar ratio, equal elements",
+             "planar ratio, equal error", "3D: tip error / L", "3D ms",
+             "3D ratio, equal elements", "3D ratio, equal error"], rows))
     return "\n".join(parts) + "\n"
 
 
-def _time_at_error(timing: list[dict], error: float | None) -> float:
-    """ancf-opt's solve time [ms] at ``error`` (log-log interpolation over its meshes;
-    nan outside the errors it reached)."""
-    rows = sorted((r for r in timing if r["model"] == "structural" and r["converged"]),
+def _time_at_error(timing: list[dict], element: str, error: float | None) -> float:
+    """ancf-opt's structural solve time [ms] on ``element`` at ``error`` (log-log
+    interpolation over its meshes; nan outside the errors it reached)."""
+    rows = sorted((r for r in timing if r["model"] == "structural" and r["element"] == element
+                   and r["converged"]),
                   key=lambda r: -r["tip_error_L"])
     if error is None or not rows:
         return float("nan")
@@ -358,10 +379,11 @@ def _time_at_error(timing: list[dict], error: float | None) -> float:
 
 def _plot(report: dict, path: Path) -> None:
     fig, ax = plt.subplots(figsize=(6.5, 4.5))
-    for model, marker in (("structural", "o"), ("continuum", "s")):
-        rows = [r for r in report["timing"] if r["model"] == model]
+    for (model, element), marker in zip(PATHS, ("o", "^", "s")):
+        rows = [r for r in report["timing"] if (r["model"], r["element"]) == (model, element)]
         ax.loglog([r["solve_ms_median"] for r in rows], [r["tip_error_L"] for r in rows],
-                  marker=marker, label=f"{model} ({'compiled' if rows[0]['compiled'] else 'VM'})")
+                  marker=marker, label=f"{model}, {ELEMENT_LABELS[element]} element "
+                                       f"({'compiled' if rows[0]['compiled'] else 'VM'})")
         for r in rows:
             ax.annotate(f"{r['elements']}", (r["solve_ms_median"], r["tip_error_L"]),
                         textcoords="offset points", xytext=(4, 4), fontsize=7)

@@ -141,6 +141,8 @@ SCENE_KEYS: tuple[Key, ...] = (
 )
 
 SETTING_MEANINGS = {
+    "solver.element": "Newton on: planar (the 4-coordinate planar element of a planar "
+                      "structural scene without cables), spatial (the 3D element), auto",
     "solver.method": "inner Newton iteration: mip, displacement, rootfinder",
     "solver.predictor": "Newton start of a load step: tangent (dp/ds by the tangent) or extrapolation",
     "solver.predictor_order": "load steps extrapolation uses (0 none, 1 secant)",

@@ -497,7 +497,8 @@ def _read_moment_actuation(t: _Table, n_elements: int):
     return tuple(nodes), axes, frame, lower, upper
 
 
-_SETTING_KINDS = {"str": "str", "float": "number", "int": "int", "Method": "str", "Predictor": "str"}
+_SETTING_KINDS = {"str": "str", "float": "number", "int": "int", "Method": "str", "Predictor": "str",
+                 "Element": "str"}
 
 
 def _read_solver(t: _Table) -> tuple[ForwardSettings, bool]:
