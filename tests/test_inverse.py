@@ -1,6 +1,7 @@
 """Inverse statics: recovered moments, bounds, unreachable targets, the ISM baseline, and
 the inverse scene (Sections 5 and 6.3)."""
 import copy
+import dataclasses
 import json
 import tomllib
 from pathlib import Path
@@ -179,11 +180,15 @@ def test_the_nlp_warm_start_is_an_equilibrium():
 
 
 def test_the_paper_ism_reproduces_a_target_the_actuators_can_produce(solver):
-    """A target shape that is an equilibrium under actuated moments: the least-squares
-    ISM (Eq. 67) recovers those moments and the forward check lands on the tip."""
+    """A target shape that is an equilibrium of the 3D element under actuated moments:
+    the least-squares ISM (Eq. 67, on the 3D element's forces) recovers those moments and
+    the forward check lands on the tip. (An equilibrium of the planar element, embedded,
+    misses the 3D element's director deflection O(M / penalty), so its moments come back
+    to 1.1e-6 of the largest, and the tip to 3e-7 L.)"""
     problem = solver.problem
     moments = np.linspace(0.01, 0.04, problem.actuation.count)
-    forward = solver.forward.solve(problem.loads(moments))
+    spatial = ForwardSolver(problem.model, dataclasses.replace(problem.forward, element="spatial"))
+    forward = spatial.solve(problem.loads(moments))
     e = forward.nodal_coordinates
     target = TargetShape("producible", np.zeros((4, 3)), None, e, L)
     result = solver.solve(target, method="ism")
