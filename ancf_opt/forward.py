@@ -29,6 +29,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import casadi as ca
 import numpy as np
@@ -139,10 +140,15 @@ class ForwardSolver:
 
     def force_scale(self, u: np.ndarray) -> float:
         """Reference force [N]: max(|Q_ext(e0, u)| scaled, max EI / L^2)."""
-        e0 = self.kernel.reference_coordinates
-        q_ext = self.kernel.external_forces(e0, u, with_jacobian=False)[0][~self.kernel.fixed]
-        return max(float(np.max(np.abs(q_ext * self._residual_weight), initial=0.0)),
-                   self._stiffness_force)
+        # Every load is linear in u: Q_ext(e0, u) = load_matrix(e0) u.
+        q_ext = self._reference_load_matrix @ u
+        return max(float(np.max(np.abs(q_ext), initial=0.0)), self._stiffness_force)
+
+    @cached_property
+    def _reference_load_matrix(self) -> np.ndarray:
+        """dQ_ext/du at the reference, rows scaled by the residual weights."""
+        return self.kernel.load_matrix(self.kernel.reference_coordinates) \
+            * self._residual_weight[:, None]
 
     def _scaled_residual(self, p: np.ndarray, u: np.ndarray) -> float:
         r = self.kernel.residual(p, u) * self._residual_weight

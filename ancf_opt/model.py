@@ -182,7 +182,7 @@ class BeamModel:
     def coordinates_per_element(self) -> int:
         return 2 * self.coordinates_per_node
 
-    @property
+    @cached_property
     def n_free(self) -> int:
         return int((~self.fixed).sum())
 
@@ -634,10 +634,12 @@ class _CompiledAssembly:
             model.n_elements, [dofs, None, None], [free[dofs]], elements, [None])
         self.stress = model._mapped_stress.assembly(
             model.n_elements, [dofs, None, None, dofs], [None], elements + [self.de], [None])
-        self.moment_slices = [model.load_slices[k] for k in model._moment_loads]
-        self.moments = np.zeros((3, len(self.moment_slices)), order="F")
-        n_moment_entries = len(self.moment_slices) * size * size
-        if self.moment_slices:
+        self.moment_index = np.array([np.arange(model.load_slices[k].start,
+                                                model.load_slices[k].stop)
+                                      for k in model._moment_loads], dtype=int).T
+        self.moments = np.zeros((3, len(model._moment_loads)), order="F")
+        n_moment_entries = len(model._moment_loads) * size * size
+        if model._moment_loads:
             loads = [model.loads[k] for k in model._moment_loads]
             moment_dofs = dofs[[load.element for load in loads]]
             where = [self.e, np.array([load.xi for load in loads]),
@@ -668,14 +670,14 @@ class _CompiledAssembly:
     def _start(self, p: np.ndarray, u: np.ndarray) -> np.ndarray:
         """Set e and the moments from (p, u); the residual's constant-load part."""
         self.e[~self.model.fixed] = p
-        for k, part in enumerate(self.moment_slices):
-            self.moments[:, k] = u[part]
+        if self.moments.size:
+            self.moments[:] = u[self.moment_index]
         return -(self.constant @ u)
 
     def residual(self, p: np.ndarray, u: np.ndarray) -> np.ndarray:
         r = self._start(p, u)
         self.forces(r)
-        if self.moment_slices:
+        if self.moments.size:
             self.moment_forces(r)
         if self.model._cable_loads:
             r += self._cable_terms(u, None)
@@ -685,7 +687,7 @@ class _CompiledAssembly:
         r = self._start(p, u)
         band = np.zeros((self.band_rows, self.model.n_free), order="F")
         self.tangent(np.asfortranarray(sigma, dtype=float), r, band)
-        if self.moment_slices:
+        if self.moments.size:
             self.moment_tangent(r, band)
         if self.model._cable_loads:
             r += self._cable_terms(u, band)

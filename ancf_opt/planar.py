@@ -164,7 +164,7 @@ class PlanarBeamModel(BeamModel):
         out[self.selection] = e
         nodes = out.reshape(-1, COORDINATES_PER_NODE)
         r_x = nodes[:, GRADIENT_X:GRADIENT_X + 3]
-        nodes[:, GRADIENT_Z:GRADIENT_Z + 3] = np.cross(
+        nodes[:, GRADIENT_Z:GRADIENT_Z + 3] = _cross_rows(
             r_x / np.linalg.norm(r_x, axis=1, keepdims=True), nodes[:, GRADIENT_Y:GRADIENT_Y + 3])
         return out
 
@@ -186,19 +186,32 @@ class PlanarBeamModel(BeamModel):
         dt = (dr_x - t[:, :, None] * np.einsum("ni,nik->nk", t, dr_x)[:, None, :]) \
             / size[:, None, None]
         r_y = spatial[:, GRADIENT_Y:GRADIENT_Y + 3]
-        per_node[:, GRADIENT_Z:GRADIENT_Z + 3, :] = np.cross(dt, r_y[:, :, None], axis=1)
+        per_node[:, GRADIENT_Z:GRADIENT_Z + 3, :] = _cross_rows(dt, r_y[:, :, None])
         result = out[~self.spatial_model.fixed]
         return result.reshape((-1,) + dp.shape[1:])
+
+    @cached_property
+    def _off_normal_moments(self) -> np.ndarray:
+        """Indices into u of the moment components off the plane normal."""
+        return np.array([self.load_slices[k].start + c for k in self._moment_loads
+                         for c in range(3) if c != self.normal_axis], dtype=int)
 
     def check_loads(self, u: np.ndarray) -> None:
         """ValueError if a moment load of u has a component off the plane normal (the
         planar element has no torsion or out-of-plane bending to take it)."""
-        for k in self._moment_loads:
-            moment = np.asarray(u)[self.load_slices[k]]
-            off = np.delete(moment, self.normal_axis)
-            if np.any(off != 0):
-                raise ValueError(f"load {k + 1}: a moment off the plane normal on the planar "
-                                 f"element; set solver.element = \"spatial\"")
+        off = np.asarray(u)[self._off_normal_moments]
+        if np.any(off != 0):
+            index = int(self._off_normal_moments[np.flatnonzero(off)[0]])
+            k = next(k for k, part in enumerate(self.load_slices) if part.start <= index < part.stop)
+            raise ValueError(f"load {k + 1}: a moment off the plane normal on the planar "
+                             f"element; set solver.element = \"spatial\"")
+
+
+def _cross_rows(u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """u x v along axis 1 (np.cross costs more than the arithmetic for these sizes)."""
+    u0, u1, u2 = u[:, 0], u[:, 1], u[:, 2]
+    v0, v1, v2 = v[:, 0], v[:, 1], v[:, 2]
+    return np.stack([u1 * v2 - u2 * v1, u2 * v0 - u0 * v2, u0 * v1 - u1 * v0], axis=1)
 
 
 def _selection(n_nodes: int, normal_axis: int) -> np.ndarray:

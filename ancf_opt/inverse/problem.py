@@ -9,7 +9,6 @@ from typing import Literal
 
 import numpy as np
 
-from ..element import COORDINATES_PER_NODE, POSITION
 from ..settings import ForwardSettings
 from ..loads import unit_direction
 from ..model import BeamModel
@@ -263,7 +262,11 @@ class InverseProblem:
     def loads(self, moments: np.ndarray) -> np.ndarray:
         """The model's load vector u for actuator values (n_act,): signed moments [N m]
         or tensions [N] (the inverse modules call both ``moments``)."""
-        return np.concatenate([self.fixed_loads, self.actuation.load_matrix() @ moments])
+        return np.concatenate([self.fixed_loads, self._actuation_matrix @ moments])
+
+    @cached_property
+    def _actuation_matrix(self) -> np.ndarray:
+        return self.actuation.load_matrix()
 
     @cached_property
     def moment_directions(self) -> np.ndarray:
@@ -276,7 +279,7 @@ class InverseProblem:
     def length(self) -> float:
         return self.model.length
 
-    @property
+    @cached_property
     def moment_scale(self) -> float:
         """[N m or N]: the largest finite default bound, else E I / L of the stiffest
         element (moments)."""
@@ -292,9 +295,7 @@ class InverseProblem:
     def coordinate_scale(self) -> np.ndarray:
         """(n_free,): L for positions [m], 1 for gradients [-]; p / scale is O(1)."""
         model = self.model
-        is_position = np.tile(np.arange(COORDINATES_PER_NODE) < POSITION + 3,
-                              model.n_elements + 1)[~model.fixed]
-        return np.where(is_position, self.length, 1.0)
+        return np.where(model.position_mask[~model.fixed], self.length, 1.0)
 
     @cached_property
     def position_rows(self) -> np.ndarray:
