@@ -224,6 +224,8 @@ def _check(args: argparse.Namespace) -> int:
 
 def _bench(args: argparse.Namespace) -> int:
     from .scene import load_scene, read_scene_file
+    if args.repeats is None:
+        args.repeats = 7 if args.suite == "forward" else 5
     if args.suite == "accuracy":
         from .bench.accuracy import run_accuracy_benchmark
         run_accuracy_benchmark(Path(args.out), repeats=args.repeats, elements=args.elements)
@@ -295,7 +297,9 @@ def parser() -> argparse.ArgumentParser:
                        help="inverse, stress, scaling: the inverse scene to start from "
                             "(tendon: problems/tendon_robot.toml)")
     bench.add_argument("--out", default="results/bench")
-    bench.add_argument("--repeats", type=_positive_int, default=5)
+    bench.add_argument("--repeats", type=_positive_int, default=None,
+                       help="timed repetitions, medians reported (default: forward 7, "
+                            "others 5)")
     bench.add_argument("--elements", type=_positive_int, nargs="+", default=[4, 8, 16, 32, 64])
     bench.add_argument("--no-compile", action="store_true",
                        help="evaluate element functions in CasADi's virtual machine only")

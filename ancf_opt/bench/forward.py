@@ -225,9 +225,10 @@ def run_forward_benchmark(out: Path, repeats: int = 5, elements=(4, 8, 16, 32, 6
 
 def _iteration_breakdown(element: str, planar, repeats: int, compile_functions: bool) -> dict:
     """Per Newton iteration [us] of the cold closed-circle solve at 16 elements: the
-    element kernel (one mapped tangent call), the rest of the assembly (gather, external
-    loads, scatter into the band), the banded LU and solve, the stresses update, and the
-    loop (everything else: step control, convergence checks)."""
+    element loop (compiled: the one call that gathers, evaluates and scatters into the
+    band; VM: the mapped tangent), the rest of the assembly (moment loads, constant
+    loads, buffers), the banded LU and solve, the stresses update, and the loop
+    (everything else: step control, convergence checks)."""
     scene = _scene(16, MODELS["structural"], compile_functions,
                    mesh={"elements": 16, "planar": planar})
     solver = ForwardSolver(build_model(scene), dataclasses.replace(scene.solver, element=element))
@@ -242,8 +243,14 @@ def _iteration_breakdown(element: str, planar, repeats: int, compile_functions: 
     sigma = model.stresses(e)
     element_e = e[model.element_dofs].T
     r, band = model.residual_and_tangent(p, loads, sigma)
-    kernel = _median_call(model._mapped_tangent, (element_e, model._element_reference,
-                                                  model.properties.T, sigma), repeats)
+    if model._assembly is not None:
+        # The compiled element loop: gather, evaluate, scatter into the band, in C.
+        kernel = _median_call(model._assembly.tangent,
+                              (np.asfortranarray(sigma), r.copy(), band.copy(order="F")),
+                              repeats)
+    else:
+        kernel = _median_call(model._mapped_tangent, (element_e, model._element_reference,
+                                                      model.properties.T, sigma), repeats)
     assembly = _median_call(model.residual_and_tangent, (p, loads, sigma), repeats) - kernel
     solve = _median_call(lambda: BandedLU.factorize(np.array(band, order="F"),
                                                     model.half_bandwidth).solve(-r), (), repeats)
@@ -327,7 +334,7 @@ def _reportmarkdown_table(report: dict, elements: list[int]) -> str:
               "cold from the straight robot)", ""]
     parts.append(markdown_table(
         ["element", "out-of-plane coordinates", "free", "half-bandwidth", "solve ms",
-         "Newton it.", "load steps", "failed steps", "us per iteration", "element kernel us",
+         "Newton it.", "load steps", "failed steps", "us per iteration", "element loop us",
          "rest of assembly us", "banded LU + solve us", "stresses us", "loop us"],
         [[r["element"], "none" if r["element"] == "planar" else
           "fixed" if r["planar"] else "free", r["free_coordinates"], r["half_bandwidth"],
