@@ -186,16 +186,25 @@ def cable_point(e, xi, y, z, length, rigid_section: bool):
 class PieceFunctions(NamedTuple):
     """A piece's length l [m] as Functions of (coordinates, geometry): ``first`` gives
     (l, dl/dq), ``second`` (l, dl/dq, d^2 l/dq^2); the Hessian only where a tangent is
-    assembled."""
+    assembled. ``loaded_first`` and ``loaded_second`` take the tension T [N] as a third
+    input and give T dl/dq [N] and (T dl/dq, T d^2 l/dq^2): the piece's terms of the
+    residual and the tangent, for the compiled assembly."""
 
     first: ca.Function
     second: ca.Function
+    loaded_first: ca.Function
+    loaded_second: ca.Function
 
 
 def _piece_functions(name: str, x: ca.SX, geometry: ca.SX, length: ca.SX) -> PieceFunctions:
     hessian, gradient = ca.hessian(length, x)
-    return PieceFunctions(ca.Function(name + "_first", [x, geometry], [length, gradient]),
-                          ca.Function(name, [x, geometry], [length, gradient, hessian]))
+    tension = ca.SX.sym("T")
+    return PieceFunctions(
+        ca.Function(name + "_first", [x, geometry], [length, gradient]),
+        ca.Function(name, [x, geometry], [length, gradient, hessian]),
+        ca.Function(name + "_loaded_first", [x, geometry, tension], [tension * gradient]),
+        ca.Function(name + "_loaded", [x, geometry, tension],
+                    [tension * gradient, tension * hessian]))
 
 
 @lru_cache(maxsize=None)
@@ -208,6 +217,18 @@ def span_functions(rigid_section: bool) -> PieceFunctions:
     pa = cable_point(ea, g[0], g[1], g[2], g[3], rigid_section)
     pb = cable_point(eb, g[4], g[5], g[6], g[7], rigid_section)
     return _piece_functions("cable_span", x, g, ca.norm_2(pb - pa))
+
+
+@lru_cache(maxsize=None)
+def element_span_functions(rigid_section: bool) -> PieceFunctions:
+    """A straight span whose two ends lie in the same element (discs at its two nodes):
+    inputs (e (24,), geometry (8,)) as for :func:`span_functions`, half the coordinates
+    and a quarter of the Hessian."""
+    e = ca.SX.sym("e", COORDINATES_PER_ELEMENT)
+    g = ca.SX.sym("geometry", 8)
+    pa = cable_point(e, g[0], g[1], g[2], g[3], rigid_section)
+    pb = cable_point(e, g[4], g[5], g[6], g[7], rigid_section)
+    return _piece_functions("cable_element_span", e, g, ca.norm_2(pb - pa))
 
 
 @lru_cache(maxsize=None)

@@ -29,7 +29,7 @@ import numpy as np
 from .element import COORDINATES_PER_ELEMENT, COORDINATES_PER_NODE, shape_function_matrix
 from .codegen import CompileError, NativeFunction
 from .cables import CHANNEL_POINTS, Cable, CablePieces, cable_pieces, cable_point, \
-    channel_functions, locate, span_functions
+    channel_functions, element_span_functions, locate, span_functions
 from .elastic import PROPERTY_NAMES, ElasticModel
 from .loads import gravity_generalized_forces, velocity_transformation_function
 
@@ -369,7 +369,7 @@ class BeamModel:
         return tuple(None if dofs.shape[0] == 0 else
                      tuple(self._numeric(g, dofs.shape[0]) for g in (f.first, f.second))
                      for f, (dofs, _, _, _) in zip(
-                         (span_functions(rigid), channel_functions(rigid)), self._cable_set.kinds))
+                         (f(rigid) for f in PIECE_FUNCTIONS), self._cable_set.kinds))
 
     def _cable_derivatives(self, e: np.ndarray, second: bool = False):
         """Per piece kind: (dofs (n, k), u index (n,), cable (n,), l (n,), dl/dq (n, k),
@@ -524,7 +524,12 @@ class BeamModel:
         """The compiled gather-evaluate-scatter of the tangent, or None in the VM."""
         if not isinstance(self._mapped_tangent, NativeFunction):
             return None
-        return _CompiledAssembly(self)
+        try:
+            return _CompiledAssembly(self)
+        except CompileError as err:
+            warnings.warn(f"solver.compile: {err}; assembling in numpy from the mapped "
+                          f"functions instead", RuntimeWarning, stacklevel=2)
+            return None
 
     @cached_property
     def _tangent_pattern(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -596,7 +601,7 @@ class BeamModel:
             r -= pick.T @ ca.vec(qm)
         rigid = self.elastic.rigid_section
         for functions, (dofs, slot, _, geometry) in zip(
-                (span_functions(rigid), channel_functions(rigid)), self._cable_set.kinds):
+                (f(rigid) for f in PIECE_FUNCTIONS), self._cable_set.kinds):
             if not dofs.size:
                 continue
             n, k = dofs.shape
@@ -612,8 +617,8 @@ class _CompiledAssembly:
     """BeamModel's residual, tangent and stresses as compiled loops that gather the
     element coordinates from the full vector and add forces and stiffness straight into
     the residual and the band (:meth:`.NativeFunction.assembly`): one call for the
-    elements, one for the moment loads; the constant loads are one matrix product and
-    cables stay in numpy."""
+    elements, one for the moment loads, one per kind of cable piece (the tensions are
+    an input); the constant loads are one matrix product."""
 
     def __init__(self, model: BeamModel):
         self.model = model
@@ -653,7 +658,25 @@ class _CompiledAssembly:
             self.moment_forces = model._moment_forces.assembly(
                 len(loads), [moment_dofs, None, None, None], [free[moment_dofs]], where,
                 [None], [-1.0])
-        self.cable_positions = band_positions[n_element_entries + n_moment_entries:]
+        self.cables = []   # per piece kind: (forces loop, tangent loop, tensions, u slots)
+        offset = n_element_entries + n_moment_entries
+        rigid = model.elastic.rigid_section
+        for functions, (piece_dofs, slots, _, geometry) in zip(
+                (f(rigid) for f in PIECE_FUNCTIONS), model._cable_set.kinds):
+            count, size = piece_dofs.shape
+            if count == 0:
+                continue
+            tensions = np.zeros(count)
+            where = [self.e, np.asfortranarray(geometry.T), tensions]
+            entries = band_positions[offset:offset + count * size * size]
+            offset += count * size * size
+            self.cables.append((
+                NativeFunction(functions.loaded_first).assembly(
+                    count, [piece_dofs, None, None], [free[piece_dofs]], where, [None]),
+                NativeFunction(functions.loaded_second).assembly(
+                    count, [piece_dofs, None, None], [free[piece_dofs], entries], where,
+                    [None, None]),
+                tensions, slots))
         constant = np.zeros((model.reference_coordinates.size, model.n_load_parameters))
         for part, rows, w in model._constant_load_matrices:
             np.add.at(constant, (rows[:, None], np.arange(part.start, part.stop)[None, :]), w)
@@ -668,10 +691,13 @@ class _CompiledAssembly:
         return out
 
     def _start(self, p: np.ndarray, u: np.ndarray) -> np.ndarray:
-        """Set e and the moments from (p, u); the residual's constant-load part."""
+        """Set e, the moments and the tensions from (p, u); the residual's constant-load
+        part."""
         self.e[~self.model.fixed] = p
         if self.moments.size:
             self.moments[:] = u[self.moment_index]
+        for _, _, tensions, slots in self.cables:
+            tensions[:] = u[slots]
         return -(self.constant @ u)
 
     def residual(self, p: np.ndarray, u: np.ndarray) -> np.ndarray:
@@ -679,8 +705,8 @@ class _CompiledAssembly:
         self.forces(r)
         if self.moments.size:
             self.moment_forces(r)
-        if self.model._cable_loads:
-            r += self._cable_terms(u, None)
+        for forces, _, _, _ in self.cables:
+            forces(r)
         return r
 
     def residual_and_tangent(self, p: np.ndarray, u: np.ndarray, sigma: np.ndarray):
@@ -689,59 +715,46 @@ class _CompiledAssembly:
         self.tangent(np.asfortranarray(sigma, dtype=float), r, band)
         if self.moments.size:
             self.moment_tangent(r, band)
-        if self.model._cable_loads:
-            r += self._cable_terms(u, band)
+        for _, tangent, _, _ in self.cables:
+            tangent(r, band)
         return r, band
 
-    def _cable_terms(self, u: np.ndarray, band: np.ndarray | None) -> np.ndarray:
-        """T dl/dq on the free coordinates, and T d^2l/dq^2 added into the band if one is
-        given."""
-        model = self.model
-        q = np.zeros(model.reference_coordinates.size)
-        values = []
-        for dofs, slot, _, _, gradient, hessian in model._cable_derivatives(
-                self.e, band is not None):
-            tension = u[slot]
-            np.add.at(q, dofs, tension[:, None] * gradient)
-            if band is not None:
-                values.append((tension[:, None] * hessian).ravel())
-        if band is not None:
-            values = np.concatenate(values)
-            kept = self.cable_positions >= 0
-            band.ravel(order="F")[:] += np.bincount(self.cable_positions[kept],
-                                                    weights=values[kept], minlength=band.size)
-        return q[~model.fixed]
+
+PIECE_FUNCTIONS = (span_functions, element_span_functions, channel_functions)
+"""The length functions of the cable piece kinds, in the order of _CablePieceSet.kinds."""
 
 
 @dataclass(frozen=True)
 class _CablePieceSet:
-    """All cables' pieces by kind (spans, channel elements): per piece its global dofs,
-    the index of its cable's tension in u, the cable's number and its geometry."""
+    """All cables' pieces by kind (spans between two elements, spans within one element,
+    channel elements; see PIECE_FUNCTIONS): per piece its global dofs, the index of its
+    cable's tension in u, the cable's number and its geometry."""
 
     kinds: tuple[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray], ...]
 
     @staticmethod
     def build(cables: list[Cable], slots: list[int], element_lengths: np.ndarray,
               element_dofs: np.ndarray) -> "_CablePieceSet":
-        pieces: list[CablePieces] = [cable_pieces(c, element_lengths) for c in cables]
-        span_dofs = [np.hstack([element_dofs[a], element_dofs[b]])
-                     for p in pieces for a, b in p.spans]
-        channel_dofs = [element_dofs[j] for p in pieces for j in p.channel_elements]
-
-        def per_piece(count_of):
-            return (np.array([slot for p, slot in zip(pieces, slots)
-                              for _ in range(count_of(p))], dtype=int),
-                    np.array([c for c, p in enumerate(pieces) for _ in range(count_of(p))],
-                             dtype=int))
-
-        spans = (np.array(span_dofs, dtype=int).reshape(-1, 2 * COORDINATES_PER_ELEMENT),
-                 *per_piece(lambda p: len(p.spans)),
-                 np.vstack([p.span_geometry for p in pieces] or [np.zeros((0, 8))]))
-        channels = (np.array(channel_dofs, dtype=int).reshape(-1, COORDINATES_PER_ELEMENT),
-                    *per_piece(lambda p: p.channel_elements.size),
-                    np.vstack([p.channel_geometry for p in pieces]
-                              or [np.zeros((0, 1 + 6 * CHANNEL_POINTS))]))
-        return _CablePieceSet((spans, channels))
+        sizes = (2 * COORDINATES_PER_ELEMENT, COORDINATES_PER_ELEMENT, COORDINATES_PER_ELEMENT)
+        widths = (8, 8, 1 + 6 * CHANNEL_POINTS)
+        rows: list[list] = [[], [], []]   # per kind: (dofs, slot, cable, geometry) per piece
+        for number, (cable, slot) in enumerate(zip(cables, slots)):
+            pieces: CablePieces = cable_pieces(cable, element_lengths)
+            for (a, b), geometry in zip(pieces.spans, pieces.span_geometry):
+                if a == b:
+                    rows[1].append((element_dofs[a], slot, number, geometry))
+                else:
+                    rows[0].append((np.hstack([element_dofs[a], element_dofs[b]]), slot,
+                                    number, geometry))
+            for j, geometry in zip(pieces.channel_elements, pieces.channel_geometry):
+                rows[2].append((element_dofs[j], slot, number, geometry))
+        kinds = []
+        for kind, size, width in zip(rows, sizes, widths):
+            dofs, slot, number, geometry = zip(*kind) if kind else ((), (), (), ())
+            kinds.append((np.array(dofs, dtype=int).reshape(-1, size),
+                          np.array(slot, dtype=int), np.array(number, dtype=int),
+                          np.array(geometry, dtype=float).reshape(-1, width)))
+        return _CablePieceSet(tuple(kinds))
 
 
 def dense_tangent(band: np.ndarray, half_bandwidth: int) -> np.ndarray:

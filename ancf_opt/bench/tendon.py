@@ -62,11 +62,21 @@ def _forward(problem, repeats: int, rng) -> dict:
             samples.append(time.perf_counter() - start)
         return statistics.median(samples)
 
+    model = problem.model
+    r, band = model.residual_and_tangent(p, u, sigma)
+    if model._assembly is not None:
+        # The compiled cable loops (gather, T dl/dq and T d2l/dq2, scatter into the band).
+        def cable_terms():
+            for _, tangent, _, _ in model._assembly.cables:
+                tangent(r, band)
+    else:
+        def cable_terms():
+            model.external_forces(e, u, True)
     return {"solve_ms": 1e3 * statistics.median(times), "solve_ms_max": 1e3 * max(times),
             "newton_iterations": statistics.median(iterations),
             "load_steps": statistics.median(steps),
-            "tangent_ms": 1e3 * median_call(lambda: problem.model.residual_and_tangent(p, u, sigma)),
-            "cable_terms_ms": 1e3 * median_call(lambda: problem.model.external_forces(e, u, True))}
+            "tangent_ms": 1e3 * median_call(lambda: model.residual_and_tangent(p, u, sigma)),
+            "cable_terms_ms": 1e3 * median_call(cable_terms)}
 
 
 def _trajectory(problem, targets) -> dict:
