@@ -1,6 +1,6 @@
 """``ancf-opt bench scaling``: build and solve time against element count (forward and
 inverse statics), the per-iteration cost exponent, and what each "build only what the
-scene needs" measure saves (planar restriction, compiled element functions, the disk
+scene needs" measure saves (the planar element, compiled element functions, the disk
 cache of compiled code).
 
 Writes ``scaling.md``, ``scaling.json`` and ``scaling.png``. Times are medians of
@@ -97,20 +97,21 @@ def run_scaling_benchmark(trajectory_scene: Path, out: Path, repeats: int = 5,
     # What each measure saves, 16 elements.
     measures = []
     planar, full = _forward(16, repeats), _forward(16, repeats, planar=False)
-    measures.append(["forward: planar restriction (7 of 12 coordinates per node)",
+    measures.append(["forward: a planar scene on the planar element (4 coordinates per node), "
+                     "against the 3D element with all 12 free",
                      f"{planar['solve_ms']:.1f} ms", f"{full['solve_ms']:.1f} ms"])
     vm = _forward(16, repeats, compile_functions=False)
     measures.append(["forward: compiled element functions, called through ctypes",
                      f"{planar['solve_ms']:.1f} ms", f"{vm['solve_ms']:.1f} ms (VM)"])
     closed = _forward(16, repeats, lam=2.0)
-    measures.append(["forward: rolling-up lambda = 2 (closed circle), compiled, planar",
+    measures.append(["forward: rolling-up lambda = 2 (closed circle), compiled, planar element",
                      f"{closed['solve_ms']:.1f} ms", ""])
     inverse_planar = _inverse(_inverse_scene(trajectory, 16), repeats)
     inverse_full = _inverse(_inverse_scene(trajectory, 16, planar=False), 1)
-    measures.append(["inverse: planar restriction, warm target",
+    measures.append(["inverse: warm target, planar element against the 3D element (all free)",
                      f"{inverse_planar['warm_ms']:.1f} ms",
                      f"{inverse_full['warm_ms']:.1f} ms"])
-    measures.append(["inverse: build (planar / 3D)", f"{inverse_planar['build_s']:.2f} s",
+    measures.append(["inverse: build (planar element / 3D element)", f"{inverse_planar['build_s']:.2f} s",
                      f"{inverse_full['build_s']:.2f} s"])
     with temporary_cache():
         cold = _forward(16, 1)
