@@ -1,6 +1,5 @@
 """The planar element (4 coordinates per node) against the 3D element it stands in for, and
 the compiled gather-evaluate-scatter assembly against CasADi's virtual machine."""
-import casadi as ca
 import numpy as np
 import pytest
 
