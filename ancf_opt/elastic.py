@@ -37,6 +37,7 @@ import casadi as ca
 import numpy as np
 
 from .cross_section import section_rule
+from .loads import MOMENT_FRAMES, MomentFrame
 from .element import COORDINATES_PER_ELEMENT, GRADIENT_X, GRADIENT_Y, GRADIENT_Z, \
     centre_line_gradient, centre_line_second_gradient, director_gradients, directors, \
     gradient_matrix, node_vector
@@ -44,8 +45,10 @@ from .element import COORDINATES_PER_ELEMENT, GRADIENT_X, GRADIENT_Y, GRADIENT_Z
 PROPERTY_NAMES = ("length", "youngs_modulus", "poissons_ratio", "outer_radius", "inner_radius")
 """Per-element properties [m, Pa, -, m, m], the third input of every strain function."""
 
-LOCKING_REMEDIES = ("none", "split_axial", "centreline_poisson", "poisson_free")
-LockingRemedy = Literal["none", "split_axial", "centreline_poisson", "poisson_free"]
+LOCKING_REMEDIES = ("none", "split_axial", "centreline_poisson", "poisson_free",
+                    "fibre_stretch")
+LockingRemedy = Literal["none", "split_axial", "centreline_poisson", "poisson_free",
+                        "fibre_stretch"]
 
 
 class StrainGroup(NamedTuple):
@@ -128,12 +131,18 @@ def linear_map(expression_of_e, size: int = COORDINATES_PER_ELEMENT) -> ca.SX:
     return ca.jacobian(expression_of_e(e), e)
 
 
-def _green_lagrange_function() -> ca.Function:
+def _green_lagrange_function(fibre_stretch: bool = False) -> ca.Function:
+    """Eq. 15 strains of q = vec(J_e); with ``fibre_stretch`` the first is the stretch
+    of the reference fibre minus 1, sqrt(1 + 2 e_xx) - 1, instead of e_xx."""
     q = ca.SX.sym("q", 9)
     q0 = ca.SX.sym("q0", 9)
     props = ca.SX.sym("props", len(PROPERTY_NAMES))
     strain, _ = green_lagrange_strain(ca.reshape(q, 3, 3), ca.reshape(q0, 3, 3))
-    return ca.Function("green_lagrange", [q, q0, props], [voigt(strain)])
+    s = voigt(strain)
+    if fibre_stretch:
+        s[0] = ca.sqrt(1 + 2 * s[0]) - 1
+        return ca.Function("fibre_stretch_strains", [q, q0, props], [s])
+    return ca.Function("green_lagrange", [q, q0, props], [s])
 
 
 @dataclass(frozen=True)
@@ -145,18 +154,30 @@ class ContinuumModel:
       ``split_axial``: 1/2 E e_xx^2 plus SVK of the strain with e_xx removed;
       ``centreline_poisson``: diag(E, E, E, G, G, G) over the volume and the Poisson
       coupling (SVK minus that) on the centre line only;
-      ``poisson_free``: SVK with nu = 0 (this changes the shear modulus too).
+      ``poisson_free``: SVK with nu = 0 (this changes the shear modulus too);
+      ``fibre_stretch`` (default): as ``split_axial``, with the axial strain measured as
+      the stretch of the reference fibre minus 1 (Biot) instead of Green-Lagrange e_xx,
+      so that a fibre's strain is linear in its distance from the centre line, as in the
+      rod; with Green-Lagrange the refined element tends to a rod of St. Venant-Kirchhoff
+      fibres, 7.4e-3 L off the rod's rolling-up arc at lambda = 1.
+    moment_frame: how a moment loads the element (:func:`.loads.velocity_transformation_
+    function`): ``section`` (default) turns the directors' frame, ``gradients`` is the
+    paper's G of J_e, which on this element loads a shear boundary layer in the element
+    carrying the moment that grows as 1/l (the rolling-up at lambda = 2 stops converging
+    at 64 elements).
     Quadrature: Gauss-Legendre with ``axial_points`` in x (5 integrate the straight
     element's degree-8 integrand exactly), ``radial_points`` in r (3 are exact) and
     ``angular_points`` equally spaced angles (5 are exact for the degree-4 section
-    integrand). A curved reference makes the integrand rational; the rule is then
-    approximate.
+    integrand; the fibre stretch's square root is not a polynomial, but on a plane
+    section it is the root of a perfect square). A curved reference makes the integrand
+    rational; the rule is then approximate.
     """
 
-    locking_remedy: LockingRemedy = "centreline_poisson"
+    locking_remedy: LockingRemedy = "fibre_stretch"
     axial_points: int = 5
     radial_points: int = 3
     angular_points: int = 5
+    moment_frame: MomentFrame = "section"
 
     name = "continuum"
     coordinates_per_element = COORDINATES_PER_ELEMENT
@@ -164,6 +185,9 @@ class ContinuumModel:
     """The section deforms: a cable sits at its material point (:mod:`.cables`)."""
 
     def __post_init__(self) -> None:
+        if self.moment_frame not in MOMENT_FRAMES:
+            raise ValueError(f"elastic.moment_frame: choose one of {', '.join(MOMENT_FRAMES)}, "
+                             f"got {self.moment_frame!r}")
         if self.locking_remedy not in LOCKING_REMEDIES:
             raise ValueError(f"elastic.locking_remedy: unknown remedy {self.locking_remedy!r}; "
                              f"choose one of {', '.join(LOCKING_REMEDIES)}")
@@ -174,7 +198,7 @@ class ContinuumModel:
     def _volume_matrix(self, young, nu) -> ca.SX:
         if self.locking_remedy == "none":
             return elasticity_matrix(young, nu)
-        if self.locking_remedy == "split_axial":
+        if self.locking_remedy in ("split_axial", "fibre_stretch"):
             d = elasticity_matrix(young, nu)
             d[0, :] = 0
             d[:, 0] = 0
@@ -187,7 +211,7 @@ class ContinuumModel:
     def strain_groups(self, e0: ca.SX, props: ca.SX) -> list[StrainGroup]:
         """One group per volume (and centre-line) point: q = vec(J_e), s = Eq. 15 strains."""
         length, young, nu, r_out, r_in = unpack_properties(props)
-        strains = _green_lagrange_function()
+        strains = _green_lagrange_function(self.locking_remedy == "fibre_stretch")
         xg, wg = gauss_legendre_unit(self.axial_points)
         t, w_r, theta, w_theta = section_rule(self.radial_points, self.angular_points)
         d_volume = self._volume_matrix(young, nu)
@@ -283,6 +307,8 @@ class StructuralModel:
     name = "structural"
     coordinates_per_element = COORDINATES_PER_ELEMENT
     rigid_section = True
+    moment_frame = "gradients"
+    """The directors stay normal to r_x (penalty): the paper's G (Eq. 34) is exact."""
     """The section stays rigid and normal to the centre line (:mod:`.cables`)."""
 
     def __post_init__(self) -> None:

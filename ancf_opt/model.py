@@ -323,7 +323,7 @@ class BeamModel:
     @property
     def velocity_transformation(self) -> ca.Function:
         """G(e, xi, length) (3 x coordinates_per_element): omega = G e_dot (Eq. 56)."""
-        return velocity_transformation_function()
+        return velocity_transformation_function(self.elastic.moment_frame)
 
     @cached_property
     def _moment_pair(self) -> tuple[ca.Function, ca.Function]:

@@ -19,7 +19,7 @@ from ..cross_section import AVERAGE_SECOND_MOMENTS, CircularSection
 from ..elastic import LOCKING_REMEDIES, ContinuumModel, ElasticModel, StructuralModel
 from ..settings import ForwardSettings
 from ..inverse import ActuatorBounds, InverseSettings
-from ..loads import unit_direction
+from ..loads import MOMENT_FRAMES, unit_direction
 from ..material import Material
 from ..target import PARAMETERIZATIONS, TargetError, TipTarget, control_points
 from .build import is_planar, load_cases
@@ -238,14 +238,19 @@ def _read_elastic(t: _Table) -> ElasticModel:
         model = StructuralModel(axial_points=t.get("axial_points", 3, kind="int"),
                                 penalty_factor=t.get("penalty_factor", 1e3, kind="number"))
     elif kind == "continuum":
-        remedy = t.get("locking_remedy", "split_axial", kind="str")
+        remedy = t.get("locking_remedy", "fibre_stretch", kind="str")
         if remedy not in LOCKING_REMEDIES:
             raise SceneError(f"elastic.locking_remedy: unknown {remedy!r}; choose one of "
                              f"{', '.join(LOCKING_REMEDIES)}")
+        frame = t.get("moment_frame", "section", kind="str")
+        if frame not in MOMENT_FRAMES:
+            raise SceneError(f"elastic.moment_frame: unknown {frame!r}; choose one of "
+                             f"{', '.join(MOMENT_FRAMES)}")
         model = ContinuumModel(locking_remedy=remedy,
                                axial_points=t.get("axial_points", 5, kind="int"),
                                radial_points=t.get("radial_points", 3, kind="int"),
-                               angular_points=t.get("angular_points", 5, kind="int"))
+                               angular_points=t.get("angular_points", 5, kind="int"),
+                               moment_frame=frame)
     else:
         raise SceneError(f"elastic.model: unknown {kind!r}; choose structural or continuum")
     t.finish()

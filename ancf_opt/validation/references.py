@@ -5,6 +5,7 @@ positive rotation about the body y axis (tangent t(s) = (cos phi, 0, -sin phi)).
 """
 from __future__ import annotations
 
+import casadi as ca
 import numpy as np
 from scipy.integrate import solve_bvp
 
@@ -31,6 +32,62 @@ def chain_of_arcs_tip(curvatures: np.ndarray, segment_lengths: np.ndarray) -> np
 def circular_arc_tip(curvature: float, length: float) -> np.ndarray:
     """Tip (3,) [m] of the rolling-up solution: one arc of curvature M / (E I)."""
     return chain_of_arcs_tip(np.array([curvature]), np.array([length]))
+
+
+def director_rod_arc_tip(moment: float, youngs_modulus: float, poissons_ratio: float,
+                         outer_radius: float, inner_radius: float, length: float,
+                         axial_strain: str = "stretch", section_stretch: bool = True
+                         ) -> tuple[np.ndarray, np.ndarray]:
+    """Tip (3,) [m] of the rolling-up of a director rod, the limit that a continuum
+    element with a linear cross-section field tends to under refinement in pure
+    bending, and its state [s, k, a, b].
+
+    Kinematics: r = r_c + y a n2 + z b n3 with the unit section frame (n2, n3) turning
+    with the centre line (plane sections, no shear), centre-line stretch s, curvature k
+    per reference length (the frame's rotation rate) and director stretches a, b (the
+    section's uniform transverse stretches). A fibre at z has stretch s - b k z. Energy
+    per reference length: the axial part int E eps^2 / 2 dA with eps = s - b k z - 1
+    (``axial_strain = "stretch"``, the fibre_stretch remedy) or the Green-Lagrange
+    ((s - b k z)^2 - 1) / 2 (split_axial), plus the transverse part A/2 [(lam + 2 mu)
+    (e_a^2 + e_b^2) + 2 lam e_a e_b], e_a = (a^2 - 1) / 2, e_b = (b^2 - 1) / 2 (the
+    split's elasticity without the axial row). Equilibrium under the end moment M: the
+    stationary point of W - M k, by Newton's method on the exact gradient (CasADi AD of
+    the closed-form section integrals, int z^n dA, n <= 4). ``section_stretch = False``
+    holds a = b = 1 (rigid sections): with the stretch measure that is the linear rod
+    (k = M / EI, s = 1, the exact arc), with Green-Lagrange the rod of St. Venant-
+    Kirchhoff fibres. The arc has curvature k / s per arc length and length s L.
+    """
+    e, nu = youngs_modulus, poissons_ratio
+    area = np.pi * (outer_radius**2 - inner_radius**2)
+    second = np.pi * (outer_radius**4 - inner_radius**4) / 4
+    fourth = np.pi * (outer_radius**6 - inner_radius**6) / 8
+    lam = e * nu / ((1 + nu) * (1 - 2 * nu))
+    mu = e / (2 * (1 + nu))
+    x = ca.SX.sym("x", 4)
+    s, k, a, b = x[0], x[1], x[2], x[3]
+    lever = b * k
+    if axial_strain == "stretch":
+        axial = e / 2 * ((s - 1)**2 * area + lever**2 * second)
+    elif axial_strain == "green_lagrange":
+        c = s**2 - 1   # 2 e_xx = c - 2 s (b k) z + (b k)^2 z^2; odd moments vanish
+        axial = e / 8 * (c**2 * area + (4 * s**2 + 2 * c) * lever**2 * second
+                         + lever**4 * fourth)
+    else:
+        raise ValueError(f"axial_strain: stretch or green_lagrange, got {axial_strain!r}")
+    e_a, e_b = (a**2 - 1) / 2, (b**2 - 1) / 2
+    transverse = area / 2 * ((lam + 2 * mu) * (e_a**2 + e_b**2) + 2 * lam * e_a * e_b)
+    free = [0, 1, 2, 3] if section_stretch else [0, 1]
+    potential = axial + transverse - moment * k
+    gradient = ca.gradient(potential, x)[free]
+    function = ca.Function("director_rod", [x], [gradient, ca.jacobian(gradient, x)[:, free]])
+    state = np.array([1.0, moment / (e * second), 1.0, 1.0])
+    for _ in range(100):
+        g, h = (np.array(v) for v in function(state))
+        step = np.linalg.solve(h, g.ravel())
+        state[free] -= step
+        if np.max(np.abs(step)) <= 1e-15 * np.max(np.abs(state)):
+            break
+    return circular_arc_tip(state[1] / state[0], state[0] * length), state
 
 
 def elastica_tip_force(force: float, length: float, bending_stiffness: float,

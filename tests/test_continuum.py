@@ -1,0 +1,82 @@
+"""The continuum element under refinement: what it converges to, and why split_axial with
+the paper's moment did not (issue 14)."""
+import numpy as np
+import pytest
+
+from ancf_opt.forward import ForwardSolver
+from ancf_opt.scene import build_model, load_cases
+from ancf_opt.validation.references import circular_arc_tip, director_rod_arc_tip
+
+from conftest import DIAMETER, LENGTH, NU, YOUNG
+
+EI = YOUNG * np.pi * (DIAMETER / 2) ** 4 / 4
+
+
+def _tip(result):
+    return result.nodal_coordinates[-12:-9]
+
+
+def test_the_director_rod_reference_contains_the_exact_arc_and_the_svk_rod():
+    """Rigid sections with the fibre stretch give the linear rod (k = M / EI, no
+    stretch: the exact arc); with Green-Lagrange fibres the curvature rises by O((kR)^2)
+    and the centre line shortens, and section stretch moves both further."""
+    for lam in (0.5, 1.0, 2.0):
+        moment = lam * np.pi * EI / LENGTH
+        arc = circular_arc_tip(moment / EI, LENGTH)
+        tip, state = director_rod_arc_tip(moment, YOUNG, NU, DIAMETER / 2, 0.0, LENGTH,
+                                          "stretch", section_stretch=False)
+        assert np.allclose(state, [1.0, moment / EI, 1.0, 1.0], rtol=1e-13)
+        assert np.linalg.norm(tip - arc) < 1e-12 * LENGTH
+        _, svk = director_rod_arc_tip(moment, YOUNG, NU, DIAMETER / 2, 0.0, LENGTH,
+                                      "green_lagrange", section_stretch=False)
+        k_r = moment / EI * DIAMETER / 2
+        assert 0.5 * k_r**2 < svk[1] / (moment / EI) - 1 < 1.5 * k_r**2
+        assert svk[0] < 1.0
+        _, stretched = director_rod_arc_tip(moment, YOUNG, NU, DIAMETER / 2, 0.0, LENGTH)
+        assert stretched[3] < 1.0 < stretched[2]     # the section narrows in z, widens in y
+
+
+def _rolling_up(make_scene, elements, **elastic):
+    scene = make_scene(mesh={"elements": elements}, cases={"values": [1.0]},
+                       elastic={"model": "continuum", **elastic})
+    model = build_model(scene)
+    return model, ForwardSolver(model, scene.solver).solve(load_cases(scene)[0].loads)
+
+
+@pytest.mark.parametrize("remedy, axial", [("fibre_stretch", "stretch"),
+                                           ("split_axial", "green_lagrange")])
+def test_the_continuum_element_converges_to_its_director_rod_limit(make_scene, remedy, axial):
+    """Against the limit of its own kinematics and material the element converges at
+    second order or better (measured: 1.0e-2, 1.1e-3, 2.3e-4 L at 16, 32, 64 elements,
+    lambda = 1, fibre_stretch); against the linear rod's arc it cannot, by the section's
+    stretch and, with Green-Lagrange fibres, the material's difference."""
+    moment = np.pi * EI / LENGTH
+    limit, _ = director_rod_arc_tip(moment, YOUNG, NU, DIAMETER / 2, 0.0, LENGTH, axial)
+    errors = []
+    for elements in (16, 32):
+        _, result = _rolling_up(make_scene, elements, locking_remedy=remedy)
+        assert result.converged, result.status
+        errors.append(np.linalg.norm(_tip(result) - limit) / LENGTH)
+    assert errors[1] < 2e-3
+    assert errors[0] / errors[1] > 4.0, errors
+
+
+def test_the_papers_moment_shears_the_loaded_element_and_the_section_moment_does_not(
+        make_scene):
+    """G of J_e = [r_x, r_y, r_z] turns the tip's directors against its centre line (a
+    boundary layer that doubles with each refinement); the section frame's G keeps them
+    normal."""
+    shear = {}
+    for frame in ("gradients", "section"):
+        _, result = _rolling_up(make_scene, 32, moment_frame=frame)
+        tip_node = result.nodal_coordinates[-12:]
+        t = tip_node[3:6] / np.linalg.norm(tip_node[3:6])
+        shear[frame] = abs(t @ tip_node[9:12])
+    assert shear["gradients"] > 0.1, shear
+    assert shear["section"] < 1e-3, shear
+
+
+def test_a_bad_moment_frame_is_refused(make_scene):
+    from ancf_opt.scene import SceneError
+    with pytest.raises(SceneError, match="elastic.moment_frame"):
+        make_scene(elastic={"model": "continuum", "moment_frame": "body"})
