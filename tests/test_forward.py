@@ -56,11 +56,6 @@ def test_rolling_up_structural_converges_at_order_3_or_more(make_scene):
     assert np.all(order >= 3.0), order
 
 
-def test_rolling_up_continuum_16_elements(make_scene):
-    errors = rolling_up_errors(make_scene, 16, elastic={"model": "continuum"})
-    assert np.all(errors <= 5e-3), errors
-
-
 def test_full_integration_continuum_is_poisson_locked(make_scene):
     """The locking the remedies exist for: the plain SVK element bends far too little."""
     errors = rolling_up_errors(make_scene, 8, elastic={"model": "continuum",

@@ -29,10 +29,9 @@ from ..scene import build_model, load_cases, parse_scene
 FORMULATIONS = {
     "structural, 3 Gauss points (default)": ({"model": "structural"}, True),
     "structural, 5 Gauss points": ({"model": "structural", "axial_points": 5}, True),
-    "continuum split_axial, 3 axial points": (
-        {"model": "continuum", "locking_remedy": "split_axial", "axial_points": 3}, False),
-    "continuum split_axial, 5 axial points": (
-        {"model": "continuum", "locking_remedy": "split_axial"}, False),
+    "continuum (fibre_stretch), 3 axial points": (
+        {"model": "continuum", "axial_points": 3}, False),
+    "continuum (fibre_stretch), 5 axial points": ({"model": "continuum"}, False),
 }
 CONTINUUM_MAX_ELEMENTS = 16
 

@@ -17,9 +17,8 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from . import exudyn_reference
-from .common import EA, EI, LENGTH, ROLLING_UP, markdown_table, observed_order, \
-    write_report
-from ..elastic import LOCKING_REMEDIES
+from .common import DIAMETER, EA, EI, LENGTH, ROLLING_UP, YOUNG, markdown_table, \
+    observed_order, write_report
 from ..forward import BandedLU, ForwardSolver
 from ..settings import ForwardSettings
 from ..codegen import DEFAULT_FLAGS, NATIVE_FLAGS, NativeFunction, temporary_cache
@@ -27,12 +26,20 @@ from ..model import ElementFunctions
 from ..cross_section import AVERAGE_SECOND_MOMENTS
 from ..validation.paper_problems import stepped_robot_exact_strain_range, stepped_robot_exact_tip, \
     stepped_robot_scene
-from ..validation.references import circular_arc_tip, elastica_tip_force
+from ..validation.references import circular_arc_tip, director_rod_arc_tip, \
+    elastica_tip_force
 from ..strain import outer_surface_axial_strain
 from ..scene import build_model, load_cases, parse_scene
 
 MODELS = {"structural": {"model": "structural"},
-          "continuum": {"model": "continuum", "locking_remedy": "split_axial"}}
+          "continuum": {"model": "continuum"}}
+CONTINUUM_CANDIDATES = (("none", "section"), ("split_axial", "gradients"),
+                        ("split_axial", "section"), ("centreline_poisson", "section"),
+                        ("fibre_stretch", "gradients"), ("fibre_stretch", "section"))
+"""(locking remedy, moment frame) measured under refinement; split_axial with the paper's
+G was the default before issue 14, fibre_stretch with the section frame is now."""
+DIRECTOR_ROD_AXIAL = {"split_axial": "green_lagrange", "fibre_stretch": "stretch"}
+"""The axial strain of each remedy's director-rod limit (the others have none)."""
 PATHS = (("structural", "planar"), ("structural", "spatial"), ("continuum", "spatial"))
 """(elastic model, solver.element) of the timed rows: the structural model on the planar
 element (the default for these planar scenes) and on the 3D element, the continuum model."""
@@ -128,16 +135,25 @@ def run_forward_benchmark(out: Path, repeats: int = 5, elements=(4, 8, 16, 32, 6
                                                                        LENGTH)),
                     "newton_iterations": result.newton_iterations})
 
-    # 3. The continuum model's locking remedies at 16 elements.
-    for remedy in LOCKING_REMEDIES:
-        scene = _scene(16, {"model": "continuum", "locking_remedy": remedy}, False)
-        solver = ForwardSolver(build_model(scene), scene.solver)
-        for case in load_cases(scene):
-            result = solver.solve(case.loads)
-            report["remedies"].append({
-                "remedy": remedy, "lambda": case.value, "converged": result.converged,
-                "tip_error_L": _tip_error(result, circular_arc_tip(case.value * np.pi / LENGTH,
-                                                                   LENGTH))})
+    # 3. Continuum candidates under refinement, against the rod's arc and against the
+    # limit of the element's own kinematics and material (the director rod).
+    for remedy, frame in CONTINUUM_CANDIDATES:
+        for n in [n for n in elements if n >= 8]:
+            scene = _scene(n, {"model": "continuum", "locking_remedy": remedy,
+                               "moment_frame": frame}, False)
+            solver = ForwardSolver(build_model(scene), scene.solver)
+            for case in load_cases(scene):
+                result = solver.solve(case.loads)
+                moment = case.value * np.pi * EI / LENGTH
+                axial = DIRECTOR_ROD_AXIAL.get(remedy)
+                limit = None if axial is None else _tip_error(result, director_rod_arc_tip(
+                    moment, YOUNG, ROLLING_UP["material"]["poissons_ratio"], DIAMETER / 2, 0.0, LENGTH, axial)[0])
+                report["remedies"].append({
+                    "remedy": remedy, "moment_frame": frame, "elements": n,
+                    "lambda": case.value, "converged": result.converged,
+                    "tip_error_L": _tip_error(result, circular_arc_tip(moment / EI, LENGTH)),
+                    "limit_error_L": limit})
+            print(f"  continuum {remedy} ({frame}) {n} el.", flush=True)
 
     # 4. Inner iterations at 16 elements, lambda = 2 (structural, VM for a fair ratio).
     for method in ("mip", "displacement", "rootfinder"):
@@ -293,12 +309,30 @@ def _reportmarkdown_table(report: dict, elements: list[int]) -> str:
             rows.append([model, ELEMENT_LABELS[element], lam, *errs, order])
     parts.append(markdown_table(["model", "element", "lambda", *[f"{n} el." for n in elements],
                             "order (8-32)"], rows))
-    parts += ["", "### Continuum model: locking remedies, 16 elements, tip error / L", ""]
+    parts += ["", "### Continuum model under refinement: tip error / L against the rod's arc "
+              "and against the element's own limit", "",
+              "The limit is the director rod (`validation/references.py`, "
+              "`director_rod_arc_tip`): plane sections with uniform transverse stretch, the "
+              "element's axial strain measure and the split's transverse elasticity; "
+              "'-' where the remedy has no such limit. 'n.c.': not converged. Order: "
+              "observed, against the limit, from 16 to the finest mesh.", ""]
+    meshes = sorted({r["elements"] for r in report["remedies"]})
     rows = []
-    for remedy in LOCKING_REMEDIES:
-        rows.append([remedy] + [r["tip_error_L"] for r in report["remedies"]
-                                if r["remedy"] == remedy])
-    parts.append(markdown_table(["locking remedy", "lambda 0.5", "lambda 1", "lambda 2"], rows))
+    for remedy, frame in CONTINUUM_CANDIDATES:
+        for lam in (0.5, 1.0, 2.0):
+            cells = [r for r in report["remedies"] if (r["remedy"], r["moment_frame"],
+                                                       r["lambda"]) == (remedy, frame, lam)]
+            arc = [r["tip_error_L"] if r["converged"] else "n.c." for r in cells]
+            limit = [("-" if r["limit_error_L"] is None else r["limit_error_L"])
+                     if r["converged"] else "n.c." for r in cells]
+            tail = [(r["elements"], r["limit_error_L"]) for r in cells
+                    if r["elements"] >= 16 and r["converged"] and r["limit_error_L"]]
+            order = observed_order([t[0] for t in tail], [t[1] for t in tail]) \
+                if len(tail) > 1 else "-"
+            rows.append([remedy, frame, lam, *arc, *limit, order])
+    parts.append(markdown_table(
+        ["locking remedy", "moment frame", "lambda", *[f"arc, {n} el." for n in meshes],
+         *[f"limit, {n} el." for n in meshes], "order (limit)"], rows))
     parts += ["", "### Inner Newton iteration, structural, 16 elements, lambda = 2 (VM)", ""]
     base = report["methods"][0]["solve_ms_median"]
     parts.append(markdown_table(["method", "Newton it.", "load steps", "failed steps",

@@ -21,7 +21,8 @@ import numpy as np
 from .common import write_report, EA, EI, LENGTH, ROLLING_UP, markdown_table
 from ..forward import ForwardSolver
 from ..inverse import InverseSolver
-from ..validation.references import circular_arc_tip, elastica_tip_force
+from ..validation.references import circular_arc_tip, director_rod_arc_tip, \
+    elastica_tip_force
 from ..scene import SceneError, build_model, inverse_problem, load_cases, parse_scene, \
     target_shapes
 
@@ -56,6 +57,17 @@ def _arc(value, data):
     return circular_arc_tip(value * np.pi / length, length)
 
 
+def _director_rod(value, data):
+    """The continuum element's own limit (fibre stretch, section stretch) under the
+    rolling-up moment: its reference, not the rod's arc (see docs/model.md)."""
+    material, geometry = data["material"], data["geometry"]
+    length, radius = geometry["length"], geometry["outer_diameter"] / 2
+    young = material["youngs_modulus"]
+    moment = value * np.pi * young * np.pi * radius**4 / 4 / length
+    return director_rod_arc_tip(moment, young, material["poissons_ratio"], radius, 0.0,
+                                length)[0]
+
+
 def forward_cases() -> list[StressCase]:
     cases = []
     for lam in (3.0, 4.0):
@@ -74,9 +86,9 @@ def forward_cases() -> list[StressCase]:
         cases.append(StressCase(f"nu={nu:g}, structural, lambda=1",
                                 _rolling(16, material={"poissons_ratio": nu}), _arc, 1e-4))
         cases.append(StressCase(
-            f"nu={nu:g}, continuum split_axial, lambda=1",
-            _rolling(16, elastic={"model": "continuum", "locking_remedy": "split_axial"},
-                     material={"poissons_ratio": nu}), _arc, 5e-3))
+            f"nu={nu:g}, continuum, 32 el., lambda=1 (against its director-rod limit)",
+            _rolling(32, elastic={"model": "continuum"}, material={"poissons_ratio": nu}),
+            _director_rod, 2e-3))
     for slenderness in (5, 20, 50, 200):
         cases.append(StressCase(f"L/D={slenderness}, lambda=1",
                                 _rolling(16, geometry={"outer_diameter": LENGTH / slenderness}),
