@@ -112,9 +112,9 @@ def _reportmarkdown_table(report: dict) -> str:
              f"times: median of {report['repeats']} solves after the build; structural "
              f"compiled, continuum in the VM).", "",
              "### Observed convergence order (slope of log error against log elements, "
-             "8 to 32 elements; stepped: 16 to 64; continuum: 8 and 16 only, since the "
-             "sweep stops at 16 elements, beyond which its error grows again, see "
-             "forward.md)", ""]
+             "8 to 32 elements; stepped: 16 to 64; continuum: 8 to 16, against the "
+             "rod's references, which it does not converge to beyond: forward.md has it "
+             "under refinement against its own limit)", ""]
     order_rows = []
     for case in dict.fromkeys(r["case"] for r in rows):
         cells = [case]

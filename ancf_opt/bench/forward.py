@@ -183,7 +183,8 @@ def run_forward_benchmark(out: Path, repeats: int = 5, elements=(4, 8, 16, 32, 6
     report["stepped"] = []
     for rule in AVERAGE_SECOND_MOMENTS:
         for per_segment, elastic in ((1, MODELS["structural"]), (2, MODELS["structural"]),
-                                     (4, MODELS["structural"]), (1, MODELS["continuum"])):
+                                     (4, MODELS["structural"]), (1, MODELS["continuum"]),
+                                     (2, MODELS["continuum"])):
             if elastic is MODELS["continuum"] and rule != "mean_diameter":
                 continue
             scene = parse_scene(stepped_robot_scene(per_segment, rule, elastic=elastic))
@@ -315,7 +316,8 @@ def _reportmarkdown_table(report: dict, elements: list[int]) -> str:
               "`director_rod_arc_tip`): plane sections with uniform transverse stretch, the "
               "element's axial strain measure and the split's transverse elasticity; "
               "'-' where the remedy has no such limit. 'n.c.': not converged. Order: "
-              "observed, against the limit, from 16 to the finest mesh.", ""]
+              "observed, against the limit, from 16 to 64 elements ('-' if one of them "
+              "did not converge).", ""]
     meshes = sorted({r["elements"] for r in report["remedies"]})
     rows = []
     for remedy, frame in CONTINUUM_CANDIDATES:
@@ -325,10 +327,12 @@ def _reportmarkdown_table(report: dict, elements: list[int]) -> str:
             arc = [r["tip_error_L"] if r["converged"] else "n.c." for r in cells]
             limit = [("-" if r["limit_error_L"] is None else r["limit_error_L"])
                      if r["converged"] else "n.c." for r in cells]
-            tail = [(r["elements"], r["limit_error_L"]) for r in cells
-                    if r["elements"] >= 16 and r["converged"] and r["limit_error_L"]]
-            order = observed_order([t[0] for t in tail], [t[1] for t in tail]) \
-                if len(tail) > 1 else "-"
+            tail = [r for r in cells if r["elements"] >= 16]
+            # An order only where every mesh from 16 elements on converged.
+            order = observed_order([r["elements"] for r in tail],
+                                   [r["limit_error_L"] for r in tail]) \
+                if len(tail) > 1 and all(r["converged"] and r["limit_error_L"]
+                                         for r in tail) else "-"
             rows.append([remedy, frame, lam, *arc, *limit, order])
     parts.append(markdown_table(
         ["locking remedy", "moment frame", "lambda", *[f"arc, {n} el." for n in meshes],

@@ -47,8 +47,9 @@ NAME_PATTERN = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,99}")
 no leading dot, at most 100 characters."""
 
 CONTINUUM_MAX_POISSON = 0.4
-"""Above this Poisson's ratio the continuum element's volumetric locking makes its answers
-wrong by more than its accuracy at the paper's nu = 0.4 (see ``ancf-opt bench stress``)."""
+"""Above this Poisson's ratio the continuum element locks volumetrically on coarse meshes
+(it still converges to its director-rod limit under refinement: 4.1e-4 L at 64 elements
+for nu = 0.49; allowing it waits for issue 14's checks on tubes and other loads)."""
 
 
 # -- reading helpers ------------------------------------------------------------------
@@ -545,9 +546,10 @@ def parse_scene(data: dict, name: str = "scene", source: str = "") -> Scene:
     elastic = _read_elastic(top.table("elastic"))
     if isinstance(elastic, ContinuumModel) and material.poissons_ratio > CONTINUUM_MAX_POISSON:
         raise SceneError(
-            f"material.poissons_ratio: the continuum model locks volumetrically for nu > "
-            f"{CONTINUUM_MAX_POISSON:g} (rolling-up error 6.1e-3 L at nu = 0.45 and 4.7e-2 L "
-            f"at 0.49, against 2.3e-3 L at 0.4; `ancf-opt bench stress`); use "
+            f"material.poissons_ratio: the continuum model locks volumetrically on coarse "
+            f"meshes for nu > {CONTINUUM_MAX_POISSON:g} (rolling-up lambda = 1 at 16 "
+            f"elements: 1.6e-2 L from its limit at nu = 0.45 and 5.6e-2 L at 0.49, against "
+            f"1.0e-2 L at 0.4); use "
             f"elastic.model = \"structural\" for nu = {material.poissons_ratio:g}")
     raw_loads = top.get("loads", [])
     raw_cables = top.get("cables", [])
