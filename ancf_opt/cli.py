@@ -33,7 +33,8 @@ if TYPE_CHECKING:
 INVERSE_SCENE = "problems/inverse_trajectory.toml"
 """The scene the inverse, stress and scaling benchmarks start from by default."""
 
-RESULT_FILES = ("result.json", "shape.png", "shape_3d.png", "strain.png", "target.png",
+RESULT_FILES = ("result.json", "shape.png", "shape_3d.png", "strain.png", "cross_section.png",
+                "target.png",
                 "inverse_shapes.png", "inverse_shapes_3d.png", "inverse_moments.png",
                 "inverse_cables.png", "inverse_tip_error.png", "shapes.vtu")
 """The files of a solve's result set (an output folder holds these and nothing else)."""
@@ -66,7 +67,8 @@ def _solve(args: argparse.Namespace) -> int:
 def _solve_forward(scene, folder: ResultFolder, no_plot: bool) -> int:
     from . import output
     from .export import write_shapes_vtk
-    from .plots import plot_axial_strain, plot_robot_3d, plot_shapes, plot_targets
+    from .plots import plot_axial_strain, plot_cross_section, plot_robot_3d, plot_shapes, \
+        plot_targets
     from .run import run_scene
 
     def progress(name, result):
@@ -95,6 +97,10 @@ def _solve_forward(scene, folder: ResultFolder, no_plot: bool) -> int:
                               f"{scene.name}: deformed shapes and cables ({what})")
             plot_axial_strain(run.model, run.shapes, folder.path("strain.png"),
                               f"{scene.name}: axial Green-Lagrange strain ({what})")
+            if not run.model.elastic.rigid_section:
+                plot_cross_section(run.model, run.shapes, folder.path("cross_section.png"),
+                                   f"{scene.name}: cross-section deformation at the nodes "
+                                   f"({what})")
         if run.targets:
             plot_targets(run.targets, lengths, folder.path("target.png"),
                          f"{scene.name}: B-spline target shapes ({scene.n_elements} elements)")

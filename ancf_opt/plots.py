@@ -11,7 +11,7 @@ import numpy as np
 from .element import COORDINATES_PER_ELEMENT, COORDINATES_PER_NODE, centre_line, \
     position
 from .model import BeamModel
-from .strain import green_lagrange_strains
+from .strain import cross_section_deformation, green_lagrange_strains
 from .target import TargetShape
 
 AXES = "XYZ"
@@ -131,6 +131,27 @@ def plot_axial_strain(model: BeamModel, shapes: list[tuple[str, np.ndarray]], pa
         ax.set_aspect("equal", adjustable="datalim")
         ax.grid(alpha=0.3)
     fig.colorbar(mesh, ax=axes[0].tolist(), label="axial strain E_xx [-]")
+    fig.suptitle(title, fontsize=10)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def plot_cross_section(model: BeamModel, shapes: list[tuple[str, np.ndarray]], path: Path,
+                       title: str) -> None:
+    """The cross-section's area change and ovalization [-] at every node along the
+    reference arc [m], one line per case (:func:`.strain.cross_section_deformation`)."""
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4), layout="constrained")
+    for name, e in shapes:
+        section = cross_section_deformation(model, e)
+        axes[0].plot(section.arc, 1e3 * section.area_change, marker=".", label=name)
+        axes[1].plot(section.arc, 1e3 * section.ovalization, marker=".", label=name)
+    for ax, label in zip(axes, ("area change |d2 x d3| / |d2_0 x d3_0| - 1 [1e-3]",
+                                "ovalization |d2| - |d3| (stretches) [1e-3]")):
+        ax.set_xlabel("reference arc position [m]")
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=8)
     fig.suptitle(title, fontsize=10)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=120)

@@ -8,9 +8,10 @@ from .forward import ForwardResult
 from .inverse import InverseResult
 from .model import BeamModel
 from .scene import LoadCase
+from .strain import cross_section_deformation
 from .target import TargetShape
 
-SCHEMA_VERSION = 5
+SCHEMA_VERSION = 6
 
 
 def tip_frame(e: np.ndarray) -> dict[str, list[float]]:
@@ -52,7 +53,15 @@ def case_record(case: LoadCase, result: ForwardResult,
         "outer_surface_axial_strain": (None if strain_range is None else
                                        {"min": strain_range[0], "max": strain_range[1]}),
         "nodal_coordinates": result.nodal_coordinates.tolist(),
+        "cross_section": (_cross_section_record(model, result.nodal_coordinates)
+                          if result.converged and not model.elastic.rigid_section else None),
     }
+
+
+def _cross_section_record(model: BeamModel, e: np.ndarray) -> dict:
+    section = cross_section_deformation(model, e)
+    return {"arc_m": section.arc.tolist(), "area_change": section.area_change.tolist(),
+            "ovalization": section.ovalization.tolist(), "shear_rad": section.shear.tolist()}
 
 
 def target_record(target: TargetShape) -> dict:

@@ -74,3 +74,35 @@ def outer_surface_axial_strain(model: BeamModel, e: np.ndarray) -> SurfaceStrain
     strains = green_lagrange_strains(model, e, element.ravel(), xi.ravel(), radius.ravel(),
                                      theta.ravel())
     return SurfaceStrain(strains[:, 0].reshape(element.shape))
+
+
+@dataclass(frozen=True)
+class CrossSectionDeformation:
+    """The section's own deformation at every node, from its directors d2 = r_y, d3 = r_z
+    (the section coordinates of Eq. 4), arrays (n_nodes,) [-]: ``arc`` the nodes'
+    reference arc positions [m]; ``area_change`` |d2 x d3| / |d2_0 x d3_0| - 1 (the
+    section's area, the product of its transverse stretches); ``ovalization`` |d2| /
+    |d2_0| - |d3| / |d3_0| (the difference of the two transverse stretches: a circle
+    turned into an ellipse); ``shear`` the angle [rad] by which d2 and d3 leave a right
+    angle. Taken at the nodes, where the directors are unknowns: between nodes their
+    linear interpolation shortens a turning director by O((k l)^2). Meaningful only for
+    the continuum model: the structural model's section is rigid (its directors are held
+    unit and normal by a penalty)."""
+
+    arc: np.ndarray
+    area_change: np.ndarray
+    ovalization: np.ndarray
+    shear: np.ndarray
+
+
+def cross_section_deformation(model: BeamModel, e: np.ndarray) -> CrossSectionDeformation:
+    """The cross-section deformation of full coordinates e (12 n_nodes,) [m, -]."""
+    nodes, reference = (np.asarray(v).reshape(-1, 12) for v in (e, model.reference_coordinates))
+    size = (lambda v: np.linalg.norm(v, axis=-1))
+    d2, d3, d2_0, d3_0 = nodes[:, 6:9], nodes[:, 9:12], reference[:, 6:9], reference[:, 9:12]
+    cosine = np.einsum("ki,ki->k", d2, d3) / (size(d2) * size(d3))
+    return CrossSectionDeformation(
+        arc=np.concatenate([[0.0], np.cumsum(model.properties[:, 0])]),
+        area_change=size(np.cross(d2, d3)) / size(np.cross(d2_0, d3_0)) - 1,
+        ovalization=size(d2) / size(d2_0) - size(d3) / size(d3_0),
+        shear=np.pi / 2 - np.arccos(np.clip(cosine, -1.0, 1.0)))

@@ -80,3 +80,45 @@ def test_a_bad_moment_frame_is_refused(make_scene):
     from ancf_opt.scene import SceneError
     with pytest.raises(SceneError, match="elastic.moment_frame"):
         make_scene(elastic={"model": "continuum", "moment_frame": "body"})
+
+
+def test_the_cross_section_deformation_converges_to_the_director_rod():
+    """The nodes' area change a b - 1 and ovalization a - b of the section, against the
+    director rod's transverse stretches (a, b): second-order convergence at mid-robot
+    (the nodal directors lengthen to offset their interpolation's O((k l)^2) shortening
+    within the elements)."""
+    from ancf_opt.scene import parse_scene
+    from ancf_opt.strain import cross_section_deformation
+    from conftest import scene_dict
+    _, (_, _, a, b) = director_rod_arc_tip(np.pi * EI / LENGTH, YOUNG, NU, DIAMETER / 2, 0.0,
+                                           LENGTH)
+    errors = []
+    for elements in (16, 32):
+        scene = parse_scene(scene_dict(mesh={"elements": elements}, cases={"values": [1.0]},
+                                       elastic={"model": "continuum"}))
+        model = build_model(scene)
+        result = ForwardSolver(model, scene.solver).solve(load_cases(scene)[0].loads)
+        section = cross_section_deformation(model, result.nodal_coordinates)
+        middle = elements // 2
+        assert abs(section.shear[middle]) < 1e-8
+        errors.append((abs(section.area_change[middle] - (a * b - 1)),
+                       abs(section.ovalization[middle] - (a - b))))
+    for coarse, fine in zip(*errors):
+        assert coarse / fine > 3.5, errors
+    assert errors[1][1] < 1e-3 and errors[1][0] < 1e-3
+
+
+def test_only_the_continuum_model_reports_its_cross_section(tmp_path):
+    import json
+    from ancf_opt.cli import main
+    from conftest import GOOD_TOML
+    for model, expect in (("structural", False), ("continuum", True)):
+        scene = tmp_path / f"{model}.toml"
+        scene.write_text(GOOD_TOML + f'[elastic]\nmodel = "{model}"\n')
+        out = tmp_path / model
+        assert main(["solve", str(scene), "--out", str(out)]) == 0
+        cases = json.loads((out / "result.json").read_text())["cases"]
+        assert all((c["cross_section"] is not None) == expect for c in cases)
+        assert (out / "cross_section.png").exists() == expect
+        if expect:
+            assert len(cases[1]["cross_section"]["area_change"]) == 5   # 4 elements
