@@ -7,6 +7,7 @@ solvers may scale or optimize the u_k.
 """
 from __future__ import annotations
 
+from functools import lru_cache
 from typing import Literal
 
 import casadi as ca
@@ -58,6 +59,7 @@ def angular_velocity(e: ca.SX, e_dot: ca.SX, xi: ca.SX, length,
                             vel_grad[1, 0] - vel_grad[0, 1])
 
 
+@lru_cache(maxsize=None)
 def velocity_transformation_function(moment_frame: MomentFrame = "gradients") -> ca.Function:
     """G(e, xi, length) (3 x 24) with omega = G e_dot (Eqs. 29, 56), derived by AD.
 

@@ -116,6 +116,7 @@ class ElementFunctions:
             energy=ca.Function("strain_energy", [e, e0, props], [energy]))
 
 
+@lru_cache(maxsize=None)
 def moment_functions(velocity_transformation: ca.Function) -> tuple[ca.Function, ca.Function]:
     """(Q, dQ/de) of Q = G(e, xi, l)^T M (Eq. 34), per moment load, from G(e, xi, l)."""
     e = ca.SX.sym("e", velocity_transformation.size1_in(0))
@@ -260,9 +261,12 @@ class BeamModel:
     def prepare(self) -> None:
         """Build (and, with ``compile``, compile) the numeric functions now, not on first use."""
         for name in ("_mapped_tangent", "_mapped_forces", "_mapped_stress", "_moment_jacobian",
-                     "_moment_forces", "_moment_matrices", "_constant_load_matrices",
-                     "_cable_functions"):
+                     "_moment_forces", "_moment_matrices", "_constant_loads", "_cable_first",
+                     "_assembly"):
             getattr(self, name)
+        if self._assembly is None:
+            # Without the compiled assembly the tangent takes the cable Hessians from here.
+            self._cable_second
 
     # -- element functions -------------------------------------------------------------
     @cached_property
@@ -352,6 +356,22 @@ class BeamModel:
         return out
 
     @cached_property
+    def _constant_loads(self) -> np.ndarray:
+        """(n_coords, n_load_parameters): the constant columns of dQ_ext/du (forces,
+        gravity), zero for the configuration-dependent loads."""
+        out = np.zeros((self.reference_coordinates.size, self.n_load_parameters))
+        for part, dofs, w in self._constant_load_matrices:
+            out[dofs, part] += w
+        return out
+
+    @cached_property
+    def _moment_sites(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(element, xi, element length [m]) of every moment load, arrays (n_moments,)."""
+        elems = np.array([self.loads[k].element for k in self._moment_loads], dtype=int)
+        return (elems, np.array([self.loads[k].xi for k in self._moment_loads], dtype=float),
+                np.ascontiguousarray(self.properties[elems, 0]))
+
+    @cached_property
     def _cable_loads(self) -> list[int]:
         return [k for k, l in enumerate(self.loads) if l.kind == "cable"]
 
@@ -362,26 +382,34 @@ class BeamModel:
                                     self.properties[:, 0], self.element_dofs)
 
     @cached_property
-    def _cable_functions(self) -> tuple:
-        """Per piece kind (span, channel): its (first, second) derivative Functions mapped
-        over the pieces, or None without pieces of that kind."""
+    def _cable_first(self) -> tuple:
+        """Per piece kind (PIECE_FUNCTIONS): (l, dl/dq) mapped over its pieces, or None
+        without pieces of that kind."""
+        return self._mapped_pieces("first")
+
+    @cached_property
+    def _cable_second(self) -> tuple:
+        """As _cable_first with the Hessian: (l, dl/dq, d^2 l/dq^2); built only for a
+        tangent assembled in numpy (the compiled assembly has its own loops)."""
+        return self._mapped_pieces("second")
+
+    def _mapped_pieces(self, which: str) -> tuple:
         rigid = self.elastic.rigid_section
         return tuple(None if dofs.shape[0] == 0 else
-                     tuple(self._numeric(g, dofs.shape[0]) for g in (f.first, f.second))
-                     for f, (dofs, _, _, _) in zip(
-                         (f(rigid) for f in PIECE_FUNCTIONS), self._cable_set.kinds))
+                     self._numeric(getattr(f(rigid), which), dofs.shape[0])
+                     for f, (dofs, _, _, _) in zip(PIECE_FUNCTIONS, self._cable_set.kinds))
 
     def _cable_derivatives(self, e: np.ndarray, second: bool = False):
         """Per piece kind: (dofs (n, k), u index (n,), cable (n,), l (n,), dl/dq (n, k),
         d^2 l/dq^2 (n, k k) if ``second`` else None, each row a piece's Hessian in
         column-major order) at full coordinates e; kinds without pieces are skipped."""
         out = []
-        for functions, (dofs, slot, cable, geometry) in zip(self._cable_functions,
-                                                           self._cable_set.kinds):
-            if functions is None:
+        mapped = self._cable_second if second else self._cable_first
+        for function, (dofs, slot, cable, geometry) in zip(mapped, self._cable_set.kinds):
+            if function is None:
                 continue
             n, k = dofs.shape
-            values = functions[1 if second else 0](e[dofs].T, geometry.T)
+            values = function(e[dofs].T, geometry.T)
             hessian = (np.asarray(values[2]).ravel(order="F").reshape(n, k * k) if second
                        else None)
             out.append((dofs, slot, cable, np.asarray(values[0]).ravel(),
@@ -436,17 +464,12 @@ class BeamModel:
         """Q_ext (n_coords,) [N, N m] and, if asked, the values of dQ_ext/de of the
         configuration-dependent loads (moments, cables) in the order of the tangent
         pattern (flat; else None)."""
-        q = np.zeros(e.size)
-        for part, dofs, w in self._constant_load_matrices:
-            q[dofs] += w @ u[part]
+        q = self._constant_loads @ u
         jacobians = []
         if self._moment_jacobian is not None:
-            idx = self._moment_loads
-            elems = [self.loads[k].element for k in idx]
+            elems, xi, length = self._moment_sites
             ee = e[self.element_dofs[elems]].T
-            xi = np.array([self.loads[k].xi for k in idx])
-            length = self.properties[elems, 0]
-            moments = np.stack([u[self.load_slices[k]] for k in idx], axis=1)
+            moments = np.stack([u[self.load_slices[k]] for k in self._moment_loads], axis=1)
             if with_jacobian:
                 qm, jm = self._moment_jacobian(ee, xi, length, moments)
                 jacobians.append(np.asarray(jm).ravel(order="F"))
@@ -469,17 +492,12 @@ class BeamModel:
         and gravity give constant columns; a moment's columns are G(e)^T (Eq. 34), a
         cable's column is -dl/dq.
         """
-        out = np.zeros((e.size, self.n_load_parameters))
-        for part, dofs, w in self._constant_load_matrices:
-            out[dofs, part] += w
+        out = self._constant_loads.copy()
         if self._moment_matrices is not None:
-            idx = self._moment_loads
-            elems = [self.loads[k].element for k in idx]
-            g = np.array(self._moment_matrices(
-                e[self.element_dofs[elems]].T, np.array([self.loads[k].xi for k in idx]),
-                self.properties[elems, 0]))
-            for j, (k, element) in enumerate(zip(idx, elems)):
-                size = self.coordinates_per_element
+            elems, xi, length = self._moment_sites
+            g = np.array(self._moment_matrices(e[self.element_dofs[elems]].T, xi, length))
+            size = self.coordinates_per_element
+            for j, (k, element) in enumerate(zip(self._moment_loads, elems)):
                 g_j = g[:, size * j:size * (j + 1)]
                 out[self.element_dofs[element], self.load_slices[k]] += g_j.T
         for dofs, slot, _, _, gradient, _ in self._cable_derivatives(e):
@@ -590,14 +608,13 @@ class BeamModel:
             r -= _selection(dofs, n_coords) @ (ca.DM(w) @ u[part.start:part.stop])
         if self._moment_loads:
             moment_forces = self._moment_pair[0].map(len(self._moment_loads))
-            elems = [self.loads[k].element for k in self._moment_loads]
+            elems, xi, length = self._moment_sites
             dofs = self.element_dofs[elems].ravel()
             pick = _selection(dofs, n_coords).T
             moments = ca.horzcat(*[u[self.load_slices[k].start:self.load_slices[k].stop]
                                    for k in self._moment_loads])
             qm = moment_forces(ca.reshape(pick @ e, self.coordinates_per_element, len(elems)),
-                               ca.DM([self.loads[k].xi for k in self._moment_loads]).T,
-                               ca.DM(self.properties[elems, 0]).T, moments)
+                               ca.DM(xi).T, ca.DM(length).T, moments)
             r -= pick.T @ ca.vec(qm)
         rigid = self.elastic.rigid_section
         for functions, (dofs, slot, _, geometry) in zip(
@@ -645,18 +662,16 @@ class _CompiledAssembly:
         self.moments = np.zeros((3, len(model._moment_loads)), order="F")
         n_moment_entries = len(model._moment_loads) * size * size
         if model._moment_loads:
-            loads = [model.loads[k] for k in model._moment_loads]
-            moment_dofs = dofs[[load.element for load in loads]]
-            where = [self.e, np.array([load.xi for load in loads]),
-                     np.ascontiguousarray(model.properties[[load.element for load in loads], 0]),
-                     self.moments]
+            elems, xi, length = model._moment_sites
+            moment_dofs = dofs[elems]
+            where = [self.e, xi, length, self.moments]
             self.moment_tangent = model._moment_jacobian.assembly(
-                len(loads), [moment_dofs, None, None, None],
+                len(elems), [moment_dofs, None, None, None],
                 [free[moment_dofs], band_positions[n_element_entries:
                                                    n_element_entries + n_moment_entries]],
                 where, [None, None], [-1.0, -1.0])
             self.moment_forces = model._moment_forces.assembly(
-                len(loads), [moment_dofs, None, None, None], [free[moment_dofs]], where,
+                len(elems), [moment_dofs, None, None, None], [free[moment_dofs]], where,
                 [None], [-1.0])
         self.cables = []   # per piece kind: (forces loop, tangent loop, tensions, u slots)
         offset = n_element_entries + n_moment_entries
@@ -677,10 +692,7 @@ class _CompiledAssembly:
                     count, [piece_dofs, None, None], [free[piece_dofs], entries], where,
                     [None, None]),
                 tensions, slots))
-        constant = np.zeros((model.reference_coordinates.size, model.n_load_parameters))
-        for part, rows, w in model._constant_load_matrices:
-            np.add.at(constant, (rows[:, None], np.arange(part.start, part.stop)[None, :]), w)
-        self.constant = constant[~model.fixed]
+        self.constant = model._constant_loads[~model.fixed]
         self.band_rows = 3 * model.half_bandwidth + 1
 
     def stresses(self, e: np.ndarray, de: np.ndarray | None) -> np.ndarray:

@@ -20,7 +20,7 @@ and maps every result back to the 3D nodal coordinates (:meth:`PlanarBeamModel.s
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import cached_property
+from functools import cached_property, lru_cache
 from typing import ClassVar
 
 import casadi as ca
@@ -97,6 +97,7 @@ class PlanarRodModel:
         return groups
 
 
+@lru_cache(maxsize=None)
 def _planar_velocity_transformation(normal_axis: int, orientation: float) -> ca.Function:
     """G(e, xi, length) (3 x 8): the angular velocity n dtheta/dt of r_x's direction,
     theta about the normal axis; ``orientation`` = n . (e_a x e_b) = +-1."""
@@ -145,13 +146,9 @@ class PlanarBeamModel(BeamModel):
     def _constant_load_matrices(self) -> list[tuple[slice, np.ndarray, np.ndarray]]:
         """The 3D model's force and gravity columns on r and r_x (planar_model checked
         that they have nothing on the free director coordinates)."""
-        out = []
-        n_spatial = self.spatial_model.reference_coordinates.size
-        for part, dofs, w in self.spatial_model._constant_load_matrices:
-            full = np.zeros((n_spatial, 3))
-            np.add.at(full, dofs, w)
-            out.append((part, np.arange(self.selection.size), full[self.selection]))
-        return out
+        columns = self.spatial_model._constant_loads[self.selection]
+        return [(part, np.arange(self.selection.size), columns[:, part])
+                for part, _, _ in self.spatial_model._constant_load_matrices]
 
     def from_spatial(self, e_spatial: np.ndarray) -> np.ndarray:
         """Planar coordinates (4 n_nodes,) of 3D nodal coordinates (12 n_nodes,)."""
@@ -257,9 +254,6 @@ def planar_model(model: BeamModel) -> PlanarBeamModel:
         raise NotPlanar("the reference is not a straight right-handed frame in the plane")
     dropped = np.ones(model.reference_coordinates.size, dtype=bool)
     dropped[planar.selection] = False
-    for _, dofs, w in model._constant_load_matrices:
-        rows = np.zeros((model.reference_coordinates.size, 3))
-        np.add.at(rows, dofs, w)
-        if np.any(rows[dropped & ~model.fixed] != 0):
-            raise NotPlanar("a force acts off the centre line")
+    if np.any(model._constant_loads[dropped & ~model.fixed] != 0):
+        raise NotPlanar("a force acts off the centre line")
     return planar

@@ -16,7 +16,8 @@ import casadi as ca
 import numpy as np
 
 from .elastic import green_lagrange_strain, voigt
-from .element import COORDINATES_PER_ELEMENT, gradient_matrix
+from .element import COORDINATES_PER_ELEMENT, COORDINATES_PER_NODE, GRADIENT_Y, GRADIENT_Z, \
+    gradient_matrix
 from .model import BeamModel
 
 SURFACE_AXIAL_SAMPLES = 9
@@ -97,9 +98,11 @@ class CrossSectionDeformation:
 
 def cross_section_deformation(model: BeamModel, e: np.ndarray) -> CrossSectionDeformation:
     """The cross-section deformation of full coordinates e (12 n_nodes,) [m, -]."""
-    nodes, reference = (np.asarray(v).reshape(-1, 12) for v in (e, model.reference_coordinates))
+    nodes, reference = (np.asarray(v).reshape(-1, COORDINATES_PER_NODE)
+                        for v in (e, model.reference_coordinates))
     size = (lambda v: np.linalg.norm(v, axis=-1))
-    d2, d3, d2_0, d3_0 = nodes[:, 6:9], nodes[:, 9:12], reference[:, 6:9], reference[:, 9:12]
+    y, z = slice(GRADIENT_Y, GRADIENT_Y + 3), slice(GRADIENT_Z, GRADIENT_Z + 3)
+    d2, d3, d2_0, d3_0 = nodes[:, y], nodes[:, z], reference[:, y], reference[:, z]
     cosine = np.einsum("ki,ki->k", d2, d3) / (size(d2) * size(d3))
     return CrossSectionDeformation(
         arc=np.concatenate([[0.0], np.cumsum(model.properties[:, 0])]),
