@@ -9,7 +9,8 @@
 
 Exit codes: 0 done; 1 solved but not converged or a target not reached; 2 bad input
 (scene, options, output folder); 3 internal error (a bug: the traceback with --debug);
-130 interrupted (Ctrl-C), the previous result set kept.
+130 interrupted (Ctrl-C), the previous result set kept (a Ctrl-C once the new set
+is swapped in is ignored: the run is done).
 """
 from __future__ import annotations
 
@@ -316,7 +317,16 @@ def parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     """Run one command; returns the exit code (see the module docstring). Everything that
     loads the solvers happens inside the handlers, so Ctrl-C during start-up is also a
-    clean exit 130."""
+    clean exit 130. A solve ignores Ctrl-C once its result set is written; the caller's
+    SIGINT handler is restored on return."""
+    handler = signal.getsignal(signal.SIGINT)
+    try:
+        return _run(argv)
+    finally:
+        signal.signal(signal.SIGINT, handler)
+
+
+def _run(argv: list[str] | None = None) -> int:
     args = None
     try:
         args = parser().parse_args(argv)
@@ -352,7 +362,7 @@ def console() -> None:
     -2 instead of 130); its output is already settled (the result folder is swapped or
     left as it was before main returns)."""
     try:
-        code = main()
+        code = _run()   # not main(): the handler stays ignored after a committed solve
         signal.signal(signal.SIGINT, signal.SIG_IGN)
     except KeyboardInterrupt:   # in the instant between the two lines above
         signal.signal(signal.SIGINT, signal.SIG_IGN)

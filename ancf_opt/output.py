@@ -15,6 +15,7 @@ import os
 import shutil
 import signal
 import tempfile
+import threading
 from pathlib import Path
 
 from .errors import BadInput
@@ -87,7 +88,10 @@ class ResultFolder:
 
     def commit(self) -> None:
         """Swap the staging folder into place. SIGINT is held off between the two
-        renames, so the folder holds the old set or the new one."""
+        renames, so the folder holds the old set or the new one. Once the new set is in
+        place the run is finished: from then on Ctrl-C is ignored (in the main thread; the
+        caller restores the handler), so a Ctrl-C during or after the swap cannot report
+        an interrupted run whose new result set was written."""
         old = self.out.parent / f".{self.out.name}.previous-{os.getpid()}"
         blocked = hasattr(signal, "pthread_sigmask")
         if blocked:
@@ -97,6 +101,9 @@ class ResultFolder:
                 os.rename(self.out, old)
             os.rename(self.staging, self.out)
             self.committed = True
+            if threading.current_thread() is threading.main_thread():
+                # Ignored while still blocked: a Ctrl-C pending from the swap is discarded.
+                signal.signal(signal.SIGINT, signal.SIG_IGN)
         finally:
             if blocked:
                 signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT, signal.SIGTERM})

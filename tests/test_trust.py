@@ -132,6 +132,8 @@ def test_ctrl_c_stops_promptly_and_keeps_the_previous_result_set(tmp_path, metho
         stderr = run.stderr.read()
         if code == 0:              # it had finished: then the new set is complete
             assert _complete_set(out) == set(previous)
+            # and it is the set the next interrupted run must keep (its timings differ)
+            previous = {name: (out / name).read_bytes() for name in _complete_set(out)}
             continue
         assert code == 130, stderr
         assert time.perf_counter() - start < 10
@@ -140,6 +142,28 @@ def test_ctrl_c_stops_promptly_and_keeps_the_previous_result_set(tmp_path, metho
         now = {name: (out / name).read_bytes() for name in _complete_set(out)}
         assert now == previous
         assert not [p for p in tmp_path.iterdir() if p.name.startswith(".out.")]
+
+
+def test_a_ctrl_c_during_the_swap_does_not_report_a_written_set_as_interrupted(
+        tmp_path, monkeypatch, capsys):
+    # The CI race: a Ctrl-C held off during the renames was delivered right after them and
+    # the run said "interrupted: nothing written" (130) over the complete new set.
+    import ancf_opt.output as output
+    scene = write(tmp_path / "s.toml", GOOD)
+    out = tmp_path / "out"
+    rename = os.rename
+
+    def rename_then_ctrl_c(src, dst):
+        rename(src, dst)
+        if Path(dst) == out:
+            os.kill(os.getpid(), signal.SIGINT)   # pending: SIGINT is blocked here
+
+    monkeypatch.setattr(output.os, "rename", rename_then_ctrl_c)
+    before = signal.getsignal(signal.SIGINT)
+    assert main(["solve", str(scene), "--out", str(out), "--no-plot"]) == 0
+    assert "interrupted" not in capsys.readouterr().err
+    assert json.loads((out / "result.json").read_text())["all_converged"]
+    assert signal.getsignal(signal.SIGINT) is before   # main gives the handler back
 
 
 def test_an_output_folder_with_other_files_is_refused(tmp_path, capsys):
