@@ -87,26 +87,27 @@ class ResultFolder:
         return self.staging / name
 
     def commit(self) -> None:
-        """Swap the staging folder into place. SIGINT is held off between the two
-        renames, so the folder holds the old set or the new one. Once the new set is in
-        place the run is finished: from then on Ctrl-C is ignored (in the main thread; the
-        caller restores the handler), so a Ctrl-C during or after the swap cannot report
-        an interrupted run whose new result set was written."""
+        """Swap the staging folder into place, so the folder holds the old set or the new
+        one. Ctrl-C and SIGTERM are ignored during the two renames, and Ctrl-C after them:
+        the run is finished (the caller restores the SIGINT handler), and a Ctrl-C then
+        must not report an interrupted run over the new set. Dispositions, not a signal
+        mask: a signal sent to the process lands on any of its threads (BLAS, CasADi),
+        where this thread's mask does not hold it."""
         old = self.out.parent / f".{self.out.name}.previous-{os.getpid()}"
-        blocked = hasattr(signal, "pthread_sigmask")
-        if blocked:
-            signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
+        main_thread = threading.current_thread() is threading.main_thread()
+        if main_thread:
+            interrupt = signal.signal(signal.SIGINT, signal.SIG_IGN)
+            terminate = signal.signal(signal.SIGTERM, signal.SIG_IGN)
         try:
             if self.out.exists():
                 os.rename(self.out, old)
             os.rename(self.staging, self.out)
             self.committed = True
-            if threading.current_thread() is threading.main_thread():
-                # Ignored while still blocked: a Ctrl-C pending from the swap is discarded.
-                signal.signal(signal.SIGINT, signal.SIG_IGN)
         finally:
-            if blocked:
-                signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT, signal.SIGTERM})
+            if main_thread:
+                signal.signal(signal.SIGTERM, terminate)
+                if not self.committed:
+                    signal.signal(signal.SIGINT, interrupt)
         shutil.rmtree(old, ignore_errors=True)
 
     def __enter__(self) -> "ResultFolder":

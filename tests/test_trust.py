@@ -10,6 +10,7 @@ import stat
 import subprocess
 import sys
 import textwrap
+import threading
 import time
 from pathlib import Path
 
@@ -146,21 +147,33 @@ def test_ctrl_c_stops_promptly_and_keeps_the_previous_result_set(tmp_path, metho
 
 def test_a_ctrl_c_during_the_swap_does_not_report_a_written_set_as_interrupted(
         tmp_path, monkeypatch, capsys):
-    # The CI race: a Ctrl-C held off during the renames was delivered right after them and
+    # The CI race: a Ctrl-C during or after the renames was delivered after them and
     # the run said "interrupted: nothing written" (130) over the complete new set.
     import ancf_opt.output as output
     scene = write(tmp_path / "s.toml", GOOD)
     out = tmp_path / "out"
     rename = os.rename
 
+    # Another thread, as BLAS, CasADi or an earlier test leave: the kernel delivers a
+    # Ctrl-C to it when the main thread masks SIGINT (the first fix did, and CI failed).
+    idle = threading.Event()
+    other = threading.Thread(target=idle.wait, daemon=True)
+    other.start()
+
     def rename_then_ctrl_c(src, dst):
         rename(src, dst)
         if Path(dst) == out:
-            os.kill(os.getpid(), signal.SIGINT)   # pending: SIGINT is blocked here
+            signal.pthread_kill(other.ident, signal.SIGINT)
+            signal.pthread_kill(threading.main_thread().ident, signal.SIGINT)
+            time.sleep(0.05)   # the other thread runs Python's C handler meanwhile
 
     monkeypatch.setattr(output.os, "rename", rename_then_ctrl_c)
     before = signal.getsignal(signal.SIGINT)
-    assert main(["solve", str(scene), "--out", str(out), "--no-plot"]) == 0
+    try:
+        code = main(["solve", str(scene), "--out", str(out), "--no-plot"])
+    finally:
+        idle.set()
+    assert code == 0
     assert "interrupted" not in capsys.readouterr().err
     assert json.loads((out / "result.json").read_text())["all_converged"]
     assert signal.getsignal(signal.SIGINT) is before   # main gives the handler back
