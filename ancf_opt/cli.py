@@ -18,6 +18,7 @@ import argparse
 import os
 import signal
 import sys
+import threading
 import time
 import traceback
 import warnings
@@ -323,11 +324,35 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return _run(argv)
     finally:
-        signal.signal(signal.SIGINT, handler)
+        if threading.current_thread() is threading.main_thread():
+            signal.signal(signal.SIGINT, handler)
+
+
+def _noted_interrupts() -> list[int]:
+    """A list that gets an entry at every Ctrl-C from now on; Ctrl-C still raises
+    KeyboardInterrupt. Only the main thread receives signals."""
+    seen: list[int] = []
+    if threading.current_thread() is threading.main_thread():
+        def note(signum, frame):
+            seen.append(signum)
+            raise KeyboardInterrupt
+
+        signal.signal(signal.SIGINT, note)
+    return seen
+
+
+def _interrupted() -> int:
+    # A SIGINT that CasADi consumed in C code can still be pending for Python; ignore it,
+    # or it would kill the process on its way out instead of exiting 130.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    print("interrupted: nothing written; an earlier result set is kept as it was",
+          file=sys.stderr)
+    return EXIT_INTERRUPTED
 
 
 def _run(argv: list[str] | None = None) -> int:
     args = None
+    interrupts = _noted_interrupts()
     try:
         args = parser().parse_args(argv)
         import matplotlib
@@ -338,13 +363,13 @@ def _run(argv: list[str] | None = None) -> int:
         print(f"error: {err}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:
-        # A SIGINT that CasADi consumed in C code can still be pending for Python; ignore
-        # it, or it would kill the process on its way out instead of exiting 130.
-        signal.signal(signal.SIGINT, signal.SIG_IGN)
-        print("interrupted: nothing written; an earlier result set is kept as it was",
-              file=sys.stderr)
-        return EXIT_INTERRUPTED
-    except Exception as err:   # a bug: one line, the traceback on request
+        return _interrupted()
+    except Exception as err:
+        if interrupts:
+            # What a Ctrl-C broke on its way: an extension module whose import it stopped
+            # half-way fails with "ImportError: initialization failed" (CI found it).
+            return _interrupted()
+        # A bug: one line, the traceback on request.
         if args is not None and args.debug:
             traceback.print_exc()
         print(f"internal error: {type(err).__name__}: {err} (ancf-opt {__version__}; "

@@ -179,6 +179,23 @@ def test_a_ctrl_c_during_the_swap_does_not_report_a_written_set_as_interrupted(
     assert signal.getsignal(signal.SIGINT) is before   # main gives the handler back
 
 
+def test_a_ctrl_c_that_breaks_an_import_is_an_interruption_not_a_bug(monkeypatch, capsys):
+    # CI: Ctrl-C during the import of a C extension made it fail with "ImportError:
+    # initialization failed", reported as an internal error (exit 3).
+    import ancf_opt.cli as cli
+
+    def import_stopped_by_ctrl_c(args):
+        try:
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(0.05)
+        except KeyboardInterrupt:
+            raise ImportError("initialization failed") from None
+
+    monkeypatch.setattr(cli, "_solve", import_stopped_by_ctrl_c)
+    assert main(["solve", "any.toml"]) == 130
+    assert capsys.readouterr().err.startswith("interrupted:")
+
+
 def test_an_output_folder_with_other_files_is_refused(tmp_path, capsys):
     scene = write(tmp_path / "s.toml", GOOD)
     out = tmp_path / "mine"
