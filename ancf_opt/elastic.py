@@ -45,6 +45,9 @@ from .element import COORDINATES_PER_ELEMENT, GRADIENT_X, GRADIENT_Y, GRADIENT_Z
 PROPERTY_NAMES = ("length", "youngs_modulus", "poissons_ratio", "outer_radius", "inner_radius")
 """Per-element properties [m, Pa, -, m, m], the third input of every strain function."""
 
+SECTION_INTEGRALS = ("closed_form", "quadrature")
+SectionIntegral = Literal["closed_form", "quadrature"]
+
 LOCKING_REMEDIES = ("none", "split_axial", "centreline_poisson", "poisson_free",
                     "fibre_stretch")
 LockingRemedy = Literal["none", "split_axial", "centreline_poisson", "poisson_free",
@@ -145,6 +148,105 @@ def _green_lagrange_function(fibre_stretch: bool = False) -> ca.Function:
     return ca.Function("green_lagrange", [q, q0, props], [s])
 
 
+SECTION_MONOMIALS = ("1", "y", "z", "yy", "yz", "zz")
+"""The monomials phi_m(y, z) of a Green-Lagrange strain on the section of a straight
+element: E(y, z) = sum_m phi_m(y, z) E_m."""
+
+_MONOMIAL_STRAINS = ((0, (0, 1, 2, 3, 4, 5)), (1, (0, 3, 4)), (2, (0, 3, 4)), (3, (0,)),
+                     (4, (0,)), (5, (0,)))
+"""(monomial, the Voigt components of E it has); the others vanish identically."""
+
+
+def _monomial_strains(r_x, d2, d3, d2_x, d3_x) -> dict[tuple[int, int], ca.SX]:
+    """The coefficients E_m[i] of the Voigt strain (Eq. 15) at the section point (y, z)
+    of a straight element, from the centre line's r_x and the directors and their
+    x-derivatives: J_e = [g, d2, d3], g = r_x + y d2_x + z d3_x (Eq. 9, J_0 = I), so
+    E = 1/2 (J_e^T J_e - I) is quadratic in (y, z)."""
+    dot = ca.dot
+    return {(0, 0): 0.5 * (dot(r_x, r_x) - 1), (0, 1): 0.5 * (dot(d2, d2) - 1),
+            (0, 2): 0.5 * (dot(d3, d3) - 1), (0, 3): dot(r_x, d2), (0, 4): dot(r_x, d3),
+            (0, 5): dot(d2, d3),
+            (1, 0): dot(r_x, d2_x), (1, 3): dot(d2_x, d2), (1, 4): dot(d2_x, d3),
+            (2, 0): dot(r_x, d3_x), (2, 3): dot(d3_x, d2), (2, 4): dot(d3_x, d3),
+            (3, 0): 0.5 * dot(d2_x, d2_x), (4, 0): dot(d2_x, d3_x), (5, 0): 0.5 * dot(d3_x, d3_x)}
+
+
+def section_moments(r_out, r_in) -> ca.SX:
+    """M_mn = int phi_m phi_n dA (6 x 6) [m^2 .. m^6] over the annulus (R_i, R_o), for
+    SECTION_MONOMIALS: the area, I = pi (R_o^4 - R_i^4) / 4, int y^4 = pi (R_o^6 - R_i^6)
+    / 8 and int y^2 z^2 = pi (R_o^6 - R_i^6) / 24; the odd moments vanish."""
+    area = np.pi * (r_out**2 - r_in**2)
+    inertia = np.pi * (r_out**4 - r_in**4) / 4
+    quartic = np.pi * (r_out**6 - r_in**6) / 8
+    mixed = np.pi * (r_out**6 - r_in**6) / 24
+    m = ca.SX.zeros(6, 6)
+    m[0, 0] = area
+    m[0, 3] = m[3, 0] = m[0, 5] = m[5, 0] = m[1, 1] = m[2, 2] = inertia
+    m[3, 3] = m[5, 5] = quartic
+    m[3, 5] = m[5, 3] = m[4, 4] = mixed
+    return m
+
+
+def section_strain_groups(model: "ContinuumModel", props: ca.SX) -> list[StrainGroup]:
+    """The continuum energy of a straight element with the section integral in closed
+    form: one group per axial point x_k, q = (r_x, d2, d3, d2_x, d3_x) (15,) there.
+
+    int_A 1/2 E^T D E dA = 1/2 sum_mn M_mn E_m^T D E_n, so the generalized strains are
+    the nonzero coefficients E_m[i] (quadratic in q) and the weight is l w_k M_mn D_ij
+    (D: the remedy's volume matrix; centreline_poisson adds the area times the coupling
+    on the constant terms, its centre-line points). With ``fibre_stretch`` the axial
+    term 1/2 E (|g| - 1)^2 is not a polynomial in (y, z) and stays on the section rule:
+    one strain |g(y_p, z_p)| per section point, the rest of D in closed form.
+    """
+    length, young, nu, r_out, r_in = unpack_properties(props)
+    d_volume = model._volume_matrix(young, nu)
+    moments = section_moments(r_out, r_in)
+    fibre = model.locking_remedy == "fibre_stretch"
+    pairs = [(m, i) for m, components in _MONOMIAL_STRAINS for i in components
+             if not (fibre and i == 0)]
+    weight = ca.SX.zeros(len(pairs), len(pairs))
+    for a, (m, i) in enumerate(pairs):
+        for b, (n, j) in enumerate(pairs):
+            weight[a, b] = moments[m, n] * d_volume[i, j]
+    if model.locking_remedy == "centreline_poisson":
+        d_coupling = elasticity_matrix(young, nu) - _uncoupled_matrix(young, nu)
+        constant = [a for a, (m, _) in enumerate(pairs) if m == 0]
+        for a in constant:
+            for b in constant:
+                weight[a, b] += moments[0, 0] * d_coupling[pairs[a][1], pairs[b][1]]
+    t, w_r, theta, w_theta = section_rule(model.radial_points, model.angular_points)
+    points = [(tk, wr, th, wt) for tk, wr in zip(t, w_r) for th, wt in zip(theta, w_theta)]
+    if fibre:
+        fibre_weights = [young * (r_out - r_in) * wr * (r_in + tk * (r_out - r_in)) * wt
+                         for tk, wr, _, wt in points]
+        weight = ca.diagcat(weight, ca.diag(ca.vertcat(*fibre_weights)))
+    strains = _section_strain_function(pairs, [(tk, th) for tk, _, th, _ in points]
+                                       if fibre else [])
+    groups = []
+    for xk, wx in zip(*gauss_legendre_unit(model.axial_points)):
+        a = linear_map(lambda e: ca.vertcat(centre_line_gradient(e, xk, length),
+                                             *directors(e, xk), *director_gradients(e, length)))
+        groups.append(StrainGroup(a, strains, length * wx * weight))
+    return groups
+
+
+def _section_strain_function(pairs, fibre_points) -> ca.Function:
+    """(q (15,), q0, props) -> [E_m[i] for (m, i) in pairs, then |g| at each fibre point
+    (t, theta) of the section rule]."""
+    q = ca.SX.sym("q", 15)
+    q0 = ca.SX.sym("q0", 15)
+    props = ca.SX.sym("props", len(PROPERTY_NAMES))
+    r_x, d2, d3, d2_x, d3_x = (q[3 * k:3 * (k + 1)] for k in range(5))
+    coefficients = _monomial_strains(r_x, d2, d3, d2_x, d3_x)
+    out = [coefficients[pair] for pair in pairs]
+    _, _, _, r_out, r_in = unpack_properties(props)
+    for tk, th in fibre_points:
+        radius = r_in + tk * (r_out - r_in)
+        out.append(ca.norm_2(r_x + radius * np.cos(th) * d2_x + radius * np.sin(th) * d3_x))
+    name = "section_strains" + (f"_fibre_{len(fibre_points)}" if fibre_points else "")
+    return ca.Function(name, [q, q0, props], [ca.vertcat(*out)])
+
+
 @dataclass(frozen=True)
 class ContinuumModel:
     """Continuum-mechanics SVK energy over the volume (Eqs. 11-18, 42-45).
@@ -171,6 +273,12 @@ class ContinuumModel:
     integrand; the fibre stretch's square root is not a polynomial, but on a plane
     section it is the root of a perfect square). A curved reference makes the integrand
     rational; the rule is then approximate.
+    section_integral: ``closed_form`` (default) integrates the Green-Lagrange terms over
+    the section exactly, from its area and second, fourth and mixed moments
+    (:func:`section_strain_groups`); only the fibre stretch's root keeps the section rule.
+    It holds where the reference gradients are orthonormal and constant along the
+    element (a straight reference); :class:`.BeamModel` switches to ``quadrature``, a
+    rule point per volume point as in Eq. 17, for any other reference.
     """
 
     locking_remedy: LockingRemedy = "fibre_stretch"
@@ -178,6 +286,7 @@ class ContinuumModel:
     radial_points: int = 3
     angular_points: int = 5
     moment_frame: MomentFrame = "section"
+    section_integral: SectionIntegral = "closed_form"
 
     name = "continuum"
     coordinates_per_element = COORDINATES_PER_ELEMENT
@@ -191,6 +300,9 @@ class ContinuumModel:
         if self.locking_remedy not in LOCKING_REMEDIES:
             raise ValueError(f"elastic.locking_remedy: unknown remedy {self.locking_remedy!r}; "
                              f"choose one of {', '.join(LOCKING_REMEDIES)}")
+        if self.section_integral not in SECTION_INTEGRALS:
+            raise ValueError(f"elastic.section_integral: choose one of "
+                             f"{', '.join(SECTION_INTEGRALS)}, got {self.section_integral!r}")
         for field in ("axial_points", "radial_points", "angular_points"):
             if getattr(self, field) < 1:
                 raise ValueError(f"elastic.{field} must be >= 1, got {getattr(self, field)}")
@@ -209,7 +321,11 @@ class ContinuumModel:
         return _uncoupled_matrix(young, nu)
 
     def strain_groups(self, e0: ca.SX, props: ca.SX) -> list[StrainGroup]:
-        """One group per volume (and centre-line) point: q = vec(J_e), s = Eq. 15 strains."""
+        """``closed_form``: one group per axial point (:func:`section_strain_groups`);
+        ``quadrature``: one per volume (and centre-line) point, q = vec(J_e), s = Eq. 15
+        strains."""
+        if self.section_integral == "closed_form":
+            return section_strain_groups(self, props)
         length, young, nu, r_out, r_in = unpack_properties(props)
         strains = _green_lagrange_function(self.locking_remedy == "fibre_stretch")
         xg, wg = gauss_legendre_unit(self.axial_points)

@@ -114,6 +114,19 @@ def gradient_matrix(e, xi, y, z, length):
     return ca.horzcat(r_x, d2, d3)
 
 
+def straight_elements(e0: np.ndarray, lengths: np.ndarray, tolerance: float = 1e-12) -> bool:
+    """Whether every element of the nodal coordinates e0 (12 (n + 1),) [m, -] with lengths
+    (n,) [m] is straight with orthonormal gradients: J_0 the same rotation at both of its
+    nodes and r_2 - r_1 = l r_x (then J_0 is that rotation throughout the element)."""
+    nodes = np.asarray(e0, dtype=float).reshape(-1, COORDINATES_PER_NODE)
+    frames = nodes[:, GRADIENT_X:].reshape(-1, 3, 3)   # rows r_x, r_y, r_z
+    orthonormal = np.abs(np.einsum("nij,nkj->nik", frames, frames) - np.eye(3)) <= tolerance
+    scale = max(float(np.max(np.abs(nodes[:, :3]), initial=0.0)), float(np.max(lengths)))
+    chords = np.diff(nodes[:, :3], axis=0) - np.asarray(lengths)[:, None] * frames[:-1, 0]
+    return bool(orthonormal.all() and np.all(np.abs(np.diff(frames, axis=0)) <= tolerance)
+                and np.all(np.abs(chords) <= tolerance * scale))
+
+
 def straight_nodal_coordinates(base: np.ndarray, rotation: np.ndarray,
                                arc_positions: np.ndarray) -> np.ndarray:
     """Nodal coordinates e0 (12 * n_nodes,) of a straight body along its body x axis.

@@ -19,14 +19,15 @@ parameters, 3 per Cartesian load (force [N], moment [N m] or gravitational accel
 from __future__ import annotations
 
 import warnings
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import cached_property, lru_cache
 from typing import ClassVar, Literal
 
 import casadi as ca
 import numpy as np
 
-from .element import COORDINATES_PER_ELEMENT, COORDINATES_PER_NODE, shape_function_matrix
+from .element import COORDINATES_PER_ELEMENT, COORDINATES_PER_NODE, shape_function_matrix, \
+    straight_elements
 from .codegen import CompileError, NativeFunction
 from .cables import CHANNEL_POINTS, Cable, CablePieces, cable_pieces, cable_point, \
     channel_functions, element_span_functions, locate, span_functions
@@ -162,6 +163,10 @@ class BeamModel:
                              f"{self.n_elements} elements")
         if not self.fixed.any():
             raise ValueError("boundary conditions: no coordinate is fixed, the robot is free")
+        if getattr(self.elastic, "section_integral", None) == "closed_form" and \
+                not straight_elements(self.reference_coordinates, self.properties[:, 0]):
+            # The closed-form section integral is that of a straight element only.
+            self.elastic = replace(self.elastic, section_integral="quadrature")
         for load in self.loads:
             if load.kind == "cable":
                 if load.cable is None:

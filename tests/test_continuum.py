@@ -3,11 +3,15 @@ the paper's moment did not (issue 14)."""
 import numpy as np
 import pytest
 
+from ancf_opt.elastic import ContinuumModel
+from ancf_opt.element import straight_nodal_coordinates
 from ancf_opt.forward import ForwardSolver
-from ancf_opt.scene import build_model, load_cases
+from ancf_opt.model import BeamModel, ElementFunctions
+from ancf_opt.scene import build_model, load_cases, parse_scene
 from ancf_opt.validation.references import circular_arc_tip, director_rod_arc_tip
 
-from conftest import DIAMETER, LENGTH, NU, YOUNG
+from conftest import DIAMETER, LENGTH, NU, YOUNG, scene_dict
+from test_forward import arc_nodal_coordinates
 
 EI = YOUNG * np.pi * (DIAMETER / 2) ** 4 / 4
 
@@ -87,9 +91,7 @@ def test_the_cross_section_deformation_converges_to_the_director_rod():
     director rod's transverse stretches (a, b): second-order convergence at mid-robot
     (the nodal directors lengthen to offset their interpolation's O((k l)^2) shortening
     within the elements)."""
-    from ancf_opt.scene import parse_scene
     from ancf_opt.strain import cross_section_deformation
-    from conftest import scene_dict
     _, (_, _, a, b) = director_rod_arc_tip(np.pi * EI / LENGTH, YOUNG, NU, DIAMETER / 2, 0.0,
                                            LENGTH)
     errors = []
@@ -122,3 +124,45 @@ def test_only_the_continuum_model_reports_its_cross_section(tmp_path):
         assert (out / "cross_section.png").exists() == expect
         if expect:
             assert len(cases[1]["cross_section"]["area_change"]) == 5   # 4 elements
+
+
+@pytest.mark.parametrize("remedy", ["none", "split_axial", "fibre_stretch",
+                                    "centreline_poisson", "poisson_free"])
+@pytest.mark.parametrize("radii", [(0.01, 0.0), (0.008, 0.005)], ids=["solid", "tube"])
+def test_the_closed_form_section_integral_is_the_exact_quadrature(remedy, radii):
+    """On a straight element the Green-Lagrange integrand is a polynomial of degree 4 in
+    (y, z), which the 3 x 5 section rule integrates exactly: the closed form (area,
+    second, fourth and mixed moments) must give the same energy, forces and tangent, in
+    any rigid placement and any deformation."""
+    rng = np.random.default_rng(7)
+    rotation = np.linalg.qr(rng.standard_normal((3, 3)))[0]
+    rotation *= np.sign(np.linalg.det(rotation))
+    e0 = straight_nodal_coordinates(rng.standard_normal(3), rotation, np.array([0.0, 0.05]))
+    e = e0 + 0.03 * rng.standard_normal(24)
+    props = np.array([0.05, 2e6, 0.45, *radii])
+    values = []
+    for integral in ("quadrature", "closed_form"):
+        f = ElementFunctions.build(ContinuumModel(locking_remedy=remedy,
+                                                  section_integral=integral))
+        sigma = f.stress(e, e0, props, np.zeros(24))
+        forces, tangent = f.tangent(e, e0, props, sigma)
+        values.append([float(f.energy(e, e0, props)), np.array(forces), np.array(tangent)])
+    for quadrature, closed in zip(*values):
+        assert np.max(np.abs(closed - quadrature)) <= 1e-12 * np.max(np.abs(quadrature))
+    assert values[0][0] > 0
+
+
+def test_a_curved_reference_integrates_the_section_by_quadrature():
+    n = 4
+    properties = np.tile([LENGTH / n, YOUNG, NU, DIAMETER / 2, 0.0], (n, 1))
+    straight = build_model(parse_scene(scene_dict(mesh={"elements": n},
+                                                  elastic={"model": "continuum"})))
+    assert straight.elastic.section_integral == "closed_form"
+    e0 = arc_nodal_coordinates(0.5 * np.pi / LENGTH, LENGTH, n + 1)
+    fixed = np.zeros(e0.size, bool)
+    fixed[:12] = True
+    curved = BeamModel(e0, properties, ContinuumModel(), fixed)
+    assert curved.elastic.section_integral == "quadrature"
+    with pytest.raises(ValueError, match="elastic.section_integral"):
+        ContinuumModel(section_integral="analytic")
+

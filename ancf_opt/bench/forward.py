@@ -44,6 +44,13 @@ PATHS = (("structural", "planar"), ("structural", "spatial"), ("continuum", "spa
 """(elastic model, solver.element) of the timed rows: the structural model on the planar
 element (the default for these planar scenes) and on the 3D element, the continuum model."""
 ELEMENT_LABELS = {"planar": "planar", "spatial": "3D"}
+ELEMENT_TANGENT_ROWS = (
+    ("structural", "structural", None, NATIVE_FLAGS),
+    ("continuum (closed-form section)", "continuum", None, NATIVE_FLAGS),
+    # a point per volume point: minutes to compile at -O1, so -O0 shows the point
+    ("continuum (section quadrature)", "continuum", "quadrature", DEFAULT_FLAGS))
+"""(label, model, section_integral or None for the default, gcc flags) of the element
+tangent table."""
 
 
 def _scene(elements: int, elastic: dict, compile_functions: bool, **changes):
@@ -205,9 +212,11 @@ def run_forward_benchmark(out: Path, repeats: int = 5, elements=(4, 8, 16, 32, 6
 
     # 6. One mapped element-tangent call over 16 elements: VM against compiled (cold cache).
     report["element_tangent"] = []
-    for name, elastic in MODELS.items():
-        scene = _scene(16, elastic, False)
-        functions = ElementFunctions.build(scene.elastic)
+    for label, model_name, integral, flags in ELEMENT_TANGENT_ROWS:
+        scene = _scene(16, MODELS[model_name], False)
+        elastic = scene.elastic if integral is None else \
+            dataclasses.replace(scene.elastic, section_integral=integral)
+        functions = ElementFunctions.build(elastic)
         model = build_model(scene)
         e = model.reference_coordinates[model.element_dofs].T
         args = (e, e, model.properties.T,
@@ -215,13 +224,11 @@ def run_forward_benchmark(out: Path, repeats: int = 5, elements=(4, 8, 16, 32, 6
         vm = functions.tangent.map(model.n_elements)
         with temporary_cache():
             start = time.perf_counter()
-            # The continuum tangent takes minutes to compile at -O1; -O0 shows the point.
-            native = NativeFunction(functions.tangent,
-                                    NATIVE_FLAGS if name == "structural" else DEFAULT_FLAGS)
+            native = NativeFunction(functions.tangent, flags)
             compile_s = time.perf_counter() - start
         report["element_tangent"].append({
-            "model": name, "instructions": functions.tangent.n_instructions(),
-            "vm_ms": 1e3 * _median_call(vm, args, repeats),
+            "model": label, "instructions": functions.tangent.n_instructions(),
+            "flags": " ".join(flags), "vm_ms": 1e3 * _median_call(vm, args, repeats),
             "compiled_ms": 1e3 * _median_call(native, args, repeats), "compile_s": compile_s})
 
     # 7. Where a Newton iteration goes: 16 elements, lambda = 2, on the planar element, on
@@ -361,13 +368,13 @@ def _reportmarkdown_table(report: dict, elements: list[int]) -> str:
           r["strain_max"], r["exact_strain_min"], r["exact_strain_max"]]
          for r in report["stepped"]]))
     parts += ["", "### Element tangent, one mapped call over 16 elements", ""]
-    parts.append(markdown_table(["model", "SX instructions per element", "VM ms", "compiled ms",
-                            "compiled / VM",
-                            f"compile s (empty cache; structural {' '.join(NATIVE_FLAGS)}, "
-                            "continuum -O0)"],
-                           [[r["model"], r["instructions"], r["vm_ms"], r["compiled_ms"],
-                             r["compiled_ms"] / r["vm_ms"], r["compile_s"]]
-                            for r in report["element_tangent"]]))
+    structural = report["element_tangent"][0]["compiled_ms"]
+    parts.append(markdown_table(["model", "SX instructions per element", "VM ms", "gcc flags",
+                                 "compiled ms", "compiled / structural compiled",
+                                 "compile s (empty cache)"],
+                                [[r["model"], r["instructions"], r["vm_ms"], r["flags"],
+                                  r["compiled_ms"], r["compiled_ms"] / structural, r["compile_s"]]
+                                 for r in report["element_tangent"]]))
     parts += ["", "### Where a Newton iteration goes (structural, 16 elements, lambda = 2, "
               "cold from the straight robot)", ""]
     parts.append(markdown_table(
