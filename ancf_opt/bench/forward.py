@@ -38,6 +38,11 @@ CONTINUUM_CANDIDATES = (("none", "section"), ("split_axial", "gradients"),
                         ("fibre_stretch", "gradients"), ("fibre_stretch", "section"))
 """(locking remedy, moment frame) measured under refinement; split_axial with the paper's
 G was the default before issue 14, fibre_stretch with the section frame is now."""
+CONTINUUM_SECTIONS = (("solid D = 20 mm", 0.3, 0.01, 0.0), ("solid D = 20 mm", 0.4, 0.01, 0.0),
+                      ("solid D = 20 mm", 0.45, 0.01, 0.0), ("solid D = 20 mm", 0.49, 0.01, 0.0),
+                      ("tube D = 16, d = 10 mm", 0.4, 0.008, 0.005))
+"""(label, Poisson's ratio, outer and inner radius [m]) of the default continuum element's
+materials-and-sections table."""
 DIRECTOR_ROD_AXIAL = {"split_axial": "green_lagrange", "fibre_stretch": "stretch"}
 """The axial strain of each remedy's director-rod limit (the others have none)."""
 PATHS = (("structural", "planar"), ("structural", "spatial"), ("continuum", "spatial"))
@@ -113,7 +118,7 @@ def run_forward_benchmark(out: Path, repeats: int = 5, elements=(4, 8, 16, 32, 6
 
     # 1. Rolling-up lambda = 2: error, iterations, build and solve time per mesh and path.
     for name, element in PATHS:
-        compiled = compile_functions and name == "structural"
+        compiled = compile_functions
         for n in elements:
             scene = _scene(n, MODELS[name], compiled)
             result, build, prepare, median, fastest = _timed(
@@ -161,6 +166,45 @@ def run_forward_benchmark(out: Path, repeats: int = 5, elements=(4, 8, 16, 32, 6
                     "tip_error_L": _tip_error(result, circular_arc_tip(moment / EI, LENGTH)),
                     "limit_error_L": limit})
             print(f"  continuum {remedy} ({frame}) {n} el.", flush=True)
+
+    # 3b. The default continuum element across Poisson's ratios and on a tube: rolling-up
+    # against the arc and its director-rod limit, tip forces against the elastica.
+    report["continuum_sections"] = []
+    meshes = [n for n in elements if n >= 8]
+    for label, nu, outer, inner in CONTINUUM_SECTIONS:
+        geometry = {"length": LENGTH, "outer_diameter": 2 * outer, "inner_diameter": 2 * inner}
+        section_ei = YOUNG * np.pi * (outer**4 - inner**4) / 4
+        section_ea = YOUNG * np.pi * (outer**2 - inner**2)
+        for n in meshes:
+            for load in ("moment", "force"):
+                changes = {"geometry": geometry}
+                if load == "force":
+                    changes.update(loads=[{"kind": "force", "node": "tip",
+                                           "direction": [0.0, 0.0, -1.0], "magnitude": 1.0,
+                                           "unit": "EI/L^2"}],
+                                   cases={"parameter": "alpha", "values": [1.0, 5.0, 10.0]})
+                scene = _scene(n, MODELS["continuum"], compile_functions, **changes)
+                model = build_model(scene)
+                # Scenes refuse nu > 0.4 on this element (they locked before issue 14);
+                # the bench measures the element there by setting the ratio directly.
+                model.properties[:, 2] = nu
+                solver = ForwardSolver(model, scene.solver)
+                for case in load_cases(scene):
+                    result = solver.solve(case.loads)
+                    if load == "moment":
+                        moment = case.value * np.pi * section_ei / LENGTH
+                        exact = circular_arc_tip(moment / section_ei, LENGTH)
+                        limit = _tip_error(result, director_rod_arc_tip(
+                            moment, YOUNG, nu, outer, inner, LENGTH, "stretch")[0])
+                    else:
+                        exact = elastica_tip_force(case.value * section_ei / LENGTH**2,
+                                                   LENGTH, section_ei, section_ea)
+                        limit = None
+                    report["continuum_sections"].append({
+                        "section": label, "poissons_ratio": nu, "load": load,
+                        "value": case.value, "elements": n, "converged": result.converged,
+                        "tip_error_L": _tip_error(result, exact), "limit_error_L": limit})
+            print(f"  continuum {label} {n} el.", flush=True)
 
     # 4. Inner iterations at 16 elements, lambda = 2 (structural, VM for a fair ratio).
     for method in ("mip", "displacement", "rootfinder"):
@@ -344,6 +388,35 @@ def _reportmarkdown_table(report: dict, elements: list[int]) -> str:
     parts.append(markdown_table(
         ["locking remedy", "moment frame", "lambda", *[f"arc, {n} el." for n in meshes],
          *[f"limit, {n} el." for n in meshes], "order (limit)"], rows))
+    parts += ["", "### The continuum element (fibre_stretch, section frame) across Poisson's "
+              "ratios and on a tube", "",
+              "Rolling-up (lambda) against the exact arc and against the element's limit "
+              "(the director rod of that section and ratio); tip force (alpha = F L^2 / EI) "
+              "against the extensible elastica, which has no section deformation (no limit "
+              "of this element is known in closed form for a force). Order: observed from 16 "
+              "to 64 elements, against the limit for lambda, against the elastica for alpha. "
+              "Scenes refuse nu > 0.4 on this element; these rows set the ratio directly.",
+              ""]
+    rows = []
+    sections = report.get("continuum_sections", [])
+    meshes = sorted({r["elements"] for r in sections})
+    keys = list(dict.fromkeys((r["section"], r["poissons_ratio"], r["load"], r["value"])
+                              for r in sections))
+    for section, nu, load, value in keys:
+        cells = [r for r in sections if (r["section"], r["poissons_ratio"], r["load"],
+                                         r["value"]) == (section, nu, load, value)]
+        arc = [r["tip_error_L"] if r["converged"] else "n.c." for r in cells]
+        limit = [r["limit_error_L"] if r["converged"] and r["limit_error_L"] is not None
+                 else "-" if r["converged"] else "n.c." for r in cells]
+        tail = [r for r in cells if r["elements"] >= 16]
+        measure = "limit_error_L" if load == "moment" else "tip_error_L"
+        order = observed_order([r["elements"] for r in tail], [r[measure] for r in tail]) \
+            if len(tail) > 1 and all(r["converged"] and r[measure] for r in tail) else "-"
+        rows.append([section, nu, ("lambda = " if load == "moment" else "alpha = ") + f"{value:g}",
+                     *arc, *limit, order])
+    parts.append(markdown_table(
+        ["section", "nu", "case", *[f"exact, {n} el." for n in meshes],
+         *[f"limit, {n} el." for n in meshes], "order"], rows))
     parts += ["", "### Inner Newton iteration, structural, 16 elements, lambda = 2 (VM)", ""]
     base = report["methods"][0]["solve_ms_median"]
     parts.append(markdown_table(["method", "Newton it.", "load steps", "failed steps",
