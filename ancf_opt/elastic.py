@@ -363,18 +363,24 @@ def rod_strains(r_x: ca.SX, r_xx: ca.SX, d2: ca.SX, d2_x: ca.SX) -> ca.SX:
     per unit parameter length [1/m] of the centre line's cross-section frame.
 
     The frame is t = r_x / |r_x|, n2 = d2 made normal to t (Gram-Schmidt), n3 = t x n2;
-    K1 = n2' . n3, K2 = -t' . n3, K3 = t' . n2 with ' = d/dx, from r_xx and d2_x.
+    K1 = n2' . n3, K2 = -t' . n3, K3 = t' . n2 with ' = d/dx. With a = |r_x|, c = d2 . t,
+    w = t x d2 and m^2 = |d2|^2 - c^2 (so n2 = (d2 - c t) / m, n3 = w / m) these are
+
+        K3 = r_xx . (d2 - c t) / (a m),  K2 = -r_xx . w / (a m),
+        K1 = (d2_x . w - c r_xx . w / a) / m^2,
+
+    the frame's derivatives written out: the same values, and a Hessian of half the size
+    of the one through the normalized vectors (1.8k against 3.7k instructions).
     """
     stretch = ca.norm_2(r_x)
     t = r_x / stretch
-    t_x = (r_xx - t * ca.dot(t, r_xx)) / stretch
-    normal = d2 - ca.dot(d2, t) * t
-    normal_x = d2_x - (ca.dot(d2_x, t) + ca.dot(d2, t_x)) * t - ca.dot(d2, t) * t_x
-    size = ca.norm_2(normal)
-    n2 = normal / size
-    n2_x = (normal_x - n2 * ca.dot(n2, normal_x)) / size
-    n3 = ca.cross(t, n2)
-    return ca.vertcat(stretch, ca.dot(n2_x, n3), -ca.dot(t_x, n3), ca.dot(t_x, n2))
+    c = ca.dot(d2, t)
+    w = ca.cross(t, d2)
+    normal_squared = ca.dot(d2, d2) - c**2
+    scale = stretch * ca.sqrt(normal_squared)
+    r_xx_w = ca.dot(r_xx, w)
+    return ca.vertcat(stretch, (ca.dot(d2_x, w) - c * r_xx_w / stretch) / normal_squared,
+                      -r_xx_w / scale, (ca.dot(r_xx, d2) - c * ca.dot(r_xx, t)) / scale)
 
 
 def director_strains(r_x: ca.SX, r_y: ca.SX, r_z: ca.SX) -> ca.SX:

@@ -185,13 +185,13 @@ class ForwardSolver:
                 dp = factorization.solve(-r)
             except (np.linalg.LinAlgError, ValueError) as err:
                 return _Newton(False, p, sigma, iteration, math.inf, f"singular tangent: {err}")
-            if not np.all(np.isfinite(dp)):
+            step = float(np.linalg.norm(dp * self._step_weight))
+            if not math.isfinite(step):   # NaN or inf anywhere in dp
                 return _Newton(False, p, sigma, iteration, math.inf, "non-finite Newton step")
             if settings.method == "mip":
                 p, sigma = self._predict(p, dp)
             else:
                 p = p + dp
-            step = float(np.linalg.norm(dp * self._step_weight))
             if step > 1e3:
                 return _Newton(False, p, sigma, iteration, math.inf, f"diverged (|dp| = {step:.3g})")
             if step <= step_limit:
@@ -343,7 +343,7 @@ class ForwardSolver:
         """(p + dp, the stresses linearized along dp): the MIP update, and a Newton start."""
         model = self.kernel
         de = np.zeros(model.reference_coordinates.size)
-        de[~model.fixed] = dp
+        de[model.free_positions] = dp
         return p + dp, model.stresses(model.nodal_coordinates(p), de)
 
     def load_sensitivity(self, result: ForwardResult, directions: np.ndarray) -> np.ndarray:

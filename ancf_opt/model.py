@@ -105,11 +105,13 @@ class ElementFunctions:
             c_ds = group.weight @ ds
             # Chain through A last: the pointwise tangent in q is n_q x n_q, A is sparse.
             forces += a.T @ (jac.T @ c_ds)
-            stiffness += a.T @ (jac.T @ group.weight @ jac + hess) @ a
+            # K is symmetric: only its lower triangle is computed, the rest mirrored below.
+            stiffness += ca.tril(a.T @ (jac.T @ group.weight @ jac + hess) @ a)
             stresses.append(c_ds + group.weight @ (jac @ (a @ de)))
             energy += 0.5 * ca.dot(ds, c_ds)
             sigmas.append(sigma)
         sigma = ca.vertcat(*sigmas)
+        stiffness = ca.densify(stiffness + ca.tril(stiffness, False).T)
         return ElementFunctions(
             tangent=ca.Function("element_tangent", [e, e0, props, sigma], [forces, stiffness]),
             stress=ca.Function("element_stress", [e, e0, props, de], [ca.vertcat(*stresses)]),
@@ -209,6 +211,12 @@ class BeamModel:
                 for end, load in zip(ends, self.loads)]
 
     @cached_property
+    def free_positions(self) -> np.ndarray:
+        """The global numbers of the free coordinates (n_free,), in the order of p (an
+        integer index: cheaper per Newton iteration than the boolean mask)."""
+        return np.flatnonzero(~self.fixed)
+
+    @cached_property
     def free_index(self) -> np.ndarray:
         """Global coordinate -> position in p, or -1 where fixed."""
         index = np.full(self.fixed.shape, -1)
@@ -224,12 +232,12 @@ class BeamModel:
     def nodal_coordinates(self, p: np.ndarray) -> np.ndarray:
         """Full coordinate vector e (12 * n_nodes,) from the free coordinates p (B2)."""
         e = self.reference_coordinates.copy()
-        e[~self.fixed] = p
+        e[self.free_positions] = p
         return e
 
     def free_coordinates(self, e: np.ndarray) -> np.ndarray:
         """p, the free part of a full coordinate vector e."""
-        return np.asarray(e)[~self.fixed]
+        return np.asarray(e)[self.free_positions]
 
     def node_positions(self, e: np.ndarray) -> np.ndarray:
         """(n_nodes, dimension) nodal positions [m] of a full coordinate vector."""
@@ -710,7 +718,7 @@ class _CompiledAssembly:
     def _start(self, p: np.ndarray, u: np.ndarray) -> np.ndarray:
         """Set e, the moments and the tensions from (p, u); the residual's constant-load
         part."""
-        self.e[~self.model.fixed] = p
+        self.e[self.model.free_positions] = p
         if self.moments.size:
             self.moments[:] = u[self.moment_index]
         for _, _, tensions, slots in self.cables:
