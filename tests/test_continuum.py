@@ -8,7 +8,10 @@ from ancf_opt.element import straight_nodal_coordinates
 from ancf_opt.forward import ForwardSolver
 from ancf_opt.model import BeamModel, ElementFunctions
 from ancf_opt.scene import build_model, load_cases, parse_scene
-from ancf_opt.validation.references import circular_arc_tip, director_rod_arc_tip
+from ancf_opt.validation.paper_problems import stepped_robot_director_rod_tip, \
+    stepped_robot_scene
+from ancf_opt.validation.references import circular_arc_tip, director_rod_arc_tip, \
+    director_rod_chain_tip
 
 from conftest import DIAMETER, LENGTH, NU, YOUNG, scene_dict
 from test_forward import arc_nodal_coordinates
@@ -166,3 +169,26 @@ def test_a_curved_reference_integrates_the_section_by_quadrature():
     with pytest.raises(ValueError, match="elastic.section_integral"):
         ContinuumModel(section_integral="analytic")
 
+
+
+def test_the_director_rod_chain_of_equal_segments_is_one_director_rod_arc():
+    moment = np.pi * EI / LENGTH
+    whole, _ = director_rod_arc_tip(moment, YOUNG, NU, DIAMETER / 2, 0.0, LENGTH)
+    chain = director_rod_chain_tip(moment, YOUNG, NU, np.full(4, DIAMETER / 2), np.zeros(4),
+                                   np.full(4, LENGTH / 4))
+    assert np.linalg.norm(chain - whole) < 1e-12 * LENGTH
+
+
+def test_the_stepped_continuum_robot_converges_to_the_director_rod_chain():
+    """The continuum stepped robot (issue 14): 0.33 L off at one element per segment,
+    converging to the chain of director-rod arcs as the segments are refined."""
+    errors = []
+    for per_segment in (2, 4):
+        scene = parse_scene(stepped_robot_scene(per_segment, lambdas=(0.5,),
+                                                elastic={"model": "continuum"}))
+        result = ForwardSolver(build_model(scene), scene.solver).solve(
+            load_cases(scene)[0].loads)
+        assert result.converged, result.status
+        exact = stepped_robot_director_rod_tip(float(load_cases(scene)[0].loads[1]))
+        errors.append(np.linalg.norm(_tip(result) - exact) / LENGTH)
+    assert errors[1] < 0.25 * errors[0] and errors[1] < 3e-3

@@ -24,8 +24,8 @@ from ..settings import ForwardSettings
 from ..codegen import DEFAULT_FLAGS, NATIVE_FLAGS, NativeFunction, temporary_cache
 from ..model import ElementFunctions
 from ..cross_section import AVERAGE_SECOND_MOMENTS
-from ..validation.paper_problems import stepped_robot_exact_strain_range, stepped_robot_exact_tip, \
-    stepped_robot_scene
+from ..validation.paper_problems import stepped_robot_director_rod_tip, \
+    stepped_robot_exact_strain_range, stepped_robot_exact_tip, stepped_robot_scene
 from ..validation.references import circular_arc_tip, director_rod_arc_tip, \
     elastica_tip_force
 from ..strain import outer_surface_axial_strain
@@ -235,10 +235,13 @@ def run_forward_benchmark(out: Path, repeats: int = 5, elements=(4, 8, 16, 32, 6
     for rule in AVERAGE_SECOND_MOMENTS:
         for per_segment, elastic in ((1, MODELS["structural"]), (2, MODELS["structural"]),
                                      (4, MODELS["structural"]), (1, MODELS["continuum"]),
-                                     (2, MODELS["continuum"])):
+                                     (2, MODELS["continuum"]), (4, MODELS["continuum"]),
+                                     (8, MODELS["continuum"])):
             if elastic is MODELS["continuum"] and rule != "mean_diameter":
                 continue
-            scene = parse_scene(stepped_robot_scene(per_segment, rule, elastic=elastic))
+            data = stepped_robot_scene(per_segment, rule, elastic=elastic)
+            data["solver"] = {"compile": compile_functions}
+            scene = parse_scene(data)
             model = build_model(scene)
             solver = ForwardSolver(model, scene.solver)
             for case in load_cases(scene):
@@ -250,6 +253,9 @@ def run_forward_benchmark(out: Path, repeats: int = 5, elements=(4, 8, 16, 32, 6
                     "elements": scene.n_elements, "lambda": case.value, "moment_Nm": moment,
                     "converged": result.converged,
                     "tip_error_L": _tip_error(result, stepped_robot_exact_tip(moment)),
+                    "director_rod_error_L": _tip_error(
+                        result, stepped_robot_director_rod_tip(moment))
+                    if scene.elastic.name == "continuum" else None,
                     "strain_min": strain[0], "strain_max": strain[1],
                     "exact_strain_min": stepped_robot_exact_strain_range(moment)[0],
                     "exact_strain_max": stepped_robot_exact_strain_range(moment)[1]})
@@ -432,13 +438,16 @@ def _reportmarkdown_table(report: dict, elements: list[int]) -> str:
     parts += ["", "### Stepped robot (Section 6.2): tip error / L against the chain of arcs, "
               "outer-surface axial strain", "",
               "Paper, lambda = 1/2: ANCF -0.0908 .. +0.0901, ANSYS -0.08877 .. +0.08596. "
-              "'exact' is the chain of arcs' outer fibre, +-k R + (k R)^2 / 2.", ""]
+              "'exact' is the chain of arcs' outer fibre, +-k R + (k R)^2 / 2. 'director-rod "
+              "chain': the continuum element's limit (a director-rod arc per segment, "
+              "`stepped_robot_director_rod_tip`).", ""]
     parts.append(markdown_table(
-        ["I_ave", "model", "elements", "lambda", "M [N m]", "tip error / L", "strain min",
-         "strain max", "exact min", "exact max"],
+        ["I_ave", "model", "elements", "lambda", "M [N m]", "tip error / L",
+         "vs director-rod chain / L", "strain min", "strain max", "exact min", "exact max"],
         [[r["average_second_moment"], r["model"], r["elements"], r["lambda"], r["moment_Nm"],
-          r["tip_error_L"] if r["converged"] else "not converged", r["strain_min"],
-          r["strain_max"], r["exact_strain_min"], r["exact_strain_max"]]
+          r["tip_error_L"] if r["converged"] else "not converged",
+          "-" if r.get("director_rod_error_L") is None else r["director_rod_error_L"],
+          r["strain_min"], r["strain_max"], r["exact_strain_min"], r["exact_strain_max"]]
          for r in report["stepped"]]))
     parts += ["", "### Element tangent, one mapped call over 16 elements", ""]
     structural = report["element_tangent"][0]["compiled_ms"]

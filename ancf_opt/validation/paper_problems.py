@@ -9,7 +9,7 @@ import math
 
 import numpy as np
 
-from .references import chain_of_arcs_tip
+from .references import chain_of_arcs_tip, director_rod_chain_tip
 
 LENGTH, YOUNG, POISSON, DENSITY = 0.4, 40.0e6, 0.4, 1200.0
 WIDE, THIN = 0.02, 0.01
@@ -45,6 +45,14 @@ def stepped_robot_exact_tip(moment: float) -> np.ndarray:
     """Tip (3,) [m] of the inextensible stepped robot under a tip moment [N m] about y:
     a chain of arcs with curvature M / (E I_e) per segment."""
     return chain_of_arcs_tip(_segment_curvatures(moment), np.full(SEGMENTS, LENGTH / SEGMENTS))
+
+
+def stepped_robot_director_rod_tip(moment: float) -> np.ndarray:
+    """Tip (3,) [m] of the stepped robot as a director rod (the continuum element's
+    limit with the fibre stretch): a chain of director-rod arcs, one per segment."""
+    radii = np.array([WIDE / 2, THIN / 2] * (SEGMENTS // 2))
+    return director_rod_chain_tip(moment, YOUNG, POISSON, radii, np.zeros(SEGMENTS),
+                                  np.full(SEGMENTS, LENGTH / SEGMENTS))
 
 
 def stepped_robot_exact_strain_range(moment: float) -> tuple[float, float]:

@@ -90,6 +90,24 @@ def director_rod_arc_tip(moment: float, youngs_modulus: float, poissons_ratio: f
     return circular_arc_tip(state[1] / state[0], state[0] * length), state
 
 
+def director_rod_chain_tip(moment: float, youngs_modulus: float, poissons_ratio: float,
+                           outer_radii: np.ndarray, inner_radii: np.ndarray,
+                           segment_lengths: np.ndarray, axial_strain: str = "stretch"
+                           ) -> np.ndarray:
+    """Tip (3,) [m] of a stepped director rod under the end moment [N m]: every segment
+    carries the same moment and no force, so each is the arc of
+    :func:`director_rod_arc_tip` for its section (curvature k / s per arc length, length
+    s l); the junctions between sections, one element long in a mesh, vanish under
+    refinement. Radii and lengths [m] per segment."""
+    curvatures, lengths = [], []
+    for outer, inner, length in zip(outer_radii, inner_radii, segment_lengths):
+        _, (stretch, curvature, _, _) = director_rod_arc_tip(
+            moment, youngs_modulus, poissons_ratio, outer, inner, length, axial_strain)
+        curvatures.append(curvature / stretch)
+        lengths.append(stretch * length)
+    return chain_of_arcs_tip(np.array(curvatures), np.array(lengths))
+
+
 def elastica_tip_force(force: float, length: float, bending_stiffness: float,
                        axial_stiffness: float | None = None) -> np.ndarray:
     """Tip (3,) [m] of a cantilever under a dead tip force ``force`` [N] along -z.
