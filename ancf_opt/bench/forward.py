@@ -72,7 +72,9 @@ def _tip_error(result, exact) -> float:
 
 
 def _timed(scene, case_index: int, repeats: int, settings: ForwardSettings | None = None):
-    """(result, build_s, prepare_s, median solve_s, min solve_s) of one case."""
+    """(result, build_s, prepare_s, first solve_s, median solve_s, min solve_s) of one
+    case; the median and min are of the ``repeats`` solves after the first, which also
+    fills what a solver caches on first use."""
     ElementFunctions.build.cache_clear()  # time the symbolic build itself, not a cache hit
     start = time.perf_counter()
     model = build_model(scene)
@@ -82,11 +84,12 @@ def _timed(scene, case_index: int, repeats: int, settings: ForwardSettings | Non
     solver = ForwardSolver(model, settings or scene.solver)
     prepare = time.perf_counter() - start
     case = load_cases(scene)[case_index]
+    first = solver.solve(case.loads).solve_time_s
     times, result = [], None
     for _ in range(repeats):
         result = solver.solve(case.loads)
         times.append(result.solve_time_s)
-    return result, build, prepare, statistics.median(times), min(times)
+    return result, build, prepare, first, statistics.median(times), min(times)
 
 
 def _median_call(function, args, repeats: int, calls: int = 20) -> float:
@@ -121,13 +124,14 @@ def run_forward_benchmark(out: Path, repeats: int = 5, elements=(4, 8, 16, 32, 6
         compiled = compile_functions
         for n in elements:
             scene = _scene(n, MODELS[name], compiled)
-            result, build, prepare, median, fastest = _timed(
+            result, build, prepare, first, median, fastest = _timed(
                 scene, 2, repeats, dataclasses.replace(scene.solver, element=element))
             report["timing"].append({
                 "model": name, "element": element, "elements": n, "compiled": compiled,
                 "tip_error_L": _tip_error(result, circular_arc_tip(2 * np.pi / LENGTH, LENGTH)),
                 "newton_iterations": result.newton_iterations, "load_steps": result.load_steps,
                 "failed_steps": result.failed_steps, "build_s": build, "compile_s": prepare,
+                "first_solve_ms": 1e3 * first,
                 "solve_ms_median": 1e3 * median, "solve_ms_min": 1e3 * fastest,
                 "converged": result.converged})
             print(f"  rolling-up lambda=2 {name:10s} {element:7s} {n:3d} el: "
@@ -208,7 +212,7 @@ def run_forward_benchmark(out: Path, repeats: int = 5, elements=(4, 8, 16, 32, 6
 
     # 4. Inner iterations at 16 elements, lambda = 2 (structural, VM for a fair ratio).
     for method in ("mip", "displacement", "rootfinder"):
-        result, _, prepare, median, _ = _timed(_scene(16, MODELS["structural"], False), 2,
+        result, _, prepare, _, median, _ = _timed(_scene(16, MODELS["structural"], False), 2,
                                                repeats, ForwardSettings(method=method))
         report["methods"].append({"method": method, "newton_iterations": result.newton_iterations,
                                   "load_steps": result.load_steps,
@@ -307,6 +311,7 @@ def _iteration_breakdown(element: str, planar, repeats: int, compile_functions: 
                    mesh={"elements": 16, "planar": planar})
     solver = ForwardSolver(build_model(scene), dataclasses.replace(scene.solver, element=element))
     loads = load_cases(scene)[2].loads
+    solver.solve(loads)   # first use fills the solver's caches, as in _timed
     times = []
     for _ in range(repeats):
         result = solver.solve(loads)
@@ -342,7 +347,8 @@ def _iteration_breakdown(element: str, planar, repeats: int, compile_functions: 
 
 def _reportmarkdown_table(report: dict, elements: list[int]) -> str:
     parts = [f"Machine: {report['machine']}; times are medians of {report['repeats']} solves "
-             "after the build. Produced by `ancf-opt bench forward`.", ""]
+             "after the build and a first solve (its time is its own column). Produced by "
+             "`ancf-opt bench forward`.", ""]
     if "cold_compile_s" in report:
         parts += [f"Symbolic build plus compilation of the structural element functions with an "
                   f"empty cache (`gcc {' '.join(NATIVE_FLAGS)}`, called through ctypes): "
@@ -351,11 +357,12 @@ def _reportmarkdown_table(report: dict, elements: list[int]) -> str:
     parts += ["### Rolling-up, lambda = 2 (closed circle)", ""]
     parts.append(markdown_table(
         ["model", "element", "elements", "compiled", "tip error / L", "Newton it.", "load steps",
-         "failed steps", "build s", "compile s", "solve ms (median)", "solve ms (min)"],
+         "failed steps", "build s", "compile s", "first solve ms", "solve ms (median)",
+         "solve ms (min)"],
         [[r["model"], ELEMENT_LABELS[r["element"]], r["elements"], r["compiled"],
           r["tip_error_L"], r["newton_iterations"],
-          r["load_steps"], r["failed_steps"], r["build_s"], r["compile_s"], r["solve_ms_median"],
-          r["solve_ms_min"]] for r in report["timing"]]))
+          r["load_steps"], r["failed_steps"], r["build_s"], r["compile_s"], r["first_solve_ms"],
+          r["solve_ms_median"], r["solve_ms_min"]] for r in report["timing"]]))
     parts += ["", "### Rolling-up tip error / L against element count", ""]
     rows = []
     for model, element in PATHS:

@@ -48,8 +48,11 @@ no leading dot, at most 100 characters."""
 
 CONTINUUM_MAX_POISSON = 0.4
 """Above this Poisson's ratio the continuum element locks volumetrically on coarse meshes
-(it still converges to its director-rod limit under refinement: 4.1e-4 L at 64 elements
-for nu = 0.49; allowing it waits for issue 14's checks on tubes and other loads)."""
+(rolling-up lambda = 1 at 16 elements: 5.6e-2 L from its director-rod limit at nu = 0.49
+against 1.0e-2 L at 0.4). Under refinement it converges at every nu up to 0.49 and on
+tubes (`bench forward`, the continuum table across Poisson's ratios: 4.1e-4 L at 64
+elements for 0.49), so the cap guards coarse meshes only; a mesh-dependent cap instead
+is left open (issue 14)."""
 
 
 # -- reading helpers ------------------------------------------------------------------
