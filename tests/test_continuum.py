@@ -11,7 +11,7 @@ from ancf_opt.scene import build_model, load_cases, parse_scene
 from ancf_opt.validation.paper_problems import stepped_robot_director_rod_tip, \
     stepped_robot_scene
 from ancf_opt.validation.references import circular_arc_tip, director_rod_arc_tip, \
-    director_rod_chain_tip
+    director_rod_chain_tip, elastica_tip_force
 
 from conftest import DIAMETER, LENGTH, NU, YOUNG, scene_dict
 from test_forward import arc_nodal_coordinates
@@ -192,3 +192,18 @@ def test_the_stepped_continuum_robot_converges_to_the_director_rod_chain():
         exact = stepped_robot_director_rod_tip(float(load_cases(scene)[0].loads[1]))
         errors.append(np.linalg.norm(_tip(result) - exact) / LENGTH)
     assert errors[1] < 0.25 * errors[0] and errors[1] < 3e-3
+
+
+def test_the_shearable_elastica_is_timoshenkos_cantilever_for_a_small_force():
+    """Reissner's planar rod: for a small tip force the deflection is F L^3 / (3 EI) +
+    F L / GA (Timoshenko's cantilever, shear coefficient 1); a stiff shear gives the
+    extensible elastica back."""
+    ea = YOUNG * np.pi * (DIAMETER / 2) ** 2
+    ga = ea / (2 * (1 + NU))
+    force = 1e-4 * EI / LENGTH**2
+    tip = elastica_tip_force(force, LENGTH, EI, ea, ga)
+    timoshenko = force * LENGTH**3 / (3 * EI) + force * LENGTH / ga
+    assert abs(-tip[2] - timoshenko) <= 1e-5 * timoshenko
+    large = 100 * EI / LENGTH**2
+    stiff = elastica_tip_force(large, LENGTH, EI, ea, 1e12 * ga)
+    assert np.linalg.norm(stiff - elastica_tip_force(large, LENGTH, EI, ea)) < 1e-8 * LENGTH

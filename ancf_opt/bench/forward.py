@@ -174,7 +174,7 @@ def run_forward_benchmark(out: Path, repeats: int = 5, elements=(4, 8, 16, 32, 6
     # 3b. The default continuum element across Poisson's ratios and on a tube: rolling-up
     # against the arc and its director-rod limit, tip forces against the elastica.
     report["continuum_sections"] = []
-    meshes = [n for n in elements if n >= 8]
+    meshes = elements
     for label, nu, outer, inner in CONTINUUM_SECTIONS:
         geometry = {"length": LENGTH, "outer_diameter": 2 * outer, "inner_diameter": 2 * inner}
         section_ei = YOUNG * np.pi * (outer**4 - inner**4) / 4
@@ -201,9 +201,12 @@ def run_forward_benchmark(out: Path, repeats: int = 5, elements=(4, 8, 16, 32, 6
                         limit = _tip_error(result, director_rod_arc_tip(
                             moment, YOUNG, nu, outer, inner, LENGTH, "stretch")[0])
                     else:
-                        exact = elastica_tip_force(case.value * section_ei / LENGTH**2,
-                                                   LENGTH, section_ei, section_ea)
-                        limit = None
+                        force = case.value * section_ei / LENGTH**2
+                        exact = elastica_tip_force(force, LENGTH, section_ei, section_ea)
+                        # The element's directors shear against r_x: uniform shear, GA.
+                        limit = _tip_error(result, elastica_tip_force(
+                            force, LENGTH, section_ei, section_ea,
+                            section_ea / (2 * (1 + nu))))
                     report["continuum_sections"].append({
                         "section": label, "poissons_ratio": nu, "load": load,
                         "value": case.value, "elements": n, "converged": result.converged,
@@ -403,13 +406,14 @@ def _reportmarkdown_table(report: dict, elements: list[int]) -> str:
          *[f"limit, {n} el." for n in meshes], "order (limit)"], rows))
     parts += ["", "### The continuum element (fibre_stretch, section frame) across Poisson's "
               "ratios and on a tube", "",
-              "Rolling-up (lambda) against the exact arc and against the element's limit "
-              "(the director rod of that section and ratio); tip force (alpha = F L^2 / EI) "
-              "against the extensible elastica, which has no section deformation (no limit "
-              "of this element is known in closed form for a force). Order: observed from 16 "
-              "to 64 elements, against the limit for lambda, against the elastica for alpha. "
-              "Scenes refuse nu > 0.4 on this element; these rows set the ratio directly.",
-              ""]
+              "'rod': rolling-up (lambda) against the exact arc, tip force (alpha = F L^2 / "
+              "EI) against the extensible elastica. 'nearest': rolling-up against the "
+              "element's limit (the director rod of that section and ratio), tip force "
+              "against the shearable (Reissner) elastica with GA (the element's directors "
+              "shear uniformly over the section); no closed-form limit of this element is "
+              "known for a force, whose section also narrows with the curvature. Order: "
+              "observed against 'nearest' from 16 to 64 elements. Scenes refuse nu > 0.4 on "
+              "this element; these rows set the ratio directly.", ""]
     rows = []
     sections = report.get("continuum_sections", [])
     meshes = sorted({r["elements"] for r in sections})
@@ -419,17 +423,17 @@ def _reportmarkdown_table(report: dict, elements: list[int]) -> str:
         cells = [r for r in sections if (r["section"], r["poissons_ratio"], r["load"],
                                          r["value"]) == (section, nu, load, value)]
         arc = [r["tip_error_L"] if r["converged"] else "n.c." for r in cells]
-        limit = [r["limit_error_L"] if r["converged"] and r["limit_error_L"] is not None
-                 else "-" if r["converged"] else "n.c." for r in cells]
+        limit = [r["limit_error_L"] if r["converged"] else "n.c." for r in cells]
         tail = [r for r in cells if r["elements"] >= 16]
-        measure = "limit_error_L" if load == "moment" else "tip_error_L"
-        order = observed_order([r["elements"] for r in tail], [r[measure] for r in tail]) \
-            if len(tail) > 1 and all(r["converged"] and r[measure] for r in tail) else "-"
+        order = observed_order([r["elements"] for r in tail],
+                               [r["limit_error_L"] for r in tail]) \
+            if len(tail) > 1 and all(r["converged"] and r["limit_error_L"] for r in tail) \
+            else "-"
         rows.append([section, nu, ("lambda = " if load == "moment" else "alpha = ") + f"{value:g}",
                      *arc, *limit, order])
     parts.append(markdown_table(
-        ["section", "nu", "case", *[f"exact, {n} el." for n in meshes],
-         *[f"limit, {n} el." for n in meshes], "order"], rows))
+        ["section", "nu", "case", *[f"rod, {n} el." for n in meshes],
+         *[f"nearest, {n} el." for n in meshes], "order"], rows))
     parts += ["", "### Inner Newton iteration, structural, 16 elements, lambda = 2 (VM)", ""]
     base = report["methods"][0]["solve_ms_median"]
     parts.append(markdown_table(["method", "Newton it.", "load steps", "failed steps",

@@ -109,14 +109,17 @@ def director_rod_chain_tip(moment: float, youngs_modulus: float, poissons_ratio:
 
 
 def elastica_tip_force(force: float, length: float, bending_stiffness: float,
-                       axial_stiffness: float | None = None) -> np.ndarray:
+                       axial_stiffness: float | None = None,
+                       shear_stiffness: float | None = None) -> np.ndarray:
     """Tip (3,) [m] of a cantilever under a dead tip force ``force`` [N] along -z.
 
-    Solves the (extensible when axial_stiffness [N] is given) elastica
-    EI phi'' = -F (1 + eps) cos phi, eps = F sin phi / EA, x' = (1 + eps) cos phi,
-    z' = -(1 + eps) sin phi, with phi(0) = 0, x(0) = z(0) = 0, phi'(L) = 0, by
-    scipy's collocation BVP solver to a relative tolerance of 1e-10, continued in the
-    load from F = EI / L^2 in doublings.
+    Solves the (extensible when axial_stiffness EA [N] is given, shearable when
+    shear_stiffness GA [N] is: Reissner's planar rod) elastica in the section angle phi:
+    EI phi'' = -F x', x' = (1 + eps) cos phi + gamma sin phi, z' = -(1 + eps) sin phi
+    + gamma cos phi, with the section's axial and shear strains eps = F sin phi / EA and
+    gamma = -F cos phi / GA, phi(0) = 0, x(0) = z(0) = 0, phi'(L) = 0, by scipy's
+    collocation BVP solver to a relative tolerance of 1e-10, continued in the load from
+    F = EI / L^2 in doublings.
     """
     s = np.linspace(0.0, length, 201)
     guess = None
@@ -126,23 +129,22 @@ def elastica_tip_force(force: float, length: float, bending_stiffness: float,
     steps = max(1, int(np.ceil(np.log2(abs(force) / start)))) if start > 0 else 1
     for level in np.geomspace(start, abs(force), steps + 1)[1:] if steps > 1 else [force]:
         solution = _elastica(np.sign(force) * level if force else 0.0, length,
-                             bending_stiffness, axial_stiffness, s, guess)
+                             bending_stiffness, axial_stiffness, shear_stiffness, s, guess)
         guess = solution.sol(s)
     end = solution.sol(length)
     return np.array([end[2], 0.0, end[3]])
 
 
-def _elastica(force, length, bending_stiffness, axial_stiffness, s, guess):
+def _elastica(force, length, bending_stiffness, axial_stiffness, shear_stiffness, s, guess):
     f_ei = force / bending_stiffness
-
-    def stretch(phi):
-        return 1.0 if axial_stiffness is None else 1.0 + force * np.sin(phi) / axial_stiffness
 
     def rhs(s, y):
         phi, kappa = y[0], y[1]
-        lam = stretch(phi)
-        return np.vstack([kappa, -f_ei * lam * np.cos(phi), lam * np.cos(phi),
-                          -lam * np.sin(phi)])
+        lam = 1.0 if axial_stiffness is None else 1.0 + force * np.sin(phi) / axial_stiffness
+        gamma = 0.0 if shear_stiffness is None else -force * np.cos(phi) / shear_stiffness
+        dx = lam * np.cos(phi) + gamma * np.sin(phi)
+        dz = -lam * np.sin(phi) + gamma * np.cos(phi)
+        return np.vstack([kappa, -f_ei * dx, dx, dz])
 
     def bc(ya, yb):
         return np.array([ya[0], ya[2], ya[3], yb[1]])
