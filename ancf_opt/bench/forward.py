@@ -49,6 +49,8 @@ PATHS = (("structural", "planar"), ("structural", "spatial"), ("continuum", "spa
 """(elastic model, solver.element) of the timed rows: the structural model on the planar
 element (the default for these planar scenes) and on the 3D element, the continuum model."""
 ELEMENT_LABELS = {"planar": "planar", "spatial": "3D"}
+BREAKDOWN_ROUNDS = 5
+"""Rounds of the per-iteration breakdown (medians over them are reported)."""
 ELEMENT_TANGENT_ROWS = (
     ("structural", "structural", None, NATIVE_FLAGS),
     ("continuum (closed-form section)", "continuum", None, NATIVE_FLAGS),
@@ -290,9 +292,13 @@ def run_forward_benchmark(out: Path, repeats: int = 5, elements=(4, 8, 16, 32, 6
 
     # 7. Where a Newton iteration goes: 16 elements, lambda = 2, on the planar element, on
     # the 3D element with the out-of-plane coordinates fixed, and with all of them free.
-    report["iteration"] = [_iteration_breakdown(element, planar, repeats, compile_functions)
-                           for element, planar in (("planar", "auto"), ("spatial", "auto"),
-                                                   ("spatial", False))]
+    # Five rounds, spread over the bench's last seconds: this shared machine's noise comes
+    # in bursts longer than one round, so each figure is the median of the rounds.
+    rounds = {key: [] for key in (("planar", "auto"), ("spatial", "auto"), ("spatial", False))}
+    for _ in range(BREAKDOWN_ROUNDS):
+        for (element, planar), records in rounds.items():
+            records.append(_iteration_breakdown(element, planar, repeats, compile_functions))
+    report["iteration"] = [_median_record(records) for records in rounds.values()]
 
     # 8. Exudyn's planar ANCF cable on the same closed circle, in the same run (optional).
     if exudyn_reference.available():
@@ -346,6 +352,18 @@ def _iteration_breakdown(element: str, planar, repeats: int, compile_functions: 
             "kernel_us": 1e6 * kernel, "assembly_us": 1e6 * assembly, "solve_us": 1e6 * solve,
             "stresses_us": 1e6 * stresses,
             "loop_us": 1e6 * (iteration - kernel - assembly - solve - stresses)}
+
+
+def _median_record(records: list[dict]) -> dict:
+    """The first record with every timing replaced by its median over the records, and
+    the range of the time per iteration."""
+    out = dict(records[0])
+    for key, value in out.items():
+        if key.endswith(("_us", "_ms")) and isinstance(value, float):
+            out[key] = statistics.median(r[key] for r in records)
+    out["iteration_us_range"] = [min(r["iteration_us"] for r in records),
+                                 max(r["iteration_us"] for r in records)]
+    return out
 
 
 def _reportmarkdown_table(report: dict, elements: list[int]) -> str:
@@ -469,16 +487,21 @@ def _reportmarkdown_table(report: dict, elements: list[int]) -> str:
                                   r["compiled_ms"], r["compiled_ms"] / structural, r["compile_s"]]
                                  for r in report["element_tangent"]]))
     parts += ["", "### Where a Newton iteration goes (structural, 16 elements, lambda = 2, "
-              "cold from the straight robot)", ""]
+              "cold from the straight robot)", "",
+              f"Medians over {BREAKDOWN_ROUNDS} rounds (each: a first solve, then "
+              f"{report['repeats']} timed ones and the parts timed alone); the range is "
+              "that of the rounds' time per iteration.", ""]
     parts.append(markdown_table(
         ["element", "out-of-plane coordinates", "free", "half-bandwidth", "solve ms",
-         "Newton it.", "load steps", "failed steps", "us per iteration", "element loop us",
-         "rest of assembly us", "banded LU + solve us", "stresses us", "loop us"],
+         "Newton it.", "load steps", "failed steps", "us per iteration", "range us",
+         "element loop us", "rest of assembly us", "banded LU + solve us", "stresses us",
+         "loop us"],
         [[r["element"], "none" if r["element"] == "planar" else
           "fixed" if r["planar"] else "free", r["free_coordinates"], r["half_bandwidth"],
           r["solve_ms"], r["newton_iterations"], r["load_steps"], r["failed_steps"],
-          r["iteration_us"], r["kernel_us"], r["assembly_us"], r["solve_us"],
-          r["stresses_us"], r["loop_us"]] for r in report["iteration"]]))
+          r["iteration_us"], "%.0f-%.0f" % tuple(r["iteration_us_range"]), r["kernel_us"],
+          r["assembly_us"], r["solve_us"], r["stresses_us"], r["loop_us"]]
+         for r in report["iteration"]]))
     parts += ["", "### Exudyn's ANCFCable2D on the same problem (same run)", ""]
     if "exudyn" not in report:
         parts.append("Exudyn is not installed (`pip install -e \".[compare]\"`); not compared.")
