@@ -274,8 +274,8 @@ class BeamModel:
     def prepare(self) -> None:
         """Build (and, with ``compile``, compile) the numeric functions now, not on first use."""
         for name in ("_mapped_tangent", "_mapped_forces", "_mapped_stress", "_moment_jacobian",
-                     "_moment_forces", "_moment_matrices", "_constant_loads", "_cable_first",
-                     "_assembly"):
+                     "_moment_forces", "_moment_matrices", "_moment_columns", "_constant_loads",
+                     "_cable_first", "_assembly"):
             getattr(self, name)
         if self._assembly is None:
             # Without the compiled assembly the tangent takes the cable Hessians from here.
@@ -383,6 +383,15 @@ class BeamModel:
         elems = np.array([self.loads[k].element for k in self._moment_loads], dtype=int)
         return (elems, np.array([self.loads[k].xi for k in self._moment_loads], dtype=float),
                 np.ascontiguousarray(self.properties[elems, 0]))
+
+    @cached_property
+    def _moment_columns(self) -> tuple[np.ndarray, np.ndarray]:
+        """Index arrays (n_moments, 24, 1) and (n_moments, 1, 3) of every moment load's
+        block G^T in the load matrix: its element's coordinates, its three columns."""
+        elems, _, _ = self._moment_sites
+        columns = np.array([np.arange(self.load_slices[k].start, self.load_slices[k].stop)
+                            for k in self._moment_loads], dtype=int).reshape(-1, 3)
+        return self.element_dofs[elems][:, :, None], columns[:, None, :]
 
     @cached_property
     def _cable_loads(self) -> list[int]:
@@ -509,10 +518,9 @@ class BeamModel:
         if self._moment_matrices is not None:
             elems, xi, length = self._moment_sites
             g = np.array(self._moment_matrices(e[self.element_dofs[elems]].T, xi, length))
-            size = self.coordinates_per_element
-            for j, (k, element) in enumerate(zip(self._moment_loads, elems)):
-                g_j = g[:, size * j:size * (j + 1)]
-                out[self.element_dofs[element], self.load_slices[k]] += g_j.T
+            rows, columns = self._moment_columns
+            # (3, 24 n) -> (n, 24, 3): G_j^T of moment j; each moment has its own columns.
+            out[rows, columns] += g.reshape(3, len(elems), -1).transpose(1, 2, 0)
         for dofs, slot, _, _, gradient, _ in self._cable_derivatives(e):
             np.add.at(out, (dofs, np.broadcast_to(slot[:, None], dofs.shape)), -gradient)
         return out[~self.fixed]

@@ -170,22 +170,32 @@ class PlanarBeamModel(BeamModel):
         free-coordinate directions dp (n_free, k) at planar coordinates e."""
         dp = np.asarray(dp, dtype=float)
         columns = dp.reshape(dp.shape[0], -1)
-        de = np.zeros((self.reference_coordinates.size, columns.shape[1]))
-        de[~self.fixed] = columns
-        spatial = self.spatial(e).reshape(-1, COORDINATES_PER_NODE)
-        out = np.zeros((self.spatial_model.reference_coordinates.size, columns.shape[1]))
-        out[self.selection] = de
+        spatial = self.spatial_model.reference_coordinates.copy()
+        spatial[self.selection] = e
+        nodes = spatial.reshape(-1, COORDINATES_PER_NODE)
+        out = np.zeros((spatial.size, columns.shape[1]))
+        out[self.selection[self.free_positions]] = columns
         per_node = out.reshape(-1, COORDINATES_PER_NODE, columns.shape[1])
-        r_x = spatial[:, GRADIENT_X:GRADIENT_X + 3]
+        # r_z = t x r_y with t = r_x / |r_x| and r_y the fixed plane normal:
+        # d r_z = dt x r_y = -[r_y]x (I - t t^T) / |r_x| d r_x, one 3 x 3 map per node.
+        r_x = nodes[:, GRADIENT_X:GRADIENT_X + 3]
         size = np.linalg.norm(r_x, axis=1)
         t = r_x / size[:, None]
-        dr_x = per_node[:, GRADIENT_X:GRADIENT_X + 3, :]
-        dt = (dr_x - t[:, :, None] * np.einsum("ni,nik->nk", t, dr_x)[:, None, :]) \
-            / size[:, None, None]
-        r_y = spatial[:, GRADIENT_Y:GRADIENT_Y + 3]
-        per_node[:, GRADIENT_Z:GRADIENT_Z + 3, :] = _cross_rows(dt, r_y[:, :, None])
-        result = out[~self.spatial_model.fixed]
+        projection = (np.eye(3) - t[:, :, None] * t[:, None, :]) / size[:, None, None]
+        per_node[:, GRADIENT_Z:GRADIENT_Z + 3, :] = \
+            self._normal_cross @ projection @ per_node[:, GRADIENT_X:GRADIENT_X + 3, :]
+        result = out[self.spatial_model.free_positions]
         return result.reshape((-1,) + dp.shape[1:])
+
+    @cached_property
+    def _normal_cross(self) -> np.ndarray:
+        """-[r_y]x (n_nodes, 3, 3): a x r_y = -[r_y]x a, with the held r_y of each node."""
+        r_y = self.spatial_model.reference_coordinates.reshape(
+            -1, COORDINATES_PER_NODE)[:, GRADIENT_Y:GRADIENT_Y + 3]
+        zero = np.zeros(len(r_y))
+        return -np.stack([np.stack([zero, -r_y[:, 2], r_y[:, 1]], axis=1),
+                          np.stack([r_y[:, 2], zero, -r_y[:, 0]], axis=1),
+                          np.stack([-r_y[:, 1], r_y[:, 0], zero], axis=1)], axis=1)
 
     @cached_property
     def _off_normal_moments(self) -> np.ndarray:
