@@ -161,8 +161,8 @@ class PlanarBeamModel(BeamModel):
         out[self.selection] = e
         nodes = out.reshape(-1, COORDINATES_PER_NODE)
         r_x = nodes[:, GRADIENT_X:GRADIENT_X + 3]
-        nodes[:, GRADIENT_Z:GRADIENT_Z + 3] = _cross_rows(
-            r_x / np.linalg.norm(r_x, axis=1, keepdims=True), nodes[:, GRADIENT_Y:GRADIENT_Y + 3])
+        t = r_x / np.linalg.norm(r_x, axis=1, keepdims=True)
+        nodes[:, GRADIENT_Z:GRADIENT_Z + 3] = (self._normal_cross @ t[:, :, None])[:, :, 0]
         return out
 
     def spatial_step(self, e: np.ndarray, dp: np.ndarray) -> np.ndarray:
@@ -212,13 +212,6 @@ class PlanarBeamModel(BeamModel):
             k = next(k for k, part in enumerate(self.load_slices) if part.start <= index < part.stop)
             raise ValueError(f"load {k + 1}: a moment off the plane normal on the planar "
                              f"element; set solver.element = \"spatial\"")
-
-
-def _cross_rows(u: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """u x v along axis 1 (np.cross costs more than the arithmetic for these sizes)."""
-    u0, u1, u2 = u[:, 0], u[:, 1], u[:, 2]
-    v0, v1, v2 = v[:, 0], v[:, 1], v[:, 2]
-    return np.stack([u1 * v2 - u2 * v1, u2 * v0 - u0 * v2, u0 * v1 - u1 * v0], axis=1)
 
 
 def _selection(n_nodes: int, normal_axis: int) -> np.ndarray:
