@@ -148,13 +148,11 @@ def _green_lagrange_function(fibre_stretch: bool = False) -> ca.Function:
     return ca.Function("green_lagrange", [q, q0, props], [s])
 
 
-SECTION_MONOMIALS = ("1", "y", "z", "yy", "yz", "zz")
-"""The monomials phi_m(y, z) of a Green-Lagrange strain on the section of a straight
-element: E(y, z) = sum_m phi_m(y, z) E_m."""
-
 _MONOMIAL_STRAINS = ((0, (0, 1, 2, 3, 4, 5)), (1, (0, 3, 4)), (2, (0, 3, 4)), (3, (0,)),
                      (4, (0,)), (5, (0,)))
-"""(monomial, the Voigt components of E it has); the others vanish identically."""
+"""(monomial m, the Voigt components of E_m that can be nonzero) for the monomials
+phi_m = 1, y, z, y^2, yz, z^2 (m = 0..5) of the strain on a straight element's section,
+E(y, z) = sum_m phi_m(y, z) E_m."""
 
 
 def _monomial_strains(r_x, d2, d3, d2_x, d3_x) -> dict[tuple[int, int], ca.SX]:
@@ -173,7 +171,7 @@ def _monomial_strains(r_x, d2, d3, d2_x, d3_x) -> dict[tuple[int, int], ca.SX]:
 
 def section_moments(r_out, r_in) -> ca.SX:
     """M_mn = int phi_m phi_n dA (6 x 6) [m^2 .. m^6] over the annulus (R_i, R_o), for
-    SECTION_MONOMIALS: the area, I = pi (R_o^4 - R_i^4) / 4, int y^4 = pi (R_o^6 - R_i^6)
+    phi = 1, y, z, y^2, yz, z^2: the area, I = pi (R_o^4 - R_i^4) / 4, int y^4 = pi (R_o^6 - R_i^6)
     / 8 and int y^2 z^2 = pi (R_o^6 - R_i^6) / 24; the odd moments vanish."""
     area = np.pi * (r_out**2 - r_in**2)
     inertia = np.pi * (r_out**4 - r_in**4) / 4

@@ -523,7 +523,7 @@ class BeamModel:
             out[rows, columns] += g.reshape(3, len(elems), -1).transpose(1, 2, 0)
         for dofs, slot, _, _, gradient, _ in self._cable_derivatives(e):
             np.add.at(out, (dofs, np.broadcast_to(slot[:, None], dofs.shape)), -gradient)
-        return out[~self.fixed]
+        return out[self.free_positions]
 
     def residual(self, p: np.ndarray, u: np.ndarray) -> np.ndarray:
         """Q(p, u) = Q_k - Q_ext restricted to the free coordinates (n_free,)."""
@@ -533,7 +533,7 @@ class BeamModel:
         ee = e[self.element_dofs].T
         qk = self._mapped_forces(ee, self._element_reference, self.properties.T)
         r = self._assemble(qk) - self.external_forces(e, u, with_jacobian=False)[0]
-        return r[~self.fixed]
+        return r[self.free_positions]
 
     def residual_and_tangent(self, p: np.ndarray, u: np.ndarray, sigma: np.ndarray):
         """(Q (n_free,), banded tangent dQ/dp in the layout of LAPACK's gbtrf: (3 b + 1,
@@ -556,7 +556,7 @@ class BeamModel:
         flat, keep = self._band_index
         rows = 3 * self.half_bandwidth + 1
         band = np.bincount(flat, weights=values[keep], minlength=rows * self.n_free)
-        return r[~self.fixed], band.reshape(self.n_free, rows).T
+        return r[self.free_positions], band.reshape(self.n_free, rows).T
 
     @cached_property
     def _assembly(self) -> "_CompiledAssembly | None":
@@ -616,10 +616,9 @@ class BeamModel:
         """R(p, u) (MX Function) = Q_k(p) - Q_ext(p, u) on the free coordinates."""
         p = ca.MX.sym("p", self.n_free)
         u = ca.MX.sym("u", self.n_load_parameters)
-        free = np.flatnonzero(~self.fixed)
         n_coords = self.reference_coordinates.size
         fixed_part = np.where(self.fixed, self.reference_coordinates, 0.0)
-        e = ca.DM(fixed_part) + _selection(free, n_coords) @ p
+        e = ca.DM(fixed_part) + _selection(self.free_positions, n_coords) @ p
         gather = _selection(self.element_dofs.ravel(), n_coords).T
         ee = ca.reshape(gather @ e, self.coordinates_per_element, self.n_elements)
         qk = self.element_functions.elastic_forces.map(self.n_elements)(
@@ -648,7 +647,8 @@ class BeamModel:
             tension = ca.vertcat(*[u[int(j)] for j in slot]).T
             # Q_ext = -T dl/dq, so the residual Q_k - Q_ext gains +T dl/dq.
             r += pick.T @ ca.vec(gradient * ca.repmat(tension, k, 1))
-        return ca.Function("residual", [p, u], [r[free.tolist()]], ["p", "u"], ["Q"])
+        return ca.Function("residual", [p, u], [r[self.free_positions.tolist()]], ["p", "u"],
+                           ["Q"])
 
 
 class _CompiledAssembly:
