@@ -189,13 +189,11 @@ class PlanarBeamModel(BeamModel):
 
     @cached_property
     def _normal_cross(self) -> np.ndarray:
-        """-[r_y]x (n_nodes, 3, 3): a x r_y = -[r_y]x a, with the held r_y of each node."""
+        """-[r_y]x (n_nodes, 3, 3), so that a x r_y = -[r_y]x a, with the held r_y of each
+        node: row j of -[r_y]x = [r_y]x^T is r_y x e_j."""
         r_y = self.spatial_model.reference_coordinates.reshape(
             -1, COORDINATES_PER_NODE)[:, GRADIENT_Y:GRADIENT_Y + 3]
-        zero = np.zeros(len(r_y))
-        return -np.stack([np.stack([zero, -r_y[:, 2], r_y[:, 1]], axis=1),
-                          np.stack([r_y[:, 2], zero, -r_y[:, 0]], axis=1),
-                          np.stack([-r_y[:, 1], r_y[:, 0], zero], axis=1)], axis=1)
+        return np.cross(r_y[:, None, :], np.eye(3))
 
     @cached_property
     def _off_normal_moments(self) -> np.ndarray:
