@@ -29,6 +29,7 @@ import time
 import warnings
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
+from functools import lru_cache
 from multiprocessing import get_context
 from pathlib import Path
 from typing import Any, Callable
@@ -356,13 +357,25 @@ def _run_task(task: tuple) -> dict:
 
 
 # -- running a study ---------------------------------------------------------------------
+@lru_cache(maxsize=None)
+def _source_digest() -> str:
+    """SHA-256 of the package's Python source: a task computed by other code of the same
+    version (a working copy between releases) is not reused."""
+    digest = hashlib.sha256()
+    package = Path(__file__).resolve().parent
+    for path in sorted(package.rglob("*.py")):
+        digest.update(str(path.relative_to(package)).encode() + b"\0" + path.read_bytes())
+    return digest.hexdigest()
+
+
 def _task_key(kind: str, scene: dict, extra: Any) -> str:
     """SHA-256 of everything a task's result depends on: its kind, the design's whole
     scene (material, geometry, mesh, settings, targets), the grid or bisection steps,
-    and the versions of ancf-opt and CasADi."""
+    the versions of ancf-opt and CasADi and ancf-opt's source."""
     content = {"kind": kind, "scene": scene,
                "extra": dataclasses.asdict(extra) if dataclasses.is_dataclass(extra) else extra,
-               "ancf_opt": __version__, "casadi": casadi.__version__}
+               "ancf_opt": __version__, "ancf_opt_source": _source_digest(),
+               "casadi": casadi.__version__}
     return hashlib.sha256(json.dumps(content, sort_keys=True, default=str).encode()).hexdigest()
 
 

@@ -51,6 +51,20 @@ def test_a_resumed_study_recomputes_tasks_whose_inputs_changed(tmp_path):
         sum(r["reached"] == "True" for r in first)
 
 
+def test_a_resumed_study_recomputes_tasks_computed_by_other_code(tmp_path, monkeypatch):
+    # The version alone did not change between two working copies of one release.
+    import ancf_opt.study as study_module
+    study = parse_study(small_study(max_moment=[0.01]))
+    run_study(study, tmp_path)
+    calls = []
+    run_study(study, tmp_path, progress=lambda d, t, n: calls.append((d, n)))
+    assert calls[0][1] == "resumed"
+    monkeypatch.setattr(study_module, "_source_digest", lambda: "other source")
+    calls = []
+    run_study(study, tmp_path, progress=lambda d, t, n: calls.append((d, n)))
+    assert calls[0] == (0, "start")
+
+
 @pytest.mark.parametrize("content", ["", "{\"kind\": \"workspace\", \"rows\": [", "{}",
                                      "\xff\xfe garbage"])
 def test_a_broken_task_file_is_recomputed_with_a_warning(tmp_path, content):
