@@ -385,13 +385,17 @@ class BeamModel:
                 np.ascontiguousarray(self.properties[elems, 0]))
 
     @cached_property
+    def _moment_slots(self) -> np.ndarray:
+        """(n_moments, 3): where each moment load's components sit in u."""
+        return np.array([np.arange(self.load_slices[k].start, self.load_slices[k].stop)
+                         for k in self._moment_loads], dtype=int).reshape(-1, 3)
+
+    @cached_property
     def _moment_columns(self) -> tuple[np.ndarray, np.ndarray]:
         """Index arrays (n_moments, 24, 1) and (n_moments, 1, 3) of every moment load's
         block G^T in the load matrix: its element's coordinates, its three columns."""
         elems, _, _ = self._moment_sites
-        columns = np.array([np.arange(self.load_slices[k].start, self.load_slices[k].stop)
-                            for k in self._moment_loads], dtype=int).reshape(-1, 3)
-        return self.element_dofs[elems][:, :, None], columns[:, None, :]
+        return self.element_dofs[elems][:, :, None], self._moment_slots[:, None, :]
 
     @cached_property
     def _cable_loads(self) -> list[int]:
@@ -415,11 +419,17 @@ class BeamModel:
         tangent assembled in numpy (the compiled assembly has its own loops)."""
         return self._mapped_pieces("second")
 
+    @cached_property
+    def _piece_functions(self) -> tuple:
+        """The length functions of each cable piece kind (PIECE_FUNCTIONS) for this
+        model's section (rigid or deforming)."""
+        return tuple(f(self.elastic.rigid_section) for f in PIECE_FUNCTIONS)
+
     def _mapped_pieces(self, which: str) -> tuple:
-        rigid = self.elastic.rigid_section
         return tuple(None if dofs.shape[0] == 0 else
-                     self._numeric(getattr(f(rigid), which), dofs.shape[0])
-                     for f, (dofs, _, _, _) in zip(PIECE_FUNCTIONS, self._cable_set.kinds))
+                     self._numeric(getattr(f, which), dofs.shape[0])
+                     for f, (dofs, _, _, _) in zip(self._piece_functions,
+                                                   self._cable_set.kinds))
 
     def _cable_derivatives(self, e: np.ndarray, second: bool = False):
         """Per piece kind: (dofs (n, k), u index (n,), cable (n,), l (n,), dl/dq (n, k),
@@ -491,7 +501,7 @@ class BeamModel:
         if self._moment_jacobian is not None:
             elems, xi, length = self._moment_sites
             ee = e[self.element_dofs[elems]].T
-            moments = np.stack([u[self.load_slices[k]] for k in self._moment_loads], axis=1)
+            moments = u[self._moment_slots.T]
             if with_jacobian:
                 qm, jm = self._moment_jacobian(ee, xi, length, moments)
                 jacobians.append(np.asarray(jm).ravel(order="F"))
@@ -631,14 +641,13 @@ class BeamModel:
             elems, xi, length = self._moment_sites
             dofs = self.element_dofs[elems].ravel()
             pick = _selection(dofs, n_coords).T
-            moments = ca.horzcat(*[u[self.load_slices[k].start:self.load_slices[k].stop]
-                                   for k in self._moment_loads])
+            # Column j: moment j (CasADi reshapes column-major).
+            moments = ca.reshape(u[self._moment_slots.ravel().tolist()], 3, len(elems))
             qm = moment_forces(ca.reshape(pick @ e, self.coordinates_per_element, len(elems)),
                                ca.DM(xi).T, ca.DM(length).T, moments)
             r -= pick.T @ ca.vec(qm)
-        rigid = self.elastic.rigid_section
-        for functions, (dofs, slot, _, geometry) in zip(
-                (f(rigid) for f in PIECE_FUNCTIONS), self._cable_set.kinds):
+        for functions, (dofs, slot, _, geometry) in zip(self._piece_functions,
+                                                       self._cable_set.kinds):
             if not dofs.size:
                 continue
             n, k = dofs.shape
@@ -677,9 +686,7 @@ class _CompiledAssembly:
             model.n_elements, [dofs, None, None], [free[dofs]], elements, [None])
         self.stress = model._mapped_stress.assembly(
             model.n_elements, [dofs, None, None, dofs], [None], elements + [self.de], [None])
-        self.moment_index = np.array([np.arange(model.load_slices[k].start,
-                                                model.load_slices[k].stop)
-                                      for k in model._moment_loads], dtype=int).T
+        self.moment_index = model._moment_slots.T
         self.moments = np.zeros((3, len(model._moment_loads)), order="F")
         n_moment_entries = len(model._moment_loads) * size * size
         if model._moment_loads:
@@ -696,9 +703,8 @@ class _CompiledAssembly:
                 [None], [-1.0])
         self.cables = []   # per piece kind: (forces loop, tangent loop, tensions, u slots)
         offset = n_element_entries + n_moment_entries
-        rigid = model.elastic.rigid_section
-        for functions, (piece_dofs, slots, _, geometry) in zip(
-                (f(rigid) for f in PIECE_FUNCTIONS), model._cable_set.kinds):
+        for functions, (piece_dofs, slots, _, geometry) in zip(model._piece_functions,
+                                                              model._cable_set.kinds):
             count, size = piece_dofs.shape
             if count == 0:
                 continue
@@ -713,7 +719,7 @@ class _CompiledAssembly:
                     count, [piece_dofs, None, None], [free[piece_dofs], entries], where,
                     [None, None]),
                 tensions, slots))
-        self.constant = model._constant_loads[~model.fixed]
+        self.constant = model._constant_loads[model.free_positions]
         self.band_rows = 3 * model.half_bandwidth + 1
 
     def stresses(self, e: np.ndarray, de: np.ndarray | None) -> np.ndarray:
