@@ -66,10 +66,18 @@ def hermite_second_derivatives(xi):
     return (-6 + 12 * xi, -4 + 6 * xi, 6 - 12 * xi, -2 + 6 * xi)
 
 
-def _hermite_combination(e, weights, length):
+def hermite_interpolation(r_1, r_x_1, r_2, r_x_2, weights, length):
+    """h1 r_1 + l h2 r_x,1 + h3 r_2 + l h4 r_x,2: the cubic Hermite combination of the
+    two nodes' positions and slopes, with weights (h1..h4) from :func:`hermite` or its
+    derivatives (any vector size: the 3D element's and the planar element's)."""
     h1, h2, h3, h4 = weights
-    return (h1 * node_vector(e, 0, POSITION) + length * h2 * node_vector(e, 0, GRADIENT_X)
-            + h3 * node_vector(e, 1, POSITION) + length * h4 * node_vector(e, 1, GRADIENT_X))
+    return h1 * r_1 + length * h2 * r_x_1 + h3 * r_2 + length * h4 * r_x_2
+
+
+def _hermite_combination(e, weights, length):
+    return hermite_interpolation(node_vector(e, 0, POSITION), node_vector(e, 0, GRADIENT_X),
+                                 node_vector(e, 1, POSITION), node_vector(e, 1, GRADIENT_X),
+                                 weights, length)
 
 
 def centre_line(e, xi, length):

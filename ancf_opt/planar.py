@@ -27,7 +27,7 @@ import casadi as ca
 import numpy as np
 
 from .element import COORDINATES_PER_NODE, GRADIENT_X, GRADIENT_Y, GRADIENT_Z, POSITION, \
-    hermite_first_derivatives, hermite_second_derivatives
+    hermite_first_derivatives, hermite_interpolation, hermite_second_derivatives
 from .elastic import PROPERTY_NAMES, StrainGroup, StructuralModel, gauss_legendre_unit, \
     linear_map, unpack_properties
 from .model import BeamModel
@@ -42,8 +42,7 @@ class NotPlanar(ValueError):
 
 
 def _hermite_combination(e: ca.SX, weights, length) -> ca.SX:
-    h1, h2, h3, h4 = weights
-    return h1 * e[0:2] + length * h2 * e[2:4] + h3 * e[4:6] + length * h4 * e[6:8]
+    return hermite_interpolation(e[0:2], e[2:4], e[4:6], e[6:8], weights, length)
 
 
 def planar_gradient(e: ca.SX, xi, length) -> ca.SX:
@@ -128,8 +127,7 @@ class PlanarBeamModel(BeamModel):
     @property
     def plane_axes(self) -> tuple[int, int]:
         """The two structure axes of the plane, in increasing order."""
-        a, b = (k for k in range(3) if k != self.normal_axis)
-        return a, b
+        return _plane_axes(self.normal_axis)
 
     @cached_property
     def selection(self) -> np.ndarray:
@@ -170,10 +168,8 @@ class PlanarBeamModel(BeamModel):
         free-coordinate directions dp (n_free, k) at planar coordinates e."""
         dp = np.asarray(dp, dtype=float)
         columns = dp.reshape(dp.shape[0], -1)
-        spatial = self.spatial_model.reference_coordinates.copy()
-        spatial[self.selection] = e
-        nodes = spatial.reshape(-1, COORDINATES_PER_NODE)
-        out = np.zeros((spatial.size, columns.shape[1]))
+        nodes = self.spatial(e).reshape(-1, COORDINATES_PER_NODE)
+        out = np.zeros((nodes.size, columns.shape[1]))
         out[self.selection[self.free_positions]] = columns
         per_node = out.reshape(-1, COORDINATES_PER_NODE, columns.shape[1])
         # r_z = t x r_y with t = r_x / |r_x| and r_y the fixed plane normal:
@@ -212,8 +208,13 @@ class PlanarBeamModel(BeamModel):
                              f"element; set solver.element = \"spatial\"")
 
 
-def _selection(n_nodes: int, normal_axis: int) -> np.ndarray:
+def _plane_axes(normal_axis: int) -> tuple[int, int]:
     a, b = (k for k in range(3) if k != normal_axis)
+    return a, b
+
+
+def _selection(n_nodes: int, normal_axis: int) -> np.ndarray:
+    a, b = _plane_axes(normal_axis)
     node = np.array([POSITION + a, POSITION + b, GRADIENT_X + a, GRADIENT_X + b])
     return (COORDINATES_PER_NODE * np.arange(n_nodes)[:, None] + node[None, :]).ravel()
 
@@ -233,7 +234,7 @@ def planar_model(model: BeamModel) -> PlanarBeamModel:
                    and per_node[:, [GRADIENT_Y + k for k in range(3) if k != n]].all()), None)
     if normal is None:
         raise NotPlanar("out-of-plane coordinates are free (the scene is not planar)")
-    a, b = (k for k in range(3) if k != normal)
+    a, b = _plane_axes(normal)
     directors = per_node[:, [GRADIENT_Y + normal, GRADIENT_Z + a, GRADIENT_Z + b]]
     reference = model.reference_coordinates.reshape(-1, COORDINATES_PER_NODE)
     for node, (held, row) in enumerate(zip(directors, per_node)):
