@@ -139,28 +139,6 @@ def compile_library(function: ca.Function, flags: tuple[str, ...] = DEFAULT_FLAG
     return library
 
 
-_MAP_DRIVER = """
-CASADI_SYMBOL_EXPORT int {name}_mapped(casadi_int n, const casadi_real** arg,
-    const casadi_int* arg_step, casadi_real** res, const casadi_int* res_step,
-    casadi_int* iw, casadi_real* w) {{
-  const casadi_real* a[{sz_arg}];
-  casadi_real* r[{sz_res}];
-  casadi_int k;
-  int i, flag;
-  for (k = 0; k < n; ++k) {{
-    for (i = 0; i < {n_in}; ++i) a[i] = arg[i] + k * arg_step[i];
-    for (i = 0; i < {n_out}; ++i) r[i] = res[i] + k * res_step[i];
-    /* the generated function uses a[n_in..sz_arg), r[n_out..sz_res) as scratch */
-    flag = {name}(a, r, iw, w, 0);
-    if (flag) return flag;
-  }}
-  return 0;
-}}
-"""
-"""A loop over the instances of a function, with the count as data: instance k reads
-input i at arg[i] + k arg_step[i] (step 0: the same value for all) and writes output j at
-res[j] + k res_step[j]."""
-
 _ASSEMBLY_DRIVER = """
 static const casadi_int {name}_in_size[{n_in}] = {{{in_sizes}}};
 static const casadi_int {name}_out_size[{n_out}] = {{{out_sizes}}};
@@ -196,11 +174,13 @@ CASADI_SYMBOL_EXPORT int {name}_assemble(casadi_int n, const casadi_real** arg,
   return 0;
 }}
 """
-"""The instance loop with the gather and scatter of an assembly: input i of instance k is
-arg[i][gather[i][k size_i + j]] (j < size_i) where gather[i] is given, else as in the map
-driver; output i is added, times scale[i], at res[i][scatter[i][k size_i + j]] (skipped
-where that index is negative) where scatter[i] is given, else written at res[i] + k
-res_step[i]."""
+"""A loop over the instances of a function, with the count as data, and with the gather
+and scatter of an assembly: input i of instance k is arg[i][gather[i][k size_i + j]]
+(j < size_i) where gather[i] is given, else read at arg[i] + k arg_step[i] (step 0: the
+same value for all); output i is added, times scale[i], at res[i][scatter[i][k size_i +
+j]] (skipped where that index is negative) where scatter[i] is given, else written at
+res[i] + k res_step[i]. The generated function uses a[n_in..sz_arg), r[n_out..sz_res)
+as scratch."""
 
 
 class NativeFunction:
@@ -228,7 +208,7 @@ class NativeFunction:
         out_sizes = [dense.nnz_out(i) for i in range(dense.n_out())]
         sizes = dict(name=name, n_in=dense.n_in(), n_out=dense.n_out(),
                      sz_arg=max(dense.sz_arg(), 1), sz_res=max(dense.sz_res(), 1))
-        driver = _MAP_DRIVER.format(**sizes) + _ASSEMBLY_DRIVER.format(
+        driver = _ASSEMBLY_DRIVER.format(
             **sizes, in_sizes=", ".join(map(str, in_sizes)),
             out_sizes=", ".join(map(str, out_sizes)),
             in_total=max(sum(in_sizes), 1), out_total=max(sum(out_sizes), 1))
@@ -237,9 +217,6 @@ class NativeFunction:
             self._library = ctypes.CDLL(str(library))
         except OSError as err:
             raise CompileError(f"{library}: does not load: {err}") from None
-        self._eval = getattr(self._library, f"{name}_mapped")
-        self._eval.restype = ctypes.c_int
-        self._eval.argtypes = [ctypes.c_longlong] + [ctypes.c_void_p] * 6
         self._assemble = getattr(self._library, f"{name}_assemble")
         self._assemble.restype = ctypes.c_int
         self._assemble.argtypes = [ctypes.c_longlong] + [ctypes.c_void_p] * 9
@@ -257,6 +234,8 @@ class NativeFunction:
         self._in_shapes = [dense.sparsity_in(i).shape for i in range(dense.n_in())]
         self._out_shapes = [dense.sparsity_out(i).shape for i in range(dense.n_out())]
         self._res_step[:len(self._out_shapes)] = [r * c for r, c in self._out_shapes]
+        self._no_index = (ctypes.c_void_p * max(dense.n_in(), dense.n_out(), 1))()   # NULLs
+        self._unit_scales = np.ones(max(dense.n_out(), 1))
 
     def __call__(self, *inputs):
         arrays, count = [], 1
@@ -276,9 +255,12 @@ class NativeFunction:
         outputs = [np.empty((rows, cols * count), order="F") for rows, cols in self._out_shapes]
         for k, out in enumerate(outputs):
             self._res[k] = out.ctypes.data
-        status = self._eval(count, ctypes.addressof(self._args),
-                            self._arg_step.ctypes.data, ctypes.addressof(self._res),
-                            self._res_step.ctypes.data, self._iw.ctypes.data, self._w.ctypes.data)
+        # The assembly loop without gathers or scatters is the plain map over instances.
+        status = self._assemble(count, ctypes.addressof(self._args), self._arg_step.ctypes.data,
+                                ctypes.addressof(self._no_index), ctypes.addressof(self._res),
+                                self._res_step.ctypes.data, ctypes.addressof(self._no_index),
+                                self._unit_scales.ctypes.data, self._iw.ctypes.data,
+                                self._w.ctypes.data)
         if status:
             raise RuntimeError(f"compiled function failed with status {status}")
         return outputs[0] if len(outputs) == 1 else tuple(outputs)
