@@ -118,7 +118,7 @@ class ForwardSolver:
                     raise ValueError(f"solver.element = \"planar\": {err}") from None
         model = self.kernel
         model.prepare()
-        is_position = model.position_mask[~model.fixed]
+        is_position = model.position_mask[model.free_positions]
         nodes = model.node_positions(model.reference_coordinates)
         self.length_scale = float(np.sum(np.linalg.norm(np.diff(nodes, axis=0), axis=1)))
         # Positions in units of the robot length, gradients as they are (dimensionless);

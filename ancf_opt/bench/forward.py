@@ -366,6 +366,20 @@ def _median_record(records: list[dict]) -> dict:
     return out
 
 
+def _refinement_cells(cells: list[dict]) -> list:
+    """A refinement row's cells from its records (one per mesh, in order): the errors
+    against the rod ('n.c.' where not converged), against the second reference ('-'
+    where there is none), and the observed order against the second from 16 elements on
+    (only where every one of those meshes converged)."""
+    first = [r["tip_error_L"] if r["converged"] else "n.c." for r in cells]
+    second = [("-" if r["limit_error_L"] is None else r["limit_error_L"])
+              if r["converged"] else "n.c." for r in cells]
+    tail = [r for r in cells if r["elements"] >= 16]
+    order = observed_order([r["elements"] for r in tail], [r["limit_error_L"] for r in tail]) \
+        if len(tail) > 1 and all(r["converged"] and r["limit_error_L"] for r in tail) else "-"
+    return [*first, *second, order]
+
+
 def _reportmarkdown_table(report: dict, elements: list[int]) -> str:
     parts = [f"Machine: {report['machine']}; times are medians of {report['repeats']} solves "
              "after the build and a first solve (its time is its own column). Produced by "
@@ -409,16 +423,7 @@ def _reportmarkdown_table(report: dict, elements: list[int]) -> str:
         for lam in (0.5, 1.0, 2.0):
             cells = [r for r in report["remedies"] if (r["remedy"], r["moment_frame"],
                                                        r["lambda"]) == (remedy, frame, lam)]
-            arc = [r["tip_error_L"] if r["converged"] else "n.c." for r in cells]
-            limit = [("-" if r["limit_error_L"] is None else r["limit_error_L"])
-                     if r["converged"] else "n.c." for r in cells]
-            tail = [r for r in cells if r["elements"] >= 16]
-            # An order only where every mesh from 16 elements on converged.
-            order = observed_order([r["elements"] for r in tail],
-                                   [r["limit_error_L"] for r in tail]) \
-                if len(tail) > 1 and all(r["converged"] and r["limit_error_L"]
-                                         for r in tail) else "-"
-            rows.append([remedy, frame, lam, *arc, *limit, order])
+            rows.append([remedy, frame, lam, *_refinement_cells(cells)])
     parts.append(markdown_table(
         ["locking remedy", "moment frame", "lambda", *[f"arc, {n} el." for n in meshes],
          *[f"limit, {n} el." for n in meshes], "order (limit)"], rows))
@@ -440,15 +445,8 @@ def _reportmarkdown_table(report: dict, elements: list[int]) -> str:
     for section, nu, load, value in keys:
         cells = [r for r in sections if (r["section"], r["poissons_ratio"], r["load"],
                                          r["value"]) == (section, nu, load, value)]
-        arc = [r["tip_error_L"] if r["converged"] else "n.c." for r in cells]
-        limit = [r["limit_error_L"] if r["converged"] else "n.c." for r in cells]
-        tail = [r for r in cells if r["elements"] >= 16]
-        order = observed_order([r["elements"] for r in tail],
-                               [r["limit_error_L"] for r in tail]) \
-            if len(tail) > 1 and all(r["converged"] and r["limit_error_L"] for r in tail) \
-            else "-"
         rows.append([section, nu, ("lambda = " if load == "moment" else "alpha = ") + f"{value:g}",
-                     *arc, *limit, order])
+                     *_refinement_cells(cells)])
     parts.append(markdown_table(
         ["section", "nu", "case", *[f"rod, {n} el." for n in meshes],
          *[f"nearest, {n} el." for n in meshes], "order"], rows))
