@@ -49,8 +49,9 @@ PATHS = (("structural", "planar"), ("structural", "spatial"), ("continuum", "spa
 """(elastic model, solver.element) of the timed rows: the structural model on the planar
 element (the default for these planar scenes) and on the 3D element, the continuum model."""
 ELEMENT_LABELS = {"planar": "planar", "spatial": "3D"}
-BREAKDOWN_ROUNDS = 5
-"""Rounds of the per-iteration breakdown (medians over them are reported)."""
+TIMING_ROUNDS = 5
+"""Rounds of the timed solves and of the per-iteration breakdown (medians over them are
+reported)."""
 ELEMENT_TANGENT_ROWS = (
     ("structural", "structural", None, NATIVE_FLAGS),
     ("continuum (closed-form section)", "continuum", None, NATIVE_FLAGS),
@@ -73,10 +74,10 @@ def _tip_error(result, exact) -> float:
     return float(np.linalg.norm(result.nodal_coordinates[-12:-9] - exact) / LENGTH)
 
 
-def _timed(scene, case_index: int, repeats: int, settings: ForwardSettings | None = None):
-    """(result, build_s, prepare_s, first solve_s, median solve_s, min solve_s) of one
-    case; the median and min are of the ``repeats`` solves after the first, which also
-    fills what a solver caches on first use."""
+def _built(scene, case_index: int, settings: ForwardSettings | None = None):
+    """(solver, loads, build_s, prepare_s, first result) of one case: the symbolic build
+    and the solver's preparation timed, then a first solve, which also fills what a
+    solver caches on first use."""
     ElementFunctions.build.cache_clear()  # time the symbolic build itself, not a cache hit
     start = time.perf_counter()
     model = build_model(scene)
@@ -85,13 +86,19 @@ def _timed(scene, case_index: int, repeats: int, settings: ForwardSettings | Non
     start = time.perf_counter()
     solver = ForwardSolver(model, settings or scene.solver)
     prepare = time.perf_counter() - start
-    case = load_cases(scene)[case_index]
-    first = solver.solve(case.loads).solve_time_s
+    loads = load_cases(scene)[case_index].loads
+    return solver, loads, build, prepare, solver.solve(loads)
+
+
+def _timed(scene, case_index: int, repeats: int, settings: ForwardSettings | None = None):
+    """(result, build_s, prepare_s, first solve_s, median solve_s, min solve_s) of one
+    case; the median and min are of the ``repeats`` solves after the first."""
+    solver, loads, build, prepare, first = _built(scene, case_index, settings)
     times, result = [], None
     for _ in range(repeats):
-        result = solver.solve(case.loads)
+        result = solver.solve(loads)
         times.append(result.solve_time_s)
-    return result, build, prepare, first, statistics.median(times), min(times)
+    return result, build, prepare, first.solve_time_s, statistics.median(times), min(times)
 
 
 def _median_call(function, args, repeats: int, calls: int = 20) -> float:
@@ -122,22 +129,31 @@ def run_forward_benchmark(out: Path, repeats: int = 5, elements=(4, 8, 16, 32, 6
             report["cold_compile_s"] = time.perf_counter() - start
 
     # 1. Rolling-up lambda = 2: error, iterations, build and solve time per mesh and path.
+    # All solvers are built first, then timed in rounds that sweep every row, so that a
+    # burst of load on this shared machine falls on one round of every row, not on all
+    # the solves of a few rows; each row reports the median of its rounds' medians.
+    built = []
     for name, element in PATHS:
-        compiled = compile_functions
         for n in elements:
-            scene = _scene(n, MODELS[name], compiled)
-            result, build, prepare, first, median, fastest = _timed(
-                scene, 2, repeats, dataclasses.replace(scene.solver, element=element))
-            report["timing"].append({
-                "model": name, "element": element, "elements": n, "compiled": compiled,
-                "tip_error_L": _tip_error(result, circular_arc_tip(2 * np.pi / LENGTH, LENGTH)),
-                "newton_iterations": result.newton_iterations, "load_steps": result.load_steps,
-                "failed_steps": result.failed_steps, "build_s": build, "compile_s": prepare,
-                "first_solve_ms": 1e3 * first,
-                "solve_ms_median": 1e3 * median, "solve_ms_min": 1e3 * fastest,
-                "converged": result.converged})
-            print(f"  rolling-up lambda=2 {name:10s} {element:7s} {n:3d} el: "
-                  f"{report['timing'][-1]['tip_error_L']:.2e} L, {1e3 * median:.1f} ms", flush=True)
+            scene = _scene(n, MODELS[name], compile_functions)
+            built.append((name, element, n, *_built(
+                scene, 2, dataclasses.replace(scene.solver, element=element))))
+    rounds: list[list[list[float]]] = [[] for _ in built]
+    for _ in range(TIMING_ROUNDS):
+        for times, (_, _, _, solver, loads, _, _, _) in zip(rounds, built):
+            times.append([solver.solve(loads).solve_time_s for _ in range(repeats)])
+    for times, (name, element, n, solver, loads, build, prepare, first) in zip(rounds, built):
+        result = solver.solve(loads)
+        median = statistics.median(statistics.median(t) for t in times)
+        report["timing"].append({
+            "model": name, "element": element, "elements": n, "compiled": compile_functions,
+            "tip_error_L": _tip_error(result, circular_arc_tip(2 * np.pi / LENGTH, LENGTH)),
+            "newton_iterations": result.newton_iterations, "load_steps": result.load_steps,
+            "failed_steps": result.failed_steps, "build_s": build, "compile_s": prepare,
+            "first_solve_ms": 1e3 * first.solve_time_s, "solve_ms_median": 1e3 * median,
+            "solve_ms_min": 1e3 * min(min(t) for t in times), "converged": result.converged})
+        print(f"  rolling-up lambda=2 {name:10s} {element:7s} {n:3d} el: "
+              f"{report['timing'][-1]['tip_error_L']:.2e} L, {1e3 * median:.1f} ms", flush=True)
 
     # 2. Every lambda for every path and all meshes (one solve each, VM).
     for name, element in PATHS:
@@ -295,7 +311,7 @@ def run_forward_benchmark(out: Path, repeats: int = 5, elements=(4, 8, 16, 32, 6
     # Five rounds, spread over the bench's last seconds: this shared machine's noise comes
     # in bursts longer than one round, so each figure is the median of the rounds.
     rounds = {key: [] for key in (("planar", "auto"), ("spatial", "auto"), ("spatial", False))}
-    for _ in range(BREAKDOWN_ROUNDS):
+    for _ in range(TIMING_ROUNDS):
         for (element, planar), records in rounds.items():
             records.append(_iteration_breakdown(element, planar, repeats, compile_functions))
     report["iteration"] = [_median_record(records) for records in rounds.values()]
@@ -381,9 +397,10 @@ def _refinement_cells(cells: list[dict]) -> list:
 
 
 def _reportmarkdown_table(report: dict, elements: list[int]) -> str:
-    parts = [f"Machine: {report['machine']}; times are medians of {report['repeats']} solves "
-             "after the build and a first solve (its time is its own column). Produced by "
-             "`ancf-opt bench forward`.", ""]
+    parts = [f"Machine: {report['machine']}; a solve time is the median over "
+             f"{TIMING_ROUNDS} rounds, spread over the run, of the median of "
+             f"{report['repeats']} solves, after the build and a first solve (its time is "
+             "its own column). Produced by `ancf-opt bench forward`.", ""]
     if "cold_compile_s" in report:
         parts += [f"Symbolic build plus compilation of the structural element functions with an "
                   f"empty cache (`gcc {' '.join(NATIVE_FLAGS)}`, called through ctypes): "
@@ -486,7 +503,7 @@ def _reportmarkdown_table(report: dict, elements: list[int]) -> str:
                                  for r in report["element_tangent"]]))
     parts += ["", "### Where a Newton iteration goes (structural, 16 elements, lambda = 2, "
               "cold from the straight robot)", "",
-              f"Medians over {BREAKDOWN_ROUNDS} rounds (each: a first solve, then "
+              f"Medians over {TIMING_ROUNDS} rounds (each: a first solve, then "
               f"{report['repeats']} timed ones and the parts timed alone); the range is "
               "that of the rounds' time per iteration.", ""]
     parts.append(markdown_table(
