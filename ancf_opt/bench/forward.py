@@ -49,6 +49,8 @@ PATHS = (("structural", "planar"), ("structural", "spatial"), ("continuum", "spa
 """(elastic model, solver.element) of the timed rows: the structural model on the planar
 element (the default for these planar scenes) and on the 3D element, the continuum model."""
 ELEMENT_LABELS = {"planar": "planar", "spatial": "3D"}
+TIMED_LAMBDAS = (1.0, 2.0)
+"""The rolling-up cases whose cold solves are timed (issue 13's must-show)."""
 TIMING_ROUNDS = 5
 """Rounds of the timed solves and of the per-iteration breakdown (medians over them are
 reported)."""
@@ -128,31 +130,36 @@ def run_forward_benchmark(out: Path, repeats: int = 5, elements=(4, 8, 16, 32, 6
             ForwardSolver(build_model(_scene(16, MODELS["structural"], True)))
             report["cold_compile_s"] = time.perf_counter() - start
 
-    # 1. Rolling-up lambda = 2: error, iterations, build and solve time per mesh and path.
+    # 1. Rolling-up lambda = 1 and 2: error, iterations, build and solve time per mesh and
+    # path.
     # All solvers are built first, then timed in rounds that sweep every row, so that a
     # burst of load on this shared machine falls on one round of every row, not on all
     # the solves of a few rows; each row reports the median of its rounds' medians.
     built = []
-    for name, element in PATHS:
-        for n in elements:
-            scene = _scene(n, MODELS[name], compile_functions)
-            built.append((name, element, n, *_built(
-                scene, 2, dataclasses.replace(scene.solver, element=element))))
+    for lam in TIMED_LAMBDAS:
+        for name, element in PATHS:
+            for n in elements:
+                scene = _scene(n, MODELS[name], compile_functions)
+                case = ROLLING_UP["cases"]["values"].index(lam)
+                built.append((lam, name, element, n, *_built(
+                    scene, case, dataclasses.replace(scene.solver, element=element))))
     rounds: list[list[list[float]]] = [[] for _ in built]
     for _ in range(TIMING_ROUNDS):
-        for times, (_, _, _, solver, loads, _, _, _) in zip(rounds, built):
+        for times, (_, _, _, _, solver, loads, _, _, _) in zip(rounds, built):
             times.append([solver.solve(loads).solve_time_s for _ in range(repeats)])
-    for times, (name, element, n, solver, loads, build, prepare, first) in zip(rounds, built):
+    for times, (lam, name, element, n, solver, loads, build, prepare, first) in zip(rounds,
+                                                                                  built):
         result = solver.solve(loads)
         median = statistics.median(statistics.median(t) for t in times)
         report["timing"].append({
-            "model": name, "element": element, "elements": n, "compiled": compile_functions,
-            "tip_error_L": _tip_error(result, circular_arc_tip(2 * np.pi / LENGTH, LENGTH)),
+            "lambda": lam, "model": name, "element": element, "elements": n,
+            "compiled": compile_functions,
+            "tip_error_L": _tip_error(result, circular_arc_tip(lam * np.pi / LENGTH, LENGTH)),
             "newton_iterations": result.newton_iterations, "load_steps": result.load_steps,
             "failed_steps": result.failed_steps, "build_s": build, "compile_s": prepare,
             "first_solve_ms": 1e3 * first.solve_time_s, "solve_ms_median": 1e3 * median,
             "solve_ms_min": 1e3 * min(min(t) for t in times), "converged": result.converged})
-        print(f"  rolling-up lambda=2 {name:10s} {element:7s} {n:3d} el: "
+        print(f"  rolling-up lambda={lam:g} {name:10s} {element:7s} {n:3d} el: "
               f"{report['timing'][-1]['tip_error_L']:.2e} L, {1e3 * median:.1f} ms", flush=True)
 
     # 2. Every lambda for every path and all meshes (one solve each, VM).
@@ -406,12 +413,12 @@ def _reportmarkdown_table(report: dict, elements: list[int]) -> str:
                   f"empty cache (`gcc {' '.join(NATIVE_FLAGS)}`, called through ctypes): "
                   f"{report['cold_compile_s']:.2f} s; with the cache filled (every later run) "
                   "the `compile s` column applies.", ""]
-    parts += ["### Rolling-up, lambda = 2 (closed circle)", ""]
+    parts += ["### Rolling-up, lambda = 1 and 2 (2: the closed circle)", ""]
     parts.append(markdown_table(
-        ["model", "element", "elements", "compiled", "tip error / L", "Newton it.", "load steps",
-         "failed steps", "build s", "compile s", "first solve ms", "solve ms (median)",
-         "solve ms (min)"],
-        [[r["model"], ELEMENT_LABELS[r["element"]], r["elements"], r["compiled"],
+        ["lambda", "model", "element", "elements", "compiled", "tip error / L", "Newton it.",
+         "load steps", "failed steps", "build s", "compile s", "first solve ms",
+         "solve ms (median)", "solve ms (min)"],
+        [[r["lambda"], r["model"], ELEMENT_LABELS[r["element"]], r["elements"], r["compiled"],
           r["tip_error_L"], r["newton_iterations"],
           r["load_steps"], r["failed_steps"], r["build_s"], r["compile_s"], r["first_solve_ms"],
           r["solve_ms_median"], r["solve_ms_min"]] for r in report["timing"]]))
@@ -525,11 +532,11 @@ def _reportmarkdown_table(report: dict, elements: list[int]) -> str:
         for r in report["exudyn"]:
             row = [r["elements"], r["tip_error_L"], r["solve_ms"]]
             for element in ("planar", "spatial"):
-                mine = next(t for t in report["timing"] if t["model"] == "structural"
+                mine = next(t for t in _closed_circle(report) if t["model"] == "structural"
                             and t["element"] == element and t["elements"] == r["elements"])
                 row += [mine["tip_error_L"], mine["solve_ms_median"],
                         mine["solve_ms_median"] / r["solve_ms"],
-                        _time_at_error(report["timing"], element, r["tip_error_L"])
+                        _time_at_error(_closed_circle(report), element, r["tip_error_L"])
                         / r["solve_ms"]]
             rows.append(row)
         parts += ["Cold closed circle (lambda = 2); Exudyn 1 load step, Newton to relative "
@@ -543,6 +550,11 @@ def _reportmarkdown_table(report: dict, elements: list[int]) -> str:
              "planar ratio, equal error", "3D: tip error / L", "3D ms",
              "3D ratio, equal elements", "3D ratio, equal error"], rows))
     return "\n".join(parts) + "\n"
+
+
+def _closed_circle(report: dict) -> list[dict]:
+    """The timed rows of lambda = 2 (what Exudyn is compared on and the figure shows)."""
+    return [r for r in report["timing"] if r["lambda"] == 2.0]
 
 
 def _time_at_error(timing: list[dict], element: str, error: float | None) -> float:
@@ -563,7 +575,8 @@ def _time_at_error(timing: list[dict], element: str, error: float | None) -> flo
 def _plot(report: dict, path: Path) -> None:
     fig, ax = plt.subplots(figsize=(6.5, 4.5))
     for (model, element), marker in zip(PATHS, ("o", "^", "s")):
-        rows = [r for r in report["timing"] if (r["model"], r["element"]) == (model, element)]
+        rows = [r for r in _closed_circle(report)
+                if (r["model"], r["element"]) == (model, element)]
         ax.loglog([r["solve_ms_median"] for r in rows], [r["tip_error_L"] for r in rows],
                   marker=marker, label=f"{model}, {ELEMENT_LABELS[element]} element "
                                        f"({'compiled' if rows[0]['compiled'] else 'VM'})")
