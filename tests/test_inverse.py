@@ -74,6 +74,23 @@ def test_random_reachable_targets_are_reached_cold_and_warm(solver, seed):
         previous = warm
 
 
+def test_a_warm_target_reuses_the_previous_results_sensitivity(monkeypatch):
+    """dp/dm at the previous result was computed at the end of its solve; the next target
+    starts there and must not compute it again."""
+    solver = InverseSolver(inverse_problem(inverse_scene()))
+    first, second = reachable_targets(solver, 5, 2)
+    previous = solver.solve(first)
+    assert previous.reached
+    at = []
+    original = solver.forward.load_sensitivity
+    monkeypatch.setattr(solver.forward, "load_sensitivity",
+                        lambda result, directions: at.append(result) or original(result,
+                                                                                 directions))
+    warm = solver.solve(second, previous)
+    assert warm.reached and at
+    assert all(result is not previous.forward for result in at)
+
+
 def test_the_outcome_does_not_flip_with_round_off(solver):
     target = reachable_targets(solver, 4, 1)[0]
     reference = solver.solve(target)

@@ -74,6 +74,9 @@ class EquilibriumMap:
         # benchmark subtracts from the solve time to find the minimizer's own share.
         self.forward_time_s = 0.0
         self.sensitivity_time_s = 0.0
+        # The last equilibrium given a sensitivity: a trajectory's next target starts
+        # from it (the previous result holds the same forward solve), so it is not redone.
+        self._last: Equilibrium | None = None
 
     def at(self, moments: np.ndarray, anchor: Equilibrium | None) -> Equilibrium:
         """The equilibrium under ``moments``, continued from ``anchor`` (with its
@@ -96,11 +99,16 @@ class EquilibriumMap:
     def with_sensitivity(self, equilibrium: Equilibrium) -> Equilibrium:
         if equilibrium.sensitivity is not None:
             return equilibrium
+        last = self._last
+        if last is not None and last.forward is equilibrium.forward \
+                and np.array_equal(last.moments, equilibrium.moments):
+            return last
         start = time.perf_counter()
         sensitivity = self.forward.load_sensitivity(equilibrium.forward,
                                                     self.problem.moment_directions)
         self.sensitivity_time_s += time.perf_counter() - start
-        return Equilibrium(equilibrium.moments, equilibrium.forward, sensitivity)
+        self._last = Equilibrium(equilibrium.moments, equilibrium.forward, sensitivity)
+        return self._last
 
 
 class ReducedObjective:
