@@ -104,6 +104,38 @@ def _time_shares(solver: InverseSolver, run) -> dict:
             "minimizer_and_glue_share": 1 - (forward + sensitivity) / total}
 
 
+PRECISION_TOLERANCES = (1e-10, 1e-8, 1e-6)
+"""The trust region's tolerances timed against each other (1e-10 is the default)."""
+
+REFERENCE_TOLERANCE = 1e-13
+"""The tolerance of the solutions the others' moments are compared with."""
+
+
+def _precision_sweep(scene: Scene, sets: dict, repeats: int) -> list[dict]:
+    """Time per target against the precision of the answer: the reduced method (trust
+    region) at each of PRECISION_TOLERANCES, warm in sequence on every set, against its
+    own solutions at REFERENCE_TOLERANCE (how far the looser answers' moments are from
+    the converged minimizer; the tip error is the forward check's)."""
+    rows = []
+    reference = {}
+    for tolerance in (REFERENCE_TOLERANCE, *PRECISION_TOLERANCES):
+        solver, _ = _solver(scene, tolerance=tolerance)
+        for name, targets in sets.items():
+            results, times, _ = _trajectory(solver, targets, repeats)
+            if tolerance == REFERENCE_TOLERANCE:
+                reference[name] = results
+                continue
+            summary = _summary(results, times)
+            rows.append({"tolerance": tolerance, "set": name, "reached": summary["reached"],
+                         "targets": summary["targets"], "median_ms": summary["median_ms"],
+                         "median_evaluations": summary["median_evaluations"],
+                         "worst_tip_error_L": summary["worst_tip_error_L"],
+                         "max_moment_difference_Nm": max(
+                             float(np.max(np.abs(r.moments - c.moments)))
+                             for r, c in zip(results, reference[name]))})
+    return rows
+
+
 def run_inverse_benchmark(scene: Scene, out: Path, repeats: int = 5, random: int = 50,
                           seed: int = 2026) -> dict:
     """Benchmark the inverse scene ``scene`` (the shipped trajectory by default)."""
@@ -150,6 +182,10 @@ def run_inverse_benchmark(scene: Scene, out: Path, repeats: int = 5, random: int
     report["bound_0.034"] = [{"target": r.name, "outcome": r.outcome,
                               "tip_error_L": r.tip_error_L, "active_bounds": r.active_bounds}
                              for r in limited]
+    print("  precision sweep ...", flush=True)
+    report["precision"] = _precision_sweep(
+        scene, {f"(a) trajectory ({len(trajectory)}, warm)": trajectory,
+                f"(c) {random} random, warm": randoms}, repeats=3)
     report["load_average_end"] = os.getloadavg()[0]
     write_report(out, "inverse", report, _reportmarkdown_table(report),
                  lambda: _plot(report, out / "inverse_times.png"))
@@ -211,6 +247,16 @@ def _reportmarkdown_table(report: dict) -> str:
     parts.append(markdown_table(["set", "ms per target", "forward solves per target",
                             "ms per forward solve", "ms per sensitivity", "forward",
                             "sensitivity", "minimizer and glue"], rows))
+    parts += ["", "### Run time against precision (reduced, trust region)", "",
+              f"Each set warm in sequence (3 runs, medians), at the trust region's "
+              f"tolerance; moments compared with the solutions at tolerance "
+              f"{REFERENCE_TOLERANCE:g}.", ""]
+    parts.append(markdown_table(
+        ["tolerance", "set", "reached", "median ms", "median forward solves",
+         "worst tip error / L", "max moment difference [N m]"],
+        [[f"{r['tolerance']:g}", r["set"], f"{r['reached']}/{r['targets']}", r["median_ms"],
+          r["median_evaluations"], r["worst_tip_error_L"], r["max_moment_difference_Nm"]]
+         for r in report["precision"]]))
     parts += ["", "### The trajectory with |M| <= 0.034 N m (reduced)", ""]
     parts.append(markdown_table(["target", "outcome", "tip error / L", "bounds active at nodes"],
                            [[r["target"], r["outcome"], r["tip_error_L"],
