@@ -52,6 +52,15 @@ LOCKING_REMEDIES = ("none", "split_axial", "centreline_poisson", "poisson_free",
                     "fibre_stretch")
 LockingRemedy = Literal["none", "split_axial", "centreline_poisson", "poisson_free",
                         "fibre_stretch"]
+SEPARATING_REMEDIES = ("split_axial", "fibre_stretch")
+"""The remedies whose energy has no term coupling the section's in-plane strains to the
+axial strain, so that those can be integrated along the element on their own rule."""
+
+IN_PLANE = (1, 2, 5)
+"""The Voigt components of the section's in-plane strains: e_yy, e_zz, 2 e_yz."""
+
+DEFAULT_TRANSVERSE_POINTS = 2
+"""Gauss points along the element for the in-plane strains of a separating remedy."""
 
 
 class StrainGroup(NamedTuple):
@@ -194,7 +203,9 @@ def section_strain_groups(model: "ContinuumModel", props: ca.SX) -> list[StrainG
     (D: the remedy's volume matrix; centreline_poisson adds the area times the coupling
     on the constant terms, its centre-line points). With ``fibre_stretch`` the axial
     term 1/2 E (|g| - 1)^2 is not a polynomial in (y, z) and stays on the section rule:
-    one strain |g(y_p, z_p)| per section point, the rest of D in closed form.
+    one strain |g(y_p, z_p)| per section point, the rest of D in closed form. A
+    separating remedy's in-plane strains (e_yy, e_zz, e_yz, constant over the section)
+    form their own groups at ``in_plane_points`` axial points.
     """
     length, young, nu, r_out, r_in = unpack_properties(props)
     d_volume = model._volume_matrix(young, nu)
@@ -202,10 +213,19 @@ def section_strain_groups(model: "ContinuumModel", props: ca.SX) -> list[StrainG
     fibre = model.locking_remedy == "fibre_stretch"
     pairs = [(m, i) for m, components in _MONOMIAL_STRAINS for i in components
              if not (fibre and i == 0)]
-    weight = ca.SX.zeros(len(pairs), len(pairs))
-    for a, (m, i) in enumerate(pairs):
-        for b, (n, j) in enumerate(pairs):
-            weight[a, b] = moments[m, n] * d_volume[i, j]
+    # The in-plane strains are constant over the section (m = 0); a separating remedy
+    # integrates them on their own rule along the element.
+    in_plane = [(0, i) for i in IN_PLANE] if model.separates_in_plane else []
+    pairs = [pair for pair in pairs if pair not in in_plane]
+
+    def weight_of(pairs):
+        weight = ca.SX.zeros(len(pairs), len(pairs))
+        for a, (m, i) in enumerate(pairs):
+            for b, (n, j) in enumerate(pairs):
+                weight[a, b] = moments[m, n] * d_volume[i, j]
+        return weight
+
+    weight = weight_of(pairs)
     if model.locking_remedy == "centreline_poisson":
         d_coupling = elasticity_matrix(young, nu) - _uncoupled_matrix(young, nu)
         constant = [a for a, (m, _) in enumerate(pairs) if m == 0]
@@ -220,17 +240,26 @@ def section_strain_groups(model: "ContinuumModel", props: ca.SX) -> list[StrainG
         weight = ca.diagcat(weight, ca.diag(ca.vertcat(*fibre_weights)))
     strains = _section_strain_function(pairs, [(tk, th) for tk, _, th, _ in points]
                                        if fibre else [])
-    groups = []
-    for xk, wx in zip(*gauss_legendre_unit(model.axial_points)):
-        a = linear_map(lambda e: ca.vertcat(centre_line_gradient(e, xk, length),
-                                             *directors(e, xk), *director_gradients(e, length)))
-        groups.append(StrainGroup(a, strains, length * wx * weight))
+
+    def kinematics(xk):
+        return linear_map(lambda e: ca.vertcat(centre_line_gradient(e, xk, length),
+                                                *directors(e, xk), *director_gradients(e, length)))
+
+    groups = [StrainGroup(kinematics(xk), strains, length * wx * weight)
+              for xk, wx in zip(*gauss_legendre_unit(model.axial_points))]
+    if in_plane:
+        in_plane_strains = _section_strain_function(in_plane, [], "section_in_plane_strains")
+        in_plane_weight = weight_of(in_plane)
+        groups += [StrainGroup(kinematics(xk), in_plane_strains, length * wx * in_plane_weight)
+                   for xk, wx in zip(*gauss_legendre_unit(model.in_plane_points))]
     return groups
 
 
-def _section_strain_function(pairs, fibre_points) -> ca.Function:
+def _section_strain_function(pairs, fibre_points, name: str = "section_strains"
+                              ) -> ca.Function:
     """(q (15,), q0, props) -> [E_m[i] for (m, i) in pairs, then |g| at each fibre point
-    (t, theta) of the section rule]."""
+    (t, theta) of the section rule]; ``name`` tells apart the functions of one model
+    (their derivatives are cached by it)."""
     q = ca.SX.sym("q", 15)
     q0 = ca.SX.sym("q0", 15)
     props = ca.SX.sym("props", len(PROPERTY_NAMES))
@@ -241,7 +270,7 @@ def _section_strain_function(pairs, fibre_points) -> ca.Function:
     for tk, th in fibre_points:
         radius = r_in + tk * (r_out - r_in)
         out.append(ca.norm_2(r_x + radius * np.cos(th) * d2_x + radius * np.sin(th) * d3_x))
-    name = "section_strains" + (f"_fibre_{len(fibre_points)}" if fibre_points else "")
+    name += f"_fibre_{len(fibre_points)}" if fibre_points else ""
     return ca.Function(name, [q, q0, props], [ca.vertcat(*out)])
 
 
@@ -277,6 +306,15 @@ class ContinuumModel:
     It holds where the reference gradients are orthonormal and constant along the
     element (a straight reference); :class:`.BeamModel` switches to ``quadrature``, a
     rule point per volume point as in Eq. 17, for any other reference.
+    transverse_points: Gauss points along the element for the section's in-plane strains
+    (e_yy, e_zz, e_yz) of a separating remedy (split_axial, fibre_stretch), whose energy
+    does not couple them to the axial strain. None (default) is 2: the linear director
+    field shortens between the nodes of a bent element by O((k l)^2), a bubble that the
+    2 points see at equal height, so a uniform lengthening of the nodal directors takes
+    it out; with the full rule it stays as in-plane strain whose energy against the
+    bending energy grows as k^2 l^4 / R^2, and slender sections lock (bench forward,
+    table "Slender sections"). The other remedies couple these strains to e_xx and
+    integrate them with ``axial_points``; setting it for them is an error.
     """
 
     locking_remedy: LockingRemedy = "fibre_stretch"
@@ -285,6 +323,7 @@ class ContinuumModel:
     angular_points: int = 5
     moment_frame: MomentFrame = "section"
     section_integral: SectionIntegral = "closed_form"
+    transverse_points: int | None = None
 
     name = "continuum"
     coordinates_per_element = COORDINATES_PER_ELEMENT
@@ -304,6 +343,28 @@ class ContinuumModel:
         for field in ("axial_points", "radial_points", "angular_points"):
             if getattr(self, field) < 1:
                 raise ValueError(f"elastic.{field} must be >= 1, got {getattr(self, field)}")
+        if self.transverse_points is not None:
+            if self.locking_remedy not in SEPARATING_REMEDIES:
+                raise ValueError(f"elastic.transverse_points: only for the remedies "
+                                 f"{', '.join(SEPARATING_REMEDIES)}; {self.locking_remedy!r} "
+                                 f"couples the section's strains to e_xx")
+            if self.transverse_points < 1:
+                raise ValueError(f"elastic.transverse_points must be >= 1, got "
+                                 f"{self.transverse_points}")
+
+    @property
+    def separates_in_plane(self) -> bool:
+        """The section's in-plane strains are integrated on their own rule."""
+        return self.locking_remedy in SEPARATING_REMEDIES
+
+    @property
+    def in_plane_points(self) -> int:
+        """Gauss points along the element for the in-plane strains (their own rule for a
+        separating remedy, else ``axial_points``)."""
+        if not self.separates_in_plane:
+            return self.axial_points
+        return DEFAULT_TRANSVERSE_POINTS if self.transverse_points is None \
+            else self.transverse_points
 
     def _volume_matrix(self, young, nu) -> ca.SX:
         if self.locking_remedy == "none":
@@ -321,7 +382,7 @@ class ContinuumModel:
     def strain_groups(self, e0: ca.SX, props: ca.SX) -> list[StrainGroup]:
         """``closed_form``: one group per axial point (:func:`section_strain_groups`);
         ``quadrature``: one per volume (and centre-line) point, q = vec(J_e), s = Eq. 15
-        strains."""
+        strains; a separating remedy's in-plane strains on their own points either way."""
         if self.section_integral == "closed_form":
             return section_strain_groups(self, props)
         length, young, nu, r_out, r_in = unpack_properties(props)
@@ -336,14 +397,25 @@ class ContinuumModel:
             _, volume_ratio = green_lagrange_strain(j0, j0)
             return StrainGroup(a, strains, weight * volume_ratio * d)
 
-        groups = []
-        for xk, wx in zip(xg, wg):
-            for tk, wr in zip(t, w_r):
-                radius = r_in + tk * (r_out - r_in)
-                for th, wt in zip(theta, w_theta):
-                    groups.append(group(xk, radius * np.cos(th), radius * np.sin(th),
-                                        length * wx * (r_out - r_in) * wr * radius * wt,
-                                        d_volume))
+        def volume_groups(rule, d):
+            groups = []
+            for xk, wx in zip(*rule):
+                for tk, wr in zip(t, w_r):
+                    radius = r_in + tk * (r_out - r_in)
+                    for th, wt in zip(theta, w_theta):
+                        groups.append(group(xk, radius * np.cos(th), radius * np.sin(th),
+                                            length * wx * (r_out - r_in) * wr * radius * wt, d))
+            return groups
+
+        if self.separates_in_plane:
+            d_in_plane = ca.SX.zeros(6, 6)
+            for i in IN_PLANE:
+                for j in IN_PLANE:
+                    d_in_plane[i, j] = d_volume[i, j]
+            groups = volume_groups((xg, wg), d_volume - d_in_plane) + volume_groups(
+                gauss_legendre_unit(self.in_plane_points), d_in_plane)
+        else:
+            groups = volume_groups((xg, wg), d_volume)
         if self.locking_remedy == "centreline_poisson":
             d_coupling = elasticity_matrix(young, nu) - _uncoupled_matrix(young, nu)
             area = np.pi * (r_out**2 - r_in**2)

@@ -68,6 +68,56 @@ def test_the_continuum_element_converges_to_its_director_rod_limit(make_scene, r
     assert errors[0] / errors[1] > 4.0, errors
 
 
+@pytest.mark.parametrize("diameter, nu", [(DIAMETER / 4, NU), (DIAMETER, 0.49)],
+                         ids=["slender", "nearly incompressible"])
+def test_slender_and_nearly_incompressible_sections_do_not_lock(make_scene, diameter, nu):
+    """The linear director field shortens between the nodes of a bent element; with the
+    section's in-plane strains on the full 5-point rule that costs energy against
+    bending as k^2 l^4 / R^2 (and as lambda + 2 mu), and the element locks (measured at
+    32 elements, lambda = 1: 7.8e-3 L from the director rod at D / 4, 4.2e-3 L at nu =
+    0.49). On the 2-point rule the shortening is taken out by the nodal directors."""
+    radius = diameter / 2
+    moment = np.pi * YOUNG * np.pi * radius**4 / 4 / LENGTH
+    limit, _ = director_rod_arc_tip(moment, YOUNG, nu, radius, 0.0, LENGTH, "stretch")
+    errors = {}
+    for points in (2, 5):
+        scene = make_scene(mesh={"elements": 32}, cases={"values": [1.0]},
+                           geometry={"length": LENGTH, "outer_diameter": diameter},
+                           elastic={"model": "continuum", "transverse_points": points})
+        model = build_model(scene)
+        model.properties[:, 2] = nu   # scenes refuse nu > 0.4 on this element
+        result = ForwardSolver(model, scene.solver).solve(load_cases(scene)[0].loads)
+        assert result.converged, result.status
+        errors[points] = np.linalg.norm(_tip(result) - limit) / LENGTH
+    assert errors[2] < 1.5e-3, errors
+    assert errors[5] > 2 * errors[2], errors
+
+
+@pytest.mark.parametrize("points", [1, 2, 5])
+def test_the_in_plane_rule_leaves_only_the_rigid_body_modes(points):
+    """A free element's tangent at the reference has six zero eigenvalues, the rigid
+    motions, whatever rule integrates the in-plane strains: the reduced rule adds no
+    zero-energy mode."""
+    e0 = straight_nodal_coordinates(np.zeros(3), np.eye(3), np.array([0.0, 0.025]))
+    props = np.array([0.025, YOUNG, NU, DIAMETER / 2, 0.0])
+    f = ElementFunctions.build(ContinuumModel(transverse_points=points))
+    _, tangent = f.tangent(e0, e0, props, f.stress(e0, e0, props, np.zeros(24)))
+    eigenvalues = np.abs(np.linalg.eigvalsh(np.array(tangent)))
+    assert np.sum(eigenvalues < 1e-9 * eigenvalues.max()) == 6
+    assert np.sort(eigenvalues)[6] > 1e-7 * eigenvalues.max()
+
+
+def test_the_in_plane_rule_is_refused_where_it_does_not_apply(make_scene):
+    from ancf_opt.scene import SceneError
+    with pytest.raises(SceneError, match="elastic.transverse_points: only for"):
+        make_scene(elastic={"model": "continuum", "locking_remedy": "none",
+                            "transverse_points": 2})
+    with pytest.raises(SceneError, match="elastic.transverse_points must be >= 1"):
+        make_scene(elastic={"model": "continuum", "transverse_points": 0})
+    with pytest.raises(SceneError, match="elastic.axial_points must be >= 1"):
+        make_scene(elastic={"model": "continuum", "axial_points": 0})
+
+
 def test_the_papers_moment_shears_the_loaded_element_and_the_section_moment_does_not(
         make_scene):
     """G of J_e = [r_x, r_y, r_z] turns the tip's directors against its centre line (a

@@ -8,11 +8,11 @@ from pathlib import Path
 
 import numpy as np
 
-LENGTH, DIAMETER, YOUNG = 0.4, 0.02, 40.0e6
+LENGTH, DIAMETER, YOUNG, NU = 0.4, 0.02, 40.0e6, 0.4
 EI = YOUNG * np.pi * (DIAMETER / 2) ** 4 / 4
 EA = YOUNG * np.pi * (DIAMETER / 2) ** 2
 ROLLING_UP = {
-    "material": {"youngs_modulus": YOUNG, "poissons_ratio": 0.4, "density": 1200.0},
+    "material": {"youngs_modulus": YOUNG, "poissons_ratio": NU, "density": 1200.0},
     "geometry": {"length": LENGTH, "outer_diameter": DIAMETER},
     "mesh": {"elements": 16},
     "elastic": {"model": "structural"},

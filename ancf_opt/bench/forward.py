@@ -17,7 +17,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from . import exudyn_reference
-from .common import DIAMETER, EA, EI, LENGTH, ROLLING_UP, YOUNG, markdown_table, \
+from .common import DIAMETER, EA, EI, LENGTH, NU, ROLLING_UP, YOUNG, markdown_table, \
     observed_order, write_report
 from ..forward import BandedLU, ForwardSolver
 from ..settings import ForwardSettings
@@ -33,11 +33,19 @@ from ..scene import build_model, load_cases, parse_scene
 
 MODELS = {"structural": {"model": "structural"},
           "continuum": {"model": "continuum"}}
-CONTINUUM_CANDIDATES = (("none", "section"), ("split_axial", "gradients"),
-                        ("split_axial", "section"), ("centreline_poisson", "section"),
-                        ("fibre_stretch", "gradients"), ("fibre_stretch", "section"))
-"""(locking remedy, moment frame) measured under refinement; split_axial with the paper's
-G was the default before issue 14, fibre_stretch with the section frame is now."""
+CONTINUUM_CANDIDATES = (("none", "section", None), ("split_axial", "gradients", 5),
+                        ("split_axial", "section", 5), ("split_axial", "section", 2),
+                        ("centreline_poisson", "section", None),
+                        ("fibre_stretch", "gradients", 5), ("fibre_stretch", "section", 5),
+                        ("fibre_stretch", "section", 2))
+"""(locking remedy, moment frame, Gauss points of the section's in-plane strains; None
+where the remedy integrates them with the rest) measured under refinement; split_axial
+with the paper's G was the default before issue 14, fibre_stretch with the section frame
+and the full rule in 0.6.0, on the 2-point in-plane rule now."""
+SLENDER_DIAMETERS = (0.02, 0.01, 0.005, 0.0025)
+"""Solid sections [m] of the slenderness table (L = 0.4 m: L / D = 20 .. 160)."""
+IN_PLANE_RULES = (2, 5)
+"""Gauss points of the in-plane strains compared in the slenderness table."""
 CONTINUUM_SECTIONS = (("solid D = 20 mm", 0.3, 0.01, 0.0), ("solid D = 20 mm", 0.4, 0.01, 0.0),
                       ("solid D = 20 mm", 0.45, 0.01, 0.0), ("solid D = 20 mm", 0.49, 0.01, 0.0),
                       ("tube D = 16, d = 10 mm", 0.4, 0.008, 0.005))
@@ -178,23 +186,25 @@ def run_forward_benchmark(out: Path, repeats: int = 5, elements=(4, 8, 16, 32, 6
 
     # 3. Continuum candidates under refinement, against the rod's arc and against the
     # limit of the element's own kinematics and material (the director rod).
-    for remedy, frame in CONTINUUM_CANDIDATES:
+    for remedy, frame, points in CONTINUUM_CANDIDATES:
+        rule = {} if points is None else {"transverse_points": points}
         for n in [n for n in elements if n >= 8]:
             scene = _scene(n, {"model": "continuum", "locking_remedy": remedy,
-                               "moment_frame": frame}, False)
+                               "moment_frame": frame, **rule}, False)
             solver = ForwardSolver(build_model(scene), scene.solver)
             for case in load_cases(scene):
                 result = solver.solve(case.loads)
                 moment = case.value * np.pi * EI / LENGTH
                 axial = DIRECTOR_ROD_AXIAL.get(remedy)
                 limit = None if axial is None else _tip_error(result, director_rod_arc_tip(
-                    moment, YOUNG, ROLLING_UP["material"]["poissons_ratio"], DIAMETER / 2, 0.0, LENGTH, axial)[0])
+                    moment, YOUNG, NU, DIAMETER / 2, 0.0, LENGTH, axial)[0])
                 report["remedies"].append({
-                    "remedy": remedy, "moment_frame": frame, "elements": n,
+                    "remedy": remedy, "moment_frame": frame, "in_plane_points": points,
+                    "elements": n,
                     "lambda": case.value, "converged": result.converged,
                     "tip_error_L": _tip_error(result, circular_arc_tip(moment / EI, LENGTH)),
                     "limit_error_L": limit})
-            print(f"  continuum {remedy} ({frame}) {n} el.", flush=True)
+            print(f"  continuum {remedy} ({frame}, {points}) {n} el.", flush=True)
 
     # 3b. The default continuum element across Poisson's ratios and on a tube: rolling-up
     # against the arc and its director-rod limit, tip forces against the elastica.
@@ -237,6 +247,32 @@ def run_forward_benchmark(out: Path, repeats: int = 5, elements=(4, 8, 16, 32, 6
                         "value": case.value, "elements": n, "converged": result.converged,
                         "tip_error_L": _tip_error(result, exact), "limit_error_L": limit})
             print(f"  continuum {label} {n} el.", flush=True)
+
+    # 3c. Slender sections: the in-plane rule against the full one, rolling-up against
+    # the arc and the director rod, and the two references' own distance.
+    report["slender"] = []
+    for diameter in SLENDER_DIAMETERS:
+        radius = diameter / 2
+        section_ei = YOUNG * np.pi * radius**4 / 4
+        for points in IN_PLANE_RULES:
+            for n in [n for n in elements if n >= 8]:
+                scene = _scene(n, {"model": "continuum", "transverse_points": points},
+                               compile_functions,
+                               geometry={"length": LENGTH, "outer_diameter": diameter})
+                solver = ForwardSolver(build_model(scene), scene.solver)
+                for case in load_cases(scene):
+                    result = solver.solve(case.loads)
+                    moment = case.value * np.pi * section_ei / LENGTH
+                    arc = circular_arc_tip(moment / section_ei, LENGTH)
+                    limit = director_rod_arc_tip(moment, YOUNG, NU, radius, 0.0, LENGTH,
+                                                 "stretch")[0]
+                    report["slender"].append({
+                        "diameter_m": diameter, "in_plane_points": points, "elements": n,
+                        "lambda": case.value, "converged": result.converged,
+                        "tip_error_L": _tip_error(result, arc),
+                        "limit_error_L": _tip_error(result, limit),
+                        "limit_vs_arc_L": float(np.linalg.norm(limit - arc) / LENGTH)})
+            print(f"  slender D = {1e3 * diameter:g} mm, {points} in-plane points", flush=True)
 
     # 4. Inner iterations at 16 elements, lambda = 2 (structural, VM for a fair ratio).
     for method in ("mip", "displacement", "rootfinder"):
@@ -443,13 +479,16 @@ def _reportmarkdown_table(report: dict, elements: list[int]) -> str:
               "did not converge).", ""]
     meshes = sorted({r["elements"] for r in report["remedies"]})
     rows = []
-    for remedy, frame in CONTINUUM_CANDIDATES:
+    for remedy, frame, points in CONTINUUM_CANDIDATES:
         for lam in (0.5, 1.0, 2.0):
-            cells = [r for r in report["remedies"] if (r["remedy"], r["moment_frame"],
-                                                       r["lambda"]) == (remedy, frame, lam)]
-            rows.append([remedy, frame, lam, *_refinement_cells(cells)])
+            cells = [r for r in report["remedies"]
+                     if (r["remedy"], r["moment_frame"], r["in_plane_points"], r["lambda"])
+                     == (remedy, frame, points, lam)]
+            rows.append([remedy, frame, "axial" if points is None else points, lam,
+                         *_refinement_cells(cells)])
     parts.append(markdown_table(
-        ["locking remedy", "moment frame", "lambda", *[f"arc, {n} el." for n in meshes],
+        ["locking remedy", "moment frame", "in-plane points", "lambda",
+         *[f"arc, {n} el." for n in meshes],
          *[f"limit, {n} el." for n in meshes], "order (limit)"], rows))
     parts += ["", "### The continuum element (fibre_stretch, section frame) across Poisson's "
               "ratios and on a tube", "",
@@ -474,6 +513,26 @@ def _reportmarkdown_table(report: dict, elements: list[int]) -> str:
     parts.append(markdown_table(
         ["section", "nu", "case", *[f"rod, {n} el." for n in meshes],
          *[f"nearest, {n} el." for n in meshes], "order"], rows))
+    parts += ["", "### Slender sections: the in-plane rule of the continuum element", "",
+              f"Rolling-up, solid sections, L = {LENGTH:g} m, nu = {NU:g}, the default "
+              "element (fibre_stretch, section frame) with the section's in-plane strains "
+              "on 2 Gauss points (the default) or on the full 5-point rule. 'arc': against "
+              "the exact arc; 'limit': against the director rod; 'limit vs arc': the two "
+              "references' distance (closed form), the part of the error that is the "
+              "continuum's material and section stretch, O((k R)^2). Order against the "
+              "limit from 16 to 64 elements.", ""]
+    slender = report.get("slender", [])
+    meshes = sorted({r["elements"] for r in slender})
+    rows = []
+    for key in dict.fromkeys((r["diameter_m"], r["in_plane_points"], r["lambda"])
+                             for r in slender):
+        cells = [r for r in slender
+                 if (r["diameter_m"], r["in_plane_points"], r["lambda"]) == key]
+        rows.append([f"{1e3 * key[0]:g}", key[1], key[2], *_refinement_cells(cells),
+                     cells[0]["limit_vs_arc_L"]])
+    parts.append(markdown_table(
+        ["D mm", "in-plane points", "lambda", *[f"arc, {n} el." for n in meshes],
+         *[f"limit, {n} el." for n in meshes], "order (limit)", "limit vs arc"], rows))
     parts += ["", "### Inner Newton iteration, structural, 16 elements, lambda = 2 (VM)", ""]
     base = report["methods"][0]["solve_ms_median"]
     parts.append(markdown_table(["method", "Newton it.", "load steps", "failed steps",

@@ -237,6 +237,15 @@ def _read_boundary(t: _Table, n_nodes: int):
 
 
 def _read_elastic(t: _Table) -> ElasticModel:
+    try:
+        model = _elastic_model(t)
+    except ValueError as err:   # a model's own range checks name their elastic.* key
+        raise SceneError(str(err)) from None
+    t.finish()
+    return model
+
+
+def _elastic_model(t: _Table) -> ElasticModel:
     kind = t.get("model", "structural", kind="str")
     if kind == "structural":
         model = StructuralModel(axial_points=t.get("axial_points", 3, kind="int"),
@@ -254,10 +263,10 @@ def _read_elastic(t: _Table) -> ElasticModel:
                                axial_points=t.get("axial_points", 5, kind="int"),
                                radial_points=t.get("radial_points", 3, kind="int"),
                                angular_points=t.get("angular_points", 5, kind="int"),
-                               moment_frame=frame)
+                               moment_frame=frame,
+                               transverse_points=t.get("transverse_points", None, kind="int"))
     else:
         raise SceneError(f"elastic.model: unknown {kind!r}; choose structural or continuum")
-    t.finish()
     return model
 
 
