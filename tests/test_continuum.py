@@ -83,10 +83,10 @@ def test_slender_and_nearly_incompressible_sections_do_not_lock(make_scene, diam
     for points in (2, 5):
         scene = make_scene(mesh={"elements": 32}, cases={"values": [1.0]},
                            geometry={"length": LENGTH, "outer_diameter": diameter},
+                           material={"poissons_ratio": nu},
                            elastic={"model": "continuum", "transverse_points": points})
-        model = build_model(scene)
-        model.properties[:, 2] = nu   # scenes refuse nu > 0.4 on this element
-        result = ForwardSolver(model, scene.solver).solve(load_cases(scene)[0].loads)
+        result = ForwardSolver(build_model(scene), scene.solver).solve(
+            load_cases(scene)[0].loads)
         assert result.converged, result.status
         errors[points] = np.linalg.norm(_tip(result) - limit) / LENGTH
     assert errors[2] < 1.5e-3, errors

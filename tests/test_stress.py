@@ -16,8 +16,11 @@ def test_stress_case_is_solved_or_reported(case):
         assert record.get("error_L", 0.0) <= case.tolerance
 
 
-def test_the_continuum_model_refuses_near_incompressible_materials():
+def test_the_continuum_model_solves_nu_049_and_refuses_beyond_the_measured_range():
     case = next(c for c in forward_cases() if c.name.startswith("nu=0.49, continuum"))
+    assert _run_forward(case)["verdict"] == "ok"
+    case.scene["material"]["poissons_ratio"] = 0.495
     record = _run_forward(case)
     assert record["verdict"] == "reported"
-    assert "material.poissons_ratio: the continuum model locks" in record["status"]
+    assert "material.poissons_ratio: the continuum model is measured up to nu = 0.49" \
+        in record["status"]

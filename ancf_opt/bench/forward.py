@@ -216,18 +216,15 @@ def run_forward_benchmark(out: Path, repeats: int = 5, elements=(4, 8, 16, 32, 6
         section_ea = YOUNG * np.pi * (outer**2 - inner**2)
         for n in meshes:
             for load in ("moment", "force"):
-                changes = {"geometry": geometry}
+                changes = {"geometry": geometry,
+                           "material": {**ROLLING_UP["material"], "poissons_ratio": nu}}
                 if load == "force":
                     changes.update(loads=[{"kind": "force", "node": "tip",
                                            "direction": [0.0, 0.0, -1.0], "magnitude": 1.0,
                                            "unit": "EI/L^2"}],
                                    cases={"parameter": "alpha", "values": [1.0, 5.0, 10.0]})
                 scene = _scene(n, MODELS["continuum"], compile_functions, **changes)
-                model = build_model(scene)
-                # Scenes refuse nu > 0.4 on this element (they locked before issue 14);
-                # the bench measures the element there by setting the ratio directly.
-                model.properties[:, 2] = nu
-                solver = ForwardSolver(model, scene.solver)
+                solver = ForwardSolver(build_model(scene), scene.solver)
                 for case in load_cases(scene):
                     result = solver.solve(case.loads)
                     if load == "moment":
@@ -498,8 +495,7 @@ def _reportmarkdown_table(report: dict, elements: list[int]) -> str:
               "against the shearable (Reissner) elastica with GA (the element's directors "
               "shear uniformly over the section); no closed-form limit of this element is "
               "known for a force, whose section also narrows with the curvature. Order: "
-              "observed against 'nearest' from 16 to 64 elements. Scenes refuse nu > 0.4 on "
-              "this element; these rows set the ratio directly.", ""]
+              "observed against 'nearest' from 16 to 64 elements.", ""]
     rows = []
     sections = report.get("continuum_sections", [])
     meshes = sorted({r["elements"] for r in sections})

@@ -46,13 +46,12 @@ NAME_PATTERN = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,99}")
 """A scene name: it becomes a folder name under results/, so no separators, no '..',
 no leading dot, at most 100 characters."""
 
-CONTINUUM_MAX_POISSON = 0.4
-"""Above this Poisson's ratio the continuum element locks volumetrically on coarse meshes
-(rolling-up lambda = 1 at 16 elements: 5.6e-2 L from its director-rod limit at nu = 0.49
-against 1.0e-2 L at 0.4). Under refinement it converges at every nu up to 0.49 and on
-tubes (`bench forward`, the continuum table across Poisson's ratios: 4.1e-4 L at 64
-elements for 0.49), so the cap guards coarse meshes only; a mesh-dependent cap instead
-is left open (issue 14)."""
+CONTINUUM_MAX_POISSON = 0.49
+"""The largest Poisson's ratio at which the continuum element is measured (`bench
+forward`, the continuum table across Poisson's ratios: with the section's in-plane
+strains on their 2-point rule it converges at second order at every nu up to 0.49, 8.5e-3
+L from its director-rod limit at 16 elements and 8.6e-4 L at 32, rolling-up lambda = 1).
+Before that rule it locked on coarse meshes above 0.4 (5.6e-2 L at 16 elements, 0.49)."""
 
 
 # -- reading helpers ------------------------------------------------------------------
@@ -558,11 +557,10 @@ def parse_scene(data: dict, name: str = "scene", source: str = "") -> Scene:
     elastic = _read_elastic(top.table("elastic"))
     if isinstance(elastic, ContinuumModel) and material.poissons_ratio > CONTINUUM_MAX_POISSON:
         raise SceneError(
-            f"material.poissons_ratio: the continuum model locks volumetrically on coarse "
-            f"meshes for nu > {CONTINUUM_MAX_POISSON:g} (rolling-up lambda = 1 at 16 "
-            f"elements: 1.6e-2 L from its limit at nu = 0.45 and 5.6e-2 L at 0.49, against "
-            f"1.0e-2 L at 0.4); use "
-            f"elastic.model = \"structural\" for nu = {material.poissons_ratio:g}")
+            f"material.poissons_ratio: the continuum model is measured up to nu = "
+            f"{CONTINUUM_MAX_POISSON:g} (it converges there; beyond, a nearly incompressible "
+            f"section locks on coarse meshes); use elastic.model = \"structural\" for nu = "
+            f"{material.poissons_ratio:g}")
     raw_loads = top.get("loads", [])
     raw_cables = top.get("cables", [])
     if not isinstance(raw_cables, list):
