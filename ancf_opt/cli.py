@@ -101,7 +101,7 @@ def _solve_forward(scene, folder: ResultFolder, no_plot: bool) -> int:
                               f"{scene.name}: axial Green-Lagrange strain ({what})")
             if not run.model.elastic.rigid_section:
                 plot_cross_section(run.model, run.shapes, folder.path("cross_section.png"),
-                                   f"{scene.name}: cross-section deformation at the nodes "
+                                   f"{scene.name}: cross-section deformation per element "
                                    f"({what})")
         if run.targets:
             plot_targets(run.targets, lengths, folder.path("target.png"),

@@ -139,7 +139,7 @@ def plot_axial_strain(model: BeamModel, shapes: list[tuple[str, np.ndarray]], pa
 
 def plot_cross_section(model: BeamModel, shapes: list[tuple[str, np.ndarray]], path: Path,
                        title: str) -> None:
-    """The cross-section's area change and ovalization [-] at every node along the
+    """The cross-section's area change and ovalization [-] per element along the
     reference arc [m], one line per case (:func:`.strain.cross_section_deformation`)."""
     fig, axes = plt.subplots(1, 2, figsize=(10, 4), layout="constrained")
     for name, e in shapes:

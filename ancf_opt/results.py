@@ -11,7 +11,7 @@ from .scene import LoadCase
 from .strain import cross_section_deformation
 from .target import TargetShape
 
-SCHEMA_VERSION = 6
+SCHEMA_VERSION = 7
 
 
 def tip_frame(e: np.ndarray) -> dict[str, list[float]]:

@@ -15,7 +15,7 @@ from functools import lru_cache
 import casadi as ca
 import numpy as np
 
-from .elastic import green_lagrange_strain, voigt
+from .elastic import gauss_legendre_unit, green_lagrange_strain, voigt
 from .element import COORDINATES_PER_ELEMENT, COORDINATES_PER_NODE, GRADIENT_Y, GRADIENT_Z, \
     gradient_matrix
 from .model import BeamModel
@@ -79,16 +79,20 @@ def outer_surface_axial_strain(model: BeamModel, e: np.ndarray) -> SurfaceStrain
 
 @dataclass(frozen=True)
 class CrossSectionDeformation:
-    """The section's own deformation at every node, from its directors d2 = r_y, d3 = r_z
-    (the section coordinates of Eq. 4), arrays (n_nodes,) [-]: ``arc`` the nodes'
-    reference arc positions [m]; ``area_change`` |d2 x d3| / |d2_0 x d3_0| - 1 (the
-    section's area, the product of its transverse stretches); ``ovalization`` |d2| /
+    """The section's own deformation per element, from its directors d2 = r_y, d3 = r_z
+    (the section coordinates of Eq. 4), arrays (n_elements,) [-]: ``arc`` the elements'
+    mid-points on the reference arc [m]; ``area_change`` |d2 x d3| / |d2_0 x d3_0| - 1
+    (the section's area, the product of its transverse stretches); ``ovalization`` |d2| /
     |d2_0| - |d3| / |d3_0| (the difference of the two transverse stretches: a circle
     turned into an ellipse); ``shear`` the angle [rad] by which d2 and d3 leave a right
-    angle. Taken at the nodes, where the directors are unknowns: between nodes their
-    linear interpolation shortens a turning director by O((k l)^2). Meaningful only for
-    the continuum model: the structural model's section is rigid (its directors are held
-    unit and normal by a penalty)."""
+    angle. Each is the mean over the points of the element's in-plane rule (where the
+    energy sees the section: :attr:`.ContinuumModel.in_plane_points`, 2 by default; 2
+    for a model without one): the linear interpolation of a turning director shortens it between the nodes by
+    O((k l)^2), the nodal directors lengthen to offset that, and these points see the
+    offset's neutral level, so the values are the section's, not the interpolation's
+    (tested against the director rod). Meaningful only for the continuum model: the
+    structural model's section is rigid (its directors are held unit and normal by a
+    penalty)."""
 
     arc: np.ndarray
     area_change: np.ndarray
@@ -96,16 +100,32 @@ class CrossSectionDeformation:
     shear: np.ndarray
 
 
+SECTION_SAMPLES = 2
+"""Gauss points per element where the section is sampled when the model has no in-plane
+rule of its own (the default rule's points)."""
+
+
 def cross_section_deformation(model: BeamModel, e: np.ndarray) -> CrossSectionDeformation:
     """The cross-section deformation of full coordinates e (12 n_nodes,) [m, -]."""
     nodes, reference = (np.asarray(v).reshape(-1, COORDINATES_PER_NODE)
                         for v in (e, model.reference_coordinates))
-    size = (lambda v: np.linalg.norm(v, axis=-1))
+    xi, weights = gauss_legendre_unit(getattr(model.elastic, "in_plane_points",
+                                              SECTION_SAMPLES))
+
+    def at_points(v, columns):
+        # (n_elements, points, 3): the linear director field between each element's nodes
+        d = v[:, columns]
+        return d[:-1, None, :] * (1 - xi)[None, :, None] + d[1:, None, :] * xi[None, :, None]
+
     y, z = slice(GRADIENT_Y, GRADIENT_Y + 3), slice(GRADIENT_Z, GRADIENT_Z + 3)
-    d2, d3, d2_0, d3_0 = nodes[:, y], nodes[:, z], reference[:, y], reference[:, z]
-    cosine = np.einsum("ki,ki->k", d2, d3) / (size(d2) * size(d3))
+    d2, d3, d2_0, d3_0 = (at_points(v, c) for v, c in ((nodes, y), (nodes, z),
+                                                        (reference, y), (reference, z)))
+    size = (lambda v: np.linalg.norm(v, axis=-1))
+    cosine = np.einsum("kpi,kpi->kp", d2, d3) / (size(d2) * size(d3))
+    mean = (lambda v: v @ weights)
+    lengths = model.properties[:, 0]
     return CrossSectionDeformation(
-        arc=np.concatenate([[0.0], np.cumsum(model.properties[:, 0])]),
-        area_change=size(np.cross(d2, d3)) / size(np.cross(d2_0, d3_0)) - 1,
-        ovalization=size(d2) / size(d2_0) - size(d3) / size(d3_0),
-        shear=np.pi / 2 - np.arccos(np.clip(cosine, -1.0, 1.0)))
+        arc=np.cumsum(lengths) - lengths / 2,
+        area_change=mean(size(np.cross(d2, d3)) / size(np.cross(d2_0, d3_0)) - 1),
+        ovalization=mean(size(d2) / size(d2_0) - size(d3) / size(d3_0)),
+        shear=mean(np.pi / 2 - np.arccos(np.clip(cosine, -1.0, 1.0))))

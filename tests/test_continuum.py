@@ -140,10 +140,11 @@ def test_a_bad_moment_frame_is_refused(make_scene):
 
 
 def test_the_cross_section_deformation_converges_to_the_director_rod():
-    """The nodes' area change a b - 1 and ovalization a - b of the section, against the
-    director rod's transverse stretches (a, b): second-order convergence at mid-robot
-    (the nodal directors lengthen to offset their interpolation's O((k l)^2) shortening
-    within the elements)."""
+    """The section's area change a b - 1 and ovalization a - b per element, against the
+    director rod's transverse stretches (a, b): second-order convergence at mid-robot and
+    close at 16 elements already, because they are sampled where the energy sees the
+    section; the nodal directors, which lengthen to offset their interpolation's
+    O((k l)^2) shortening, are 3e-3 off at 16 elements."""
     from ancf_opt.strain import cross_section_deformation
     _, (_, _, a, b) = director_rod_arc_tip(np.pi * EI / LENGTH, YOUNG, NU, DIAMETER / 2, 0.0,
                                            LENGTH)
@@ -155,12 +156,13 @@ def test_the_cross_section_deformation_converges_to_the_director_rod():
         result = ForwardSolver(model, scene.solver).solve(load_cases(scene)[0].loads)
         section = cross_section_deformation(model, result.nodal_coordinates)
         middle = elements // 2
+        assert section.arc[middle] == pytest.approx((middle + 0.5) * LENGTH / elements)
         assert abs(section.shear[middle]) < 1e-8
         errors.append((abs(section.area_change[middle] - (a * b - 1)),
                        abs(section.ovalization[middle] - (a - b))))
     for coarse, fine in zip(*errors):
         assert coarse / fine > 3.5, errors
-    assert errors[1][1] < 1e-3 and errors[1][0] < 1e-3
+    assert max(errors[0]) < 1e-5, errors
 
 
 def test_only_the_continuum_model_reports_its_cross_section(tmp_path):
@@ -176,7 +178,7 @@ def test_only_the_continuum_model_reports_its_cross_section(tmp_path):
         assert all((c["cross_section"] is not None) == expect for c in cases)
         assert (out / "cross_section.png").exists() == expect
         if expect:
-            assert len(cases[1]["cross_section"]["area_change"]) == 5   # 4 elements
+            assert len(cases[1]["cross_section"]["area_change"]) == 4   # per element
 
 
 @pytest.mark.parametrize("remedy", ["none", "split_axial", "fibre_stretch",
