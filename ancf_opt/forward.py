@@ -298,7 +298,9 @@ class ForwardSolver:
                     ds *= 2.0
                 continue
             failed += 1
-            ds *= 0.5
+            # Halve the increment that failed: the nominal one can exceed what is left of
+            # the path, and halving that would retry the same clipped step.
+            ds = 0.5 * (s_try - s)
             status = outcome.reason
             if ds < settings.min_load_step:
                 status = (f"load step fell below {settings.min_load_step:g} at load factor "

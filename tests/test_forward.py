@@ -288,3 +288,25 @@ def test_curved_reference_bends_by_the_moment_only():
     assert result.converged, result.status
     exact = circular_arc_tip(kappa0 + moment / EI, LENGTH)
     assert np.linalg.norm(tip(result) - exact) / LENGTH <= 2e-4
+
+
+def test_a_failed_step_is_retried_shorter_not_repeated(make_scene, monkeypatch):
+    """The continuum closed circle at 16 elements fails its step from load factor 0.5 to
+    the end; the retry must be a shorter step (the nominal increment had grown beyond
+    what was left of the path, and halving it used to retry the same clipped step)."""
+    scene = make_scene(mesh={"elements": 16}, cases={"values": [2.0]},
+                       elastic={"model": "continuum"})
+    solver = ForwardSolver(build_model(scene), scene.solver)
+    attempts = []
+    newton = ForwardSolver._newton
+
+    def recorded(self, p, sigma, u, residual_limit, step_limit):
+        outcome = newton(self, p, sigma, u, residual_limit, step_limit)
+        attempts.append((u.copy(), outcome.converged))
+        return outcome
+
+    monkeypatch.setattr(ForwardSolver, "_newton", recorded)
+    result = solver.solve(load_cases(scene)[0].loads)
+    assert result.converged and result.failed_steps >= 1
+    for (u, converged), (u_next, _) in zip(attempts, attempts[1:]):
+        assert converged or not np.array_equal(u, u_next)
