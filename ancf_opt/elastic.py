@@ -59,7 +59,7 @@ axial strain, so that those can be integrated along the element on their own rul
 IN_PLANE = (1, 2, 5)
 """The Voigt components of the section's in-plane strains: e_yy, e_zz, 2 e_yz."""
 
-DEFAULT_TRANSVERSE_POINTS = 2
+DEFAULT_IN_PLANE_POINTS = 2
 """Gauss points along the element for the in-plane strains of a separating remedy."""
 
 
@@ -205,7 +205,7 @@ def section_strain_groups(model: "ContinuumModel", props: ca.SX) -> list[StrainG
     term 1/2 E (|g| - 1)^2 is not a polynomial in (y, z) and stays on the section rule:
     one strain |g(y_p, z_p)| per section point, the rest of D in closed form. A
     separating remedy's in-plane strains (e_yy, e_zz, e_yz, constant over the section)
-    form their own groups at ``in_plane_points`` axial points.
+    form their own groups at ``in_plane_rule`` axial points.
     """
     length, young, nu, r_out, r_in = unpack_properties(props)
     d_volume = model._volume_matrix(young, nu)
@@ -251,7 +251,7 @@ def section_strain_groups(model: "ContinuumModel", props: ca.SX) -> list[StrainG
         in_plane_strains = _section_strain_function(in_plane, [], "section_in_plane_strains")
         in_plane_weight = weight_of(in_plane)
         groups += [StrainGroup(kinematics(xk), in_plane_strains, length * wx * in_plane_weight)
-                   for xk, wx in zip(*gauss_legendre_unit(model.in_plane_points))]
+                   for xk, wx in zip(*gauss_legendre_unit(model.in_plane_rule))]
     return groups
 
 
@@ -306,7 +306,7 @@ class ContinuumModel:
     It holds where the reference gradients are orthonormal and constant along the
     element (a straight reference); :class:`.BeamModel` switches to ``quadrature``, a
     rule point per volume point as in Eq. 17, for any other reference.
-    transverse_points: Gauss points along the element for the section's in-plane strains
+    in_plane_points: Gauss points along the element for the section's in-plane strains
     (e_yy, e_zz, e_yz) of a separating remedy (split_axial, fibre_stretch), whose energy
     does not couple them to the axial strain. None (default) is 2: the linear director
     field shortens between the nodes of a bent element by O((k l)^2), a bubble that the
@@ -323,7 +323,7 @@ class ContinuumModel:
     angular_points: int = 5
     moment_frame: MomentFrame = "section"
     section_integral: SectionIntegral = "closed_form"
-    transverse_points: int | None = None
+    in_plane_points: int | None = None
 
     name = "continuum"
     coordinates_per_element = COORDINATES_PER_ELEMENT
@@ -343,14 +343,14 @@ class ContinuumModel:
         for field in ("axial_points", "radial_points", "angular_points"):
             if getattr(self, field) < 1:
                 raise ValueError(f"elastic.{field} must be >= 1, got {getattr(self, field)}")
-        if self.transverse_points is not None:
+        if self.in_plane_points is not None:
             if self.locking_remedy not in SEPARATING_REMEDIES:
-                raise ValueError(f"elastic.transverse_points: only for the remedies "
+                raise ValueError(f"elastic.in_plane_points: only for the remedies "
                                  f"{', '.join(SEPARATING_REMEDIES)}; {self.locking_remedy!r} "
                                  f"couples the section's strains to e_xx")
-            if self.transverse_points < 1:
-                raise ValueError(f"elastic.transverse_points must be >= 1, got "
-                                 f"{self.transverse_points}")
+            if self.in_plane_points < 1:
+                raise ValueError(f"elastic.in_plane_points must be >= 1, got "
+                                 f"{self.in_plane_points}")
 
     @property
     def separates_in_plane(self) -> bool:
@@ -358,13 +358,13 @@ class ContinuumModel:
         return self.locking_remedy in SEPARATING_REMEDIES
 
     @property
-    def in_plane_points(self) -> int:
+    def in_plane_rule(self) -> int:
         """Gauss points along the element for the in-plane strains (their own rule for a
         separating remedy, else ``axial_points``)."""
         if not self.separates_in_plane:
             return self.axial_points
-        return DEFAULT_TRANSVERSE_POINTS if self.transverse_points is None \
-            else self.transverse_points
+        return DEFAULT_IN_PLANE_POINTS if self.in_plane_points is None \
+            else self.in_plane_points
 
     def _volume_matrix(self, young, nu) -> ca.SX:
         if self.locking_remedy == "none":
@@ -413,7 +413,7 @@ class ContinuumModel:
                 for j in IN_PLANE:
                     d_in_plane[i, j] = d_volume[i, j]
             groups = volume_groups((xg, wg), d_volume - d_in_plane) + volume_groups(
-                gauss_legendre_unit(self.in_plane_points), d_in_plane)
+                gauss_legendre_unit(self.in_plane_rule), d_in_plane)
         else:
             groups = volume_groups((xg, wg), d_volume)
         if self.locking_remedy == "centreline_poisson":

@@ -86,7 +86,7 @@ class CrossSectionDeformation:
     |d2_0| - |d3| / |d3_0| (the difference of the two transverse stretches: a circle
     turned into an ellipse); ``shear`` the angle [rad] by which d2 and d3 leave a right
     angle. Each is the mean over the points of the element's in-plane rule (where the
-    energy sees the section: :attr:`.ContinuumModel.in_plane_points`, 2 by default; 2
+    energy sees the section: :attr:`.ContinuumModel.in_plane_rule`, 2 by default; 2
     for a model without one): the linear interpolation of a turning director shortens it between the nodes by
     O((k l)^2), the nodal directors lengthen to offset that, and these points see the
     offset's neutral level, so the values are the section's, not the interpolation's
@@ -109,7 +109,7 @@ def cross_section_deformation(model: BeamModel, e: np.ndarray) -> CrossSectionDe
     """The cross-section deformation of full coordinates e (12 n_nodes,) [m, -]."""
     nodes, reference = (np.asarray(v).reshape(-1, COORDINATES_PER_NODE)
                         for v in (e, model.reference_coordinates))
-    xi, weights = gauss_legendre_unit(getattr(model.elastic, "in_plane_points",
+    xi, weights = gauss_legendre_unit(getattr(model.elastic, "in_plane_rule",
                                               SECTION_SAMPLES))
 
     def at_points(v, columns):

@@ -84,7 +84,7 @@ def test_slender_and_nearly_incompressible_sections_do_not_lock(make_scene, diam
         scene = make_scene(mesh={"elements": 32}, cases={"values": [1.0]},
                            geometry={"length": LENGTH, "outer_diameter": diameter},
                            material={"poissons_ratio": nu},
-                           elastic={"model": "continuum", "transverse_points": points})
+                           elastic={"model": "continuum", "in_plane_points": points})
         result = ForwardSolver(build_model(scene), scene.solver).solve(
             load_cases(scene)[0].loads)
         assert result.converged, result.status
@@ -100,7 +100,7 @@ def test_the_in_plane_rule_leaves_only_the_rigid_body_modes(points):
     zero-energy mode."""
     e0 = straight_nodal_coordinates(np.zeros(3), np.eye(3), np.array([0.0, 0.025]))
     props = np.array([0.025, YOUNG, NU, DIAMETER / 2, 0.0])
-    f = ElementFunctions.build(ContinuumModel(transverse_points=points))
+    f = ElementFunctions.build(ContinuumModel(in_plane_points=points))
     _, tangent = f.tangent(e0, e0, props, f.stress(e0, e0, props, np.zeros(24)))
     eigenvalues = np.abs(np.linalg.eigvalsh(np.array(tangent)))
     assert np.sum(eigenvalues < 1e-9 * eigenvalues.max()) == 6
@@ -109,11 +109,11 @@ def test_the_in_plane_rule_leaves_only_the_rigid_body_modes(points):
 
 def test_the_in_plane_rule_is_refused_where_it_does_not_apply(make_scene):
     from ancf_opt.scene import SceneError
-    with pytest.raises(SceneError, match="elastic.transverse_points: only for"):
+    with pytest.raises(SceneError, match="elastic.in_plane_points: only for"):
         make_scene(elastic={"model": "continuum", "locking_remedy": "none",
-                            "transverse_points": 2})
-    with pytest.raises(SceneError, match="elastic.transverse_points must be >= 1"):
-        make_scene(elastic={"model": "continuum", "transverse_points": 0})
+                            "in_plane_points": 2})
+    with pytest.raises(SceneError, match="elastic.in_plane_points must be >= 1"):
+        make_scene(elastic={"model": "continuum", "in_plane_points": 0})
     with pytest.raises(SceneError, match="elastic.axial_points must be >= 1"):
         make_scene(elastic={"model": "continuum", "axial_points": 0})
 

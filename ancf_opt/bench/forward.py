@@ -187,7 +187,7 @@ def run_forward_benchmark(out: Path, repeats: int = 5, elements=(4, 8, 16, 32, 6
     # 3. Continuum candidates under refinement, against the rod's arc and against the
     # limit of the element's own kinematics and material (the director rod).
     for remedy, frame, points in CONTINUUM_CANDIDATES:
-        rule = {} if points is None else {"transverse_points": points}
+        rule = {} if points is None else {"in_plane_points": points}
         for n in [n for n in elements if n >= 8]:
             scene = _scene(n, {"model": "continuum", "locking_remedy": remedy,
                                "moment_frame": frame, **rule}, False)
@@ -253,7 +253,7 @@ def run_forward_benchmark(out: Path, repeats: int = 5, elements=(4, 8, 16, 32, 6
         section_ei = YOUNG * np.pi * radius**4 / 4
         for points in IN_PLANE_RULES:
             for n in [n for n in elements if n >= 8]:
-                scene = _scene(n, {"model": "continuum", "transverse_points": points},
+                scene = _scene(n, {"model": "continuum", "in_plane_points": points},
                                compile_functions,
                                geometry={"length": LENGTH, "outer_diameter": diameter})
                 solver = ForwardSolver(build_model(scene), scene.solver)

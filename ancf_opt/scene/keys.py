@@ -74,7 +74,7 @@ SCENE_KEYS: tuple[Key, ...] = (
         "continuum: a moment turns the directors' frame, or J_e = [r_x, r_y, r_z] (Eq. 28)"),
     Key("elastic.radial_points", "integer", "", 3, ">= 1", "continuum: Gauss points across the radius"),
     Key("elastic.angular_points", "integer", "", 5, ">= 1", "continuum: points around the section"),
-    Key("elastic.transverse_points", "integer", "", Described("2 (split_axial, fibre_stretch)"),
+    Key("elastic.in_plane_points", "integer", "", Described("2 (split_axial, fibre_stretch)"),
         ">= 1; only with split_axial or fibre_stretch",
         "continuum: Gauss points along an element for the section's in-plane strains"),
     Key("loads[].kind", "string", "", REQUIRED, "force, moment, gravity", "what the load is"),

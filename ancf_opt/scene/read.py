@@ -263,7 +263,7 @@ def _elastic_model(t: _Table) -> ElasticModel:
                                radial_points=t.get("radial_points", 3, kind="int"),
                                angular_points=t.get("angular_points", 5, kind="int"),
                                moment_frame=frame,
-                               transverse_points=t.get("transverse_points", None, kind="int"))
+                               in_plane_points=t.get("in_plane_points", None, kind="int"))
     else:
         raise SceneError(f"elastic.model: unknown {kind!r}; choose structural or continuum")
     return model
