@@ -15,7 +15,8 @@ from functools import lru_cache
 import casadi as ca
 import numpy as np
 
-from .elastic import gauss_legendre_unit, green_lagrange_strain, voigt
+from .elastic import DEFAULT_IN_PLANE_POINTS, gauss_legendre_unit, green_lagrange_strain, \
+    voigt
 from .element import COORDINATES_PER_ELEMENT, COORDINATES_PER_NODE, GRADIENT_Y, GRADIENT_Z, \
     gradient_matrix
 from .model import BeamModel
@@ -86,11 +87,11 @@ class CrossSectionDeformation:
     |d2_0| - |d3| / |d3_0| (the difference of the two transverse stretches: a circle
     turned into an ellipse); ``shear`` the angle [rad] by which d2 and d3 leave a right
     angle. Each is the mean over the points of the element's in-plane rule (where the
-    energy sees the section: :attr:`.ContinuumModel.in_plane_rule`, 2 by default; 2
-    for a model without one): the linear interpolation of a turning director shortens it between the nodes by
-    O((k l)^2), the nodal directors lengthen to offset that, and these points see the
-    offset's neutral level, so the values are the section's, not the interpolation's
-    (tested against the director rod). Meaningful only for the continuum model: the
+    energy sees the section: :attr:`.ContinuumModel.in_plane_rule`, 2 by default and for
+    a model without one): the linear interpolation of a turning director shortens it
+    between the nodes by O((k l)^2), the nodal directors lengthen to offset that, and
+    these points see the offset's neutral level, so the values are the section's, not
+    the interpolation's (tested against the director rod). Meaningful only for the continuum model: the
     structural model's section is rigid (its directors are held unit and normal by a
     penalty)."""
 
@@ -100,17 +101,13 @@ class CrossSectionDeformation:
     shear: np.ndarray
 
 
-SECTION_SAMPLES = 2
-"""Gauss points per element where the section is sampled when the model has no in-plane
-rule of its own (the default rule's points)."""
-
-
 def cross_section_deformation(model: BeamModel, e: np.ndarray) -> CrossSectionDeformation:
     """The cross-section deformation of full coordinates e (12 n_nodes,) [m, -]."""
     nodes, reference = (np.asarray(v).reshape(-1, COORDINATES_PER_NODE)
                         for v in (e, model.reference_coordinates))
+    # A model without an in-plane rule (the structural one) is sampled on the default's.
     xi, weights = gauss_legendre_unit(getattr(model.elastic, "in_plane_rule",
-                                              SECTION_SAMPLES))
+                                              DEFAULT_IN_PLANE_POINTS))
 
     def at_points(v, columns):
         # (n_elements, points, 3): the linear director field between each element's nodes
