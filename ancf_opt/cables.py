@@ -35,7 +35,7 @@ import casadi as ca
 import numpy as np
 
 from .element import COORDINATES_PER_ELEMENT, centre_line, centre_line_gradient, directors, \
-    position
+    position, section_frame
 
 CHANNEL_POINTS = 4
 """Gauss-Legendre points per element of a channel's length integral; the integrand
@@ -164,10 +164,11 @@ def cable_point(e, xi, y, z, length, rigid_section: bool):
     """The cable's point (3,) [m] at section coordinates (y, z) [m] of the section at xi.
 
     ``rigid_section`` (the rod models): the point y n2 + z n3 off the centre line in the
-    section frame of :func:`.elastic.rod_strains` (t = r_x / |r_x|, n2 = r_y made normal
-    to t, n3 = t x n2), the kinematics of a rod whose section stays rigid and normal to
-    the centre line. Otherwise the material point r_c + y r_y + z r_z of Eq. 4, whose
-    section may deform (the continuum model). At nodes both agree to the director
+    section frame of :func:`.element.section_frame` (the frame of the structural strains,
+    the rotation closest to both directors about t), the kinematics of a rod whose
+    section stays rigid and normal to the centre line; a cable turned about the axis
+    is then the same cable. Otherwise the material point r_c + y r_y + z r_z of Eq. 4,
+    whose section may deform (the continuum model). At nodes both agree to the director
     penalty's tolerance; within an element the linearly interpolated r_y, r_z are
     shorter than 1 in a bent element, which puts a channel cable too close to the centre
     line by O((kappa l)^2) (1.9e-3 L tip error at 16 elements on a quarter circle,
@@ -175,12 +176,9 @@ def cable_point(e, xi, y, z, length, rigid_section: bool):
     """
     if not rigid_section:
         return position(e, xi, y, z, length)
-    t = centre_line_gradient(e, xi, length)
-    t = t / ca.norm_2(t)
-    d2, _ = directors(e, xi)
-    n2 = d2 - ca.dot(d2, t) * t
-    n2 = n2 / ca.norm_2(n2)
-    return centre_line(e, xi, length) + y * n2 + z * ca.cross(t, n2)
+    d2, d3 = directors(e, xi)
+    _, n2, n3 = section_frame(centre_line_gradient(e, xi, length), d2, d3)
+    return centre_line(e, xi, length) + y * n2 + z * n3
 
 
 class PieceFunctions(NamedTuple):

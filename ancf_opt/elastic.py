@@ -40,7 +40,7 @@ from .cross_section import section_rule
 from .loads import MOMENT_FRAMES, MomentFrame
 from .element import COORDINATES_PER_ELEMENT, GRADIENT_X, GRADIENT_Y, GRADIENT_Z, \
     centre_line_gradient, centre_line_second_gradient, director_gradients, directors, \
-    gradient_matrix, node_vector
+    gradient_matrix, node_vector, section_frame_axes
 
 PROPERTY_NAMES = ("length", "youngs_modulus", "poissons_ratio", "outer_radius", "inner_radius")
 """Per-element properties [m, Pa, -, m, m], the third input of every strain function."""
@@ -428,37 +428,44 @@ def _unit(v: ca.SX) -> ca.SX:
     return v / ca.norm_2(v)
 
 
-def rod_strains(r_x: ca.SX, r_xx: ca.SX, d2: ca.SX, d2_x: ca.SX) -> ca.SX:
+def rod_strains(r_x: ca.SX, r_xx: ca.SX, d2: ca.SX, d2_x: ca.SX, d3: ca.SX,
+                d3_x: ca.SX) -> ca.SX:
     """[|r_x|, K1, K2, K3]: stretch and the Darboux vector (torsion K1, curvatures K2, K3)
     per unit parameter length [1/m] of the centre line's cross-section frame.
 
-    The frame is t = r_x / |r_x|, n2 = d2 made normal to t (Gram-Schmidt), n3 = t x n2;
-    K1 = n2' . n3, K2 = -t' . n3, K3 = t' . n2 with ' = d/dx. With a = |r_x|, c = d2 . t,
-    w = t x d2 and m^2 = |d2|^2 - c^2 (so n2 = (d2 - c t) / m, n3 = w / m) these are
+    The frame (t, n2, n3) is :func:`.element.section_frame` of r_x and both directors
+    (the rotation closest to them about t, so bending about any axis of the section
+    measures no spurious twist); K1 = n2' . n3, K2 = -t' . n3, K3 = t' . n2 with
+    ' = d/dx. With a = |r_x|, the axes u, v of :func:`.element.section_frame_axes`
+    (n2 = u / |u|, n3 = v / |u|) and t' = (I - t t^T) r_xx / a, these are
 
-        K3 = r_xx . (d2 - c t) / (a m),  K2 = -r_xx . w / (a m),
-        K1 = (d2_x . w - c r_xx . w / a) / m^2,
+        K3 = r_xx . u / (a |u|),  K2 = -r_xx . v / (a |u|),
+        K1 = u' . v / |u|^2 = [d2_x . v - d3_x . u
+                               + ((d3 . t) r_xx . u - (d2 . t) r_xx . v) / a] / |u|^2,
 
-    the frame's derivatives written out: the same values, and a Hessian of half the size
-    of the one through the normalized vectors (1.8k against 3.7k instructions).
+    the frame's derivatives written out (u' . v needs only the terms of u' normal to t
+    and to u), which keeps the Hessian small.
     """
     stretch = ca.norm_2(r_x)
-    t = r_x / stretch
-    c = ca.dot(d2, t)
-    w = ca.cross(t, d2)
-    normal_squared = ca.dot(d2, d2) - c**2
-    scale = stretch * ca.sqrt(normal_squared)
-    r_xx_w = ca.dot(r_xx, w)
-    return ca.vertcat(stretch, (ca.dot(d2_x, w) - c * r_xx_w / stretch) / normal_squared,
-                      -r_xx_w / scale, (ca.dot(r_xx, d2) - c * ca.dot(r_xx, t)) / scale)
+    t, u, v = section_frame_axes(r_x, d2, d3)
+    size_squared = ca.dot(u, u)
+    scale = stretch * ca.sqrt(size_squared)
+    r_xx_u, r_xx_v = ca.dot(r_xx, u), ca.dot(r_xx, v)
+    torsion = (ca.dot(d2_x, v) - ca.dot(d3_x, u)
+               + (ca.dot(d3, t) * r_xx_u - ca.dot(d2, t) * r_xx_v) / stretch) / size_squared
+    return ca.vertcat(stretch, torsion, -r_xx_v / scale, r_xx_u / scale)
 
 
 def director_strains(r_x: ca.SX, r_y: ca.SX, r_z: ca.SX) -> ca.SX:
     """Shear and cross-section strains of the directors at a node (5,):
-    [t.r_y, t.r_z, (|r_y|^2 - 1)/2, (|r_z|^2 - 1)/2, r_y.r_z] with t = r_x / |r_x|."""
+    [t.r_y, t.r_z, E_yy, E_zz, sqrt(2) E_yz] with t = r_x / |r_x| and the section's
+    Green-Lagrange strain E_yy = (|r_y|^2 - 1)/2, E_zz = (|r_z|^2 - 1)/2, E_yz = r_y.r_z / 2.
+    Their sum of squares, (t.r_y)^2 + (t.r_z)^2 + |E|_F^2, does not change when (r_y, r_z)
+    turn together about t, so the penalty has no preferred section axis (with r_y.r_z in
+    place of sqrt(2) E_yz it weighted the shear twice and was not isotropic)."""
     t = _unit(r_x)
     return ca.vertcat(ca.dot(t, r_y), ca.dot(t, r_z), 0.5 * (ca.dot(r_y, r_y) - 1),
-                      0.5 * (ca.dot(r_z, r_z) - 1), ca.dot(r_y, r_z))
+                      0.5 * (ca.dot(r_z, r_z) - 1), ca.dot(r_y, r_z) / np.sqrt(2.0))
 
 
 def _split_function(name: str, strain, sizes: int, count: int) -> ca.Function:
@@ -519,12 +526,13 @@ class StructuralModel:
         shear = young / (2 * (1 + nu))
         stiffness = ca.vertcat(young * area, shear * 2 * inertia, young * inertia,
                                young * inertia)
-        rod = _split_function("rod_strains", rod_strains, 3, 4)
+        rod = _split_function("rod_strains", rod_strains, 3, 6)
         groups = []
         for xk, wx in zip(*gauss_legendre_unit(self.axial_points)):
             a = linear_map(lambda e: ca.vertcat(
                 centre_line_gradient(e, xk, length), centre_line_second_gradient(e, xk, length),
-                directors(e, xk)[0], director_gradients(e, length)[0]))
+                directors(e, xk)[0], director_gradients(e, length)[0],
+                directors(e, xk)[1], director_gradients(e, length)[1]))
             stretch0 = ca.norm_2((a @ e0)[:3])
             # eps = |r_x|/|r0_x| - 1 and K/|r0_x| per reference length, ds_0 = |r0_x| dx.
             groups.append(StrainGroup(a, rod, ca.diag(stiffness * length * wx / stretch0)))

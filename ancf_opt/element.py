@@ -108,6 +108,31 @@ def director_gradients(e, length):
             (node_vector(e, 1, GRADIENT_Z) - node_vector(e, 0, GRADIENT_Z)) / length)
 
 
+def section_frame_axes(r_x, d2, d3):
+    """(t, u, v): the unit tangent t = r_x / |r_x| and the section axes u, v (3,) each,
+    normal to t and to each other, of equal length |u| = |v|; n2 = u / |u|, n3 = v / |u|.
+
+    u = P d2 + P d3 x t = d2 - (d2 . t) t + d3 x t, v = t x u, with P = I - t t^T: in the
+    plane normal to t, (n2, n3) is the rotation closest to the projected directors
+    (P d2, P d3) (the 2D polar decomposition), so both directors define it alike. A frame
+    from d2 alone turns about t between the nodes of an element bent about an axis that
+    is neither director, by about sin(2 phi) theta^2 / 8 at mid-element (theta the rotation
+    per element, phi the bending axis from d2), because linear interpolation shortens the
+    directors' components normal to the bending axis only; the projected directors are
+    then a symmetric stretch of a rotated frame, whose polar rotation is that frame.
+    """
+    t = r_x / ca.norm_2(r_x)
+    u = d2 - ca.dot(d2, t) * t + ca.cross(d3, t)
+    return t, u, ca.cross(t, u)
+
+
+def section_frame(r_x, d2, d3):
+    """(t, n2, n3): the orthonormal section frame of :func:`section_frame_axes` (3,) each."""
+    t, u, v = section_frame_axes(r_x, d2, d3)
+    size = ca.norm_2(u)
+    return t, u / size, v / size
+
+
 def position(e, xi, y, z, length):
     """Position r(x, y, z) (3,) [m] of a material point (Eq. 4)."""
     d2, d3 = directors(e, xi)
