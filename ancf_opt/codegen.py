@@ -144,8 +144,8 @@ static const casadi_int {name}_in_size[{n_in}] = {{{in_sizes}}};
 static const casadi_int {name}_out_size[{n_out}] = {{{out_sizes}}};
 CASADI_SYMBOL_EXPORT int {name}_assemble(casadi_int n, const casadi_real** arg,
     const casadi_int* arg_step, const casadi_int** gather, casadi_real** res,
-    const casadi_int* res_step, const casadi_int** scatter, const casadi_real* scale,
-    casadi_int* iw, casadi_real* w) {{
+    const casadi_int* res_step, const casadi_int** scatter, const casadi_real** weight,
+    const casadi_real* scale, casadi_int* iw, casadi_real* w) {{
   const casadi_real* a[{sz_arg}];
   casadi_real* r[{sz_res}];
   casadi_real in_buffer[{in_total}], out_buffer[{out_total}];
@@ -167,7 +167,10 @@ CASADI_SYMBOL_EXPORT int {name}_assemble(casadi_int n, const casadi_real** arg,
       if (!scatter[i]) continue;
       for (j = 0; j < {name}_out_size[i]; ++j) {{
         index = scatter[i][k * {name}_out_size[i] + j];
-        if (index >= 0) res[i][index] += scale[i] * out_buffer[offset + j];
+        if (index < 0) continue;
+        res[i][index] += weight[i] ? scale[i] * weight[i][k * {name}_out_size[i] + j]
+                                     * out_buffer[offset + j]
+                                   : scale[i] * out_buffer[offset + j];
       }}
     }}
   }}
@@ -179,8 +182,9 @@ and scatter of an assembly: input i of instance k is arg[i][gather[i][k size_i +
 (j < size_i) where gather[i] is given, else read at arg[i] + k arg_step[i] (step 0: the
 same value for all); output i is added, times scale[i], at res[i][scatter[i][k size_i +
 j]] (skipped where that index is negative) where scatter[i] is given, else written at
-res[i] + k res_step[i]. The generated function uses a[n_in..sz_arg), r[n_out..sz_res)
-as scratch."""
+res[i] + k res_step[i]; a scattered entry is also multiplied by weight[i][k size_i + j]
+where weight[i] is given (a constrained dof map). The generated function uses
+a[n_in..sz_arg), r[n_out..sz_res) as scratch."""
 
 
 class NativeFunction:
@@ -219,7 +223,7 @@ class NativeFunction:
             raise CompileError(f"{library}: does not load: {err}") from None
         self._assemble = getattr(self._library, f"{name}_assemble")
         self._assemble.restype = ctypes.c_int
-        self._assemble.argtypes = [ctypes.c_longlong] + [ctypes.c_void_p] * 9
+        self._assemble.argtypes = [ctypes.c_longlong] + [ctypes.c_void_p] * 10
         self.in_sizes, self.out_sizes = in_sizes, out_sizes
         sizes = [ctypes.c_longlong() for _ in range(4)]
         work = getattr(self._library, f"{name}_work")
@@ -259,6 +263,7 @@ class NativeFunction:
         status = self._assemble(count, ctypes.addressof(self._args), self._arg_step.ctypes.data,
                                 ctypes.addressof(self._no_index), ctypes.addressof(self._res),
                                 self._res_step.ctypes.data, ctypes.addressof(self._no_index),
+                                ctypes.addressof(self._no_index),
                                 self._unit_scales.ctypes.data, self._iw.ctypes.data,
                                 self._w.ctypes.data)
         if status:
@@ -266,15 +271,16 @@ class NativeFunction:
         return outputs[0] if len(outputs) == 1 else tuple(outputs)
 
     def assembly(self, count: int, gathers, scatters, inputs, outputs,
-                 scales=None) -> "Assembly":
+                 scales=None, weights=None) -> "Assembly":
         """A loop over ``count`` instances bound to index arrays and buffers (the assembly
         driver): gathers[i], an int array (count, size of input i) of positions in input
         i's array, or None for an input read directly; scatters[j], an int array (count,
         size of output j) of positions in output j's array (negative: dropped), or None
         for an output written per instance; scales[j] multiplies a scattered output
-        (default 1). ``inputs`` and ``outputs`` hold the arrays the loop always uses, None
-        where the call passes one (in order: inputs first)."""
-        return Assembly(self, count, gathers, scatters, inputs, outputs, scales)
+        (default 1); weights[j], None or a float array shaped as scatters[j], multiplies
+        each scattered entry. ``inputs`` and ``outputs`` hold the arrays the loop always
+        uses, None where the call passes one (in order: inputs first)."""
+        return Assembly(self, count, gathers, scatters, inputs, outputs, scales, weights)
 
 
 def _index_array(index, count: int, size: int) -> np.ndarray | None:
@@ -286,6 +292,13 @@ def _index_array(index, count: int, size: int) -> np.ndarray | None:
     return out
 
 
+def _weight_array(weight, count: int, size: int) -> np.ndarray:
+    out = np.ascontiguousarray(weight, dtype=float)
+    if out.size != count * size:
+        raise ValueError(f"weight array of {out.size} entries for {count} instances of size {size}")
+    return out
+
+
 class Assembly:
     """A NativeFunction's instance loop with fixed gathers, scatters and buffers, called
     on numpy arrays without conversions. Every array must be float64 and contiguous (a
@@ -294,15 +307,19 @@ class Assembly:
     zeroes them."""
 
     def __init__(self, native: NativeFunction, count: int, gathers, scatters, inputs,
-                 outputs, scales=None):
+                 outputs, scales=None, weights=None):
         self._native, self.count = native, count
         gathers = [_index_array(g, count, n) for g, n in zip(gathers, native.in_sizes)]
         scatters = [_index_array(s, count, n) for s, n in zip(scatters, native.out_sizes)]
-        self._kept = [gathers, scatters, list(inputs), list(outputs)]
+        weights = [None if w is None else _weight_array(w, count, n) for w, n in
+                   zip(weights or [None] * len(scatters), native.out_sizes)]
+        self._kept = [gathers, scatters, weights, list(inputs), list(outputs)]
         self._gather_pointers = (ctypes.c_void_p * len(gathers))(
             *[None if g is None else g.ctypes.data for g in gathers])
         self._scatter_pointers = (ctypes.c_void_p * len(scatters))(
             *[None if s is None else s.ctypes.data for s in scatters])
+        self._weight_pointers = (ctypes.c_void_p * len(scatters))(
+            *[None if w is None else w.ctypes.data for w in weights])
         self._scales = np.array([1.0] * len(scatters) if scales is None else scales,
                                 dtype=float)
         self._args = (ctypes.c_void_p * len(gathers))()
@@ -324,7 +341,8 @@ class Assembly:
         self._call = (native._assemble, count, ctypes.addressof(self._args),
                       self._arg_step.ctypes.data, ctypes.addressof(self._gather_pointers),
                       ctypes.addressof(self._res), self._res_step.ctypes.data,
-                      ctypes.addressof(self._scatter_pointers), self._scales.ctypes.data,
+                      ctypes.addressof(self._scatter_pointers),
+                      ctypes.addressof(self._weight_pointers), self._scales.ctypes.data,
                       native._iw.ctypes.data, native._w.ctypes.data)
 
     def __call__(self, *arrays) -> None:

@@ -19,7 +19,9 @@ iterations are offered:
     off since it stalls here) on the symbolic residual of :class:`BeamModel`.
 
 A step converges only when both the scaled step |dp| (Eq. 41; positions divided by the
-robot length) and the residual relative to the load scale are below their tolerances. A
+robot length) and the residual relative to the load scale are below their tolerances, or
+when the step tolerance is met and the residual has reached its round-off floor (a
+tolerance below what double precision resolves for this mesh: the status says so). A
 step fails after ``max_step_iterations``, on divergence, or when after six iterations its
 residual is no smaller than at its start; it is then retried with half the increment. An
 easy step doubles the next increment, a very easy one quadruples it.
@@ -88,6 +90,31 @@ class BandedLU:
         return x
 
 
+FLOOR_MARGIN = 10.0
+"""A residual within this factor of :func:`round_off_floor` counts as at the floor. The
+floor bounds what rounding p alone does to the residual; the measured stalls of the
+rolling-up lie at 0.4 to 1.6 times it (16 to 1000 elements)."""
+
+
+def round_off_floor(band: np.ndarray, half_bandwidth: int, p: np.ndarray,
+                    row_weights: np.ndarray) -> float:
+    """eps max_i w_i sum_j |K_ij| |p_j|: the change of the weighted residual when every
+    free coordinate p_j (n_free,) moves by its rounding error, from the tangent K in the
+    band layout of :meth:`BeamModel.residual_and_tangent` (not yet factorized). No
+    iteration can bring the residual much below it; it grows with the mesh (the penalty
+    and the element stiffness scale with 1/l), 4e-12 of the force scale at 16 elements
+    of the rolling-up and 5e-7 at 1000."""
+    b, n = half_bandwidth, p.size
+    size, total = np.abs(p), np.zeros(n)
+    for k in range(-b, b + 1):   # the diagonal K[j + k, j] sits in band row 2 b + k
+        row = np.abs(band[2 * b + k])
+        if k >= 0:
+            total[k:] += row[:n - k] * size[:n - k]
+        else:
+            total[:k] += row[-k:] * size[-k:]
+    return float(np.finfo(float).eps * np.max(total * row_weights, initial=0.0))
+
+
 @dataclass
 class _Newton:
     converged: bool
@@ -97,6 +124,8 @@ class _Newton:
     residual: float
     reason: str
     factorization: BandedLU | None = None
+    floor: float = 0.0
+    """The residual's round-off floor where the residual tolerance was below it, else 0."""
 
 
 class ForwardSolver:
@@ -118,7 +147,7 @@ class ForwardSolver:
                     raise ValueError(f"solver.element = \"planar\": {err}") from None
         model = self.kernel
         model.prepare()
-        is_position = model.position_mask[model.free_positions]
+        is_position = model.free_position_mask
         nodes = model.node_positions(model.reference_coordinates)
         self.length_scale = float(np.sum(np.linalg.norm(np.diff(nodes, axis=0), axis=1)))
         # Positions in units of the robot length, gradients as they are (dimensionless);
@@ -167,6 +196,7 @@ class ForwardSolver:
                            "" if ok else f"rootfinder: {stats['return_status']}, "
                                          f"scaled residual {residual:.3g}")
         first_size = math.inf
+        step_met = False   # the last step met the step tolerance, the residual did not
         for iteration in range(1, settings.max_step_iterations + 1):
             if settings.method == "displacement":
                 sigma = model.stresses(model.nodal_coordinates(p))
@@ -174,6 +204,11 @@ class ForwardSolver:
             size = float(np.max(np.abs(r * self._residual_weight)))
             if iteration == 1:
                 first_size = size
+            if step_met:
+                floor = round_off_floor(band, model.half_bandwidth, p, self._residual_weight)
+                if size <= FLOOR_MARGIN * floor:
+                    return _Newton(True, p, sigma, iteration - 1, size, "", factorization,
+                                   floor)
             if iteration > 6 and not size < first_size:
                 # After six iterations the residual is still no smaller than where the step
                 # began: this start is outside Newton's basin, retry with a smaller step.
@@ -194,7 +229,8 @@ class ForwardSolver:
                 p = p + dp
             if step > 1e3:
                 return _Newton(False, p, sigma, iteration, math.inf, f"diverged (|dp| = {step:.3g})")
-            if step <= step_limit:
+            step_met = step <= step_limit
+            if step_met:
                 residual = self._scaled_residual(p, u)
                 if residual <= residual_limit:
                     return _Newton(True, p, sigma, iteration, residual, "", factorization)
@@ -254,6 +290,7 @@ class ForwardSolver:
                        model.stresses(model.nodal_coordinates(guess)) - sigma0)
         iterations = steps = failed = 0
         status, residual = "", math.nan
+        floor = 0.0   # the final step's round-off floor when it ended there
         factorization = None
         rate = None
         if np.array_equal(u_full, u_start):
@@ -288,7 +325,7 @@ class ForwardSolver:
             iterations += outcome.iterations
             if outcome.converged:
                 s, steps, residual = s_try, steps + 1, outcome.residual
-                factorization = outcome.factorization
+                factorization, floor = outcome.factorization, outcome.floor
                 kept = history[len(history) - settings.predictor_order:] \
                     if settings.predictor_order else []
                 history = kept + [(s, outcome.p, outcome.sigma)]
@@ -310,9 +347,17 @@ class ForwardSolver:
         _, p, sigma = history[-1]
         if not converged:
             residual = self._scaled_residual(p, u_full)
+        elif floor:
+            status = (f"converged at the round-off floor: scaled residual "
+                      f"{residual / force_scale:.2g} is above solver.residual_tolerance = "
+                      f"{settings.residual_tolerance:g} but within {FLOOR_MARGIN:g}x the "
+                      f"residual's round-off floor {floor / force_scale:.2g} on this mesh "
+                      f"(eps |K| |p|, what rounding the coordinates alone changes): a "
+                      f"tolerance below that floor cannot be told from round-off")
         e = self._spatial_coordinates(model.nodal_coordinates(p))
         return ForwardResult(
-            converged=converged, status="converged" if converged else status,
+            converged=converged, status=status if converged and floor else
+            "converged" if converged else status,
             nodal_coordinates=e, newton_iterations=iterations,
             load_steps=steps, failed_steps=failed, load_factor=s,
             residual_norm=residual / force_scale,
@@ -344,9 +389,7 @@ class ForwardSolver:
     def _predict(self, p: np.ndarray, dp: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(p + dp, the stresses linearized along dp): the MIP update, and a Newton start."""
         model = self.kernel
-        de = np.zeros(model.reference_coordinates.size)
-        de[model.free_positions] = dp
-        return p + dp, model.stresses(model.nodal_coordinates(p), de)
+        return p + dp, model.stresses(model.nodal_coordinates(p), model.free_map.step(dp))
 
     def load_sensitivity(self, result: ForwardResult, directions: np.ndarray) -> np.ndarray:
         """dp/du @ directions (n_free, k) [m/N, ...] at the equilibrium ``result``.

@@ -26,9 +26,10 @@ from typing import ClassVar, Literal
 import casadi as ca
 import numpy as np
 
-from .element import COORDINATES_PER_ELEMENT, COORDINATES_PER_NODE, shape_function_matrix, \
-    straight_elements
+from .element import COORDINATES_PER_ELEMENT, COORDINATES_PER_NODE, GRADIENT_X, \
+    shape_function_matrix, straight_elements
 from .codegen import CompileError, NativeFunction
+from .dofs import FreeMap
 from .cables import CHANNEL_POINTS, Cable, CablePieces, cable_pieces, cable_point, \
     channel_functions, element_span_functions, locate, span_functions
 from .elastic import PROPERTY_NAMES, ElasticModel
@@ -57,6 +58,13 @@ class Load:
     def n_parameters(self) -> int:
         """Entries of u this load takes: 1 (a tension) or 3 (a vector)."""
         return 1 if self.kind == "cable" else 3
+
+
+def _symmetric_hessian(f: ca.SX, x: ca.SX) -> ca.SX:
+    """d^2 f / dx^2 from the lower triangle of the gradient's Jacobian, mirrored: the upper
+    triangle costs nothing (ca.hessian builds both, about 12 % more instructions)."""
+    lower = ca.tril(ca.jacobian(ca.gradient(f, x), x))
+    return lower + ca.tril(lower, False).T
 
 
 @dataclass(frozen=True)
@@ -97,7 +105,7 @@ class ElementFunctions:
                 s = f(q, q0, props)
                 point_functions[f.name()] = ca.Function(
                     f.name() + "_derivatives", [q, q0, props, sg],
-                    [s, ca.jacobian(s, q), ca.hessian(ca.dot(sg, s), q)[0]])
+                    [s, ca.jacobian(s, q), _symmetric_hessian(ca.dot(sg, s), q)])
             sigma = ca.SX.sym("sigma", f.size1_out(0))
             q0 = a @ e0
             s, jac, hess = point_functions[f.name()](a @ e, q0, props, sigma)
@@ -112,10 +120,14 @@ class ElementFunctions:
             sigmas.append(sigma)
         sigma = ca.vertcat(*sigmas)
         stiffness = ca.densify(stiffness + ca.tril(stiffness, False).T)
+        # Common subexpressions that AD wrote twice (the strain groups share their frame
+        # terms) are computed once: 5 % fewer instructions in the structural tangent.
+        forces, stiffness = ca.cse([forces, stiffness])
         return ElementFunctions(
             tangent=ca.Function("element_tangent", [e, e0, props, sigma], [forces, stiffness]),
-            stress=ca.Function("element_stress", [e, e0, props, de], [ca.vertcat(*stresses)]),
-            elastic_forces=ca.Function("elastic_forces", [e, e0, props], [forces]),
+            stress=ca.Function("element_stress", [e, e0, props, de],
+                               [ca.cse(ca.vertcat(*stresses))]),
+            elastic_forces=ca.Function("elastic_forces", [e, e0, props], [ca.cse(forces)]),
             energy=ca.Function("strain_energy", [e, e0, props], [energy]))
 
 
@@ -139,6 +151,9 @@ class BeamModel:
     reference_coordinates (12 * n_nodes,) [m, -]: e0 in the structure frame.
     properties (n_elements, 5): PROPERTY_NAMES per element [m, Pa, -, m, m].
     fixed (12 * n_nodes,) bool: coordinates held at their reference value (B2).
+    stretched_nodes: nodes (0-based) whose slope r_x is held in its reference direction
+    but free in length (a clamp that holds the section, not the axial strain under it;
+    their r_x must be fixed): :class:`.dofs.FreeMap`.
     loads: the Load list; densities (n_elements,) [kg/m^3] matter only with gravity.
     compile: evaluate the numeric element functions as compiled C (:mod:`.codegen`).
     """
@@ -154,6 +169,7 @@ class BeamModel:
     loads: list[Load] = field(default_factory=list)
     densities: np.ndarray | None = None
     compile: bool = False
+    stretched_nodes: tuple[int, ...] = ()
 
     def __post_init__(self) -> None:
         self.reference_coordinates = np.asarray(self.reference_coordinates, dtype=float)
@@ -165,6 +181,9 @@ class BeamModel:
                              f"{self.n_elements} elements")
         if not self.fixed.any():
             raise ValueError("boundary conditions: no coordinate is fixed, the robot is free")
+        if any(not 0 <= node <= self.n_elements for node in self.stretched_nodes):
+            raise ValueError(f"stretched_nodes {self.stretched_nodes}: the mesh has "
+                             f"{self.n_elements + 1} nodes")
         if getattr(self.elastic, "section_integral", None) == "closed_form" and \
                 not straight_elements(self.reference_coordinates, self.properties[:, 0]):
             # The closed-form section integral is that of a straight element only.
@@ -191,8 +210,16 @@ class BeamModel:
         return 2 * self.coordinates_per_node
 
     @cached_property
+    def free_map(self) -> FreeMap:
+        """e = held + W p: the free coordinates p of the boundary conditions (B2)."""
+        slopes = [self.coordinates_per_node * node + GRADIENT_X + np.arange(3)
+                  for node in self.stretched_nodes]
+        return FreeMap.build(self.reference_coordinates, self.fixed,
+                             np.array(slopes, dtype=int).reshape(-1, 3))
+
+    @property
     def n_free(self) -> int:
-        return int((~self.fixed).sum())
+        return self.free_map.n_free
 
     @cached_property
     def n_stresses(self) -> int:
@@ -211,19 +238,6 @@ class BeamModel:
                 for end, load in zip(ends, self.loads)]
 
     @cached_property
-    def free_positions(self) -> np.ndarray:
-        """The global numbers of the free coordinates (n_free,), in the order of p (an
-        integer index: cheaper per Newton iteration than the boolean mask)."""
-        return np.flatnonzero(~self.fixed)
-
-    @cached_property
-    def free_index(self) -> np.ndarray:
-        """Global coordinate -> position in p, or -1 where fixed."""
-        index = np.full(self.fixed.shape, -1)
-        index[~self.fixed] = np.arange(self.n_free)
-        return index
-
-    @cached_property
     def element_dofs(self) -> np.ndarray:
         """(n_elements, 24) global coordinate numbers of each element (connectivity B1)."""
         return (self.coordinates_per_node * np.arange(self.n_elements)[:, None]
@@ -231,13 +245,11 @@ class BeamModel:
 
     def nodal_coordinates(self, p: np.ndarray) -> np.ndarray:
         """Full coordinate vector e (12 * n_nodes,) from the free coordinates p (B2)."""
-        e = self.reference_coordinates.copy()
-        e[self.free_positions] = p
-        return e
+        return self.free_map.coordinates(p)
 
     def free_coordinates(self, e: np.ndarray) -> np.ndarray:
-        """p, the free part of a full coordinate vector e."""
-        return np.asarray(e)[self.free_positions]
+        """p = W^T e, the free part of a full coordinate vector e."""
+        return self.free_map.reduce(e)
 
     def node_positions(self, e: np.ndarray) -> np.ndarray:
         """(n_nodes, dimension) nodal positions [m] of a full coordinate vector."""
@@ -250,7 +262,7 @@ class BeamModel:
     @cached_property
     def tip_index(self) -> np.ndarray:
         """(dimension,) index into p of the tip position's components, -1 where fixed."""
-        return self.free_index[-self.coordinates_per_node:][:self.dimension]
+        return self.free_map.index[-self.coordinates_per_node:][:self.dimension]
 
     @cached_property
     def position_mask(self) -> np.ndarray:
@@ -258,6 +270,11 @@ class BeamModel:
         dimensionless gradients)."""
         node = np.arange(self.coordinates_per_node) < self.dimension
         return np.tile(node, self.n_elements + 1)
+
+    @cached_property
+    def free_position_mask(self) -> np.ndarray:
+        """(n_free,) bool: which free coordinates are positions [m] (the rest gradients)."""
+        return self.position_mask[self.free_map.representative]
 
     @property
     def length(self) -> float:
@@ -533,7 +550,7 @@ class BeamModel:
             out[rows, columns] += g.reshape(3, len(elems), -1).transpose(1, 2, 0)
         for dofs, slot, _, _, gradient, _ in self._cable_derivatives(e):
             np.add.at(out, (dofs, np.broadcast_to(slot[:, None], dofs.shape)), -gradient)
-        return out[self.free_positions]
+        return self.free_map.reduce(out)
 
     def residual(self, p: np.ndarray, u: np.ndarray) -> np.ndarray:
         """Q(p, u) = Q_k - Q_ext restricted to the free coordinates (n_free,)."""
@@ -543,7 +560,7 @@ class BeamModel:
         ee = e[self.element_dofs].T
         qk = self._mapped_forces(ee, self._element_reference, self.properties.T)
         r = self._assemble(qk) - self.external_forces(e, u, with_jacobian=False)[0]
-        return r[self.free_positions]
+        return self.free_map.reduce(r)
 
     def residual_and_tangent(self, p: np.ndarray, u: np.ndarray, sigma: np.ndarray):
         """(Q (n_free,), banded tangent dQ/dp in the layout of LAPACK's gbtrf: (3 b + 1,
@@ -563,10 +580,11 @@ class BeamModel:
         q_ext, jacobians = self.external_forces(e, u, with_jacobian=True)
         r -= q_ext
         values = np.concatenate([np.asarray(kk).ravel(order="F"), -jacobians])
-        flat, keep = self._band_index
+        flat, keep, weight = self._band_index
         rows = 3 * self.half_bandwidth + 1
-        band = np.bincount(flat, weights=values[keep], minlength=rows * self.n_free)
-        return r[self.free_positions], band.reshape(self.n_free, rows).T
+        band = np.bincount(flat, weights=values[keep] if weight is None else
+                           values[keep] * weight, minlength=rows * self.n_free)
+        return self.free_map.reduce(r), band.reshape(self.n_free, rows).T
 
     @cached_property
     def _assembly(self) -> "_CompiledAssembly | None":
@@ -581,34 +599,36 @@ class BeamModel:
             return None
 
     @cached_property
-    def _tangent_pattern(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def _tangent_pattern(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(rows, columns) in p of every tangent entry (element stiffness, moment
         Jacobians, cable pieces, in the order residual_and_tangent concatenates them, each
         block column-major as the compiled functions write it), -1 where a coordinate is
-        fixed, and which entries couple two free coordinates; the pattern is fixed, so it
-        is computed once."""
+        held, which entries couple two free coordinates, and their weights W[row] W[col]
+        in K_p = W^T K W; the pattern is fixed, so it is computed once."""
         blocks = [self.element_dofs] + \
             [self.element_dofs[[self.loads[k].element]] for k in self._moment_loads] + \
             [dofs for dofs, _, _, _ in self._cable_set.kinds]
         rows = np.concatenate([np.tile(b, (1, b.shape[1])).ravel() for b in blocks])
         cols = np.concatenate([np.repeat(b, b.shape[1], axis=1).ravel() for b in blocks])
-        fr, fc = self.free_index[rows], self.free_index[cols]
-        return fr, fc, (fr >= 0) & (fc >= 0)
+        index, weight = self.free_map.index, self.free_map.weight
+        fr, fc = index[rows], index[cols]
+        return fr, fc, (fr >= 0) & (fc >= 0), weight[rows] * weight[cols]
 
     @cached_property
     def half_bandwidth(self) -> int:
         """b: the tangent couples free coordinates at most b apart in p."""
-        fr, fc, keep = self._tangent_pattern
+        fr, fc, keep, _ = self._tangent_pattern
         return int(np.max(np.abs(fr[keep] - fc[keep]), initial=0))
 
     @cached_property
-    def _band_index(self) -> tuple[np.ndarray, np.ndarray]:
+    def _band_index(self) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
         """Where each tangent entry lands in the gbtrf band storage (Fortran order, see
-        residual_and_tangent), and which are kept."""
-        fr, fc, keep = self._tangent_pattern
+        residual_and_tangent), which are kept, and the kept ones' weights (None: all 1,
+        a plain free map)."""
+        fr, fc, keep, weight = self._tangent_pattern
         b = self.half_bandwidth
         flat = fc[keep] * (3 * b + 1) + 2 * b + fr[keep] - fc[keep]
-        return flat, keep
+        return flat, keep, None if self.free_map.plain else weight[keep]
 
     def _assemble(self, element_vectors) -> np.ndarray:
         """Sum element vectors (24, n_elements) into the full coordinate vector (B1^T)."""
@@ -627,8 +647,8 @@ class BeamModel:
         p = ca.MX.sym("p", self.n_free)
         u = ca.MX.sym("u", self.n_load_parameters)
         n_coords = self.reference_coordinates.size
-        fixed_part = np.where(self.fixed, self.reference_coordinates, 0.0)
-        e = ca.DM(fixed_part) + _selection(self.free_positions, n_coords) @ p
+        w = self.free_map.matrix()
+        e = ca.DM(self.free_map.held) + w @ p
         gather = _selection(self.element_dofs.ravel(), n_coords).T
         ee = ca.reshape(gather @ e, self.coordinates_per_element, self.n_elements)
         qk = self.element_functions.elastic_forces.map(self.n_elements)(
@@ -656,7 +676,7 @@ class BeamModel:
             tension = ca.vertcat(*[u[int(j)] for j in slot]).T
             # Q_ext = -T dl/dq, so the residual Q_k - Q_ext gains +T dl/dq.
             r += pick.T @ ca.vec(gradient * ca.repmat(tension, k, 1))
-        return ca.Function("residual", [p, u], [r[self.free_positions.tolist()]], ["p", "u"],
+        return ca.Function("residual", [p, u], [w.T @ r], ["p", "u"],
                            ["Q"])
 
 
@@ -669,10 +689,19 @@ class _CompiledAssembly:
 
     def __init__(self, model: BeamModel):
         self.model = model
-        dofs, free = model.element_dofs, model.free_index
-        band_positions = np.full(model._tangent_pattern[2].size, -1, dtype=np.int64)
-        flat, keep = model._band_index
-        band_positions[keep] = flat
+        dofs, free, free_map = model.element_dofs, model.free_map.index, model.free_map
+        _, _, keep, entry_weights = model._tangent_pattern
+        band_positions = np.full(keep.size, -1, dtype=np.int64)
+        band_positions[keep] = model._band_index[0]
+
+        def weights(rows, entries=None):
+            """The scatter weights of a block: the free map's W of its rows, and of the
+            tangent entries (slice of the pattern) W[row] W[col]; None for a plain map."""
+            if free_map.plain:
+                return [None] if entries is None else [None, None]
+            row_weights = free_map.weight[rows]
+            return [row_weights] if entries is None else [row_weights, entry_weights[entries]]
+
         size = model.coordinates_per_element
         n_element_entries = model.n_elements * size * size
         self.e = model.reference_coordinates.copy()
@@ -681,9 +710,11 @@ class _CompiledAssembly:
                     np.asfortranarray(model.properties.T)]
         self.tangent = model._mapped_tangent.assembly(
             model.n_elements, [dofs, None, None, None],
-            [free[dofs], band_positions[:n_element_entries]], elements + [None], [None, None])
+            [free[dofs], band_positions[:n_element_entries]], elements + [None], [None, None],
+            weights=weights(dofs, slice(0, n_element_entries)))
         self.forces = model._mapped_forces.assembly(
-            model.n_elements, [dofs, None, None], [free[dofs]], elements, [None])
+            model.n_elements, [dofs, None, None], [free[dofs]], elements, [None],
+            weights=weights(dofs))
         self.stress = model._mapped_stress.assembly(
             model.n_elements, [dofs, None, None, dofs], [None], elements + [self.de], [None])
         self.moment_index = model._moment_slots.T
@@ -693,14 +724,14 @@ class _CompiledAssembly:
             elems, xi, length = model._moment_sites
             moment_dofs = dofs[elems]
             where = [self.e, xi, length, self.moments]
+            moment_entries = slice(n_element_entries, n_element_entries + n_moment_entries)
             self.moment_tangent = model._moment_jacobian.assembly(
                 len(elems), [moment_dofs, None, None, None],
-                [free[moment_dofs], band_positions[n_element_entries:
-                                                   n_element_entries + n_moment_entries]],
-                where, [None, None], [-1.0, -1.0])
+                [free[moment_dofs], band_positions[moment_entries]],
+                where, [None, None], [-1.0, -1.0], weights(moment_dofs, moment_entries))
             self.moment_forces = model._moment_forces.assembly(
                 len(elems), [moment_dofs, None, None, None], [free[moment_dofs]], where,
-                [None], [-1.0])
+                [None], [-1.0], weights(moment_dofs))
         self.cables = []   # per piece kind: (forces loop, tangent loop, tensions, u slots)
         offset = n_element_entries + n_moment_entries
         for functions, (piece_dofs, slots, _, geometry) in zip(model._piece_functions,
@@ -710,16 +741,17 @@ class _CompiledAssembly:
                 continue
             tensions = np.zeros(count)
             where = [self.e, np.asfortranarray(geometry.T), tensions]
-            entries = band_positions[offset:offset + count * size * size]
+            entries = slice(offset, offset + count * size * size)
             offset += count * size * size
             self.cables.append((
                 NativeFunction(functions.loaded_first).assembly(
-                    count, [piece_dofs, None, None], [free[piece_dofs]], where, [None]),
+                    count, [piece_dofs, None, None], [free[piece_dofs]], where, [None],
+                    weights=weights(piece_dofs)),
                 NativeFunction(functions.loaded_second).assembly(
-                    count, [piece_dofs, None, None], [free[piece_dofs], entries], where,
-                    [None, None]),
+                    count, [piece_dofs, None, None], [free[piece_dofs], band_positions[entries]],
+                    where, [None, None], weights=weights(piece_dofs, entries)),
                 tensions, slots))
-        self.constant = model._constant_loads[model.free_positions]
+        self.constant = free_map.reduce(model._constant_loads)
         self.band_rows = 3 * model.half_bandwidth + 1
 
     def stresses(self, e: np.ndarray, de: np.ndarray | None) -> np.ndarray:
@@ -732,7 +764,9 @@ class _CompiledAssembly:
     def _start(self, p: np.ndarray, u: np.ndarray) -> np.ndarray:
         """Set e, the moments and the tensions from (p, u); the residual's constant-load
         part."""
-        self.e[self.model.free_positions] = p
+        free_map = self.model.free_map
+        self.e[free_map.free] = p if free_map.plain else \
+            free_map.weight[free_map.free] * p[free_map.index[free_map.free]]
         if self.moments.size:
             self.moments[:] = u[self.moment_index]
         for _, _, tensions, slots in self.cables:

@@ -170,7 +170,7 @@ class PlanarBeamModel(BeamModel):
         columns = dp.reshape(dp.shape[0], -1)
         nodes = self.spatial(e).reshape(-1, COORDINATES_PER_NODE)
         out = np.zeros((nodes.size, columns.shape[1]))
-        out[self.selection[self.free_positions]] = columns
+        out[self.selection] = self.free_map.step(columns)
         per_node = out.reshape(-1, COORDINATES_PER_NODE, columns.shape[1])
         # r_z = t x r_y with t = r_x / |r_x| and r_y the fixed plane normal:
         # d r_z = dt x r_y = -[r_y]x (I - t t^T) / |r_x| d r_x, one 3 x 3 map per node.
@@ -180,7 +180,7 @@ class PlanarBeamModel(BeamModel):
         projection = (np.eye(3) - t[:, :, None] * t[:, None, :]) / size[:, None, None]
         per_node[:, GRADIENT_Z:GRADIENT_Z + 3, :] = \
             self._normal_cross @ projection @ per_node[:, GRADIENT_X:GRADIENT_X + 3, :]
-        result = out[self.spatial_model.free_positions]
+        result = self.spatial_model.free_map.reduce(out)
         return result.reshape((-1,) + dp.shape[1:])
 
     @cached_property
@@ -228,7 +228,8 @@ def planar_model(model: BeamModel) -> PlanarBeamModel:
         raise NotPlanar(f"the {model.elastic.name} model deforms the cross-section")
     if any(load.kind == "cable" for load in model.loads):
         raise NotPlanar("cables run on the 3D element")
-    per_node = model.fixed.reshape(-1, COORDINATES_PER_NODE)
+    held_mask = ~model.free_map.is_free
+    per_node = held_mask.reshape(-1, COORDINATES_PER_NODE)
     normal = next((n for n in range(3) if per_node[:, [POSITION + n, GRADIENT_X + n,
                                                        GRADIENT_Z + n]].all()
                    and per_node[:, [GRADIENT_Y + k for k in range(3) if k != n]].all()), None)
@@ -249,13 +250,13 @@ def planar_model(model: BeamModel) -> PlanarBeamModel:
     planar = PlanarBeamModel(
         reference_coordinates=model.reference_coordinates[selection],
         properties=model.properties, elastic=PlanarRodModel(model.elastic.axial_points),
-        fixed=model.fixed[selection], loads=list(model.loads), densities=model.densities,
+        fixed=held_mask[selection], loads=list(model.loads), densities=model.densities,
         compile=model.compile, spatial_model=model, normal_axis=normal)
     if not np.allclose(planar.spatial(planar.reference_coordinates), model.reference_coordinates,
                        rtol=0, atol=1e-12 * max(1.0, model.length)):
         raise NotPlanar("the reference is not a straight right-handed frame in the plane")
     dropped = np.ones(model.reference_coordinates.size, dtype=bool)
     dropped[planar.selection] = False
-    if np.any(model._constant_loads[dropped & ~model.fixed] != 0):
+    if np.any(model._constant_loads[dropped & model.free_map.is_free] != 0):
         raise NotPlanar("a force acts off the centre line")
     return planar

@@ -91,8 +91,9 @@ def test_discrete_guides_converge_to_the_channel():
 
 def test_a_helical_cable_matches_the_cosserat_tendon_model():
     """Half a turn of helix (twist pi / L) at half the quarter-circle tension: the ANCF tip
-    against Rucker and Webster's Cosserat tendon model, within 1e-4 L at 16 elements and
-    converging (measured: 2.8e-5 L at 16, 7.1e-6 L at 32)."""
+    against Rucker and Webster's Cosserat tendon model, within 1e-6 L at 16 elements and
+    converging at third order or more (measured: 1.8e-7 L at 16, 1.1e-8 L at 32; with the
+    section frame from r_y alone, before issue 20: 2.8e-5 and 7.1e-6 L)."""
     twist = math.pi / L
     tension = QUARTER_CIRCLE / 2
 
@@ -106,8 +107,8 @@ def test_a_helical_cable_matches_the_cosserat_tendon_model():
              "tension": tension}
     errors = [np.linalg.norm(solve_tip(cable_scene([cable], n)) - reference) / L
               for n in (16, 32)]
-    assert errors[0] < 1e-4
-    assert errors[1] < errors[0] / 3
+    assert errors[0] < 1e-6
+    assert errors[1] < errors[0] / 8
     assert abs(reference[1]) > 0.05 * L and abs(reference[2]) > 0.05 * L   # truly 3D
 
 
@@ -127,9 +128,8 @@ CABLE_KINDS = [
 
 
 def _perturbed(model, rng, size=0.05):
-    e = model.reference_coordinates.copy()
-    e[~model.fixed] += size * rng.standard_normal(model.n_free)
-    return e
+    p = model.free_coordinates(model.reference_coordinates)
+    return model.nodal_coordinates(p + size * rng.standard_normal(model.n_free))
 
 
 def test_cable_forces_and_their_jacobian_are_exact_derivatives_of_T_l():
@@ -140,18 +140,18 @@ def test_cable_forces_and_their_jacobian_are_exact_derivatives_of_T_l():
     model = build_model(scene)
     rng = np.random.default_rng(3)
     e = _perturbed(model, rng)
-    free = np.flatnonzero(~model.fixed)
+    p = model.free_coordinates(e)
     h = 1e-6
     jac = model.load_matrix(e)
     for k in range(len(cables)):
-        fd = np.empty(free.size)
-        for i, j in enumerate(free):
-            step = np.zeros(e.size)
-            step[j] = h
-            fd[i] = (model.cable_lengths(e + step)[k] - model.cable_lengths(e - step)[k]) / (2 * h)
+        fd = np.empty(p.size)
+        for i in range(p.size):
+            step = np.zeros(p.size)
+            step[i] = h
+            fd[i] = (model.cable_lengths(model.nodal_coordinates(p + step))[k]
+                     - model.cable_lengths(model.nodal_coordinates(p - step))[k]) / (2 * h)
         assert np.allclose(jac[:, k], -fd, atol=1e-8)
     u = load_cases(scene)[0].loads
-    p = model.free_coordinates(e)
     _, band = model.residual_and_tangent(p, u, model.stresses(e))
     dense = dense_tangent(band, model.half_bandwidth)
     fd = np.empty_like(dense)

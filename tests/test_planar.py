@@ -110,10 +110,8 @@ def test_planar_moment_is_the_3d_moment_on_the_manifold():
     rng = np.random.default_rng(3)
     e = planar.reference_coordinates + 0.05 * rng.standard_normal(planar.reference_coordinates.size)
     de_free = rng.standard_normal(planar.n_free)
-    de_spatial = np.zeros(model.reference_coordinates.size)
-    de_spatial[~model.fixed] = planar.spatial_step(e, de_free)
-    de = np.zeros(planar.reference_coordinates.size)
-    de[~planar.fixed] = de_free
+    de_spatial = model.free_map.step(planar.spatial_step(e, de_free))
+    de = planar.free_map.step(de_free)
     spatial = planar.spatial(e)
     for xi in (0.0, 1.0):
         length = model.properties[1, 0]

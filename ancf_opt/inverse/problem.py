@@ -295,7 +295,7 @@ class InverseProblem:
     def coordinate_scale(self) -> np.ndarray:
         """(n_free,): L for positions [m], 1 for gradients [-]; p / scale is O(1)."""
         model = self.model
-        return np.where(model.position_mask[model.free_positions], self.length, 1.0)
+        return np.where(model.free_position_mask, self.length, 1.0)
 
     @cached_property
     def position_rows(self) -> np.ndarray:

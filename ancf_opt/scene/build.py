@@ -93,14 +93,8 @@ def build_model(scene: Scene, extra_loads: tuple[Load, ...] = ()) -> BeamModel:
                        scene.material.poissons_ratio, s.outer_radius, s.inner_radius]
                       for s in scene.sections])
     fixed = np.zeros(e0.size, dtype=bool)
-    axial = _structure_axis(rotation[:, 0])
     for node in scene.clamped_nodes:
         fixed[COORDINATES_PER_NODE * (node - 1):COORDINATES_PER_NODE * node] = True
-        if axial is not None:
-            # A clamp holds the section, not the axial strain under it: with r_x's axial
-            # component fixed, |r_x| = 1 would be forced at the clamp and an axially loaded
-            # robot would be O(eps h) too long (a cable's compression: 1e-4 L at 16 elements).
-            fixed[COORDINATES_PER_NODE * (node - 1) + COORDINATE_NAMES["r_x"] + axial] = False
     for node, name in scene.fixed_coordinates:
         start = COORDINATES_PER_NODE * (node - 1) + COORDINATE_NAMES[name]
         fixed[start:start + 3] = True
@@ -117,8 +111,15 @@ def build_model(scene: Scene, extra_loads: tuple[Load, ...] = ()) -> BeamModel:
         element, xi = _load_location(spec, n)
         loads.append(Load(spec.kind, element, xi, spec.y, spec.z))
     loads += [Load("cable", cable=spec.cable) for spec in scene.cables]
+    # A clamp holds the section, not the axial strain under it: its slope keeps the base
+    # axis but not its length (with |r_x| = 1 forced at the clamp an axially loaded robot
+    # would be O(eps h) too long: a cable's compression, 1e-4 L at 16 elements), for
+    # every base rotation (dofs.FreeMap). A slope the scene fixes itself stays fixed.
+    slopes_fixed = {node for node, name in scene.fixed_coordinates if name == "r_x"}
+    stretched = tuple(node - 1 for node in scene.clamped_nodes if node not in slopes_fixed)
     return BeamModel(e0, props, scene.elastic, fixed, loads + list(extra_loads),
-                     densities=np.full(n, scene.material.density), compile=scene.compile)
+                     densities=np.full(n, scene.material.density), compile=scene.compile,
+                     stretched_nodes=stretched)
 
 
 def _node_location(node: int, n_elements: int) -> tuple[int, float]:

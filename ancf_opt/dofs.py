@@ -1,0 +1,112 @@
+"""The map between the full nodal coordinates e and the free coordinates p (the paper's
+boundary-condition matrix B2): e = held + W p.
+
+A held coordinate keeps its reference value. A free one is an entry of p (W's entry 1).
+A clamp's slope is held in direction but free in length: r_x = s a with a the unit
+reference slope (the base axis) and s an entry of p, so W's column for s is a on the three
+r_x rows. That column is what makes a clamp the same for every base rotation: freeing
+the one structure component of r_x along the base axis, as a 0/1 selection can, exists
+only when the base axis is a structure axis. Every column of W has unit length and no
+two share a row, so W^T W = I and p = W^T e.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+
+@dataclass(frozen=True, eq=False)
+class FreeMap:
+    """e = held + W p for n_coords full and n_free free coordinates.
+
+    index (n_coords,) int: the entry of p that coordinate k follows, -1 where held;
+    weight (n_coords,): W[k, index[k]] (1 for a plain free coordinate, a component of
+    the base axis for a clamp's slope), 0 where held;
+    held (n_coords,) [m, -]: the held values, 0 where free;
+    representative (n_free,) int: the coordinate of each entry of p with the largest
+    |weight| (what it stands for: a position or a gradient component);
+    free (n_moving,) int: the coordinates with index >= 0; plain: W is a 0/1 selection
+    (no stretched slope off a structure axis), so e[free] = p exactly.
+    """
+
+    index: np.ndarray
+    weight: np.ndarray
+    held: np.ndarray
+    representative: np.ndarray
+    free: np.ndarray
+    plain: bool
+
+    @staticmethod
+    def build(reference: np.ndarray, fixed: np.ndarray, slopes: np.ndarray) -> "FreeMap":
+        """The map of reference coordinates (n_coords,), ``fixed`` (n_coords,) bool (held
+        at the reference) and ``slopes`` (n_stretched, 3) int: the global numbers of the
+        r_x components of every clamp whose slope is free in length along its reference
+        direction (those must be fixed)."""
+        reference = np.asarray(reference, dtype=float)
+        fixed = np.asarray(fixed, dtype=bool)
+        slopes = np.asarray(slopes, dtype=int).reshape(-1, 3)
+        if not fixed[slopes].all():
+            raise ValueError("a clamp's slope is stretched only where it is held")
+        weight = np.where(fixed, 0.0, 1.0)
+        # A stretch's entry of p is numbered where its largest component would be.
+        stand_for = np.flatnonzero(~fixed)
+        stretch_of = np.full(reference.size, -1)
+        for k, rows in enumerate(slopes):
+            slope = reference[rows]
+            size = np.linalg.norm(slope)
+            if not size > 0:
+                raise ValueError("a stretched clamp's slope must not be zero")
+            weight[rows] = slope / size
+            stretch_of[rows] = k
+            stand_for = np.append(stand_for, rows[np.argmax(np.abs(slope))])
+        representative = np.sort(stand_for)
+        index = np.full(reference.size, -1)
+        index[representative] = np.arange(representative.size)
+        for k, rows in enumerate(slopes):
+            entry = index[rows[np.argmax(np.abs(weight[rows]))]]
+            moving = rows[weight[rows] != 0]
+            index[moving] = entry
+        weight[index < 0] = 0.0
+        held = np.where(index < 0, reference, 0.0)
+        free = np.flatnonzero(index >= 0)
+        plain = bool(np.array_equal(free, representative) and np.all(weight[free] == 1.0))
+        return FreeMap(index, weight, held, representative, free, plain)
+
+    @property
+    def n_free(self) -> int:
+        return int(self.representative.size)
+
+    @property
+    def is_free(self) -> np.ndarray:
+        """(n_coords,) bool: the coordinates that follow an entry of p."""
+        return self.index >= 0
+
+    def coordinates(self, p: np.ndarray) -> np.ndarray:
+        """e = held + W p (n_coords,) of free coordinates p (n_free,)."""
+        return self.held + self.step(p)
+
+    def step(self, dp: np.ndarray) -> np.ndarray:
+        """W dp: the full-coordinate change (n_coords,) or (n_coords, k) of a change dp
+        (n_free,) or (n_free, k) of the free coordinates."""
+        dp = np.asarray(dp, dtype=float)
+        out = np.zeros((self.index.size,) + dp.shape[1:])
+        out[self.free] = dp if self.plain else (self.weight[self.free]
+                                                * dp[self.index[self.free]].T).T
+        return out
+
+    def reduce(self, v: np.ndarray) -> np.ndarray:
+        """W^T v (n_free,) or (n_free, k) of v (n_coords,) or (n_coords, k): the free part
+        of a residual or of a load matrix's rows, and p = W^T e of full coordinates."""
+        v = np.asarray(v, dtype=float)
+        if self.plain:
+            return v[self.free]
+        out = np.zeros((self.n_free,) + v.shape[1:])
+        np.add.at(out, self.index[self.free], (self.weight[self.free] * v[self.free].T).T)
+        return out
+
+    def matrix(self) -> ca.DM:
+        """W as a sparse CasADi matrix (n_coords, n_free), for symbolic residuals."""
+        return ca.DM.triplet(self.free.tolist(), self.index[self.free].tolist(),
+                             ca.DM(self.weight[self.free]), self.index.size, self.n_free)
