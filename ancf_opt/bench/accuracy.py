@@ -3,7 +3,10 @@ time, over element count, elastic model and quadrature order.
 
 Cases: the rolling-up (lambda = 0.5, 1, 2; exact arc), the tip force (alpha = 1, 5, 10;
 extensible elastica by scipy's solve_bvp) and the stepped robot (lambda = 0.5, 1; exact
-chain of arcs). Writes ``accuracy.md``, ``accuracy.json`` and ``accuracy_pareto.png``.
+chain of arcs), all bending about body y; and, on the 3D structural element, the
+rolling-up and straight channel cables' arcs turned about the robot's axis (TURNS), so
+that an accuracy figure cannot hold for one bending direction only. Writes
+``accuracy.md``, ``accuracy.json`` and ``accuracy_pareto.png``.
 Solve times are medians of ``repeats`` solves after the build; the structural model runs
 compiled, the continuum model in CasADi's VM (compiling it does not pay, see
 ``forward.md``).
@@ -23,7 +26,7 @@ from .common import write_report, EA, EI, LENGTH, ROLLING_UP, markdown_table, ob
 from ..forward import ForwardSolver
 from ..model import ElementFunctions
 from ..validation.paper_problems import stepped_robot_exact_tip, stepped_robot_scene
-from ..validation.references import circular_arc_tip, elastica_tip_force
+from ..validation.references import chain_of_arcs_tip, circular_arc_tip, elastica_tip_force
 from ..scene import build_model, load_cases, parse_scene
 
 FORMULATIONS = {
@@ -34,6 +37,13 @@ FORMULATIONS = {
     "continuum (fibre_stretch), 5 axial points": ({"model": "continuum"}, False),
 }
 CONTINUUM_MAX_ELEMENTS = 16
+TURNS = (0.0, 15.0, 30.0, 45.0, 60.0, 90.0, 120.0)
+"""Angles [deg] about the robot's axis, from body y towards body z, of the turned cases."""
+TURN_ELEMENTS = (8, 16, 32, 64)
+CABLE_OFFSET = 0.008
+"""[m] of the turned channel cables (inside the 10 mm radius)."""
+TURN_TOLERANCES = {"residual_tolerance": 1e-11, "step_tolerance": 1e-11}
+"""Below the 64-element errors (about 1e-9 L), so the table shows discretization."""
 
 
 def _cases():
@@ -61,6 +71,79 @@ def _scene(data: dict, elements: int, elastic: dict, compile_functions: bool,
     data["elastic"] = elastic
     data["solver"] = {"compile": compile_functions}
     return parse_scene(data)
+
+
+def _turned_cases():
+    """(case, scene dict for a turn [deg], exact tip (3,) [m] for a turn): the rolling-up
+    at lambda = 1 and 2 with the moment about (0, cos, sin) of the turn, and a straight
+    channel cable at the turn's angle bending the robot into a quarter and a half circle
+    (every section carries T d and the compression T: curvature T d / EI per reference
+    length, stretch 1 - T / EA)."""
+    def turn_of(angle):
+        c, s = np.cos(np.radians(angle)), np.sin(np.radians(angle))
+        return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
+
+    for value in (1.0, 2.0):
+        def scene(angle, value=value):
+            data = copy.deepcopy(ROLLING_UP)
+            c, s = np.cos(np.radians(angle)), np.sin(np.radians(angle))
+            data["loads"][0]["direction"] = [0.0, float(c), float(s)]
+            data["cases"] = {"parameter": "lambda", "values": [value]}
+            return data
+        yield (f"rolling-up lambda={value:g}", scene,
+               lambda angle, value=value: turn_of(angle) @ circular_arc_tip(
+                   value * np.pi / LENGTH, LENGTH))
+    for name, turns in (("quarter", 0.25), ("half", 0.5)):
+        tension = 2 * np.pi * turns * EI / (LENGTH * CABLE_OFFSET)
+
+        def scene(angle, tension=tension):
+            data = copy.deepcopy(ROLLING_UP)
+            del data["loads"], data["cases"]
+            data["cables"] = [{"offset": CABLE_OFFSET, "angle": angle, "guides": "channel",
+                               "tension": tension}]
+            return data
+
+        def exact(angle, tension=tension):
+            planar = chain_of_arcs_tip(np.array([tension * CABLE_OFFSET / EI]),
+                                       np.array([LENGTH]))
+            # Bending towards the cable's side: body y turned by the angle.
+            return (1 - tension / EA) * (turn_of(angle) @ np.array([planar[0], -planar[2], 0.0]))
+        yield f"channel cable, {name} circle", scene, exact
+
+
+def _turned_rows() -> list[dict]:
+    rows = []
+    for case, scene_of, exact in _turned_cases():
+        for angle in TURNS:
+            for n in TURN_ELEMENTS:
+                data = scene_of(angle)
+                data["mesh"] = {"elements": n, "planar": False}
+                data["solver"] = dict(TURN_TOLERANCES, compile=True)
+                scene = parse_scene(data)
+                model = build_model(scene)
+                result = ForwardSolver(model, scene.solver).solve(load_cases(scene)[0].loads)
+                rows.append({"case": case, "turn_deg": angle, "elements": n,
+                             "converged": result.converged,
+                             "tip_error_L": float(np.linalg.norm(
+                                 model.tip_position(result.nodal_coordinates) - exact(angle))
+                                 / LENGTH),
+                             "newton_iterations": result.newton_iterations})
+        print(f"  turned: {case}", flush=True)
+    return rows
+
+
+def _turned_table(rows: list[dict]) -> str:
+    cells = []
+    for case in dict.fromkeys(r["case"] for r in rows):
+        for angle in TURNS:
+            sel = [r for r in rows if r["case"] == case and r["turn_deg"] == angle]
+            errors = [r["tip_error_L"] if r["converged"] else "n.c." for r in sel]
+            fit = [r for r in sel if r["converged"] and 8 <= r["elements"] <= 32]
+            order = observed_order([r["elements"] for r in fit],
+                                   [r["tip_error_L"] for r in fit]) if len(fit) > 1 else ""
+            cells.append([case, f"{angle:g}", *errors, order])
+    return markdown_table(["case", "turn deg", *[f"{n} el." for n in TURN_ELEMENTS],
+                           "order (8-32)"], cells)
 
 
 def run_accuracy_benchmark(out: Path, repeats: int = 5,
@@ -94,7 +177,8 @@ def run_accuracy_benchmark(out: Path, repeats: int = 5,
                                  "build_s": build,
                                  "solve_ms": 1e3 * statistics.median(times)})
                 print(f"  {family:10s} {name:40s} {n:3d} el.", flush=True)
-    report = {"machine": platform.platform(), "repeats": repeats, "rows": rows}
+    report = {"machine": platform.platform(), "repeats": repeats, "rows": rows,
+              "turned": _turned_rows()}
     write_report(out, "accuracy", report, _reportmarkdown_table(report),
                  lambda: _plot(report, out / "accuracy_pareto.png"))
     return report
@@ -125,6 +209,13 @@ def _reportmarkdown_table(report: dict) -> str:
                          if len(sel) > 1 and min(r["tip_error_L"] for r in sel) > 0 else "")
         order_rows.append(cells)
     parts.append(markdown_table(["case", *FORMULATIONS], order_rows))
+    parts += ["", "### Turned about the robot's axis (3D structural element, compiled)", "",
+              "The cases above all bend about body y. Here the rolling-up's moment is about "
+              "(0, cos a, sin a) in the section and the channel cable (offset "
+              f"{1e3 * CABLE_OFFSET:g} mm, straight) sits at angle a from body y, against "
+              "the exact arc turned by a; tip error / L, tolerances "
+              f"{TURN_TOLERANCES['step_tolerance']:g}.", "",
+              _turned_table(report["turned"])]
     parts += ["", "### Pareto front per case (no other run is both faster and more "
               "accurate)", ""]
     front_rows = []
