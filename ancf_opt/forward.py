@@ -105,13 +105,12 @@ def round_off_floor(band: np.ndarray, half_bandwidth: int, p: np.ndarray,
     and the element stiffness scale with 1/l), 4e-12 of the force scale at 16 elements
     of the rolling-up and 5e-7 at 1000."""
     b, n = half_bandwidth, p.size
-    size, total = np.abs(p), np.zeros(n)
-    for k in range(-b, b + 1):   # the diagonal K[j + k, j] sits in band row 2 b + k
-        row = np.abs(band[2 * b + k])
-        if k >= 0:
-            total[k:] += row[:n - k] * size[:n - k]
-        else:
-            total[:k] += row[-k:] * size[-k:]
+    # Band row 2 b + k holds K[j + k, j] at column j (k = -b .. b).
+    offsets = np.arange(-b, b + 1)[:, None]
+    rows = offsets + np.arange(n)[None, :]
+    inside = (rows >= 0) & (rows < n)
+    terms = np.abs(band[b:3 * b + 1]) * np.abs(p)[None, :]
+    total = np.bincount(rows[inside], weights=terms[inside], minlength=n)
     return float(np.finfo(float).eps * np.max(total * row_weights, initial=0.0))
 
 
