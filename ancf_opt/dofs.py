@@ -50,25 +50,20 @@ class FreeMap:
         if not fixed[slopes].all():
             raise ValueError("a clamp's slope is stretched only where it is held")
         weight = np.where(fixed, 0.0, 1.0)
-        # A stretch's entry of p is numbered where its largest component would be.
-        stand_for = np.flatnonzero(~fixed)
-        stretch_of = np.full(reference.size, -1)
-        for k, rows in enumerate(slopes):
+        stands_for = list(np.flatnonzero(~fixed))
+        largest = []   # per stretch: its slope's largest component, where its entry is numbered
+        for rows in slopes:
             slope = reference[rows]
             size = np.linalg.norm(slope)
             if not size > 0:
                 raise ValueError("a stretched clamp's slope must not be zero")
             weight[rows] = slope / size
-            stretch_of[rows] = k
-            stand_for = np.append(stand_for, rows[np.argmax(np.abs(slope))])
-        representative = np.sort(stand_for)
+            largest.append(rows[np.argmax(np.abs(slope))])
+        representative = np.sort(np.array(stands_for + largest, dtype=int))
         index = np.full(reference.size, -1)
         index[representative] = np.arange(representative.size)
-        for k, rows in enumerate(slopes):
-            entry = index[rows[np.argmax(np.abs(weight[rows]))]]
-            moving = rows[weight[rows] != 0]
-            index[moving] = entry
-        weight[index < 0] = 0.0
+        for rows, row in zip(slopes, largest):
+            index[rows[weight[rows] != 0]] = index[row]
         held = np.where(index < 0, reference, 0.0)
         free = np.flatnonzero(index >= 0)
         plain = bool(np.array_equal(free, representative) and np.all(weight[free] == 1.0))
@@ -85,7 +80,14 @@ class FreeMap:
 
     def coordinates(self, p: np.ndarray) -> np.ndarray:
         """e = held + W p (n_coords,) of free coordinates p (n_free,)."""
-        return self.held + self.step(p)
+        out = self.held.copy()
+        self.place(out, p)
+        return out
+
+    def place(self, e: np.ndarray, p: np.ndarray) -> None:
+        """Write the free entries of e (n_coords,) from p (n_free,) in place; the held
+        entries of e are left as they are."""
+        e[self.free] = p if self.plain else self.weight[self.free] * p[self.index[self.free]]
 
     def step(self, dp: np.ndarray) -> np.ndarray:
         """W dp: the full-coordinate change (n_coords,) or (n_coords, k) of a change dp

@@ -120,14 +120,14 @@ class ElementFunctions:
             sigmas.append(sigma)
         sigma = ca.vertcat(*sigmas)
         stiffness = ca.densify(stiffness + ca.tril(stiffness, False).T)
-        # Common subexpressions that AD wrote twice (the strain groups share their frame
-        # terms) are computed once: 5 % fewer instructions in the structural tangent.
+        # Subexpressions that the chained derivatives repeat are computed once: 22.0k ->
+        # 20.9k instructions in the structural tangent.
         forces, stiffness = ca.cse([forces, stiffness])
         return ElementFunctions(
             tangent=ca.Function("element_tangent", [e, e0, props, sigma], [forces, stiffness]),
             stress=ca.Function("element_stress", [e, e0, props, de],
                                [ca.cse(ca.vertcat(*stresses))]),
-            elastic_forces=ca.Function("elastic_forces", [e, e0, props], [ca.cse(forces)]),
+            elastic_forces=ca.Function("elastic_forces", [e, e0, props], [forces]),
             energy=ca.Function("strain_energy", [e, e0, props], [energy]))
 
 
@@ -764,9 +764,7 @@ class _CompiledAssembly:
     def _start(self, p: np.ndarray, u: np.ndarray) -> np.ndarray:
         """Set e, the moments and the tensions from (p, u); the residual's constant-load
         part."""
-        free_map = self.model.free_map
-        self.e[free_map.free] = p if free_map.plain else \
-            free_map.weight[free_map.free] * p[free_map.index[free_map.free]]
+        self.model.free_map.place(self.e, p)
         if self.moments.size:
             self.moments[:] = u[self.moment_index]
         for _, _, tensions, slots in self.cables:

@@ -20,6 +20,7 @@ from ancf_opt.validation.references import circular_arc_tip, cosserat_tendon_tip
 
 from conftest import scene_dict
 from test_cables import EA, EI, GJ, L, OFFSET, QUARTER_CIRCLE, cable_scene
+from test_forward import solve_cases
 
 TURNS = (15.0, 30.0, 45.0, 120.0)
 TIGHT = {"residual_tolerance": 1e-10, "step_tolerance": 1e-10}
@@ -36,16 +37,9 @@ def about_z(degrees: float) -> np.ndarray:
 
 
 def solve_nodes(data: dict) -> np.ndarray:
-    """(n_nodes, 12) nodal coordinates of every case's equilibrium, stacked."""
-    scene = parse_scene(data)
-    model = build_model(scene)
-    solver = ForwardSolver(model, scene.solver)
-    out = []
-    for case in load_cases(scene):
-        result = solver.solve(case.loads)
-        assert result.converged, result.status
-        out.append(result.nodal_coordinates.reshape(-1, 12))
-    return np.array(out)
+    """(n_cases, n_nodes, 12) nodal coordinates of every case's equilibrium."""
+    return np.array([result.nodal_coordinates.reshape(-1, 12)
+                     for _, result in solve_cases(parse_scene(data))])
 
 
 def rolling_up(elements: int, turn: float, values=(1.0,)) -> dict:
