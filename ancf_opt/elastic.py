@@ -494,8 +494,9 @@ class StructuralModel:
     and the director strains g of :func:`director_strains` penalized at the two nodes only
     (integrated along the element they lock), k = ``penalty_factor`` EI / l^2 per unit
     length. ``axial_points`` Gauss-Legendre points integrate the rational integrand in x;
-    3 change the rolling-up and elastica errors by less than 1 % against 5 or 7, so 3 is
-    the default and the least: with 2, the axial strain (quadratic in x) can vanish at
+    against 5, 3 change the rolling-up's error by less than 1 % from 8 elements on and
+    the elastica's by at most a factor 2.4 (at 4 elements; 3 are then the more accurate),
+    so 3 is the default and the least: with 2, the axial strain (quadratic in x) can vanish at
     both points, u' ~ (x - g1)(x - g2) in every element, a zero-energy mode of the chain
     that only a clamp holding |r_x| suppresses (MIN_STRUCTURAL_POINTS).
     """
