@@ -44,11 +44,21 @@ RESULT_FILES = ("result.json", "shape.png", "shape_3d.png", "strain.png", "cross
 EXIT_NOT_CONVERGED, EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_INTERRUPTED = 1, 2, 3, 130
 
 
+def _out_folder(value: str | None, default: Path) -> Path:
+    """The output folder of --out, or ``default`` where it is not given; an empty --out is
+    bad input (it named no folder), not the default."""
+    if value is None:
+        return default
+    if not value.strip():
+        raise BadInput("--out: empty; name an output folder or leave --out out")
+    return Path(value)
+
+
 def _solve(args: argparse.Namespace) -> int:
     from .output import ResultFolder
     from .scene import load_scene
     scene = load_scene(args.scene)
-    out = Path(args.out) if args.out else Path("results") / scene.name
+    out = _out_folder(args.out, Path("results") / scene.name)
     # Staged beside the output folder (checked writable now, before any solving) and
     # swapped into place only when the whole set is written.
     with ResultFolder(out, RESULT_FILES) as folder:
@@ -167,7 +177,7 @@ def _study(args: argparse.Namespace) -> int:
     path = Path(args.scene)
     data = read_scene_file(path)
     study = parse_study(data, name=path.stem)
-    out = Path(args.out) if args.out else Path("results") / study.name
+    out = _out_folder(args.out, Path("results") / study.name)
     start = time.perf_counter()
 
     resumed = []
@@ -234,29 +244,30 @@ def _bench(args: argparse.Namespace) -> int:
     from .scene import load_scene, read_scene_file
     if args.repeats is None:
         args.repeats = 7 if args.suite == "forward" else 5
+    out = _out_folder(args.out, Path("results/bench"))
     if args.suite == "accuracy":
         from .bench.accuracy import run_accuracy_benchmark
-        run_accuracy_benchmark(Path(args.out), repeats=args.repeats, elements=args.elements)
+        run_accuracy_benchmark(out, repeats=args.repeats, elements=args.elements)
         return 0
     if args.suite == "scaling":
         from .bench.scaling import run_scaling_benchmark
-        run_scaling_benchmark(Path(args.scene), Path(args.out), repeats=args.repeats)
+        run_scaling_benchmark(Path(args.scene), out, repeats=args.repeats)
         return 0
     if args.suite == "stress":
         from .bench.stress import run_stress_benchmark
-        report = run_stress_benchmark(read_scene_file(args.scene), Path(args.out))
+        report = run_stress_benchmark(read_scene_file(args.scene), out)
         return 1 if report["wrong"] else 0
     if args.suite == "tendon":
         from .bench.tendon import run_tendon_benchmark
         scene = args.scene if args.scene != INVERSE_SCENE else "problems/tendon_robot.toml"
-        run_tendon_benchmark(read_scene_file(scene), Path(args.out), repeats=args.repeats)
+        run_tendon_benchmark(read_scene_file(scene), out, repeats=args.repeats)
         return 0
     if args.suite == "inverse":
         from .bench.inverse import run_inverse_benchmark
-        run_inverse_benchmark(load_scene(args.scene), Path(args.out), repeats=args.repeats)
+        run_inverse_benchmark(load_scene(args.scene), out, repeats=args.repeats)
         return 0
     from .bench.forward import run_forward_benchmark
-    run_forward_benchmark(Path(args.out), repeats=args.repeats, elements=args.elements,
+    run_forward_benchmark(out, repeats=args.repeats, elements=args.elements,
                           compile_functions=not args.no_compile)
     return 0
 
@@ -304,7 +315,7 @@ def parser() -> argparse.ArgumentParser:
     bench.add_argument("--scene", default=INVERSE_SCENE,
                        help="inverse, stress, scaling: the inverse scene to start from "
                             "(tendon: problems/tendon_robot.toml)")
-    bench.add_argument("--out", default="results/bench")
+    bench.add_argument("--out", help="output folder (default results/bench)")
     bench.add_argument("--repeats", type=_positive_int, default=None,
                        help="timed repetitions, medians reported (default: forward 7, "
                             "others 5)")

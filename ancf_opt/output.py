@@ -17,6 +17,7 @@ import signal
 import tempfile
 import threading
 from pathlib import Path
+from typing import Callable
 
 from .errors import BadInput
 
@@ -36,18 +37,56 @@ def file_mode() -> int:
     return 0o666 & ~_umask()
 
 
-def write_json_atomically(path: Path, document: dict) -> None:
-    """Write JSON through a temporary file and rename, so no half-written file remains."""
+def write_atomically(path: Path, write: Callable[[Path], object]) -> None:
+    """``write(tmp)`` into a new temporary file beside ``path``, then rename it over
+    ``path``: no half-written file remains, and a symbolic link at ``path`` is replaced,
+    never followed (the temporary file is created exclusively, with the path's suffix so
+    that writers that go by it, such as savefig, see it)."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=path.suffix)
+    os.close(fd)
     try:
-        with os.fdopen(fd, "w") as f:
-            json.dump(document, f, indent=1, allow_nan=False)
+        write(Path(tmp))
         os.chmod(tmp, file_mode())
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
+
+
+def write_json_atomically(path: Path, document: dict) -> None:
+    """Write JSON through a temporary file and rename, so no half-written file remains."""
+    def dump(tmp: Path) -> None:
+        with tmp.open("w") as f:
+            json.dump(document, f, indent=1, allow_nan=False)
+    write_atomically(path, dump)
+
+
+def check_study_folder(out: Path, own_files: tuple[str, ...], marker: str) -> None:
+    """A study writes into ``out`` in place (its task files let an interrupted study
+    resume), so ``out`` must be new, empty, or an earlier study's folder: nothing but its
+    own names, no symbolic link inside it, and its ``marker`` (the task folder) present.
+    A user's folder that happens to hold a study.csv is refused, not overwritten."""
+    if out.exists() and not out.is_dir():
+        raise OutputError(f"--out {out}: exists and is not a folder")
+    if not out.is_dir():
+        return
+    try:
+        entries = list(out.iterdir())
+    except OSError as err:
+        raise OutputError(f"--out {out}: cannot be read: {err.strerror or err}") from None
+    if not entries:
+        return
+    links = sorted(p.name for p in entries if p.is_symlink())
+    foreign = sorted(p.name for p in entries if p.name not in own_files)
+    if links:
+        raise OutputError(f"--out {out}: holds symbolic links ({', '.join(links[:3])}); a "
+                          f"study writes only its own files, choose a new or empty folder")
+    if foreign or not (out / marker).is_dir():
+        shown = foreign or sorted(p.name for p in entries)
+        raise OutputError(f"--out {out}: holds files that are not an ancf-opt study "
+                          f"({', '.join(shown[:3])}{', ...' if len(shown) > 3 else ''}); "
+                          f"choose a new or empty folder")
 
 
 class ResultFolder:

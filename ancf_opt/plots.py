@@ -11,6 +11,7 @@ import numpy as np
 from .element import COORDINATES_PER_ELEMENT, COORDINATES_PER_NODE, centre_line, \
     position
 from .model import BeamModel
+from .output import write_atomically
 from .strain import cross_section_deformation, green_lagrange_strains
 from .target import TargetShape
 
@@ -21,6 +22,12 @@ SUMMARY_COLUMNS = {"design", "targets", "reached", "required_bound_Nm", "require
                    "peak_moment_per_node_Nm", "peak_tension_per_cable_N"}
 """Columns of designs.csv that are results, not swept parameters."""
 
+
+
+def _save(fig, path: Path, dpi: int) -> None:
+    """The figure at ``path`` through a new temporary file and a rename: a symbolic link
+    planted at ``path`` is replaced, not followed, and no half-written image remains."""
+    write_atomically(Path(path), lambda tmp: fig.savefig(tmp, dpi=dpi))
 
 def _design_label(design: dict, skip: tuple[str, ...] = ()) -> str:
     return "\n".join(f"{k} {v} {SWEEP_UNITS.get(k, '')}".rstrip() for k, v in design.items()
@@ -84,7 +91,7 @@ def _finish(fig, ax, axes: tuple[int, int], path: Path, title: str, legend: bool
     ax.set_title(title, fontsize=10)
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=120)
+    _save(fig, path, 120)
     plt.close(fig)
 
 
@@ -133,7 +140,7 @@ def plot_axial_strain(model: BeamModel, shapes: list[tuple[str, np.ndarray]], pa
     fig.colorbar(mesh, ax=axes[0].tolist(), label="axial strain E_xx [-]")
     fig.suptitle(title, fontsize=10)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=120)
+    _save(fig, path, 120)
     plt.close(fig)
 
 
@@ -154,7 +161,7 @@ def plot_cross_section(model: BeamModel, shapes: list[tuple[str, np.ndarray]], p
     axes[0].legend(fontsize=8)
     fig.suptitle(title, fontsize=10)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=120)
+    _save(fig, path, 120)
     plt.close(fig)
 
 
@@ -202,7 +209,7 @@ def plot_inverse_shapes(model: BeamModel, targets: list[TargetShape],
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7, ncol=2, title="target", title_fontsize=7)
     fig.suptitle(title, fontsize=10)
-    fig.savefig(path, dpi=120)
+    _save(fig, path, 120)
     plt.close(fig)
 
 
@@ -226,7 +233,7 @@ def plot_inverse_moments(nodes: tuple[int, ...], bounds: tuple[list, list],
         ax.grid(alpha=0.3)
     axes[0][-1].legend(fontsize=7, ncol=2)
     fig.suptitle(title, fontsize=10)
-    fig.savefig(path, dpi=120)
+    _save(fig, path, 120)
     plt.close(fig)
 
 
@@ -244,7 +251,7 @@ def plot_inverse_tip_error(results: dict[str, list], tolerance: float, path: Pat
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=8)
     ax.set_title(title, fontsize=10)
-    fig.savefig(path, dpi=120)
+    _save(fig, path, 120)
     plt.close(fig)
 
 
@@ -281,7 +288,7 @@ def plot_robot_3d(model: BeamModel, shapes: list[tuple[str, np.ndarray]], path: 
     ax.legend(fontsize=7, loc="upper left", ncol=2)
     ax.set_title(title, fontsize=10)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=120)
+    _save(fig, path, 120)
     plt.close(fig)
 
 
@@ -309,7 +316,7 @@ def plot_cable_actuation(names: list[str], max_tensions: list[float], tensions: 
     axes[0].legend(fontsize=7, ncol=2)
     fig.suptitle(title, fontsize=10)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=120)
+    _save(fig, path, 120)
     plt.close(fig)
 
 
@@ -381,7 +388,7 @@ def plot_workspaces(rows: list[dict], designs: list[dict], path: Path, title: st
         fig.colorbar(scatter, ax=axes.ravel().tolist(), label="tip error / L (reached)")
     fig.suptitle(f"{title} (shaded: reached region; grey x: unreachable within the bounds; "
                  f"red x: solver failed; square: base)", fontsize=9)
-    fig.savefig(path, dpi=110)
+    _save(fig, path, 110)
     plt.close(fig)
     return regions
 
@@ -421,7 +428,7 @@ def plot_workspaces_3d(rows: list[dict], designs: list[dict], path: Path, title:
         fig.colorbar(scatter, ax=fig.axes, label="tip error / L (reached)", shrink=0.6)
     fig.suptitle(f"{title} (grey: unreachable within the bounds; red x: solver failed; "
                  f"square: base)", fontsize=9)
-    fig.savefig(path, dpi=110)
+    _save(fig, path, 110)
     plt.close(fig)
 
 
@@ -454,5 +461,5 @@ def plot_study_summary(designs: list[dict], path: Path, title: str,
     right.set_title("smallest bound reaching all [[targets]]", fontsize=9)
     right.grid(alpha=0.3, axis="y")
     fig.suptitle(title, fontsize=10)
-    fig.savefig(path, dpi=120)
+    _save(fig, path, 120)
     plt.close(fig)

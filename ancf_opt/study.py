@@ -39,7 +39,7 @@ import numpy as np
 
 from . import __version__
 from .inverse import ActuatorBounds, InverseResult, InverseSolver
-from .output import write_json_atomically
+from .output import check_study_folder, write_atomically, write_json_atomically
 from .scene import SceneError, inverse_problem, parse_scene, target_shapes
 from .target import TargetError, TipTarget, target_shape
 
@@ -94,6 +94,10 @@ SWEEPS: dict[str, Callable[[dict, Any], None]] = {
     "cable_offset": _every_cable("offset"),
     "cable_count": _cable_count}
 """Sweepable parameters and how each changes the scene."""
+
+STUDY_FILES = ("study.csv", "designs.csv", "study.json", "summary.png", "workspace.png",
+               "tasks")
+"""What a study writes into its output folder (the folder holds these and nothing else)."""
 
 BOUND_KEYS = {"moments": "max_moment", "cables": "max_tension"}
 """The swept actuator bound of each actuation: the required-actuation task ignores it."""
@@ -196,7 +200,7 @@ def parse_study(data: dict, name: str = "study") -> Study:
     scenes = []
     for design in designs:
         try:
-            scenes.append(parse_scene(design_scene(data, design)))
+            scenes.append(parse_scene(design_scene(data, design), name=name))
         except SceneError as err:
             raise SceneError(f"study design {design}: {err}") from None
     scene = scenes[0]
@@ -208,7 +212,9 @@ def parse_study(data: dict, name: str = "study") -> Study:
     if workspace is None and not required:
         raise SceneError("study: nothing to compute; give study.workspace or "
                          "required_actuation = true")
-    return Study(data, designs, workspace, required, steps, data.get("name", name),
+    # The scene's name rules (a folder-safe name, or the file's stem made one) name the
+    # default output folder: a stem such as ".." must not become "results/..".
+    return Study(data, designs, workspace, required, steps, scene.name,
                  scene.inverse.actuation)
 
 
@@ -402,16 +408,40 @@ def study_tasks(study: Study) -> list[tuple[str, tuple]]:
     return tasks
 
 
-def _finished(path: Path, key: str, actuation: str) -> dict | None:
-    """The record of a finished task file, if it is one: readable JSON of this task key
-    with its results; anything else (truncated, empty, from other inputs) is recomputed,
-    with a warning."""
+def _grid(task: tuple) -> list[np.ndarray] | None:
+    """The target points (3,) [m] of a workspace task, in its rows' order; None for a
+    required-actuation task."""
+    if task[0] != "workspace":
+        return None
+    _, base, design, workspace, _ = task
+    scene = parse_scene(design_scene(base, design))
+    return workspace.points(np.array(scene.base_position), np.array(scene.base_rotation))
+
+
+def _rows_match(rows, grid: list[np.ndarray]) -> bool:
+    """Whether a workspace task's rows are one per grid point, in order, at its point (a
+    file of the right key whose rows were cut short or edited is not the task's)."""
+    if not isinstance(rows, list) or len(rows) != len(grid):
+        return False
+    scale = max(1.0, max(float(np.max(np.abs(p))) for p in grid)) if grid else 1.0
+    try:
+        return all(row["target"] == k and np.allclose(
+            [row["x"], row["y"], row["z"]], point, rtol=0, atol=1e-12 * scale)
+            for k, (row, point) in enumerate(zip(rows, grid)))
+    except (KeyError, TypeError, ValueError):
+        return False
+
+
+def _finished(path: Path, task: tuple, actuation: str) -> dict | None:
+    """The record of a finished task file, if it is one: readable JSON of this task's key
+    with its results, a workspace task's rows matching its grid; anything else
+    (truncated, empty, from other inputs, rows missing) is recomputed, with a warning."""
     if not path.exists():
         return None
     try:
         record = json.loads(path.read_text())
-        complete = isinstance(record, dict) and record.get("task_key") == key and (
-            isinstance(record.get("rows"), list) if record.get("kind") == "workspace"
+        complete = isinstance(record, dict) and record.get("task_key") == task[-1] and (
+            _rows_match(record.get("rows"), _grid(task)) if task[0] == "workspace"
             else COLUMNS[actuation][0] in record)
     except (OSError, UnicodeDecodeError, json.JSONDecodeError):
         complete = False
@@ -437,11 +467,13 @@ def run_study(study: Study, out: Path, workers: int = 1, scheduler: str | None =
     Dask scheduler address or "local" (a distributed.LocalCluster of ``workers``)."""
     if workers < 1:
         raise ValueError(f"workers: must be >= 1, got {workers}")
+    out = Path(out)
+    check_study_folder(out, STUDY_FILES, "tasks")
     folder = out / "tasks"
     folder.mkdir(parents=True, exist_ok=True)
     tasks = study_tasks(study)
     todo = [(name, task) for name, task in tasks
-            if _finished(folder / f"{name}.json", task[-1], study.actuation) is None]
+            if _finished(folder / f"{name}.json", task, study.actuation) is None]
     done = len(tasks) - len(todo)
     if progress is not None:
         progress(done, len(tasks), "resumed" if done else "start")
@@ -507,10 +539,10 @@ def write_tables(study: Study, out: Path, names: list[str]) -> dict:
 
 
 def _write_csv(path: Path, rows: list[dict]) -> None:
-    tmp = path.with_suffix(".csv.tmp")
-    with tmp.open("w", newline="") as f:
-        if rows:
-            writer = csv.DictWriter(f, fieldnames=list(rows[0]))
-            writer.writeheader()
-            writer.writerows(rows)
-    tmp.replace(path)
+    def write(tmp: Path) -> None:
+        with tmp.open("w", newline="") as f:
+            if rows:
+                writer = csv.DictWriter(f, fieldnames=list(rows[0]))
+                writer.writeheader()
+                writer.writerows(rows)
+    write_atomically(path, write)

@@ -6,7 +6,9 @@
 from __future__ import annotations
 
 import math
+import os
 import re
+import stat
 import tomllib
 from dataclasses import fields
 from pathlib import Path
@@ -14,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from ..cables import Cable
+from ..cables import CHANNEL_POINTS, Cable
 from ..cross_section import AVERAGE_SECOND_MOMENTS, CircularSection
 from ..elastic import LOCKING_REMEDIES, ContinuumModel, ElasticModel, StructuralModel
 from ..settings import ForwardSettings
@@ -334,8 +336,17 @@ def _read_cable(t: _Table, index: int, length: float,
     name = t.get("name", f"cable {index + 1}", kind="str")
     offset = t.get("offset", kind="number")
     offset_end = t.get("offset_end", offset, kind="number")
-    angle = math.radians(t.get("angle", 0.0, kind="number"))
-    twist = math.radians(t.get("twist", 0.0, kind="number"))
+    angle_deg = t.get("angle", 0.0, kind="number")
+    if not abs(angle_deg) <= MAX_CABLE_ANGLE:
+        raise SceneError(f"{key}.angle: {angle_deg:g} deg; give the place in the section "
+                         f"within +-{MAX_CABLE_ANGLE:g} deg")
+    twist_deg = t.get("twist", 0.0, kind="number")
+    max_twist = MAX_TURN_PER_ELEMENT * n / length
+    if not abs(twist_deg) <= max_twist:
+        raise SceneError(f"{key}.twist: {twist_deg:g} deg/m is more than one turn per element "
+                         f"length ({max_twist:g} deg/m on this mesh), which the channel's "
+                         f"{CHANNEL_POINTS} Gauss points per element cannot follow")
+    angle, twist = math.radians(angle_deg), math.radians(twist_deg)
     node = _node_number(t.get("termination", "tip"), f"{key}.termination", 2, n + 1)
     termination = length * (node - 1) / n
     raw_guides = t.get("guides", "nodes")
@@ -572,6 +583,11 @@ def parse_scene(data: dict, name: str = "scene", source: str = "") -> Scene:
         top.data["inverse"].get("actuation") == "cables"
     cables = tuple(_read_cable(_Table(entry, f"cables[{i}]"), i, length, sections,
                                cable_actuated) for i, entry in enumerate(raw_cables))
+    names = [c.cable.name for c in cables]
+    for i, cable_name in enumerate(names):
+        if cable_name in names[:i]:
+            raise SceneError(f"cables[{i}].name: {cable_name!r} is also cables"
+                             f"[{names.index(cable_name)}]'s name; results list cables by name")
     loads = tuple(_read_load(_Table(entry, f"loads[{i}]"), i, n_elements)
                   for i, entry in enumerate(raw_loads))
     if any(l.kind == "gravity" for l in loads) and material.density <= 0:
@@ -619,6 +635,11 @@ def _check_load_sizes(scene: Scene) -> None:
 
 
 MAX_SCENE_BYTES = 10_000_000
+MAX_CABLE_ANGLE = 720.0
+"""[deg] A cable's angle in the section: any place is within one turn; two allow
+routings written from -360 to 360."""
+MAX_TURN_PER_ELEMENT = 360.0
+"""[deg] of twist per element length at the most."""
 """A scene file larger than this is not a scene (10 MB)."""
 
 
@@ -626,13 +647,26 @@ def read_scene_file(path: str | Path) -> dict:
     """The TOML document of a scene (or study) file; SceneError naming the cause if it is
     missing, not a file, unreadable, not UTF-8, too large, too deeply nested or not TOML."""
     path = Path(path)
+    too_large = SceneError(f"{path}: larger than {MAX_SCENE_BYTES // 1_000_000} MB, not a "
+                           f"scene file")
     try:
-        if path.is_dir():
+        info = path.stat()
+        if stat.S_ISDIR(info.st_mode):
             raise SceneError(f"{path}: is a folder, not a scene file")
-        if path.stat().st_size > MAX_SCENE_BYTES:
-            raise SceneError(f"{path}: larger than {MAX_SCENE_BYTES // 1_000_000} MB, not a "
-                             f"scene file")
-        text = path.read_bytes().decode("utf-8")
+        # A pipe or a device would block the read or never end: only regular files.
+        if not stat.S_ISREG(info.st_mode):
+            raise SceneError(f"{path}: not a regular file (a pipe, socket or device); give "
+                             f"a scene file")
+        if info.st_size > MAX_SCENE_BYTES:
+            raise too_large
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
+        with os.fdopen(fd, "rb") as f:
+            if not stat.S_ISREG(os.fstat(f.fileno()).st_mode):
+                raise SceneError(f"{path}: not a regular file; give a scene file")
+            data = f.read(MAX_SCENE_BYTES + 1)   # bounded: the file may grow meanwhile
+        if len(data) > MAX_SCENE_BYTES:
+            raise too_large
+        text = data.decode("utf-8")
     except FileNotFoundError:
         raise SceneError(f"{path}: no such scene file") from None
     except PermissionError:
