@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import shutil
 import signal
 import tempfile
@@ -62,21 +63,31 @@ def write_json_atomically(path: Path, document: dict) -> None:
     write_atomically(path, dump)
 
 
-def check_study_folder(out: Path, own_files: tuple[str, ...], marker: str) -> None:
+def prepare_study_folder(out: Path, own_files: tuple[str, ...], marker: str) -> None:
     """A study writes into ``out`` in place (its task files let an interrupted study
     resume), so ``out`` must be new, empty, or an earlier study's folder: nothing but its
     own names, no symbolic link inside it, and its ``marker`` (the task folder) present.
-    A user's folder that happens to hold a study.csv is refused, not overwritten."""
+    A user's folder that happens to hold a study.csv is refused, not overwritten. The
+    folder and its ``marker`` are made and a file is written in it now, before any work:
+    OutputError naming --out where that fails."""
     if out.exists() and not out.is_dir():
         raise OutputError(f"--out {out}: exists and is not a folder")
-    if not out.is_dir():
-        return
     try:
-        entries = list(out.iterdir())
+        entries = list(out.iterdir()) if out.is_dir() else []
     except OSError as err:
         raise OutputError(f"--out {out}: cannot be read: {err.strerror or err}") from None
-    if not entries:
-        return
+    if entries:
+        _check_earlier_study(out, entries, own_files, marker)
+    try:
+        (out / marker).mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=out / marker):
+            pass
+    except OSError as err:
+        raise OutputError(f"--out {out}: cannot write there: {err.strerror or err}") from None
+
+
+def _check_earlier_study(out: Path, entries: list[Path], own_files: tuple[str, ...],
+                         marker: str) -> None:
     links = sorted(p.name for p in entries if p.is_symlink())
     foreign = sorted(p.name for p in entries if p.name not in own_files)
     if links:
@@ -87,6 +98,28 @@ def check_study_folder(out: Path, own_files: tuple[str, ...], marker: str) -> No
         raise OutputError(f"--out {out}: holds files that are not an ancf-opt study "
                           f"({', '.join(shown[:3])}{', ...' if len(shown) > 3 else ''}); "
                           f"choose a new or empty folder")
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def _sweep_leftovers(out: Path) -> None:
+    """Remove the staging and previous-set folders that runs on ``out`` killed before they
+    could (SIGKILL, a power cut) left beside it: named with their process id, they are
+    removed only when that process is gone, so a concurrent run keeps its own."""
+    pattern = re.compile(rf"\.{re.escape(out.name)}\.(?:partial|previous)-(\d+)(?:-.*)?")
+    for path in out.parent.iterdir():
+        match = pattern.fullmatch(path.name)
+        if match and path.is_dir() and not path.is_symlink() and \
+                not _alive(int(match.group(1))):
+            shutil.rmtree(path, ignore_errors=True)
 
 
 class ResultFolder:
@@ -100,8 +133,9 @@ class ResultFolder:
         self._check_target()
         try:
             self.out.parent.mkdir(parents=True, exist_ok=True)
-            self.staging = Path(tempfile.mkdtemp(dir=self.out.parent,
-                                                 prefix=f".{self.out.name}.partial-"))
+            _sweep_leftovers(self.out)
+            self.staging = Path(tempfile.mkdtemp(
+                dir=self.out.parent, prefix=f".{self.out.name}.partial-{os.getpid()}-"))
             os.chmod(self.staging, 0o777 & ~_umask())   # mkdtemp makes it 0700
         except OSError as err:
             raise OutputError(f"--out {self.out}: cannot write there: "
@@ -112,13 +146,18 @@ class ResultFolder:
         out = self.out
         if out.exists() and not out.is_dir():
             raise OutputError(f"--out {out}: exists and is not a folder")
-        if out.is_dir():
-            foreign = sorted(p.name for p in out.iterdir() if p.name not in self.own_files)
-            if foreign:
-                raise OutputError(
-                    f"--out {out}: holds files that are not an ancf-opt result set "
-                    f"({', '.join(foreign[:3])}{', ...' if len(foreign) > 3 else ''}); "
-                    f"choose a new or empty folder")
+        foreign = self._foreign()
+        if foreign:
+            raise OutputError(
+                f"--out {out}: holds files that are not an ancf-opt result set "
+                f"({', '.join(foreign[:3])}{', ...' if len(foreign) > 3 else ''}); "
+                f"choose a new or empty folder")
+
+    def _foreign(self) -> list[str]:
+        """Names in the output folder that are not this result set's."""
+        if not self.out.is_dir():
+            return []
+        return sorted(p.name for p in self.out.iterdir() if p.name not in self.own_files)
 
     def path(self, name: str) -> Path:
         if name not in self.own_files:
@@ -133,6 +172,15 @@ class ResultFolder:
         mask: a signal sent to the process lands on any of its threads (BLAS, CasADi),
         where this thread's mask does not hold it."""
         old = self.out.parent / f".{self.out.name}.previous-{os.getpid()}"
+        foreign = self._foreign()
+        if foreign:
+            # Someone wrote into the folder while the run went on: the swap would delete it.
+            kept = self.out.parent / f"{self.out.name}.new-{os.getpid()}"
+            os.rename(self.staging, kept)
+            self.committed = True
+            raise OutputError(f"--out {self.out}: {', '.join(foreign[:3])} appeared there "
+                              f"during the run; the folder is left as it is and the new "
+                              f"result set is in {kept}")
         main_thread = threading.current_thread() is threading.main_thread()
         if main_thread:
             interrupt = signal.signal(signal.SIGINT, signal.SIG_IGN)

@@ -24,6 +24,7 @@ import itertools
 import json
 import math
 import os
+import re
 import threading
 import time
 import warnings
@@ -39,7 +40,9 @@ import numpy as np
 
 from . import __version__
 from .inverse import ActuatorBounds, InverseResult, InverseSolver
-from .output import check_study_folder, write_atomically, write_json_atomically
+from .errors import BadInput
+from .output import OutputError, prepare_study_folder, write_atomically, \
+    write_json_atomically
 from .scene import SceneError, inverse_problem, parse_scene, target_shapes
 from .target import TargetError, TipTarget, target_shape
 
@@ -121,6 +124,11 @@ class Workspace:
     second: tuple[float, float, int]
     third: tuple[float, float, int] | None = None
 
+    @property
+    def size(self) -> int:
+        """The number of grid points."""
+        return self.first[2] * self.second[2] * (self.third[2] if self.third else 1)
+
     def points(self, base: np.ndarray, rotation: np.ndarray) -> list[np.ndarray]:
         """Grid points (3,) in serpentine order, so each is next to the one before."""
         a = np.linspace(*self.first[:2], self.first[2])
@@ -145,6 +153,21 @@ class Workspace:
         azimuth = math.radians(vc)
         return base + va * (math.cos(polar) * rotation[:, 0] + math.sin(polar) * (
             math.cos(azimuth) * rotation[:, 1] + math.sin(azimuth) * rotation[:, 2]))
+
+
+MAX_TARGET_SOLVES = 200_000
+"""Designs x workspace grid points a study may hold: its rows are kept in memory and
+written to study.csv (about 450 bytes a row) and study.json (about 700 bytes a row)."""
+
+
+def _check_grid_size(designs: int, points: int) -> None:
+    total = designs * points
+    if total > MAX_TARGET_SOLVES:
+        raise SceneError(
+            f"study.workspace: {designs} design{'s' if designs > 1 else ''} x {points} grid "
+            f"points = {total:.3g} target solves, more than {MAX_TARGET_SOLVES} (study.csv and "
+            f"study.json would take about {total * 1150 / 1e9:.2g} GB, and every row is held "
+            f"in memory); use fewer points or designs, or split the study")
 
 
 @dataclass(frozen=True)
@@ -209,6 +232,8 @@ def parse_study(data: dict, name: str = "study") -> Study:
     if required and not scene.targets:
         raise SceneError("study.required_actuation: needs [[targets]]")
     workspace = _read_workspace(workspace_spec, scene) if workspace_spec is not None else None
+    if workspace is not None:
+        _check_grid_size(len(designs), workspace.size)
     if workspace is None and not required:
         raise SceneError("study: nothing to compute; give study.workspace or "
                          "required_actuation = true")
@@ -438,6 +463,9 @@ def _finished(path: Path, task: tuple, actuation: str) -> dict | None:
     (truncated, empty, from other inputs, rows missing) is recomputed, with a warning."""
     if not path.exists():
         return None
+    if not path.is_file() or path.is_symlink():
+        raise OutputError(f"{path}: not a task file (a folder, link or device stands where "
+                          f"a task's result belongs); remove it")
     try:
         record = json.loads(path.read_text())
         complete = isinstance(record, dict) and record.get("task_key") == task[-1] and (
@@ -461,16 +489,25 @@ def _exit_with_parent(parent: int) -> None:
     threading.Thread(target=watch, daemon=True).start()
 
 
+SCHEDULER_ADDRESS = re.compile(r"(?:(?:tcp|tls|ws|wss|ucx)://)?[A-Za-z0-9._\-]+:\d{1,5}")
+"""A Dask scheduler address: an optional protocol, a host name or IPv4 address, a port."""
+SCHEDULER_TIMEOUT_S = 10.0
+"""How long to try to reach a Dask scheduler before the study is refused."""
+
+
 def run_study(study: Study, out: Path, workers: int = 1, scheduler: str | None = None,
               progress: Callable[[int, int, str], None] | None = None) -> dict:
     """Run the tasks not yet in ``out/tasks``, then write the tables; ``scheduler`` is a
     Dask scheduler address or "local" (a distributed.LocalCluster of ``workers``)."""
     if workers < 1:
         raise ValueError(f"workers: must be >= 1, got {workers}")
+    if scheduler is not None and scheduler != "local" and \
+            not SCHEDULER_ADDRESS.fullmatch(scheduler):
+        raise BadInput(f"--scheduler {scheduler!r}: expected 'local' or a Dask scheduler's "
+                       f"address such as tcp://host:8786")
     out = Path(out)
-    check_study_folder(out, STUDY_FILES, "tasks")
+    prepare_study_folder(out, STUDY_FILES, "tasks")
     folder = out / "tasks"
-    folder.mkdir(parents=True, exist_ok=True)
     tasks = study_tasks(study)
     todo = [(name, task) for name, task in tasks
             if _finished(folder / f"{name}.json", task, study.actuation) is None]
@@ -489,7 +526,14 @@ def run_study(study: Study, out: Path, workers: int = 1, scheduler: str | None =
         from distributed import Client, LocalCluster, as_completed as dask_completed
         cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True) \
             if scheduler == "local" else None
-        with Client(cluster if cluster is not None else scheduler) as client:
+        try:
+            client = Client(cluster if cluster is not None else scheduler,
+                            timeout=SCHEDULER_TIMEOUT_S)
+        except (OSError, TimeoutError) as err:
+            raise BadInput(f"--scheduler {scheduler}: cannot connect within "
+                           f"{SCHEDULER_TIMEOUT_S:g} s ({type(err).__name__}: "
+                           f"{str(err)[:120]})") from None
+        with client:
             futures = {client.submit(_run_task, task, pure=False): (name, task[-1])
                        for name, task in todo}
             for future in dask_completed(futures):

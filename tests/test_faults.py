@@ -9,6 +9,7 @@ from pathlib import Path
 import pytest
 
 from ancf_opt.cli import main
+from ancf_opt.errors import BadInput
 from ancf_opt.output import OutputError
 from ancf_opt.scene import SceneError, parse_scene, read_scene_file
 from ancf_opt.study import parse_study, run_study
@@ -153,3 +154,78 @@ def test_a_task_file_whose_targets_were_moved_is_computed_again(tmp_path):
         run_study(parse_study(data), tmp_path)
     computed = json.loads(task.read_text())["rows"][3]["x"]
     assert computed == pytest.approx(record["rows"][3]["x"] - 0.01, abs=1e-15)
+
+
+# -- unbounded work and options checked before it ---------------------------------------------
+def test_a_grid_too_large_for_memory_is_refused_at_check():
+    """A 10^7-target grid passed check and then grew past 1.6 GB."""
+    data = one_design_study(workspace={"radius": [0.1, 0.395, 3200],
+                                       "angle": [0.0, 90.0, 3200]})
+    with pytest.raises(SceneError, match=r"study.workspace: 1 design x 10240000 grid points"):
+        parse_study(data)
+
+
+@pytest.mark.parametrize("address, message", [("not an address", "expected 'local'"),
+                                              ("tcp://127.0.0.1:1", "cannot connect")])
+def test_a_bad_scheduler_is_bad_input_naming_it(tmp_path, address, message):
+    """A malformed or unreachable --scheduler was exit 3 after 39 s."""
+    with pytest.raises(BadInput, match=rf"--scheduler .*{message}"):
+        run_study(parse_study(one_design_study()), tmp_path / "out", scheduler=address)
+
+
+def test_a_study_out_under_a_file_is_refused_before_any_task(tmp_path, capsys):
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    study = tmp_path / "s.toml"
+    study.write_text((ROOT / "problems" / "design_study.toml").read_text())
+    assert main(["study", str(study), "--out", str(blocker / "out")]) == 2
+    err = capsys.readouterr().err
+    assert "--out" in err and "Traceback" not in err
+
+
+def test_a_folder_where_a_task_file_belongs_is_named(tmp_path):
+    out = tmp_path / "out"
+    run_study(parse_study(one_design_study()), out)
+    task = next((out / "tasks").glob("workspace_*.json"))
+    task.unlink()
+    task.mkdir()
+    with pytest.raises(OutputError, match="not a task file"):
+        run_study(parse_study(one_design_study()), out)
+
+
+# -- the result swap --------------------------------------------------------------------------
+def test_a_file_written_into_out_during_a_solve_is_not_deleted(tmp_path, monkeypatch, capsys):
+    """The old folder was renamed and removed whole, with the file another process had
+    created in it meanwhile."""
+    import ancf_opt.cli as cli
+    scene = tmp_path / "s.toml"
+    scene.write_text(GOOD_TOML)
+    out = tmp_path / "out"
+    assert main(["solve", str(scene), "--out", str(out), "--no-plot"]) == 0
+    solve_forward = cli._solve_forward
+
+    def meanwhile(*args, **kwargs):
+        (out / "notes.txt").write_text("mine")
+        return solve_forward(*args, **kwargs)
+
+    monkeypatch.setattr(cli, "_solve_forward", meanwhile)
+    assert main(["solve", str(scene), "--out", str(out), "--no-plot"]) == 2
+    assert "notes.txt appeared there during the run" in capsys.readouterr().err
+    assert (out / "notes.txt").read_text() == "mine" and (out / "result.json").is_file()
+    kept = list(tmp_path.glob("out.new-*"))
+    assert len(kept) == 1 and (kept[0] / "result.json").is_file()
+
+
+def test_leftovers_of_a_killed_run_are_swept_and_a_live_runs_kept(tmp_path):
+    """SIGTERM / SIGKILL left .NAME.partial-* staging folders that no later run swept."""
+    from ancf_opt.output import ResultFolder
+    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"],
+                          capture_output=True, text=True).stdout.strip()
+    stale = tmp_path / f".out.partial-{dead}-abc"
+    previous = tmp_path / f".out.previous-{dead}"
+    live = tmp_path / f".out.partial-{os.getpid()}-xyz"
+    for folder in (stale, previous, live):
+        folder.mkdir()
+    with ResultFolder(tmp_path / "out", ("result.json",)):
+        pass
+    assert not stale.exists() and not previous.exists() and live.exists()
