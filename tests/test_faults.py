@@ -229,3 +229,30 @@ def test_leftovers_of_a_killed_run_are_swept_and_a_live_runs_kept(tmp_path):
     with ResultFolder(tmp_path / "out", ("result.json",)):
         pass
     assert not stale.exists() and not previous.exists() and live.exists()
+
+
+# -- an actuator held at a value --------------------------------------------------------------
+@pytest.mark.parametrize("settings", [{"reduced_solver": "trust-region"},
+                                      {"reduced_solver": "ipopt"}, {"method": "nlp"}],
+                         ids=["trust-region", "reduced-ipopt", "nlp"])
+def test_an_actuator_with_equal_bounds_is_held_and_the_others_solve(settings):
+    """lower == upper (a real use: a motor locked at a value) was exit 3 from scipy's
+    least_squares although the reader accepts lower <= upper."""
+    import tomllib
+    from ancf_opt.inverse import InverseSolver
+    from ancf_opt.scene import inverse_problem, target_shapes
+    data = tomllib.loads((ROOT / "problems" / "inverse_trajectory.toml").read_text())
+    inverse = data["inverse"]
+    inverse.pop("max_moment")
+    count = len(inverse["actuated_nodes"])
+    inverse["lower"], inverse["upper"] = [-0.05] * count, [0.05] * count
+    inverse["lower"][0] = inverse["upper"][0] = 0.002
+    inverse.update(settings)
+    scene = parse_scene(data)
+    solver = InverseSolver(inverse_problem(scene))
+    previous = None
+    for target in target_shapes(scene)[:3]:
+        result = solver.solve(target, previous)
+        assert result.reached, result.status
+        assert result.moments[0] == 0.002
+        previous = result

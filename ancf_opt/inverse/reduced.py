@@ -279,9 +279,9 @@ def minimize_trust_region(equilibria: EquilibriumMap, objective: ReducedObjectiv
 
     lb, ub = lower / scale, upper / scale
     x = np.clip(start.moments / scale, lb, ub)
-    free = np.ones(x.size, dtype=bool)
+    free = lb < ub   # an actuator whose bounds are equal is held at that value
     iterations, messages, success = 0, [], True
-    for sweep in range(POLISH_SWEEPS + 1):
+    for sweep in range(POLISH_SWEEPS + 1 if free.any() else 0):
         # The first sweeps get a share of the budget: near a bound the trust region
         # creeps, and putting the pressed moments on their bounds ends that.
         remaining = max_iterations - iterations

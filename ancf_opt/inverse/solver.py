@@ -276,9 +276,14 @@ class InverseSolver:
         objective = ReducedObjective(problem, target_coordinates, problem.settings.weights)
         scale = problem.moment_scale
         x = anchor.moments / scale
-        step = lsq_linear(objective.jacobian(anchor), -objective.residuals(anchor),
-                          bounds=(lower / scale - x, upper / scale - x), method="bvls")
-        moments = np.clip((x + step.x) * scale, lower, upper)
+        step = np.zeros(x.size)
+        free = lower < upper   # an actuator whose bounds are equal is held there
+        if free.any():
+            step[free] = lsq_linear(objective.jacobian(anchor)[:, free],
+                                    -objective.residuals(anchor),
+                                    bounds=((lower / scale - x)[free], (upper / scale - x)[free]),
+                                    method="bvls").x
+        moments = np.clip((x + step) * scale, lower, upper)
         start = self.equilibria.at(moments, anchor)
         return start if start.forward.converged else anchor
 
