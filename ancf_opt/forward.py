@@ -37,6 +37,7 @@ import casadi as ca
 import numpy as np
 from scipy.linalg.lapack import dgbtrf, dgbtrs
 
+from .arguments import real_array
 from .interrupts import solver_call
 from .settings import ForwardSettings
 from .model import BeamModel
@@ -250,13 +251,11 @@ class ForwardSolver:
         shorter from the prediction p0 + s (guess - p0).
         """
         model, settings = self.kernel, self.settings
-        if np.iscomplexobj(loads):
-            raise ValueError(f"loads: must be {model.n_load_parameters} real numbers, got "
-                             f"complex values")
-        u_full = np.asarray(loads, dtype=float)
-        if u_full.shape != (model.n_load_parameters,) or not np.all(np.isfinite(u_full)):
-            raise ValueError(f"loads: must be {model.n_load_parameters} finite numbers (3 per "
-                             f"vector load, 1 per cable), got shape {np.shape(loads)}")
+        u_full = real_array(loads, f"loads ({model.n_load_parameters} numbers: 3 per vector "
+                                   f"load, 1 per cable)", (model.n_load_parameters,))
+        if initial is not None and not isinstance(initial, ForwardResult):
+            raise TypeError(f"initial: expected a ForwardResult of this solver, got "
+                            f"{type(initial).__name__}")
         if initial is not None and (initial.free_coordinates.shape != (self.model.n_free,)
                                     or initial.loads.shape != u_full.shape):
             raise ValueError(f"initial: a result of this model is needed "
@@ -404,8 +403,12 @@ class ForwardSolver:
         failed with the reused LU). On the planar element dp/du is mapped to the 3D
         coordinates by the derivative of :meth:`.PlanarBeamModel.spatial`.
         """
-        if not result.converged:
-            raise ValueError("load_sensitivity needs a converged equilibrium")
+        if not isinstance(result, ForwardResult) or not result.converged:
+            raise ValueError("result: load_sensitivity needs a converged ForwardResult")
+        directions = real_array(directions, "directions")
+        if directions.shape[:1] != (self.model.n_load_parameters,):
+            raise ValueError(f"directions: need {self.model.n_load_parameters} rows (one per "
+                             f"load parameter), got shape {directions.shape}")
         model = self.kernel
         p = self._kernel_coordinates(result.free_coordinates)
         e = model.nodal_coordinates(p)

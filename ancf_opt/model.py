@@ -28,6 +28,7 @@ import numpy as np
 
 from .element import COORDINATES_PER_ELEMENT, COORDINATES_PER_NODE, GRADIENT_X, \
     shape_function_matrix, straight_elements
+from .arguments import real_array
 from .codegen import CompileError, NativeFunction
 from .dofs import FreeMap
 from .cables import CHANNEL_POINTS, Cable, CablePieces, cable_pieces, cable_point, \
@@ -467,8 +468,9 @@ class BeamModel:
 
     def cable_lengths(self, e: np.ndarray) -> np.ndarray:
         """(n_cables,) length l(q) [m] of every cable, in the order of the cable loads."""
+        e = real_array(e, "e (the full nodal coordinates)", self.reference_coordinates.shape)
         lengths = np.zeros(len(self._cable_loads))
-        for _, _, cable, value, _, _ in self._cable_derivatives(np.asarray(e, dtype=float)):
+        for _, _, cable, value, _, _ in self._cable_derivatives(e):
             np.add.at(lengths, cable, value)
         return lengths
 

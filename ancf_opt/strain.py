@@ -19,6 +19,7 @@ from .elastic import DEFAULT_IN_PLANE_POINTS, gauss_legendre_unit, green_lagrang
     voigt
 from .element import COORDINATES_PER_ELEMENT, COORDINATES_PER_NODE, GRADIENT_Y, GRADIENT_Z, \
     gradient_matrix
+from .arguments import real_array
 from .model import BeamModel
 
 SURFACE_AXIAL_SAMPLES = 9
@@ -42,14 +43,19 @@ def green_lagrange_strains(model: BeamModel, e: np.ndarray, elements: np.ndarray
                            xi: np.ndarray, r: np.ndarray, theta: np.ndarray) -> np.ndarray:
     """Strains (n_points, 6) [-] at material points given as equal-length arrays:
     ``elements`` (0-based), ``xi`` in [0, 1], radius ``r`` [m], angle ``theta`` [rad]."""
-    elements = np.asarray(elements, dtype=int)
-    xi, r, theta = (np.broadcast_to(np.asarray(a, dtype=float), elements.shape)
-                    for a in (xi, r, theta))
+    e = real_array(e, "e (the full nodal coordinates)", model.reference_coordinates.shape)
+    elements = np.asarray(elements)
+    if elements.dtype.kind not in "iu" or np.any((elements < 0) | (elements >= model.n_elements)):
+        raise ValueError(f"elements: must be element numbers 0..{model.n_elements - 1}")
+    xi, r, theta = (np.broadcast_to(real_array(a, name), elements.shape)
+                    for a, name in ((xi, "xi"), (r, "r"), (theta, "theta")))
+    if np.any((xi < 0) | (xi > 1)):
+        raise ValueError("xi: must lie in [0, 1]")
     dofs = model.element_dofs[elements]
     points = np.vstack([xi, r * np.cos(theta), r * np.sin(theta),
                         model.properties[elements, 0]])
     mapped = _strain_function().map(len(elements))
-    out = mapped(np.asarray(e)[dofs].T, model.reference_coordinates[dofs].T, points)
+    out = mapped(e[dofs].T, model.reference_coordinates[dofs].T, points)
     return np.asarray(out).T
 
 
@@ -103,6 +109,7 @@ class CrossSectionDeformation:
 
 def cross_section_deformation(model: BeamModel, e: np.ndarray) -> CrossSectionDeformation:
     """The cross-section deformation of full coordinates e (12 n_nodes,) [m, -]."""
+    e = real_array(e, "e (the full nodal coordinates)", model.reference_coordinates.shape)
     nodes, reference = (np.asarray(v).reshape(-1, COORDINATES_PER_NODE)
                         for v in (e, model.reference_coordinates))
     # A model without an in-plane rule (the structural one) is sampled on the default's.

@@ -37,6 +37,7 @@ from typing import Literal
 import numpy as np
 from scipy.optimize import brentq
 
+from .arguments import real_array
 from .bspline import BSplineCurve, BSplineSurface
 
 ARC_LENGTH_TOLERANCE = 1e-9
@@ -67,6 +68,15 @@ class TipTarget:
     intermediate_points: tuple[tuple[float, float, float], ...] = ()
     name: str = "target"
     parameterization: Parameterization = "arc_length"
+
+    def __post_init__(self) -> None:
+        real_array(self.tip, "tip", (3,))
+        if self.tip_direction is not None and \
+                not np.any(real_array(self.tip_direction, "tip_direction", (3,))):
+            raise ValueError("tip_direction: must not be zero")
+        if len(self.intermediate_points):
+            real_array(self.intermediate_points, "intermediate_points",
+                       (len(self.intermediate_points), 3))
 
 
 @dataclass(frozen=True)
@@ -288,7 +298,14 @@ def target_shape(target: TipTarget, base: np.ndarray, rotation: np.ndarray, leng
     """The target shape of ``target`` on a mesh with nodes at ``arc_positions`` (n_nodes,)
     [m]: control points by the tip-target rule, the paper's surface (a parallel plane
     offset along the body y axis, V = {0, 0, 1/2, 1, 1}) and its nodal coordinates."""
-    rotation = np.asarray(rotation, dtype=float)
+    if not isinstance(target, TipTarget):
+        raise TypeError(f"target: expected a TipTarget, got {type(target).__name__}")
+    rotation = real_array(rotation, "rotation", (3, 3))
+    arc_positions = real_array(arc_positions, "arc_positions")
+    if arc_positions.ndim != 1 or arc_positions.size < 2 or np.any(np.diff(arc_positions) <= 0) \
+            or arc_positions[0] < 0 or arc_positions[-1] > length * (1 + 1e-12):
+        raise ValueError(f"arc_positions: the nodes' arc positions must increase within "
+                         f"[0, length = {length:g}] m")
     points = control_points(target, base, rotation, length)
     offset = length * rotation[:, 1]
     net = np.stack([points, points + 0.5 * offset, points + offset], axis=1)

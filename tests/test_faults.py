@@ -6,6 +6,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from ancf_opt.cli import main
@@ -256,3 +257,66 @@ def test_an_actuator_with_equal_bounds_is_held_and_the_others_solve(settings):
         assert result.reached, result.status
         assert result.moments[0] == 0.002
         previous = result
+
+
+# -- the Python API's entry points name a bad argument ----------------------------------------
+@pytest.fixture(scope="module")
+def inverse_robot():
+    import tomllib
+    from ancf_opt.inverse import InverseSolver
+    from ancf_opt.scene import inverse_problem, target_shapes
+    scene = parse_scene(tomllib.loads((ROOT / "problems" / "inverse_trajectory.toml")
+                                      .read_text()))
+    solver = InverseSolver(inverse_problem(scene))
+    targets = target_shapes(scene)
+    return solver, targets, solver.solve(targets[0])
+
+
+@pytest.mark.parametrize("call, error, name", [
+    (lambda s, t, r: s.solve(None), TypeError, "target"),
+    (lambda s, t, r: s.solve([1.0, 2.0]), TypeError, "target"),
+    (lambda s, t, r: s.solve(t[1], bounds=(-1.0, 1.0)), TypeError, "bounds"),
+    (lambda s, t, r: s.solve(t[1], previous=r.forward), TypeError, "previous"),
+    (lambda s, t, r: s.trajectory(t[1]), TypeError, "targets"),
+])
+def test_inverse_entry_points_name_a_misused_argument(inverse_robot, call, error, name):
+    """Each was an AttributeError or a wrong answer deep inside."""
+    solver, targets, result = inverse_robot
+    with pytest.raises(error, match=rf"^{name}"):
+        call(solver, targets, result)
+
+
+def test_forward_entry_points_name_a_misused_argument(inverse_robot):
+    from ancf_opt.forward import ForwardSolver
+    solver, _, result = inverse_robot
+    model = solver.problem.model
+    forward = ForwardSolver(model)
+    u = result.forward.loads
+    with pytest.raises(TypeError, match="^loads"):
+        forward.solve(u.astype(bool))
+    with pytest.raises(TypeError, match="^loads"):
+        forward.solve(["1"] * u.size)
+    with pytest.raises(TypeError, match="^initial"):
+        forward.solve(u, initial=result)
+    with pytest.raises(ValueError, match="^directions"):
+        forward.load_sensitivity(result.forward, np.full((u.size, 1), np.nan))
+    with pytest.raises(ValueError, match="^e "):
+        model.cable_lengths(np.zeros(5))
+
+
+def test_strain_and_target_functions_name_a_misused_argument(inverse_robot):
+    from ancf_opt.strain import green_lagrange_strains
+    from ancf_opt.target import TipTarget, target_shape
+    solver, _, result = inverse_robot
+    model = solver.problem.model
+    e = result.forward.nodal_coordinates
+    with pytest.raises(ValueError, match="^e "):
+        green_lagrange_strains(model, e[:-3], [0], [0.5], [0.0], [0.0])
+    with pytest.raises(ValueError, match="^elements"):
+        green_lagrange_strains(model, e, [model.n_elements], [0.5], [0.0], [0.0])
+    with pytest.raises(ValueError, match="^tip"):
+        TipTarget((float("nan"), 0.0, 0.3))   # was scipy brentq's "function value is NaN"
+    target = TipTarget((0.1, 0.0, 0.35))
+    for arc in ([0.0, 0.3, 0.2], [0.0, 0.2, 0.5]):   # decreasing; beyond L = 0.4 m
+        with pytest.raises(ValueError, match="^arc_positions"):
+            target_shape(target, np.zeros(3), np.eye(3), 0.4, np.array(arc))

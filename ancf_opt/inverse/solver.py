@@ -127,6 +127,9 @@ class InverseSolver:
                             self.equilibria.evaluations - evaluations)
 
     def _checked_target(self, target: TargetShape) -> _Target:
+        if not isinstance(target, TargetShape):
+            raise TypeError(f"target: expected a TargetShape (ancf_opt.target.target_shape), "
+                            f"got {type(target).__name__}")
         expected = self.problem.model.reference_coordinates.shape
         coordinates = np.asarray(target.nodal_coordinates)
         if coordinates.shape != expected or not np.isrealobj(coordinates):
@@ -140,6 +143,9 @@ class InverseSolver:
     def _checked_bounds(self, bounds: ActuatorBounds | None) -> ActuatorBounds:
         if bounds is None:
             return self.problem.actuation.bounds
+        if not isinstance(bounds, ActuatorBounds):
+            raise TypeError(f"bounds: expected an ActuatorBounds(lower, upper), got "
+                            f"{type(bounds).__name__}")
         actuation = self.problem.actuation
         if len(bounds.lower) != actuation.count:
             raise ValueError(f"bounds: need {actuation.count} entries (one per actuator), "
@@ -150,6 +156,13 @@ class InverseSolver:
         return bounds
 
     def _previous_equilibrium(self, previous: InverseResult | None) -> Equilibrium | None:
+        if previous is not None and not isinstance(previous, InverseResult):
+            raise TypeError(f"previous: expected an InverseResult of this solver, got "
+                            f"{type(previous).__name__}")
+        if previous is not None and np.shape(previous.moments) != \
+                (self.problem.actuation.count,):
+            raise ValueError(f"previous: a result with {self.problem.actuation.count} "
+                             f"actuators is needed, got one with {np.size(previous.moments)}")
         if not (self.problem.settings.warm_start and previous is not None
                 and previous.forward is not None and previous.forward.converged):
             return None
@@ -395,6 +408,10 @@ class InverseSolver:
                    bounds: ActuatorBounds | None = None) -> list[InverseResult]:
         """Targets in order, each warm-started from the last result whose forward solve
         converged (reached or decided unreachable)."""
+        if isinstance(targets, TargetShape) or not all(isinstance(t, TargetShape)
+                                                       for t in targets):
+            raise TypeError("targets: expected a sequence of TargetShape (one target: "
+                            "solve(target))")
         results: list[InverseResult] = []
         previous = None
         for k, target in enumerate(targets):

@@ -1,0 +1,22 @@
+"""Checks of the Python API's array arguments, so a misuse raises a TypeError or ValueError
+that names the argument instead of an IndexError or a NaN deep inside a solver."""
+from __future__ import annotations
+
+import numpy as np
+
+
+def real_array(value, name: str, shape: tuple[int, ...] | None = None) -> np.ndarray:
+    """``value`` as a float array; TypeError naming ``name`` for booleans, strings or other
+    objects, ValueError for complex numbers, another ``shape`` (None: any) or an entry
+    that is not finite."""
+    array = np.asarray(value)
+    if array.dtype.kind == "c":
+        raise ValueError(f"{name}: must be real numbers, got complex values")
+    if array.dtype.kind not in "iuf":
+        raise TypeError(f"{name}: must be numbers, got {array.dtype} values")
+    if shape is not None and array.shape != shape:
+        raise ValueError(f"{name}: must have shape {shape}, got {array.shape}")
+    array = array.astype(float)
+    if not np.all(np.isfinite(array)):
+        raise ValueError(f"{name}: must be finite numbers, got a NaN or an infinity")
+    return array
