@@ -46,8 +46,10 @@ so a CPU without these instructions never loads such a library). Elsewhere -O1, 
 
 
 def cache_directory() -> Path:
-    """Where compiled libraries are kept."""
-    return Path(os.environ.get("ANCF_OPT_CACHE", Path.home() / ".cache" / "ancf_opt"))
+    """Where compiled libraries are kept: ``$ANCF_OPT_CACHE`` when it names a folder (an
+    empty value names none, and would be the working folder), else ~/.cache/ancf_opt."""
+    return Path(os.environ.get("ANCF_OPT_CACHE", "").strip() or
+                Path.home() / ".cache" / "ancf_opt")
 
 
 @contextlib.contextmanager

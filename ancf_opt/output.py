@@ -128,7 +128,14 @@ class ResultFolder:
     (an exception, Ctrl-C) removes the staging folder."""
 
     def __init__(self, out: Path, own_files: tuple[str, ...]):
-        self.out = Path(out)
+        out = Path(out)
+        if out.is_symlink():
+            # Write where the link points: the swap would replace the link itself with a
+            # folder and leave the old set, a link, beside it.
+            if not out.exists():
+                raise OutputError(f"--out {out}: a symbolic link to nothing")
+            out = out.resolve()
+        self.out = out
         self.own_files = own_files
         self._check_target()
         try:

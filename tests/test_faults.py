@@ -320,3 +320,33 @@ def test_strain_and_target_functions_name_a_misused_argument(inverse_robot):
     for arc in ([0.0, 0.3, 0.2], [0.0, 0.2, 0.5]):   # decreasing; beyond L = 0.4 m
         with pytest.raises(ValueError, match="^arc_positions"):
             target_shape(target, np.zeros(3), np.eye(3), 0.4, np.array(arc))
+
+
+# -- OS-level surprises of --out and the cache --------------------------------------------------
+def test_an_out_that_is_a_link_writes_where_it_points_and_leaves_no_previous_set(tmp_path):
+    """The link was replaced by a real folder and .NAME.previous-PID left beside it."""
+    scene = tmp_path / "s.toml"
+    scene.write_text(GOOD_TOML)
+    real = tmp_path / "real"
+    real.mkdir()
+    link = tmp_path / "link"
+    link.symlink_to(real)
+    for _ in range(2):   # the second run swaps an earlier set
+        assert main(["solve", str(scene), "--out", str(link), "--no-plot"]) == 0
+    assert link.is_symlink() and (real / "result.json").is_file()
+    assert not [p.name for p in tmp_path.iterdir() if "previous" in p.name]
+
+
+def test_an_out_that_is_a_dangling_link_is_refused_before_solving(tmp_path, capsys):
+    scene = tmp_path / "s.toml"
+    scene.write_text(GOOD_TOML)
+    link = tmp_path / "link"
+    link.symlink_to(tmp_path / "nowhere")
+    assert main(["solve", str(scene), "--out", str(link)]) == 2
+    assert "a symbolic link to nothing" in capsys.readouterr().err
+
+
+def test_an_empty_cache_variable_does_not_mean_the_working_folder(monkeypatch):
+    from ancf_opt.codegen import cache_directory
+    monkeypatch.setenv("ANCF_OPT_CACHE", "")
+    assert cache_directory() == Path.home() / ".cache" / "ancf_opt"
