@@ -10,12 +10,14 @@ def real_array(value, name: str, shape: tuple[int, ...] | None = None) -> np.nda
     objects, ValueError for complex numbers, another ``shape`` (None: any) or an entry
     that is not finite."""
     array = np.asarray(value)
+    count = f"{shape[0]} " if shape is not None and len(shape) == 1 else ""
     if array.dtype.kind == "c":
-        raise ValueError(f"{name}: must be real numbers, got complex values")
+        raise ValueError(f"{name}: must be {count}real numbers, got complex values")
     if array.dtype.kind not in "iuf":
-        raise TypeError(f"{name}: must be numbers, got {array.dtype} values")
+        raise TypeError(f"{name}: must be {count}numbers, got {array.dtype} values")
     if shape is not None and array.shape != shape:
-        raise ValueError(f"{name}: must have shape {shape}, got {array.shape}")
+        wanted = f"{count}numbers" if count else f"an array of shape {shape}"
+        raise ValueError(f"{name}: must be {wanted}, got shape {array.shape}")
     array = array.astype(float)
     if not np.all(np.isfinite(array)):
         raise ValueError(f"{name}: must be finite numbers, got a NaN or an infinity")

@@ -251,8 +251,8 @@ class ForwardSolver:
         shorter from the prediction p0 + s (guess - p0).
         """
         model, settings = self.kernel, self.settings
-        u_full = real_array(loads, f"loads ({model.n_load_parameters} numbers: 3 per vector "
-                                   f"load, 1 per cable)", (model.n_load_parameters,))
+        # 3 numbers per vector load, 1 per cable.
+        u_full = real_array(loads, "loads", (model.n_load_parameters,))
         if initial is not None and not isinstance(initial, ForwardResult):
             raise TypeError(f"initial: expected a ForwardResult of this solver, got "
                             f"{type(initial).__name__}")
