@@ -66,7 +66,8 @@ def write_json_atomically(path: Path, document: dict) -> None:
 def prepare_study_folder(out: Path, own_files: tuple[str, ...], marker: str) -> None:
     """A study writes into ``out`` in place (its task files let an interrupted study
     resume), so ``out`` must be new, empty, or an earlier study's folder: nothing but its
-    own names, no symbolic link inside it, and its ``marker`` (the task folder) present.
+    own names, no symbolic link inside it, and its ``marker`` (the task folder) or the
+    study.json it wrote present.
     A user's folder that happens to hold a study.csv is refused, not overwritten. The
     folder and its ``marker`` are made and a file is written in it now, before any work:
     OutputError naming --out where that fails."""
@@ -93,7 +94,7 @@ def _check_earlier_study(out: Path, entries: list[Path], own_files: tuple[str, .
     if links:
         raise OutputError(f"--out {out}: holds symbolic links ({', '.join(links[:3])}); a "
                           f"study writes only its own files, choose a new or empty folder")
-    if foreign or not (out / marker).is_dir():
+    if foreign or not ((out / marker).is_dir() or _is_study_document(out / "study.json")):
         shown = foreign or sorted(p.name for p in entries)
         raise OutputError(f"--out {out}: holds files that are not an ancf-opt study "
                           f"({', '.join(shown[:3])}{', ...' if len(shown) > 3 else ''}); "
@@ -120,6 +121,16 @@ def _sweep_leftovers(out: Path) -> None:
         if match and path.is_dir() and not path.is_symlink() and \
                 not _alive(int(match.group(1))):
             shutil.rmtree(path, ignore_errors=True)
+
+
+def _is_study_document(path: Path) -> bool:
+    """Whether ``path`` is a study.json that a study wrote (its tables without their task
+    files, as a repository ships them)."""
+    try:
+        document = json.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError):
+        return False
+    return isinstance(document, dict) and {"study", "designs", "rows", "wall_s"} <= set(document)
 
 
 class ResultFolder:

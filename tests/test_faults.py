@@ -350,3 +350,16 @@ def test_an_empty_cache_variable_does_not_mean_the_working_folder(monkeypatch):
     from ancf_opt.codegen import cache_directory
     monkeypatch.setenv("ANCF_OPT_CACHE", "")
     assert cache_directory() == Path.home() / ".cache" / "ancf_opt"
+
+
+def test_a_shipped_study_folder_without_its_task_files_is_an_earlier_study(tmp_path):
+    """A repository ships a study's tables and figures, not its task files: that folder is
+    an earlier study's, and a run into it computes the tasks again."""
+    out = tmp_path / "out"
+    run_study(parse_study(one_design_study()), out)
+    rows = table(out)
+    for task in (out / "tasks").iterdir():
+        task.unlink()
+    (out / "tasks").rmdir()
+    run_study(parse_study(one_design_study()), out)
+    assert table(out) == rows
