@@ -112,14 +112,20 @@ def _alive(pid: int) -> bool:
 
 
 def _sweep_leftovers(out: Path) -> None:
-    """Remove the staging and previous-set folders that runs on ``out`` killed before they
-    could (SIGKILL, a power cut) left beside it: named with their process id, they are
-    removed only when that process is gone, so a concurrent run keeps its own."""
-    pattern = re.compile(rf"\.{re.escape(out.name)}\.(?:partial|previous)-(\d+)(?:-.*)?")
-    for path in out.parent.iterdir():
+    """Tidy what runs on ``out`` that were killed (SIGKILL, a power cut) left beside it,
+    named with their process id and touched only when that process is gone, so that a
+    concurrent run keeps its own: a staging folder is removed; a previous set is the
+    complete set of a run killed between the swap's two renames, so it is put back as
+    ``out`` where ``out`` is missing, and removed otherwise."""
+    pattern = re.compile(rf"\.{re.escape(out.name)}\.(partial|previous)-(\d+)(?:-.*)?")
+    for path in sorted(out.parent.iterdir()):
         match = pattern.fullmatch(path.name)
-        if match and path.is_dir() and not path.is_symlink() and \
-                not _alive(int(match.group(1))):
+        if not (match and path.is_dir() and not path.is_symlink()
+                and not _alive(int(match.group(2)))):
+            continue
+        if match.group(1) == "previous" and not out.exists():
+            os.rename(path, out)
+        else:
             shutil.rmtree(path, ignore_errors=True)
 
 

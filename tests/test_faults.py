@@ -363,3 +363,18 @@ def test_a_shipped_study_folder_without_its_task_files_is_an_earlier_study(tmp_p
     (out / "tasks").rmdir()
     run_study(parse_study(one_design_study()), out)
     assert table(out) == rows
+
+
+def test_a_run_killed_between_the_two_renames_loses_no_set(tmp_path):
+    """Killed after the old set was moved aside and before the new one was moved in, the
+    only complete set is the previous one: the next run puts it back, never sweeps it."""
+    from ancf_opt.output import ResultFolder
+    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"],
+                          capture_output=True, text=True).stdout.strip()
+    previous = tmp_path / f".out.previous-{dead}"
+    previous.mkdir()
+    (previous / "result.json").write_text("{}")
+    with ResultFolder(tmp_path / "out", ("result.json",)):
+        pass   # an interrupted run: nothing committed
+    assert (tmp_path / "out" / "result.json").read_text() == "{}"
+    assert not previous.exists()
