@@ -10,6 +10,7 @@ permissions the umask gives (not mkstemp's 0600).
 """
 from __future__ import annotations
 
+import errno
 import json
 import os
 import re
@@ -139,6 +140,10 @@ def _is_study_document(path: Path) -> bool:
     return isinstance(document, dict) and {"study", "designs", "rows", "wall_s"} <= set(document)
 
 
+SWAP_ROUNDS = 5
+"""Times a swap retries when concurrent runs on one --out interleave with it."""
+
+
 class ResultFolder:
     """A result set being written: ``path(name)`` inside a staging folder, ``commit()``
     swaps it into ``out``. Use as a context manager: leaving it without ``commit``
@@ -195,7 +200,6 @@ class ResultFolder:
         must not report an interrupted run over the new set. Dispositions, not a signal
         mask: a signal sent to the process lands on any of its threads (BLAS, CasADi),
         where this thread's mask does not hold it."""
-        old = self.out.parent / f".{self.out.name}.previous-{os.getpid()}"
         foreign = self._foreign()
         if foreign:
             # Someone wrote into the folder while the run went on: the swap would delete it.
@@ -209,17 +213,40 @@ class ResultFolder:
         if main_thread:
             interrupt = signal.signal(signal.SIGINT, signal.SIG_IGN)
             terminate = signal.signal(signal.SIGTERM, signal.SIG_IGN)
+        replaced: list[Path] = []
         try:
-            if self.out.exists():
-                os.rename(self.out, old)
-            os.rename(self.staging, self.out)
+            replaced = self._swap()
             self.committed = True
         finally:
             if main_thread:
                 signal.signal(signal.SIGTERM, terminate)
                 if not self.committed:
                     signal.signal(signal.SIGINT, interrupt)
-        shutil.rmtree(old, ignore_errors=True)
+        for folder in replaced:
+            shutil.rmtree(folder, ignore_errors=True)
+
+    def _swap(self) -> list[Path]:
+        """Move the current set aside and the staged one in; the folders that now hold
+        replaced sets, for the caller to remove once the swap is done. Another run on the
+        same --out may swap between the two renames: its set is then moved aside in turn
+        (the last run to swap wins, with a whole set), for a bounded number of rounds."""
+        replaced = []
+        for round_ in range(SWAP_ROUNDS):
+            aside = self.out.parent / f".{self.out.name}.previous-{os.getpid()}-{round_}"
+            try:
+                os.rename(self.out, aside)
+                replaced.append(aside)
+            except FileNotFoundError:
+                pass   # no set yet, or another run has just moved it aside
+            try:
+                os.rename(self.staging, self.out)
+                return replaced
+            except OSError as err:
+                if err.errno not in (errno.ENOTEMPTY, errno.EEXIST):
+                    raise
+                # Another run's set arrived between the renames: move it aside too.
+        raise OutputError(f"--out {self.out}: other runs kept swapping sets into it; the "
+                          f"new set is left in {self.staging}")
 
     def __enter__(self) -> "ResultFolder":
         return self

@@ -378,3 +378,27 @@ def test_a_run_killed_between_the_two_renames_loses_no_set(tmp_path):
         pass   # an interrupted run: nothing committed
     assert (tmp_path / "out" / "result.json").read_text() == "{}"
     assert not previous.exists()
+
+
+def test_a_set_swapped_in_by_another_run_between_the_renames_gives_one_whole_set(
+        tmp_path, monkeypatch):
+    """Two solves on one --out: another run's set arriving between this run's two renames
+    made the second fail (exit 3). Simulated, not raced: the other run's rename is done
+    inside this run's."""
+    import ancf_opt.output as output
+    out = tmp_path / "out"
+    rename, arrived = os.rename, []
+
+    def another_run_swaps_first(src, dst):
+        if Path(dst) == out and Path(src).name.startswith(".out.partial-") and not arrived:
+            out.mkdir()
+            (out / "result.json").write_text('{"run": "other"}')
+            arrived.append(True)
+        return rename(src, dst)
+
+    monkeypatch.setattr(output.os, "rename", another_run_swaps_first)
+    with output.ResultFolder(out, ("result.json",)) as folder:
+        folder.path("result.json").write_text('{"run": "this"}')
+        folder.commit()
+    assert arrived and json.loads((out / "result.json").read_text()) == {"run": "this"}
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]
