@@ -8,7 +8,7 @@
   bench SUITE   benchmarks (forward, accuracy, stress, scaling, inverse) under results/bench
 
 Exit codes: 0 done; 1 solved but not converged or a target not reached; 2 bad input
-(scene, options, output folder); 3 internal error (a bug: the traceback with --debug);
+(scene, options, output folder) or a full disk, named; 3 internal error (a bug: the traceback with --debug);
 130 interrupted (Ctrl-C), the previous result set kept (a Ctrl-C once the new set
 is swapped in is ignored: the run is done).
 """
@@ -27,6 +27,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from . import __version__
+from .bench import SUITES
 from .errors import BadInput
 
 if TYPE_CHECKING:
@@ -68,12 +69,16 @@ def _solve(args: argparse.Namespace) -> int:
         else:
             status = _solve_forward(scene, folder, args.no_plot)
         folder.commit()
-    print("wrote " + ", ".join(str(out / p.name) for p in sorted(out.iterdir())))
+    _print_written(out)
     if status:
         what = "some targets were not reached" if scene.inverse is not None else \
             "some load cases did not converge"
         print(f"error: {what} (see 'status' in {out / 'result.json'})", file=sys.stderr)
     return status
+
+
+def _print_written(out: Path) -> None:
+    print("wrote " + ", ".join(str(out / p.name) for p in sorted(out.iterdir())))
 
 
 def _solve_forward(scene, folder: ResultFolder, no_plot: bool) -> int:
@@ -169,9 +174,8 @@ def _solve_inverse(scene, folder: ResultFolder, no_plot: bool) -> int:
 
 
 def _study(args: argparse.Namespace) -> int:
-    from .plots import plot_study_summary, plot_workspaces, plot_workspaces_3d
-    from .scene import parse_scene, read_scene_file
-    from .study import BOUND_KEYS, COLUMNS, parse_study, run_study
+    from .scene import read_scene_file
+    from .study import parse_study, run_study
     if args.workers < 1:
         raise BadInput(f"--workers: must be >= 1, got {args.workers}")
     path = Path(args.scene)
@@ -202,24 +206,10 @@ def _study(args: argparse.Namespace) -> int:
               f"--workers {cores}")
     elif args.scheduler is None and args.workers == 1 and cores > 1 and len(study.designs) > 1:
         print(f"  tip: designs are independent; --workers {cores} runs {cores} at once")
-    document = run_study(study, out, workers=args.workers, scheduler=args.scheduler,
-                         progress=progress)
-    scene = parse_scene({k: v for k, v in data.items() if k != "study"})
-    if study.workspace is not None and study.workspace.kind == "cap":
-        plot_workspaces_3d(document["rows"], document["designs"], out / "workspace.png",
-                           f"{study.name}: reachable workspace per design",
-                           scene.inverse.settings.tip_tolerance, scene.base_position)
-    elif study.workspace is not None:
-        plot_workspaces(document["rows"], document["designs"], out / "workspace.png",
-                        f"{study.name}: reachable workspace per design",
-                        scene.inverse.settings.tip_tolerance,
-                        (scene.base_position[0], scene.base_position[2]))
-    plot_study_summary(document["designs"], out / "summary.png",
-                       f"{study.name}: workspace and required actuation",
-                       BOUND_KEYS[study.actuation], COLUMNS[study.actuation][0],
-                       "N" if study.actuation == "cables" else "N m")
-    print(f"wrote {out / 'study.csv'}, {out / 'designs.csv'}, {out / 'study.json'}, plots; "
-          f"wall time {time.perf_counter() - start:.1f} s")
+    run_study(study, out, workers=args.workers, scheduler=args.scheduler, progress=progress,
+              figures=True)
+    _print_written(out)
+    print(f"wall time {time.perf_counter() - start:.1f} s")
     return 0
 
 
@@ -241,33 +231,44 @@ def _check(args: argparse.Namespace) -> int:
 
 
 def _bench(args: argparse.Namespace) -> int:
-    from .scene import load_scene, read_scene_file
+    from .bench import BENCH_FILES
+    from .output import ResultFolder
     if args.repeats is None:
         args.repeats = 7 if args.suite == "forward" else 5
     out = _out_folder(args.out, Path("results/bench"))
+    # One suite's report replaces its own files; the other suites' are kept.
+    with ResultFolder(out, BENCH_FILES, carried=BENCH_FILES, kind="benchmark folder") \
+            as folder:
+        status = _run_suite(args, folder)
+        folder.commit()
+    return status
+
+
+def _run_suite(args: argparse.Namespace, folder: ResultFolder) -> int:
+    from .scene import load_scene, read_scene_file
     if args.suite == "accuracy":
         from .bench.accuracy import run_accuracy_benchmark
-        run_accuracy_benchmark(out, repeats=args.repeats, elements=args.elements)
+        run_accuracy_benchmark(folder, repeats=args.repeats, elements=args.elements)
         return 0
     if args.suite == "scaling":
         from .bench.scaling import run_scaling_benchmark
-        run_scaling_benchmark(Path(args.scene), out, repeats=args.repeats)
+        run_scaling_benchmark(Path(args.scene), folder, repeats=args.repeats)
         return 0
     if args.suite == "stress":
         from .bench.stress import run_stress_benchmark
-        report = run_stress_benchmark(read_scene_file(args.scene), out)
+        report = run_stress_benchmark(read_scene_file(args.scene), folder)
         return 1 if report["wrong"] else 0
     if args.suite == "tendon":
         from .bench.tendon import run_tendon_benchmark
         scene = args.scene if args.scene != INVERSE_SCENE else "problems/tendon_robot.toml"
-        run_tendon_benchmark(read_scene_file(scene), out, repeats=args.repeats)
+        run_tendon_benchmark(read_scene_file(scene), folder, repeats=args.repeats)
         return 0
     if args.suite == "inverse":
         from .bench.inverse import run_inverse_benchmark
-        run_inverse_benchmark(load_scene(args.scene), out, repeats=args.repeats)
+        run_inverse_benchmark(load_scene(args.scene), folder, repeats=args.repeats)
         return 0
     from .bench.forward import run_forward_benchmark
-    run_forward_benchmark(out, repeats=args.repeats, elements=args.elements,
+    run_forward_benchmark(folder, repeats=args.repeats, elements=args.elements,
                           compile_functions=not args.no_compile)
     return 0
 
@@ -310,8 +311,7 @@ def parser() -> argparse.ArgumentParser:
                        "distributed.LocalCluster of --workers processes")
     study.set_defaults(run=_study)
     bench = sub.add_parser("bench", help="accuracy and run-time benchmarks")
-    bench.add_argument("suite", choices=["forward", "accuracy", "stress", "scaling", "inverse",
-                                         "tendon"])
+    bench.add_argument("suite", choices=SUITES)
     bench.add_argument("--scene", default=INVERSE_SCENE,
                        help="inverse, stress, scaling: the inverse scene to start from "
                             "(tendon: problems/tendon_robot.toml)")

@@ -1,12 +1,13 @@
 """Where a run's files go: nothing lost, nothing half-written, nothing outside the folder
-the user named.
+the user named. One writer for every command (solve, study, bench).
 
 A run writes its whole result set into a staging folder beside the output folder and,
 only when every file is written, swaps it into place; an interrupted or failed run
 removes its staging folder and leaves the previous complete set untouched. The output
-folder must be new, empty, or an earlier result set of ancf-opt (only its own file
-names), so that the swap can never delete a user's other files. Files get the
-permissions the umask gives (not mkstemp's 0600).
+folder must be new, empty, or an earlier result set of the same kind (only its own
+names, no symbolic link), so that the swap can never delete a user's other files, and
+a file that appears in it during the run stops the swap. Files get the permissions the
+umask gives (not mkstemp's 0600). A full disk is an OutputError naming the file.
 """
 from __future__ import annotations
 
@@ -39,20 +40,40 @@ def file_mode() -> int:
     return 0o666 & ~_umask()
 
 
+DISK_FULL = (errno.ENOSPC, errno.EDQUOT)
+"""The errors of a disk (or a quota) that is full: a cause to name, not a bug."""
+
+
+def disk_full(err: BaseException, path: Path) -> OutputError | None:
+    """The OutputError naming ``path`` for an OSError of a full disk, else None."""
+    if isinstance(err, OSError) and err.errno in DISK_FULL:
+        return OutputError(f"{path}: cannot be written: {os.strerror(err.errno)}; free some "
+                           f"space (the previous result set is kept)")
+    return None
+
+
 def write_atomically(path: Path, write: Callable[[Path], object]) -> None:
     """``write(tmp)`` into a new temporary file beside ``path``, then rename it over
     ``path``: no half-written file remains, and a symbolic link at ``path`` is replaced,
     never followed (the temporary file is created exclusively, with the path's suffix so
-    that writers that go by it, such as savefig, see it)."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=path.suffix)
-    os.close(fd)
+    that writers that go by it, such as savefig, see it). A full disk raises OutputError
+    naming ``path``."""
+    path = Path(path)
+    tmp = None
     try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.",
+                                   suffix=path.suffix)
+        os.close(fd)
         write(Path(tmp))
         os.chmod(tmp, file_mode())
         os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
+    except BaseException as err:
+        if tmp is not None:
+            Path(tmp).unlink(missing_ok=True)
+        full = disk_full(err, path)
+        if full is not None:
+            raise full from None
         raise
 
 
@@ -62,44 +83,6 @@ def write_json_atomically(path: Path, document: dict) -> None:
         with tmp.open("w") as f:
             json.dump(document, f, indent=1, allow_nan=False)
     write_atomically(path, dump)
-
-
-def prepare_study_folder(out: Path, own_files: tuple[str, ...], marker: str) -> None:
-    """A study writes into ``out`` in place (its task files let an interrupted study
-    resume), so ``out`` must be new, empty, or an earlier study's folder: nothing but its
-    own names, no symbolic link inside it, and its ``marker`` (the task folder) or the
-    study.json it wrote present.
-    A user's folder that happens to hold a study.csv is refused, not overwritten. The
-    folder and its ``marker`` are made and a file is written in it now, before any work:
-    OutputError naming --out where that fails."""
-    if out.exists() and not out.is_dir():
-        raise OutputError(f"--out {out}: exists and is not a folder")
-    try:
-        entries = list(out.iterdir()) if out.is_dir() else []
-    except OSError as err:
-        raise OutputError(f"--out {out}: cannot be read: {err.strerror or err}") from None
-    if entries:
-        _check_earlier_study(out, entries, own_files, marker)
-    try:
-        (out / marker).mkdir(parents=True, exist_ok=True)
-        with tempfile.TemporaryFile(dir=out / marker):
-            pass
-    except OSError as err:
-        raise OutputError(f"--out {out}: cannot write there: {err.strerror or err}") from None
-
-
-def _check_earlier_study(out: Path, entries: list[Path], own_files: tuple[str, ...],
-                         marker: str) -> None:
-    links = sorted(p.name for p in entries if p.is_symlink())
-    foreign = sorted(p.name for p in entries if p.name not in own_files)
-    if links:
-        raise OutputError(f"--out {out}: holds symbolic links ({', '.join(links[:3])}); a "
-                          f"study writes only its own files, choose a new or empty folder")
-    if foreign or not ((out / marker).is_dir() or _is_study_document(out / "study.json")):
-        shown = foreign or sorted(p.name for p in entries)
-        raise OutputError(f"--out {out}: holds files that are not an ancf-opt study "
-                          f"({', '.join(shown[:3])}{', ...' if len(shown) > 3 else ''}); "
-                          f"choose a new or empty folder")
 
 
 def _alive(pid: int) -> bool:
@@ -130,16 +113,6 @@ def _sweep_leftovers(out: Path) -> None:
             shutil.rmtree(path, ignore_errors=True)
 
 
-def _is_study_document(path: Path) -> bool:
-    """Whether ``path`` is a study.json that a study wrote (its tables without their task
-    files, as a repository ships them)."""
-    try:
-        document = json.loads(path.read_text())
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError):
-        return False
-    return isinstance(document, dict) and {"study", "designs", "rows", "wall_s"} <= set(document)
-
-
 SWAP_ROUNDS = 5
 """Times a swap retries when concurrent runs on one --out interleave with it."""
 
@@ -147,9 +120,20 @@ SWAP_ROUNDS = 5
 class ResultFolder:
     """A result set being written: ``path(name)`` inside a staging folder, ``commit()``
     swaps it into ``out``. Use as a context manager: leaving it without ``commit``
-    (an exception, Ctrl-C) removes the staging folder."""
+    (an exception, Ctrl-C) removes the staging folder.
 
-    def __init__(self, out: Path, own_files: tuple[str, ...]):
+    ``own_files``: the names of the set (files, or folders such as a study's tasks).
+    ``carried``: own names kept from the previous set when this run does not write them
+    (another benchmark suite's report; a study's task files), linked into the new set.
+    ``resumable``: own folders written in place in ``out`` while the run goes on, so an
+    interrupted run can resume (a study's task files); see :meth:`state`.
+    ``signature``: for a kind whose names a user's folder might share (study.csv), a test
+    that a non-empty folder was written by such a run; None: its names suffice.
+    ``kind``: what the set is called in messages ("result set", "study")."""
+
+    def __init__(self, out: Path, own_files: tuple[str, ...], carried: tuple[str, ...] = (),
+                 resumable: tuple[str, ...] = (),
+                 signature: Callable[[Path], bool] | None = None, kind: str = "result set"):
         out = Path(out)
         if out.is_symlink():
             # Write where the link points: the swap would replace the link itself with a
@@ -157,9 +141,14 @@ class ResultFolder:
             if not out.exists():
                 raise OutputError(f"--out {out}: a symbolic link to nothing")
             out = out.resolve()
+        if not set(carried) | set(resumable) <= set(own_files):
+            raise ValueError("carried and resumable names must be own files")
         self.out = out
         self.own_files = own_files
-        self._check_target()
+        self.carried = tuple(dict.fromkeys(carried + resumable))
+        self.resumable = resumable
+        self.kind = kind
+        self._check_target(signature)
         try:
             self.out.parent.mkdir(parents=True, exist_ok=True)
             _sweep_leftovers(self.out)
@@ -171,15 +160,26 @@ class ResultFolder:
                               f"{err.strerror or err}") from None
         self.committed = False
 
-    def _check_target(self) -> None:
+    def _check_target(self, signature: Callable[[Path], bool] | None) -> None:
         out = self.out
         if out.exists() and not out.is_dir():
             raise OutputError(f"--out {out}: exists and is not a folder")
+        try:
+            entries = list(out.iterdir()) if out.is_dir() else []
+        except OSError as err:
+            raise OutputError(f"--out {out}: cannot be read: {err.strerror or err}") from None
+        links = sorted(p.name for p in entries if p.is_symlink())
+        if links:
+            # ancf-opt writes no links: one in the folder was planted, and a run that
+            # wrote through it would write outside --out.
+            raise OutputError(f"--out {out}: holds symbolic links ({', '.join(links[:3])}); "
+                              f"choose a new or empty folder")
         foreign = self._foreign()
-        if foreign:
+        if foreign or (entries and signature is not None and not signature(out)):
+            shown = foreign or sorted(p.name for p in entries)
             raise OutputError(
-                f"--out {out}: holds files that are not an ancf-opt result set "
-                f"({', '.join(foreign[:3])}{', ...' if len(foreign) > 3 else ''}); "
+                f"--out {out}: holds files that are not an ancf-opt {self.kind} "
+                f"({', '.join(shown[:3])}{', ...' if len(shown) > 3 else ''}); "
                 f"choose a new or empty folder")
 
     def _foreign(self) -> list[str]:
@@ -189,9 +189,40 @@ class ResultFolder:
         return sorted(p.name for p in self.out.iterdir() if p.name not in self.own_files)
 
     def path(self, name: str) -> Path:
+        """Where the set's file ``name`` is written (in the staging folder)."""
         if name not in self.own_files:
             raise ValueError(f"{name}: not a file of this result set")
         return self.staging / name
+
+    def state(self, name: str) -> Path:
+        """The folder ``out/name`` of a resumable name, made and checked writable now,
+        before any work: files written there stay when the run is interrupted (write
+        them with :func:`write_atomically`), and go into the new set at the swap."""
+        if name not in self.resumable:
+            raise ValueError(f"{name}: not a resumable folder of this result set")
+        folder = self.out / name
+        if folder.is_symlink() or (folder.exists() and not folder.is_dir()):
+            raise OutputError(f"--out {self.out}: {name} is not a folder")
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+            with tempfile.TemporaryFile(dir=folder):
+                pass
+        except OSError as err:
+            raise OutputError(f"--out {self.out}: cannot write there: "
+                              f"{err.strerror or err}") from None
+        return folder
+
+    def _carry(self) -> None:
+        """Link the carried names of the current set that this run did not write into the
+        staging folder (hard links: no copy, and the current set stays whole)."""
+        for name in self.carried:
+            source, target = self.out / name, self.staging / name
+            if target.exists() or not source.exists() or source.is_symlink():
+                continue
+            if source.is_dir():
+                shutil.copytree(source, target, copy_function=_link_or_copy, symlinks=True)
+            else:
+                _link_or_copy(source, target)
 
     def commit(self) -> None:
         """Swap the staging folder into place, so the folder holds the old set or the new
@@ -209,6 +240,7 @@ class ResultFolder:
             raise OutputError(f"--out {self.out}: {', '.join(foreign[:3])} appeared there "
                               f"during the run; the folder is left as it is and the new "
                               f"result set is in {kept}")
+        self._carry()
         main_thread = threading.current_thread() is threading.main_thread()
         if main_thread:
             interrupt = signal.signal(signal.SIGINT, signal.SIG_IGN)
@@ -251,6 +283,16 @@ class ResultFolder:
     def __enter__(self) -> "ResultFolder":
         return self
 
-    def __exit__(self, *exc) -> None:
+    def __exit__(self, kind, error, trace) -> None:
         if not self.committed:
             shutil.rmtree(self.staging, ignore_errors=True)
+        full = disk_full(error, self.out) if error is not None else None
+        if full is not None:
+            raise full from None
+
+
+def _link_or_copy(source, target) -> None:
+    try:
+        os.link(source, target)
+    except OSError:   # a file system without hard links
+        shutil.copy2(source, target)

@@ -41,8 +41,7 @@ import numpy as np
 from . import __version__
 from .inverse import ActuatorBounds, InverseResult, InverseSolver
 from .errors import BadInput
-from .output import OutputError, prepare_study_folder, write_atomically, \
-    write_json_atomically
+from .output import OutputError, ResultFolder, write_atomically, write_json_atomically
 from .scene import SceneError, inverse_problem, parse_scene, target_shapes
 from .target import TargetError, TipTarget, target_shape
 
@@ -495,19 +494,47 @@ SCHEDULER_TIMEOUT_S = 10.0
 """How long to try to reach a Dask scheduler before the study is refused."""
 
 
+def _is_study_folder(out: Path) -> bool:
+    """Whether a non-empty ``out`` is a study's: its task folder, or the study.json a
+    study wrote (its tables without their task files, as a repository ships them)."""
+    if (out / "tasks").is_dir():
+        return True
+    try:
+        document = json.loads((out / "study.json").read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError):
+        return False
+    return isinstance(document, dict) and {"study", "designs", "rows", "wall_s"} <= set(document)
+
+
 def run_study(study: Study, out: Path, workers: int = 1, scheduler: str | None = None,
-              progress: Callable[[int, int, str], None] | None = None) -> dict:
-    """Run the tasks not yet in ``out/tasks``, then write the tables; ``scheduler`` is a
-    Dask scheduler address or "local" (a distributed.LocalCluster of ``workers``)."""
+              progress: Callable[[int, int, str], None] | None = None,
+              figures: bool = False) -> dict:
+    """Run the tasks not yet in ``out/tasks``, then write the tables (and, with
+    ``figures``, workspace.png and summary.png) as one result set swapped into ``out``;
+    ``scheduler`` is a Dask scheduler address or "local" (a distributed.LocalCluster of
+    ``workers``). Returns study.json's document.
+
+    The task files are written in place as they finish, so an interrupted study resumes;
+    ``out`` must be new, empty or an earlier study's folder (OutputError otherwise)."""
     if workers < 1:
         raise ValueError(f"workers: must be >= 1, got {workers}")
     if scheduler is not None and scheduler != "local" and \
             not SCHEDULER_ADDRESS.fullmatch(scheduler):
         raise BadInput(f"--scheduler {scheduler!r}: expected 'local' or a Dask scheduler's "
                        f"address such as tcp://host:8786")
-    out = Path(out)
-    prepare_study_folder(out, STUDY_FILES, "tasks")
-    folder = out / "tasks"
+    with ResultFolder(out, STUDY_FILES, resumable=("tasks",), signature=_is_study_folder,
+                      kind="study") as folder:
+        names = _run_tasks(study, folder.state("tasks"), workers, scheduler, progress)
+        document = write_tables(study, folder, names)
+        if figures:
+            draw_figures(study, document, folder)
+        folder.commit()
+    return document
+
+
+def _run_tasks(study: Study, folder: Path, workers: int, scheduler: str | None,
+               progress: Callable[[int, int, str], None] | None) -> list[str]:
+    """Compute the tasks without a finished file in ``folder``; all task names."""
     tasks = study_tasks(study)
     todo = [(name, task) for name, task in tasks
             if _finished(folder / f"{name}.json", task, study.actuation) is None]
@@ -552,13 +579,14 @@ def run_study(study: Study, out: Path, workers: int = 1, scheduler: str | None =
     else:
         for name, task in todo:
             finish(name, _run_task(task), task[-1])
-    return write_tables(study, out, [name for name, _ in tasks])
+    return [name for name, _ in tasks]
 
 
-def write_tables(study: Study, out: Path, names: list[str]) -> dict:
+def write_tables(study: Study, folder: ResultFolder, names: list[str]) -> dict:
     """study.csv / study.json (one row per design and target), designs.csv (one row per
-    design: reachable fraction, required bound)."""
-    records = [json.loads((out / "tasks" / f"{name}.json").read_text()) for name in names]
+    design: reachable fraction, required bound), from the task files ``names``."""
+    records = [json.loads((folder.state("tasks") / f"{name}.json").read_text())
+               for name in names]
     rows = [row for r in records if r["kind"] == "workspace" for row in r["rows"]]
     required = {_design_id(r["design"]): r for r in records if r["kind"] == "required"}
     bound_column, peak_column, _ = COLUMNS[study.actuation]
@@ -574,12 +602,30 @@ def write_tables(study: Study, out: Path, names: list[str]) -> dict:
                         "targets": len(mine), "reached": sum(r["reached"] for r in mine),
                         bound_column: req.get(bound_column),
                         peak_column: json.dumps(req.get(peak_column))})
-    _write_csv(out / "study.csv", rows)
-    _write_csv(out / "designs.csv", summary)
+    _write_csv(folder.path("study.csv"), rows)
+    _write_csv(folder.path("designs.csv"), summary)
     document = {"study": study.name, "designs": summary, "rows": rows,
                 "wall_s": {name: r["wall_s"] for name, r in zip(names, records)}}
-    write_json_atomically(out / "study.json", document)
+    write_json_atomically(folder.path("study.json"), document)
     return document
+
+
+def draw_figures(study: Study, document: dict, folder: ResultFolder) -> None:
+    """workspace.png (where the study maps a workspace) and summary.png."""
+    from .plots import plot_study_summary, plot_workspaces, plot_workspaces_3d
+    scene = parse_scene(design_scene(study.base, {}))
+    tolerance = scene.inverse.settings.tip_tolerance
+    title = f"{study.name}: reachable workspace per design"
+    if study.workspace is not None and study.workspace.kind == "cap":
+        plot_workspaces_3d(document["rows"], document["designs"], folder.path("workspace.png"),
+                           title, tolerance, scene.base_position)
+    elif study.workspace is not None:
+        plot_workspaces(document["rows"], document["designs"], folder.path("workspace.png"),
+                        title, tolerance, (scene.base_position[0], scene.base_position[2]))
+    plot_study_summary(document["designs"], folder.path("summary.png"),
+                       f"{study.name}: workspace and required actuation",
+                       BOUND_KEYS[study.actuation], COLUMNS[study.actuation][0],
+                       "N" if study.actuation == "cables" else "N m")
 
 
 def _write_csv(path: Path, rows: list[dict]) -> None:

@@ -402,3 +402,168 @@ def test_a_set_swapped_in_by_another_run_between_the_renames_gives_one_whole_set
         folder.commit()
     assert arrived and json.loads((out / "result.json").read_text()) == {"run": "this"}
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]
+
+
+# -- one writer for solve, study and bench ------------------------------------------------------
+def test_a_file_written_into_a_studys_out_during_the_run_is_not_deleted(tmp_path):
+    """The study shares the solve's writer: the old set stays with the stranger's file
+    in it, and the new set is kept beside it."""
+    out = tmp_path / "out"
+    run_study(parse_study(one_design_study()), out)
+    before = (out / "study.csv").read_bytes()
+
+    def meanwhile(done, total, name):
+        (out / "notes.txt").write_text("mine")
+
+    with pytest.raises(OutputError, match="notes.txt appeared there during the run"):
+        run_study(parse_study(small_study(max_moment=[0.02])), out, progress=meanwhile)
+    assert (out / "notes.txt").read_text() == "mine"
+    assert (out / "study.csv").read_bytes() == before
+    kept = list(tmp_path.glob("out.new-*"))
+    assert len(kept) == 1 and (kept[0] / "study.csv").is_file()
+
+
+def test_a_failed_study_keeps_the_previous_tables_and_its_finished_tasks(tmp_path,
+                                                                         monkeypatch):
+    """The tables are swapped in whole or not at all; the task files finished before the
+    failure stay for the resumed run."""
+    import ancf_opt.study as study_module
+    out = tmp_path / "out"
+    run_study(parse_study(one_design_study()), out)
+    before = {name: (out / name).read_bytes() for name in ("study.csv", "designs.csv",
+                                                           "study.json")}
+    finished = len(list((out / "tasks").iterdir()))
+    data = small_study(max_moment=[0.02, 0.03])   # two new workspace tasks
+    run_task, calls = study_module._run_task, []
+
+    def second_task_fails(task):
+        calls.append(task)
+        if len(calls) == 2:
+            raise RuntimeError("a worker died")
+        return run_task(task)
+
+    monkeypatch.setattr(study_module, "_run_task", second_task_fails)
+    with pytest.raises(RuntimeError, match="a worker died"):
+        run_study(parse_study(data), out)
+    assert {name: (out / name).read_bytes() for name in before} == before
+    assert len(list((out / "tasks").iterdir())) == finished + 1
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]   # no staging left
+
+
+@pytest.mark.parametrize("command", ["solve", "study"])
+def test_a_link_planted_in_out_is_refused_by_every_command(tmp_path, command, capsys):
+    victim = tmp_path / "victim.txt"
+    victim.write_text("keep me")
+    scene = tmp_path / "s.toml"
+    if command == "solve":
+        scene.write_text(GOOD_TOML)
+        name = "result.json"
+    else:
+        scene.write_text((ROOT / "problems" / "design_study.toml").read_text())
+        name = "study.csv"
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / name).symlink_to(victim)
+    assert main([command, str(scene), "--out", str(out)]) == 2
+    assert "symbolic links" in capsys.readouterr().err
+    assert victim.read_text() == "keep me"
+
+
+def test_a_bench_run_replaces_its_suites_files_and_keeps_the_others(tmp_path, monkeypatch,
+                                                                    capsys):
+    """bench wrote into its folder directly: a failed run left half a report, and a
+    folder of a user's files was written into."""
+    import ancf_opt.bench.stress as stress
+    from ancf_opt.bench.common import write_report
+    out = tmp_path / "bench"
+    out.mkdir()
+    (out / "forward.md").write_text("the forward report")
+    (out / "stress.md").write_text("an old stress report")
+
+    def quick(scene, folder):
+        write_report(folder, "stress", {"wrong": 0}, "a new stress report")
+        return {"wrong": 0}
+
+    monkeypatch.setattr(stress, "run_stress_benchmark", quick)
+    assert main(["bench", "stress", "--out", str(out)]) == 0
+    assert (out / "forward.md").read_text() == "the forward report"
+    assert (out / "stress.md").read_text().startswith("a new stress report")
+    assert json.loads((out / "stress.json").read_text())["wrong"] == 0
+
+    def failing(scene, folder):
+        write_report(folder, "stress", {"wrong": 0}, "half a report")
+        raise RuntimeError("a bug")
+
+    monkeypatch.setattr(stress, "run_stress_benchmark", failing)
+    assert main(["bench", "stress", "--out", str(out)]) == 3
+    assert (out / "stress.md").read_text().startswith("a new stress report")
+    (out / "notes.txt").write_text("mine")
+    assert main(["bench", "stress", "--out", str(out)]) == 2
+    assert "not an ancf-opt benchmark folder" in capsys.readouterr().err
+
+
+# -- a full disk ----------------------------------------------------------------------------------
+def _disk_fills_at(monkeypatch, name: str) -> None:
+    """Writes of a file called ``name`` (through the atomic writer) fail as on a full
+    disk: the failure is simulated, a test cannot fill the machine's disk."""
+    import errno
+    import ancf_opt.output as output
+    write = output.write_atomically
+
+    def full(path, writer):
+        if Path(path).name == name:
+            def no_space(tmp):
+                raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(tmp))
+            return write(path, no_space)
+        return write(path, writer)
+
+    monkeypatch.setattr(output, "write_atomically", full)
+
+
+def test_a_full_disk_during_a_solve_is_named_and_the_previous_set_kept(tmp_path, monkeypatch,
+                                                                      capsys):
+    """An OSError of a full disk was an internal error (exit 3)."""
+    scene = tmp_path / "s.toml"
+    scene.write_text(GOOD_TOML)
+    out = tmp_path / "out"
+    assert main(["solve", str(scene), "--out", str(out), "--no-plot"]) == 0
+    before = (out / "result.json").read_bytes()
+    _disk_fills_at(monkeypatch, "result.json")
+    assert main(["solve", str(scene), "--out", str(out), "--no-plot"]) == 2
+    err = capsys.readouterr().err
+    assert "No space left on device" in err and "Traceback" not in err
+    assert (out / "result.json").read_bytes() == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out", "s.toml"]
+
+
+def test_a_full_disk_during_a_study_is_named(tmp_path, monkeypatch):
+    """A task file written in place (the study's resume state) meets the full disk."""
+    from ancf_opt.study import study_tasks
+    task = study_tasks(parse_study(one_design_study()))[0][0]
+    _disk_fills_at(monkeypatch, f"{task}.json")
+    with pytest.raises(OutputError, match="No space left on device"):
+        run_study(parse_study(one_design_study()), tmp_path / "out")
+
+
+# -- a vanishing bound ------------------------------------------------------------------------------
+def test_cables_with_a_vanishing_bound_are_unreachable_not_failed():
+    """max_tension = 1e-9 N ended 'failed' ("no stationary closest point"): scipy's
+    gradient test is absolute, and actuators that barely move the tip met it anywhere
+    in the box."""
+    import tomllib
+    from ancf_opt.inverse import ActuatorBounds, InverseSolver
+    from ancf_opt.scene import inverse_problem, target_shapes
+    data = tomllib.loads((ROOT / "problems" / "tendon_robot.toml").read_text())
+    data["mesh"]["elements"] = 8
+    for cable in data["cables"]:
+        cable["max_tension"] = 1e-9
+    scene = parse_scene(data)
+    solver = InverseSolver(inverse_problem(scene))
+    target = target_shapes(scene)[0]
+    result = solver.solve(target)
+    assert result.outcome == "unreachable", result.status
+    assert np.all(result.moments >= 0) and np.all(result.moments <= 1e-9)
+    # The closest tip is the robot's own sag: tensions of at most 1e-9 N cannot move it.
+    count = len(result.moments)
+    slack = solver.solve(target, bounds=ActuatorBounds((0.0,) * count, (0.0,) * count))
+    assert result.tip_error_L == pytest.approx(slack.tip_error_L, abs=1e-7)

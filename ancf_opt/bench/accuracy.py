@@ -23,6 +23,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from .common import write_report, EA, EI, LENGTH, ROLLING_UP, markdown_table, observed_order
+from ..output import ResultFolder
 from ..forward import ForwardSolver
 from ..model import ElementFunctions
 from ..validation.paper_problems import stepped_robot_exact_tip, stepped_robot_scene
@@ -146,9 +147,8 @@ def _turned_table(rows: list[dict]) -> str:
                            "order (8-32)"], cells)
 
 
-def run_accuracy_benchmark(out: Path, repeats: int = 5,
+def run_accuracy_benchmark(folder: ResultFolder, repeats: int = 5,
                            elements=(4, 8, 16, 32, 64)) -> dict:
-    out.mkdir(parents=True, exist_ok=True)
     rows = []
     for family, data, exact in _cases():
         stepped = family == "stepped"
@@ -179,8 +179,8 @@ def run_accuracy_benchmark(out: Path, repeats: int = 5,
                 print(f"  {family:10s} {name:40s} {n:3d} el.", flush=True)
     report = {"machine": platform.platform(), "repeats": repeats, "rows": rows,
               "turned": _turned_rows()}
-    write_report(out, "accuracy", report, _reportmarkdown_table(report),
-                 lambda: _plot(report, out / "accuracy_pareto.png"))
+    write_report(folder, "accuracy", report, _reportmarkdown_table(report),
+                 ("accuracy_pareto.png", lambda path: _plot(report, path)))
     return report
 
 

@@ -5,8 +5,11 @@ from __future__ import annotations
 import json
 import os
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
+
+from ..output import ResultFolder
 
 LENGTH, DIAMETER, YOUNG, NU = 0.4, 0.02, 40.0e6, 0.4
 EI = YOUNG * np.pi * (DIAMETER / 2) ** 4 / 4
@@ -22,16 +25,22 @@ ROLLING_UP = {
 }
 
 
-def write_report(out: Path, stem: str, report: dict, markdown: str, plot=None) -> None:
-    """``stem``.json and ``stem``.md (and the figure ``plot(path)`` draws) under ``out``."""
-    written = [out / f"{stem}.json", out / f"{stem}.md"]
+def write_report(folder: ResultFolder, stem: str, report: dict, markdown: str,
+                 figure: tuple[str, Callable[[Path], object]] | None = None) -> None:
+    """``stem``.json and ``stem``.md (and the figure ``(name, draw)``: ``draw(path)``)
+    into ``folder``."""
     report = {**report, "load_average_when_written": os.getloadavg()[0]}
-    written[0].write_text(json.dumps(report, indent=1))
-    written[1].write_text(markdown + f"\nLoad average (1 min) when written: "
-                          f"{report['load_average_when_written']:.2f}.\n")
-    if plot is not None:
-        written.append(plot())
-    print("wrote " + ", ".join(str(p) for p in written))
+    # NaN stays allowed (a suite without a reference reports NaN); the staging folder is
+    # new, so plain writes cannot meet a planted link.
+    folder.path(f"{stem}.json").write_text(json.dumps(report, indent=1))
+    written = [f"{stem}.json", f"{stem}.md"]
+    folder.path(written[1]).write_text(markdown + f"\nLoad average (1 min) when written: "
+                                       f"{report['load_average_when_written']:.2f}.\n")
+    if figure is not None:
+        name, draw = figure
+        draw(folder.path(name))
+        written.append(name)
+    print("wrote " + ", ".join(str(folder.out / name) for name in written))
 
 
 def markdown_table(header: list[str], rows: list[list]) -> str:

@@ -19,6 +19,7 @@ import numpy as np
 from . import exudyn_reference
 from .common import DIAMETER, EA, EI, LENGTH, NU, ROLLING_UP, YOUNG, markdown_table, \
     observed_order, write_report
+from ..output import ResultFolder
 from ..forward import BandedLU, ForwardSolver
 from ..settings import ForwardSettings
 from ..codegen import DEFAULT_FLAGS, NATIVE_FLAGS, NativeFunction, temporary_cache
@@ -122,10 +123,10 @@ def _median_call(function, args, repeats: int, calls: int = 20) -> float:
     return statistics.median(samples)
 
 
-def run_forward_benchmark(out: Path, repeats: int = 5, elements=(4, 8, 16, 32, 64),
+def run_forward_benchmark(folder: ResultFolder, repeats: int = 5,
+                          elements=(4, 8, 16, 32, 64),
                           compile_functions: bool = True) -> dict:
-    """Run all forward benchmarks and write their tables and figure under ``out``."""
-    out.mkdir(parents=True, exist_ok=True)
+    """Run all forward benchmarks and write their tables and figure into ``folder``."""
     elements = list(elements)
     report: dict = {"machine": platform.platform(), "repeats": repeats, "timing": [],
                     "accuracy": [], "remedies": [], "methods": [], "validation": []}
@@ -361,8 +362,8 @@ def run_forward_benchmark(out: Path, repeats: int = 5, elements=(4, 8, 16, 32, 6
         report["exudyn"] = [exudyn_reference.rolling_up(n, 2.0, max(repeats, 7))
                             for n in elements]
 
-    write_report(out, "forward", report, _reportmarkdown_table(report, elements),
-                 lambda: _plot(report, out / "forward_error_vs_time.png"))
+    write_report(folder, "forward", report, _reportmarkdown_table(report, elements),
+                 ("forward_error_vs_time.png", lambda path: _plot(report, path)))
     return report
 
 

@@ -22,6 +22,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from .common import markdown_table, write_report
+from ..output import ResultFolder
 from ..inverse import ActuatorBounds, InverseResult, InverseSolver
 from ..scene import Scene, inverse_problem, target_shapes
 from ..target import TargetShape, TipTarget, target_shape
@@ -136,10 +137,9 @@ def _precision_sweep(scene: Scene, sets: dict, repeats: int) -> list[dict]:
     return rows
 
 
-def run_inverse_benchmark(scene: Scene, out: Path, repeats: int = 5, random: int = 50,
-                          seed: int = 2026) -> dict:
+def run_inverse_benchmark(scene: Scene, folder: ResultFolder, repeats: int = 5,
+                          random: int = 50, seed: int = 2026) -> dict:
     """Benchmark the inverse scene ``scene`` (the shipped trajectory by default)."""
-    out.mkdir(parents=True, exist_ok=True)
     trajectory = target_shapes(scene)
     report: dict = {"machine": f"{platform.platform()}, {platform.processor() or 'cpu'}, "
                                f"{os.cpu_count()} cores",
@@ -187,8 +187,8 @@ def run_inverse_benchmark(scene: Scene, out: Path, repeats: int = 5, random: int
         scene, {f"(a) trajectory ({len(trajectory)}, warm)": trajectory,
                 f"(c) {random} random, warm": randoms}, repeats=3)
     report["load_average_end"] = os.getloadavg()[0]
-    write_report(out, "inverse", report, _reportmarkdown_table(report),
-                 lambda: _plot(report, out / "inverse_times.png"))
+    write_report(folder, "inverse", report, _reportmarkdown_table(report),
+                 ("inverse_times.png", lambda path: _plot(report, path)))
     return report
 
 

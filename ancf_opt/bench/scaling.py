@@ -18,6 +18,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from .common import write_report, ROLLING_UP, markdown_table
+from ..output import ResultFolder
 from ..codegen import temporary_cache
 from ..forward import ForwardSolver
 from ..inverse import InverseSolver
@@ -81,9 +82,8 @@ def _inverse(data: dict, repeats: int) -> dict:
             "reached": all(r.reached for r in results)}
 
 
-def run_scaling_benchmark(trajectory_scene: Path, out: Path, repeats: int = 5,
+def run_scaling_benchmark(trajectory_scene: Path, folder: ResultFolder, repeats: int = 5,
                           elements=(4, 8, 16, 32, 64, 128)) -> dict:
-    out.mkdir(parents=True, exist_ok=True)
     trajectory = read_scene_file(trajectory_scene)
     report: dict = {"machine": platform.platform(), "repeats": repeats}
     report["forward"] = []
@@ -119,8 +119,8 @@ def run_scaling_benchmark(trajectory_scene: Path, out: Path, repeats: int = 5,
     measures.append(["forward build: compiled code from the disk cache (second run)",
                      f"{cached['build_s']:.3f} s", f"{cold['build_s']:.2f} s (empty cache)"])
     report["measures"] = measures
-    write_report(out, "scaling", report, _reportmarkdown_table(report),
-                 lambda: _plot(report, out / "scaling.png"))
+    write_report(folder, "scaling", report, _reportmarkdown_table(report),
+                 ("scaling.png", lambda path: _plot(report, path)))
     return report
 
 

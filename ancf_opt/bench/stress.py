@@ -13,12 +13,12 @@ import dataclasses
 import math
 import platform
 import time
-from pathlib import Path
 from typing import Callable
 
 import numpy as np
 
 from .common import write_report, EA, EI, LENGTH, ROLLING_UP, markdown_table
+from ..output import ResultFolder
 from ..forward import ForwardSolver
 from ..inverse import InverseSolver
 from ..validation.references import circular_arc_tip, director_rod_arc_tip, \
@@ -188,8 +188,7 @@ def _run_inverse(scene_dict: dict, reachable: bool) -> dict:
     return record
 
 
-def run_stress_benchmark(trajectory_scene: dict, out: Path) -> dict:
-    out.mkdir(parents=True, exist_ok=True)
+def run_stress_benchmark(trajectory_scene: dict, folder: ResultFolder) -> dict:
     rows = []
     for case in forward_cases():
         start = time.perf_counter()
@@ -207,7 +206,7 @@ def run_stress_benchmark(trajectory_scene: dict, out: Path) -> dict:
               "ok": sum(r["verdict"] == "ok" for r in rows),
               "reported": sum(r["verdict"] == "reported" for r in rows),
               "wrong": sum(r["verdict"] == "WRONG" for r in rows)}
-    write_report(out, "stress", report, _reportmarkdown_table(report))
+    write_report(folder, "stress", report, _reportmarkdown_table(report))
     return report
 
 

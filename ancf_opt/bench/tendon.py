@@ -11,11 +11,11 @@ from __future__ import annotations
 import copy
 import statistics
 import time
-from pathlib import Path
 
 import numpy as np
 
 from .common import markdown_table, write_report
+from ..output import ResultFolder
 from ..forward import ForwardSolver
 from ..inverse import InverseSolver
 from ..scene import inverse_problem, parse_scene, target_shapes
@@ -94,9 +94,8 @@ def _trajectory(problem, targets) -> dict:
             "min_tension_N": float(min(r.moments.min() for r in results))}
 
 
-def run_tendon_benchmark(data: dict, out: Path, repeats: int = 7,
+def run_tendon_benchmark(data: dict, folder: ResultFolder, repeats: int = 7,
                          elements: tuple[int, ...] = (16, 32)) -> dict:
-    out.mkdir(parents=True, exist_ok=True)
     rows = []
     for n in elements:
         scene = parse_scene(_remeshed(data, n))
@@ -136,5 +135,5 @@ def run_tendon_benchmark(data: dict, out: Path, repeats: int = 7,
         "The 12-target circle of `problems/tendon_robot.toml`, warm-started (reduced method)."
         "\n\n" + table_inverse + "\n")
     report = {"repeats": repeats, "rows": rows}
-    write_report(out, "tendon", report, markdown)
+    write_report(folder, "tendon", report, markdown)
     return report

@@ -34,7 +34,10 @@ class ActuatorBounds:
         if len(self.lower) != len(self.upper):
             raise ValueError("actuator bounds: lower and upper need one entry per actuator")
         for k, (lo, hi) in enumerate(zip(self.lower, self.upper)):
-            if math.isnan(lo) or math.isnan(hi) or not lo <= hi:
+            if math.isnan(lo) or math.isnan(hi):
+                raise ValueError(f"inverse.lower / inverse.upper: actuator {k + 1} has a NaN "
+                                 f"bound ([{lo}, {hi}]); use -inf or inf for none")
+            if not lo <= hi:
                 raise ValueError(f"inverse.lower: above inverse.upper for actuator {k + 1} "
                                  f"([{lo}, {hi}])")
 

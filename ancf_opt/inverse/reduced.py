@@ -207,17 +207,18 @@ SNAP_REACH = 1e-2
 pressed outwards is tried on the bound."""
 
 
-def _snapped(x, lower, upper, gradient, cost):
-    """x with the moments that the gradient presses against a nearby bound put on it, if
-    that does not raise the cost (else with only those within BOUND_PROXIMITY); None if
+def _snapped(x, lower, upper, gradient, cost, reaches=(SNAP_REACH, BOUND_PROXIMITY)):
+    """x with the moments that the gradient presses against a bound within the first of
+    ``reaches`` (relative to the bound interval) put on it, if that does not raise the
+    cost (else with those within the next reach, the last one unconditionally); None if
     nothing moves."""
     current = cost(x)
-    for reach in (SNAP_REACH, BOUND_PROXIMITY):
+    for reach in reaches:
         trial = _on_bounds(x, lower, upper, _pressed(x, lower, upper, gradient, reach))
         if np.array_equal(trial, x):
             continue
         trial_cost = cost(trial)
-        if trial_cost <= current * (1 + 1e-12) or reach == BOUND_PROXIMITY:
+        if trial_cost <= current * (1 + 1e-12) or reach == reaches[-1]:
             return trial if np.isfinite(trial_cost) else None
     return None
 
@@ -234,6 +235,14 @@ def _end_point(evaluations: "_Evaluations", objective: ReducedObjective, x, lb, 
     stationary = _stationary(active, objective.residuals(equilibrium),
                              objective.jacobian(equilibrium))
     return equilibrium, active, stationary
+
+
+def _stationary_at(evaluations: "_Evaluations", objective: ReducedObjective, x, lb,
+                   ub) -> bool:
+    """:func:`_stationary` at x, with the bounds the gradient presses at x."""
+    equilibrium = evaluations.with_sensitivity(x)
+    residuals, jacobian = objective.residuals(equilibrium), objective.jacobian(equilibrium)
+    return _stationary(_pressed(x, lb, ub, jacobian.T @ residuals), residuals, jacobian)
 
 
 def _stationary(active, residuals, jacobian) -> bool:
@@ -293,7 +302,13 @@ def minimize_trust_region(equilibria: EquilibriumMap, objective: ReducedObjectiv
         iterations += solution.nfev
         messages.append(solution.message)
         success = solution.status > 0
-        snapped = _snapped(x, lb, ub, gradient(x), cost)
+        reaches = (SNAP_REACH, BOUND_PROXIMITY)
+        if solution.status == 1 and not _stationary_at(evaluations, objective, x, lb, ub):
+            # scipy's gradient test is absolute: actuators that barely move the tip (a
+            # vanishing bound) meet it anywhere in the box. The cost is then nearly
+            # linear in them, so a projected-gradient step onto the bounds is tried.
+            reaches = (1.0,) + reaches
+        snapped = _snapped(x, lb, ub, gradient(x), cost, reaches)
         if snapped is None:
             if solution.status > 0:
                 break
