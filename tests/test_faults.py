@@ -286,6 +286,16 @@ def test_inverse_entry_points_name_a_misused_argument(inverse_robot, call, error
         call(solver, targets, result)
 
 
+def test_actuator_bounds_name_a_nan_and_a_wrong_count(inverse_robot):
+    """A NaN bound was reported as 'lower above upper'."""
+    from ancf_opt.inverse import ActuatorBounds
+    solver, targets, _ = inverse_robot
+    with pytest.raises(ValueError, match="NaN bound"):
+        ActuatorBounds((float("nan"),) * 8, (1.0,) * 8)
+    with pytest.raises(ValueError, match="^bounds: need 8 entries"):
+        solver.solve(targets[1], bounds=ActuatorBounds((-1.0,) * 3, (1.0,) * 3))
+
+
 def test_forward_entry_points_name_a_misused_argument(inverse_robot):
     from ancf_opt.forward import ForwardSolver
     solver, _, result = inverse_robot
