@@ -5,7 +5,8 @@
                 reaches every target, checked by forward solves
   study SCENE   design study ([study]): workspace maps and required actuation
   check SCENE   read and check a scene or study file, solve nothing
-  bench SUITE   benchmarks (forward, accuracy, stress, scaling, inverse) under results/bench
+  bench SUITE   benchmarks (forward, accuracy, stress, scaling, inverse, tendon) into
+                results/bench
 
 Exit codes: 0 done; 1 solved but not converged or a target not reached; 2 bad input
 (scene, options, output folder) or a full disk, named; 3 internal error (a bug: the traceback with --debug);
@@ -315,11 +316,14 @@ def parser() -> argparse.ArgumentParser:
     bench.add_argument("--scene", default=INVERSE_SCENE,
                        help="inverse, stress, scaling: the inverse scene to start from "
                             "(tendon: problems/tendon_robot.toml)")
-    bench.add_argument("--out", help="output folder (default results/bench)")
+    bench.add_argument("--out", help="output folder (default results/bench); a run replaces "
+                       "its suite's files there and keeps the other suites'")
     bench.add_argument("--repeats", type=_positive_int, default=None,
                        help="timed repetitions, medians reported (default: forward 7, "
                             "others 5)")
-    bench.add_argument("--elements", type=_positive_int, nargs="+", default=[4, 8, 16, 32, 64])
+    bench.add_argument("--elements", type=_positive_int, nargs="+", default=[4, 8, 16, 32, 64],
+                       help="forward, accuracy: the element counts of the refinement tables "
+                            "(default 4 8 16 32 64)")
     bench.add_argument("--no-compile", action="store_true",
                        help="evaluate element functions in CasADi's virtual machine only")
     bench.set_defaults(run=_bench)

@@ -13,6 +13,7 @@ from dataclasses import MISSING, dataclass, fields
 from typing import Any
 
 from ..settings import ForwardSettings
+from .read import CONTINUUM_MAX_POISSON
 from ..inverse import InverseSettings
 
 REQUIRED = "required"
@@ -40,8 +41,8 @@ SCENE_KEYS: tuple[Key, ...] = (
         "the run's name; results go to results/<name>/"),
     Key("description", "string", "", "", "any", "free text"),
     Key("material.youngs_modulus", "number", "Pa", REQUIRED, "[1, 1e13]", "Young's modulus E"),
-    Key("material.poissons_ratio", "number", "-", REQUIRED, "(-1, 0.5); <= 0.4 for the continuum model",
-        "Poisson's ratio nu"),
+    Key("material.poissons_ratio", "number", "-", REQUIRED,
+        f"(-1, 0.5); <= {CONTINUUM_MAX_POISSON:g} for the continuum model", "Poisson's ratio nu"),
     Key("material.density", "number", "kg/m^3", 0.0, "[0, 1e5]; > 0 with gravity", "density rho"),
     Key("geometry.length", "number", "m", REQUIRED, "[1e-4, 100]", "robot length L"),
     Key("geometry.outer_diameter", "number or list", "m", REQUIRED,
