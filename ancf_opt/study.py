@@ -195,6 +195,10 @@ def design_scene(base: dict, design: dict) -> dict:
     return data
 
 
+MAX_DESIGN_ERRORS = 10
+"""Most invalid designs a study's error lists one by one."""
+
+
 def parse_study(data: dict, name: str = "study") -> Study:
     """Check a study scene once: the base scene, every design's scene and the grid."""
     if "study" not in data:
@@ -219,12 +223,18 @@ def parse_study(data: dict, name: str = "study") -> Study:
     cable_sweeps = {"max_tension", "cable_offset", "cable_count"} & set(sweeps)
     if cable_sweeps and not _cable_tables(data):
         raise SceneError(f"study.{sorted(cable_sweeps)[0]}: the scene has no [[cables]]")
-    scenes = []
+    scenes, bad = [], []
     for design in designs:
         try:
             scenes.append(parse_scene(design_scene(data, design), name=name))
         except SceneError as err:
-            raise SceneError(f"study design {design}: {err}") from None
+            bad.append(f"study design {design}: {err}")
+    if bad:
+        # Every bad design at once: a user fixing a sweep should not meet them one a run.
+        shown = bad[:MAX_DESIGN_ERRORS]
+        more = f"\n  ... and {len(bad) - len(shown)} more" if len(bad) > len(shown) else ""
+        raise SceneError(f"{len(bad)} of {len(designs)} designs are not valid scenes:\n  "
+                         + "\n  ".join(shown) + more)
     scene = scenes[0]
     if scene.inverse is None:
         raise SceneError("inverse: a study needs an [inverse] table")

@@ -123,3 +123,42 @@ def test_cli_reports_non_convergence_with_nonzero_exit(tmp_path, capsys):
 def test_cli_rejects_invalid_toml(tmp_path):
     scene = _write_toml(tmp_path / "broken.toml", "name = \n")
     assert main(["check", str(scene)]) == 2
+
+
+# -- the keys a user wrote come before what their values imply (issue 22) ----------------------
+def _tendon_scene() -> dict:
+    import tomllib
+    root = Path(__file__).resolve().parents[1]
+    return tomllib.loads((root / "problems" / "tendon_robot.toml").read_text())
+
+
+def test_a_misspelt_actuation_is_named_not_the_cable_key_it_makes_missing():
+    """actuation = "cable" reported cables[0].tension: missing required key."""
+    data = _tendon_scene()
+    data["inverse"]["actuation"] = "cable"
+    with pytest.raises(SceneError, match=r"^inverse\.actuation: choose moments or cables, "
+                                         r"got 'cable'"):
+        parse_scene(data)
+
+
+def test_a_misspelt_table_is_an_unknown_key_not_an_actuation_error():
+    """[[cable]] in an inverse scene reported 'inverse.actuation: needs [[cables]]'."""
+    data = _tendon_scene()
+    data["cable"] = data.pop("cables")
+    with pytest.raises(SceneError, match=r"^cable: unknown key"):
+        parse_scene(data)
+
+
+def test_a_study_reports_every_bad_design():
+    """Only the first bad design was reported."""
+    import copy
+    from ancf_opt.study import parse_study
+    data = copy.deepcopy(_tendon_scene())
+    data["study"] = {"max_tension": [-1.0, 50.0, -2.0],
+                     "workspace": {"radius": [0.3, 0.39, 2], "polar": [0.0, 30.0, 2],
+                                   "azimuth": [0.0, 90.0, 2]}}
+    with pytest.raises(SceneError) as raised:
+        parse_study(data)
+    message = str(raised.value)
+    assert message.startswith("2 of 3 designs are not valid scenes")
+    assert "'max_tension': -1.0" in message and "'max_tension': -2.0" in message

@@ -3,12 +3,15 @@ generates, and scene/keys.py lists exactly the keys the reader reads, with its d
 import copy
 import re
 import tomllib
+
+import pytest
 from pathlib import Path
 
 
 from ancf_opt.scene import read as scene_module
-from ancf_opt.scene import parse_scene
-from ancf_opt.scene.keys import Described, all_keys, reference_markdown
+from ancf_opt.scene import SceneError, parse_scene
+from ancf_opt.scene.keys import STUDY_KEYS, Described, all_keys, reference_markdown, \
+    scene_keys
 
 from conftest import scene_dict
 
@@ -69,7 +72,7 @@ def read_keys() -> list[tuple[str, object, str]]:
         for data in every_key_scenes():
             parse_scene(data)
         # arrays of tables ([[loads]], boundary.fix) are listed by their entries' keys
-        containers = {k.name.split("[]")[0] for k in all_keys() if "[]" in k.name}
+        containers = {k.name.split("[]")[0] for k in scene_keys() if "[]" in k.name}
         return [(re.sub(r"\[\d+\]", "[]", key), default, kind)
                 for key, default, kind in scene_module._Table.read if key not in containers]
     finally:
@@ -78,13 +81,13 @@ def read_keys() -> list[tuple[str, object, str]]:
 
 def test_the_reference_lists_exactly_the_keys_the_reader_reads():
     read = {key for key, _, _ in read_keys()}
-    listed = {key.name for key in all_keys()}
+    listed = {key.name for key in scene_keys()}
     assert read - listed == set(), "read but not in scene/keys.py"
     assert listed - read == set(), "in scene/keys.py but never read"
 
 
 def test_the_reference_gives_the_reader_s_defaults():
-    listed = {key.name: key.default for key in all_keys()}
+    listed = {key.name: key.default for key in scene_keys()}
     for key, default, _ in read_keys():
         documented = listed[key]
         if default is ... or isinstance(documented, Described):
@@ -98,3 +101,28 @@ def test_the_reference_page_is_generated_from_the_table():
     page = (ROOT / "docs" / "scene-reference.md").read_text()
     assert page == reference_markdown(), \
         "regenerate: python -m ancf_opt.scene.keys > docs/scene-reference.md"
+
+
+def test_the_top_level_keys_the_reader_accepts_are_the_documented_tables():
+    documented = {key.name.split(".")[0].split("[]")[0] for key in scene_keys()}
+    assert set(scene_module.TOP_LEVEL_KEYS) == documented
+
+
+def test_the_reference_lists_exactly_the_study_keys_the_study_reader_accepts():
+    """The [study] keys were shown only by example (issue 22)."""
+    from ancf_opt.study import SWEEPS, parse_study
+    documented = {key.name.split(".", 1)[1] for key in STUDY_KEYS}
+    accepted = set(SWEEPS) | {"required_actuation", "bisection_steps"} | {
+        f"workspace.{axis}" for axis in ("radius", "angle", "polar", "azimuth", "X", "Y",
+                                         "Z")}
+    assert documented == accepted
+    data = copy.deepcopy(TRAJECTORY)
+    data["study"] = {"max_moment": [0.05], "workspace": {"radius": [0.3, 0.39, 2],
+                                                         "angle": [0.0, 30.0, 2]}}
+    study = parse_study(data)   # the defaults the reader uses are the documented ones
+    defaults = {key.name: key.default for key in STUDY_KEYS}
+    assert study.required == defaults["study.required_actuation"]
+    assert study.bisection_steps == defaults["study.bisection_steps"]
+    data["study"]["no_such_key"] = [1]
+    with pytest.raises(SceneError, match="study.no_such_key: unknown key"):
+        parse_study(data)

@@ -185,6 +185,48 @@ SETTING_MEANINGS = {
 }
 
 
+SWEPT = "a non-empty list; designs are all combinations of the swept lists"
+GRID = "[min, max, points >= 1]"
+
+STUDY_KEYS: tuple[Key, ...] = (
+    Key("study.max_moment", "list of numbers", "N m", "", SWEPT,
+        "sweep inverse.max_moment (moment actuation)"),
+    Key("study.actuated_nodes", "list of integer lists", "", "", SWEPT,
+        "sweep inverse.actuated_nodes"),
+    Key("study.youngs_modulus", "list of numbers", "Pa", "", SWEPT,
+        "sweep material.youngs_modulus"),
+    Key("study.outer_diameter", "list of numbers or lists", "m", "", SWEPT,
+        "sweep geometry.outer_diameter"),
+    Key("study.elements", "list of integers", "", "", SWEPT, "sweep mesh.elements"),
+    Key("study.max_tension", "list of numbers", "N", "", SWEPT,
+        "sweep every cable's max_tension (cable actuation)"),
+    Key("study.cable_offset", "list of numbers", "m", "", SWEPT, "sweep every cable's offset"),
+    Key("study.cable_count", "list of integers", "", "", SWEPT,
+        "cables per segment (cables sharing a termination), equally spaced from the "
+        "segment's first cable"),
+    Key("study.required_actuation", "bool", "", False, "true or false",
+        "find the smallest uniform actuator bound that reaches all [[targets]] "
+        "(bisection)"),
+    Key("study.bisection_steps", "integer", "", 8, ">= 1",
+        "bisection steps of required_actuation"),
+    Key("study.workspace.radius", "list", "m", "", GRID + "; (0, L]",
+        "polar or cap grid: distance from the base"),
+    Key("study.workspace.angle", "list", "deg", "", GRID,
+        "polar grid (with radius): angle from the robot axis towards body -z"),
+    Key("study.workspace.polar", "list", "deg", "", GRID,
+        "cap grid in 3D (with radius, azimuth): angle from the robot axis"),
+    Key("study.workspace.azimuth", "list", "deg", "", GRID,
+        "cap grid: azimuth from body y towards body z"),
+    Key("study.workspace.X", "list", "m", "", GRID,
+        "Cartesian grid: two of X, Y, Z, the structure axes of the plane of motion"),
+    Key("study.workspace.Y", "list", "m", "", GRID, "Cartesian grid (see X)"),
+    Key("study.workspace.Z", "list", "m", "", GRID, "Cartesian grid (see X)"),
+)
+"""The [study] table of a design study scene (docs/studies.md): swept keys, the
+required-actuation search, and one workspace grid (radius + angle, radius + polar +
+azimuth, or two of X, Y, Z)."""
+
+
 def _kind(type_name: str) -> str:
     return {"float": "number", "int": "integer", "bool": "bool"}.get(type_name, "string")
 
@@ -202,8 +244,14 @@ def setting_keys() -> tuple[Key, ...]:
     return tuple(keys)
 
 
-def all_keys() -> tuple[Key, ...]:
+def scene_keys() -> tuple[Key, ...]:
+    """Every key the scene reader reads."""
     return SCENE_KEYS + setting_keys()
+
+
+def all_keys() -> tuple[Key, ...]:
+    """Every key of a scene, then of a study's [study] table."""
+    return scene_keys() + STUDY_KEYS
 
 
 def reference_markdown() -> str:
@@ -220,7 +268,8 @@ def reference_markdown() -> str:
              "`python -m ancf_opt.scene.keys > docs/scene-reference.md`; the tests check that "
              "this page, that table and the scene reader agree. A scene is a TOML file; "
              "`ancf-opt check SCENE` checks it without solving. Unknown keys are errors. "
-             "Units are SI. Design-study keys (`[study]`) are in the README.", ""]
+             "Units are SI. A design study is a scene with a `[study]` table (last below; "
+             "[design studies](studies.md)).", ""]
     groups: dict[str, list[Key]] = {}
     for key in all_keys():
         table = key.name.split(".")[0] if "." in key.name else "(top level)"

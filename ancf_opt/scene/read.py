@@ -462,9 +462,8 @@ def _bounds(value: Any, n: int, key: str) -> tuple[float, ...]:
 
 
 def _read_inverse(t: _Table, n_elements: int, cables: tuple[CableSpec, ...]) -> InverseSpec:
-    actuation = t.get("actuation", "moments", kind="str")
-    if actuation not in ("moments", "cables"):
-        raise SceneError(f"inverse.actuation: choose moments or cables, got {actuation!r}")
+    actuation = _actuation_choice(t.data)
+    t.get("actuation", "moments", kind="str")
     if actuation == "cables":
         if not cables:
             raise SceneError("inverse.actuation: \"cables\" needs [[cables]] entries")
@@ -484,6 +483,18 @@ def _read_inverse(t: _Table, n_elements: int, cables: tuple[CableSpec, ...]) -> 
     except ValueError as err:
         raise SceneError(str(err)) from None
     return InverseSpec(actuation, tuple(nodes), axes, frame, lower, upper, settings, compare)
+
+
+def _actuation_choice(inverse: Any) -> str | None:
+    """inverse.actuation (None without an [inverse] table), checked: the cables of a scene
+    are read by what it says."""
+    if not isinstance(inverse, dict):
+        return None
+    actuation = inverse.get("actuation", "moments")
+    if actuation not in ACTUATIONS:
+        raise SceneError(f"inverse.actuation: choose {' or '.join(ACTUATIONS)}, got "
+                         f"{actuation!r}")
+    return actuation
 
 
 def _read_moment_actuation(t: _Table, n_elements: int):
@@ -540,11 +551,27 @@ def _read_solver(t: _Table) -> tuple[ForwardSettings, bool]:
         raise SceneError(str(err)) from None
 
 
+TOP_LEVEL_KEYS = ("name", "description", "material", "mesh", "geometry", "base", "boundary",
+                  "elastic", "loads", "cables", "cases", "targets", "solver", "inverse")
+"""The tables and keys a scene may hold at its top level."""
+
+ACTUATIONS = ("moments", "cables")
+"""The choices of inverse.actuation."""
+
+
 def parse_scene(data: dict, name: str = "scene", source: str = "") -> Scene:
-    """Check a scene given as a TOML-like dict; raises SceneError naming the bad key."""
+    """Check a scene given as a TOML-like dict; raises SceneError naming the bad key.
+    The keys a user wrote are checked before what their values imply: a misspelt table
+    or choice is named, not the key its misreading would then miss."""
     top = _Table(data, "")
     if "study" in data:
         raise SceneError("study: this is a design study scene; run `ancf-opt study SCENE`")
+    unknown = sorted(set(data) - set(TOP_LEVEL_KEYS))
+    if unknown:
+        raise SceneError(f"{unknown[0]}: unknown key" + (
+            f" (also {', '.join(unknown[1:])})" if len(unknown) > 1 else "")
+            + "; a scene's tables and keys: " + ", ".join(TOP_LEVEL_KEYS))
+    actuation = _actuation_choice(data.get("inverse"))
     if "name" in data:
         scene_name = top.get("name", kind="str")
         if not NAME_PATTERN.fullmatch(scene_name):
@@ -579,10 +606,8 @@ def parse_scene(data: dict, name: str = "scene", source: str = "") -> Scene:
     if not isinstance(raw_loads, list) or not (raw_loads or raw_cables or top.data.get("targets")):
         raise SceneError("loads: at least one [[loads]] (or [[cables]] or [[targets]]) entry "
                          "is required")
-    cable_actuated = isinstance(top.data.get("inverse"), dict) and \
-        top.data["inverse"].get("actuation") == "cables"
     cables = tuple(_read_cable(_Table(entry, f"cables[{i}]"), i, length, sections,
-                               cable_actuated) for i, entry in enumerate(raw_cables))
+                               actuation == "cables") for i, entry in enumerate(raw_cables))
     names = [c.cable.name for c in cables]
     for i, cable_name in enumerate(names):
         if cable_name in names[:i]:
