@@ -28,14 +28,10 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from functools import lru_cache
-from typing import NamedTuple
 
-import casadi as ca
 import numpy as np
 
-from .element import COORDINATES_PER_ELEMENT, centre_line, centre_line_gradient, directors, \
-    position, section_frame
+from .element import centre_line, centre_line_gradient, directors, position, section_frame
 
 CHANNEL_POINTS = 4
 """Gauss-Legendre points per element of a channel's length integral; the integrand
@@ -179,69 +175,3 @@ def cable_point(e, xi, y, z, length, rigid_section: bool):
     d2, d3 = directors(e, xi)
     _, n2, n3 = section_frame(centre_line_gradient(e, xi, length), d2, d3)
     return centre_line(e, xi, length) + y * n2 + z * n3
-
-
-class PieceFunctions(NamedTuple):
-    """A piece's length l [m] as Functions of (coordinates, geometry): ``first`` gives
-    (l, dl/dq), ``second`` (l, dl/dq, d^2 l/dq^2); the Hessian only where a tangent is
-    assembled. ``loaded_first`` and ``loaded_second`` take the tension T [N] as a third
-    input and give T dl/dq [N] and (T dl/dq, T d^2 l/dq^2): the piece's terms of the
-    residual and the tangent, for the compiled assembly."""
-
-    first: ca.Function
-    second: ca.Function
-    loaded_first: ca.Function
-    loaded_second: ca.Function
-
-
-def _piece_functions(name: str, x: ca.SX, geometry: ca.SX, length: ca.SX) -> PieceFunctions:
-    hessian, gradient = ca.hessian(length, x)
-    tension = ca.SX.sym("T")
-    return PieceFunctions(
-        ca.Function(name + "_first", [x, geometry], [length, gradient]),
-        ca.Function(name, [x, geometry], [length, gradient, hessian]),
-        ca.Function(name + "_loaded_first", [x, geometry, tension], [tension * gradient]),
-        ca.Function(name + "_loaded", [x, geometry, tension],
-                    [tension * gradient, tension * hessian]))
-
-
-@lru_cache(maxsize=None)
-def span_functions(rigid_section: bool) -> PieceFunctions:
-    """Length |P_b - P_a| of a straight span between the cable points P_a of element a
-    and P_b of element b: inputs (e_a e_b (48,), geometry (8,))."""
-    x = ca.SX.sym("e_ab", 2 * COORDINATES_PER_ELEMENT)
-    g = ca.SX.sym("geometry", 8)
-    ea, eb = x[:COORDINATES_PER_ELEMENT], x[COORDINATES_PER_ELEMENT:]
-    pa = cable_point(ea, g[0], g[1], g[2], g[3], rigid_section)
-    pb = cable_point(eb, g[4], g[5], g[6], g[7], rigid_section)
-    return _piece_functions("cable_span", x, g, ca.norm_2(pb - pa))
-
-
-@lru_cache(maxsize=None)
-def element_span_functions(rigid_section: bool) -> PieceFunctions:
-    """A straight span whose two ends lie in the same element (discs at its two nodes):
-    inputs (e (24,), geometry (8,)) as for :func:`span_functions`, half the coordinates
-    and a quarter of the Hessian."""
-    e = ca.SX.sym("e", COORDINATES_PER_ELEMENT)
-    g = ca.SX.sym("geometry", 8)
-    pa = cable_point(e, g[0], g[1], g[2], g[3], rigid_section)
-    pb = cable_point(e, g[4], g[5], g[6], g[7], rigid_section)
-    return _piece_functions("cable_element_span", e, g, ca.norm_2(pb - pa))
-
-
-@lru_cache(maxsize=None)
-def channel_functions(rigid_section: bool) -> PieceFunctions:
-    """A channel's length int |dC/ds| ds over one element (its share of the cable):
-    inputs (e (24,), geometry (1 + 6 n_g,)); dC/ds by AD of the cable point along s."""
-    e = ca.SX.sym("e", COORDINATES_PER_ELEMENT)
-    g = ca.SX.sym("geometry", 1 + 6 * CHANNEL_POINTS)
-    ds = ca.SX.sym("ds")
-    element_length = g[0]
-    total = 0
-    for k in range(CHANNEL_POINTS):
-        xi, w, y, z, y_s, z_s = (g[1 + 6 * k + i] for i in range(6))
-        point = cable_point(e, xi + ds / element_length, y + y_s * ds, z + z_s * ds,
-                            element_length, rigid_section)
-        tangent = ca.substitute(ca.jacobian(point, ds), ds, 0.0)
-        total += w * ca.norm_2(tangent)
-    return _piece_functions("cable_channel", e, g, total)

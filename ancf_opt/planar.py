@@ -30,15 +30,14 @@ from .element import COORDINATES_PER_NODE, GRADIENT_X, GRADIENT_Y, GRADIENT_Z, P
     hermite_first_derivatives, hermite_interpolation, hermite_second_derivatives
 from .elastic import PROPERTY_NAMES, StrainGroup, StructuralModel, gauss_legendre_unit, \
     linear_map, unpack_properties
+from .loads import NotPlanar
 from .model import BeamModel
+
+__all__ = ["NotPlanar", "PlanarBeamModel", "PlanarRodModel", "planar_model"]
 
 PLANAR_COORDINATES_PER_NODE = 4
 """[r_a, r_b, r_x,a, r_x,b]: position and slope in the plane of motion."""
 PLANAR_COORDINATES_PER_ELEMENT = 2 * PLANAR_COORDINATES_PER_NODE
-
-
-class NotPlanar(ValueError):
-    """The planar element cannot represent this model; the message says why."""
 
 
 def _hermite_combination(e: ca.SX, weights, length) -> ca.SX:
@@ -141,12 +140,10 @@ class PlanarBeamModel(BeamModel):
         return _planar_velocity_transformation(self.normal_axis, orientation)
 
     @cached_property
-    def _constant_load_matrices(self) -> list[tuple[slice, np.ndarray, np.ndarray]]:
+    def constant_loads(self) -> np.ndarray:
         """The 3D model's force and gravity columns on r and r_x (planar_model checked
         that they have nothing on the free director coordinates)."""
-        columns = self.spatial_model._constant_loads[self.selection]
-        return [(part, np.arange(self.selection.size), columns[:, part])
-                for part, _, _ in self.spatial_model._constant_load_matrices]
+        return self.spatial_model.constant_loads[self.selection]
 
     def from_spatial(self, e_spatial: np.ndarray) -> np.ndarray:
         """Planar coordinates (4 n_nodes,) of 3D nodal coordinates (12 n_nodes,)."""
@@ -192,17 +189,19 @@ class PlanarBeamModel(BeamModel):
         return np.cross(r_y[:, None, :], np.eye(3))
 
     @cached_property
-    def _off_normal_moments(self) -> np.ndarray:
-        """Indices into u of the moment components off the plane normal."""
-        return np.array([self.load_slices[k].start + c for k in self._moment_loads
-                         for c in range(3) if c != self.normal_axis], dtype=int)
+    def _off_plane_parameters(self) -> np.ndarray:
+        """Indices into u of the load parameters the planar element cannot carry (a
+        moment's components off the plane normal)."""
+        carried = np.concatenate([np.asarray(load.planar_parameters(self.normal_axis), bool)
+                                  for load in self.loads] or [np.zeros(0, bool)])
+        return np.flatnonzero(~carried)
 
     def check_loads(self, u: np.ndarray) -> None:
-        """ValueError if a moment load of u has a component off the plane normal (the
-        planar element has no torsion or out-of-plane bending to take it)."""
-        off = np.asarray(u)[self._off_normal_moments]
+        """ValueError if u has a load parameter the planar element cannot carry (a moment
+        off the plane normal: no torsion or out-of-plane bending to take it)."""
+        off = np.asarray(u)[self._off_plane_parameters]
         if np.any(off != 0):
-            index = int(self._off_normal_moments[np.flatnonzero(off)[0]])
+            index = int(self._off_plane_parameters[np.flatnonzero(off)[0]])
             k = next(k for k, part in enumerate(self.load_slices) if part.start <= index < part.stop)
             raise ValueError(f"load {k + 1}: a moment off the plane normal on the planar "
                              f"element; set solver.element = \"spatial\"")
@@ -226,8 +225,8 @@ def planar_model(model: BeamModel) -> PlanarBeamModel:
     slope is free, or a force off the centre line."""
     if not isinstance(model.elastic, StructuralModel):
         raise NotPlanar(f"the {model.elastic.name} model deforms the cross-section")
-    if any(load.kind == "cable" for load in model.loads):
-        raise NotPlanar("cables run on the 3D element")
+    for load in model.loads:
+        load.planar_parameters(1)   # NotPlanar for a load that only the 3D element carries
     held_mask = ~model.free_map.is_free
     per_node = held_mask.reshape(-1, COORDINATES_PER_NODE)
     normal = next((n for n in range(3) if per_node[:, [POSITION + n, GRADIENT_X + n,
@@ -257,6 +256,6 @@ def planar_model(model: BeamModel) -> PlanarBeamModel:
         raise NotPlanar("the reference is not a straight right-handed frame in the plane")
     dropped = np.ones(model.reference_coordinates.size, dtype=bool)
     dropped[planar.selection] = False
-    if np.any(model._constant_loads[dropped & model.free_map.is_free] != 0):
+    if np.any(model.constant_loads[dropped & model.free_map.is_free] != 0):
         raise NotPlanar("a force acts off the centre line")
     return planar

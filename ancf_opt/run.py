@@ -63,7 +63,7 @@ def run_scene(scene: Scene, progress=None) -> SceneRun:
         "elements": scene.n_elements,
         "solver_method": scene.solver.method,
         "element": "planar" if solver.planar else "3D",
-        "compiled": solver.kernel.compile,   # false when compiling fell back to the VM
+        "compiled": solver.kernel.compiled,   # false when compiling fell back to the VM
         "build_time_s": build_time,
         "all_converged": all(r["converged"] for r in records),
         "cases": records,
@@ -125,7 +125,7 @@ def run_inverse_scene(scene: Scene, progress=None) -> InverseRun:
         "elements": scene.n_elements,
         "free_coordinates": problem.model.n_free,
         "element": "planar" if solver.forward.planar else "3D",
-        "compiled": solver.forward.kernel.compile,   # false when compiling fell back to the VM
+        "compiled": solver.forward.kernel.compiled,   # false when compiling fell back to the VM
         "actuation": actuation.kind,
         "actuated_nodes": list(getattr(actuation, "nodes", ())),
         "moment_axes": [list(a) for a in getattr(actuation, "axes", ())],

@@ -230,11 +230,13 @@ def parse_study(data: dict, name: str = "study") -> Study:
         except SceneError as err:
             bad.append(f"study design {design}: {err}")
     if bad:
-        # Every bad design at once: a user fixing a sweep should not meet them one a run.
+        # Every bad design at once, one error line each: a user fixing a sweep should
+        # not meet them one run at a time.
         shown = bad[:MAX_DESIGN_ERRORS]
-        more = f"\n  ... and {len(bad) - len(shown)} more" if len(bad) > len(shown) else ""
-        raise SceneError(f"{len(bad)} of {len(designs)} designs are not valid scenes:\n  "
-                         + "\n  ".join(shown) + more)
+        if len(bad) > len(shown):
+            shown.append(f"study: {len(bad) - len(shown)} more of the {len(designs)} "
+                         f"designs are not valid scenes")
+        raise SceneError("\nerror: ".join(shown))
     scene = scenes[0]
     if scene.inverse is None:
         raise SceneError("inverse: a study needs an [inverse] table")

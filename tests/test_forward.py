@@ -5,7 +5,8 @@ import pytest
 from ancf_opt.elastic import ContinuumModel, StructuralModel
 from ancf_opt.forward import ForwardSolver
 from ancf_opt.settings import ForwardSettings
-from ancf_opt.model import BeamModel, Load, dense_tangent
+from ancf_opt.loads import Moment
+from ancf_opt.model import BeamModel, dense_tangent
 from ancf_opt.validation.references import circular_arc_tip, elastica_tip_force
 from ancf_opt.scene import build_model, load_cases
 
@@ -271,7 +272,7 @@ def test_curved_reference_is_stress_free(elastic):
     fixed = np.zeros(e0.size, bool)
     fixed[:12] = True
     model = BeamModel(e0, np.tile([LENGTH / n, YOUNG, 0.4, DIAMETER / 2, 0.0], (n, 1)), elastic,
-                      fixed, [Load("moment", element=n - 1, xi=1.0)])
+                      fixed, [Moment(element=n - 1, xi=1.0)])
     assert np.max(np.abs(model.residual(model.free_coordinates(e0), np.zeros(3)))) < 1e-9
 
 
@@ -282,7 +283,7 @@ def test_curved_reference_bends_by_the_moment_only():
     fixed = np.zeros(e0.size, bool)
     fixed[:12] = True
     model = BeamModel(e0, np.tile([LENGTH / n, YOUNG, 0.4, DIAMETER / 2, 0.0], (n, 1)),
-                      StructuralModel(), fixed, [Load("moment", element=n - 1, xi=1.0)])
+                      StructuralModel(), fixed, [Moment(element=n - 1, xi=1.0)])
     moment = 0.5 * np.pi * EI / LENGTH
     result = ForwardSolver(model).solve(np.array([0.0, moment, 0.0]))
     assert result.converged, result.status

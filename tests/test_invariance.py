@@ -2,7 +2,6 @@
 (issue 20): a load, a cable or a base turned about the robot's axis or in space gives
 the turned answer; bending about any section axis converges at the order of bending
 about body y; forward tolerances below round-off end with the floor named."""
-import copy
 import math
 
 import casadi as ca

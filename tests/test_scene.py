@@ -159,6 +159,6 @@ def test_a_study_reports_every_bad_design():
                                    "azimuth": [0.0, 90.0, 2]}}
     with pytest.raises(SceneError) as raised:
         parse_study(data)
-    message = str(raised.value)
-    assert message.startswith("2 of 3 designs are not valid scenes")
-    assert "'max_tension': -1.0" in message and "'max_tension': -2.0" in message
+    lines = str(raised.value).splitlines()   # printed as "error: " + the message
+    assert len(lines) == 2 and lines[1].startswith("error: study design")
+    assert "'max_tension': -1.0" in lines[0] and "'max_tension': -2.0" in lines[1]

@@ -64,14 +64,14 @@ def _forward(problem, repeats: int, rng) -> dict:
 
     model = problem.model
     r, band = model.residual_and_tangent(p, u, sigma)
-    if model._assembly is not None:
-        # The compiled cable loops (gather, T dl/dq and T d2l/dq2, scatter into the band).
+    if model.assembly is not None:
+        # The compiled load loops (gather, T dl/dq and T d2l/dq2, scatter into the band);
+        # the tendon robot's only configuration-dependent loads are its cables.
         def cable_terms():
-            for _, tangent, _, _ in model._assembly.cables:
-                tangent(r, band)
+            model.assembly.add_load_tangents(r, band)
     else:
         def cable_terms():
-            model.external_forces(e, u, True)
+            model.load_residual(e, u, True)
     return {"solve_ms": 1e3 * statistics.median(times), "solve_ms_max": 1e3 * max(times),
             "newton_iterations": statistics.median(iterations),
             "load_steps": statistics.median(steps),

@@ -10,7 +10,7 @@ from typing import Literal
 import numpy as np
 
 from ..settings import ForwardSettings
-from ..loads import unit_direction
+from ..loads import CableLoad, Moment, unit_direction
 from ..model import BeamModel
 
 Method = Literal["reduced", "nlp", "ism"]
@@ -88,7 +88,8 @@ class Actuation:
         return ActuatorBounds(self.lower, self.upper)
 
     kind = "moments"
-    load_kind = "moment"
+    load_type = Moment
+    """The load class of an actuator: the model's last ``count`` loads are of it."""
     unit = "N m"
     pull_only = False
 
@@ -114,7 +115,7 @@ class CableActuation:
     max_tensions: tuple[float, ...]
 
     kind = "cables"
-    load_kind = "cable"
+    load_type = CableLoad
     unit = "N"
     pull_only = True
 
@@ -255,8 +256,8 @@ class InverseProblem:
         if self.fixed_loads.size + n_actuated != self.model.n_load_parameters:
             raise ValueError("the model's loads must be the fixed loads followed by one "
                              "load per actuator")
-        kinds = [load.kind for load in self.model.loads[-self.actuation.count:]]
-        if kinds != [self.actuation.load_kind] * self.actuation.count:
+        actuated = self.model.loads[-self.actuation.count:]
+        if not all(isinstance(load, self.actuation.load_type) for load in actuated):
             raise ValueError(f"the model's last {self.actuation.count} loads must be the "
                              f"actuated {self.actuation.kind}")
         if np.all(self.tip_index < 0):

@@ -9,8 +9,8 @@ import numpy as np
 from ..cross_section import average_second_moment
 from ..element import COORDINATES_PER_NODE, straight_nodal_coordinates
 from ..inverse import Actuation, CableActuation, InverseProblem
-from ..loads import unit_direction
-from ..model import BeamModel, Load
+from ..loads import CableLoad, Gravity, Load, Moment, PointForce, SectionForce, unit_direction
+from ..model import BeamModel
 from ..target import TargetShape, target_shape
 from .spec import COORDINATE_NAMES, LoadCase, LoadSpec, Scene, SceneError
 
@@ -35,9 +35,19 @@ def _load_location(spec: LoadSpec, n_elements: int) -> tuple[int, float]:
 
 
 def _structure_direction(direction, frame: str, scene: Scene) -> np.ndarray:
-    """A unit direction (3,) in the structure frame from a body- or structure-frame one."""
+    """A unit direction (3,) in the structure frame from a body- or structure-frame one;
+    a section-frame direction stays in its section components (t, n2, n3)."""
     d = unit_direction(direction)
     return np.array(scene.base_rotation) @ d if frame == "body" else d
+
+
+def _plane_component(spec: LoadSpec, scene: Scene) -> float:
+    """The component of a load's direction along the plane normal (body y): in the
+    deformed section it is n2, the second component."""
+    if spec.frame == "section":
+        return float(unit_direction(spec.direction)[1])
+    normal = np.array(scene.base_rotation)[:, 1]
+    return float(np.dot(_structure_direction(spec.direction, spec.frame, scene), normal))
 
 
 def _structure_axis(direction: np.ndarray) -> int | None:
@@ -67,9 +77,8 @@ def is_planar(scene: Scene) -> bool:
         if np.linalg.norm(np.cross(_structure_direction(direction, frame, scene), normal)) > 1e-12:
             return False
     for spec in scene.loads:
-        if spec.kind != "moment" and (
-                abs(np.dot(_structure_direction(spec.direction, spec.frame, scene), normal))
-                > 1e-12 or spec.y != 0.0):
+        if spec.kind != "moment" and (abs(_plane_component(spec, scene)) > 1e-12
+                                      or spec.y != 0.0):
             return False
     # A cable stays in the x-z plane when it runs at y = 0: angle +-90 deg, no twist.
     return all(c.cable.twist == 0.0 and abs(math.cos(c.cable.angle)) < 1e-12
@@ -106,11 +115,8 @@ def build_model(scene: Scene, extra_loads: tuple[Load, ...] = ()) -> BeamModel:
             columns = [start + axis] if which == "normal" else \
                 [start + k for k in range(3) if k != axis]
             per_node[:, columns] = True
-    loads = []
-    for spec in scene.loads:
-        element, xi = _load_location(spec, n)
-        loads.append(Load(spec.kind, element, xi, spec.y, spec.z))
-    loads += [Load("cable", cable=spec.cable) for spec in scene.cables]
+    loads = [_load(spec, n) for spec in scene.loads]
+    loads += [CableLoad(spec.cable) for spec in scene.cables]
     # A clamp holds the section, not the axial strain under it: its slope keeps the base
     # axis but not its length (with |r_x| = 1 forced at the clamp an axially loaded robot
     # would be O(eps h) too long: a cable's compression, 1e-4 L at 16 elements), for
@@ -120,6 +126,17 @@ def build_model(scene: Scene, extra_loads: tuple[Load, ...] = ()) -> BeamModel:
     return BeamModel(e0, props, scene.elastic, fixed, loads + list(extra_loads),
                      densities=np.full(n, scene.material.density), compile=scene.compile,
                      stretched_nodes=stretched)
+
+
+def _load(spec: LoadSpec, n_elements: int) -> Load:
+    """The load of a [[loads]] entry."""
+    if spec.kind == "gravity":
+        return Gravity()
+    element, xi = _load_location(spec, n_elements)
+    if spec.kind == "moment":
+        return Moment(element, xi)
+    force = SectionForce if spec.frame == "section" else PointForce
+    return force(element, xi, spec.y, spec.z)
 
 
 def _node_location(node: int, n_elements: int) -> tuple[int, float]:
@@ -142,8 +159,7 @@ def inverse_problem(scene: Scene) -> InverseProblem:
         actuation = CableActuation(tuple(c.name for c in scene.cables), spec.upper)
         return InverseProblem(build_model(scene), actuation, spec.settings, scene.solver,
                               fixed_loads)
-    moments = tuple(Load("moment", *_node_location(node, scene.n_elements))
-                    for node in spec.nodes)
+    moments = tuple(Moment(*_node_location(node, scene.n_elements)) for node in spec.nodes)
     model = build_model(scene, moments)
     axes = tuple(tuple(_structure_direction(axis, spec.frame, scene).tolist())
                  for axis in spec.axes)

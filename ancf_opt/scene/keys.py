@@ -86,7 +86,9 @@ SCENE_KEYS: tuple[Key, ...] = (
         "size, in `unit`"),
     Key("loads[].unit", "string", "", "1", "1, EI/L, pi*EI/L, EI/L^2, EI_ave/L, pi*EI_ave/L",
         "unit of magnitude: 1 is N, N m or m/s^2; EI of element 1"),
-    Key("loads[].frame", "string", "", "body", "body, structure", "frame of direction"),
+    Key("loads[].frame", "string", "", "body", "body, structure, section (force only)",
+        "frame of direction: the base's body frame, the structure frame, or the deformed "
+        "section's (t, n2, n3): a force that follows the section"),
     Key("loads[].node", "integer or \"tip\"", "", Described("(element and xi instead)"), "1..elements+1",
         "node the load acts at (force, moment)"),
     Key("loads[].element", "integer", "", Described(REQUIRED + " without node"), "1..elements",

@@ -293,8 +293,11 @@ def _read_load(t: _Table, index: int, n_elements: int) -> LoadSpec:
     if unit not in LOAD_UNITS:
         raise SceneError(f"{key}.unit: unknown {unit!r}; choose one of {', '.join(LOAD_UNITS)}")
     frame = t.get("frame", "body", kind="str")
-    if frame not in ("body", "structure"):
-        raise SceneError(f"{key}.frame: choose body or structure, got {frame!r}")
+    frames = LOAD_FRAMES if kind == "force" else LOAD_FRAMES[:2]
+    if frame not in frames:
+        raise SceneError(f"{key}.frame: choose {', '.join(frames)}"
+                         + (" (section: forces only)" if frame == "section" else "")
+                         + f", got {frame!r}")
     node = element = None
     xi = y = z = 0.0
     if kind != "gravity":
@@ -557,6 +560,10 @@ TOP_LEVEL_KEYS = ("name", "description", "material", "mesh", "geometry", "base",
 
 ACTUATIONS = ("moments", "cables")
 """The choices of inverse.actuation."""
+
+LOAD_FRAMES = ("body", "structure", "section")
+"""The frames of a load's direction: the base's body frame, the structure frame, or (a
+force only) the deformed section's frame (t, n2, n3): a force that follows the section."""
 
 
 def parse_scene(data: dict, name: str = "scene", source: str = "") -> Scene:

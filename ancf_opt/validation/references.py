@@ -160,6 +160,58 @@ def _elastica(force, length, bending_stiffness, axial_stiffness, shear_stiffness
     return solution
 
 
+def elastica_follower_tip_force(force: float, length: float, bending_stiffness: float,
+                                axial_stiffness: float | None = None) -> np.ndarray:
+    """Tip (3,) [m] of a cantilever along +x under a tip force ``force`` [N] that follows
+    the tip section: along -n3, n3 the section's normal in the x-z plane (-z before it
+    bends), so it stays normal to the tip's tangent.
+
+    The (extensible when EA [N] is given) elastica in the section angle phi, with the
+    tip angle phi_L an unknown parameter: the force is F = -P (sin phi_L, cos phi_L) in
+    (x, z), the same in every section; EI phi'' = F_z x' - F_x z', x' = lam cos phi, z' =
+    -lam sin phi, lam = 1 + (F_x cos phi - F_z sin phi) / EA; phi(0) = x(0) = z(0) = 0,
+    phi'(L) = 0, phi(L) = phi_L; scipy's collocation BVP solver to a relative tolerance
+    of 1e-10, continued in the load from EI / L^2 in doublings. Written for the
+    follower-force test, independent of the ANCF code.
+    """
+    s = np.linspace(0.0, length, 201)
+    guess, tip_angle = None, 0.0
+    start = min(abs(force), bending_stiffness / length**2)
+    steps = max(1, int(np.ceil(np.log2(abs(force) / start)))) if start > 0 else 1
+    for level in np.geomspace(start, abs(force), steps + 1)[1:] if steps > 1 else [force]:
+        solution = _follower_elastica(np.sign(force) * level if force else 0.0, length,
+                                      bending_stiffness, axial_stiffness, s, guess,
+                                      tip_angle)
+        guess, tip_angle = solution.sol(s), float(solution.p[0])
+    end = solution.sol(length)
+    return np.array([end[2], 0.0, end[3]])
+
+
+def _follower_elastica(force, length, bending_stiffness, axial_stiffness, s, guess,
+                       tip_angle):
+    def rhs(s, y, p):
+        phi, kappa = y[0], y[1]
+        f_x, f_z = -force * np.sin(p[0]), -force * np.cos(p[0])
+        lam = 1.0 if axial_stiffness is None else \
+            1.0 + (f_x * np.cos(phi) - f_z * np.sin(phi)) / axial_stiffness
+        dx, dz = lam * np.cos(phi), -lam * np.sin(phi)
+        return np.vstack([kappa, (f_z * dx - f_x * dz) / bending_stiffness, dx, dz])
+
+    def bc(ya, yb, p):
+        return np.array([ya[0], ya[2], ya[3], yb[1], yb[0] - p[0]])
+
+    if guess is None:
+        f_ei = force / bending_stiffness
+        phi = f_ei * (length * s - s**2 / 2)
+        guess = np.vstack([phi, f_ei * (length - s), s,
+                           -f_ei * (length * s**2 / 2 - s**3 / 6)])
+        tip_angle = float(phi[-1])
+    solution = solve_bvp(rhs, bc, s, guess, p=[tip_angle], tol=1e-10, max_nodes=200000)
+    if not solution.success:
+        raise RuntimeError(f"follower elastica BVP did not converge: {solution.message}")
+    return solution
+
+
 def _hat(v: np.ndarray) -> np.ndarray:
     return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
 

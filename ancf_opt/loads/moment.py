@@ -1,34 +1,16 @@
-"""Generalized external forces: point forces (Eq. 20), gravity, Cartesian moments (Eqs. 23-36).
-
-Every load is linear in its Cartesian vector, so the model (:mod:`.model`) assembles
-Q_ext(p, u) = sum_k B_k(p)^T u_k with u_k the load's vector (force [N] through S^T of
-Eq. 20, moment [N m] through G^T of Eq. 34, or gravitational acceleration [m/s^2]), and
-solvers may scale or optimize the u_k.
-"""
+"""Cartesian moments (Eqs. 23-36): Q_ext = G(e, xi, l)^T M through the velocity
+transformation G of the frame the moment works on, omega = G e_dot (Eq. 56)."""
 from __future__ import annotations
 
+from dataclasses import dataclass
 from functools import lru_cache
-from typing import Literal
+from typing import ClassVar, Literal
 
 import casadi as ca
 import numpy as np
 
-from .element import COORDINATES_PER_ELEMENT, gradient_matrix, shape_function_matrix
-
-
-def unit_direction(vector) -> np.ndarray:
-    """The unit vector (3,) along a load direction or moment axis of any finite size:
-    divided by its largest component first, so that |v| cannot overflow (a plain norm
-    does above ~1e154). ValueError for a zero or non-finite vector."""
-    v = np.asarray(vector, dtype=float)
-    if v.shape != (3,) or not np.all(np.isfinite(v)):
-        raise ValueError(f"expected three finite numbers, got {vector!r}")
-    largest = np.max(np.abs(v))
-    if largest == 0:
-        raise ValueError("must not be zero")
-    v = v / largest
-    return v / np.linalg.norm(v)
-
+from ..element import COORDINATES_PER_ELEMENT, gradient_matrix
+from .base import Block, ConstantBlock, Mesh, TermFunctions
 
 MomentFrame = Literal["gradients", "section"]
 MOMENT_FRAMES = ("gradients", "section")
@@ -83,14 +65,42 @@ def velocity_transformation_function(moment_frame: MomentFrame = "gradients") ->
                        [g], ["e", "xi", "length"], ["G"])
 
 
-def gravity_generalized_forces(length: float, area: float, density: float,
-                               acceleration: ca.SX) -> ca.SX:
-    """Q_e = int rho S^T g dV (24,) of gravity g (3,) [m/s^2] on one element [N].
 
-    S is linear in (y, z) and the circular section is symmetric, so only the centre line
-    carries weight; three Gauss points integrate the cubic S(x, 0, 0) exactly.
-    """
-    xg, wg = np.polynomial.legendre.leggauss(3)
-    s_mean = sum(0.5 * w * shape_function_matrix(0.5 * (x + 1), 0, 0, length)
-                 for x, w in zip(xg, wg))
-    return ca.DM(density * area * length * s_mean).T @ acceleration
+@lru_cache(maxsize=None)
+def moment_functions(velocity_transformation: ca.Function) -> TermFunctions:
+    """The block functions of a moment M (3,) [N m] at (xi, length) of an element:
+    R = -G(e, xi, length)^T M (Eq. 34), for any element's G."""
+    e = ca.SX.sym("e", velocity_transformation.size1_in(0))
+    geometry = ca.SX.sym("geometry", 2)   # xi, element length [m]
+    moment = ca.SX.sym("M", 3)
+    q = velocity_transformation(e, geometry[0], geometry[1]).T @ moment
+    return TermFunctions.build("moment_forces", e, geometry, moment, -q)
+
+
+@dataclass(frozen=True)
+class Moment:
+    """A Cartesian moment [N m] (3 parameters, structure frame) on the centre line at
+    ``xi`` of element ``element`` (0-based), through G (Eq. 34)."""
+
+    element: int
+    xi: float = 0.0
+
+    n_parameters: ClassVar[int] = 3
+
+    def check(self, mesh: Mesh) -> None:
+        if not 0 <= self.element < mesh.n_elements:
+            raise ValueError(f"moment on element {self.element}: the mesh has "
+                             f"{mesh.n_elements} elements")
+
+    def constant_blocks(self, mesh: Mesh, slots: np.ndarray) -> list[ConstantBlock]:
+        return []
+
+    def blocks(self, mesh: Mesh, slots: np.ndarray) -> list[Block]:
+        return [Block(moment_functions(mesh.velocity_transformation),
+                      mesh.element_dofs[self.element],
+                      np.array([self.xi, mesh.element_lengths[self.element]]), slots)]
+
+    def planar_parameters(self, normal_axis: int) -> np.ndarray:
+        """Only the component about the plane normal: the planar element has no torsion
+        or out-of-plane bending."""
+        return np.arange(3) == normal_axis

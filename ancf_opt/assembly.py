@@ -1,0 +1,102 @@
+"""The compiled back end of a BeamModel: residual, tangent and stresses as compiled loops
+that gather the element coordinates from the full vector and add forces and stiffness
+straight into the residual and the band (:meth:`.codegen.NativeFunction.assembly`).
+
+One call for the elements and one per load batch (:attr:`.BeamModel.load_batches`: the
+moments, each kind of cable piece, ...; their parameters are an input); the constant
+loads are one matrix product. It reads the model's public index maps only.
+"""
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from .model import BeamModel
+
+
+class CompiledAssembly:
+    """The compiled loops of one model, bound to its index arrays and buffers."""
+
+    def __init__(self, model: "BeamModel"):
+        self.model = model
+        dofs, free, free_map = model.element_dofs, model.free_map.index, model.free_map
+        _, _, keep, entry_weights = model.tangent_pattern
+        band_positions = np.full(keep.size, -1, dtype=np.int64)
+        band_positions[keep] = model.band_index[0]
+
+        def weights(rows, entries=None):
+            """The scatter weights of a block: the free map's W of its rows, and of the
+            tangent entries (slice of the pattern) W[row] W[col]; None for a plain map."""
+            if free_map.plain:
+                return [None] if entries is None else [None, None]
+            row_weights = free_map.weight[rows]
+            return [row_weights] if entries is None else [row_weights, entry_weights[entries]]
+
+        size = model.coordinates_per_element
+        offset = model.n_elements * size * size
+        self.e = model.reference_coordinates.copy()
+        self.de = np.zeros_like(self.e)
+        elements = [self.e, np.asfortranarray(model.element_reference),
+                    np.asfortranarray(model.properties.T)]
+        self.element_tangent = model.numeric_tangent.assembly(
+            model.n_elements, [dofs, None, None, None], [free[dofs], band_positions[:offset]],
+            elements + [None], [None, None], weights=weights(dofs, slice(0, offset)))
+        self.element_forces = model.numeric_forces.assembly(
+            model.n_elements, [dofs, None, None], [free[dofs]], elements, [None],
+            weights=weights(dofs))
+        self.stress = model.numeric_stress.assembly(
+            model.n_elements, [dofs, None, None, dofs], [None], elements + [self.de], [None])
+        # Per load batch: (residual loop, tangent loop, parameter buffer, slots in u).
+        self.loads = []
+        for batch, (residual, tangent, _) in zip(model.load_batches, model.numeric_batches):
+            count, size = batch.dofs.shape
+            parameters = np.zeros((batch.slots.shape[1], count), order="F")
+            where = [self.e, np.asfortranarray(batch.geometry.T), parameters]
+            entries = slice(offset, offset + count * size * size)
+            offset += count * size * size
+            self.loads.append((
+                residual.assembly(
+                    count, [batch.dofs, None, None], [free[batch.dofs]], where, [None],
+                    weights=weights(batch.dofs)),
+                tangent.assembly(
+                    count, [batch.dofs, None, None],
+                    [free[batch.dofs], band_positions[entries]], where, [None, None],
+                    weights=weights(batch.dofs, entries)),
+                parameters, batch.slots.T))
+        self.constant = free_map.reduce(model.constant_loads)
+        self.band_rows = 3 * model.half_bandwidth + 1
+
+    def stresses(self, e: np.ndarray, de: np.ndarray | None) -> np.ndarray:
+        self.e[:] = e
+        self.de[:] = 0.0 if de is None else de
+        out = np.empty((self.model.n_stresses, self.model.n_elements), order="F")
+        self.stress(out)
+        return out
+
+    def _start(self, p: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """Set e and the load parameters from (p, u); the residual's constant-load part."""
+        self.model.free_map.place(self.e, p)
+        for _, _, parameters, slots in self.loads:
+            parameters[:] = u[slots]
+        return -(self.constant @ u)
+
+    def residual(self, p: np.ndarray, u: np.ndarray) -> np.ndarray:
+        r = self._start(p, u)
+        self.element_forces(r)
+        for forces, _, _, _ in self.loads:
+            forces(r)
+        return r
+
+    def add_load_tangents(self, r: np.ndarray, band: np.ndarray) -> None:
+        """Add every load batch's residual and tangent at the current state into r, band."""
+        for _, tangent, _, _ in self.loads:
+            tangent(r, band)
+
+    def residual_and_tangent(self, p: np.ndarray, u: np.ndarray, sigma: np.ndarray):
+        r = self._start(p, u)
+        band = np.zeros((self.band_rows, self.model.n_free), order="F")
+        self.element_tangent(np.asfortranarray(sigma, dtype=float), r, band)
+        self.add_load_tangents(r, band)
+        return r, band

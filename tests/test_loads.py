@@ -1,0 +1,84 @@
+"""Loads as terms (issue 22): a load kind added through the load protocol, a force
+that follows the section, checked against an independent reference, under turns, and on
+every back end."""
+import numpy as np
+import pytest
+
+from ancf_opt.forward import ForwardSolver
+from ancf_opt.model import dense_tangent
+from ancf_opt.scene import build_model, load_cases, parse_scene
+from ancf_opt.validation.references import elastica_follower_tip_force, elastica_tip_force
+
+from conftest import scene_dict
+
+LENGTH, DIAMETER, YOUNG = 0.4, 0.02, 40e6
+EI = YOUNG * np.pi * (DIAMETER / 2) ** 4 / 4
+EA = YOUNG * np.pi * (DIAMETER / 2) ** 2
+ALPHA = 2.0   # P L^2 / EI: the tip turns by about 1 rad
+
+
+def follower_scene(elements: int, direction=(0.0, 0.0, -1.0), **solver) -> dict:
+    return scene_dict(mesh={"elements": elements},
+                      loads=[{"kind": "force", "node": "tip", "direction": list(direction),
+                              "magnitude": ALPHA, "unit": "EI/L^2", "frame": "section"}],
+                      cases={"parameter": "scale", "values": [1.0]}, solver=solver)
+
+
+def solve_tip(data: dict) -> np.ndarray:
+    scene = parse_scene(data)
+    model = build_model(scene)
+    result = ForwardSolver(model, scene.solver).solve(load_cases(scene)[0].loads)
+    assert result.converged, result.status
+    return model.tip_position(result.nodal_coordinates)
+
+
+@pytest.mark.parametrize("elements, tolerance", [(16, 1.5e-6), (32, 6e-8)])
+def test_a_follower_tip_force_matches_the_follower_elastica(elements, tolerance):
+    """Measured 6.3e-7 L at 16 and 2.8e-8 L at 32 elements (extensible elastica with the
+    tip angle as an unknown, validation/references.py); the dead force's answer is
+    0.108 L away, so a force that did not follow the section would fail."""
+    reference = elastica_follower_tip_force(ALPHA * EI / LENGTH**2, LENGTH, EI, EA)
+    dead = elastica_tip_force(ALPHA * EI / LENGTH**2, LENGTH, EI, EA)
+    assert np.linalg.norm(dead - reference) > 0.1 * LENGTH
+    tip = solve_tip(follower_scene(elements))
+    assert np.linalg.norm(tip - reference) <= tolerance * LENGTH
+
+
+@pytest.mark.parametrize("degrees", [30.0, 120.0])
+def test_a_follower_force_turned_about_the_axis_gives_the_turned_answer(degrees):
+    """The direction turned in the section (n2, n3) turns the answer about the axis."""
+    phi = np.radians(degrees)
+    plain = solve_tip(follower_scene(8, element="spatial"))
+    turned = solve_tip(follower_scene(8, (0.0, np.sin(phi), -np.cos(phi))))
+    rotation = np.array([[1.0, 0.0, 0.0], [0.0, np.cos(phi), -np.sin(phi)],
+                         [0.0, np.sin(phi), np.cos(phi)]])
+    assert np.linalg.norm(turned - rotation @ plain) <= 1e-9 * LENGTH
+
+
+def test_the_follower_force_is_the_same_on_every_back_end():
+    """Compiled loops, numpy over mapped functions, and the symbolic residual give the
+    same residual; the tangent (not symmetric: the load is not conservative) is the
+    residual's derivative."""
+    compiled = build_model(parse_scene(follower_scene(4, (0.3, 0.4, -1.0),
+                                                      compile=True)))
+    vm = build_model(parse_scene(follower_scene(4, (0.3, 0.4, -1.0), compile=False)))
+    u = load_cases(parse_scene(follower_scene(4, (0.3, 0.4, -1.0))))[0].loads
+    rng = np.random.default_rng(7)
+    p = vm.free_coordinates(vm.reference_coordinates) + 1e-2 * rng.standard_normal(vm.n_free)
+    residual = vm.residual(p, u)
+    scale = np.max(np.abs(residual))
+    assert np.max(np.abs(compiled.residual(p, u) - residual)) <= 1e-12 * scale
+    symbolic = np.array(vm.residual_function(p, u)).ravel()
+    assert np.max(np.abs(symbolic - residual)) <= 1e-12 * scale
+    sigma = vm.stresses(vm.nodal_coordinates(p))
+    _, band = vm.residual_and_tangent(p, u, sigma)
+    tangent = dense_tangent(band, vm.half_bandwidth)
+    h = 1e-6
+    columns = [(vm.residual(p + h * e_k, u) - vm.residual(p - h * e_k, u)) / (2 * h)
+               for e_k in np.eye(vm.n_free)[:: 7]]
+    assert np.allclose(np.array(columns).T, tangent[:, :: 7], rtol=0, atol=1e-6 * scale)
+    assert not np.allclose(tangent, tangent.T, rtol=0, atol=1e-8 * scale)
+    # Linear in u: Q(p, u) = Q_k(p) - Q_ext(p, u) with Q_ext = load_matrix(e) u.
+    load_matrix = vm.load_matrix(vm.nodal_coordinates(p))
+    unloaded = vm.residual(p, np.zeros_like(u))
+    assert np.max(np.abs(unloaded - load_matrix @ u - residual)) <= 1e-12 * scale
