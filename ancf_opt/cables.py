@@ -28,10 +28,15 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
+import casadi as ca
 import numpy as np
 
 from .element import centre_line, centre_line_gradient, directors, position, section_frame
+
+if TYPE_CHECKING:
+    from .model import BeamModel
 
 CHANNEL_POINTS = 4
 """Gauss-Legendre points per element of a channel's length integral; the integrand
@@ -175,3 +180,27 @@ def cable_point(e, xi, y, z, length, rigid_section: bool):
     d2, d3 = directors(e, xi)
     _, n2, n3 = section_frame(centre_line_gradient(e, xi, length), d2, d3)
     return centre_line(e, xi, length) + y * n2 + z * n3
+
+
+def cable_paths(model: "BeamModel", e: np.ndarray, per_element: int = 8) -> list[np.ndarray]:
+        """(n_points, 3) [m] polyline of every cable at full coordinates e: its guide
+        points, or for a channel ``per_element`` points per element."""
+        lengths = model.properties[:, 0]
+        ends = np.concatenate([[0.0], np.cumsum(lengths)])
+        paths = []
+        for cable in model.cables:
+            if cable.guides == "channel":
+                s = np.linspace(0.0, cable.termination,
+                                1 + per_element * int(np.searchsorted(ends, cable.termination
+                                                                      - 1e-12 * ends[-1])))
+            else:
+                s = np.concatenate([[0.0], cable.guides])
+            y, z = cable.section_point(s)
+            points = []
+            for s_k, y_k, z_k in zip(s, y, z):
+                j, xi = locate(s_k, lengths)
+                points.append(np.array(cable_point(
+                    ca.DM(e[model.element_dofs[j]]), xi, y_k, z_k, lengths[j],
+                    model.elastic.rigid_section)).ravel())
+            paths.append(np.array(points))
+        return paths

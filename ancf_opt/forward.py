@@ -35,9 +35,9 @@ from functools import cached_property
 
 import casadi as ca
 import numpy as np
-from scipy.linalg.lapack import dgbtrf, dgbtrs
 
 from .arguments import real_array
+from .banded import FLOOR_MARGIN, BandedLU, round_off_floor
 from .interrupts import solver_call
 from .settings import ForwardSettings
 from .model import BeamModel
@@ -61,58 +61,6 @@ class ForwardResult:
     loads: np.ndarray = field(repr=False)
     free_coordinates: np.ndarray = field(repr=False)
     stresses: np.ndarray = field(repr=False)
-
-
-@dataclass(frozen=True)
-class BandedLU:
-    """LAPACK's gbtrf factors (3 b + 1, n) and pivots of a banded matrix, b its
-    half-bandwidth."""
-
-    factors: np.ndarray
-    pivots: np.ndarray
-    half_bandwidth: int
-
-    @staticmethod
-    def factorize(band: np.ndarray, half_bandwidth: int) -> "BandedLU":
-        """Factorize, in place, a band in the layout of BeamModel.residual_and_tangent;
-        LinAlgError if the matrix is singular."""
-        factors, pivots, info = dgbtrf(band, half_bandwidth, half_bandwidth, overwrite_ab=1)
-        if info != 0:
-            raise np.linalg.LinAlgError(f"banded LU: singular at pivot {info}" if info > 0
-                                        else f"banded LU: bad argument {-info}")
-        return BandedLU(factors, pivots, half_bandwidth)
-
-    def solve(self, rhs: np.ndarray) -> np.ndarray:
-        """x with A x = rhs, rhs (n,) or (n, k)."""
-        x, info = dgbtrs(self.factors, self.half_bandwidth, self.half_bandwidth, rhs,
-                         self.pivots)
-        if info != 0:
-            raise np.linalg.LinAlgError(f"banded solve: bad argument {-info}")
-        return x
-
-
-FLOOR_MARGIN = 10.0
-"""A residual within this factor of :func:`round_off_floor` counts as at the floor. The
-floor bounds what rounding p alone does to the residual; the measured stalls of the
-rolling-up lie at 0.4 to 1.6 times it (16 to 1000 elements)."""
-
-
-def round_off_floor(band: np.ndarray, half_bandwidth: int, p: np.ndarray,
-                    row_weights: np.ndarray) -> float:
-    """eps max_i w_i sum_j |K_ij| |p_j|: the change of the weighted residual when every
-    free coordinate p_j (n_free,) moves by its rounding error, from the tangent K in the
-    band layout of :meth:`BeamModel.residual_and_tangent` (not yet factorized). No
-    iteration can bring the residual much below it; it grows with the mesh (the penalty
-    and the element stiffness scale with 1/l), 4e-12 of the force scale at 16 elements
-    of the rolling-up and 5e-7 at 1000."""
-    b, n = half_bandwidth, p.size
-    # Band row 2 b + k holds K[j + k, j] at column j (k = -b .. b).
-    offsets = np.arange(-b, b + 1)[:, None]
-    rows = offsets + np.arange(n)[None, :]
-    inside = (rows >= 0) & (rows < n)
-    terms = np.abs(band[b:3 * b + 1]) * np.abs(p)[None, :]
-    total = np.bincount(rows[inside], weights=terms[inside], minlength=n)
-    return float(np.finfo(float).eps * np.max(total * row_weights, initial=0.0))
 
 
 @dataclass
@@ -265,7 +213,7 @@ class ForwardSolver:
             model.check_loads(u_full)
         start = time.perf_counter()
         if initial is not None:
-            p0 = self._kernel_coordinates(initial.free_coordinates)
+            p0 = self.kernel_coordinates(initial.free_coordinates)
             sigma0 = initial.stresses
             if sigma0.shape != (model.n_stresses, model.n_elements):
                 sigma0 = model.stresses(model.nodal_coordinates(p0))   # another element's
@@ -282,7 +230,7 @@ class ForwardSolver:
             guess = np.asarray(guess, dtype=float)
             if guess.shape != (self.model.n_free,) or not np.all(np.isfinite(guess)):
                 raise ValueError(f"guess must be {self.model.n_free} finite free coordinates")
-            guess = self._kernel_coordinates(guess)
+            guess = self.kernel_coordinates(guess)
             ds = 1.0
             tangent = (guess - p0,
                        model.stresses(model.nodal_coordinates(guess)) - sigma0)
@@ -363,7 +311,7 @@ class ForwardSolver:
             loads=u_start + s * (u_full - u_start),
             free_coordinates=self.model.free_coordinates(e), stresses=sigma)
 
-    def _kernel_coordinates(self, p: np.ndarray) -> np.ndarray:
+    def kernel_coordinates(self, p: np.ndarray) -> np.ndarray:
         """The kernel's free coordinates of the model's free coordinates p."""
         if not self.planar:
             return p
@@ -410,7 +358,7 @@ class ForwardSolver:
             raise ValueError(f"directions: need {self.model.n_load_parameters} rows (one per "
                              f"load parameter), got shape {directions.shape}")
         model = self.kernel
-        p = self._kernel_coordinates(result.free_coordinates)
+        p = self.kernel_coordinates(result.free_coordinates)
         e = model.nodal_coordinates(p)
         _, band = model.residual_and_tangent(p, result.loads, model.stresses(e))
         rhs = model.load_matrix(e) @ np.asarray(directions, dtype=float)

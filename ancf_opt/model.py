@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import warnings
 from dataclasses import dataclass, field, replace
-from functools import cached_property, lru_cache
+from functools import cached_property
 from typing import TYPE_CHECKING, ClassVar
 
 import casadi as ca
@@ -30,83 +30,13 @@ from .element import COORDINATES_PER_NODE, GRADIENT_X, straight_elements
 from .arguments import real_array
 from .codegen import CompileError, NativeFunction
 from .dofs import FreeMap
-from .cables import Cable, cable_point, locate
+from .cables import Cable
 from .elastic import PROPERTY_NAMES, ElasticModel
+from .element_functions import ElementFunctions
 from .loads import Batch, CableLoad, Load, Mesh, batch_blocks, velocity_transformation_function
 
 if TYPE_CHECKING:
     from .assembly import CompiledAssembly
-
-def _symmetric_hessian(f: ca.SX, x: ca.SX) -> ca.SX:
-    """d^2 f / dx^2 from the lower triangle of the gradient's Jacobian, mirrored: the upper
-    triangle costs nothing (ca.hessian builds both, about 12 % more instructions)."""
-    lower = ca.tril(ca.jacobian(ca.gradient(f, x), x))
-    return lower + ca.tril(lower, False).T
-
-
-@dataclass(frozen=True)
-class ElementFunctions:
-    """CasADi element functions of one elastic model (apply ``.map(n)`` over elements).
-
-    tangent(e, e0, props, sigma) -> (Q_k (24), K (24 x 24)), K = sum_g A^T [J^T C_g J +
-    d^2(sigma_g . f_g)/dq^2] A with J = df_g/dq: the exact tangent stiffness when
-    sigma = C (s - s_0);
-    stress(e, e0, props, de) -> C (s - s_0 + B de), the linearized stresses (n_s,);
-    elastic_forces(e, e0, props) -> Q_k = dU/de (24,) (Eq. 18);
-    energy(e, e0, props) -> U [J] (Eq. 17).
-    """
-
-    tangent: ca.Function
-    stress: ca.Function
-    elastic_forces: ca.Function
-    energy: ca.Function
-
-    @staticmethod
-    @lru_cache(maxsize=None)
-    def build(elastic: ElasticModel) -> "ElementFunctions":
-        """Built once per elastic model (models are frozen, hence hashable)."""
-        size = elastic.coordinates_per_element
-        e = ca.SX.sym("e", size)
-        e0 = ca.SX.sym("e0", size)
-        props = ca.SX.sym("props", len(PROPERTY_NAMES))
-        de = ca.SX.sym("de", size)
-        groups = elastic.strain_groups(e0, props)
-        point_functions: dict[str, ca.Function] = {}
-        sigmas, forces, stiffness, stresses, energy = [], 0, 0, [], 0
-        for group in groups:
-            a, f = group.kinematics, group.strains
-            if f.name() not in point_functions:
-                q = ca.SX.sym("q", f.size1_in(0))
-                q0 = ca.SX.sym("q0", f.size1_in(0))
-                sg = ca.SX.sym("sigma", f.size1_out(0))
-                s = f(q, q0, props)
-                point_functions[f.name()] = ca.Function(
-                    f.name() + "_derivatives", [q, q0, props, sg],
-                    [s, ca.jacobian(s, q), _symmetric_hessian(ca.dot(sg, s), q)])
-            sigma = ca.SX.sym("sigma", f.size1_out(0))
-            q0 = a @ e0
-            s, jac, hess = point_functions[f.name()](a @ e, q0, props, sigma)
-            ds = s - f(q0, q0, props)
-            c_ds = group.weight @ ds
-            # Chain through A last: the pointwise tangent in q is n_q x n_q, A is sparse.
-            forces += a.T @ (jac.T @ c_ds)
-            # K is symmetric: only its lower triangle is computed, the rest mirrored below.
-            stiffness += ca.tril(a.T @ (jac.T @ group.weight @ jac + hess) @ a)
-            stresses.append(c_ds + group.weight @ (jac @ (a @ de)))
-            energy += 0.5 * ca.dot(ds, c_ds)
-            sigmas.append(sigma)
-        sigma = ca.vertcat(*sigmas)
-        stiffness = ca.densify(stiffness + ca.tril(stiffness, False).T)
-        # Subexpressions that the chained derivatives repeat are computed once: 22.0k ->
-        # 20.9k instructions in the structural tangent.
-        forces, stiffness = ca.cse([forces, stiffness])
-        return ElementFunctions(
-            tangent=ca.Function("element_tangent", [e, e0, props, sigma], [forces, stiffness]),
-            stress=ca.Function("element_stress", [e, e0, props, de],
-                               [ca.cse(ca.vertcat(*stresses))]),
-            elastic_forces=ca.Function("elastic_forces", [e, e0, props], [forces]),
-            energy=ca.Function("strain_energy", [e, e0, props], [energy]))
-
 
 @dataclass
 class BeamModel:
@@ -389,29 +319,6 @@ class BeamModel:
                 np.add.at(per_load, batch.loads, np.asarray(values).ravel())
         return per_load[self._cable_loads()]
 
-    def cable_paths(self, e: np.ndarray, per_element: int = 8) -> list[np.ndarray]:
-        """(n_points, 3) [m] polyline of every cable at full coordinates e: its guide
-        points, or for a channel ``per_element`` points per element."""
-        lengths = self.properties[:, 0]
-        ends = np.concatenate([[0.0], np.cumsum(lengths)])
-        paths = []
-        for cable in self.cables:
-            if cable.guides == "channel":
-                s = np.linspace(0.0, cable.termination,
-                                1 + per_element * int(np.searchsorted(ends, cable.termination
-                                                                      - 1e-12 * ends[-1])))
-            else:
-                s = np.concatenate([[0.0], cable.guides])
-            y, z = cable.section_point(s)
-            points = []
-            for s_k, y_k, z_k in zip(s, y, z):
-                j, xi = locate(s_k, lengths)
-                points.append(np.array(cable_point(
-                    ca.DM(e[self.element_dofs[j]]), xi, y_k, z_k, lengths[j],
-                    self.elastic.rigid_section)).ravel())
-            paths.append(np.array(points))
-        return paths
-
     # -- numeric residual and tangent --------------------------------------------------
     def stresses(self, e: np.ndarray, de: np.ndarray | None = None) -> np.ndarray:
         """C (s - s_0 + B de) per element (n_s, n_elements); de = 0 gives the true stresses."""
@@ -532,17 +439,6 @@ class BeamModel:
                                                  ca.DM(batch.geometry.T), parameters)
             r += pick.T @ ca.vec(rb)
         return ca.Function("residual", [p, u], [w.T @ r], ["p", "u"], ["Q"])
-
-
-def dense_tangent(band: np.ndarray, half_bandwidth: int) -> np.ndarray:
-    """The (n, n) matrix of a band in the layout of BeamModel.residual_and_tangent (for
-    checks and small problems: the solvers never form it)."""
-    n = band.shape[1]
-    rows, cols = np.indices((n, n))
-    inside = np.abs(rows - cols) <= half_bandwidth
-    dense = np.zeros((n, n))
-    dense[inside] = band[2 * half_bandwidth + rows[inside] - cols[inside], cols[inside]]
-    return dense
 
 
 def _selection(rows: np.ndarray, n_rows: int) -> ca.DM:

@@ -10,29 +10,17 @@ import numpy as np
 
 from .element import COORDINATES_PER_ELEMENT, COORDINATES_PER_NODE, centre_line, \
     position
+from .cables import cable_paths
 from .model import BeamModel
 from .output import write_atomically
 from .strain import cross_section_deformation, green_lagrange_strains
 from .target import TargetShape
 
 AXES = "XYZ"
-SWEEP_UNITS = {"max_moment": "N m", "youngs_modulus": "Pa", "outer_diameter": "m",
-               "max_tension": "N", "cable_offset": "m"}
-SUMMARY_COLUMNS = {"design", "targets", "reached", "required_bound_Nm", "required_bound_N",
-                   "peak_moment_per_node_Nm", "peak_tension_per_cable_N"}
-"""Columns of designs.csv that are results, not swept parameters."""
-
-
-
-def _save(fig, path: Path, dpi: int) -> None:
+def save_figure(fig, path: Path, dpi: int) -> None:
     """The figure at ``path`` through a new temporary file and a rename: a symbolic link
     planted at ``path`` is replaced, not followed, and no half-written image remains."""
     write_atomically(Path(path), lambda tmp: fig.savefig(tmp, dpi=dpi))
-
-def _design_label(design: dict, skip: tuple[str, ...] = ()) -> str:
-    return "\n".join(f"{k} {v} {SWEEP_UNITS.get(k, '')}".rstrip() for k, v in design.items()
-                     if k not in SUMMARY_COLUMNS and k not in skip)
-
 
 def centre_line_points(e: np.ndarray, lengths: np.ndarray, per_element: int = 8) -> np.ndarray:
     """(n, 3) points [m] along the deformed centre line, sampled per element."""
@@ -53,7 +41,7 @@ def plot_shapes(shapes: list[tuple[str, np.ndarray]], lengths: np.ndarray, path:
     arrow = 0.08 * float(np.sum(lengths))
     fig, ax = plt.subplots(figsize=(6.5, 5.5))
     for name, curve, e in curves:
-        (line,) = ax.plot(curve[:, i], curve[:, j], lw=2, label=name)
+        (line,) = ax.plot(curve[:, i], curve[:, j], lw=2, label=short_label(name))
         nodes = e.reshape(-1, COORDINATES_PER_NODE)
         ax.plot(nodes[:, i], nodes[:, j], ".", color=line.get_color(), ms=4)
         tip = nodes[-1]
@@ -67,6 +55,33 @@ def plot_shapes(shapes: list[tuple[str, np.ndarray]], lengths: np.ndarray, path:
                                     "linestyle": style})
     _draw_base(ax, shapes[0][1], i, j)
     _finish(fig, ax, (i, j), path, title)
+
+
+LABEL_LENGTH = 32
+"""Longest legend or panel label; a longer case name (a forward case lists every load
+and tension) is cut to its case, the part before its first colon."""
+
+
+def short_label(name: str) -> str:
+    """A case or target name short enough for a legend."""
+    if len(name) <= LABEL_LENGTH:
+        return name
+    head = name.split(":", 1)[0]
+    return head if len(head) <= LABEL_LENGTH else head[:LABEL_LENGTH - 3] + "..."
+
+
+def distinct_colours(count: int) -> np.ndarray:
+    """(count, 4) RGBA colours that differ from each other for any count (tab10, tab20,
+    then evenly spaced hues)."""
+    if count <= 10:
+        return plt.cm.tab10(np.arange(count))
+    if count <= 20:
+        return plt.cm.tab20(np.arange(count))
+    return plt.cm.hsv(np.linspace(0.0, 1.0, count, endpoint=False))
+
+
+def _projection(axes: tuple[int, int]) -> str:
+    return f"projection on the {AXES[axes[0]]}-{AXES[axes[1]]} plane"
 
 
 def _draw_base(ax, e: np.ndarray, i: int, j: int) -> None:
@@ -87,11 +102,12 @@ def _finish(fig, ax, axes: tuple[int, int], path: Path, title: str, legend: bool
     ax.set_aspect("equal", adjustable="datalim")
     ax.grid(alpha=0.3)
     if legend:
-        ax.legend(fontsize=8)
-    ax.set_title(title, fontsize=10)
+        # Beside the axes, so that it never covers the robot's tip.
+        ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0)
+    ax.set_title(f"{title}\n({_projection(axes)})", fontsize=9)
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
-    _save(fig, path, 120)
+    save_figure(fig, path, 120)
     plt.close(fig)
 
 
@@ -132,15 +148,16 @@ def plot_axial_strain(model: BeamModel, shapes: list[tuple[str, np.ndarray]], pa
         for k in range(model.n_elements):
             mesh = ax.pcolormesh(px[k], py[k], values[k], shading="gouraud", cmap="coolwarm",
                                  vmin=-limit, vmax=limit)
-        ax.set_title(f"{name}: E_xx {strain.min():+.4f} .. {strain.max():+.4f}", fontsize=9)
+        ax.set_title(f"{short_label(name)}\nE_xx {strain.min():+.4f} .. {strain.max():+.4f}",
+                     fontsize=8)
         ax.set_xlabel(f"{AXES[i]} [m]")
         ax.set_ylabel(f"{AXES[j]} [m]")
         ax.set_aspect("equal", adjustable="datalim")
         ax.grid(alpha=0.3)
     fig.colorbar(mesh, ax=axes[0].tolist(), label="axial strain E_xx [-]")
-    fig.suptitle(title, fontsize=10)
+    fig.suptitle(f"{title} ({_projection((i, j))})", fontsize=10)
     path.parent.mkdir(parents=True, exist_ok=True)
-    _save(fig, path, 120)
+    save_figure(fig, path, 120)
     plt.close(fig)
 
 
@@ -151,8 +168,8 @@ def plot_cross_section(model: BeamModel, shapes: list[tuple[str, np.ndarray]], p
     fig, axes = plt.subplots(1, 2, figsize=(10, 4), layout="constrained")
     for name, e in shapes:
         section = cross_section_deformation(model, e)
-        axes[0].plot(section.arc, 1e3 * section.area_change, marker=".", label=name)
-        axes[1].plot(section.arc, 1e3 * section.ovalization, marker=".", label=name)
+        axes[0].plot(section.arc, 1e3 * section.area_change, marker=".", label=short_label(name))
+        axes[1].plot(section.arc, 1e3 * section.ovalization, marker=".", label=short_label(name))
     for ax, label in zip(axes, ("area change |d2 x d3| / |d2_0 x d3_0| - 1 [1e-3]",
                                 "ovalization |d2| - |d3| (stretches) [1e-3]")):
         ax.set_xlabel("reference arc position [m]")
@@ -161,7 +178,7 @@ def plot_cross_section(model: BeamModel, shapes: list[tuple[str, np.ndarray]], p
     axes[0].legend(fontsize=8)
     fig.suptitle(title, fontsize=10)
     path.parent.mkdir(parents=True, exist_ok=True)
-    _save(fig, path, 120)
+    save_figure(fig, path, 120)
     plt.close(fig)
 
 
@@ -209,7 +226,7 @@ def plot_inverse_shapes(model: BeamModel, targets: list[TargetShape],
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7, ncol=2, title="target", title_fontsize=7)
     fig.suptitle(title, fontsize=10)
-    _save(fig, path, 120)
+    save_figure(fig, path, 120)
     plt.close(fig)
 
 
@@ -221,7 +238,7 @@ def plot_inverse_moments(nodes: tuple[int, ...], bounds: tuple[list, list],
     for ax, (method, rs) in zip(axes[0], results.items()):
         colours = plt.cm.viridis(np.linspace(0, 1, len(rs)))
         for result, colour in zip(rs, colours):
-            ax.plot(nodes, result.moments, "o-", color=colour, ms=3, lw=1, label=result.name)
+            ax.plot(nodes, result.actuation, "o-", color=colour, ms=3, lw=1, label=result.name)
         for bound in bounds:   # None (no bound) is not drawn
             values = np.array([np.nan if b is None else b for b in bound], dtype=float)
             if np.any(np.isfinite(values)):
@@ -233,7 +250,7 @@ def plot_inverse_moments(nodes: tuple[int, ...], bounds: tuple[list, list],
         ax.grid(alpha=0.3)
     axes[0][-1].legend(fontsize=7, ncol=2)
     fig.suptitle(title, fontsize=10)
-    _save(fig, path, 120)
+    save_figure(fig, path, 120)
     plt.close(fig)
 
 
@@ -251,7 +268,7 @@ def plot_inverse_tip_error(results: dict[str, list], tolerance: float, path: Pat
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=8)
     ax.set_title(title, fontsize=10)
-    _save(fig, path, 120)
+    save_figure(fig, path, 120)
     plt.close(fig)
 
 
@@ -266,8 +283,8 @@ def plot_robot_3d(model: BeamModel, shapes: list[tuple[str, np.ndarray]], path: 
     points = []
     for (name, e), colour in zip(shapes, colours):
         curve = centre_line_points(e, lengths)
-        ax.plot(*curve.T, color=colour, lw=2.2, label=name)
-        for path_points in model.cable_paths(e):
+        ax.plot(*curve.T, color=colour, lw=2.2, label=short_label(name))
+        for path_points in cable_paths(model, e):
             ax.plot(*path_points.T, color=colour, lw=0.7, alpha=0.8)
         points.append(curve)
     if model.cables:
@@ -285,10 +302,11 @@ def plot_robot_3d(model: BeamModel, shapes: list[tuple[str, np.ndarray]], path: 
     ax.set_xlabel("X [m]")
     ax.set_ylabel("Y [m]")
     ax.set_zlabel("Z [m]")
-    ax.legend(fontsize=7, loc="upper left", ncol=2)
+    handles = ax.get_legend_handles_labels()[0]
+    fig.legend(fontsize=7, loc="outside lower center", ncol=min(4, len(handles)))
     ax.set_title(title, fontsize=10)
     path.parent.mkdir(parents=True, exist_ok=True)
-    _save(fig, path, 120)
+    save_figure(fig, path, 120)
     plt.close(fig)
 
 
@@ -300,7 +318,7 @@ def plot_cable_actuation(names: list[str], max_tensions: list[float], tensions: 
     (n_targets, n_cables) (negative: reeled in)."""
     fig, axes = plt.subplots(1, 2, figsize=(11.0, 4.2), layout="constrained")
     steps = np.arange(1, len(target_names) + 1)
-    colours = plt.cm.tab10(np.arange(len(names)) % 10)
+    colours = distinct_colours(len(names))
     for k, (name, colour) in enumerate(zip(names, colours)):
         axes[0].plot(steps, tensions[:, k], "o-", color=colour, ms=3, lw=1.2, label=name)
         if np.isfinite(max_tensions[k]):
@@ -316,150 +334,5 @@ def plot_cable_actuation(names: list[str], max_tensions: list[float], tensions: 
     axes[0].legend(fontsize=7, ncol=2)
     fig.suptitle(title, fontsize=10)
     path.parent.mkdir(parents=True, exist_ok=True)
-    _save(fig, path, 120)
-    plt.close(fig)
-
-
-def reached_region(points: np.ndarray, reached: np.ndarray):
-    """The filled region {f >= 1/2} of the reached indicator f (1 reached, 0 not),
-    interpolated linearly on a triangulation of the grid points (n, 2) [m]: it holds
-    every reached point and no unreached one, whatever the region's shape (a convex
-    hull would enclose the unreached points of a curved workspace). Returns the
-    matplotlib Triangulation and the values, or None for fewer than 3 points."""
-    import matplotlib.tri as mtri
-    if len(points) < 3 or not reached.any():
-        return None
-    try:
-        triangulation = mtri.Triangulation(points[:, 0], points[:, 1])
-    except (ValueError, RuntimeError):   # collinear grid (one row of targets)
-        return None
-    # Delaunay fills the convex hull: across the concave side of a polar grid it makes
-    # triangles far larger than a grid cell, which would shade ground with no grid point.
-    corners = points[triangulation.triangles]
-    longest = np.max(np.linalg.norm(corners - np.roll(corners, 1, axis=1), axis=2), axis=1)
-    triangulation.set_mask(longest > 2.0 * np.median(longest))
-    return triangulation, reached.astype(float)
-
-
-def plot_workspaces(rows: list[dict], designs: list[dict], path: Path, title: str,
-                    tolerance: float, base_xz: tuple[float, float] = (0.0, 0.0)) -> list:
-    """Reachable workspace per design: reached grid targets coloured by the forward-checked
-    tip error, unreachable ones as grey crosses, failed solves as red crosses, and the
-    reached region (:func:`reached_region`) shaded and outlined. Returns the filled
-    region's contour set per design (None where there is none)."""
-    from matplotlib.colors import LogNorm
-    count = len(designs)
-    columns = min(count, 5)
-    lines = -(-count // columns)
-    fig, axes = plt.subplots(lines, columns, figsize=(3.2 * columns + 1.0, 3.6 * lines),
-                             squeeze=False, layout="constrained", sharex=True, sharey=True)
-    norm = LogNorm(1e-10, tolerance)
-    scatter, regions = None, []
-    for ax, design in zip(axes.ravel(), designs):
-        mine = [r for r in rows if r["design"] == design["design"]]
-        points = np.array([[r["x"], r["z"]] for r in mine]).reshape(-1, 2)
-        reached = np.array([bool(r["reached"]) for r in mine])
-        failed = np.array([r.get("outcome") == "failed" for r in mine])
-        region = reached_region(points, reached)
-        filled = None
-        if region is not None:
-            filled = ax.tricontourf(*region, levels=[0.5, 1.5], colors=["C0"], alpha=0.12)
-            ax.tricontour(*region, levels=[0.5], colors="k", linewidths=0.8)
-        regions.append(filled)
-        unreached = ~reached & ~failed
-        ax.plot(points[unreached, 0], points[unreached, 1], "x", color="0.7", ms=3)
-        ax.plot(points[failed, 0], points[failed, 1], "x", color="C3", ms=4)
-        if reached.any():
-            errors = [max(r["tip_error_L"], 1e-10) for r in mine if r["reached"]]
-            scatter = ax.scatter(points[reached, 0], points[reached, 1], c=errors, s=10,
-                                 norm=norm, cmap="viridis")
-        ax.plot([base_xz[0]], [base_xz[1]], "ks", ms=5)   # the clamp at the base
-        ax.set_title(f"{_design_label(design)}\n{design['reached']}/{design['targets']} reached",
-                     fontsize=7)
-        ax.set_aspect("equal", adjustable="box")
-        ax.grid(alpha=0.3)
-    for ax in axes.ravel()[count:]:
-        ax.axis("off")
-    for ax in axes[-1]:
-        ax.set_xlabel("X [m]")
-    for ax in axes[:, 0]:
-        ax.set_ylabel("Z [m]")
-    if scatter is not None:
-        fig.colorbar(scatter, ax=axes.ravel().tolist(), label="tip error / L (reached)")
-    fig.suptitle(f"{title} (shaded: reached region; grey x: unreachable within the bounds; "
-                 f"red x: solver failed; square: base)", fontsize=9)
-    _save(fig, path, 110)
-    plt.close(fig)
-    return regions
-
-
-def plot_workspaces_3d(rows: list[dict], designs: list[dict], path: Path, title: str,
-                       tolerance: float, base: tuple[float, float, float]) -> None:
-    """3D workspace per design: reached grid targets coloured by the forward-checked tip
-    error, unreachable ones as small grey dots, failed solves as red crosses, the base as
-    a black square."""
-    from matplotlib.colors import LogNorm
-    count = len(designs)
-    columns = min(count, 4)
-    lines = -(-count // columns)
-    fig = plt.figure(figsize=(3.6 * columns + 1.0, 3.8 * lines), layout="constrained")
-    norm = LogNorm(1e-10, tolerance)
-    scatter = None
-    for k, design in enumerate(designs):
-        ax = fig.add_subplot(lines, columns, k + 1, projection="3d")
-        mine = [r for r in rows if r["design"] == design["design"]]
-        points = np.array([[r["x"], r["y"], r["z"]] for r in mine]).reshape(-1, 3)
-        reached = np.array([bool(r["reached"]) for r in mine])
-        failed = np.array([r.get("outcome") == "failed" for r in mine])
-        unreached = ~reached & ~failed
-        ax.scatter(*points[unreached].T, color="0.75", s=3)
-        ax.scatter(*points[failed].T, color="C3", marker="x", s=12)
-        if reached.any():
-            errors = [max(r["tip_error_L"], 1e-10) for r in mine if r["reached"]]
-            scatter = ax.scatter(*points[reached].T, c=errors, s=8, norm=norm, cmap="viridis")
-        ax.scatter(*base, color="k", marker="s", s=25)
-        ax.set_title(f"{_design_label(design)}\n{design['reached']}/{design['targets']} "
-                     f"reached", fontsize=7)
-        ax.set_xlabel("X [m]", fontsize=7)
-        ax.set_ylabel("Y [m]", fontsize=7)
-        ax.set_zlabel("Z [m]", fontsize=7)
-        ax.tick_params(labelsize=6)
-    if scatter is not None:
-        fig.colorbar(scatter, ax=fig.axes, label="tip error / L (reached)", shrink=0.6)
-    fig.suptitle(f"{title} (grey: unreachable within the bounds; red x: solver failed; "
-                 f"square: base)", fontsize=9)
-    _save(fig, path, 110)
-    plt.close(fig)
-
-
-def plot_study_summary(designs: list[dict], path: Path, title: str,
-                       bound: str = "max_moment", required_column: str = "required_bound_Nm",
-                       unit: str = "N m") -> None:
-    """Reached fraction against the swept actuator bound (``bound``: max_moment [N m] or
-    max_tension [N]) per design structure, and the required uniform bound per structure
-    (when computed)."""
-    fig, (left, right) = plt.subplots(1, 2, figsize=(10, 4), layout="constrained")
-    groups: dict[str, list[dict]] = {}
-    for d in designs:
-        key = _design_label(d, skip=(bound,)).replace("\n", "; ")
-        groups.setdefault(key, []).append(d)
-    for key, members in groups.items():
-        members = sorted(members, key=lambda d: d.get(bound, 0.0))
-        if bound in members[0]:
-            left.plot([d[bound] for d in members],
-                      [d["reached"] / max(d["targets"], 1) for d in members], "o-",
-                      label=key or "every design")
-    left.set_xlabel(f"actuator bound ({bound}) [{unit}]")
-    left.set_ylabel("fraction of workspace grid reached")
-    left.grid(alpha=0.3)
-    left.legend(fontsize=7)
-    names = list(groups)
-    required = [groups[k][0].get(required_column) for k in names]
-    right.bar(range(len(names)), [r if r is not None else np.nan for r in required])
-    right.set_xticks(range(len(names)), [n.replace("; ", "\n") for n in names], fontsize=7)
-    right.set_ylabel(f"required uniform bound [{unit}]")
-    right.set_title("smallest bound reaching all [[targets]]", fontsize=9)
-    right.grid(alpha=0.3, axis="y")
-    fig.suptitle(title, fontsize=10)
-    _save(fig, path, 120)
+    save_figure(fig, path, 120)
     plt.close(fig)

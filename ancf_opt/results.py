@@ -80,12 +80,12 @@ def inverse_record(result: InverseResult, model: BeamModel, actuation_kind: str)
     or the tensions [N] with each cable's length change [mm] and the slack cables (at
     zero tension; numbered 1..n)."""
     if actuation_kind == "cables":
-        actuation = {"tensions": result.moments.tolist(),
+        actuation = {"tensions": result.actuation.tolist(),
                      "cable_length_changes_mm": cable_length_changes_mm(
                          model, result.forward.nodal_coordinates).tolist(),
-                     "slack_cables": [k + 1 for k, t in enumerate(result.moments) if t <= 0.0]}
+                     "slack_cables": [k + 1 for k, t in enumerate(result.actuation) if t <= 0.0]}
     else:
-        actuation = {"moments": result.moments.tolist()}
+        actuation = {"moments": result.actuation.tolist()}
     return {
         "name": result.name,
         "method": result.method,

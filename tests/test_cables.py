@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from ancf_opt.forward import ForwardSolver
-from ancf_opt.model import dense_tangent
+from ancf_opt.banded import dense_tangent
 from ancf_opt.inverse import ActuatorBounds, InverseSolver
 from ancf_opt.scene import SceneError, build_model, inverse_problem, load_cases, parse_scene
 from ancf_opt.target import TipTarget, target_shape
@@ -201,7 +201,7 @@ def test_the_inverse_reaches_random_reachable_3d_targets_with_pull_only_tensions
         for start in (None, previous):
             result = solver.solve(shape, start)
             assert result.reached and result.tip_error_L <= 1e-5, (k, result.status)
-            assert np.all(result.moments >= 0) and np.all(result.moments <= upper)
+            assert np.all(result.actuation >= 0) and np.all(result.actuation <= upper)
             assert result.bounds_respected
         assert abs(tip[1]) + abs(tip[2]) > 0.01       # off the axis, in 3D
         previous = result
@@ -223,7 +223,7 @@ def test_an_unreachable_3d_target_is_reported_with_active_tension_limits():
                          np.linspace(0.0, L, 17))
     result = solver.solve(shape, bounds=ActuatorBounds((0.0,) * 6, (2.0,) * 6))
     assert result.outcome == "unreachable", result.status
-    assert result.active_bounds and np.all(result.moments >= 0)
+    assert result.active_bounds and np.all(result.actuation >= 0)
 
 
 def bad(change_cable=None, **changes):
@@ -293,4 +293,4 @@ def test_the_full_space_nlp_takes_cables_too():
                          np.eye(3), L, np.linspace(0.0, L, 17))
     result = InverseSolver(problem).solve(shape)
     assert result.reached and result.tip_error_L <= 1e-5 and result.method == "nlp"
-    assert np.all(result.moments >= 0) and np.all(result.moments <= problem.actuation.upper)
+    assert np.all(result.actuation >= 0) and np.all(result.actuation <= problem.actuation.upper)

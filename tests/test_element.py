@@ -6,7 +6,8 @@ import pytest
 from ancf_opt.elastic import ContinuumModel, StructuralModel
 from ancf_opt.element import position, shape_function_matrix, straight_nodal_coordinates
 from ancf_opt.loads import velocity_transformation_function
-from ancf_opt.model import ElementFunctions, dense_tangent
+from ancf_opt.banded import dense_tangent
+from ancf_opt.element_functions import ElementFunctions
 
 LENGTH = 0.025
 PROPS = [LENGTH, 40e6, 0.4, 0.01, 0.0]

@@ -255,7 +255,7 @@ def test_an_actuator_with_equal_bounds_is_held_and_the_others_solve(settings):
     for target in target_shapes(scene)[:3]:
         result = solver.solve(target, previous)
         assert result.reached, result.status
-        assert result.moments[0] == 0.002
+        assert result.actuation[0] == 0.002
         previous = result
 
 
@@ -437,14 +437,14 @@ def test_a_failed_study_keeps_the_previous_tables_and_its_finished_tasks(tmp_pat
                                                                          monkeypatch):
     """The tables are swapped in whole or not at all; the task files finished before the
     failure stay for the resumed run."""
-    import ancf_opt.study as study_module
+    import ancf_opt.study.tasks as study_module
     out = tmp_path / "out"
     run_study(parse_study(one_design_study()), out)
     before = {name: (out / name).read_bytes() for name in ("study.csv", "designs.csv",
                                                            "study.json")}
     finished = len(list((out / "tasks").iterdir()))
     data = small_study(max_moment=[0.02, 0.03])   # two new workspace tasks
-    run_task, calls = study_module._run_task, []
+    run_task, calls = study_module.run_task, []
 
     def second_task_fails(task):
         calls.append(task)
@@ -452,7 +452,7 @@ def test_a_failed_study_keeps_the_previous_tables_and_its_finished_tasks(tmp_pat
             raise RuntimeError("a worker died")
         return run_task(task)
 
-    monkeypatch.setattr(study_module, "_run_task", second_task_fails)
+    monkeypatch.setattr(study_module, "run_task", second_task_fails)
     with pytest.raises(RuntimeError, match="a worker died"):
         run_study(parse_study(data), out)
     assert {name: (out / name).read_bytes() for name in before} == before
@@ -572,8 +572,8 @@ def test_cables_with_a_vanishing_bound_are_unreachable_not_failed():
     target = target_shapes(scene)[0]
     result = solver.solve(target)
     assert result.outcome == "unreachable", result.status
-    assert np.all(result.moments >= 0) and np.all(result.moments <= 1e-9)
+    assert np.all(result.actuation >= 0) and np.all(result.actuation <= 1e-9)
     # The closest tip is the robot's own sag: tensions of at most 1e-9 N cannot move it.
-    count = len(result.moments)
+    count = len(result.actuation)
     slack = solver.solve(target, bounds=ActuatorBounds((0.0,) * count, (0.0,) * count))
     assert result.tip_error_L == pytest.approx(slack.tip_error_L, abs=1e-7)

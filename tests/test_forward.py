@@ -6,7 +6,8 @@ from ancf_opt.elastic import ContinuumModel, StructuralModel
 from ancf_opt.forward import ForwardSolver
 from ancf_opt.settings import ForwardSettings
 from ancf_opt.loads import Moment
-from ancf_opt.model import BeamModel, dense_tangent
+from ancf_opt.banded import dense_tangent
+from ancf_opt.model import BeamModel
 from ancf_opt.validation.references import circular_arc_tip, elastica_tip_force
 from ancf_opt.scene import build_model, load_cases
 

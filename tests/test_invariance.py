@@ -13,7 +13,7 @@ from ancf_opt.elastic import director_strains, rod_strains
 from ancf_opt.element import centre_line_gradient, centre_line_second_gradient, \
     director_gradients, directors, section_frame
 from ancf_opt.forward import ForwardSolver, round_off_floor
-from ancf_opt.model import dense_tangent
+from ancf_opt.banded import dense_tangent
 from ancf_opt.scene import build_model, load_cases, parse_scene
 from ancf_opt.validation.references import circular_arc_tip, cosserat_tendon_tip
 

@@ -55,8 +55,8 @@ def reachable_targets(solver, seed, count, fraction=0.8):
 def assert_reached_within_bounds(result, problem):
     assert result.reached and result.outcome == "reached", result.status
     assert result.tip_error_L <= 1e-5
-    assert np.all(result.moments >= np.array(problem.actuation.lower))
-    assert np.all(result.moments <= np.array(problem.actuation.upper))
+    assert np.all(result.actuation >= np.array(problem.actuation.lower))
+    assert np.all(result.actuation <= np.array(problem.actuation.upper))
     # the reported error is the forward solve's, not an optimizer's own variables
     assert result.forward.converged
     assert np.allclose(result.tip, result.forward.nodal_coordinates[-12:-9])
@@ -100,12 +100,12 @@ def test_the_outcome_does_not_flip_with_round_off(solver):
         e[-12] += shift                       # the tip's x [m]
         result = solver.solve(TargetShape(target.name, target.control_points, None, e, L))
         assert result.outcome == reference.outcome
-        assert np.allclose(result.moments, reference.moments, atol=1e-6)
+        assert np.allclose(result.actuation, reference.actuation, atol=1e-6)
 
 
 def objective_value(problem, target, result, weights):
     objective = ReducedObjective(problem, target.nodal_coordinates, weights)
-    r = objective.residuals(Equilibrium(result.moments, result.forward))
+    r = objective.residuals(Equilibrium(result.actuation, result.forward))
     return float(r @ r)
 
 
@@ -122,7 +122,7 @@ def test_reduced_and_full_space_methods_agree(solver):
         assert_reached_within_bounds(reduced, problem)
         confirmed = solver.solve(target, previous=reduced, method="nlp")
         assert_reached_within_bounds(confirmed, problem)
-        assert np.allclose(confirmed.moments, reduced.moments, atol=1e-3 * 0.1)
+        assert np.allclose(confirmed.actuation, reduced.actuation, atol=1e-3 * 0.1)
         assert objective_value(problem, target, confirmed, weights) == pytest.approx(
             objective_value(problem, target, reduced, weights), rel=1e-6)
         cold_nlp = solver.solve(target, method="nlp")
@@ -139,7 +139,7 @@ def test_an_unreachable_target_is_reported_with_the_true_closest_tip():
     assert "unreachable within the bounds: closest tip" in result.status
     assert result.active_bounds and result.bounds_respected
     assert result.forward.converged and result.tip_error_L > 1e-2
-    assert np.all(np.abs(result.moments) <= 0.01)
+    assert np.all(np.abs(result.actuation) <= 0.01)
     # no forward solve of moments inside the bounds comes closer than the reported tip
     problem = solver.problem
     rng = np.random.default_rng(7)
@@ -165,7 +165,7 @@ def test_bounds_are_solve_time_data(solver):
     built = InverseSolver(inverse_problem(inverse_scene(max_moment=0.01))).solve(target)
     assert tight.outcome == built.outcome == "unreachable"
     assert abs(tight.tip_error_L - built.tip_error_L) < 1e-6
-    assert np.all(np.abs(tight.moments) <= 0.01)
+    assert np.all(np.abs(tight.actuation) <= 0.01)
 
 
 @pytest.mark.parametrize("call, message", [
@@ -209,7 +209,7 @@ def test_the_paper_ism_reproduces_a_target_the_actuators_can_produce(solver):
     e = forward.nodal_coordinates
     target = TargetShape("producible", np.zeros((4, 3)), None, e, L)
     result = solver.solve(target, method="ism")
-    assert np.allclose(result.moments, moments, rtol=1e-6, atol=1e-9)
+    assert np.allclose(result.actuation, moments, rtol=1e-6, atol=1e-9)
     assert result.reached and result.tip_error_L <= 1e-8
 
 

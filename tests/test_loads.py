@@ -4,12 +4,12 @@ every back end."""
 import numpy as np
 import pytest
 
-from ancf_opt.forward import ForwardSolver
-from ancf_opt.model import dense_tangent
+from ancf_opt.banded import dense_tangent
 from ancf_opt.scene import build_model, load_cases, parse_scene
 from ancf_opt.validation.references import elastica_follower_tip_force, elastica_tip_force
 
 from conftest import scene_dict
+from test_cables import solve_tip
 
 LENGTH, DIAMETER, YOUNG = 0.4, 0.02, 40e6
 EI = YOUNG * np.pi * (DIAMETER / 2) ** 4 / 4
@@ -22,14 +22,6 @@ def follower_scene(elements: int, direction=(0.0, 0.0, -1.0), **solver) -> dict:
                       loads=[{"kind": "force", "node": "tip", "direction": list(direction),
                               "magnitude": ALPHA, "unit": "EI/L^2", "frame": "section"}],
                       cases={"parameter": "scale", "values": [1.0]}, solver=solver)
-
-
-def solve_tip(data: dict) -> np.ndarray:
-    scene = parse_scene(data)
-    model = build_model(scene)
-    result = ForwardSolver(model, scene.solver).solve(load_cases(scene)[0].loads)
-    assert result.converged, result.status
-    return model.tip_position(result.nodal_coordinates)
 
 
 @pytest.mark.parametrize("elements, tolerance", [(16, 1.5e-6), (32, 6e-8)])

@@ -9,6 +9,7 @@ from pathlib import Path
 
 
 from ancf_opt.scene import read as scene_module
+from ancf_opt.scene import table as table_module
 from ancf_opt.scene import SceneError, parse_scene
 from ancf_opt.scene.keys import STUDY_KEYS, Described, all_keys, reference_markdown, \
     scene_keys
@@ -67,16 +68,16 @@ def every_key_scenes() -> list[dict]:
 
 
 def read_keys() -> list[tuple[str, object, str]]:
-    scene_module._Table.read = []
+    table_module.Table.read = []
     try:
         for data in every_key_scenes():
             parse_scene(data)
         # arrays of tables ([[loads]], boundary.fix) are listed by their entries' keys
         containers = {k.name.split("[]")[0] for k in scene_keys() if "[]" in k.name}
         return [(re.sub(r"\[\d+\]", "[]", key), default, kind)
-                for key, default, kind in scene_module._Table.read if key not in containers]
+                for key, default, kind in table_module.Table.read if key not in containers]
     finally:
-        scene_module._Table.read = None
+        table_module.Table.read = None
 
 
 def test_the_reference_lists_exactly_the_keys_the_reader_reads():

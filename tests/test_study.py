@@ -10,9 +10,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import ancf_opt.study
+import ancf_opt.study.tasks
 from ancf_opt.inverse import ActuatorBounds, InverseSolver
-from ancf_opt.plots import plot_workspaces
+from ancf_opt.study.figures import plot_workspaces
 from ancf_opt.scene import SceneError, inverse_problem, parse_scene, target_shapes
 from ancf_opt.study import design_scene, parse_study, run_study
 from ancf_opt.target import TipTarget, target_shape
@@ -102,7 +102,7 @@ def test_required_actuation_is_the_smallest_bound_that_reaches_all_targets(tmp_p
             built.append(problem)
             super().__init__(problem)
 
-    monkeypatch.setattr(ancf_opt.study, "InverseSolver", CountingSolver)
+    monkeypatch.setattr(ancf_opt.study.tasks, "InverseSolver", CountingSolver)
     document = run_study(study, tmp_path)
     assert len(built) == 1                  # every bisection probe reuses one solver
     (design,) = document["designs"]

@@ -53,13 +53,13 @@ def test_a_resumed_study_recomputes_tasks_whose_inputs_changed(tmp_path):
 
 def test_a_resumed_study_recomputes_tasks_computed_by_other_code(tmp_path, monkeypatch):
     # The version alone did not change between two working copies of one release.
-    import ancf_opt.study as study_module
+    import ancf_opt.study.tasks as study_module
     study = parse_study(small_study(max_moment=[0.01]))
     run_study(study, tmp_path)
     calls = []
     run_study(study, tmp_path, progress=lambda d, t, n: calls.append((d, n)))
     assert calls[0][1] == "resumed"
-    monkeypatch.setattr(study_module, "_source_digest", lambda: "other source")
+    monkeypatch.setattr(study_module, "source_digest", lambda: "other source")
     calls = []
     run_study(study, tmp_path, progress=lambda d, t, n: calls.append((d, n)))
     assert calls[0] == (0, "start")
@@ -334,7 +334,7 @@ def test_study_workers_end_with_their_parent(tmp_path):
         from concurrent.futures import ProcessPoolExecutor
         from multiprocessing import get_context
         sys.path.insert(0, {str(ROOT)!r})
-        from ancf_opt.study import _exit_with_parent
+        from ancf_opt.study.run import _exit_with_parent
         if __name__ == "__main__":
             pool = ProcessPoolExecutor(1, mp_context=get_context("spawn"),
                                        initializer=_exit_with_parent, initargs=(os.getpid(),))

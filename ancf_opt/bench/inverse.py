@@ -132,7 +132,7 @@ def _precision_sweep(scene: Scene, sets: dict, repeats: int) -> list[dict]:
                          "median_evaluations": summary["median_evaluations"],
                          "worst_tip_error_L": summary["worst_tip_error_L"],
                          "max_moment_difference_Nm": max(
-                             float(np.max(np.abs(r.moments - c.moments)))
+                             float(np.max(np.abs(r.actuation - c.actuation)))
                              for r, c in zip(results, reference[name]))})
     return rows
 
@@ -158,7 +158,7 @@ def run_inverse_benchmark(scene: Scene, folder: ResultFolder, repeats: int = 5,
                                                "iterations": r.iterations,
                                                "evaluations": r.evaluations,
                                                "tip_error_L": r.tip_error_L,
-                                               "max_moment_Nm": float(np.max(np.abs(r.moments))),
+                                               "max_moment_Nm": float(np.max(np.abs(r.actuation))),
                                                "outcome": r.outcome}
                                               for r, t in zip(results, times)]}
         cold = [solver.solve(t) for t in randoms]
@@ -172,7 +172,7 @@ def run_inverse_benchmark(scene: Scene, folder: ResultFolder, repeats: int = 5,
     ism, ism_times, _ = _trajectory(solver, trajectory, 1, "ism")
     report["ism_trajectory"] = {**_summary(ism, ism_times), "per_target": [
         {"target": r.name, "tip_error_L": r.tip_error_L,
-         "max_moment_Nm": float(np.max(np.abs(r.moments)))} for r in ism]}
+         "max_moment_Nm": float(np.max(np.abs(r.actuation)))} for r in ism]}
     report["time_shares_random_warm"] = _time_shares(solver,
                                                      lambda: solver.trajectory(randoms))
     report["time_shares_trajectory"] = _time_shares(solver,

@@ -22,7 +22,7 @@ from ..output import ResultFolder
 from ..codegen import temporary_cache
 from ..forward import ForwardSolver
 from ..inverse import InverseSolver
-from ..model import ElementFunctions
+from ..element_functions import ElementFunctions
 from ..scene import build_model, inverse_problem, load_cases, parse_scene, \
     read_scene_file, target_shapes
 

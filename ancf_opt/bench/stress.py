@@ -179,7 +179,7 @@ def _run_inverse(scene_dict: dict, reachable: bool) -> dict:
     record = {"converged": result.reached, "outcome": result.outcome, "status": result.status,
               "newton_iterations": result.iterations, "error_L": result.tip_error_L,
               "solve_s": result.total_time_s, "active_bounds": result.active_bounds,
-              "finite": bool(np.all(np.isfinite(result.moments)))}
+              "finite": bool(np.all(np.isfinite(result.actuation)))}
     # Reached where expected, or decided unreachable where expected: ok. Reached where
     # the target is known to be out of reach: wrong. Anything else is reported.
     expected = result.reached if reachable else result.outcome == "unreachable"

@@ -91,7 +91,7 @@ def _trajectory(problem, targets) -> dict:
             "first_ms": 1e3 * results[0].total_time_s,
             "warm_ms_median": 1e3 * statistics.median(warm), "warm_ms_max": 1e3 * max(warm),
             "forward_solves_median": statistics.median(r.evaluations for r in results[1:]),
-            "min_tension_N": float(min(r.moments.min() for r in results))}
+            "min_tension_N": float(min(r.actuation.min() for r in results))}
 
 
 def run_tendon_benchmark(data: dict, folder: ResultFolder, repeats: int = 7,

@@ -90,6 +90,8 @@ class Actuation:
     kind = "moments"
     load_type = Moment
     """The load class of an actuator: the model's last ``count`` loads are of it."""
+    identified_by = "nodes"
+    """What ``identifiers`` number, in words for status texts."""
     unit = "N m"
     pull_only = False
 
@@ -116,6 +118,7 @@ class CableActuation:
 
     kind = "cables"
     load_type = CableLoad
+    identified_by = "cables"
     unit = "N"
     pull_only = True
 

@@ -28,8 +28,8 @@ class NlpState:
 
 @dataclass
 class InverseResult:
-    """One target: the actuator values ``moments`` (n_act,), moments [N m] or, for cable
-    actuation, tensions [N], and their forward check.
+    """One target: the actuator values ``actuation`` (n_act,), moments [N m] about their
+    axes or, for cable actuation, tensions [N], and their forward check.
 
     outcome: see :data:`Outcome`; status: how the method ended, and why when not
     reached; solver_success: the method's own solver reported convergence; iterations:
@@ -45,7 +45,7 @@ class InverseResult:
     name: str
     method: str
     target_tip: np.ndarray
-    moments: np.ndarray
+    actuation: np.ndarray
     outcome: Outcome
     status: str
     solver_success: bool

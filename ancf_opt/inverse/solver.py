@@ -159,14 +159,14 @@ class InverseSolver:
         if previous is not None and not isinstance(previous, InverseResult):
             raise TypeError(f"previous: expected an InverseResult of this solver, got "
                             f"{type(previous).__name__}")
-        if previous is not None and np.shape(previous.moments) != \
+        if previous is not None and np.shape(previous.actuation) != \
                 (self.problem.actuation.count,):
             raise ValueError(f"previous: a result with {self.problem.actuation.count} "
-                             f"actuators is needed, got one with {np.size(previous.moments)}")
+                             f"actuators is needed, got one with {np.size(previous.actuation)}")
         if not (self.problem.settings.warm_start and previous is not None
                 and previous.forward is not None and previous.forward.converged):
             return None
-        return Equilibrium(np.asarray(previous.moments, dtype=float), previous.forward)
+        return Equilibrium(np.asarray(previous.actuation, dtype=float), previous.forward)
 
     def _reaches(self, equilibrium: Equilibrium, target: _Target) -> bool:
         return equilibrium.forward.converged and \
@@ -387,16 +387,18 @@ class InverseSolver:
             outcome = "unreachable"
             status = (f"{status}; unreachable within the bounds: closest tip {error:.3g} L "
                       f"away at {np.round(tip, 6).tolist()} m"
-                      + (f", bounds active at nodes {active}" if active else ""))
+                      + (f", bounds active at {problem.actuation.identified_by} {active}"
+                         if active else ""))
         else:
             outcome = "failed"
             status = (f"{status}; target not reached ({error:.3g} L away) and no stationary "
                       f"closest point found" if method != "ism" else
-                      f"{status}; the moments miss the target by {error:.3g} L")
+                      f"{status}; the {problem.actuation.kind} miss the target by "
+                      f"{error:.3g} L")
         if not respected:
-            status += "; moments outside the actuator bounds"
+            status += f"; {problem.actuation.kind} outside the actuator bounds"
         return InverseResult(
-            name=target.name, method=method, target_tip=target.tip, moments=moments,
+            name=target.name, method=method, target_tip=target.tip, actuation=moments,
             outcome=outcome, status=status, solver_success=attempt.success,
             iterations=attempt.iterations, evaluations=evaluations, solve_time_s=solve_time,
             check_time_s=check_time, tip_error_L=error, tip=tip, active_bounds=active,

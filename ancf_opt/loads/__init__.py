@@ -9,8 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .base import Batch, Block, ConstantBlock, Load, Mesh, NotPlanar, TermFunctions, \
-    batch_blocks
+from .base import Batch, Block, ConstantBlock, ElementPoint, Load, Mesh, NotPlanar, \
+    TermFunctions, batch_blocks
 from .cable import CableLoad
 from .force import PointForce
 from .gravity import Gravity, gravity_generalized_forces
@@ -18,7 +18,7 @@ from .moment import MOMENT_FRAMES, Moment, MomentFrame, angular_velocity, \
     velocity_transformation_function
 from .section_force import SectionForce
 
-__all__ = ["Batch", "Block", "CableLoad", "ConstantBlock", "Gravity", "Load", "MOMENT_FRAMES",
+__all__ = ["Batch", "Block", "CableLoad", "ConstantBlock", "ElementPoint", "Gravity", "Load", "MOMENT_FRAMES",
            "Mesh", "Moment", "MomentFrame", "NotPlanar", "PointForce", "SectionForce",
            "TermFunctions", "angular_velocity", "batch_blocks", "gravity_generalized_forces",
            "unit_direction", "velocity_transformation_function"]

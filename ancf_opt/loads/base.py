@@ -106,6 +106,22 @@ class ConstantBlock:
     matrix: np.ndarray
 
 
+@dataclass(frozen=True)
+class ElementPoint:
+    """Where a load acts on the mesh: element ``element`` (0-based) at ``xi`` in [0, 1],
+    section coordinates (y, z) [m]; ``check`` that the element exists."""
+
+    element: int
+    xi: float = 0.0
+    y: float = 0.0
+    z: float = 0.0
+
+    def check(self, mesh: Mesh) -> None:
+        if not 0 <= self.element < mesh.n_elements:
+            raise ValueError(f"{type(self).__name__} on element {self.element}: the mesh "
+                             f"has {mesh.n_elements} elements")
+
+
 @runtime_checkable
 class Load(Protocol):
     """A load kind. ``n_parameters``: entries of u it takes (3 for a vector, 1 for a

@@ -7,25 +7,15 @@ from typing import ClassVar
 import numpy as np
 
 from ..element import shape_function_matrix
-from .base import Block, ConstantBlock, Mesh
+from .base import Block, ConstantBlock, ElementPoint, Mesh
 
 
 @dataclass(frozen=True)
-class PointForce:
+class PointForce(ElementPoint):
     """A force [N] (3 parameters, structure frame) at the material point (xi l, y, z)
     of element ``element`` (0-based; y, z [m] in the reference section)."""
 
-    element: int
-    xi: float = 0.0
-    y: float = 0.0
-    z: float = 0.0
-
     n_parameters: ClassVar[int] = 3
-
-    def check(self, mesh: Mesh) -> None:
-        if not 0 <= self.element < mesh.n_elements:
-            raise ValueError(f"force on element {self.element}: the mesh has "
-                             f"{mesh.n_elements} elements")
 
     def constant_blocks(self, mesh: Mesh, slots: np.ndarray) -> list[ConstantBlock]:
         s = shape_function_matrix(self.xi, self.y, self.z, mesh.element_lengths[self.element])

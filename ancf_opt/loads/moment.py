@@ -10,7 +10,7 @@ import casadi as ca
 import numpy as np
 
 from ..element import COORDINATES_PER_ELEMENT, gradient_matrix
-from .base import Block, ConstantBlock, Mesh, TermFunctions
+from .base import Block, ConstantBlock, ElementPoint, Mesh, TermFunctions
 
 MomentFrame = Literal["gradients", "section"]
 MOMENT_FRAMES = ("gradients", "section")
@@ -78,19 +78,11 @@ def moment_functions(velocity_transformation: ca.Function) -> TermFunctions:
 
 
 @dataclass(frozen=True)
-class Moment:
+class Moment(ElementPoint):
     """A Cartesian moment [N m] (3 parameters, structure frame) on the centre line at
-    ``xi`` of element ``element`` (0-based), through G (Eq. 34)."""
-
-    element: int
-    xi: float = 0.0
+    ``xi`` of element ``element`` (0-based), through G (Eq. 34); y, z unused."""
 
     n_parameters: ClassVar[int] = 3
-
-    def check(self, mesh: Mesh) -> None:
-        if not 0 <= self.element < mesh.n_elements:
-            raise ValueError(f"moment on element {self.element}: the mesh has "
-                             f"{mesh.n_elements} elements")
 
     def constant_blocks(self, mesh: Mesh, slots: np.ndarray) -> list[ConstantBlock]:
         return []

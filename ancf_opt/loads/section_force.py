@@ -19,7 +19,7 @@ import numpy as np
 
 from ..cables import cable_point
 from ..element import COORDINATES_PER_ELEMENT, centre_line_gradient, directors, section_frame
-from .base import Block, ConstantBlock, Mesh, NotPlanar, TermFunctions
+from .base import Block, ConstantBlock, ElementPoint, Mesh, NotPlanar, TermFunctions
 
 
 @lru_cache(maxsize=None)
@@ -38,22 +38,12 @@ def section_force_functions(rigid_section: bool) -> TermFunctions:
 
 
 @dataclass(frozen=True)
-class SectionForce:
+class SectionForce(ElementPoint):
     """A force [N] (3 parameters: its components along t, n2, n3 of the deformed
     section) at section coordinates (y, z) [m] of the section at ``xi`` of element
     ``element`` (0-based)."""
 
-    element: int
-    xi: float = 0.0
-    y: float = 0.0
-    z: float = 0.0
-
     n_parameters: ClassVar[int] = 3
-
-    def check(self, mesh: Mesh) -> None:
-        if not 0 <= self.element < mesh.n_elements:
-            raise ValueError(f"force on element {self.element}: the mesh has "
-                             f"{mesh.n_elements} elements")
 
     def constant_blocks(self, mesh: Mesh, slots: np.ndarray) -> list[ConstantBlock]:
         return []

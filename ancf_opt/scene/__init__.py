@@ -1,4 +1,6 @@
-"""Scene files (TOML): read and check once (:mod:`.read`), the checked records
+"""Scene files (TOML): read and check once (:mod:`.read`, with :mod:`.table` for typed
+keys, :mod:`.robot` for the robot's tables, :mod:`.actions` for loads, cables, targets
+and the inverse problem), the checked records
 (:mod:`.spec`), their keys (:mod:`.keys`, the scene reference), and the build of the
 model, load cases, target shapes and inverse problem (:mod:`.build`).
 
@@ -7,7 +9,8 @@ target_shapes / inverse_problem``.
 """
 from .build import (average_bending_stiffness, build_model, inverse_problem, is_planar,
                     load_cases, reference_bending_stiffness, target_shapes)
-from .read import LIMITS, load_scene, parse_scene, read_scene_file
+from .read import load_scene, parse_scene, read_scene_file
+from .table import LIMITS
 from .spec import COORDINATE_NAMES, LOAD_UNITS, LoadCase, Scene, SceneError
 
 __all__ = ["COORDINATE_NAMES", "LIMITS", "LOAD_UNITS", "LoadCase", "Scene", "SceneError",

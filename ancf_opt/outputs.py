@@ -1,0 +1,160 @@
+"""What a solve writes: one registry entry per output file (its name, whether the run
+has it, whether it is a figure, and its writer), so a new output is one entry and the
+result set's file names come from the same list."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from .scene import Scene
+
+
+@dataclass(frozen=True)
+class Output:
+    """One file of a result set: ``applies(scene, run)`` says whether this run has it,
+    ``write(scene, run, path)`` writes it; a ``figure`` is skipped with --no-plot."""
+
+    file: str
+    write: Callable[[Scene, object, Path], None]
+    applies: Callable[[Scene, object], bool] = lambda scene, run: True
+    figure: bool = True
+
+
+def _what(scene: Scene) -> str:
+    return f"{scene.elastic.name} model, {scene.n_elements} elements"
+
+
+def _lengths(run) -> np.ndarray:
+    return run.model.properties[:, 0]
+
+
+def _json(scene, run, path):
+    from .output import write_json_atomically
+    write_json_atomically(path, run.document)
+
+
+def _vtk(shapes):
+    def write(scene, run, path):
+        from .export import write_shapes_vtk
+        write_shapes_vtk(shapes(run), _lengths(run), path)
+    return write
+
+
+def _shapes(scene, run, path):
+    from .plots import plot_shapes
+    plot_shapes(run.shapes, _lengths(run), path, f"{scene.name}: deformed shapes ({_what(scene)})")
+
+
+def _shapes_3d(scene, run, path):
+    from .plots import plot_robot_3d
+    plot_robot_3d(run.model, run.shapes, path,
+                  f"{scene.name}: deformed shapes and cables ({_what(scene)})")
+
+
+def _strain(scene, run, path):
+    from .plots import plot_axial_strain
+    plot_axial_strain(run.model, run.shapes, path,
+                      f"{scene.name}: axial Green-Lagrange strain ({_what(scene)})")
+
+
+def _cross_section(scene, run, path):
+    from .plots import plot_cross_section
+    plot_cross_section(run.model, run.shapes, path, f"{scene.name}: cross-section "
+                       f"deformation per element ({_what(scene)})")
+
+
+def _targets(scene, run, path):
+    from .plots import plot_targets
+    plot_targets(run.targets, _lengths(run), path,
+                 f"{scene.name}: B-spline target shapes ({scene.n_elements} elements)")
+
+
+def _main_results(run) -> list:
+    return run.results[run.document["method"]]
+
+
+def _verified_shapes(run) -> list:
+    return [(r.name, r.forward.nodal_coordinates) for r in _main_results(run)]
+
+
+def _inverse_title(scene: Scene) -> str:
+    return f"{scene.name}, {scene.n_elements} elements"
+
+
+def _inverse_shapes(scene, run, path):
+    from .plots import plot_inverse_shapes
+    plot_inverse_shapes(run.model, run.targets, run.results, path,
+                        f"{_inverse_title(scene)}: forward-verified shapes")
+
+
+def _cables(scene, run, path):
+    from .plots import plot_cable_actuation
+    records = run.document["methods"][run.document["method"]]
+    plot_cable_actuation(run.document["cables"], run.document["actuator_bounds"][1],
+                         np.array([r["tensions"] for r in records]),
+                         np.array([r["cable_length_changes_mm"] for r in records]),
+                         [r["name"] for r in records], path,
+                         f"{_inverse_title(scene)}: cable tensions and length changes")
+
+
+def _inverse_3d(scene, run, path):
+    from .plots import plot_robot_3d
+    plot_robot_3d(run.model, _verified_shapes(run), path,
+                  f"{_inverse_title(scene)}: forward-verified shapes and cables",
+                  np.array([t.control_points[-1] for t in run.targets]))
+
+
+def _moments(scene, run, path):
+    from .plots import plot_inverse_moments
+    plot_inverse_moments(run.document["actuated_nodes"], run.document["actuator_bounds"],
+                         run.results, path, f"{_inverse_title(scene)}: moments per actuated node")
+
+
+def _tip_error(scene, run, path):
+    from .plots import plot_inverse_tip_error
+    plot_inverse_tip_error(run.results, run.document["tip_tolerance_L"], path,
+                           f"{_inverse_title(scene)}: tip error after the forward check")
+
+
+def _cable_actuated(scene, run) -> bool:
+    return scene.inverse.actuation == "cables"
+
+
+FORWARD_OUTPUTS = (
+    Output("result.json", _json, figure=False),
+    Output("shapes.vtu", _vtk(lambda run: run.shapes), lambda s, run: bool(run.shapes), False),
+    Output("shape.png", _shapes, lambda s, run: bool(run.shapes)),
+    Output("shape_3d.png", _shapes_3d, lambda s, run: bool(run.shapes) and bool(s.cables)),
+    Output("strain.png", _strain, lambda s, run: bool(run.shapes)),
+    Output("cross_section.png", _cross_section,
+           lambda s, run: bool(run.shapes) and not run.model.elastic.rigid_section),
+    Output("target.png", _targets, lambda s, run: bool(run.targets)),
+)
+"""The outputs of a forward or target-shape scene."""
+
+INVERSE_OUTPUTS = (
+    Output("result.json", _json, figure=False),
+    Output("shapes.vtu", _vtk(_verified_shapes), figure=False),
+    Output("inverse_shapes.png", _inverse_shapes),
+    Output("inverse_cables.png", _cables, _cable_actuated),
+    Output("inverse_shapes_3d.png", _inverse_3d, _cable_actuated),
+    Output("inverse_moments.png", _moments, lambda s, run: not _cable_actuated(s, run)),
+    Output("inverse_tip_error.png", _tip_error),
+    Output("target.png", _targets),
+)
+"""The outputs of an inverse scene."""
+
+RESULT_FILES = tuple(dict.fromkeys(o.file for o in FORWARD_OUTPUTS + INVERSE_OUTPUTS))
+"""The files of a solve's result set (an output folder holds these and nothing else)."""
+
+
+def write_outputs(outputs: tuple[Output, ...], scene: Scene, run, path: Callable[[str], Path],
+                  figures: bool = True) -> None:
+    """Every output of ``outputs`` that this run has, at ``path(file)``; figures only
+    with ``figures``."""
+    for output in outputs:
+        if (figures or not output.figure) and output.applies(scene, run):
+            output.write(scene, run, path(output.file))

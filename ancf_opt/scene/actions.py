@@ -1,0 +1,303 @@
+"""Reading what acts on the robot and what is asked of it: loads, cases, cables, tip
+targets, the inverse problem and the solver settings."""
+from __future__ import annotations
+
+import math
+from dataclasses import fields
+from typing import Any
+
+import numpy as np
+
+from ..cables import CHANNEL_POINTS, Cable
+from ..cross_section import CircularSection
+from ..settings import ForwardSettings
+from ..inverse import ActuatorBounds, InverseSettings
+from ..target import PARAMETERIZATIONS, TargetError, TipTarget, control_points
+from .spec import LOAD_UNITS, CableSpec, CaseSpec, InverseSpec, LoadSpec, SceneError
+from .table import MAX_LOAD, Table, check_direction, check_type, node_number
+
+MAX_CABLE_ANGLE = 720.0
+"""[deg] A cable's angle in the section: any place is within one turn; two allow
+routings written from -360 to 360."""
+MAX_TURN_PER_ELEMENT = 360.0
+"""[deg] of twist per element length at the most."""
+
+ACTUATIONS = ("moments", "cables")
+"""The choices of inverse.actuation."""
+
+LOAD_FRAMES = ("body", "structure", "section")
+"""The frames of a load's direction: the base's body frame, the structure frame, or (a
+force only) the deformed section's frame (t, n2, n3): a force that follows the section."""
+
+def read_load(t: Table, index: int, n_elements: int) -> LoadSpec:
+    key = f"loads[{index}]"
+    kind = t.get("kind", kind="str")
+    if kind not in ("force", "moment", "gravity"):
+        raise SceneError(f"{key}.kind: unknown {kind!r}; choose force, moment or gravity")
+    direction = check_direction(t.get("direction"), f"{key}.direction")
+    magnitude = t.get("magnitude", kind="number")
+    unit = t.get("unit", "1", kind="str")
+    if unit not in LOAD_UNITS:
+        raise SceneError(f"{key}.unit: unknown {unit!r}; choose one of {', '.join(LOAD_UNITS)}")
+    frame = t.get("frame", "body", kind="str")
+    frames = LOAD_FRAMES if kind == "force" else LOAD_FRAMES[:2]
+    if frame not in frames:
+        raise SceneError(f"{key}.frame: choose {', '.join(frames)}"
+                         + (" (section: forces only)" if frame == "section" else "")
+                         + f", got {frame!r}")
+    node = element = None
+    xi = y = z = 0.0
+    if kind != "gravity":
+        raw_node = t.get("node", None)
+        if raw_node is not None:
+            node = node_number(raw_node, f"{key}.node", 1, n_elements + 1)
+        else:
+            element = t.get("element", kind="int")
+            if not 1 <= element <= n_elements:
+                raise SceneError(f"{key}.element: element {element} does not exist "
+                                 f"(elements 1..{n_elements})")
+            xi = t.get("xi", 0.0, kind="number")
+            if not 0 <= xi <= 1:
+                raise SceneError(f"{key}.xi: must lie in [0, 1], got {xi}")
+        if kind == "force":
+            y = t.get("y", 0.0, kind="number")
+            z = t.get("z", 0.0, kind="number")
+    scaled = t.get("scaled", kind != "gravity", kind="bool")
+    name = t.get("name", f"{kind} {index + 1}", kind="str")
+    t.finish()
+    return LoadSpec(kind, direction, magnitude, unit, frame, node, element, xi, y, z, scaled, name)
+
+
+def read_cases(t: Table) -> CaseSpec:
+    parameter = t.get("parameter", "scale", kind="str")
+    values = t.get("values", [1.0])
+    if not isinstance(values, list) or not values:
+        raise SceneError("cases.values: expected a non-empty list of numbers")
+    values = tuple(check_type(v, "number", f"cases.values[{i}]") for i, v in enumerate(values))
+    t.finish()
+    return CaseSpec(parameter, values)
+
+
+def read_cable(t: Table, index: int, length: float,
+                sections: tuple[CircularSection, ...], cable_actuated: bool) -> CableSpec:
+    """One [[cables]] entry, checked against the mesh and the sections it runs through."""
+    key = f"cables[{index}]"
+    n = len(sections)
+    name = t.get("name", f"cable {index + 1}", kind="str")
+    offset = t.get("offset", kind="number")
+    offset_end = t.get("offset_end", offset, kind="number")
+    angle_deg = t.get("angle", 0.0, kind="number")
+    if not abs(angle_deg) <= MAX_CABLE_ANGLE:
+        raise SceneError(f"{key}.angle: {angle_deg:g} deg; give the place in the section "
+                         f"within +-{MAX_CABLE_ANGLE:g} deg")
+    twist_deg = t.get("twist", 0.0, kind="number")
+    max_twist = MAX_TURN_PER_ELEMENT * n / length
+    if not abs(twist_deg) <= max_twist:
+        raise SceneError(f"{key}.twist: {twist_deg:g} deg/m is more than one turn per element "
+                         f"length ({max_twist:g} deg/m on this mesh), which the channel's "
+                         f"{CHANNEL_POINTS} Gauss points per element cannot follow")
+    angle, twist = math.radians(angle_deg), math.radians(twist_deg)
+    node = node_number(t.get("termination", "tip"), f"{key}.termination", 2, n + 1)
+    termination = length * (node - 1) / n
+    raw_guides = t.get("guides", "nodes")
+    if raw_guides == "nodes":
+        guides = tuple(length * k / n for k in range(1, node))
+    elif raw_guides == "channel":
+        guides = "channel"
+    elif isinstance(raw_guides, list):
+        if not raw_guides:
+            raise SceneError(f"{key}.guides: a cable needs at least one guide; give arc "
+                             f"positions [m], \"nodes\" or \"channel\"")
+        values = [check_type(v, "number", f"{key}.guides[{i}]")
+                  for i, v in enumerate(raw_guides)]
+        if any(not 0 < v <= termination * (1 + 1e-12) for v in values) or \
+                any(b <= a for a, b in zip(values, values[1:])):
+            raise SceneError(f"{key}.guides: arc positions must increase within (0, "
+                             f"{termination:g}] m (the termination)")
+        # The termination is the cable's last guide, whether listed or not.
+        guides = tuple(values[:-1]) + (termination,) if math.isclose(
+            values[-1], termination, rel_tol=1e-12) else tuple(values) + (termination,)
+    else:
+        raise SceneError(f"{key}.guides: expected \"nodes\", \"channel\" or a list of arc "
+                         f"positions [m], got {raw_guides!r}")
+    tension = t.get("tension", None, kind="number")
+    if cable_actuated and tension is not None:
+        raise SceneError(f"{key}.tension: the tensions are the unknowns when "
+                         f"inverse.actuation = \"cables\"; remove it")
+    if not cable_actuated and tension is None:
+        raise SceneError(f"{key}.tension: missing required key (the cable's tension [N])")
+    if tension is not None and not (0 <= tension <= MAX_LOAD):
+        raise SceneError(f"{key}.tension: a cable can only pull: 0 <= tension <= "
+                         f"{MAX_LOAD:g} N, got {tension:g}")
+    max_tension = t.get("max_tension", math.inf if not cable_actuated else ..., kind="number")
+    if not max_tension > 0 or (cable_actuated and not math.isfinite(max_tension)) \
+            or (math.isfinite(max_tension) and max_tension > MAX_LOAD):
+        raise SceneError(f"{key}.max_tension: must be a finite number in (0, {MAX_LOAD:g}] N, "
+                         f"got {max_tension:g}")
+    if tension is not None and tension > max_tension:
+        raise SceneError(f"{key}.tension: {tension:g} N exceeds max_tension = "
+                         f"{max_tension:g} N")
+    scaled = t.get("scaled", True, kind="bool")
+    t.finish()
+    try:
+        cable = Cable(offset=offset, termination=termination, angle=angle, twist=twist,
+                      offset_end=offset_end, guides=guides, name=name)
+    except ValueError as err:
+        raise SceneError(f"{key}: {err}") from None
+    _check_cable_inside(cable, sections, length, key)
+    return CableSpec(cable, tension, scaled, max_tension)
+
+
+def _check_cable_inside(cable: Cable, sections: tuple[CircularSection, ...], length: float,
+                        key: str) -> None:
+    """The cable's offset within every section it runs through (the offset is linear in
+    s, so the ends of each element's stretch decide)."""
+    n = len(sections)
+    for j, section in enumerate(sections):
+        start = length * j / n
+        if start >= cable.termination * (1 - 1e-12):
+            break
+        for s in (start, min(length * (j + 1) / n, cable.termination)):
+            rho = float(cable.radius(s))
+            which = "offset_end" if s > 0.5 * cable.termination else "offset"
+            if rho < 0 or rho >= section.outer_radius:
+                raise SceneError(f"{key}.{which}: the cable runs {rho:g} m off the centre line "
+                                 f"at s = {s:g} m, outside the section of element {j + 1} "
+                                 f"(outer radius {section.outer_radius:g} m)")
+            if section.inner_radius > 0 and rho <= section.inner_radius:
+                raise SceneError(f"{key}.{which}: the cable runs {rho:g} m off the centre line "
+                                 f"at s = {s:g} m, inside the bore of element {j + 1} "
+                                 f"(inner radius {section.inner_radius:g} m)")
+
+
+def read_targets(raw: Any, base, rotation, length: float) -> tuple[TipTarget, ...]:
+    """[[targets]] entries; each is checked against the tip-target rule here, once."""
+    if not isinstance(raw, list):
+        raise SceneError("targets: expected [[targets]] entries")
+    targets = []
+    for i, entry in enumerate(raw):
+        key = f"targets[{i}]"
+        t = Table(entry, key)
+        tip = t.get("tip", kind="point")
+        direction = t.get("tip_direction", None)
+        if direction is not None:
+            direction = check_direction(direction, f"{key}.tip_direction")
+        via = t.get("intermediate_points", [])
+        if not isinstance(via, list):
+            raise SceneError(f"{key}.intermediate_points: expected a list of points")
+        via = tuple(check_type(p, "point", f"{key}.intermediate_points[{k}]")
+                    for k, p in enumerate(via))
+        parameterization = t.get("parameterization", "arc_length", kind="str")
+        if parameterization not in PARAMETERIZATIONS:
+            raise SceneError(f"{key}.parameterization: unknown {parameterization!r}; choose "
+                             f"one of {', '.join(PARAMETERIZATIONS)}")
+        target = TipTarget(tip, direction, via, t.get("name", f"target {i + 1}", kind="str"),
+                           parameterization)
+        t.finish()
+        try:
+            control_points(target, np.array(base), np.array(rotation), length)
+        except TargetError as err:
+            raise SceneError(f"{key}.tip: {err}") from None
+        targets.append(target)
+    return tuple(targets)
+
+
+def _bounds(value: Any, n: int, key: str) -> tuple[float, ...]:
+    if isinstance(value, list):
+        if len(value) != n:
+            raise SceneError(f"{key}: expected one bound per actuated node ({n}), "
+                             f"got {len(value)}")
+        return tuple(check_type(v, "number", f"{key}[{i}]") for i, v in enumerate(value))
+    return (check_type(value, "number", key),) * n
+
+
+def read_inverse(t: Table, n_elements: int, cables: tuple[CableSpec, ...]) -> InverseSpec:
+    actuation = actuation_choice(t.data)
+    t.get("actuation", "moments", kind="str")
+    if actuation == "cables":
+        if not cables:
+            raise SceneError("inverse.actuation: \"cables\" needs [[cables]] entries")
+        nodes, axes, frame = (), (), "body"
+        lower = (0.0,) * len(cables)
+        upper = tuple(c.max_tension for c in cables)
+    else:
+        nodes, axes, frame, lower, upper = _read_moment_actuation(t, n_elements)
+    kinds = {"str": "str", "float": "number", "int": "int", "bool": "bool",
+             "Method": "str", "Formulation": "str"}
+    kwargs = {f.name: t.get(f.name, kind=kinds.get(f.type, "str"))
+              for f in fields(InverseSettings) if f.name in t.data}
+    compare = t.get("compare_ism", actuation == "moments", kind="bool")
+    t.finish()
+    try:
+        settings = InverseSettings(**kwargs)
+    except ValueError as err:
+        raise SceneError(str(err)) from None
+    return InverseSpec(actuation, tuple(nodes), axes, frame, lower, upper, settings, compare)
+
+
+def actuation_choice(inverse: Any) -> str | None:
+    """inverse.actuation (None without an [inverse] table), checked: the cables of a scene
+    are read by what it says."""
+    if not isinstance(inverse, dict):
+        return None
+    actuation = inverse.get("actuation", "moments")
+    if actuation not in ACTUATIONS:
+        raise SceneError(f"inverse.actuation: choose {' or '.join(ACTUATIONS)}, got "
+                         f"{actuation!r}")
+    return actuation
+
+
+def _read_moment_actuation(t: Table, n_elements: int):
+    """(nodes, axes, frame, lower, upper) of moment actuation."""
+    nodes = t.get("actuated_nodes")
+    if (not isinstance(nodes, list) or not nodes
+            or not all(isinstance(k, int) and not isinstance(k, bool) for k in nodes)):
+        raise SceneError("inverse.actuated_nodes: expected a list of node numbers")
+    for node in nodes:
+        if not 2 <= node <= n_elements + 1:
+            raise SceneError(f"inverse.actuated_nodes: node {node} is not a free node "
+                             f"(2..{n_elements + 1})")
+    raw_axis = t.get("axis", [0.0, 1.0, 0.0])
+    if isinstance(raw_axis, list) and raw_axis and all(isinstance(a, list) for a in raw_axis):
+        if len(raw_axis) != len(nodes):
+            raise SceneError(f"inverse.axis: give one axis for all nodes or one per actuated "
+                             f"node ({len(nodes)}), got {len(raw_axis)}")
+        axes = tuple(check_direction(a, f"inverse.axis[{k}]") for k, a in enumerate(raw_axis))
+    else:
+        axes = (check_direction(raw_axis, "inverse.axis"),) * len(nodes)
+    frame = t.get("frame", "body", kind="str")
+    if frame not in ("body", "structure"):
+        raise SceneError(f"inverse.frame: choose body or structure, got {frame!r}")
+    n = len(nodes)
+    if "max_moment" in t.data:
+        if "lower" in t.data or "upper" in t.data:
+            raise SceneError("inverse.max_moment: give either max_moment or lower/upper")
+        limit = _bounds(t.get("max_moment"), n, "inverse.max_moment")
+        if any(not v > 0 for v in limit):
+            raise SceneError("inverse.max_moment: must be > 0 N m")
+        lower, upper = tuple(-v for v in limit), limit
+    else:
+        lower = _bounds(t.get("lower", -math.inf), n, "inverse.lower")
+        upper = _bounds(t.get("upper", math.inf), n, "inverse.upper")
+    try:
+        ActuatorBounds(lower, upper)   # the bounds' own check, named by actuator
+    except ValueError as err:
+        raise SceneError(str(err)) from None
+    return tuple(nodes), axes, frame, lower, upper
+
+
+_SETTING_KINDS = {"str": "str", "float": "number", "int": "int", "Method": "str", "Predictor": "str",
+                 "Element": "str"}
+
+
+def read_solver(t: Table) -> tuple[ForwardSettings, bool]:
+    kwargs = {f.name: t.get(f.name, kind=_SETTING_KINDS[f.type])
+              for f in fields(ForwardSettings) if f.name in t.data}
+    compile_functions = t.get("compile", False, kind="bool")
+    t.finish()
+    try:
+        return ForwardSettings(**kwargs), compile_functions
+    except ValueError as err:
+        raise SceneError(str(err)) from None
+
+

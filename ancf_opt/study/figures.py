@@ -1,0 +1,167 @@
+"""A study's figures: the reachable workspace per design (in the plane, or over a
+spherical cap in 3D) and the summary of reach against the swept actuator bound."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib.pyplot as plt
+import numpy as np
+
+from ..plots import save_figure
+
+SWEEP_UNITS = {"max_moment": "N m", "youngs_modulus": "Pa", "outer_diameter": "m",
+               "max_tension": "N", "cable_offset": "m"}
+SUMMARY_COLUMNS = {"design", "targets", "reached", "required_bound_Nm", "required_bound_N",
+                   "peak_moment_per_node_Nm", "peak_tension_per_cable_N"}
+"""Columns of designs.csv that are results, not swept parameters."""
+
+
+def design_label(design: dict, skip: tuple[str, ...] = ()) -> str:
+    """A design's swept values with their units, one per line."""
+    return "\n".join(f"{k} {v} {SWEEP_UNITS.get(k, '')}".rstrip() for k, v in design.items()
+                     if k not in SUMMARY_COLUMNS and k not in skip)
+
+
+def reached_region(points: np.ndarray, reached: np.ndarray):
+    """The filled region {f >= 1/2} of the reached indicator f (1 reached, 0 not),
+    interpolated linearly on a triangulation of the grid points (n, 2) [m]: it holds
+    every reached point and no unreached one, whatever the region's shape (a convex
+    hull would enclose the unreached points of a curved workspace). Returns the
+    matplotlib Triangulation and the values, or None for fewer than 3 points."""
+    import matplotlib.tri as mtri
+    if len(points) < 3 or not reached.any():
+        return None
+    try:
+        triangulation = mtri.Triangulation(points[:, 0], points[:, 1])
+    except (ValueError, RuntimeError):   # collinear grid (one row of targets)
+        return None
+    # Delaunay fills the convex hull: across the concave side of a polar grid it makes
+    # triangles far larger than a grid cell, which would shade ground with no grid point.
+    corners = points[triangulation.triangles]
+    longest = np.max(np.linalg.norm(corners - np.roll(corners, 1, axis=1), axis=2), axis=1)
+    triangulation.set_mask(longest > 2.0 * np.median(longest))
+    return triangulation, reached.astype(float)
+
+
+def plot_workspaces(rows: list[dict], designs: list[dict], path: Path, title: str,
+                    tolerance: float, base_xz: tuple[float, float] = (0.0, 0.0)) -> list:
+    """Reachable workspace per design: reached grid targets coloured by the forward-checked
+    tip error, unreachable ones as grey crosses, failed solves as red crosses, and the
+    reached region (:func:`reached_region`) shaded and outlined. Returns the filled
+    region's contour set per design (None where there is none)."""
+    from matplotlib.colors import LogNorm
+    count = len(designs)
+    columns = min(count, 5)
+    lines = -(-count // columns)
+    fig, axes = plt.subplots(lines, columns, figsize=(3.2 * columns + 1.0, 3.6 * lines),
+                             squeeze=False, layout="constrained", sharex=True, sharey=True)
+    norm = LogNorm(1e-10, tolerance)
+    scatter, regions = None, []
+    for ax, design in zip(axes.ravel(), designs):
+        mine = [r for r in rows if r["design"] == design["design"]]
+        points = np.array([[r["x"], r["z"]] for r in mine]).reshape(-1, 2)
+        reached = np.array([bool(r["reached"]) for r in mine])
+        failed = np.array([r.get("outcome") == "failed" for r in mine])
+        region = reached_region(points, reached)
+        filled = None
+        if region is not None:
+            filled = ax.tricontourf(*region, levels=[0.5, 1.5], colors=["C0"], alpha=0.12)
+            ax.tricontour(*region, levels=[0.5], colors="k", linewidths=0.8)
+        regions.append(filled)
+        unreached = ~reached & ~failed
+        ax.plot(points[unreached, 0], points[unreached, 1], "x", color="0.7", ms=3)
+        ax.plot(points[failed, 0], points[failed, 1], "x", color="C3", ms=4)
+        if reached.any():
+            errors = [max(r["tip_error_L"], 1e-10) for r in mine if r["reached"]]
+            scatter = ax.scatter(points[reached, 0], points[reached, 1], c=errors, s=10,
+                                 norm=norm, cmap="viridis")
+        ax.plot([base_xz[0]], [base_xz[1]], "ks", ms=5)   # the clamp at the base
+        ax.set_title(f"{design_label(design)}\n{design['reached']}/{design['targets']} reached",
+                     fontsize=7)
+        ax.set_aspect("equal", adjustable="box")
+        ax.grid(alpha=0.3)
+    for ax in axes.ravel()[count:]:
+        ax.axis("off")
+    for ax in axes[-1]:
+        ax.set_xlabel("X [m]")
+    for ax in axes[:, 0]:
+        ax.set_ylabel("Z [m]")
+    if scatter is not None:
+        fig.colorbar(scatter, ax=axes.ravel().tolist(), label="tip error / L (reached)")
+    fig.suptitle(f"{title} (shaded: reached region; grey x: unreachable within the bounds; "
+                 f"red x: solver failed; square: base)", fontsize=9)
+    save_figure(fig, path, 110)
+    plt.close(fig)
+    return regions
+
+
+def plot_workspaces_3d(rows: list[dict], designs: list[dict], path: Path, title: str,
+                       tolerance: float, base: tuple[float, float, float]) -> None:
+    """3D workspace per design: reached grid targets coloured by the forward-checked tip
+    error, unreachable ones as small grey dots, failed solves as red crosses, the base as
+    a black square."""
+    from matplotlib.colors import LogNorm
+    count = len(designs)
+    columns = min(count, 4)
+    lines = -(-count // columns)
+    fig = plt.figure(figsize=(3.6 * columns + 1.0, 3.8 * lines), layout="constrained")
+    norm = LogNorm(1e-10, tolerance)
+    scatter = None
+    for k, design in enumerate(designs):
+        ax = fig.add_subplot(lines, columns, k + 1, projection="3d")
+        mine = [r for r in rows if r["design"] == design["design"]]
+        points = np.array([[r["x"], r["y"], r["z"]] for r in mine]).reshape(-1, 3)
+        reached = np.array([bool(r["reached"]) for r in mine])
+        failed = np.array([r.get("outcome") == "failed" for r in mine])
+        unreached = ~reached & ~failed
+        ax.scatter(*points[unreached].T, color="0.75", s=3)
+        ax.scatter(*points[failed].T, color="C3", marker="x", s=12)
+        if reached.any():
+            errors = [max(r["tip_error_L"], 1e-10) for r in mine if r["reached"]]
+            scatter = ax.scatter(*points[reached].T, c=errors, s=8, norm=norm, cmap="viridis")
+        ax.scatter(*base, color="k", marker="s", s=25)
+        ax.set_title(f"{design_label(design)}\n{design['reached']}/{design['targets']} "
+                     f"reached", fontsize=7)
+        ax.set_xlabel("X [m]", fontsize=7)
+        ax.set_ylabel("Y [m]", fontsize=7)
+        ax.set_zlabel("Z [m]", fontsize=7)
+        ax.tick_params(labelsize=6)
+    if scatter is not None:
+        fig.colorbar(scatter, ax=fig.axes, label="tip error / L (reached)", shrink=0.6)
+    fig.suptitle(f"{title} (grey: unreachable within the bounds; red x: solver failed; "
+                 f"square: base)", fontsize=9)
+    save_figure(fig, path, 110)
+    plt.close(fig)
+
+
+def plot_study_summary(designs: list[dict], path: Path, title: str,
+                       bound: str = "max_moment", required_column: str = "required_bound_Nm",
+                       unit: str = "N m") -> None:
+    """Reached fraction against the swept actuator bound (``bound``: max_moment [N m] or
+    max_tension [N]) per design structure, and the required uniform bound per structure
+    (when computed)."""
+    fig, (left, right) = plt.subplots(1, 2, figsize=(10, 4), layout="constrained")
+    groups: dict[str, list[dict]] = {}
+    for d in designs:
+        key = design_label(d, skip=(bound,)).replace("\n", "; ")
+        groups.setdefault(key, []).append(d)
+    for key, members in groups.items():
+        members = sorted(members, key=lambda d: d.get(bound, 0.0))
+        if bound in members[0]:
+            left.plot([d[bound] for d in members],
+                      [d["reached"] / max(d["targets"], 1) for d in members], "o-",
+                      label=key or "every design")
+    left.set_xlabel(f"actuator bound ({bound}) [{unit}]")
+    left.set_ylabel("fraction of workspace grid reached")
+    left.grid(alpha=0.3)
+    left.legend(fontsize=7)
+    names = list(groups)
+    required = [groups[k][0].get(required_column) for k in names]
+    right.bar(range(len(names)), [r if r is not None else np.nan for r in required])
+    right.set_xticks(range(len(names)), [n.replace("; ", "\n") for n in names], fontsize=7)
+    right.set_ylabel(f"required uniform bound [{unit}]")
+    right.set_title("smallest bound reaching all [[targets]]", fontsize=9)
+    right.grid(alpha=0.3, axis="y")
+    fig.suptitle(title, fontsize=10)
+    save_figure(fig, path, 120)
+    plt.close(fig)

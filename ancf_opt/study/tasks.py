@@ -1,0 +1,226 @@
+"""A study's tasks: one per design and kind (a workspace map, the required actuation),
+each keyed by its inputs and the source, solved warm-started, and verified when found
+finished on disk."""
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import time
+import warnings
+from functools import lru_cache
+from pathlib import Path
+from typing import Any
+
+import casadi
+import numpy as np
+
+from .. import __version__
+from ..inverse import ActuatorBounds, InverseResult, InverseSolver
+from ..output import OutputError
+from ..scene import inverse_problem, parse_scene, target_shapes
+from ..target import TargetError, TipTarget, target_shape
+from .plan import BOUND_KEYS, COLUMNS, Study, Workspace, design_id, design_scene
+
+def _target_row(design: dict, k: int, point: np.ndarray, result: InverseResult | None,
+                status: str, actuation: str) -> dict:
+    row = {"design": design_id(design), **{key: json.dumps(v) if isinstance(v, list) else v
+                                            for key, v in design.items()},
+           "target": k, "x": float(point[0]), "y": float(point[1]), "z": float(point[2])}
+    peak = COLUMNS[actuation][2]
+    if result is None:
+        row.update(reached=False, outcome="unreachable", tip_error_L=None,
+                   **{peak: None}, active_bounds="", iterations=0, evaluations=0,
+                   status=status)
+    else:
+        row.update(reached=result.reached, outcome=result.outcome,
+                   tip_error_L=round(result.tip_error_L, 12),
+                   **{peak: round(float(np.max(np.abs(result.actuation))), 12)},
+                   active_bounds=" ".join(map(str, result.active_bounds)),
+                   iterations=result.iterations, evaluations=result.evaluations,
+                   status=result.status)
+    return row
+
+
+def workspace_task(base: dict, design: dict, workspace: Workspace) -> dict:
+    """Solve every grid target of one design; runs in a worker."""
+    start = time.perf_counter()
+    scene = parse_scene(design_scene(base, design))
+    actuation = scene.inverse.actuation
+    solver = InverseSolver(inverse_problem(scene))
+    base_point = np.array(scene.base_position)
+    rotation = np.array(scene.base_rotation)
+    arc = np.linspace(0.0, scene.length, scene.n_elements + 1)
+    rows, previous = [], None
+    for k, point in enumerate(workspace.points(base_point, rotation)):
+        if np.linalg.norm(point - base_point) > scene.length:
+            rows.append(_target_row(design, k, point, None, "beyond the robot length",
+                                    actuation))
+            continue
+        try:
+            shape = target_shape(TipTarget(tuple(point), name=f"grid {k}"), base_point,
+                                 rotation, scene.length, arc)
+        except TargetError as err:
+            rows.append(_target_row(design, k, point, None, f"no target shape: {err}",
+                                    actuation))
+            continue
+        result = solver.solve(shape, previous)
+        rows.append(_target_row(design, k, point, result, result.status, actuation))
+        if result.outcome != "failed":   # a failed solve is no start for the next target
+            previous = result
+    return {"kind": "workspace", "design": design, "rows": rows,
+            "wall_s": time.perf_counter() - start}
+
+
+def required_task(base: dict, design: dict, steps: int) -> dict:
+    """Smallest uniform bound that reaches every [[targets]] entry, |M| <= bound [N m] per
+    node or 0 <= T <= bound [N] per cable: the scene's bound doubled until all are
+    reached (at most 4 times), then bisection from 0; and the peak moment per node or
+    tension per cable of the solution at that bound. One solver serves every probe: the
+    bounds are solve-time data."""
+    start = time.perf_counter()
+    scene = parse_scene(design_scene(base, design))
+    solver = InverseSolver(inverse_problem(scene))
+    targets = target_shapes(scene)
+    actuation = solver.problem.actuation
+    count = actuation.count
+    bound_column, peak_column, _ = COLUMNS[actuation.kind]
+
+    def bounds(bound: float) -> ActuatorBounds:
+        if actuation.pull_only:
+            return ActuatorBounds((0.0,) * count, (bound,) * count)
+        return ActuatorBounds.symmetric(bound, count)
+
+    def reaches_all(bound: float) -> tuple[bool, list[InverseResult]]:
+        results = solver.trajectory(targets, bounds=bounds(bound))
+        return all(r.reached for r in results), results
+
+    high = float(np.max(actuation.upper)) if actuation.pull_only else \
+        float(design_scene(base, design)["inverse"].get("max_moment", 0.1))
+    ok, results = reaches_all(high)
+    for _ in range(4):
+        if ok:
+            break
+        high *= 2.0
+        ok, results = reaches_all(high)
+    record = {"kind": "required", "design": design}
+    if not ok:
+        record.update({bound_column: None, peak_column: None,
+                       "status": f"targets not all reached even with a bound of {high:g} "
+                                 f"{actuation.unit}"})
+    else:
+        low = 0.0
+        for _ in range(steps):
+            middle = 0.5 * (low + high)
+            reached, trial = reaches_all(middle)
+            if reached:
+                high, results = middle, trial
+            else:
+                low = middle
+        peak = np.max(np.abs([r.actuation for r in results]), axis=0)
+        record.update({bound_column: round(high, 12), peak_column: peak.round(12).tolist(),
+                       "status": f"bisection, {steps} steps: bracket [{low:.4g}, {high:.4g}] "
+                                 f"{actuation.unit}"})
+    record["wall_s"] = time.perf_counter() - start
+    return record
+
+
+def run_task(task: tuple) -> dict:
+    kind, base, design, extra, _ = task
+    if kind == "workspace":
+        return workspace_task(base, design, extra)
+    return required_task(base, design, extra)
+
+
+@lru_cache(maxsize=None)
+def source_digest() -> str:
+    """SHA-256 of the package's Python source: a task computed by other code of the same
+    version (a working copy between releases) is not reused."""
+    digest = hashlib.sha256()
+    package = Path(__file__).resolve().parents[1]   # all of ancf_opt, not this folder
+    for path in sorted(package.rglob("*.py")):
+        digest.update(str(path.relative_to(package)).encode() + b"\0" + path.read_bytes())
+    return digest.hexdigest()
+
+
+def _task_key(kind: str, scene: dict, extra: Any) -> str:
+    """SHA-256 of everything a task's result depends on: its kind, the design's whole
+    scene (material, geometry, mesh, settings, targets), the grid or bisection steps,
+    the versions of ancf-opt and CasADi and ancf-opt's source."""
+    content = {"kind": kind, "scene": scene,
+               "extra": dataclasses.asdict(extra) if dataclasses.is_dataclass(extra) else extra,
+               "ancf_opt": __version__, "ancf_opt_source": source_digest(),
+               "casadi": casadi.__version__}
+    return hashlib.sha256(json.dumps(content, sort_keys=True, default=str).encode()).hexdigest()
+
+
+def study_tasks(study: Study) -> list[tuple[str, tuple]]:
+    """(file id, task) for every task; the required-actuation task ignores the swept bound
+    (max_moment or max_tension). The file id carries the task key, so a task file from
+    other inputs is another file."""
+    tasks = []
+    if study.workspace is not None:
+        for design in study.designs:
+            key = _task_key("workspace", design_scene(study.base, design), study.workspace)
+            tasks.append((f"workspace_{key[:20]}",
+                          ("workspace", study.base, design, study.workspace, key)))
+    if study.required:
+        seen = set()
+        for design in study.designs:
+            structure = {k: v for k, v in design.items() if k != BOUND_KEYS[study.actuation]}
+            key = _task_key("required", design_scene(study.base, structure),
+                            study.bisection_steps)
+            if key not in seen:
+                seen.add(key)
+                tasks.append((f"required_{key[:20]}",
+                              ("required", study.base, structure, study.bisection_steps, key)))
+    return tasks
+
+
+def _grid(task: tuple) -> list[np.ndarray] | None:
+    """The target points (3,) [m] of a workspace task, in its rows' order; None for a
+    required-actuation task."""
+    if task[0] != "workspace":
+        return None
+    _, base, design, workspace, _ = task
+    scene = parse_scene(design_scene(base, design))
+    return workspace.points(np.array(scene.base_position), np.array(scene.base_rotation))
+
+
+def _rows_match(rows, grid: list[np.ndarray]) -> bool:
+    """Whether a workspace task's rows are one per grid point, in order, at its point (a
+    file of the right key whose rows were cut short or edited is not the task's)."""
+    if not isinstance(rows, list) or len(rows) != len(grid):
+        return False
+    scale = max(1.0, max(float(np.max(np.abs(p))) for p in grid)) if grid else 1.0
+    try:
+        return all(row["target"] == k and np.allclose(
+            [row["x"], row["y"], row["z"]], point, rtol=0, atol=1e-12 * scale)
+            for k, (row, point) in enumerate(zip(rows, grid)))
+    except (KeyError, TypeError, ValueError):
+        return False
+
+
+def finished(path: Path, task: tuple, actuation: str) -> dict | None:
+    """The record of a finished task file, if it is one: readable JSON of this task's key
+    with its results, a workspace task's rows matching its grid; anything else
+    (truncated, empty, from other inputs, rows missing) is recomputed, with a warning."""
+    if not path.exists():
+        return None
+    if not path.is_file() or path.is_symlink():
+        raise OutputError(f"{path}: not a task file (a folder, link or device stands where "
+                          f"a task's result belongs); remove it")
+    try:
+        record = json.loads(path.read_text())
+        complete = isinstance(record, dict) and record.get("task_key") == task[-1] and (
+            _rows_match(record.get("rows"), _grid(task)) if task[0] == "workspace"
+            else COLUMNS[actuation][0] in record)
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError):
+        complete = False
+    if not complete:
+        warnings.warn(f"{path}: not a complete result of this task; computing it again",
+                      RuntimeWarning, stacklevel=2)
+        return None
+    return record
+
+
