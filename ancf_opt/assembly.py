@@ -2,7 +2,7 @@
 that gather the element coordinates from the full vector and add forces and stiffness
 straight into the residual and the band (:meth:`.codegen.NativeFunction.assembly`).
 
-One call for the elements and one per load batch (:attr:`.BeamModel.load_batches`: the
+One call for the elements and one per load batch (:attr:`.LoadTerms.batches`: the
 moments, each kind of cable piece, ...; their parameters are an input); the constant
 loads are one matrix product. It reads the model's public index maps only.
 """
@@ -22,9 +22,10 @@ class CompiledAssembly:
     def __init__(self, model: "BeamModel"):
         self.model = model
         dofs, free, free_map = model.element_dofs, model.free_map.index, model.free_map
-        _, _, keep, entry_weights = model.tangent_pattern
+        pattern = model.band_pattern
+        keep, entry_weights = pattern.keep, pattern.entry_weights
         band_positions = np.full(keep.size, -1, dtype=np.int64)
-        band_positions[keep] = model.band_index[0]
+        band_positions[keep] = pattern.flat
 
         def weights(rows, entries=None):
             """The scatter weights of a block: the free map's W of its rows, and of the
@@ -50,7 +51,7 @@ class CompiledAssembly:
             model.n_elements, [dofs, None, None, dofs], [None], elements + [self.de], [None])
         # Per load batch: (residual loop, tangent loop, parameter buffer, slots in u).
         self.loads = []
-        for batch, (residual, tangent, _) in zip(model.load_batches, model.numeric_batches):
+        for batch, (residual, tangent, _) in zip(model.load_terms.batches, model.load_terms.numeric):
             count, size = batch.dofs.shape
             parameters = np.zeros((batch.slots.shape[1], count), order="F")
             where = [self.e, np.asfortranarray(batch.geometry.T), parameters]
@@ -65,7 +66,7 @@ class CompiledAssembly:
                     [free[batch.dofs], band_positions[entries]], where, [None, None],
                     weights=weights(batch.dofs, entries)),
                 parameters, batch.slots.T))
-        self.constant = free_map.reduce(model.constant_loads)
+        self.constant = free_map.reduce(model.load_terms.constant)
         self.band_rows = 3 * model.half_bandwidth + 1
 
     def stresses(self, e: np.ndarray, de: np.ndarray | None) -> np.ndarray:

@@ -37,12 +37,6 @@ if TYPE_CHECKING:
 INVERSE_SCENE = "problems/inverse_trajectory.toml"
 """The scene the inverse, stress and scaling benchmarks start from by default."""
 
-RESULT_FILES = ("result.json", "shape.png", "shape_3d.png", "strain.png", "cross_section.png",
-                "target.png",
-                "inverse_shapes.png", "inverse_shapes_3d.png", "inverse_moments.png",
-                "inverse_cables.png", "inverse_tip_error.png", "shapes.vtu")
-"""The files of a solve's result set (an output folder holds these and nothing else)."""
-
 EXIT_NOT_CONVERGED, EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_INTERRUPTED = 1, 2, 3, 130
 
 
@@ -58,6 +52,7 @@ def _out_folder(value: str | None, default: Path) -> Path:
 
 def _solve(args: argparse.Namespace) -> int:
     from .output import ResultFolder
+    from .outputs import RESULT_FILES
     from .scene import load_scene
     scene = load_scene(args.scene)
     out = _out_folder(args.out, Path("results") / scene.name)
@@ -83,10 +78,7 @@ def _print_written(out: Path) -> None:
 
 
 def _solve_forward(scene, folder: ResultFolder, no_plot: bool) -> int:
-    from . import output
-    from .export import write_shapes_vtk
-    from .plots import plot_axial_strain, plot_cross_section, plot_robot_3d, plot_shapes, \
-        plot_targets
+    from .outputs import FORWARD_OUTPUTS, write_outputs
     from .run import run_scene
 
     def progress(name, result):
@@ -101,27 +93,7 @@ def _solve_forward(scene, folder: ResultFolder, no_plot: bool) -> int:
             strain = record["outer_surface_axial_strain"]
             print(f"  {record['name']}: outer-surface axial strain {strain['min']:+.4f} .. "
                   f"{strain['max']:+.4f}")
-    output.write_json_atomically(folder.path("result.json"), run.document)
-    if run.shapes:
-        write_shapes_vtk(run.shapes, run.model.properties[:, 0], folder.path("shapes.vtu"))
-    if not no_plot:
-        lengths = run.model.properties[:, 0]
-        what = f"{scene.elastic.name} model, {scene.n_elements} elements"
-        if run.shapes:
-            plot_shapes(run.shapes, lengths, folder.path("shape.png"),
-                        f"{scene.name}: deformed shapes ({what})")
-            if scene.cables:
-                plot_robot_3d(run.model, run.shapes, folder.path("shape_3d.png"),
-                              f"{scene.name}: deformed shapes and cables ({what})")
-            plot_axial_strain(run.model, run.shapes, folder.path("strain.png"),
-                              f"{scene.name}: axial Green-Lagrange strain ({what})")
-            if not run.model.elastic.rigid_section:
-                plot_cross_section(run.model, run.shapes, folder.path("cross_section.png"),
-                                   f"{scene.name}: cross-section deformation per element "
-                                   f"({what})")
-        if run.targets:
-            plot_targets(run.targets, lengths, folder.path("target.png"),
-                         f"{scene.name}: B-spline target shapes ({scene.n_elements} elements)")
+    write_outputs(FORWARD_OUTPUTS, scene, run, folder.path, figures=not no_plot)
     return 0 if run.all_converged else EXIT_NOT_CONVERGED
 
 
@@ -135,42 +107,10 @@ def _progress_bar(method: str, k: int, n: int, result) -> None:
 
 
 def _solve_inverse(scene, folder: ResultFolder, no_plot: bool) -> int:
-    from . import output
-    from .export import write_shapes_vtk
-    import numpy as np
-    from .plots import plot_cable_actuation, plot_inverse_moments, plot_inverse_shapes, \
-        plot_inverse_tip_error, plot_robot_3d, plot_targets
+    from .outputs import INVERSE_OUTPUTS, write_outputs
     from .run import run_inverse_scene
     run = run_inverse_scene(scene, _progress_bar)
-    output.write_json_atomically(folder.path("result.json"), run.document)
-    main = run.results[run.document["method"]]
-    write_shapes_vtk([(r.name, r.forward.nodal_coordinates) for r in main],
-                     run.model.properties[:, 0], folder.path("shapes.vtu"))
-    if not no_plot:
-        what = f"{scene.name}, {scene.n_elements} elements"
-        plot_inverse_shapes(run.model, run.targets, run.results,
-                            folder.path("inverse_shapes.png"), f"{what}: forward-verified shapes")
-        if run.document["actuation"] == "cables":
-            records = run.document["methods"][run.document["method"]]
-            plot_cable_actuation(run.document["cables"], run.document["actuator_bounds"][1],
-                                 np.array([r["tensions"] for r in records]),
-                                 np.array([r["cable_length_changes_mm"] for r in records]),
-                                 [r["name"] for r in records], folder.path("inverse_cables.png"),
-                                 f"{what}: cable tensions and length changes")
-            plot_robot_3d(run.model, [(r.name, r.forward.nodal_coordinates) for r in main],
-                          folder.path("inverse_shapes_3d.png"),
-                          f"{what}: forward-verified shapes and cables",
-                          np.array([t.control_points[-1] for t in run.targets]))
-        else:
-            plot_inverse_moments(run.document["actuated_nodes"],
-                                 run.document["actuator_bounds"], run.results,
-                                 folder.path("inverse_moments.png"),
-                                 f"{what}: moments per actuated node")
-        plot_inverse_tip_error(run.results, run.document["tip_tolerance_L"],
-                               folder.path("inverse_tip_error.png"),
-                               f"{what}: tip error after the forward check")
-        plot_targets(run.targets, run.model.properties[:, 0], folder.path("target.png"),
-                     f"{scene.name}: B-spline target shapes ({scene.n_elements} elements)")
+    write_outputs(INVERSE_OUTPUTS, scene, run, folder.path, figures=not no_plot)
     return 0 if run.all_reached else EXIT_NOT_CONVERGED
 
 

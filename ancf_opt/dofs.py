@@ -112,3 +112,43 @@ class FreeMap:
         """W as a sparse CasADi matrix (n_coords, n_free), for symbolic residuals."""
         return ca.DM.triplet(self.free.tolist(), self.index[self.free].tolist(),
                              ca.DM(self.weight[self.free]), self.index.size, self.n_free)
+
+
+@dataclass(frozen=True, eq=False)
+class BandPattern:
+    """Where the entries of element-sized blocks land in the tangent K_p = W^T K W, in
+    LAPACK's gbtrf band layout (Fortran order, K[i, j] at [2 b + i - j, j]).
+
+    The blocks are (n, k) arrays of global coordinates, one row per block, whose k x k
+    matrices arrive column-major and concatenated in block order. rows, columns: the
+    entries of p each entry couples (-1 where a coordinate is held); keep: which couple
+    two free coordinates; weights: W[row] W[col] of the kept ones (None for a plain
+    map: all 1); half_bandwidth: b; flat: the kept entries' positions in the band."""
+
+    rows: np.ndarray
+    columns: np.ndarray
+    keep: np.ndarray
+    entry_weights: np.ndarray
+    half_bandwidth: int
+    flat: np.ndarray
+    weights: np.ndarray | None
+
+    @staticmethod
+    def build(blocks: list[np.ndarray], free_map: FreeMap) -> "BandPattern":
+        rows = np.concatenate([np.tile(b, (1, b.shape[1])).ravel() for b in blocks])
+        cols = np.concatenate([np.repeat(b, b.shape[1], axis=1).ravel() for b in blocks])
+        index, weight = free_map.index, free_map.weight
+        fr, fc = index[rows], index[cols]
+        keep = (fr >= 0) & (fc >= 0)
+        entry_weights = weight[rows] * weight[cols]
+        b = int(np.max(np.abs(fr[keep] - fc[keep]), initial=0))
+        flat = fc[keep] * (3 * b + 1) + 2 * b + fr[keep] - fc[keep]
+        return BandPattern(fr, fc, keep, entry_weights, b, flat,
+                           None if free_map.plain else entry_weights[keep])
+
+    def band(self, values: np.ndarray, n_free: int) -> np.ndarray:
+        """The band (3 b + 1, n_free) of the entries ``values`` in pattern order."""
+        rows = 3 * self.half_bandwidth + 1
+        kept = values[self.keep] if self.weights is None else values[self.keep] * self.weights
+        return np.bincount(self.flat, weights=kept, minlength=rows * n_free).reshape(
+            n_free, rows).T

@@ -19,6 +19,9 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
+AXES = "XYZ"
+"""The names of the structure frame's axes, in order."""
+
 COORDINATES_PER_NODE = 12
 COORDINATES_PER_ELEMENT = 24
 

@@ -29,11 +29,12 @@ import numpy as np
 from .element import COORDINATES_PER_NODE, GRADIENT_X, straight_elements
 from .arguments import real_array
 from .codegen import CompileError, NativeFunction
-from .dofs import FreeMap
+from .dofs import BandPattern, FreeMap
 from .cables import Cable
 from .elastic import PROPERTY_NAMES, ElasticModel
 from .element_functions import ElementFunctions
-from .loads import Batch, CableLoad, Load, Mesh, batch_blocks, velocity_transformation_function
+from .load_terms import LoadTerms
+from .loads import Load, Mesh, velocity_transformation_function
 
 if TYPE_CHECKING:
     from .assembly import CompiledAssembly
@@ -118,17 +119,6 @@ class BeamModel:
         """Generalized stresses per element (all its strain groups)."""
         return self.element_functions.stress.size1_out(0)
 
-    @property
-    def n_load_parameters(self) -> int:
-        return sum(load.n_parameters for load in self.loads)
-
-    @cached_property
-    def load_slices(self) -> list[slice]:
-        """Where each load's parameters sit in u."""
-        ends = np.cumsum([load.n_parameters for load in self.loads], dtype=int)
-        return [slice(int(end) - load.n_parameters, int(end))
-                for end, load in zip(ends, self.loads)]
-
     @cached_property
     def element_dofs(self) -> np.ndarray:
         """(n_elements, 24) global coordinate numbers of each element (connectivity B1)."""
@@ -190,9 +180,9 @@ class BeamModel:
 
     def prepare(self) -> None:
         """Build (and, with ``compile``, compile) the numeric functions now, not on first use."""
-        for name in ("numeric_tangent", "numeric_forces", "numeric_stress", "numeric_batches",
-                     "constant_loads", "assembly"):
+        for name in ("numeric_tangent", "numeric_forces", "numeric_stress", "assembly"):
             getattr(self, name)
+        self.load_terms.prepare()
 
     # -- element functions -------------------------------------------------------------
     @cached_property
@@ -204,7 +194,7 @@ class BeamModel:
         """Whether numeric functions are compiled: asked for and not fallen back."""
         return self.compile and self.compile_fallback is None
 
-    def _numeric(self, function: ca.Function, count: int):
+    def evaluated(self, function: ca.Function, count: int):
         """``function`` mapped over ``count`` instances: compiled and called through ctypes
         (:class:`.codegen.NativeFunction`) with ``compile``, else in CasADi's VM."""
         if self.compiled:
@@ -219,15 +209,15 @@ class BeamModel:
     @cached_property
     def numeric_tangent(self) -> ca.Function:
         """The element tangent as evaluated: compiled, or mapped over the elements."""
-        return self._numeric(self.element_functions.tangent, self.n_elements)
+        return self.evaluated(self.element_functions.tangent, self.n_elements)
 
     @cached_property
     def numeric_forces(self) -> ca.Function:
-        return self._numeric(self.element_functions.elastic_forces, self.n_elements)
+        return self.evaluated(self.element_functions.elastic_forces, self.n_elements)
 
     @cached_property
     def numeric_stress(self) -> ca.Function:
-        return self._numeric(self.element_functions.stress, self.n_elements)
+        return self.evaluated(self.element_functions.stress, self.n_elements)
 
     @cached_property
     def element_reference(self) -> np.ndarray:
@@ -241,46 +231,14 @@ class BeamModel:
 
     # -- loads -------------------------------------------------------------------------
     @cached_property
-    def constant_loads(self) -> np.ndarray:
-        """(n_coords, n_load_parameters): dQ_ext/du of the loads independent of e (forces,
-        gravity), zero for the configuration-dependent loads."""
-        out = np.zeros((self.reference_coordinates.size, self.n_load_parameters))
-        for load, part in zip(self.loads, self.load_slices):
-            for block in load.constant_blocks(self.mesh, np.arange(part.start, part.stop)):
-                out[np.ix_(block.dofs, block.slots)] += block.matrix
-        return out
+    def load_terms(self) -> LoadTerms:
+        """The loads as the back ends see them: parameter slices, constant matrix,
+        batches (:class:`.load_terms.LoadTerms`)."""
+        return LoadTerms(self.loads, self.mesh, self.evaluated)
 
-    @cached_property
-    def load_batches(self) -> tuple[Batch, ...]:
-        """The configuration-dependent blocks of all loads, batched by their functions."""
-        return batch_blocks([(k, block) for k, (load, part) in
-                             enumerate(zip(self.loads, self.load_slices))
-                             for block in load.blocks(self.mesh,
-                                                      np.arange(part.start, part.stop))])
-
-    @cached_property
-    def numeric_batches(self) -> list[tuple]:
-        """Per batch: (residual, tangent, parameter Jacobian) as evaluated: compiled, or
-        mapped over its blocks."""
-        return [tuple(self._numeric(f, batch.count) for f in (
-            batch.functions.residual, batch.functions.tangent,
-            batch.functions.parameter_jacobian)) for batch in self.load_batches]
-
-    def load_residual(self, e: np.ndarray, u: np.ndarray, with_tangent: bool):
-        """-Q_ext (n_coords,) [N, N m] at full coordinates e under u and, if asked, the
-        values of d(-Q_ext)/de of the configuration-dependent loads in the order of the
-        tangent pattern (flat; else None)."""
-        r = -(self.constant_loads @ u)
-        values = []
-        for batch, (residual, tangent, _) in zip(self.load_batches, self.numeric_batches):
-            inputs = (e[batch.dofs].T, batch.geometry.T, u[batch.slots].T)
-            if with_tangent:
-                rb, kb = tangent(*inputs)
-                values.append(np.asarray(kb).ravel(order="F"))
-            else:
-                rb = residual(*inputs)
-            np.add.at(r, batch.dofs.T, np.asarray(rb))
-        return r, (np.concatenate(values) if values else np.zeros(0)) if with_tangent else None
+    @property
+    def n_load_parameters(self) -> int:
+        return self.load_terms.n_parameters
 
     def load_matrix(self, e: np.ndarray) -> np.ndarray:
         """dQ_ext/du (n_free, n_load_parameters) [N/N, N/(m/s^2), N m/N m, N/N] at e.
@@ -290,34 +248,17 @@ class BeamModel:
         and gravity give constant columns; a moment's columns are G(e)^T (Eq. 34), a
         cable's column is -dl/dq.
         """
-        out = self.constant_loads.copy()
-        for batch, (_, _, parameters) in zip(self.load_batches, self.numeric_batches):
-            n, k = batch.dofs.shape
-            m = batch.slots.shape[1]
-            jac = np.asarray(parameters(e[batch.dofs].T, batch.geometry.T, np.zeros((m, n))))
-            # (k, m n) -> (n, k, m): dR/du of each block, R = -Q_ext.
-            blocks = jac.reshape(k, n, m).transpose(1, 0, 2)
-            np.add.at(out, (batch.dofs[:, :, None], batch.slots[:, None, :]), -blocks)
-        return self.free_map.reduce(out)
-
-    def _cable_loads(self) -> list[int]:
-        return [k for k, load in enumerate(self.loads) if isinstance(load, CableLoad)]
+        return self.free_map.reduce(self.load_terms.matrix(e))
 
     @property
     def cables(self) -> list[Cable]:
         """The cables of the cable loads, in order."""
-        return [self.loads[k].cable for k in self._cable_loads()]
+        return self.load_terms.cables
 
     def cable_lengths(self, e: np.ndarray) -> np.ndarray:
         """(n_cables,) length l(q) [m] of every cable, in the order of the cable loads."""
         e = real_array(e, "e (the full nodal coordinates)", self.reference_coordinates.shape)
-        per_load = np.zeros(len(self.loads))
-        for batch in self.load_batches:
-            measure = batch.functions.measure
-            if measure is not None:
-                values = measure.map(batch.count)(e[batch.dofs].T, batch.geometry.T)
-                np.add.at(per_load, batch.loads, np.asarray(values).ravel())
-        return per_load[self._cable_loads()]
+        return self.load_terms.cable_lengths(e)
 
     # -- numeric residual and tangent --------------------------------------------------
     def stresses(self, e: np.ndarray, de: np.ndarray | None = None) -> np.ndarray:
@@ -335,7 +276,7 @@ class BeamModel:
         e = self.nodal_coordinates(p)
         ee = e[self.element_dofs].T
         qk = self.numeric_forces(ee, self.element_reference, self.properties.T)
-        r = self._assemble(qk) + self.load_residual(e, u, with_tangent=False)[0]
+        r = self._assemble(qk) + self.load_terms.residual(e, u, with_tangent=False)[0]
         return self.free_map.reduce(r)
 
     def residual_and_tangent(self, p: np.ndarray, u: np.ndarray, sigma: np.ndarray):
@@ -352,14 +293,10 @@ class BeamModel:
         e = self.nodal_coordinates(p)
         ee = e[self.element_dofs].T
         qk, kk = self.numeric_tangent(ee, self.element_reference, self.properties.T, sigma)
-        loads, tangents = self.load_residual(e, u, with_tangent=True)
+        loads, tangents = self.load_terms.residual(e, u, with_tangent=True)
         r = self._assemble(qk) + loads
         values = np.concatenate([np.asarray(kk).ravel(order="F"), tangents])
-        flat, keep, weight = self.band_index
-        rows = 3 * self.half_bandwidth + 1
-        band = np.bincount(flat, weights=values[keep] if weight is None else
-                           values[keep] * weight, minlength=rows * self.n_free)
-        return self.free_map.reduce(r), band.reshape(self.n_free, rows).T
+        return self.free_map.reduce(r), self.band_pattern.band(values, self.n_free)
 
     @cached_property
     def assembly(self) -> "CompiledAssembly | None":
@@ -377,34 +314,17 @@ class BeamModel:
             return None
 
     @cached_property
-    def tangent_pattern(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """(rows, columns) in p of every tangent entry (element stiffness, then each load
-        batch, in the order residual_and_tangent concatenates them, each block
-        column-major as the compiled functions write it), -1 where a coordinate is held,
-        which entries couple two free coordinates, and their weights W[row] W[col] in
-        K_p = W^T K W; the pattern is fixed, so it is computed once."""
-        blocks = [self.element_dofs] + [batch.dofs for batch in self.load_batches]
-        rows = np.concatenate([np.tile(b, (1, b.shape[1])).ravel() for b in blocks])
-        cols = np.concatenate([np.repeat(b, b.shape[1], axis=1).ravel() for b in blocks])
-        index, weight = self.free_map.index, self.free_map.weight
-        fr, fc = index[rows], index[cols]
-        return fr, fc, (fr >= 0) & (fc >= 0), weight[rows] * weight[cols]
+    def band_pattern(self) -> BandPattern:
+        """Where the tangent's entries land in the band: the element stiffness, then each
+        load batch, in the order residual_and_tangent concatenates them; the pattern is
+        fixed, so it is computed once."""
+        return BandPattern.build([self.element_dofs] + [b.dofs for b in self.load_terms.batches],
+                                 self.free_map)
 
-    @cached_property
+    @property
     def half_bandwidth(self) -> int:
         """b: the tangent couples free coordinates at most b apart in p."""
-        fr, fc, keep, _ = self.tangent_pattern
-        return int(np.max(np.abs(fr[keep] - fc[keep]), initial=0))
-
-    @cached_property
-    def band_index(self) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
-        """Where each tangent entry lands in the gbtrf band storage (Fortran order, see
-        residual_and_tangent), which are kept, and the kept ones' weights (None: all 1,
-        a plain free map)."""
-        fr, fc, keep, weight = self.tangent_pattern
-        b = self.half_bandwidth
-        flat = fc[keep] * (3 * b + 1) + 2 * b + fr[keep] - fc[keep]
-        return flat, keep, None if self.free_map.plain else weight[keep]
+        return self.band_pattern.half_bandwidth
 
     def _assemble(self, element_vectors) -> np.ndarray:
         """Sum element vectors (24, n_elements) into the full coordinate vector (B1^T)."""
@@ -419,30 +339,9 @@ class BeamModel:
     # -- symbolic residual --------------------------------------------------------------
     @cached_property
     def residual_function(self) -> ca.Function:
-        """R(p, u) (MX Function) = Q_k(p) - Q_ext(p, u) on the free coordinates."""
-        p = ca.MX.sym("p", self.n_free)
-        u = ca.MX.sym("u", self.n_load_parameters)
-        n_coords = self.reference_coordinates.size
-        w = self.free_map.matrix()
-        e = ca.DM(self.free_map.held) + w @ p
-        gather = _selection(self.element_dofs.ravel(), n_coords).T
-        ee = ca.reshape(gather @ e, self.coordinates_per_element, self.n_elements)
-        qk = self.element_functions.elastic_forces.map(self.n_elements)(
-            ee, ca.DM(self.element_reference), ca.DM(self.properties.T))
-        r = gather.T @ ca.vec(qk) - ca.DM(self.constant_loads) @ u
-        for batch in self.load_batches:
-            n, k = batch.dofs.shape
-            pick = _selection(batch.dofs.ravel(), n_coords).T
-            # Column j: block j's parameters (CasADi reshapes column-major).
-            parameters = ca.reshape(u[batch.slots.ravel().tolist()], batch.slots.shape[1], n)
-            rb = batch.functions.residual.map(n)(ca.reshape(pick @ e, k, n),
-                                                 ca.DM(batch.geometry.T), parameters)
-            r += pick.T @ ca.vec(rb)
-        return ca.Function("residual", [p, u], [w.T @ r], ["p", "u"], ["Q"])
+        """R(p, u) (MX Function) = Q_k(p) - Q_ext(p, u) on the free coordinates
+        (:func:`.symbolic.residual_function`)."""
+        from .symbolic import residual_function
+        return residual_function(self)
 
 
-def _selection(rows: np.ndarray, n_rows: int) -> ca.DM:
-    """Sparse 0/1 matrix (n_rows, len(rows)) putting entry k of a vector at row rows[k]."""
-    rows = np.asarray(rows, dtype=int)
-    return ca.DM.triplet(rows.tolist(), list(range(rows.size)), ca.DM.ones(rows.size),
-                         n_rows, rows.size)

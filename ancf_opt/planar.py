@@ -30,6 +30,7 @@ from .element import COORDINATES_PER_NODE, GRADIENT_X, GRADIENT_Y, GRADIENT_Z, P
     hermite_first_derivatives, hermite_interpolation, hermite_second_derivatives
 from .elastic import PROPERTY_NAMES, StrainGroup, StructuralModel, gauss_legendre_unit, \
     linear_map, unpack_properties
+from .load_terms import LoadTerms
 from .loads import NotPlanar
 from .model import BeamModel
 
@@ -140,10 +141,12 @@ class PlanarBeamModel(BeamModel):
         return _planar_velocity_transformation(self.normal_axis, orientation)
 
     @cached_property
-    def constant_loads(self) -> np.ndarray:
-        """The 3D model's force and gravity columns on r and r_x (planar_model checked
-        that they have nothing on the free director coordinates)."""
-        return self.spatial_model.constant_loads[self.selection]
+    def load_terms(self) -> LoadTerms:
+        """The loads on the planar mesh, with the 3D model's force and gravity columns on
+        r and r_x (planar_model checked that they have nothing on the free director
+        coordinates)."""
+        return LoadTerms(self.loads, self.mesh, self.evaluated,
+                         constant=self.spatial_model.load_terms.constant[self.selection])
 
     def from_spatial(self, e_spatial: np.ndarray) -> np.ndarray:
         """Planar coordinates (4 n_nodes,) of 3D nodal coordinates (12 n_nodes,)."""
@@ -202,7 +205,7 @@ class PlanarBeamModel(BeamModel):
         off = np.asarray(u)[self._off_plane_parameters]
         if np.any(off != 0):
             index = int(self._off_plane_parameters[np.flatnonzero(off)[0]])
-            k = next(k for k, part in enumerate(self.load_slices) if part.start <= index < part.stop)
+            k = next(k for k, part in enumerate(self.load_terms.load_slices) if part.start <= index < part.stop)
             raise ValueError(f"load {k + 1}: a moment off the plane normal on the planar "
                              f"element; set solver.element = \"spatial\"")
 
@@ -256,6 +259,6 @@ def planar_model(model: BeamModel) -> PlanarBeamModel:
         raise NotPlanar("the reference is not a straight right-handed frame in the plane")
     dropped = np.ones(model.reference_coordinates.size, dtype=bool)
     dropped[planar.selection] = False
-    if np.any(model.constant_loads[dropped & model.free_map.is_free] != 0):
+    if np.any(model.load_terms.constant[dropped & model.free_map.is_free] != 0):
         raise NotPlanar("a force acts off the centre line")
     return planar

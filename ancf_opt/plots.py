@@ -8,7 +8,7 @@ from pathlib import Path
 import matplotlib.pyplot as plt
 import numpy as np
 
-from .element import COORDINATES_PER_ELEMENT, COORDINATES_PER_NODE, centre_line, \
+from .element import AXES, COORDINATES_PER_ELEMENT, COORDINATES_PER_NODE, centre_line, \
     position
 from .cables import cable_paths
 from .model import BeamModel
@@ -16,7 +16,6 @@ from .output import write_atomically
 from .strain import cross_section_deformation, green_lagrange_strains
 from .target import TargetShape
 
-AXES = "XYZ"
 def save_figure(fig, path: Path, dpi: int) -> None:
     """The figure at ``path`` through a new temporary file and a rename: a symbolic link
     planted at ``path`` is replaced, not followed, and no half-written image remains."""

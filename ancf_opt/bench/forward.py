@@ -91,7 +91,21 @@ def run_forward_benchmark(folder: ResultFolder, repeats: int = 5,
     report: dict = {"machine": platform.platform(), "repeats": repeats, "timing": [],
                     "accuracy": [], "remedies": [], "methods": [], "validation": []}
 
-    # 0. Cold compilation (empty cache) of the structural element functions.
+    # One function per table, in the order of the report.
+    for table in (_cold_compile, _rolling_up_timing, _accuracy_every_lambda,
+                  _continuum_candidates, _continuum_sections, _slender_sections,
+                  _inner_methods, _tip_force_references, _stepped_robot, _element_tangent,
+                  _iteration_table, _exudyn):
+        table(report, elements, repeats, compile_functions)
+
+    write_report(folder, "forward", report, forward_markdown(report, elements),
+                 ("forward_error_vs_time.png", lambda path: plot_error_against_time(report, path)))
+    return report
+
+
+def _cold_compile(report: dict, elements: list[int], repeats: int,
+                  compile_functions: bool) -> None:
+    """Cold compilation (empty cache) of the structural element functions."""
     if compile_functions:
         ElementFunctions.build.cache_clear()
         with temporary_cache():
@@ -99,11 +113,14 @@ def run_forward_benchmark(folder: ResultFolder, repeats: int = 5,
             ForwardSolver(build_model(_scene(16, MODELS["structural"], True)))
             report["cold_compile_s"] = time.perf_counter() - start
 
-    # 1. Rolling-up lambda = 1 and 2: error, iterations, build and solve time per mesh and
-    # path.
-    # All solvers are built first, then timed in rounds that sweep every row, so that a
-    # burst of load on this shared machine falls on one round of every row, not on all
-    # the solves of a few rows; each row reports the median of its rounds' medians.
+
+def _rolling_up_timing(report: dict, elements: list[int], repeats: int,
+                       compile_functions: bool) -> None:
+    """Rolling-up lambda = 1 and 2: error, iterations, build and solve time per mesh
+    and path. All solvers are built first, then timed in rounds that sweep every
+    row, so that a burst of load on this shared machine falls on one round of every
+    row, not on all the solves of a few rows; each row reports the median of its
+    rounds' medians."""
     built = []
     for lam in TIMED_LAMBDAS:
         for name, element in PATHS:
@@ -131,7 +148,10 @@ def run_forward_benchmark(folder: ResultFolder, repeats: int = 5,
         print(f"  rolling-up lambda={lam:g} {name:10s} {element:7s} {n:3d} el: "
               f"{report['timing'][-1]['tip_error_L']:.2e} L, {1e3 * median:.1f} ms", flush=True)
 
-    # 2. Every lambda for every path and all meshes (one solve each, VM).
+
+def _accuracy_every_lambda(report: dict, elements: list[int], repeats: int,
+                           compile_functions: bool) -> None:
+    """Every lambda for every path and all meshes (one solve each, VM)."""
     for name, element in PATHS:
         for n in elements:
             scene = _scene(n, MODELS[name], False)
@@ -145,8 +165,11 @@ def run_forward_benchmark(folder: ResultFolder, repeats: int = 5,
                                                                        LENGTH)),
                     "newton_iterations": result.newton_iterations})
 
-    # 3. Continuum candidates under refinement, against the rod's arc and against the
-    # limit of the element's own kinematics and material (the director rod).
+
+def _continuum_candidates(report: dict, elements: list[int], repeats: int,
+                          compile_functions: bool) -> None:
+    """Continuum candidates under refinement, against the rod's arc and against the
+    limit of the element's own kinematics and material (the director rod)."""
     for remedy, frame, points in CONTINUUM_CANDIDATES:
         rule = {} if points is None else {"in_plane_points": points}
         for n in [n for n in elements if n >= 8]:
@@ -167,8 +190,11 @@ def run_forward_benchmark(folder: ResultFolder, repeats: int = 5,
                     "limit_error_L": limit})
             print(f"  continuum {remedy} ({frame}, {points}) {n} el.", flush=True)
 
-    # 3b. The default continuum element across Poisson's ratios and on a tube: rolling-up
-    # against the arc and its director-rod limit, tip forces against the elastica.
+
+def _continuum_sections(report: dict, elements: list[int], repeats: int,
+                        compile_functions: bool) -> None:
+    """The default continuum element across Poisson's ratios and on a tube: rolling-
+    up against the arc and its director-rod limit, tip forces against the elastica."""
     report["continuum_sections"] = []
     meshes = elements
     for label, nu, outer, inner in CONTINUUM_SECTIONS:
@@ -206,8 +232,11 @@ def run_forward_benchmark(folder: ResultFolder, repeats: int = 5,
                         "tip_error_L": _tip_error(result, exact), "limit_error_L": limit})
             print(f"  continuum {label} {n} el.", flush=True)
 
-    # 3c. Slender sections: the in-plane rule against the full one, rolling-up against
-    # the arc and the director rod, and the two references' own distance.
+
+def _slender_sections(report: dict, elements: list[int], repeats: int,
+                      compile_functions: bool) -> None:
+    """Slender sections: the in-plane rule against the full one, rolling-up against
+    the arc and the director rod, and the two references' own distance."""
     report["slender"] = []
     for diameter in SLENDER_DIAMETERS:
         radius = diameter / 2
@@ -232,7 +261,11 @@ def run_forward_benchmark(folder: ResultFolder, repeats: int = 5,
                         "limit_vs_arc_L": float(np.linalg.norm(limit - arc) / LENGTH)})
             print(f"  slender D = {1e3 * diameter:g} mm, {points} in-plane points", flush=True)
 
-    # 4. Inner iterations at 16 elements, lambda = 2 (structural, VM for a fair ratio).
+
+def _inner_methods(report: dict, elements: list[int], repeats: int,
+                   compile_functions: bool) -> None:
+    """Inner iterations at 16 elements, lambda = 2 (structural, VM for a fair
+    ratio)."""
     for method in ("mip", "displacement", "rootfinder"):
         result, _, prepare, _, median, _ = _timed(_scene(16, MODELS["structural"], False), 2,
                                                repeats, ForwardSettings(method=method))
@@ -241,7 +274,10 @@ def run_forward_benchmark(folder: ResultFolder, repeats: int = 5,
                                   "failed_steps": result.failed_steps,
                                   "solve_ms_median": 1e3 * median, "converged": result.converged})
 
-    # 5. Other exact references at 16 (and 32) elements, structural model.
+
+def _tip_force_references(report: dict, elements: list[int], repeats: int,
+                          compile_functions: bool) -> None:
+    """Other exact references at 16 (and 32) elements, structural model."""
     for alpha in (1.0, 5.0, 10.0):
         scene = _scene(16, MODELS["structural"], False,
                        loads=[{"kind": "force", "node": "tip", "direction": [0.0, 0.0, -1.0],
@@ -256,7 +292,11 @@ def run_forward_benchmark(folder: ResultFolder, repeats: int = 5,
             "error_vs_inextensible_elastica_L": _tip_error(
                 result, elastica_tip_force(force, LENGTH, EI))})
 
-    # 5b. The stepped robot (Section 6.2): every I_ave rule, refined, with the strain range.
+
+def _stepped_robot(report: dict, elements: list[int], repeats: int,
+                   compile_functions: bool) -> None:
+    """The stepped robot (Section 6.2): every I_ave rule, refined, with the strain
+    range."""
     report["stepped"] = []
     for rule in AVERAGE_SECOND_MOMENTS:
         for per_segment, elastic in ((1, MODELS["structural"]), (2, MODELS["structural"]),
@@ -286,7 +326,11 @@ def run_forward_benchmark(folder: ResultFolder, repeats: int = 5,
                     "exact_strain_min": stepped_robot_exact_strain_range(moment)[0],
                     "exact_strain_max": stepped_robot_exact_strain_range(moment)[1]})
 
-    # 6. One mapped element-tangent call over 16 elements: VM against compiled (cold cache).
+
+def _element_tangent(report: dict, elements: list[int], repeats: int,
+                     compile_functions: bool) -> None:
+    """One mapped element-tangent call over 16 elements: VM against compiled (cold
+    cache)."""
     report["element_tangent"] = []
     for label, model_name, integral, flags in ELEMENT_TANGENT_ROWS:
         scene = _scene(16, MODELS[model_name], False)
@@ -307,24 +351,28 @@ def run_forward_benchmark(folder: ResultFolder, repeats: int = 5,
             "flags": " ".join(flags), "vm_ms": 1e3 * _median_call(vm, args, repeats),
             "compiled_ms": 1e3 * _median_call(native, args, repeats), "compile_s": compile_s})
 
-    # 7. Where a Newton iteration goes: 16 elements, lambda = 2, on the planar element, on
-    # the 3D element with the out-of-plane coordinates fixed, and with all of them free.
-    # Five rounds, spread over the bench's last seconds: this shared machine's noise comes
-    # in bursts longer than one round, so each figure is the median of the rounds.
+
+def _iteration_table(report: dict, elements: list[int], repeats: int,
+                     compile_functions: bool) -> None:
+    """Where a Newton iteration goes: 16 elements, lambda = 2, on the planar
+    element, on the 3D element with the out-of-plane coordinates fixed, and with all
+    of them free. Five rounds, spread over the bench's last seconds: this shared
+    machine's noise comes in bursts longer than one round, so each figure is the
+    median of the rounds."""
     rounds = {key: [] for key in (("planar", "auto"), ("spatial", "auto"), ("spatial", False))}
     for _ in range(TIMING_ROUNDS):
         for (element, planar), records in rounds.items():
             records.append(_iteration_breakdown(element, planar, repeats, compile_functions))
     report["iteration"] = [_median_record(records) for records in rounds.values()]
 
-    # 8. Exudyn's planar ANCF cable on the same closed circle, in the same run (optional).
+
+def _exudyn(report: dict, elements: list[int], repeats: int,
+            compile_functions: bool) -> None:
+    """Exudyn's planar ANCF cable on the same closed circle, in the same run
+    (optional)."""
     if exudyn_reference.available():
         report["exudyn"] = [exudyn_reference.rolling_up(n, 2.0, max(repeats, 7))
                             for n in elements]
-
-    write_report(folder, "forward", report, forward_markdown(report, elements),
-                 ("forward_error_vs_time.png", lambda path: plot_error_against_time(report, path)))
-    return report
 
 
 def _iteration_breakdown(element: str, planar, repeats: int, compile_functions: bool) -> dict:

@@ -71,7 +71,7 @@ def _forward(problem, repeats: int, rng) -> dict:
             model.assembly.add_load_tangents(r, band)
     else:
         def cable_terms():
-            model.load_residual(e, u, True)
+            model.load_terms.residual(e, u, True)
     return {"solve_ms": 1e3 * statistics.median(times), "solve_ms_max": 1e3 * max(times),
             "newton_iterations": statistics.median(iterations),
             "load_steps": statistics.median(steps),

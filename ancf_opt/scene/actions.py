@@ -14,7 +14,7 @@ from ..settings import ForwardSettings
 from ..inverse import ActuatorBounds, InverseSettings
 from ..target import PARAMETERIZATIONS, TargetError, TipTarget, control_points
 from .spec import LOAD_UNITS, CableSpec, CaseSpec, InverseSpec, LoadSpec, SceneError
-from .table import MAX_LOAD, Table, check_direction, check_type, node_number
+from .table import MAX_LOAD, Table, check_direction, check_type, node_number, setting_kinds
 
 MAX_CABLE_ANGLE = 720.0
 """[deg] A cable's angle in the section: any place is within one turn; two allow
@@ -222,9 +222,8 @@ def read_inverse(t: Table, n_elements: int, cables: tuple[CableSpec, ...]) -> In
         upper = tuple(c.max_tension for c in cables)
     else:
         nodes, axes, frame, lower, upper = _read_moment_actuation(t, n_elements)
-    kinds = {"str": "str", "float": "number", "int": "int", "bool": "bool",
-             "Method": "str", "Formulation": "str"}
-    kwargs = {f.name: t.get(f.name, kind=kinds.get(f.type, "str"))
+    kinds = setting_kinds(InverseSettings)
+    kwargs = {f.name: t.get(f.name, kind=kinds[f.name])
               for f in fields(InverseSettings) if f.name in t.data}
     compare = t.get("compare_ism", actuation == "moments", kind="bool")
     t.finish()
@@ -286,12 +285,9 @@ def _read_moment_actuation(t: Table, n_elements: int):
     return tuple(nodes), axes, frame, lower, upper
 
 
-_SETTING_KINDS = {"str": "str", "float": "number", "int": "int", "Method": "str", "Predictor": "str",
-                 "Element": "str"}
-
-
 def read_solver(t: Table) -> tuple[ForwardSettings, bool]:
-    kwargs = {f.name: t.get(f.name, kind=_SETTING_KINDS[f.type])
+    kinds = setting_kinds(ForwardSettings)
+    kwargs = {f.name: t.get(f.name, kind=kinds[f.name])
               for f in fields(ForwardSettings) if f.name in t.data}
     compile_functions = t.get("compile", False, kind="bool")
     t.finish()

@@ -14,6 +14,7 @@ from typing import Any
 
 from ..settings import ForwardSettings
 from .read import CONTINUUM_MAX_POISSON
+from .table import setting_kinds
 from ..inverse import InverseSettings
 
 REQUIRED = "required"
@@ -229,8 +230,8 @@ required-actuation search, and one workspace grid (radius + angle, radius + pola
 azimuth, or two of X, Y, Z)."""
 
 
-def _kind(type_name: str) -> str:
-    return {"float": "number", "int": "integer", "bool": "bool"}.get(type_name, "string")
+DOCUMENTED_KINDS = {"number": "number", "int": "integer", "bool": "bool", "str": "string"}
+"""How the reference names the reader's kinds."""
 
 
 def setting_keys() -> tuple[Key, ...]:
@@ -238,10 +239,11 @@ def setting_keys() -> tuple[Key, ...]:
     InverseSettings."""
     keys = []
     for table, settings in (("solver", ForwardSettings), ("inverse", InverseSettings)):
+        kinds = setting_kinds(settings)
         for f in fields(settings):
             name = f"{table}.{f.name}"
             default = f.default if f.default is not MISSING else REQUIRED
-            keys.append(Key(name, _kind(str(f.type)), "", default, "see meaning",
+            keys.append(Key(name, DOCUMENTED_KINDS[kinds[f.name]], "", default, "see meaning",
                             SETTING_MEANINGS[name]))
     return tuple(keys)
 

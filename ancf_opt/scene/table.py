@@ -3,7 +3,8 @@ naming its key."""
 from __future__ import annotations
 
 import math
-from typing import Any
+import typing
+from typing import Any, Literal
 
 from ..loads import unit_direction
 from .spec import SceneError
@@ -137,3 +138,23 @@ def node_number(raw: Any, key: str, first: int, last: int) -> int:
     return raw
 
 
+
+
+def setting_kinds(settings: type) -> dict[str, str]:
+    """The TOML kind ("number", "int", "bool", "str") of every field of a settings
+    dataclass, from its resolved type: one map for the reader and the reference, and a
+    TypeError for a field type it does not know (a new setting must say how it is read)."""
+    kinds = {}
+    for name, hint in typing.get_type_hints(settings).items():
+        if hint is float:
+            kinds[name] = "number"
+        elif hint is bool:
+            kinds[name] = "bool"
+        elif hint is int:
+            kinds[name] = "int"
+        elif hint is str or (typing.get_origin(hint) is Literal
+                             and all(isinstance(a, str) for a in typing.get_args(hint))):
+            kinds[name] = "str"
+        elif not name.startswith("_") and typing.get_origin(hint) is not typing.ClassVar:
+            raise TypeError(f"{settings.__name__}.{name}: no scene kind for {hint!r}")
+    return kinds

@@ -12,9 +12,9 @@ from typing import Any, Callable
 
 import numpy as np
 
+from ..element import AXES
 from ..scene import SceneError, parse_scene
 
-AXES = "XYZ"
 def _setter(table: str, field: str) -> Callable[[dict, Any], None]:
     def set_value(data: dict, value: Any) -> None:
         data.setdefault(table, {})[field] = value
