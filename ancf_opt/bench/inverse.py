@@ -50,7 +50,7 @@ def random_reachable_targets(solver: InverseSolver, scene: Scene, count: int, se
     problem = solver.problem
     rng = np.random.default_rng(seed)
     lower, upper = (fraction * b for b in problem.actuation.bounds.arrays)
-    arc = np.linspace(0.0, scene.length, scene.n_elements + 1)
+    arc = scene.node_arc_positions
     targets = []
     for k in range(count):
         forward = solver.forward.solve(problem.loads(rng.uniform(lower, upper)))

@@ -97,7 +97,7 @@ def build_model(scene: Scene, extra_loads: tuple[Load, ...] = ()) -> BeamModel:
     n = scene.n_elements
     rotation = np.array(scene.base_rotation)
     e0 = straight_nodal_coordinates(np.array(scene.base_position), rotation,
-                                    np.linspace(0.0, scene.length, n + 1))
+                                    scene.node_arc_positions)
     props = np.array([[scene.length / n, scene.material.youngs_modulus,
                        scene.material.poissons_ratio, s.outer_radius, s.inner_radius]
                       for s in scene.sections])
@@ -192,7 +192,7 @@ def load_cases(scene: Scene) -> list[LoadCase]:
 
 def target_shapes(scene: Scene) -> list[TargetShape]:
     """The [[targets]] as B-spline target shapes on the scene's mesh (Section 4)."""
-    arc_positions = np.linspace(0.0, scene.length, scene.n_elements + 1)
+    arc_positions = scene.node_arc_positions
     return [target_shape(t, np.array(scene.base_position), np.array(scene.base_rotation),
                          scene.length, arc_positions)
             for t in scene.targets]

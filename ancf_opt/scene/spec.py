@@ -113,6 +113,11 @@ class Scene:
         return len(self.sections)
 
     @property
+    def node_arc_positions(self) -> np.ndarray:
+        """(n_elements + 1,) [m] reference arc position of every node (equal elements)."""
+        return np.linspace(0.0, self.length, self.n_elements + 1)
+
+    @property
     def loaded_cables(self) -> tuple[tuple[int, CableSpec], ...]:
         """(index, spec) of the cables with a forward tension, in the load vector's order."""
         return tuple((k, c) for k, c in enumerate(self.cables) if c.tension is not None)

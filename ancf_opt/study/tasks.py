@@ -50,7 +50,7 @@ def workspace_task(base: dict, design: dict, workspace: Workspace) -> dict:
     solver = InverseSolver(inverse_problem(scene))
     base_point = np.array(scene.base_position)
     rotation = np.array(scene.base_rotation)
-    arc = np.linspace(0.0, scene.length, scene.n_elements + 1)
+    arc = scene.node_arc_positions
     rows, previous = [], None
     for k, point in enumerate(workspace.points(base_point, rotation)):
         if np.linalg.norm(point - base_point) > scene.length:
