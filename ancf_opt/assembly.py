@@ -1,6 +1,8 @@
-"""The compiled back end of a BeamModel: residual, tangent and stresses as compiled loops
-that gather the element coordinates from the full vector and add forces and stiffness
-straight into the residual and the band (:meth:`.codegen.NativeFunction.assembly`).
+"""The back ends of a BeamModel: residual, tangent and stresses. The compiled one runs
+loops that gather the element coordinates from the full vector and add forces and
+stiffness straight into the residual and the band
+(:meth:`.codegen.NativeFunction.assembly`); the numpy one evaluates the mapped functions
+(CasADi's VM) and adds their outputs with numpy.
 
 One call for the elements and one per load batch (:attr:`.LoadTerms.batches`: the
 moments, each kind of cable piece, ...; their parameters are an input); the constant
@@ -101,3 +103,44 @@ class CompiledAssembly:
         self.element_tangent(np.asfortranarray(sigma, dtype=float), r, band)
         self.add_load_tangents(r, band)
         return r, band
+
+
+class NumpyAssembly:
+    """The residual, tangent and stresses of a model from its mapped element and load
+    functions, assembled in numpy (the VM back end, and the reference the compiled one
+    is tested against)."""
+
+    def __init__(self, model: "BeamModel"):
+        self.model = model
+        self._element_dofs = model.element_dofs.ravel()
+
+    def _assemble(self, element_vectors) -> np.ndarray:
+        """Sum element vectors (24, n_elements) into the full coordinate vector (B1^T)."""
+        return np.bincount(self._element_dofs,
+                           weights=np.asarray(element_vectors).ravel(order="F"),
+                           minlength=self.model.reference_coordinates.size)
+
+    def stresses(self, e: np.ndarray, de: np.ndarray | None) -> np.ndarray:
+        model = self.model
+        ee = e[model.element_dofs].T
+        dd = np.zeros_like(ee) if de is None else de[model.element_dofs].T
+        return np.array(model.numeric_stress(ee, model.element_reference, model.properties.T,
+                                             dd))
+
+    def residual(self, p: np.ndarray, u: np.ndarray) -> np.ndarray:
+        model = self.model
+        e = model.nodal_coordinates(p)
+        qk = model.numeric_forces(e[model.element_dofs].T, model.element_reference,
+                                  model.properties.T)
+        r = self._assemble(qk) + model.load_terms.residual(e, u, with_tangent=False)[0]
+        return model.free_map.reduce(r)
+
+    def residual_and_tangent(self, p: np.ndarray, u: np.ndarray, sigma: np.ndarray):
+        model = self.model
+        e = model.nodal_coordinates(p)
+        qk, kk = model.numeric_tangent(e[model.element_dofs].T, model.element_reference,
+                                       model.properties.T, sigma)
+        loads, tangents = model.load_terms.residual(e, u, with_tangent=True)
+        r = self._assemble(qk) + loads
+        values = np.concatenate([np.asarray(kk).ravel(order="F"), tangents])
+        return model.free_map.reduce(r), model.band_pattern.band(values, model.n_free)

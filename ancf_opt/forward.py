@@ -86,14 +86,7 @@ class ForwardSolver:
     def __init__(self, model: BeamModel, settings: ForwardSettings = ForwardSettings()):
         self.model = model
         self.settings = settings
-        self.kernel: BeamModel = model
-        if settings.element != "spatial":
-            try:
-                self.kernel = planar_model(model)
-            except NotPlanar as err:
-                if settings.element == "planar":
-                    raise ValueError(f"solver.element = \"planar\": {err}") from None
-        model = self.kernel
+        self.kernel: BeamModel = (model := _kernel(model, settings.element))
         model.prepare()
         is_position = model.free_position_mask
         nodes = model.node_positions(model.reference_coordinates)
@@ -135,14 +128,8 @@ class ForwardSolver:
                 residual_limit: float, step_limit: float) -> _Newton:
         model, settings = self.kernel, self.settings
         if settings.method == "rootfinder":
-            with solver_call():
-                p_new = np.array(self._rootfinder(p, u)).ravel()
-            stats = self._rootfinder.stats()
-            residual = self._scaled_residual(p_new, u)
-            ok = bool(stats["success"]) and residual <= residual_limit
-            return _Newton(ok, p_new, sigma, int(stats["iter_count"]), residual,
-                           "" if ok else f"rootfinder: {stats['return_status']}, "
-                                         f"scaled residual {residual:.3g}")
+            return _rootfinder_step(self._rootfinder, self._scaled_residual, p, sigma, u,
+                                    residual_limit)
         first_size = math.inf
         step_met = False   # the last step met the step tolerance, the residual did not
         for iteration in range(1, settings.max_step_iterations + 1):
@@ -199,16 +186,7 @@ class ForwardSolver:
         shorter from the prediction p0 + s (guess - p0).
         """
         model, settings = self.kernel, self.settings
-        # 3 numbers per vector load, 1 per cable.
-        u_full = real_array(loads, "loads", (model.n_load_parameters,))
-        if initial is not None and not isinstance(initial, ForwardResult):
-            raise TypeError(f"initial: expected a ForwardResult of this solver, got "
-                            f"{type(initial).__name__}")
-        if initial is not None and (initial.free_coordinates.shape != (self.model.n_free,)
-                                    or initial.loads.shape != u_full.shape):
-            raise ValueError(f"initial: a result of this model is needed "
-                             f"({self.model.n_free} free coordinates), got one with "
-                             f"{initial.free_coordinates.size}")
+        u_full = _checked_loads(loads, initial, self.model)
         if self.planar:
             model.check_loads(u_full)
         start = time.perf_counter()
@@ -227,10 +205,8 @@ class ForwardSolver:
         history = [(0.0, p0, sigma0)]
         s, ds = 0.0, settings.initial_load_step
         if guess is not None:
-            guess = np.asarray(guess, dtype=float)
-            if guess.shape != (self.model.n_free,) or not np.all(np.isfinite(guess)):
-                raise ValueError(f"guess must be {self.model.n_free} finite free coordinates")
-            guess = self.kernel_coordinates(guess)
+            guess = self.kernel_coordinates(
+                real_array(guess, "guess (free coordinates)", (self.model.n_free,)))
             ds = 1.0
             tangent = (guess - p0,
                        model.stresses(model.nodal_coordinates(guess)) - sigma0)
@@ -255,7 +231,7 @@ class ForwardSolver:
             elif settings.predictor == "tangent":
                 s_last, p_last, sigma_last = history[-1]
                 if rate is None or rate[0] != s_last:
-                    rate = (s_last, self._load_rate(p_last, sigma_last, u_start + s_last * (
+                    rate = (s_last, _load_rate(model, p_last, sigma_last, u_start + s_last * (
                         u_full - u_start), u_full - u_start, factorization))
                 p_guess, sigma_guess = self._predict(p_last, (s_try - s_last) * rate[1])
             else:
@@ -294,12 +270,8 @@ class ForwardSolver:
         if not converged:
             residual = self._scaled_residual(p, u_full)
         elif floor:
-            status = (f"converged at the round-off floor: scaled residual "
-                      f"{residual / force_scale:.2g} is above solver.residual_tolerance = "
-                      f"{settings.residual_tolerance:g} but within {FLOOR_MARGIN:g}x the "
-                      f"residual's round-off floor {floor / force_scale:.2g} on this mesh "
-                      f"(eps |K| |p|, what rounding the coordinates alone changes): a "
-                      f"tolerance below that floor cannot be told from round-off")
+            status = _floor_status(residual / force_scale, floor / force_scale,
+                                   settings.residual_tolerance)
         e = self._spatial_coordinates(model.nodal_coordinates(p))
         return ForwardResult(
             converged=converged, status=status if converged and floor else
@@ -321,16 +293,6 @@ class ForwardSolver:
     def _spatial_coordinates(self, e: np.ndarray) -> np.ndarray:
         """The model's full coordinates of the kernel's full coordinates e."""
         return self.kernel.spatial(e) if self.planar else e
-
-    def _load_rate(self, p: np.ndarray, sigma: np.ndarray, u: np.ndarray,
-                   du: np.ndarray, factorization: BandedLU | None) -> np.ndarray:
-        """dp/ds = K^-1 dQ_ext/du du along the load path u + s du at (p, u): the tangent
-        predictor's direction, with the LU of the step just converged when there is one."""
-        model = self.kernel
-        if factorization is None:
-            _, band = model.residual_and_tangent(p, u, sigma)
-            factorization = BandedLU.factorize(band, model.half_bandwidth)
-        return factorization.solve(model.load_matrix(model.nodal_coordinates(p)) @ du)
 
     def _predict(self, p: np.ndarray, dp: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(p + dp, the stresses linearized along dp): the MIP update, and a Newton start."""
@@ -364,6 +326,66 @@ class ForwardSolver:
         rhs = model.load_matrix(e) @ np.asarray(directions, dtype=float)
         dp = BandedLU.factorize(band, model.half_bandwidth).solve(rhs)
         return model.spatial_step(e, dp) if self.planar else dp
+
+
+def _kernel(model: BeamModel, element: str) -> BeamModel:
+    """The model Newton runs on: the planar twin where ``element`` allows it and the
+    model has one, else the model itself."""
+    if element == "spatial":
+        return model
+    try:
+        return planar_model(model)
+    except NotPlanar as err:
+        if element == "planar":
+            raise ValueError(f"solver.element = \"planar\": {err}") from None
+        return model
+
+
+def _rootfinder_step(rootfinder: ca.Function, scaled_residual, p: np.ndarray,
+                     sigma: np.ndarray, u: np.ndarray, residual_limit: float) -> _Newton:
+    """One load step by CasADi's rootfinder (settings.method = "rootfinder")."""
+    with solver_call():
+        p_new = np.array(rootfinder(p, u)).ravel()
+    stats = rootfinder.stats()
+    residual = scaled_residual(p_new, u)
+    ok = bool(stats["success"]) and residual <= residual_limit
+    return _Newton(ok, p_new, sigma, int(stats["iter_count"]), residual,
+                   "" if ok else f"rootfinder: {stats['return_status']}, scaled residual "
+                                 f"{residual:.3g}")
+
+
+def _load_rate(model: BeamModel, p: np.ndarray, sigma: np.ndarray, u: np.ndarray,
+               du: np.ndarray, factorization: BandedLU | None) -> np.ndarray:
+    """dp/ds = K^-1 dQ_ext/du du along the load path u + s du at (p, u): the tangent
+    predictor's direction, with the LU of the step just converged when there is one."""
+    if factorization is None:
+        _, band = model.residual_and_tangent(p, u, sigma)
+        factorization = BandedLU.factorize(band, model.half_bandwidth)
+    return factorization.solve(model.load_matrix(model.nodal_coordinates(p)) @ du)
+
+
+def _checked_loads(loads, initial, model: BeamModel) -> np.ndarray:
+    """The load vector (3 numbers per vector load, 1 per cable) of a solve, and its
+    ``initial`` checked to be a result of this model; TypeError or ValueError naming the
+    argument."""
+    u = real_array(loads, "loads", (model.n_load_parameters,))
+    if initial is not None and not isinstance(initial, ForwardResult):
+        raise TypeError(f"initial: expected a ForwardResult of this solver, got "
+                        f"{type(initial).__name__}")
+    if initial is not None and (initial.free_coordinates.shape != (model.n_free,)
+                                or initial.loads.shape != u.shape):
+        raise ValueError(f"initial: a result of this model is needed ({model.n_free} free "
+                         f"coordinates), got one with {initial.free_coordinates.size}")
+    return u
+
+
+def _floor_status(residual: float, floor: float, tolerance: float) -> str:
+    """The status of a solve converged at the round-off floor (scaled residuals)."""
+    return (f"converged at the round-off floor: scaled residual {residual:.2g} is above "
+            f"solver.residual_tolerance = {tolerance:g} but within {FLOOR_MARGIN:g}x the "
+            f"residual's round-off floor {floor:.2g} on this mesh (eps |K| |p|, what "
+            f"rounding the coordinates alone changes): a tolerance below that floor "
+            f"cannot be told from round-off")
 
 
 def _extrapolate(history, s_next: float):

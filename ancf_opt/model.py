@@ -37,7 +37,7 @@ from .load_terms import LoadTerms
 from .loads import Load, Mesh, velocity_transformation_function
 
 if TYPE_CHECKING:
-    from .assembly import CompiledAssembly
+    from .assembly import CompiledAssembly, NumpyAssembly
 
 @dataclass
 class BeamModel:
@@ -74,15 +74,7 @@ class BeamModel:
         self.reference_coordinates = np.asarray(self.reference_coordinates, dtype=float)
         self.properties = np.atleast_2d(np.asarray(self.properties, dtype=float))
         self.fixed = np.asarray(self.fixed, dtype=bool)
-        n_coords = self.coordinates_per_node * (self.n_elements + 1)
-        if self.reference_coordinates.shape != (n_coords,) or self.fixed.shape != (n_coords,):
-            raise ValueError(f"expected {n_coords} reference coordinates and fixed flags for "
-                             f"{self.n_elements} elements")
-        if not self.fixed.any():
-            raise ValueError("boundary conditions: no coordinate is fixed, the robot is free")
-        if any(not 0 <= node <= self.n_elements for node in self.stretched_nodes):
-            raise ValueError(f"stretched_nodes {self.stretched_nodes}: the mesh has "
-                             f"{self.n_elements + 1} nodes")
+        _check_sizes(self)
         if getattr(self.elastic, "section_integral", None) == "closed_form" and \
                 not straight_elements(self.reference_coordinates, self.properties[:, 0]):
             # The closed-form section integral is that of a straight element only.
@@ -263,21 +255,11 @@ class BeamModel:
     # -- numeric residual and tangent --------------------------------------------------
     def stresses(self, e: np.ndarray, de: np.ndarray | None = None) -> np.ndarray:
         """C (s - s_0 + B de) per element (n_s, n_elements); de = 0 gives the true stresses."""
-        if self.assembly is not None:
-            return self.assembly.stresses(e, de)
-        ee = e[self.element_dofs].T
-        dd = np.zeros_like(ee) if de is None else de[self.element_dofs].T
-        return np.array(self.numeric_stress(ee, self.element_reference, self.properties.T, dd))
+        return self.backend.stresses(e, de)
 
     def residual(self, p: np.ndarray, u: np.ndarray) -> np.ndarray:
         """Q(p, u) = Q_k - Q_ext restricted to the free coordinates (n_free,)."""
-        if self.assembly is not None:
-            return self.assembly.residual(p, u)
-        e = self.nodal_coordinates(p)
-        ee = e[self.element_dofs].T
-        qk = self.numeric_forces(ee, self.element_reference, self.properties.T)
-        r = self._assemble(qk) + self.load_terms.residual(e, u, with_tangent=False)[0]
-        return self.free_map.reduce(r)
+        return self.backend.residual(p, u)
 
     def residual_and_tangent(self, p: np.ndarray, u: np.ndarray, sigma: np.ndarray):
         """(Q (n_free,), banded tangent dQ/dp in the layout of LAPACK's gbtrf: (3 b + 1,
@@ -288,15 +270,20 @@ class BeamModel:
         C (s - s_0) gives the exact Jacobian, a linearized prediction the mixed
         (MIP) Newton iteration.
         """
+        return self.backend.residual_and_tangent(p, u, sigma)
+
+    @property
+    def backend(self) -> "CompiledAssembly | NumpyAssembly":
+        """What evaluates the residual, tangent and stresses: the compiled loops, or numpy
+        over the mapped functions."""
         if self.assembly is not None:
-            return self.assembly.residual_and_tangent(p, u, sigma)
-        e = self.nodal_coordinates(p)
-        ee = e[self.element_dofs].T
-        qk, kk = self.numeric_tangent(ee, self.element_reference, self.properties.T, sigma)
-        loads, tangents = self.load_terms.residual(e, u, with_tangent=True)
-        r = self._assemble(qk) + loads
-        values = np.concatenate([np.asarray(kk).ravel(order="F"), tangents])
-        return self.free_map.reduce(r), self.band_pattern.band(values, self.n_free)
+            return self.assembly
+        return self._numpy_assembly
+
+    @cached_property
+    def _numpy_assembly(self) -> "NumpyAssembly":
+        from .assembly import NumpyAssembly
+        return NumpyAssembly(self)
 
     @cached_property
     def assembly(self) -> "CompiledAssembly | None":
@@ -326,16 +313,6 @@ class BeamModel:
         """b: the tangent couples free coordinates at most b apart in p."""
         return self.band_pattern.half_bandwidth
 
-    def _assemble(self, element_vectors) -> np.ndarray:
-        """Sum element vectors (24, n_elements) into the full coordinate vector (B1^T)."""
-        return np.bincount(self._element_dofs_flat,
-                           weights=np.asarray(element_vectors).ravel(order="F"),
-                           minlength=self.reference_coordinates.size)
-
-    @cached_property
-    def _element_dofs_flat(self) -> np.ndarray:
-        return self.element_dofs.ravel()
-
     # -- symbolic residual --------------------------------------------------------------
     @cached_property
     def residual_function(self) -> ca.Function:
@@ -345,3 +322,15 @@ class BeamModel:
         return residual_function(self)
 
 
+def _check_sizes(model: BeamModel) -> None:
+    """ValueError unless the arrays fit the mesh, something is held and the stretched
+    nodes exist."""
+    n_coords = model.coordinates_per_node * (model.n_elements + 1)
+    if model.reference_coordinates.shape != (n_coords,) or model.fixed.shape != (n_coords,):
+        raise ValueError(f"expected {n_coords} reference coordinates and fixed flags for "
+                         f"{model.n_elements} elements")
+    if not model.fixed.any():
+        raise ValueError("boundary conditions: no coordinate is fixed, the robot is free")
+    if any(not 0 <= node <= model.n_elements for node in model.stretched_nodes):
+        raise ValueError(f"stretched_nodes {model.stretched_nodes}: the mesh has "
+                         f"{model.n_elements + 1} nodes")

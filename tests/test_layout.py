@@ -50,3 +50,22 @@ def test_no_module_is_longer_than_one_idea_needs():
     long = {str(path.relative_to(PACKAGE)): len(path.read_text().splitlines())
             for path in sorted(PACKAGE.rglob("*.py"))}
     assert {k: v for k, v in long.items() if v > MAX_MODULE_LINES} == {}
+
+
+MAX_CLASS_LINES = 250
+
+OVERSIZED_CLASSES = {"model.py:BeamModel": 280}
+"""Classes not yet split below MAX_CLASS_LINES, with the size they must not grow past
+(issue 22 leaves BeamModel's split open; see the closing note)."""
+
+
+def test_no_class_grows_past_its_limit():
+    sizes = {}
+    for path in sorted(PACKAGE.rglob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.ClassDef):
+                sizes[f"{path.relative_to(PACKAGE)}:{node.name}"] = \
+                    node.end_lineno - node.lineno + 1
+    too_long = {name: size for name, size in sizes.items()
+                if size > OVERSIZED_CLASSES.get(name, MAX_CLASS_LINES)}
+    assert too_long == {}

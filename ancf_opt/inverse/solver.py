@@ -96,10 +96,10 @@ class InverseSolver:
         method = method or self.problem.settings.method
         if method not in METHODS:
             raise ValueError(f"method: choose {', '.join(METHODS)}, got {method!r}")
-        checked = self._checked_target(target)
-        bounds = self._checked_bounds(bounds)
+        checked = _checked_target(self.problem, target)
+        bounds = _checked_bounds(self.problem, bounds)
         lower, upper = bounds.arrays
-        anchor = self._previous_equilibrium(previous)
+        anchor = _previous_equilibrium(self.problem, previous)
         evaluations = self.equilibria.evaluations
         start = time.perf_counter()
         if method == "ism":
@@ -123,50 +123,8 @@ class InverseSolver:
             start = time.perf_counter()
             attempt = self._closest_point(checked, attempt, lower, upper)
             solve_time += time.perf_counter() - start
-        return self._result(checked, method, attempt, lower, upper, solve_time, check_time,
-                            self.equilibria.evaluations - evaluations)
-
-    def _checked_target(self, target: TargetShape) -> _Target:
-        if not isinstance(target, TargetShape):
-            raise TypeError(f"target: expected a TargetShape (ancf_opt.target.target_shape), "
-                            f"got {type(target).__name__}")
-        expected = self.problem.model.reference_coordinates.shape
-        coordinates = np.asarray(target.nodal_coordinates)
-        if coordinates.shape != expected or not np.isrealobj(coordinates):
-            raise ValueError(f"target {target.name!r}: nodal_coordinates must be {expected[0]} "
-                             f"real numbers (this mesh), got shape {coordinates.shape}")
-        coordinates = coordinates.astype(float)
-        if not np.all(np.isfinite(coordinates)):
-            raise ValueError(f"target {target.name!r}: nodal_coordinates are not all finite")
-        return _Target(target.name, coordinates, self.problem.tip(coordinates))
-
-    def _checked_bounds(self, bounds: ActuatorBounds | None) -> ActuatorBounds:
-        if bounds is None:
-            return self.problem.actuation.bounds
-        if not isinstance(bounds, ActuatorBounds):
-            raise TypeError(f"bounds: expected an ActuatorBounds(lower, upper), got "
-                            f"{type(bounds).__name__}")
-        actuation = self.problem.actuation
-        if len(bounds.lower) != actuation.count:
-            raise ValueError(f"bounds: need {actuation.count} entries (one per actuator), "
-                             f"got {len(bounds.lower)}")
-        if actuation.pull_only and min(bounds.lower) < 0:
-            raise ValueError(f"bounds: a cable can only pull, so every lower bound must be "
-                             f">= 0 N, got {min(bounds.lower):g} N")
-        return bounds
-
-    def _previous_equilibrium(self, previous: InverseResult | None) -> Equilibrium | None:
-        if previous is not None and not isinstance(previous, InverseResult):
-            raise TypeError(f"previous: expected an InverseResult of this solver, got "
-                            f"{type(previous).__name__}")
-        if previous is not None and np.shape(previous.actuation) != \
-                (self.problem.actuation.count,):
-            raise ValueError(f"previous: a result with {self.problem.actuation.count} "
-                             f"actuators is needed, got one with {np.size(previous.actuation)}")
-        if not (self.problem.settings.warm_start and previous is not None
-                and previous.forward is not None and previous.forward.converged):
-            return None
-        return Equilibrium(np.asarray(previous.actuation, dtype=float), previous.forward)
+        return _result(self.problem, checked, method, attempt, lower, upper, solve_time,
+                       check_time, self.equilibria.evaluations - evaluations)
 
     def _reaches(self, equilibrium: Equilibrium, target: _Target) -> bool:
         return equilibrium.forward.converged and \
@@ -186,19 +144,12 @@ class InverseSolver:
                 self.equilibria.at(moments, None))
         return self._zero_moment[key]
 
-    def _inside(self, equilibrium: Equilibrium, lower, upper) -> Equilibrium:
-        """``equilibrium`` moved to the nearest moments within the bounds."""
-        clipped = np.clip(equilibrium.moments, lower, upper)
-        if np.array_equal(clipped, equilibrium.moments):
-            return equilibrium
-        return self.equilibria.at(clipped, equilibrium)
-
     # -- reduced ------------------------------------------------------------------------
     def _reduced_attempt(self, target: _Target, anchor, lower, upper) -> _Attempt:
         settings = self.problem.settings
         starts = []
         if anchor is not None:
-            starts.append(lambda: self._inside(anchor, lower, upper))
+            starts.append(lambda: _inside(self.equilibria, anchor, lower, upper))
         if anchor is None or settings.retry_cold:
             starts.append(lambda: self._zero_moment_start(lower, upper))
         best: _Attempt | None = None
@@ -244,7 +195,7 @@ class InverseSolver:
         weights = self.problem.settings.weights.tip_only
         starts = [self._zero_moment_start(lower, upper)]
         if attempt.equilibrium.forward.converged:
-            starts.insert(0, self._inside(attempt.equilibrium, lower, upper))
+            starts.insert(0, _inside(self.equilibria, attempt.equilibrium, lower, upper))
         best = None
         for start in starts:
             if not start.forward.converged:
@@ -264,7 +215,8 @@ class InverseSolver:
         settings = self.problem.settings
         if anchor is None:
             return self._continued(target, lower, upper)
-        start = self._feasible_start(target.coordinates, anchor, lower, upper)
+        start = _feasible_start(self.problem, self.equilibria, target.coordinates, anchor,
+                                lower, upper)
         multipliers = None
         if previous is not None and previous.nlp_state is not None:
             multipliers = (previous.nlp_state.bound_multipliers,
@@ -279,26 +231,6 @@ class InverseSolver:
                             outcome.iterations + cold.iterations, cold.nlp_state)
         return _Attempt(Equilibrium(outcome.moments, None), outcome.status, outcome.success,
                         outcome.iterations, outcome.state)
-
-    def _feasible_start(self, target_coordinates, anchor: Equilibrium, lower,
-                        upper) -> Equilibrium:
-        """An equilibrium near the solution for the new target: one bounded Gauss-Newton
-        step of the reduced problem from ``anchor``, then a forward solve there."""
-        problem = self.problem
-        anchor = self.equilibria.with_sensitivity(self._inside(anchor, lower, upper))
-        objective = ReducedObjective(problem, target_coordinates, problem.settings.weights)
-        scale = problem.moment_scale
-        x = anchor.moments / scale
-        step = np.zeros(x.size)
-        free = lower < upper   # an actuator whose bounds are equal is held there
-        if free.any():
-            step[free] = lsq_linear(objective.jacobian(anchor)[:, free],
-                                    -objective.residuals(anchor),
-                                    bounds=((lower / scale - x)[free], (upper / scale - x)[free]),
-                                    method="bvls").x
-        moments = np.clip((x + step) * scale, lower, upper)
-        start = self.equilibria.at(moments, anchor)
-        return start if start.forward.converged else anchor
 
     def _nlp_refined(self, target: _Target, start: Equilibrium, multipliers, lower,
                      upper) -> NlpOutcome:
@@ -338,7 +270,8 @@ class InverseSolver:
                 reference[:3], reference[3:12].reshape(3, 3).T, problem.length,
                 arc_positions).nodal_coordinates
             step_target = _Target(target.name, coordinates, tip)
-            start = self._feasible_start(coordinates, state, lower, upper)
+            start = _feasible_start(self.problem, self.equilibria, coordinates, state,
+                                    lower, upper)
             outcome = (self._nlp_refined if k == steps else self._nlp_plain)(
                 step_target, start, multipliers, lower, upper)
             iterations += outcome.iterations
@@ -361,49 +294,6 @@ class InverseSolver:
         return self.nlp.solve(target.coordinates, self.problem.settings.weights, lower, upper,
                               x0, multipliers)
 
-    # -- the record ---------------------------------------------------------------------
-    def _result(self, target: _Target, method: str, attempt: _Attempt, lower, upper,
-                solve_time: float, check_time: float, evaluations: int) -> InverseResult:
-        problem = self.problem
-        equilibrium, forward = attempt.equilibrium, attempt.equilibrium.forward
-        moments = equilibrium.moments
-        tip = problem.tip(forward.nodal_coordinates)
-        error = float(np.linalg.norm(tip - target.tip) / problem.length)
-        respected = bool(np.all(moments >= lower) and np.all(moments <= upper))
-        span = np.where(np.isfinite(upper - lower), upper - lower, 1.0)
-        if attempt.closest is not None:
-            pressed = attempt.closest.active != 0
-        else:
-            pressed = (moments - lower <= 1e-8 * span) | (upper - moments <= 1e-8 * span)
-        active = [k for k, flag in zip(problem.actuation.identifiers, pressed) if flag]
-        status = attempt.status
-        outcome: Outcome
-        if not forward.converged:
-            outcome = "failed"
-            status = f"{status}; forward check did not converge: {forward.status}"
-        elif error <= problem.settings.tip_tolerance:
-            outcome = "reached"
-        elif attempt.closest is not None and attempt.closest.stationary:
-            outcome = "unreachable"
-            status = (f"{status}; unreachable within the bounds: closest tip {error:.3g} L "
-                      f"away at {np.round(tip, 6).tolist()} m"
-                      + (f", bounds active at {problem.actuation.identified_by} {active}"
-                         if active else ""))
-        else:
-            outcome = "failed"
-            status = (f"{status}; target not reached ({error:.3g} L away) and no stationary "
-                      f"closest point found" if method != "ism" else
-                      f"{status}; the {problem.actuation.kind} miss the target by "
-                      f"{error:.3g} L")
-        if not respected:
-            status += f"; {problem.actuation.kind} outside the actuator bounds"
-        return InverseResult(
-            name=target.name, method=method, target_tip=target.tip, actuation=moments,
-            outcome=outcome, status=status, solver_success=attempt.success,
-            iterations=attempt.iterations, evaluations=evaluations, solve_time_s=solve_time,
-            check_time_s=check_time, tip_error_L=error, tip=tip, active_bounds=active,
-            bounds_respected=respected, forward=forward, nlp_state=attempt.nlp_state)
-
     # -- many targets -------------------------------------------------------------------
     def trajectory(self, targets: list[TargetShape], method: Method | None = None,
                    progress: Callable[[int, InverseResult], None] | None = None,
@@ -424,3 +314,125 @@ class InverseSolver:
             if progress is not None:
                 progress(k, result)
         return results
+
+
+def _checked_target(problem: InverseProblem, target: TargetShape) -> _Target:
+    """The target as this solver uses it; TypeError or ValueError naming it."""
+    if not isinstance(target, TargetShape):
+        raise TypeError(f"target: expected a TargetShape (ancf_opt.target.target_shape), "
+                        f"got {type(target).__name__}")
+    expected = problem.model.reference_coordinates.shape
+    coordinates = np.asarray(target.nodal_coordinates)
+    if coordinates.shape != expected or not np.isrealobj(coordinates):
+        raise ValueError(f"target {target.name!r}: nodal_coordinates must be {expected[0]} "
+                         f"real numbers (this mesh), got shape {coordinates.shape}")
+    coordinates = coordinates.astype(float)
+    if not np.all(np.isfinite(coordinates)):
+        raise ValueError(f"target {target.name!r}: nodal_coordinates are not all finite")
+    return _Target(target.name, coordinates, problem.tip(coordinates))
+
+def _checked_bounds(problem: InverseProblem,
+                    bounds: ActuatorBounds | None) -> ActuatorBounds:
+    """The bounds of a solve (the actuation's when None), checked against the actuation."""
+    if bounds is None:
+        return problem.actuation.bounds
+    if not isinstance(bounds, ActuatorBounds):
+        raise TypeError(f"bounds: expected an ActuatorBounds(lower, upper), got "
+                        f"{type(bounds).__name__}")
+    actuation = problem.actuation
+    if len(bounds.lower) != actuation.count:
+        raise ValueError(f"bounds: need {actuation.count} entries (one per actuator), "
+                         f"got {len(bounds.lower)}")
+    if actuation.pull_only and min(bounds.lower) < 0:
+        raise ValueError(f"bounds: a cable can only pull, so every lower bound must be "
+                         f">= 0 N, got {min(bounds.lower):g} N")
+    return bounds
+
+def _previous_equilibrium(problem: InverseProblem,
+                          previous: InverseResult | None) -> Equilibrium | None:
+    """The warm start a previous result gives, if any (checked to be of this problem)."""
+    if previous is not None and not isinstance(previous, InverseResult):
+        raise TypeError(f"previous: expected an InverseResult of this solver, got "
+                        f"{type(previous).__name__}")
+    if previous is not None and np.shape(previous.actuation) != \
+            (problem.actuation.count,):
+        raise ValueError(f"previous: a result with {problem.actuation.count} "
+                         f"actuators is needed, got one with {np.size(previous.actuation)}")
+    if not (problem.settings.warm_start and previous is not None
+            and previous.forward is not None and previous.forward.converged):
+        return None
+    return Equilibrium(np.asarray(previous.actuation, dtype=float), previous.forward)
+
+
+def _result(problem: InverseProblem, target: _Target, method: str, attempt: _Attempt,
+            lower, upper, solve_time: float, check_time: float,
+            evaluations: int) -> InverseResult:
+    """The verdict on an attempt (reached, unreachable with its certificate, failed) and
+    its record."""
+    equilibrium, forward = attempt.equilibrium, attempt.equilibrium.forward
+    moments = equilibrium.moments
+    tip = problem.tip(forward.nodal_coordinates)
+    error = float(np.linalg.norm(tip - target.tip) / problem.length)
+    respected = bool(np.all(moments >= lower) and np.all(moments <= upper))
+    span = np.where(np.isfinite(upper - lower), upper - lower, 1.0)
+    if attempt.closest is not None:
+        pressed = attempt.closest.active != 0
+    else:
+        pressed = (moments - lower <= 1e-8 * span) | (upper - moments <= 1e-8 * span)
+    active = [k for k, flag in zip(problem.actuation.identifiers, pressed) if flag]
+    status = attempt.status
+    outcome: Outcome
+    if not forward.converged:
+        outcome = "failed"
+        status = f"{status}; forward check did not converge: {forward.status}"
+    elif error <= problem.settings.tip_tolerance:
+        outcome = "reached"
+    elif attempt.closest is not None and attempt.closest.stationary:
+        outcome = "unreachable"
+        status = (f"{status}; unreachable within the bounds: closest tip {error:.3g} L "
+                  f"away at {np.round(tip, 6).tolist()} m"
+                  + (f", bounds active at {problem.actuation.identified_by} {active}"
+                     if active else ""))
+    else:
+        outcome = "failed"
+        status = (f"{status}; target not reached ({error:.3g} L away) and no stationary "
+                  f"closest point found" if method != "ism" else
+                  f"{status}; the {problem.actuation.kind} miss the target by "
+                  f"{error:.3g} L")
+    if not respected:
+        status += f"; {problem.actuation.kind} outside the actuator bounds"
+    return InverseResult(
+        name=target.name, method=method, target_tip=target.tip, actuation=moments,
+        outcome=outcome, status=status, solver_success=attempt.success,
+        iterations=attempt.iterations, evaluations=evaluations, solve_time_s=solve_time,
+        check_time_s=check_time, tip_error_L=error, tip=tip, active_bounds=active,
+        bounds_respected=respected, forward=forward, nlp_state=attempt.nlp_state)
+
+
+def _inside(equilibria: EquilibriumMap, equilibrium: Equilibrium, lower,
+            upper) -> Equilibrium:
+    """``equilibrium`` moved to the nearest moments within the bounds."""
+    clipped = np.clip(equilibrium.moments, lower, upper)
+    if np.array_equal(clipped, equilibrium.moments):
+        return equilibrium
+    return equilibria.at(clipped, equilibrium)
+
+
+def _feasible_start(problem: InverseProblem, equilibria: EquilibriumMap, target_coordinates,
+                    anchor: Equilibrium, lower, upper) -> Equilibrium:
+    """An equilibrium near the solution for the new target: one bounded Gauss-Newton
+    step of the reduced problem from ``anchor``, then a forward solve there."""
+    anchor = equilibria.with_sensitivity(_inside(equilibria, anchor, lower, upper))
+    objective = ReducedObjective(problem, target_coordinates, problem.settings.weights)
+    scale = problem.moment_scale
+    x = anchor.moments / scale
+    step = np.zeros(x.size)
+    free = lower < upper   # an actuator whose bounds are equal is held there
+    if free.any():
+        step[free] = lsq_linear(objective.jacobian(anchor)[:, free],
+                                -objective.residuals(anchor),
+                                bounds=((lower / scale - x)[free], (upper / scale - x)[free]),
+                                method="bvls").x
+    moments = np.clip((x + step) * scale, lower, upper)
+    start = equilibria.at(moments, anchor)
+    return start if start.forward.converged else anchor
