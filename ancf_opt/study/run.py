@@ -7,6 +7,7 @@ import os
 import re
 import threading
 import time
+from contextlib import contextmanager
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from multiprocessing import get_context
 from pathlib import Path
@@ -88,36 +89,50 @@ def _run_tasks(study: Study, folder: Path, workers: int, scheduler: str | None,
         if progress is not None:
             progress(done, len(tasks), name)
 
-    if scheduler is not None:
-        from distributed import Client, LocalCluster, as_completed as dask_completed
-        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True) \
-            if scheduler == "local" else None
-        try:
-            client = Client(cluster if cluster is not None else scheduler,
-                            timeout=SCHEDULER_TIMEOUT_S)
-        except (OSError, TimeoutError) as err:
-            raise BadInput(f"--scheduler {scheduler}: cannot connect within "
-                           f"{SCHEDULER_TIMEOUT_S:g} s ({type(err).__name__}: "
-                           f"{str(err)[:120]})") from None
-        with client:
-            futures = {client.submit(task_list.run_task, task, pure=False): (name, task[-1])
-                       for name, task in todo}
-            for future in dask_completed(futures):
-                name, key = futures[future]
-                finish(name, future.result(), key)
-        if cluster is not None:
-            cluster.close()
-    elif workers > 1:
-        with ProcessPoolExecutor(workers, mp_context=get_context("spawn"),
-                                 initializer=_exit_with_parent,
-                                 initargs=(os.getpid(),)) as pool:
-            futures = {pool.submit(task_list.run_task, task): (name, task[-1]) for name, task in todo}
-            for future in as_completed(futures):
-                name, key = futures[future]
-                finish(name, future.result(), key)
-    else:
-        for name, task in todo:
-            finish(name, task_list.run_task(task), task[-1])
+    for name, key, record in _completed(todo, workers, scheduler):
+        finish(name, record, key)
     return [name for name, _ in tasks]
 
 
+def _completed(todo: list[tuple[str, tuple]], workers: int, scheduler: str | None):
+    """(name, task key, record) of every task in ``todo`` as it finishes: serially in
+    order, or submitted to one concurrent.futures executor (local processes, or a Dask
+    cluster's ``Client.get_executor``) and taken as they complete."""
+    if scheduler is None and workers == 1:
+        for name, task in todo:
+            yield name, task[-1], task_list.run_task(task)
+        return
+    with _executor(workers, scheduler) as executor:
+        futures = {executor.submit(task_list.run_task, task): (name, task[-1])
+                   for name, task in todo}
+        for future in as_completed(futures):
+            name, key = futures[future]
+            yield name, key, future.result()
+
+
+@contextmanager
+def _executor(workers: int, scheduler: str | None):
+    """A concurrent.futures executor: ``workers`` local processes (each ends with its
+    parent), or a Dask scheduler's (``local``: a LocalCluster of ``workers``)."""
+    if scheduler is None:
+        with ProcessPoolExecutor(workers, mp_context=get_context("spawn"),
+                                 initializer=_exit_with_parent,
+                                 initargs=(os.getpid(),)) as pool:
+            yield pool
+        return
+    from distributed import Client, LocalCluster
+    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True) \
+        if scheduler == "local" else None
+    try:
+        client = Client(cluster if cluster is not None else scheduler,
+                        timeout=SCHEDULER_TIMEOUT_S)
+    except (OSError, TimeoutError) as err:
+        raise BadInput(f"--scheduler {scheduler}: cannot connect within "
+                       f"{SCHEDULER_TIMEOUT_S:g} s ({type(err).__name__}: "
+                       f"{str(err)[:120]})") from None
+    try:
+        with client:
+            yield client.get_executor(pure=False)
+    finally:
+        if cluster is not None:
+            cluster.close()
