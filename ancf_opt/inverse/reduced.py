@@ -237,14 +237,6 @@ def _end_point(evaluations: "_Evaluations", objective: ReducedObjective, x, lb, 
     return equilibrium, active, stationary
 
 
-def _stationary_at(evaluations: "_Evaluations", objective: ReducedObjective, x, lb,
-                   ub) -> bool:
-    """:func:`_stationary` at x, with the bounds the gradient presses at x."""
-    equilibrium = evaluations.with_sensitivity(x)
-    residuals, jacobian = objective.residuals(equilibrium), objective.jacobian(equilibrium)
-    return _stationary(_pressed(x, lb, ub, jacobian.T @ residuals), residuals, jacobian)
-
-
 def _stationary(active, residuals, jacobian) -> bool:
     """The projected gradient (g without the pressed components) vanishes relative to
     |r| |J|_F: a first-order point of min |r|^2 within the bounds."""
@@ -302,13 +294,7 @@ def minimize_trust_region(equilibria: EquilibriumMap, objective: ReducedObjectiv
         iterations += solution.nfev
         messages.append(solution.message)
         success = solution.status > 0
-        reaches = (SNAP_REACH, BOUND_PROXIMITY)
-        if solution.status == 1 and not _stationary_at(evaluations, objective, x, lb, ub):
-            # scipy's gradient test is absolute: actuators that barely move the tip (a
-            # vanishing bound) meet it anywhere in the box. The cost is then nearly
-            # linear in them, so a projected-gradient step onto the bounds is tried.
-            reaches = (1.0,) + reaches
-        snapped = _snapped(x, lb, ub, gradient(x), cost, reaches)
+        snapped = _snapped(x, lb, ub, gradient(x), cost)
         if snapped is None:
             if solution.status > 0:
                 break
@@ -318,6 +304,23 @@ def minimize_trust_region(equilibria: EquilibriumMap, objective: ReducedObjectiv
         if not free.any():
             break
     final, active, stationary = _end_point(evaluations, objective, x, lb, ub)
+    if not stationary and free.any() and objective.tip_error_L(final, target_tip) > \
+            equilibria.problem.settings.tip_tolerance:
+        # scipy's gradient test is absolute: actuators that barely move the tip (a
+        # vanishing bound) meet it anywhere in the box, so a missed target can end at no
+        # first-order point. The cost is then nearly linear in them: a projected-gradient
+        # step onto the bounds, then the others minimized with those held. Only for a
+        # missed target, whose verdict needs the stationary point: on every target it
+        # cost 75 % of a warm tendon-robot target.
+        snapped = _snapped(x, lb, ub, gradient(x), cost, (1.0, SNAP_REACH, BOUND_PROXIMITY))
+        if snapped is not None:
+            x, free = snapped, (snapped > lb) & (snapped < ub)
+            if free.any() and max_iterations > iterations:
+                solution = _least_squares(fun, jac, x, free, lb, ub, tolerance,
+                                          max_iterations - iterations)
+                x, iterations = solution.x, iterations + solution.nfev
+                messages.append(solution.message)
+            final, active, stationary = _end_point(evaluations, objective, x, lb, ub)
     return ReducedOutcome(final, success, stationary,
                           "trust region: " + "; then with the pressed bounds held: ".join(
                               messages), iterations,
