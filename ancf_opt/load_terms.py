@@ -94,24 +94,29 @@ class LoadTerms:
             np.add.at(out, (batch.dofs[:, :, None], batch.slots[:, None, :]), -blocks)
         return out
 
+    @cached_property
     def _cable_loads(self) -> list[int]:
         return [k for k, load in enumerate(self.loads) if isinstance(load, CableLoad)]
 
     @property
     def cables(self) -> list[Cable]:
         """The cables of the cable loads, in order."""
-        return [self.loads[k].cable for k in self._cable_loads()]
+        return [self.loads[k].cable for k in self._cable_loads]
+
+    @cached_property
+    def _measures(self) -> list[tuple[Batch, ca.Function]]:
+        """The batches that have a measure, with it mapped over their blocks (once)."""
+        return [(batch, batch.functions.measure.map(batch.count)) for batch in self.batches
+                if batch.functions.measure is not None]
 
     def cable_lengths(self, e: np.ndarray) -> np.ndarray:
         """(n_cables,) length l(q) [m] of every cable at full coordinates e, in the order
         of the cable loads: the sum of its pieces' measures."""
         per_load = np.zeros(len(self.loads))
-        for batch in self.batches:
-            measure = batch.functions.measure
-            if measure is not None:
-                values = measure.map(batch.count)(e[batch.dofs].T, batch.geometry.T)
-                np.add.at(per_load, batch.loads, np.asarray(values).ravel())
-        return per_load[self._cable_loads()]
+        for batch, measure in self._measures:
+            values = measure(e[batch.dofs].T, batch.geometry.T)
+            np.add.at(per_load, batch.loads, np.asarray(values).ravel())
+        return per_load[self._cable_loads]
 
     def prepare(self) -> None:
         """Build (and compile) the numeric functions now."""

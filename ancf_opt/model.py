@@ -39,6 +39,7 @@ from .loads import Load, Mesh, velocity_transformation_function
 if TYPE_CHECKING:
     from .assembly import CompiledAssembly, NumpyAssembly
 
+
 @dataclass
 class BeamModel:
     """A cantilevered ANCF beam: numbers plus element functions built once.

@@ -191,39 +191,41 @@ SETTING_MEANINGS = {
 SWEPT = "a non-empty list; designs are all combinations of the swept lists"
 GRID = "[min, max, points >= 1]"
 
+
+def _swept(name: str, kind: str, unit: str, meaning: str) -> Key:
+    """A swept [study] key: a list of values, no default."""
+    return Key(f"study.{name}", kind, unit, "", SWEPT, meaning)
+
+
+def _grid(axis: str, unit: str, meaning: str, accepted: str = GRID) -> Key:
+    """A [study.workspace] grid axis: [min, max, points], no default."""
+    return Key(f"study.workspace.{axis}", "list", unit, "", accepted, meaning)
+
+
 STUDY_KEYS: tuple[Key, ...] = (
-    Key("study.max_moment", "list of numbers", "N m", "", SWEPT,
-        "sweep inverse.max_moment (moment actuation)"),
-    Key("study.actuated_nodes", "list of integer lists", "", "", SWEPT,
-        "sweep inverse.actuated_nodes"),
-    Key("study.youngs_modulus", "list of numbers", "Pa", "", SWEPT,
-        "sweep material.youngs_modulus"),
-    Key("study.outer_diameter", "list of numbers or lists", "m", "", SWEPT,
-        "sweep geometry.outer_diameter"),
-    Key("study.elements", "list of integers", "", "", SWEPT, "sweep mesh.elements"),
-    Key("study.max_tension", "list of numbers", "N", "", SWEPT,
-        "sweep every cable's max_tension (cable actuation)"),
-    Key("study.cable_offset", "list of numbers", "m", "", SWEPT, "sweep every cable's offset"),
-    Key("study.cable_count", "list of integers", "", "", SWEPT,
-        "cables per segment (cables sharing a termination), equally spaced from the "
-        "segment's first cable"),
+    _swept("max_moment", "list of numbers", "N m", "sweep inverse.max_moment (moment actuation)"),
+    _swept("actuated_nodes", "list of integer lists", "", "sweep inverse.actuated_nodes"),
+    _swept("youngs_modulus", "list of numbers", "Pa", "sweep material.youngs_modulus"),
+    _swept("outer_diameter", "list of numbers or lists", "m", "sweep geometry.outer_diameter"),
+    _swept("elements", "list of integers", "", "sweep mesh.elements"),
+    _swept("max_tension", "list of numbers", "N",
+           "sweep every cable's max_tension (cable actuation)"),
+    _swept("cable_offset", "list of numbers", "m", "sweep every cable's offset"),
+    _swept("cable_count", "list of integers", "",
+           "cables per segment (cables sharing a termination), equally spaced from the "
+           "segment's first cable"),
     Key("study.required_actuation", "bool", "", False, "true or false",
         "find the smallest uniform actuator bound that reaches all [[targets]] "
         "(bisection)"),
     Key("study.bisection_steps", "integer", "", 8, ">= 1",
         "bisection steps of required_actuation"),
-    Key("study.workspace.radius", "list", "m", "", GRID + "; (0, L]",
-        "polar or cap grid: distance from the base"),
-    Key("study.workspace.angle", "list", "deg", "", GRID,
-        "polar grid (with radius): angle from the robot axis towards body -z"),
-    Key("study.workspace.polar", "list", "deg", "", GRID,
-        "cap grid in 3D (with radius, azimuth): angle from the robot axis"),
-    Key("study.workspace.azimuth", "list", "deg", "", GRID,
-        "cap grid: azimuth from body y towards body z"),
-    Key("study.workspace.X", "list", "m", "", GRID,
-        "Cartesian grid: two of X, Y, Z, the structure axes of the plane of motion"),
-    Key("study.workspace.Y", "list", "m", "", GRID, "Cartesian grid (see X)"),
-    Key("study.workspace.Z", "list", "m", "", GRID, "Cartesian grid (see X)"),
+    _grid("radius", "m", "polar or cap grid: distance from the base", GRID + "; (0, L]"),
+    _grid("angle", "deg", "polar grid (with radius): angle from the robot axis towards body -z"),
+    _grid("polar", "deg", "cap grid in 3D (with radius, azimuth): angle from the robot axis"),
+    _grid("azimuth", "deg", "cap grid: azimuth from body y towards body z"),
+    _grid("X", "m", "Cartesian grid: two of X, Y, Z, the structure axes of the plane of motion"),
+    _grid("Y", "m", "Cartesian grid (see X)"),
+    _grid("Z", "m", "Cartesian grid (see X)"),
 )
 """The [study] table of a design study scene (docs/studies.md): swept keys, the
 required-actuation search, and one workspace grid (radius + angle, radius + polar +

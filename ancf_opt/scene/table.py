@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import typing
+from functools import lru_cache
 from typing import Any, Literal
 
 from ..loads import unit_direction
@@ -140,6 +141,7 @@ def node_number(raw: Any, key: str, first: int, last: int) -> int:
 
 
 
+@lru_cache(maxsize=None)
 def setting_kinds(settings: type) -> dict[str, str]:
     """The TOML kind ("number", "int", "bool", "str") of every field of a settings
     dataclass, from its resolved type: one map for the reader and the reference, and a
