@@ -43,13 +43,13 @@ class CompiledAssembly:
         self.de = np.zeros_like(self.e)
         elements = [self.e, np.asfortranarray(model.element_reference),
                     np.asfortranarray(model.properties.T)]
-        self.element_tangent = model.numeric_tangent.assembly(
+        self.element_tangent = model.evaluation.tangent.assembly(
             model.n_elements, [dofs, None, None, None], [free[dofs], band_positions[:offset]],
             elements + [None], [None, None], weights=weights(dofs, slice(0, offset)))
-        self.element_forces = model.numeric_forces.assembly(
+        self.element_forces = model.evaluation.forces.assembly(
             model.n_elements, [dofs, None, None], [free[dofs]], elements, [None],
             weights=weights(dofs))
-        self.stress = model.numeric_stress.assembly(
+        self.stress = model.evaluation.stress.assembly(
             model.n_elements, [dofs, None, None, dofs], [None], elements + [self.de], [None])
         # Per load batch: (residual loop, tangent loop, parameter buffer, slots in u).
         self.loads = []
@@ -124,13 +124,13 @@ class NumpyAssembly:
         model = self.model
         ee = e[model.element_dofs].T
         dd = np.zeros_like(ee) if de is None else de[model.element_dofs].T
-        return np.array(model.numeric_stress(ee, model.element_reference, model.properties.T,
+        return np.array(model.evaluation.stress(ee, model.element_reference, model.properties.T,
                                              dd))
 
     def residual(self, p: np.ndarray, u: np.ndarray) -> np.ndarray:
         model = self.model
         e = model.nodal_coordinates(p)
-        qk = model.numeric_forces(e[model.element_dofs].T, model.element_reference,
+        qk = model.evaluation.forces(e[model.element_dofs].T, model.element_reference,
                                   model.properties.T)
         r = self._assemble(qk) + model.load_terms.residual(e, u, with_tangent=False)[0]
         return model.free_map.reduce(r)
@@ -138,7 +138,7 @@ class NumpyAssembly:
     def residual_and_tangent(self, p: np.ndarray, u: np.ndarray, sigma: np.ndarray):
         model = self.model
         e = model.nodal_coordinates(p)
-        qk, kk = model.numeric_tangent(e[model.element_dofs].T, model.element_reference,
+        qk, kk = model.evaluation.tangent(e[model.element_dofs].T, model.element_reference,
                                        model.properties.T, sigma)
         loads, tangents = model.load_terms.residual(e, u, with_tangent=True)
         r = self._assemble(qk) + loads

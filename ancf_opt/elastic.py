@@ -30,14 +30,15 @@ Function serves every element of a mesh whatever its length, section or material
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import Literal, NamedTuple
+from dataclasses import dataclass, replace
+from typing import Callable, Literal, NamedTuple, get_args
 
 import casadi as ca
 import numpy as np
 
 from .cross_section import section_rule
-from .loads import MOMENT_FRAMES, MomentFrame
+from .options import AT_LEAST_ONE, POSITIVE, Range, check_options, option
+from .loads import MomentFrame
 from .element import COORDINATES_PER_ELEMENT, GRADIENT_X, GRADIENT_Y, GRADIENT_Z, \
     centre_line_gradient, centre_line_second_gradient, director_gradients, directors, \
     gradient_matrix, node_vector, section_frame_axes
@@ -45,13 +46,11 @@ from .element import COORDINATES_PER_ELEMENT, GRADIENT_X, GRADIENT_Y, GRADIENT_Z
 PROPERTY_NAMES = ("length", "youngs_modulus", "poissons_ratio", "outer_radius", "inner_radius")
 """Per-element properties [m, Pa, -, m, m], the third input of every strain function."""
 
-SECTION_INTEGRALS = ("closed_form", "quadrature")
-SectionIntegral = Literal["closed_form", "quadrature"]
+SectionIntegral = Literal["auto", "closed_form", "quadrature"]
 
-LOCKING_REMEDIES = ("none", "split_axial", "centreline_poisson", "poisson_free",
-                    "fibre_stretch")
 LockingRemedy = Literal["none", "split_axial", "centreline_poisson", "poisson_free",
                         "fibre_stretch"]
+LOCKING_REMEDIES = get_args(LockingRemedy)
 SEPARATING_REMEDIES = ("split_axial", "fibre_stretch")
 """The remedies whose energy has no term coupling the section's in-plane strains to the
 axial strain, so that those can be integrated along the element on their own rule."""
@@ -183,12 +182,14 @@ class ContinuumModel:
     integrand; the fibre stretch's square root is not a polynomial, but on a plane
     section it is the root of a perfect square). A curved reference makes the integrand
     rational; the rule is then approximate.
-    section_integral: ``closed_form`` (default) integrates the Green-Lagrange terms over
-    the section exactly, from its area and second, fourth and mixed moments
-    (:func:`section_strain_groups`); only the fibre stretch's root keeps the section rule.
+    section_integral: ``closed_form`` integrates the Green-Lagrange terms over the section
+    exactly, from its area and second, fourth and mixed moments
+    (:func:`section_strain_groups`; only the fibre stretch's root keeps the section rule).
     It holds where the reference gradients are orthonormal and constant along the
-    element (a straight reference); :class:`.BeamModel` switches to ``quadrature``, a
-    rule point per volume point as in Eq. 17, for any other reference.
+    element (a straight reference), and :class:`.BeamModel` refuses it on any other;
+    ``quadrature`` is a rule point per volume point as in Eq. 17; ``auto`` (default) is
+    the closed form on a straight reference and quadrature on a curved one, resolved
+    when the model is built (:func:`resolved_section_integral`).
     in_plane_points: Gauss points along the element for the section's in-plane strains
     (e_yy, e_zz, e_yz) of a separating remedy (split_axial, fibre_stretch), whose energy
     does not couple them to the axial strain. None (default) is 2: the linear director
@@ -200,13 +201,20 @@ class ContinuumModel:
     integrate them with ``axial_points``; setting it for them is an error.
     """
 
-    locking_remedy: LockingRemedy = "fibre_stretch"
-    axial_points: int = 5
-    radial_points: int = 3
-    angular_points: int = 5
-    moment_frame: MomentFrame = "section"
-    section_integral: SectionIntegral = "closed_form"
-    in_plane_points: int | None = None
+    locking_remedy: LockingRemedy = option("fibre_stretch", "continuum: Poisson-locking "
+                                           "remedy (and axial strain measure)")
+    axial_points: int = option(5, "Gauss points along an element", AT_LEAST_ONE)
+    radial_points: int = option(3, "continuum: Gauss points across the radius", AT_LEAST_ONE)
+    angular_points: int = option(5, "continuum: points around the section", AT_LEAST_ONE)
+    moment_frame: MomentFrame = option(
+        "section", "continuum: a moment turns the directors' frame, or J_e = [r_x, r_y, r_z] "
+        "(Eq. 28)")
+    section_integral: SectionIntegral = option(
+        "auto", "continuum: the section integral in closed form (straight reference only), "
+        "by quadrature, or auto (closed form where the reference is straight)")
+    in_plane_points: int | None = option(
+        None, "continuum: Gauss points along an element for the section's in-plane strains "
+        "(None: 2; only with split_axial or fibre_stretch)", AT_LEAST_ONE)
 
     name = "continuum"
     coordinates_per_element = COORDINATES_PER_ELEMENT
@@ -214,26 +222,11 @@ class ContinuumModel:
     """The section deforms: a cable sits at its material point (:mod:`.cables`)."""
 
     def __post_init__(self) -> None:
-        if self.moment_frame not in MOMENT_FRAMES:
-            raise ValueError(f"elastic.moment_frame: choose one of {', '.join(MOMENT_FRAMES)}, "
-                             f"got {self.moment_frame!r}")
-        if self.locking_remedy not in LOCKING_REMEDIES:
-            raise ValueError(f"elastic.locking_remedy: unknown remedy {self.locking_remedy!r}; "
-                             f"choose one of {', '.join(LOCKING_REMEDIES)}")
-        if self.section_integral not in SECTION_INTEGRALS:
-            raise ValueError(f"elastic.section_integral: choose one of "
-                             f"{', '.join(SECTION_INTEGRALS)}, got {self.section_integral!r}")
-        for field in ("axial_points", "radial_points", "angular_points"):
-            if getattr(self, field) < 1:
-                raise ValueError(f"elastic.{field} must be >= 1, got {getattr(self, field)}")
-        if self.in_plane_points is not None:
-            if self.locking_remedy not in SEPARATING_REMEDIES:
-                raise ValueError(f"elastic.in_plane_points: only for the remedies "
-                                 f"{', '.join(SEPARATING_REMEDIES)}; {self.locking_remedy!r} "
-                                 f"couples the section's strains to e_xx")
-            if self.in_plane_points < 1:
-                raise ValueError(f"elastic.in_plane_points must be >= 1, got "
-                                 f"{self.in_plane_points}")
+        check_options(self, "elastic")
+        if self.in_plane_points is not None and self.locking_remedy not in SEPARATING_REMEDIES:
+            raise ValueError(f"elastic.in_plane_points: only for the remedies "
+                             f"{', '.join(SEPARATING_REMEDIES)}; {self.locking_remedy!r} "
+                             f"couples the section's strains to e_xx")
 
     @property
     def separates_in_plane(self) -> bool:
@@ -385,8 +378,10 @@ class StructuralModel:
     that only a clamp holding |r_x| suppresses (MIN_STRUCTURAL_POINTS).
     """
 
-    axial_points: int = 3
-    penalty_factor: float = 1.0e3
+    axial_points: int = option(3, "Gauss points along an element",
+                               Range(MIN_STRUCTURAL_POINTS))
+    penalty_factor: float = option(1.0e3, "structural: director penalty in EI/l^2", POSITIVE,
+                                   unit="-")
 
     name = "structural"
     coordinates_per_element = COORDINATES_PER_ELEMENT
@@ -396,12 +391,13 @@ class StructuralModel:
     """The section stays rigid and normal to the centre line (:mod:`.cables`)."""
 
     def __post_init__(self) -> None:
-        if self.axial_points < MIN_STRUCTURAL_POINTS:
-            raise ValueError(f"elastic.axial_points must be >= {MIN_STRUCTURAL_POINTS} for the "
-                             f"structural model, got {self.axial_points}: with fewer the axial "
-                             f"strain has a zero-energy mode in every element")
-        if not self.penalty_factor > 0:
-            raise ValueError(f"elastic.penalty_factor must be > 0, got {self.penalty_factor}")
+        try:
+            check_options(self, "elastic")
+        except ValueError as err:
+            if self.axial_points < MIN_STRUCTURAL_POINTS:
+                raise ValueError(f"{err} for the structural model: with fewer the axial "
+                                 f"strain has a zero-energy mode in every element") from None
+            raise
 
     def strain_groups(self, e0: ca.SX, props: ca.SX) -> list[StrainGroup]:
         """A [|r_x|, K1, K2, K3] group per Gauss point, a director group per node."""
@@ -432,4 +428,22 @@ class StructuralModel:
 
 
 ElasticModel = ContinuumModel | StructuralModel
+
+ELASTIC_MODELS: dict[str, type] = {"structural": StructuralModel, "continuum": ContinuumModel}
+"""The elastic models by the name a scene gives them (elastic.model)."""
+
+
+def resolved_section_integral(model: ElasticModel,
+                              straight: Callable[[], bool]) -> ElasticModel:
+    """A continuum model with ``section_integral = "auto"`` resolved for a reference that
+    is ``straight()`` or not; ValueError for a closed form asked for on a curved
+    reference, where it does not hold. Other models have no section integral."""
+    if not isinstance(model, ContinuumModel):
+        return model
+    if model.section_integral == "auto":
+        return replace(model, section_integral="closed_form" if straight() else "quadrature")
+    if model.section_integral == "closed_form" and not straight():
+        raise ValueError("elastic.section_integral: the closed form holds for a straight "
+                         "reference only; use quadrature or auto")
+    return model
 

@@ -1,14 +1,18 @@
 """Linear elastic (St. Venant-Kirchhoff) material constants (paper Eq. 16)."""
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
+from .options import Range
 
-YOUNGS_MODULUS_RANGE = (1.0, 1e13)
+
+YOUNGS_MODULUS_RANGE = Range(1.0, 1e13)
 """[Pa]: from the softest gels to well beyond steel; outside it numbers overflow."""
 
-DENSITY_RANGE = (0.0, 1e5)
+POISSONS_RATIO_RANGE = Range(-1.0, 0.5, low_closed=False, high_closed=False)
+"""[-]: the bounds of a stable isotropic material."""
+
+DENSITY_RANGE = Range(0.0, 1e5)
 """[kg/m^3]."""
 
 
@@ -22,17 +26,13 @@ class Material:
 
     def __post_init__(self) -> None:
         # The one check of each rule; scenes report these messages as they are.
-        if not (math.isfinite(self.youngs_modulus)
-                and YOUNGS_MODULUS_RANGE[0] <= self.youngs_modulus <= YOUNGS_MODULUS_RANGE[1]):
-            raise ValueError(f"material.youngs_modulus: must lie in [{YOUNGS_MODULUS_RANGE[0]:g}, "
-                             f"{YOUNGS_MODULUS_RANGE[1]:g}] Pa, got {self.youngs_modulus:g}")
-        if not (math.isfinite(self.poissons_ratio) and -1.0 < self.poissons_ratio < 0.5):
-            raise ValueError("material.poissons_ratio: must lie in (-1, 0.5), "
-                             f"got {self.poissons_ratio}")
-        if not (math.isfinite(self.density)
-                and DENSITY_RANGE[0] <= self.density <= DENSITY_RANGE[1]):
-            raise ValueError(f"material.density: must lie in [{DENSITY_RANGE[0]:g}, "
-                             f"{DENSITY_RANGE[1]:g}] kg/m^3, got {self.density:g}")
+        for name, accepted, unit in (("youngs_modulus", YOUNGS_MODULUS_RANGE, " Pa"),
+                                     ("poissons_ratio", POISSONS_RATIO_RANGE, ""),
+                                     ("density", DENSITY_RANGE, " kg/m^3")):
+            value = getattr(self, name)
+            if not accepted.holds(value):
+                raise ValueError(f"material.{name}: must {accepted.requirement}{unit}, "
+                                 f"got {value:g}")
 
     @property
     def shear_modulus(self) -> float:

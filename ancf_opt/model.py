@@ -18,26 +18,22 @@ parameters, 3 per Cartesian load (force [N], moment [N m] or gravitational accel
 """
 from __future__ import annotations
 
-import warnings
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from functools import cached_property
-from typing import TYPE_CHECKING, ClassVar
+from typing import ClassVar
 
 import casadi as ca
 import numpy as np
 
 from .element import COORDINATES_PER_NODE, GRADIENT_X, straight_elements
 from .arguments import real_array
-from .codegen import CompileError, NativeFunction
 from .dofs import BandPattern, FreeMap
 from .cables import Cable
-from .elastic import PROPERTY_NAMES, ElasticModel
+from .elastic import PROPERTY_NAMES, ElasticModel, resolved_section_integral
 from .element_functions import ElementFunctions
 from .load_terms import LoadTerms
+from .evaluation import Evaluation
 from .loads import Load, Mesh, velocity_transformation_function
-
-if TYPE_CHECKING:
-    from .assembly import CompiledAssembly, NumpyAssembly
 
 
 @dataclass
@@ -69,17 +65,15 @@ class BeamModel:
     densities: np.ndarray | None = None
     compile: bool = False
     stretched_nodes: tuple[int, ...] = ()
-    compile_fallback: str | None = field(default=None, init=False)
 
     def __post_init__(self) -> None:
         self.reference_coordinates = np.asarray(self.reference_coordinates, dtype=float)
         self.properties = np.atleast_2d(np.asarray(self.properties, dtype=float))
         self.fixed = np.asarray(self.fixed, dtype=bool)
         _check_sizes(self)
-        if getattr(self.elastic, "section_integral", None) == "closed_form" and \
-                not straight_elements(self.reference_coordinates, self.properties[:, 0]):
-            # The closed-form section integral is that of a straight element only.
-            self.elastic = replace(self.elastic, section_integral="quadrature")
+        self.elastic = resolved_section_integral(
+            self.elastic, lambda: straight_elements(self.reference_coordinates,
+                                                    self.properties[:, 0]))
         for load in self.loads:
             if not isinstance(load, Load):
                 raise TypeError(f"loads: expected loads (ancf_opt.loads), got "
@@ -173,8 +167,7 @@ class BeamModel:
 
     def prepare(self) -> None:
         """Build (and, with ``compile``, compile) the numeric functions now, not on first use."""
-        for name in ("numeric_tangent", "numeric_forces", "numeric_stress", "assembly"):
-            getattr(self, name)
+        self.evaluation.prepare()
         self.load_terms.prepare()
 
     # -- element functions -------------------------------------------------------------
@@ -182,35 +175,21 @@ class BeamModel:
     def element_functions(self) -> ElementFunctions:
         return ElementFunctions.build(self.elastic)
 
+    @cached_property
+    def evaluation(self) -> Evaluation:
+        """How the element functions are evaluated (compiled or in the VM) and
+        assembled (:class:`.evaluation.Evaluation`)."""
+        return Evaluation(self, self.compile)
+
     @property
     def compiled(self) -> bool:
         """Whether numeric functions are compiled: asked for and not fallen back."""
-        return self.compile and self.compile_fallback is None
+        return self.evaluation.compiled
 
-    def evaluated(self, function: ca.Function, count: int):
-        """``function`` mapped over ``count`` instances: compiled and called through ctypes
-        (:class:`.codegen.NativeFunction`) with ``compile``, else in CasADi's VM."""
-        if self.compiled:
-            try:
-                return NativeFunction(function)
-            except CompileError as err:
-                self.compile_fallback = str(err)
-                warnings.warn(f"solver.compile: {err}; evaluating element functions in "
-                              f"CasADi's virtual machine instead", RuntimeWarning, stacklevel=3)
-        return function.map(count)
-
-    @cached_property
-    def numeric_tangent(self) -> ca.Function:
-        """The element tangent as evaluated: compiled, or mapped over the elements."""
-        return self.evaluated(self.element_functions.tangent, self.n_elements)
-
-    @cached_property
-    def numeric_forces(self) -> ca.Function:
-        return self.evaluated(self.element_functions.elastic_forces, self.n_elements)
-
-    @cached_property
-    def numeric_stress(self) -> ca.Function:
-        return self.evaluated(self.element_functions.stress, self.n_elements)
+    @property
+    def compile_fallback(self) -> str | None:
+        """Why compiling failed, when it did (the functions then run in CasADi's VM)."""
+        return self.evaluation.fallback
 
     @cached_property
     def element_reference(self) -> np.ndarray:
@@ -227,7 +206,7 @@ class BeamModel:
     def load_terms(self) -> LoadTerms:
         """The loads as the back ends see them: parameter slices, constant matrix,
         batches (:class:`.load_terms.LoadTerms`)."""
-        return LoadTerms(self.loads, self.mesh, self.evaluated)
+        return LoadTerms(self.loads, self.mesh, self.evaluation.evaluated)
 
     @property
     def n_load_parameters(self) -> int:
@@ -256,11 +235,11 @@ class BeamModel:
     # -- numeric residual and tangent --------------------------------------------------
     def stresses(self, e: np.ndarray, de: np.ndarray | None = None) -> np.ndarray:
         """C (s - s_0 + B de) per element (n_s, n_elements); de = 0 gives the true stresses."""
-        return self.backend.stresses(e, de)
+        return self.evaluation.backend.stresses(e, de)
 
     def residual(self, p: np.ndarray, u: np.ndarray) -> np.ndarray:
         """Q(p, u) = Q_k - Q_ext restricted to the free coordinates (n_free,)."""
-        return self.backend.residual(p, u)
+        return self.evaluation.backend.residual(p, u)
 
     def residual_and_tangent(self, p: np.ndarray, u: np.ndarray, sigma: np.ndarray):
         """(Q (n_free,), banded tangent dQ/dp in the layout of LAPACK's gbtrf: (3 b + 1,
@@ -271,35 +250,7 @@ class BeamModel:
         C (s - s_0) gives the exact Jacobian, a linearized prediction the mixed
         (MIP) Newton iteration.
         """
-        return self.backend.residual_and_tangent(p, u, sigma)
-
-    @property
-    def backend(self) -> "CompiledAssembly | NumpyAssembly":
-        """What evaluates the residual, tangent and stresses: the compiled loops, or numpy
-        over the mapped functions."""
-        if self.assembly is not None:
-            return self.assembly
-        return self._numpy_assembly
-
-    @cached_property
-    def _numpy_assembly(self) -> "NumpyAssembly":
-        from .assembly import NumpyAssembly
-        return NumpyAssembly(self)
-
-    @cached_property
-    def assembly(self) -> "CompiledAssembly | None":
-        """The compiled gather-evaluate-scatter of the residual and tangent
-        (:class:`.assembly.CompiledAssembly`), or None in the VM."""
-        if not isinstance(self.numeric_tangent, NativeFunction):
-            return None
-        from .assembly import CompiledAssembly
-        try:
-            return CompiledAssembly(self)
-        except CompileError as err:
-            self.compile_fallback = str(err)
-            warnings.warn(f"solver.compile: {err}; assembling in numpy from the mapped "
-                          f"functions instead", RuntimeWarning, stacklevel=2)
-            return None
+        return self.evaluation.backend.residual_and_tangent(p, u, sigma)
 
     @cached_property
     def band_pattern(self) -> BandPattern:

@@ -145,7 +145,7 @@ class PlanarBeamModel(BeamModel):
         """The loads on the planar mesh, with the 3D model's force and gravity columns on
         r and r_x (planar_model checked that they have nothing on the free director
         coordinates)."""
-        return LoadTerms(self.loads, self.mesh, self.evaluated,
+        return LoadTerms(self.loads, self.mesh, self.evaluation.evaluated,
                          constant=self.spatial_model.load_terms.constant[self.selection])
 
     def from_spatial(self, e_spatial: np.ndarray) -> np.ndarray:

@@ -4,9 +4,10 @@
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import Literal
+
+from .options import AT_LEAST_ONE, POSITIVE, Range, check_options, option
 
 Method = Literal["mip", "displacement", "rootfinder"]
 Predictor = Literal["tangent", "extrapolation"]
@@ -15,60 +16,39 @@ Element = Literal["auto", "planar", "spatial"]
 
 @dataclass(frozen=True)
 class ForwardSettings:
-    """Newton and load-stepping controls; tolerances are dimensionless.
+    """Newton and load-stepping controls of one forward solve (tolerances dimensionless),
+    each field documented and range-checked where it is declared (:func:`.options.option`)."""
 
-    element: what the Newton iteration runs on: ``spatial``, the model's 3D element;
-    ``planar``, its planar twin (:mod:`.planar`, 4 coordinates per node; an error where
-    there is none); ``auto``, the planar twin where there is one;
-    predictor: how a load step's Newton iteration starts: ``tangent`` (the last
-    equilibrium moved along dp/ds = K^-1 dQ_ext/du du, the exact first-order prediction)
-    or ``extrapolation`` through the last load steps;
-    predictor_order: load steps extrapolated from (1: secant);
-    step_tolerance: |dp| (Euclidean, positions / length_scale) that ends a Newton solve;
-    residual_tolerance: |Q|_inf relative to the force scale (max of the generalized
-    load and EI / L^2); path_tolerance: both tolerances for the intermediate load steps,
-    which only start the next step; initial_load_step, min_load_step: load-factor increments;
-    max_step_iterations: Newton iterations before a step counts as failed;
-    grow_below: a step that converged in at most this many iterations doubles the next
-    (in at most half as many: quadruples it);
-    max_iterations and time_limit_s [s]: budget of one solve over all steps.
-    """
-
-    element: Element = "auto"
-    method: Method = "mip"
-    predictor: Predictor = "tangent"
-    predictor_order: int = 1
-    step_tolerance: float = 1e-9
-    residual_tolerance: float = 1e-8
-    path_tolerance: float = 1e-5
-    initial_load_step: float = 0.5
-    min_load_step: float = 1e-4
-    max_step_iterations: int = 15
-    grow_below: int = 8
-    max_iterations: int = 2000
-    time_limit_s: float = 120.0
+    element: Element = option(
+        "auto", "what Newton runs on: planar (the 4-coordinate planar element of a planar "
+        "structural scene without cables; an error where there is none), spatial (the 3D "
+        "element), auto (planar where there is one)")
+    method: Method = option("mip", "inner Newton iteration: mip, displacement, rootfinder")
+    predictor: Predictor = option(
+        "tangent", "Newton start of a load step: tangent (the last equilibrium moved along "
+        "dp/ds = K^-1 dQ_ext/du du, the exact first-order prediction) or extrapolation "
+        "through the last load steps")
+    predictor_order: int = option(1, "load steps extrapolation uses (0 none, 1 secant)",
+                                  Range(0, 3))
+    step_tolerance: float = option(
+        1e-9, "|dp| (Euclidean, positions / length scale) that ends a Newton solve (Eq. 41)",
+        POSITIVE)
+    residual_tolerance: float = option(
+        1e-8, "|Q|_inf relative to the force scale (max of the generalized load and "
+        "EI / L^2) that ends it", POSITIVE)
+    path_tolerance: float = option(
+        1e-5, "both tolerances for the intermediate load steps, which only start the next "
+        "step", POSITIVE)
+    initial_load_step: float = option(0.5, "first load-factor increment",
+                                      Range(0.0, 1.0, low_closed=False))
+    min_load_step: float = option(1e-4, "smallest increment before giving up", POSITIVE)
+    max_step_iterations: int = option(15, "Newton iterations before a step counts as failed",
+                                      AT_LEAST_ONE)
+    grow_below: int = option(
+        8, "a step converged in at most this many iterations doubles the next (in at most "
+        "half as many: quadruples it)", AT_LEAST_ONE)
+    max_iterations: int = option(2000, "Newton iterations over the whole solve", AT_LEAST_ONE)
+    time_limit_s: float = option(120.0, "wall time of one solve", POSITIVE, unit="s")
 
     def __post_init__(self) -> None:
-        if self.method not in ("mip", "displacement", "rootfinder"):
-            raise ValueError(f"solver.method must be mip, displacement or rootfinder, "
-                             f"got {self.method!r}")
-        for name in ("step_tolerance", "residual_tolerance", "path_tolerance", "min_load_step",
-                     "time_limit_s"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0):
-                raise ValueError(f"solver.{name} must be > 0, got {value}")
-        if self.element not in ("auto", "planar", "spatial"):
-            raise ValueError(f"solver.element must be auto, planar or spatial, "
-                             f"got {self.element!r}")
-        if self.predictor not in ("tangent", "extrapolation"):
-            raise ValueError(f"solver.predictor must be tangent or extrapolation, "
-                             f"got {self.predictor!r}")
-        if not 0 < self.initial_load_step <= 1:
-            raise ValueError(f"solver.initial_load_step must lie in (0, 1], "
-                             f"got {self.initial_load_step}")
-        if self.predictor_order not in (0, 1, 2, 3):
-            raise ValueError(f"solver.predictor_order must be 0 (none), 1 (secant), 2 or 3, "
-                             f"got {self.predictor_order}")
-        for name in ("max_step_iterations", "grow_below", "max_iterations"):
-            if getattr(self, name) < 1:
-                raise ValueError(f"solver.{name} must be >= 1, got {getattr(self, name)}")
+        check_options(self, "solver")

@@ -32,7 +32,7 @@ reaches it.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal
+from typing import Literal, get_args
 
 import numpy as np
 from scipy.optimize import brentq
@@ -43,8 +43,8 @@ from .bspline import BSplineCurve, BSplineSurface
 ARC_LENGTH_TOLERANCE = 1e-9
 """Relative tolerance of the target curve's arc length against the robot length."""
 
-PARAMETERIZATIONS = ("arc_length", "uniform")
 Parameterization = Literal["arc_length", "uniform"]
+PARAMETERIZATIONS = get_args(Parameterization)
 
 PAPER_KNOTS_U = (0.0, 0.0, 0.0, 0.0, 1.0, 1.0, 1.0, 1.0)
 PAPER_KNOTS_V = (0.0, 0.0, 0.5, 1.0, 1.0)

@@ -255,7 +255,7 @@ def bad(change_cable=None, **changes):
     (bad(inverse={"actuation": "cables"}, targets=[{"tip": [0.39, 0.0, 0.01]}],
          cables=[{"offset": OFFSET}]), r"cables\[0\]\.max_tension: missing required key"),
     (bad(inverse={"actuation": "tendons"}, targets=[{"tip": [0.39, 0.0, 0.01]}]),
-     r"inverse\.actuation: choose moments or cables"),
+     r"inverse\.actuation: unknown .tendons.; choose one of moments, cables"),
 ])
 def test_bad_cable_input_is_named(data, message):
     with pytest.raises(SceneError, match=message) as caught:

@@ -112,9 +112,9 @@ def test_the_in_plane_rule_is_refused_where_it_does_not_apply(make_scene):
     with pytest.raises(SceneError, match="elastic.in_plane_points: only for"):
         make_scene(elastic={"model": "continuum", "locking_remedy": "none",
                             "in_plane_points": 2})
-    with pytest.raises(SceneError, match="elastic.in_plane_points must be >= 1"):
+    with pytest.raises(SceneError, match="elastic.in_plane_points: must be >= 1"):
         make_scene(elastic={"model": "continuum", "in_plane_points": 0})
-    with pytest.raises(SceneError, match="elastic.axial_points must be >= 1"):
+    with pytest.raises(SceneError, match="elastic.axial_points: must be >= 1"):
         make_scene(elastic={"model": "continuum", "axial_points": 0})
 
 

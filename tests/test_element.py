@@ -157,5 +157,5 @@ def test_two_gauss_points_leave_a_zero_energy_axial_mode():
         singular = np.linalg.svd(dense, compute_uv=False)
         smallest[points] = singular[-1] / singular[0]
     assert smallest[2] < 1e-12 < smallest[3]
-    with pytest.raises(ValueError, match="axial_points must be >= 3"):
+    with pytest.raises(ValueError, match="axial_points: must be >= 3"):
         StructuralModel(axial_points=2)

@@ -249,8 +249,8 @@ def test_planar_restriction_gives_the_3d_answer():
     ({"actuated_nodes": [2, 40]}, r"node 40 is not a free node"),
     ({"lower": -0.1}, r"inverse.max_moment: give either max_moment or lower/upper"),
     ({"max_moment": -1.0}, r"inverse.max_moment: must be > 0"),
-    ({"formulation": "magic"}, r"inverse.formulation: choose equality or penalty"),
-    ({"method": "bogus"}, r"inverse.method: choose reduced or nlp or ism"),
+    ({"formulation": "magic"}, r"inverse.formulation: unknown .magic.; choose one of equality, penalty"),
+    ({"method": "bogus"}, r"inverse.method: unknown .bogus.; choose one of reduced, nlp, ism"),
     ({"colour": 1}, r"inverse.colour: unknown key"),
 ])
 def test_bad_inverse_tables_are_rejected(change, message):

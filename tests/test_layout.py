@@ -54,11 +54,6 @@ def test_no_module_is_longer_than_one_idea_needs():
 
 MAX_CLASS_LINES = 250
 
-OVERSIZED_CLASSES = {"model.py:BeamModel": 280}
-"""Classes not yet split below MAX_CLASS_LINES, with the size they must not grow past
-(issue 22 leaves BeamModel's split open; see the closing note)."""
-
-
 def test_no_class_grows_past_its_limit():
     sizes = {}
     for path in sorted(PACKAGE.rglob("*.py")):
@@ -67,5 +62,5 @@ def test_no_class_grows_past_its_limit():
                 sizes[f"{path.relative_to(PACKAGE)}:{node.name}"] = \
                     node.end_lineno - node.lineno + 1
     too_long = {name: size for name, size in sizes.items()
-                if size > OVERSIZED_CLASSES.get(name, MAX_CLASS_LINES)}
+                if size > MAX_CLASS_LINES}
     assert too_long == {}

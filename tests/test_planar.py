@@ -187,7 +187,7 @@ def test_compiled_assembly_matches_the_virtual_machine(make_scene, changes):
         pass
     rng = np.random.default_rng(5)
     for a, b in pairs:
-        assert a.assembly is not None and b.assembly is None
+        assert a.evaluation.assembly is not None and b.evaluation.assembly is None
         p = a.free_coordinates(a.reference_coordinates) + 1e-2 * rng.standard_normal(a.n_free)
         e = a.nodal_coordinates(p)
         de = 0.1 * rng.standard_normal(e.size)

@@ -27,7 +27,7 @@ BAD = {
     "unknown key": (scene_dict(material={"youngs_modulus": 4e7, "poissons_ratio": 0.4,
                                          "densty": 1200.0}), "material.densty: unknown key"),
     "negative modulus": (scene_dict(material={"youngs_modulus": -1.0}),
-                         "material.youngs_modulus: must lie in [1, 1e+13] Pa, got -1"),
+                         "material.youngs_modulus: must lie in [1, 1e13] Pa, got -1"),
     "nu at 0.5": (scene_dict(material={"poissons_ratio": 0.5}), "poissons_ratio: must lie in"),
     "zero elements": (scene_dict(mesh={"elements": 0}), "mesh.elements: must lie in [1, 1000], got 0"),
     "missing loads": (scene_dict(loads=[]), "loads: at least one"),
@@ -136,8 +136,8 @@ def test_a_misspelt_actuation_is_named_not_the_cable_key_it_makes_missing():
     """actuation = "cable" reported cables[0].tension: missing required key."""
     data = _tendon_scene()
     data["inverse"]["actuation"] = "cable"
-    with pytest.raises(SceneError, match=r"^inverse\.actuation: choose moments or cables, "
-                                         r"got 'cable'"):
+    with pytest.raises(SceneError, match=r"^inverse\.actuation: unknown 'cable'; choose one "
+                                         r"of moments, cables"):
         parse_scene(data)
 
 

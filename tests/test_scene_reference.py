@@ -1,5 +1,6 @@
-"""The scene reference cannot drift: docs/scene-reference.md is what scene/keys.py
-generates, and scene/keys.py lists exactly the keys the reader reads, with its defaults."""
+"""The scene reference cannot drift: docs/scene-reference.md is generated from the key
+table (scene/keys.py), which the reader reads its keys, defaults, ranges and choices
+through, and which lists exactly the keys the reader reads."""
 import copy
 import re
 import tomllib
@@ -11,8 +12,8 @@ from pathlib import Path
 from ancf_opt.scene import read as scene_module
 from ancf_opt.scene import table as table_module
 from ancf_opt.scene import SceneError, parse_scene
-from ancf_opt.scene.keys import STUDY_KEYS, Described, all_keys, reference_markdown, \
-    scene_keys
+from ancf_opt.scene.keys import STUDY_KEYS, all_keys, scene_keys
+from ancf_opt.scene.reference import reference_markdown
 
 from conftest import scene_dict
 
@@ -48,7 +49,8 @@ def every_key_scenes() -> list[dict]:
                 "time_limit_s": 120.0})
     continuum = scene_dict(elastic={"model": "continuum", "locking_remedy": "split_axial",
                                     "axial_points": 5, "radial_points": 3,
-                                    "angular_points": 5})
+                                    "angular_points": 5, "moment_frame": "section",
+                                    "section_integral": "auto", "in_plane_points": 2})
     inverse = copy.deepcopy(TRAJECTORY)
     inverse["inverse"] = {"actuated_nodes": [2, 4], "axis": [0, 1, 0], "frame": "body",
                           "lower": -0.1, "upper": 0.1, "compare_ism": False,
@@ -67,41 +69,57 @@ def every_key_scenes() -> list[dict]:
     return [forward, continuum, inverse, bounded, gravity, cable_actuated]
 
 
-def read_keys() -> list[tuple[str, object, str]]:
+def read_keys() -> list[str]:
+    """The keys the reader reads from the every-key scenes, as the table names them."""
     table_module.Table.read = []
     try:
         for data in every_key_scenes():
             parse_scene(data)
-        # arrays of tables ([[loads]], boundary.fix) are listed by their entries' keys
-        containers = {k.name.split("[]")[0] for k in scene_keys() if "[]" in k.name}
-        return [(re.sub(r"\[\d+\]", "[]", key), default, kind)
-                for key, default, kind in table_module.Table.read if key not in containers]
+        return [re.sub(r"\[\d+\]", "[]", key) for key in table_module.Table.read]
     finally:
         table_module.Table.read = None
 
 
 def test_the_reference_lists_exactly_the_keys_the_reader_reads():
-    read = {key for key, _, _ in read_keys()}
+    read = set(read_keys())
     listed = {key.name for key in scene_keys()}
     assert read - listed == set(), "read but not in scene/keys.py"
     assert listed - read == set(), "in scene/keys.py but never read"
 
 
-def test_the_reference_gives_the_reader_s_defaults():
-    listed = {key.name: key.default for key in scene_keys()}
-    for key, default, _ in read_keys():
-        documented = listed[key]
-        if default is ... or isinstance(documented, Described):
-            continue          # required, or a default that depends on other keys
-        if isinstance(default, tuple):
-            default = list(default)
-        assert documented == default or str(documented) == str(default), key
+def test_the_reader_takes_its_defaults_from_the_table():
+    """An omitted key is the documented default (one copy: the table, or the settings
+    field it is generated from)."""
+    documented = {key.name: key.default for key in all_keys()}
+    data = scene_dict(cables=[{"offset": 0.004, "tension": 0.1}])
+    del data["cases"]
+    scene = parse_scene(data)
+    assert scene.sections[0].inner_radius == documented["geometry.inner_diameter"] / 2
+    assert scene.average_second_moment == documented["geometry.average_second_moment"]
+    assert list(scene.base_position) == documented["base.position"]
+    assert list(scene.cases.values) == documented["cases.values"]
+    assert scene.cables[0].cable.angle == documented["cables[].angle"]
+    assert scene.cables[0].scaled is documented["cables[].scaled"]
+    assert scene.elastic.axial_points == 3 and "3 (structural)" in \
+        documented["elastic.axial_points"]
+    for name, value in vars(scene.solver).items():
+        assert value == documented[f"solver.{name}"], name
+
+
+def test_the_reader_can_read_only_documented_keys_and_their_defaults_are_the_tables():
+    table = table_module.Table({"offset": 0.001}, "cables[0]")
+    with pytest.raises(KeyError, match="cables\[\].no_such_key: read by the scene reader "
+                                       "but not in scene/keys.py"):
+        table.get("no_such_key")
+    with pytest.raises(TypeError, match="cables\[\].angle: its default is in "
+                                        "scene/keys.py"):
+        table.get("angle", 0.0)
 
 
 def test_the_reference_page_is_generated_from_the_table():
     page = (ROOT / "docs" / "scene-reference.md").read_text()
     assert page == reference_markdown(), \
-        "regenerate: python -m ancf_opt.scene.keys > docs/scene-reference.md"
+        "regenerate: python -m ancf_opt.scene.reference > docs/scene-reference.md"
 
 
 def test_the_top_level_keys_the_reader_accepts_are_the_documented_tables():

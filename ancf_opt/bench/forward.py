@@ -396,13 +396,13 @@ def _iteration_breakdown(element: str, planar, repeats: int, compile_functions: 
     sigma = model.stresses(e)
     element_e = e[model.element_dofs].T
     r, band = model.residual_and_tangent(p, loads, sigma)
-    if model.assembly is not None:
+    if model.evaluation.assembly is not None:
         # The compiled element loop: gather, evaluate, scatter into the band, in C.
-        kernel = _median_call(model.assembly.element_tangent,
+        kernel = _median_call(model.evaluation.assembly.element_tangent,
                               (np.asfortranarray(sigma), r.copy(), band.copy(order="F")),
                               repeats)
     else:
-        kernel = _median_call(model.numeric_tangent, (element_e, model.element_reference,
+        kernel = _median_call(model.evaluation.tangent, (element_e, model.element_reference,
                                                       model.properties.T, sigma), repeats)
     assembly = _median_call(model.residual_and_tangent, (p, loads, sigma), repeats) - kernel
     solve = _median_call(lambda: BandedLU.factorize(np.array(band, order="F"),

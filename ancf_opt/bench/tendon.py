@@ -64,11 +64,11 @@ def _forward(problem, repeats: int, rng) -> dict:
 
     model = problem.model
     r, band = model.residual_and_tangent(p, u, sigma)
-    if model.assembly is not None:
+    if model.evaluation.assembly is not None:
         # The compiled load loops (gather, T dl/dq and T d2l/dq2, scatter into the band);
         # the tendon robot's only configuration-dependent loads are its cables.
         def cable_terms():
-            model.assembly.add_load_tangents(r, band)
+            model.evaluation.assembly.add_load_tangents(r, band)
     else:
         def cable_terms():
             model.load_terms.residual(e, u, True)

@@ -5,18 +5,20 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 from functools import cached_property
-from typing import Literal
+from typing import Literal, get_args
 
 import numpy as np
 
+from ..options import AT_LEAST_ONE, NON_NEGATIVE, POSITIVE, check_options, option
 from ..settings import ForwardSettings
 from ..loads import CableLoad, Moment, unit_direction
 from ..model import BeamModel
 
 Method = Literal["reduced", "nlp", "ism"]
-METHODS: tuple[str, ...] = ("reduced", "nlp", "ism")
+METHODS: tuple[str, ...] = get_args(Method)
 Formulation = Literal["equality", "penalty"]
 ReducedSolverName = Literal["trust-region", "ipopt"]
+Hessian = Literal["exact", "limited-memory"]
 
 
 @dataclass(frozen=True)
@@ -160,62 +162,48 @@ class CableActuation:
 
 @dataclass(frozen=True)
 class InverseSettings:
-    """Method, weights and solver controls (weights are dimensionless: every term is
-    scaled to O(1) before weighting).
+    """Method, weights and solver controls of the inverse, each field documented and
+    range-checked where it is declared (:func:`.options.option`); weights are
+    dimensionless (every term is scaled to O(1) before weighting)."""
 
-    method: ``reduced`` (moments only, equilibrium by the forward solver), ``nlp``
-    (IPOPT over coordinates and moments) or ``ism`` (the paper's least squares);
-    reduced_solver: ``trust-region`` (bounded Gauss-Newton trust region) or ``ipopt`` on
-    the reduced problem; tip_tolerance: forward-verified tip error / L at or below which
-    a target is reached; continuation_step: tip step / L of the NLP's cold continuation;
-    retry_cold: a warm start that misses its target is retried from the zero-moment
-    equilibrium (reduced) or by continuation from the straight robot (nlp);
-    refine_tip_above, refine_factor: when a solution's tip error / L exceeds the first,
-    it is re-solved warm with the shape and effort weights times the second;
-    max_iterations: IPOPT iterations, or trust-region iterations, per solve;
-    tolerance: IPOPT's ``tol``, and the trust region's relative tolerances;
-    warm_mu_init: IPOPT's barrier parameter for warm starts.
-    """
-
-    method: Method = "reduced"
-    reduced_solver: ReducedSolverName = "trust-region"
-    formulation: Formulation = "equality"
-    tip_weight: float = 1.0
-    shape_weight: float = 1e-4
-    effort_weight: float = 1e-5
-    residual_weight: float = 1e6
-    tip_tolerance: float = 1e-4
-    continuation_step: float = 0.05
-    refine_tip_above: float = 1e-7
-    refine_factor: float = 1e-3
-    max_iterations: int = 500
-    tolerance: float = 1e-10
-    warm_start: bool = True
-    retry_cold: bool = True
-    warm_mu_init: float = 1e-6
-    hessian: Literal["exact", "limited-memory"] = "exact"
+    method: Method = option(
+        "reduced", "reduced (equilibrium by the forward solver), nlp (IPOPT over coordinates "
+        "and actuation) or ism (the paper's least squares, moments only)")
+    reduced_solver: ReducedSolverName = option(
+        "trust-region", "reduced method: trust-region (bounded Gauss-Newton trust region) or "
+        "ipopt on the reduced problem")
+    formulation: Formulation = option("equality", "nlp: equilibrium as equality constraints, "
+                                      "or as a penalty")
+    tip_weight: float = option(1.0, "weight of |r_tip - r*|^2 / L^2", POSITIVE)
+    shape_weight: float = option(
+        1e-4, "weight of the mean squared node distance to the target shape / L^2",
+        NON_NEGATIVE)
+    effort_weight: float = option(1e-5, "weight of mean (actuation / its scale)^2",
+                                  NON_NEGATIVE)
+    residual_weight: float = option(1e6, "weight of the equilibrium residual (penalty "
+                                    "formulation)", NON_NEGATIVE)
+    tip_tolerance: float = option(1e-4, "forward-verified tip error / L at or below which "
+                                  "a target is reached", POSITIVE)
+    continuation_step: float = option(0.05, "tip step / L of the NLP's cold continuation",
+                                      POSITIVE)
+    refine_tip_above: float = option(
+        1e-7, "tip error / L above which a solution is re-solved warm with the shape and "
+        "effort weights times refine_factor", POSITIVE)
+    refine_factor: float = option(1e-3, "factor on the shape and effort weights when "
+                                  "refining", POSITIVE)
+    max_iterations: int = option(500, "IPOPT iterations or trust-region iterations per "
+                                 "solve", AT_LEAST_ONE)
+    tolerance: float = option(1e-10, "IPOPT's tol and the trust region's relative "
+                              "tolerances", POSITIVE)
+    warm_start: bool = option(True, "start each target from the previous solution")
+    retry_cold: bool = option(
+        True, "retry a missed warm start from the zero-actuation equilibrium (reduced) or by "
+        "continuation from the straight robot (nlp)")
+    warm_mu_init: float = option(1e-6, "IPOPT's barrier parameter for warm starts", POSITIVE)
+    hessian: Hessian = option("exact", "nlp: exact or limited-memory Hessian")
 
     def __post_init__(self) -> None:
-        choices = {"method": METHODS, "reduced_solver": ("trust-region", "ipopt"),
-                   "formulation": ("equality", "penalty"),
-                   "hessian": ("exact", "limited-memory")}
-        for name, allowed in choices.items():
-            if getattr(self, name) not in allowed:
-                raise ValueError(f"inverse.{name}: choose {' or '.join(allowed)}, got "
-                                 f"{getattr(self, name)!r}")
-        for name in ("tip_weight", "shape_weight", "effort_weight", "residual_weight"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value >= 0):
-                raise ValueError(f"inverse.{name} must be >= 0, got {value}")
-        if not self.tip_weight > 0:
-            raise ValueError("inverse.tip_weight must be > 0")
-        for name in ("tip_tolerance", "tolerance", "warm_mu_init", "refine_tip_above",
-                     "continuation_step", "refine_factor"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0):
-                raise ValueError(f"inverse.{name} must be > 0, got {value}")
-        if self.max_iterations < 1:
-            raise ValueError(f"inverse.max_iterations must be >= 1, got {self.max_iterations}")
+        check_options(self, "inverse")
 
     @property
     def weights(self) -> "Weights":

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import lru_cache
-from typing import ClassVar, Literal
+from typing import ClassVar, Literal, get_args
 
 import casadi as ca
 import numpy as np
@@ -13,7 +13,7 @@ from ..element import COORDINATES_PER_ELEMENT, gradient_matrix
 from .base import Block, ConstantBlock, ElementPoint, Mesh, TermFunctions
 
 MomentFrame = Literal["gradients", "section"]
-MOMENT_FRAMES = ("gradients", "section")
+MOMENT_FRAMES = get_args(MomentFrame)
 
 
 def _frame(e, xi, length, moment_frame: MomentFrame) -> ca.SX:

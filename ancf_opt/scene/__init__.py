@@ -10,10 +10,9 @@ target_shapes / inverse_problem``.
 from .build import (average_bending_stiffness, build_model, inverse_problem, is_planar,
                     load_cases, reference_bending_stiffness, target_shapes)
 from .read import load_scene, parse_scene, read_scene_file
-from .table import LIMITS
 from .spec import COORDINATE_NAMES, LOAD_UNITS, LoadCase, Scene, SceneError
 
-__all__ = ["COORDINATE_NAMES", "LIMITS", "LOAD_UNITS", "LoadCase", "Scene", "SceneError",
+__all__ = ["COORDINATE_NAMES", "LOAD_UNITS", "LoadCase", "Scene", "SceneError",
            "average_bending_stiffness", "build_model", "inverse_problem", "is_planar",
            "load_cases", "load_scene", "parse_scene", "read_scene_file",
            "reference_bending_stiffness", "target_shapes"]

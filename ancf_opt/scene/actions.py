@@ -3,7 +3,6 @@ targets, the inverse problem and the solver settings."""
 from __future__ import annotations
 
 import math
-from dataclasses import fields
 from typing import Any
 
 import numpy as np
@@ -12,39 +11,24 @@ from ..cables import CHANNEL_POINTS, Cable
 from ..cross_section import CircularSection
 from ..settings import ForwardSettings
 from ..inverse import ActuatorBounds, InverseSettings
-from ..target import PARAMETERIZATIONS, TargetError, TipTarget, control_points
-from .spec import LOAD_UNITS, CableSpec, CaseSpec, InverseSpec, LoadSpec, SceneError
-from .table import MAX_LOAD, Table, check_direction, check_type, node_number, setting_kinds
+from ..target import TargetError, TipTarget, control_points
+from .spec import CableSpec, CaseSpec, InverseSpec, LoadSpec, SceneError
+from .table import MAX_LOAD, Table, check_direction, check_type, node_number
 
-MAX_CABLE_ANGLE = 720.0
-"""[deg] A cable's angle in the section: any place is within one turn; two allow
-routings written from -360 to 360."""
 MAX_TURN_PER_ELEMENT = 360.0
 """[deg] of twist per element length at the most."""
 
-ACTUATIONS = ("moments", "cables")
-"""The choices of inverse.actuation."""
-
-LOAD_FRAMES = ("body", "structure", "section")
-"""The frames of a load's direction: the base's body frame, the structure frame, or (a
-force only) the deformed section's frame (t, n2, n3): a force that follows the section."""
 
 def read_load(t: Table, index: int, n_elements: int) -> LoadSpec:
     key = f"loads[{index}]"
-    kind = t.get("kind", kind="str")
-    if kind not in ("force", "moment", "gravity"):
-        raise SceneError(f"{key}.kind: unknown {kind!r}; choose force, moment or gravity")
+    kind = t.get("kind")
     direction = check_direction(t.get("direction"), f"{key}.direction")
-    magnitude = t.get("magnitude", kind="number")
-    unit = t.get("unit", "1", kind="str")
-    if unit not in LOAD_UNITS:
-        raise SceneError(f"{key}.unit: unknown {unit!r}; choose one of {', '.join(LOAD_UNITS)}")
-    frame = t.get("frame", "body", kind="str")
-    frames = LOAD_FRAMES if kind == "force" else LOAD_FRAMES[:2]
-    if frame not in frames:
-        raise SceneError(f"{key}.frame: choose {', '.join(frames)}"
-                         + (" (section: forces only)" if frame == "section" else "")
-                         + f", got {frame!r}")
+    magnitude = t.get("magnitude")
+    unit = t.get("unit")
+    frame = t.get("frame")
+    if frame == "section" and kind != "force":
+        raise SceneError(f"{key}.frame: section is for forces only; choose body or structure "
+                         f"for a {kind}")
     node = element = None
     xi = y = z = 0.0
     if kind != "gravity":
@@ -52,25 +36,23 @@ def read_load(t: Table, index: int, n_elements: int) -> LoadSpec:
         if raw_node is not None:
             node = node_number(raw_node, f"{key}.node", 1, n_elements + 1)
         else:
-            element = t.get("element", kind="int")
+            element = t.get("element")
             if not 1 <= element <= n_elements:
                 raise SceneError(f"{key}.element: element {element} does not exist "
                                  f"(elements 1..{n_elements})")
-            xi = t.get("xi", 0.0, kind="number")
-            if not 0 <= xi <= 1:
-                raise SceneError(f"{key}.xi: must lie in [0, 1], got {xi}")
+            xi = t.get("xi")
         if kind == "force":
-            y = t.get("y", 0.0, kind="number")
-            z = t.get("z", 0.0, kind="number")
-    scaled = t.get("scaled", kind != "gravity", kind="bool")
-    name = t.get("name", f"{kind} {index + 1}", kind="str")
+            y = t.get("y")
+            z = t.get("z")
+    scaled = t.get("scaled", kind != "gravity")
+    name = t.get("name", f"{kind} {index + 1}")
     t.finish()
     return LoadSpec(kind, direction, magnitude, unit, frame, node, element, xi, y, z, scaled, name)
 
 
 def read_cases(t: Table) -> CaseSpec:
-    parameter = t.get("parameter", "scale", kind="str")
-    values = t.get("values", [1.0])
+    parameter = t.get("parameter")
+    values = t.get("values")
     if not isinstance(values, list) or not values:
         raise SceneError("cases.values: expected a non-empty list of numbers")
     values = tuple(check_type(v, "number", f"cases.values[{i}]") for i, v in enumerate(values))
@@ -83,23 +65,20 @@ def read_cable(t: Table, index: int, length: float,
     """One [[cables]] entry, checked against the mesh and the sections it runs through."""
     key = f"cables[{index}]"
     n = len(sections)
-    name = t.get("name", f"cable {index + 1}", kind="str")
-    offset = t.get("offset", kind="number")
-    offset_end = t.get("offset_end", offset, kind="number")
-    angle_deg = t.get("angle", 0.0, kind="number")
-    if not abs(angle_deg) <= MAX_CABLE_ANGLE:
-        raise SceneError(f"{key}.angle: {angle_deg:g} deg; give the place in the section "
-                         f"within +-{MAX_CABLE_ANGLE:g} deg")
-    twist_deg = t.get("twist", 0.0, kind="number")
+    name = t.get("name", f"cable {index + 1}")
+    offset = t.get("offset")
+    offset_end = t.get("offset_end", offset)
+    angle_deg = t.get("angle")
+    twist_deg = t.get("twist")
     max_twist = MAX_TURN_PER_ELEMENT * n / length
     if not abs(twist_deg) <= max_twist:
         raise SceneError(f"{key}.twist: {twist_deg:g} deg/m is more than one turn per element "
                          f"length ({max_twist:g} deg/m on this mesh), which the channel's "
                          f"{CHANNEL_POINTS} Gauss points per element cannot follow")
     angle, twist = math.radians(angle_deg), math.radians(twist_deg)
-    node = node_number(t.get("termination", "tip"), f"{key}.termination", 2, n + 1)
+    node = node_number(t.get("termination"), f"{key}.termination", 2, n + 1)
     termination = length * (node - 1) / n
-    raw_guides = t.get("guides", "nodes")
+    raw_guides = t.get("guides")
     if raw_guides == "nodes":
         guides = tuple(length * k / n for k in range(1, node))
     elif raw_guides == "channel":
@@ -120,7 +99,7 @@ def read_cable(t: Table, index: int, length: float,
     else:
         raise SceneError(f"{key}.guides: expected \"nodes\", \"channel\" or a list of arc "
                          f"positions [m], got {raw_guides!r}")
-    tension = t.get("tension", None, kind="number")
+    tension = t.get("tension", None)
     if cable_actuated and tension is not None:
         raise SceneError(f"{key}.tension: the tensions are the unknowns when "
                          f"inverse.actuation = \"cables\"; remove it")
@@ -129,7 +108,7 @@ def read_cable(t: Table, index: int, length: float,
     if tension is not None and not (0 <= tension <= MAX_LOAD):
         raise SceneError(f"{key}.tension: a cable can only pull: 0 <= tension <= "
                          f"{MAX_LOAD:g} N, got {tension:g}")
-    max_tension = t.get("max_tension", math.inf if not cable_actuated else ..., kind="number")
+    max_tension = t.get("max_tension", math.inf if not cable_actuated else ...)
     if not max_tension > 0 or (cable_actuated and not math.isfinite(max_tension)) \
             or (math.isfinite(max_tension) and max_tension > MAX_LOAD):
         raise SceneError(f"{key}.max_tension: must be a finite number in (0, {MAX_LOAD:g}] N, "
@@ -137,7 +116,7 @@ def read_cable(t: Table, index: int, length: float,
     if tension is not None and tension > max_tension:
         raise SceneError(f"{key}.tension: {tension:g} N exceeds max_tension = "
                          f"{max_tension:g} N")
-    scaled = t.get("scaled", True, kind="bool")
+    scaled = t.get("scaled")
     t.finish()
     try:
         cable = Cable(offset=offset, termination=termination, angle=angle, twist=twist,
@@ -170,28 +149,22 @@ def _check_cable_inside(cable: Cable, sections: tuple[CircularSection, ...], len
                                  f"(inner radius {section.inner_radius:g} m)")
 
 
-def read_targets(raw: Any, base, rotation, length: float) -> tuple[TipTarget, ...]:
+def read_targets(tables: list[Table], base, rotation, length: float) -> tuple[TipTarget, ...]:
     """[[targets]] entries; each is checked against the tip-target rule here, once."""
-    if not isinstance(raw, list):
-        raise SceneError("targets: expected [[targets]] entries")
     targets = []
-    for i, entry in enumerate(raw):
-        key = f"targets[{i}]"
-        t = Table(entry, key)
-        tip = t.get("tip", kind="point")
+    for i, t in enumerate(tables):
+        key = t.path
+        tip = t.get("tip")
         direction = t.get("tip_direction", None)
         if direction is not None:
             direction = check_direction(direction, f"{key}.tip_direction")
-        via = t.get("intermediate_points", [])
+        via = t.get("intermediate_points")
         if not isinstance(via, list):
             raise SceneError(f"{key}.intermediate_points: expected a list of points")
         via = tuple(check_type(p, "point", f"{key}.intermediate_points[{k}]")
                     for k, p in enumerate(via))
-        parameterization = t.get("parameterization", "arc_length", kind="str")
-        if parameterization not in PARAMETERIZATIONS:
-            raise SceneError(f"{key}.parameterization: unknown {parameterization!r}; choose "
-                             f"one of {', '.join(PARAMETERIZATIONS)}")
-        target = TipTarget(tip, direction, via, t.get("name", f"target {i + 1}", kind="str"),
+        parameterization = t.get("parameterization")
+        target = TipTarget(tip, direction, via, t.get("name", f"target {i + 1}"),
                            parameterization)
         t.finish()
         try:
@@ -213,7 +186,7 @@ def _bounds(value: Any, n: int, key: str) -> tuple[float, ...]:
 
 def read_inverse(t: Table, n_elements: int, cables: tuple[CableSpec, ...]) -> InverseSpec:
     actuation = actuation_choice(t.data)
-    t.get("actuation", "moments", kind="str")
+    t.get("actuation")
     if actuation == "cables":
         if not cables:
             raise SceneError("inverse.actuation: \"cables\" needs [[cables]] entries")
@@ -222,10 +195,8 @@ def read_inverse(t: Table, n_elements: int, cables: tuple[CableSpec, ...]) -> In
         upper = tuple(c.max_tension for c in cables)
     else:
         nodes, axes, frame, lower, upper = _read_moment_actuation(t, n_elements)
-    kinds = setting_kinds(InverseSettings)
-    kwargs = {f.name: t.get(f.name, kind=kinds[f.name])
-              for f in fields(InverseSettings) if f.name in t.data}
-    compare = t.get("compare_ism", actuation == "moments", kind="bool")
+    kwargs = t.given(InverseSettings)
+    compare = t.get("compare_ism", actuation == "moments")
     t.finish()
     try:
         settings = InverseSettings(**kwargs)
@@ -239,11 +210,7 @@ def actuation_choice(inverse: Any) -> str | None:
     are read by what it says."""
     if not isinstance(inverse, dict):
         return None
-    actuation = inverse.get("actuation", "moments")
-    if actuation not in ACTUATIONS:
-        raise SceneError(f"inverse.actuation: choose {' or '.join(ACTUATIONS)}, got "
-                         f"{actuation!r}")
-    return actuation
+    return Table(inverse, "inverse").get("actuation")
 
 
 def _read_moment_actuation(t: Table, n_elements: int):
@@ -256,7 +223,7 @@ def _read_moment_actuation(t: Table, n_elements: int):
         if not 2 <= node <= n_elements + 1:
             raise SceneError(f"inverse.actuated_nodes: node {node} is not a free node "
                              f"(2..{n_elements + 1})")
-    raw_axis = t.get("axis", [0.0, 1.0, 0.0])
+    raw_axis = t.get("axis")
     if isinstance(raw_axis, list) and raw_axis and all(isinstance(a, list) for a in raw_axis):
         if len(raw_axis) != len(nodes):
             raise SceneError(f"inverse.axis: give one axis for all nodes or one per actuated "
@@ -264,9 +231,7 @@ def _read_moment_actuation(t: Table, n_elements: int):
         axes = tuple(check_direction(a, f"inverse.axis[{k}]") for k, a in enumerate(raw_axis))
     else:
         axes = (check_direction(raw_axis, "inverse.axis"),) * len(nodes)
-    frame = t.get("frame", "body", kind="str")
-    if frame not in ("body", "structure"):
-        raise SceneError(f"inverse.frame: choose body or structure, got {frame!r}")
+    frame = t.get("frame")
     n = len(nodes)
     if "max_moment" in t.data:
         if "lower" in t.data or "upper" in t.data:
@@ -276,8 +241,8 @@ def _read_moment_actuation(t: Table, n_elements: int):
             raise SceneError("inverse.max_moment: must be > 0 N m")
         lower, upper = tuple(-v for v in limit), limit
     else:
-        lower = _bounds(t.get("lower", -math.inf), n, "inverse.lower")
-        upper = _bounds(t.get("upper", math.inf), n, "inverse.upper")
+        lower = _bounds(t.get("lower"), n, "inverse.lower")
+        upper = _bounds(t.get("upper"), n, "inverse.upper")
     try:
         ActuatorBounds(lower, upper)   # the bounds' own check, named by actuator
     except ValueError as err:
@@ -286,10 +251,8 @@ def _read_moment_actuation(t: Table, n_elements: int):
 
 
 def read_solver(t: Table) -> tuple[ForwardSettings, bool]:
-    kinds = setting_kinds(ForwardSettings)
-    kwargs = {f.name: t.get(f.name, kind=kinds[f.name])
-              for f in fields(ForwardSettings) if f.name in t.data}
-    compile_functions = t.get("compile", False, kind="bool")
+    kwargs = t.given(ForwardSettings)
+    compile_functions = t.get("compile")
     t.finish()
     try:
         return ForwardSettings(**kwargs), compile_functions

@@ -19,18 +19,12 @@ from .actions import actuation_choice, read_cable, read_cases, \
 from .build import is_planar, load_cases
 from .robot import read_base, read_boundary, read_elastic, read_material, read_sections
 from .spec import Scene, SceneError
-from .table import MAX_LOAD, Table, in_range
+from .keys import CONTINUUM_MAX_POISSON
+from .table import MAX_LOAD, Table
 
 NAME_PATTERN = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,99}")
 """A scene name: it becomes a folder name under results/, so no separators, no '..',
 no leading dot, at most 100 characters."""
-
-CONTINUUM_MAX_POISSON = 0.49
-"""The largest Poisson's ratio at which the continuum element is measured (`bench
-forward`, the continuum table across Poisson's ratios: with the section's in-plane
-strains on their 2-point rule it converges at second order at every nu up to 0.49, 8.5e-3
-L from its director-rod limit at 16 elements and 8.6e-4 L at 32, rolling-up lambda = 1).
-Before that rule it locked on coarse meshes above 0.4 (5.6e-2 L at 16 elements, 0.49)."""
 
 
 TOP_LEVEL_KEYS = ("name", "description", "material", "mesh", "geometry", "base", "boundary",
@@ -52,18 +46,18 @@ def parse_scene(data: dict, name: str = "scene", source: str = "") -> Scene:
             + "; a scene's tables and keys: " + ", ".join(TOP_LEVEL_KEYS))
     actuation = actuation_choice(data.get("inverse"))
     if "name" in data:
-        scene_name = top.get("name", kind="str")
+        scene_name = top.get("name")
         if not NAME_PATTERN.fullmatch(scene_name):
             raise SceneError(f"name: {scene_name[:40]!r} cannot name a results folder; use "
                              f"1-100 letters, digits, '.', '_' or '-', starting with a "
                              f"letter or digit")
     else:   # the file's stem, made folder-safe
         scene_name = re.sub(r"[^A-Za-z0-9._-]", "_", name)[:100].lstrip(".") or "scene"
-    top.get("description", "", kind="str")
+    top.get("description")
     material = read_material(top.table("material", required=True))
     mesh = top.table("mesh", required=True)
-    n_elements = int(in_range(mesh.get("elements", kind="int"), "mesh.elements"))
-    planar = mesh.get("planar", "auto")
+    n_elements = mesh.get("elements")
+    planar = mesh.get("planar")
     if planar not in ("auto", True, False):
         raise SceneError(f"mesh.planar: choose \"auto\", true or false, got {planar!r}")
     mesh.finish()
@@ -78,26 +72,23 @@ def parse_scene(data: dict, name: str = "scene", source: str = "") -> Scene:
             f"{CONTINUUM_MAX_POISSON:g} (it converges there; beyond, a nearly incompressible "
             f"section locks on coarse meshes); use elastic.model = \"structural\" for nu = "
             f"{material.poissons_ratio:g}")
-    raw_loads = top.get("loads", [])
-    raw_cables = top.get("cables", [])
-    if not isinstance(raw_cables, list):
-        raise SceneError("cables: expected [[cables]] entries")
-    if not isinstance(raw_loads, list) or not (raw_loads or raw_cables or top.data.get("targets")):
+    load_tables, cable_tables = top.entries("loads"), top.entries("cables")
+    target_tables = top.entries("targets")
+    if not (load_tables or cable_tables or target_tables):
         raise SceneError("loads: at least one [[loads]] (or [[cables]] or [[targets]]) entry "
                          "is required")
-    cables = tuple(read_cable(Table(entry, f"cables[{i}]"), i, length, sections,
-                               actuation == "cables") for i, entry in enumerate(raw_cables))
+    cables = tuple(read_cable(t, i, length, sections, actuation == "cables")
+                   for i, t in enumerate(cable_tables))
     names = [c.cable.name for c in cables]
     for i, cable_name in enumerate(names):
         if cable_name in names[:i]:
             raise SceneError(f"cables[{i}].name: {cable_name!r} is also cables"
                              f"[{names.index(cable_name)}]'s name; results list cables by name")
-    loads = tuple(read_load(Table(entry, f"loads[{i}]"), i, n_elements)
-                  for i, entry in enumerate(raw_loads))
+    loads = tuple(read_load(t, i, n_elements) for i, t in enumerate(load_tables))
     if any(l.kind == "gravity" for l in loads) and material.density <= 0:
         raise SceneError("material.density: gravity needs a density > 0 kg/m^3")
     cases = read_cases(top.table("cases"))
-    targets = read_targets(top.get("targets", []), base_position, base_rotation, length)
+    targets = read_targets(target_tables, base_position, base_rotation, length)
     solver, compile_functions = read_solver(top.table("solver"))
     inverse = None
     if "inverse" in top.data:

@@ -4,18 +4,17 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..cross_section import AVERAGE_SECOND_MOMENTS, CircularSection
-from ..elastic import LOCKING_REMEDIES, ContinuumModel, ElasticModel, StructuralModel
-from ..loads import MOMENT_FRAMES
+from ..cross_section import CircularSection
+from ..elastic import ELASTIC_MODELS, ElasticModel
 from ..material import Material
 from .spec import COORDINATE_NAMES, SceneError
 from .table import Table, in_range, per_element
 
 def read_material(t: Table) -> Material:
     try:
-        material = Material(youngs_modulus=t.get("youngs_modulus", kind="number"),
-                            poissons_ratio=t.get("poissons_ratio", kind="number"),
-                            density=t.get("density", 0.0, kind="number"))
+        material = Material(youngs_modulus=t.get("youngs_modulus"),
+                            poissons_ratio=t.get("poissons_ratio"),
+                            density=t.get("density"))
     except ValueError as err:
         raise SceneError(str(err)) from None
     t.finish()
@@ -23,15 +22,12 @@ def read_material(t: Table) -> Material:
 
 
 def read_sections(t: Table, n: int) -> tuple[float, tuple[CircularSection, ...], str]:
-    length = in_range(t.get("length", kind="number"), "geometry.length")
+    length = t.get("length")
     outer = [in_range(v, "geometry.outer_diameter")
              for v in per_element(t.get("outer_diameter"), n, "geometry.outer_diameter")]
     inner = [in_range(v, "geometry.inner_diameter")
-             for v in per_element(t.get("inner_diameter", 0.0), n, "geometry.inner_diameter")]
-    average = t.get("average_second_moment", "mean_diameter", kind="str")
-    if average not in AVERAGE_SECOND_MOMENTS:
-        raise SceneError(f"geometry.average_second_moment: unknown {average!r}; choose one "
-                         f"of {', '.join(AVERAGE_SECOND_MOMENTS)}")
+             for v in per_element(t.get("inner_diameter"), n, "geometry.inner_diameter")]
+    average = t.get("average_second_moment")
     t.finish()
     sections = []
     for j, (do, di) in enumerate(zip(outer, inner)):
@@ -43,8 +39,8 @@ def read_sections(t: Table, n: int) -> tuple[float, tuple[CircularSection, ...],
 
 
 def read_base(t: Table):
-    position = t.get("position", (0.0, 0.0, 0.0), kind="point")
-    rotation = t.get("rotation", [[1.0, 0, 0], [0, 1.0, 0], [0, 0, 1.0]])
+    position = t.get("position")
+    rotation = t.get("rotation")
     t.finish()
     try:
         a = np.array(rotation, dtype=float)
@@ -61,14 +57,13 @@ def read_base(t: Table):
 
 
 def read_boundary(t: Table, n_nodes: int):
-    clamped = t.get("clamp", [1])
+    clamped = t.get("clamp")
     if not isinstance(clamped, list) or not all(isinstance(k, int) and not isinstance(k, bool)
                                                 for k in clamped):
         raise SceneError("boundary.clamp: expected a list of node numbers")
     fixed = []
-    for i, entry in enumerate(t.get("fix", [])):
-        ft = Table(entry, f"boundary.fix[{i}]")
-        node = ft.get("node", kind="int")
+    for i, ft in enumerate(t.entries("fix")):
+        node = ft.get("node")
         names = ft.get("coordinates")
         ft.finish()
         if not isinstance(names, list) or not names:
@@ -98,27 +93,7 @@ def read_elastic(t: Table) -> ElasticModel:
 
 
 def _elastic_model(t: Table) -> ElasticModel:
-    kind = t.get("model", "structural", kind="str")
-    if kind == "structural":
-        model = StructuralModel(axial_points=t.get("axial_points", 3, kind="int"),
-                                penalty_factor=t.get("penalty_factor", 1e3, kind="number"))
-    elif kind == "continuum":
-        remedy = t.get("locking_remedy", "fibre_stretch", kind="str")
-        if remedy not in LOCKING_REMEDIES:
-            raise SceneError(f"elastic.locking_remedy: unknown {remedy!r}; choose one of "
-                             f"{', '.join(LOCKING_REMEDIES)}")
-        frame = t.get("moment_frame", "section", kind="str")
-        if frame not in MOMENT_FRAMES:
-            raise SceneError(f"elastic.moment_frame: unknown {frame!r}; choose one of "
-                             f"{', '.join(MOMENT_FRAMES)}")
-        model = ContinuumModel(locking_remedy=remedy,
-                               axial_points=t.get("axial_points", 5, kind="int"),
-                               radial_points=t.get("radial_points", 3, kind="int"),
-                               angular_points=t.get("angular_points", 5, kind="int"),
-                               moment_frame=frame,
-                               in_plane_points=t.get("in_plane_points", None, kind="int"))
-    else:
-        raise SceneError(f"elastic.model: unknown {kind!r}; choose structural or continuum")
-    return model
-
-
+    """The model elastic.model names, from the keys given (its fields' defaults for the
+    rest)."""
+    model = ELASTIC_MODELS[t.get("model")]
+    return model(**t.given(model))

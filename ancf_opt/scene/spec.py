@@ -20,6 +20,17 @@ LOAD_UNITS = ("1", "EI/L", "pi*EI/L", "EI/L^2", "EI_ave/L", "pi*EI_ave/L")
 geometry.average_second_moment, L is the length."""
 
 COORDINATE_NAMES = {"r": 0, "r_x": 3, "r_y": 6, "r_z": 9}
+"""The 3-vectors of a node (Eq. 1) by name, with their first coordinate's offset."""
+
+LOAD_KINDS = ("force", "moment", "gravity")
+"""The kinds of a [[loads]] entry."""
+
+LOAD_FRAMES = ("body", "structure", "section")
+"""The frames of a load's direction: the base's body frame, the structure frame, or (a
+force only) the deformed section's frame (t, n2, n3): a force that follows the section."""
+
+ACTUATIONS = ("moments", "cables")
+"""The choices of inverse.actuation."""
 
 class SceneError(BadInput):
     """A scene file that cannot be used; the message names the key."""

@@ -2,22 +2,15 @@
 naming its key."""
 from __future__ import annotations
 
+import copy
 import math
-import typing
-from functools import lru_cache
-from typing import Any, Literal
+from dataclasses import fields
+from typing import Any
 
 from ..loads import unit_direction
+from ..options import Range
+from .keys import REQUIRED, Described, Key, key_named
 from .spec import SceneError
-
-LIMITS = {"geometry.length": (1e-4, 1e2, "m"),
-          "geometry.outer_diameter": (1e-6, 10.0, "m"),
-          "geometry.inner_diameter": (0.0, 10.0, "m"),
-          "mesh.elements": (1, 1000, "")}
-"""Accepted ranges [low, high] of the scene's physical numbers: beyond them the robot is
-not a slender body of this toolkit's kind, or its numbers overflow in double precision
-(a 1e300 m diameter, a 1e-300 m length). mesh.elements is capped so that a scene cannot
-ask for gigabytes of compiled code."""
 
 MAX_COORDINATE = 1e6
 """Largest position coordinate [m] of a base, tip target or via-point."""
@@ -27,11 +20,12 @@ MAX_LOAD = 1e12
 overflow the residual's squares)."""
 
 class Table:
-    """A TOML table that hands out keys once and complains about the ones left over."""
+    """A TOML table that hands out its documented keys (:mod:`.keys`) once, checked, and
+    complains about the ones left over."""
 
     read: list | None = None
-    """When a list: every (key, default, kind) handed out is appended (the tests compare
-    them with :mod:`.keys`, the scene reference's table)."""
+    """When a list: the path of every key handed out is appended (the tests check that
+    every documented key is read)."""
 
     def __init__(self, data: Any, path: str):
         if not isinstance(data, dict):
@@ -41,15 +35,38 @@ class Table:
     def _key(self, key: str) -> str:
         return f"{self.path}.{key}" if self.path else key
 
-    def get(self, key: str, default: Any = ..., kind: str = "any") -> Any:
+    def get(self, key: str, default: Any = ...) -> Any:
+        """The value of a documented key (:mod:`.keys`), checked for its type, range and
+        choices; its default from the table. ``default`` is given only for a key whose
+        default depends on other keys (:class:`.keys.Described`); without it, such a key
+        is required."""
         self.used.add(key)
+        spec = key_named(self._key(key))
+        described = isinstance(spec.default, Described)
+        if default is not ... and not described:
+            raise TypeError(f"{spec.name}: its default is in scene/keys.py, not the reader")
         if Table.read is not None:
-            Table.read.append((self._key(key), default, kind))
+            Table.read.append(self._key(key))
         if key not in self.data:
-            if default is ...:
+            if default is ... and (described or spec.default is REQUIRED):
                 raise SceneError(f"{self._key(key)}: missing required key")
-            return default
-        return check_type(self.data[key], kind, self._key(key))
+            return default if described else \
+                check_type(copy.deepcopy(spec.default), spec.check, spec.name)
+        return accepted(check_type(self.data[key], spec.check, self._key(key)), spec,
+                        self._key(key))
+
+    def given(self, settings: type) -> dict[str, Any]:
+        """The fields of a settings dataclass that this table gives, checked: the keyword
+        arguments to make it from (its own defaults for the rest)."""
+        return {f.name: self.get(f.name) for f in fields(settings) if f.name in self.data}
+
+    def entries(self, key: str) -> list["Table"]:
+        """The tables of an array of tables (``[[loads]]``), none when it is absent."""
+        self.used.add(key)
+        raw = self.data.get(key, [])
+        if not isinstance(raw, list) or not all(isinstance(entry, dict) for entry in raw):
+            raise SceneError(f"{self._key(key)}: expected [[{self._key(key)}]] tables")
+        return [Table(entry, f"{self._key(key)}[{i}]") for i, entry in enumerate(raw)]
 
     def table(self, key: str, required: bool = False) -> "Table":
         self.used.add(key)
@@ -99,13 +116,22 @@ def check_type(value: Any, kind: str, key: str) -> Any:
     return value
 
 
-def in_range(value: float, key: str) -> float:
-    """value within LIMITS[key], else SceneError naming the key and the range."""
-    low, high, unit = LIMITS[key]
-    if not low <= value <= high:
-        raise SceneError(f"{key}: must lie in [{low:g}, {high:g}] {unit}".rstrip()
+def accepted(value: Any, spec: Key, key: str) -> Any:
+    """value, unless its key's range or choices (:attr:`.keys.Key.accepted`) refuse it."""
+    if isinstance(spec.accepted, Range) and isinstance(value, (int, float)) \
+            and not spec.accepted.holds(value):
+        raise SceneError(f"{key}: must {spec.accepted.requirement} {spec.unit}".rstrip()
                          + f", got {value:g}")
+    if isinstance(spec.accepted, tuple) and value not in spec.accepted:
+        raise SceneError(f"{key}: unknown {value!r}; choose one of "
+                         f"{', '.join(spec.accepted)}")
     return value
+
+
+def in_range(value: float, key: str) -> float:
+    """A number for a key given as a list (geometry.outer_diameter), within the key's
+    range."""
+    return accepted(value, key_named(key), key)
 
 
 def check_direction(value: Any, key: str) -> tuple[float, float, float]:
@@ -137,26 +163,3 @@ def node_number(raw: Any, key: str, first: int, last: int) -> int:
     if not first <= raw <= last:
         raise SceneError(f"{key}: node {raw} does not exist (nodes {first}..{last})")
     return raw
-
-
-
-
-@lru_cache(maxsize=None)
-def setting_kinds(settings: type) -> dict[str, str]:
-    """The TOML kind ("number", "int", "bool", "str") of every field of a settings
-    dataclass, from its resolved type: one map for the reader and the reference, and a
-    TypeError for a field type it does not know (a new setting must say how it is read)."""
-    kinds = {}
-    for name, hint in typing.get_type_hints(settings).items():
-        if hint is float:
-            kinds[name] = "number"
-        elif hint is bool:
-            kinds[name] = "bool"
-        elif hint is int:
-            kinds[name] = "int"
-        elif hint is str or (typing.get_origin(hint) is Literal
-                             and all(isinstance(a, str) for a in typing.get_args(hint))):
-            kinds[name] = "str"
-        elif not name.startswith("_") and typing.get_origin(hint) is not typing.ClassVar:
-            raise TypeError(f"{settings.__name__}.{name}: no scene kind for {hint!r}")
-    return kinds

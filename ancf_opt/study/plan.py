@@ -14,6 +14,7 @@ import numpy as np
 
 from ..element import AXES
 from ..scene import SceneError, parse_scene
+from ..scene.table import Table
 
 def _setter(table: str, field: str) -> Callable[[dict, Any], None]:
     def set_value(data: dict, value: Any) -> None:
@@ -172,10 +173,13 @@ def parse_study(data: dict, name: str = "study") -> Study:
     """Check a study scene once: the base scene, every design's scene and the grid."""
     if "study" not in data:
         raise SceneError("study: a study scene needs a [study] table")
-    spec = dict(data["study"])
+    if not isinstance(data["study"], dict):
+        raise SceneError("study: expected a table")
+    table = Table(data["study"], "study")
+    required, steps = table.get("required_actuation"), table.get("bisection_steps")
+    spec = {k: v for k, v in data["study"].items()
+            if k not in ("required_actuation", "bisection_steps")}
     workspace_spec = spec.pop("workspace", None)
-    required = spec.pop("required_actuation", False)
-    steps = spec.pop("bisection_steps", 8)
     sweeps = {}
     for key, values in spec.items():
         if key not in SWEEPS:
@@ -184,10 +188,6 @@ def parse_study(data: dict, name: str = "study") -> Study:
         if not isinstance(values, list) or not values:
             raise SceneError(f"study.{key}: expected a non-empty list of values to sweep")
         sweeps[key] = values
-    if not isinstance(required, bool):
-        raise SceneError("study.required_actuation: expected true or false")
-    if isinstance(steps, bool) or not isinstance(steps, int) or steps < 1:
-        raise SceneError("study.bisection_steps: expected an integer >= 1")
     designs = tuple(dict(zip(sweeps, combo)) for combo in itertools.product(*sweeps.values()))
     cable_sweeps = {"max_tension", "cable_offset", "cable_count"} & set(sweeps)
     if cable_sweeps and not _cable_tables(data):
