@@ -207,7 +207,7 @@ def test_the_closed_form_section_integral_is_the_exact_quadrature(remedy, radii)
     assert values[0][0] > 0
 
 
-def test_a_curved_reference_integrates_the_section_by_quadrature():
+def test_a_curved_reference_integrates_the_section_by_quadrature_unless_told_otherwise():
     n = 4
     properties = np.tile([LENGTH / n, YOUNG, NU, DIAMETER / 2, 0.0], (n, 1))
     straight = build_model(parse_scene(scene_dict(mesh={"elements": n},
@@ -218,6 +218,10 @@ def test_a_curved_reference_integrates_the_section_by_quadrature():
     fixed[:12] = True
     curved = BeamModel(e0, properties, ContinuumModel(), fixed)
     assert curved.elastic.section_integral == "quadrature"
+    # Asked for explicitly where it does not hold, the closed form is refused, not swapped.
+    with pytest.raises(ValueError, match="elastic.section_integral: the closed form holds "
+                                         "for a straight reference only"):
+        BeamModel(e0, properties, ContinuumModel(section_integral="closed_form"), fixed)
     with pytest.raises(ValueError, match="elastic.section_integral"):
         ContinuumModel(section_integral="analytic")
 
