@@ -137,9 +137,51 @@ def _precision_sweep(scene: Scene, sets: dict, repeats: int) -> list[dict]:
     return rows
 
 
+def _method_entry(scene: Scene, settings: dict, trajectory, randoms, repeats: int) -> dict:
+    """One method on the three sets: (a) the trajectory warm, (b) random targets cold,
+    (c) the same warm in sequence; with its build time."""
+    solver, build = _solver(scene, **settings)
+    entry = {"settings": settings, "build_s": build}
+    results, times, wall = _trajectory(solver, trajectory, repeats)
+    entry["trajectory"] = {**_summary(results, times), "wall_s_median": wall,
+                           "per_target": [{"target": r.name, "ms": t,
+                                           "iterations": r.iterations,
+                                           "evaluations": r.evaluations,
+                                           "tip_error_L": r.tip_error_L,
+                                           "max_moment_Nm": float(np.max(np.abs(r.actuation))),
+                                           "outcome": r.outcome}
+                                          for r, t in zip(results, times)]}
+    for key, run in (("random_cold", lambda: [solver.solve(t) for t in randoms]),
+                     ("random_warm", lambda: solver.trajectory(randoms))):
+        solved = run()
+        entry[key] = _summary(solved, [1e3 * r.total_time_s for r in solved])
+        entry[key]["ms"] = [1e3 * r.total_time_s for r in solved]
+    return entry
+
+
+def _ism_trajectory(solver: InverseSolver, trajectory) -> dict:
+    """The paper's ISM on the trajectory, for the per-target table."""
+    ism, ism_times, _ = _trajectory(solver, trajectory, 1, "ism")
+    return {**_summary(ism, ism_times), "per_target": [
+        {"target": r.name, "tip_error_L": r.tip_error_L,
+         "max_moment_Nm": float(np.max(np.abs(r.actuation)))} for r in ism]}
+
+
+BOUND_NM = 0.034
+"""The moment bound [N m] of the bounded-trajectory table."""
+
+
+def _bounded_trajectory(solver: InverseSolver, trajectory) -> list[dict]:
+    bound = ActuatorBounds.symmetric(BOUND_NM, solver.problem.actuation.count)
+    return [{"target": r.name, "outcome": r.outcome, "tip_error_L": r.tip_error_L,
+             "active_bounds": r.active_bounds}
+            for r in solver.trajectory(trajectory, bounds=bound)]
+
+
 def run_inverse_benchmark(scene: Scene, folder: ResultFolder, repeats: int = 5,
                           random: int = 50, seed: int = 2026) -> dict:
-    """Benchmark the inverse scene ``scene`` (the shipped trajectory by default)."""
+    """Benchmark the inverse scene ``scene`` (the shipped trajectory by default): one
+    measurement per table of ``inverse.md``."""
     trajectory = target_shapes(scene)
     report: dict = {"machine": f"{platform.platform()}, {platform.processor() or 'cpu'}, "
                                f"{os.cpu_count()} cores",
@@ -150,38 +192,14 @@ def run_inverse_benchmark(scene: Scene, folder: ResultFolder, repeats: int = 5,
     randoms = random_reachable_targets(maker, scene, random, seed)
     for name, settings in METHODS.items():
         print(f"  {name}: build, trajectory, {random} cold, {random} warm ...", flush=True)
-        solver, build = _solver(scene, **settings)
-        entry = {"settings": settings, "build_s": build}
-        results, times, wall = _trajectory(solver, trajectory, repeats)
-        entry["trajectory"] = {**_summary(results, times), "wall_s_median": wall,
-                               "per_target": [{"target": r.name, "ms": t,
-                                               "iterations": r.iterations,
-                                               "evaluations": r.evaluations,
-                                               "tip_error_L": r.tip_error_L,
-                                               "max_moment_Nm": float(np.max(np.abs(r.actuation))),
-                                               "outcome": r.outcome}
-                                              for r, t in zip(results, times)]}
-        cold = [solver.solve(t) for t in randoms]
-        entry["random_cold"] = _summary(cold, [1e3 * r.total_time_s for r in cold])
-        entry["random_cold"]["ms"] = [1e3 * r.total_time_s for r in cold]
-        warm = solver.trajectory(randoms)
-        entry["random_warm"] = _summary(warm, [1e3 * r.total_time_s for r in warm])
-        entry["random_warm"]["ms"] = [1e3 * r.total_time_s for r in warm]
-        report["methods"][name] = entry
+        report["methods"][name] = _method_entry(scene, settings, trajectory, randoms, repeats)
     solver, _ = _solver(scene)
-    ism, ism_times, _ = _trajectory(solver, trajectory, 1, "ism")
-    report["ism_trajectory"] = {**_summary(ism, ism_times), "per_target": [
-        {"target": r.name, "tip_error_L": r.tip_error_L,
-         "max_moment_Nm": float(np.max(np.abs(r.actuation)))} for r in ism]}
+    report["ism_trajectory"] = _ism_trajectory(solver, trajectory)
     report["time_shares_random_warm"] = _time_shares(solver,
                                                      lambda: solver.trajectory(randoms))
     report["time_shares_trajectory"] = _time_shares(solver,
                                                     lambda: solver.trajectory(trajectory))
-    bound = ActuatorBounds.symmetric(0.034, solver.problem.actuation.count)
-    limited = solver.trajectory(trajectory, bounds=bound)
-    report["bound_0.034"] = [{"target": r.name, "outcome": r.outcome,
-                              "tip_error_L": r.tip_error_L, "active_bounds": r.active_bounds}
-                             for r in limited]
+    report[f"bound_{BOUND_NM:g}"] = _bounded_trajectory(solver, trajectory)
     print("  precision sweep ...", flush=True)
     report["precision"] = _precision_sweep(
         scene, {f"(a) trajectory ({len(trajectory)}, warm)": trajectory,
@@ -192,14 +210,8 @@ def run_inverse_benchmark(scene: Scene, folder: ResultFolder, repeats: int = 5,
     return report
 
 
-def _reportmarkdown_table(report: dict) -> str:
+def _methods_table(report: dict) -> list[str]:
     methods = report["methods"]
-    parts = [f"Machine: {report['machine']}; load average {report['load_average_start']:.2f} "
-             f"at the start, {report['load_average_end']:.2f} at the end. Produced by "
-             f"`ancf-opt bench inverse` (trajectory repeats {report['repeats']}, medians; "
-             f"{report['random_targets']} random reachable targets, seed {report['seed']}, "
-             f"one solve each). Scene `{report['scene']}`. Times include the forward check.",
-             "", "### Methods side by side", ""]
     rows = []
     for name, entry in methods.items():
         for key, label in (("trajectory", f"(a) trajectory ({report['trajectory_targets']}, "
@@ -211,13 +223,16 @@ def _reportmarkdown_table(report: dict) -> str:
                          s["worst_tip_error_L"], s["median_ms"], s["max_ms"],
                          s["median_iterations"], s["max_iterations"],
                          s["median_evaluations"]])
-    parts.append(markdown_table(["method", "set", "reached", "worst tip error / L", "median ms",
-                            "max ms", "median it.", "max it.", "median forward solves"],
-                           rows))
-    parts += ["", "Build and whole trajectory (warm, after the build): " + "; ".join(
-        f"{name}: build {e['build_s']:.2f} s, trajectory {e['trajectory']['wall_s_median']:.3f} s"
-        for name, e in methods.items()) + ".", "",
-        "### The trajectory per target", ""]
+    return ["### Methods side by side", "", markdown_table(
+        ["method", "set", "reached", "worst tip error / L", "median ms", "max ms",
+         "median it.", "max it.", "median forward solves"], rows), "",
+        "Build and whole trajectory (warm, after the build): " + "; ".join(
+            f"{name}: build {e['build_s']:.2f} s, trajectory "
+            f"{e['trajectory']['wall_s_median']:.3f} s" for name, e in methods.items()) + "."]
+
+
+def _per_target_table(report: dict) -> list[str]:
+    methods = report["methods"]
     names = list(methods)
     ism = report["ism_trajectory"]["per_target"]
     rows = []
@@ -234,8 +249,10 @@ def _reportmarkdown_table(report: dict) -> str:
         header += [f"{name} ms", "it."]
     header += ["tip error / L", "max moment [N m]", "ISM tip error / L",
                "ISM max moment [N m]"]
-    parts.append(markdown_table(header, rows))
-    parts += ["", "### Where the reduced method's time goes (trust region)", ""]
+    return ["### The trajectory per target", "", markdown_table(header, rows)]
+
+
+def _time_shares_table(report: dict) -> list[str]:
     rows = []
     for key, label in (("time_shares_trajectory", "(a) trajectory"),
                        ("time_shares_random_warm", "(c) random, warm")):
@@ -244,24 +261,44 @@ def _reportmarkdown_table(report: dict) -> str:
                      s["forward_ms_per_evaluation"], s["sensitivity_ms_per_evaluation"],
                      f"{100 * s['forward_share']:.0f} %", f"{100 * s['sensitivity_share']:.0f} %",
                      f"{100 * s['minimizer_and_glue_share']:.0f} %"])
-    parts.append(markdown_table(["set", "ms per target", "forward solves per target",
-                            "ms per forward solve", "ms per sensitivity", "forward",
-                            "sensitivity", "minimizer and glue"], rows))
-    parts += ["", "### Run time against precision (reduced, trust region)", "",
-              f"Each set warm in sequence (3 runs, medians), at the trust region's "
-              f"tolerance; moments compared with the solutions at tolerance "
-              f"{REFERENCE_TOLERANCE:g}.", ""]
-    parts.append(markdown_table(
-        ["tolerance", "set", "reached", "median ms", "median forward solves",
-         "worst tip error / L", "max moment difference [N m]"],
-        [[f"{r['tolerance']:g}", r["set"], f"{r['reached']}/{r['targets']}", r["median_ms"],
-          r["median_evaluations"], r["worst_tip_error_L"], r["max_moment_difference_Nm"]]
-         for r in report["precision"]]))
-    parts += ["", "### The trajectory with |M| <= 0.034 N m (reduced)", ""]
-    parts.append(markdown_table(["target", "outcome", "tip error / L", "bounds active at nodes"],
-                           [[r["target"], r["outcome"], r["tip_error_L"],
-                             " ".join(map(str, r["active_bounds"])) or "-"]
-                            for r in report["bound_0.034"]]))
+    return ["### Where the reduced method's time goes (trust region)", "", markdown_table(
+        ["set", "ms per target", "forward solves per target", "ms per forward solve",
+         "ms per sensitivity", "forward", "sensitivity", "minimizer and glue"], rows)]
+
+
+def _precision_table(report: dict) -> list[str]:
+    return ["### Run time against precision (reduced, trust region)", "",
+            f"Each set warm in sequence (3 runs, medians), at the trust region's "
+            f"tolerance; moments compared with the solutions at tolerance "
+            f"{REFERENCE_TOLERANCE:g}.", "", markdown_table(
+                ["tolerance", "set", "reached", "median ms", "median forward solves",
+                 "worst tip error / L", "max moment difference [N m]"],
+                [[f"{r['tolerance']:g}", r["set"], f"{r['reached']}/{r['targets']}",
+                  r["median_ms"], r["median_evaluations"], r["worst_tip_error_L"],
+                  r["max_moment_difference_Nm"]] for r in report["precision"]])]
+
+
+def _bounded_table(report: dict) -> list[str]:
+    return [f"### The trajectory with |M| <= {BOUND_NM:g} N m (reduced)", "", markdown_table(
+        ["target", "outcome", "tip error / L", "bounds active at nodes"],
+        [[r["target"], r["outcome"], r["tip_error_L"],
+          " ".join(map(str, r["active_bounds"])) or "-"]
+         for r in report[f"bound_{BOUND_NM:g}"]])]
+
+
+TABLES = (_methods_table, _per_target_table, _time_shares_table, _precision_table,
+          _bounded_table)
+"""The tables of inverse.md, in order: each renders its part of the report."""
+
+
+def _reportmarkdown_table(report: dict) -> str:
+    parts = [f"Machine: {report['machine']}; load average {report['load_average_start']:.2f} "
+             f"at the start, {report['load_average_end']:.2f} at the end. Produced by "
+             f"`ancf-opt bench inverse` (trajectory repeats {report['repeats']}, medians; "
+             f"{report['random_targets']} random reachable targets, seed {report['seed']}, "
+             f"one solve each). Scene `{report['scene']}`. Times include the forward check."]
+    for table in TABLES:
+        parts += [""] + table(report)
     return "\n".join(parts) + "\n"
 
 
