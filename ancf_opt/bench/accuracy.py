@@ -147,8 +147,9 @@ def _turned_table(rows: list[dict]) -> str:
                            "order (8-32)"], cells)
 
 
-def run_accuracy_benchmark(folder: ResultFolder, repeats: int = 5,
-                           elements=(4, 8, 16, 32, 64)) -> dict:
+def _convergence_rows(repeats: int, elements) -> list[dict]:
+    """Every case, formulation and mesh: tip error / L against the exact reference, build
+    time and median solve time."""
     rows = []
     for family, data, exact in _cases():
         stepped = family == "stepped"
@@ -177,8 +178,13 @@ def run_accuracy_benchmark(folder: ResultFolder, repeats: int = 5,
                                  "build_s": build,
                                  "solve_ms": 1e3 * statistics.median(times)})
                 print(f"  {family:10s} {name:40s} {n:3d} el.", flush=True)
-    report = {"machine": platform.platform(), "repeats": repeats, "rows": rows,
-              "turned": _turned_rows()}
+    return rows
+
+
+def run_accuracy_benchmark(folder: ResultFolder, repeats: int = 5,
+                           elements=(4, 8, 16, 32, 64)) -> dict:
+    report = {"machine": platform.platform(), "repeats": repeats,
+              "rows": _convergence_rows(repeats, elements), "turned": _turned_rows()}
     write_report(folder, "accuracy", report, _reportmarkdown_table(report),
                  ("accuracy_pareto.png", lambda path: _plot(report, path)))
     return report
@@ -190,15 +196,8 @@ def _pareto(rows: list[dict]) -> list[dict]:
                                        and o["solve_ms"] < r["solve_ms"] for o in rows)]
 
 
-def _reportmarkdown_table(report: dict) -> str:
+def _order_table(report: dict) -> list[str]:
     rows = report["rows"]
-    parts = [f"Machine: {report['machine']}. Produced by `ancf-opt bench accuracy` (solve "
-             f"times: median of {report['repeats']} solves after the build; structural "
-             f"compiled, continuum in the VM).", "",
-             "### Observed convergence order (slope of log error against log elements, "
-             "8 to 32 elements; stepped: 16 to 64; continuum: 8 to 16, against the "
-             "rod's references, which it does not converge to beyond: forward.md has it "
-             "under refinement against its own limit)", ""]
     order_rows = []
     for case in dict.fromkeys(r["case"] for r in rows):
         cells = [case]
@@ -208,31 +207,55 @@ def _reportmarkdown_table(report: dict) -> str:
             cells.append(observed_order([r["elements"] for r in sel], [r["tip_error_L"] for r in sel])
                          if len(sel) > 1 and min(r["tip_error_L"] for r in sel) > 0 else "")
         order_rows.append(cells)
-    parts.append(markdown_table(["case", *FORMULATIONS], order_rows))
-    parts += ["", "### Turned about the robot's axis (3D structural element, compiled)", "",
-              "The cases above all bend about body y. Here the rolling-up's moment is about "
-              "(0, cos a, sin a) in the section and the channel cable (offset "
-              f"{1e3 * CABLE_OFFSET:g} mm, straight) sits at angle a from body y, against "
-              "the exact arc turned by a; tip error / L, tolerances "
-              f"{TURN_TOLERANCES['step_tolerance']:g}.", "",
-              _turned_table(report["turned"])]
-    parts += ["", "### Pareto front per case (no other run is both faster and more "
-              "accurate)", ""]
+    return ["### Observed convergence order (slope of log error against log elements, "
+            "8 to 32 elements; stepped: 16 to 64; continuum: 8 to 16, against the "
+            "rod's references, which it does not converge to beyond: forward.md has it "
+            "under refinement against its own limit)", "",
+            markdown_table(["case", *FORMULATIONS], order_rows)]
+
+
+def _turned_section(report: dict) -> list[str]:
+    return ["### Turned about the robot's axis (3D structural element, compiled)", "",
+            "The cases above all bend about body y. Here the rolling-up's moment is about "
+            "(0, cos a, sin a) in the section and the channel cable (offset "
+            f"{1e3 * CABLE_OFFSET:g} mm, straight) sits at angle a from body y, against "
+            "the exact arc turned by a; tip error / L, tolerances "
+            f"{TURN_TOLERANCES['step_tolerance']:g}.", "",
+            _turned_table(report["turned"])]
+
+
+def _pareto_table(report: dict) -> list[str]:
+    rows = report["rows"]
     front_rows = []
     for case in dict.fromkeys(r["case"] for r in rows):
         for r in sorted(_pareto([x for x in rows if x["case"] == case and x["converged"]]),
                         key=lambda x: x["solve_ms"]):
             front_rows.append([case, r["formulation"], r["elements"], r["tip_error_L"],
                                r["solve_ms"]])
-    parts.append(markdown_table(["case", "formulation", "elements", "tip error / L",
-                            "solve ms"], front_rows))
-    parts += ["", "### All runs", ""]
-    parts.append(markdown_table(
+    return ["### Pareto front per case (no other run is both faster and more accurate)", "",
+            markdown_table(["case", "formulation", "elements", "tip error / L", "solve ms"],
+                           front_rows)]
+
+
+def _all_runs_table(report: dict) -> list[str]:
+    return ["### All runs", "", markdown_table(
         ["case", "formulation", "elements", "tip error / L", "Newton it.", "build s",
          "solve ms"],
         [[r["case"], r["formulation"], r["elements"],
           r["tip_error_L"] if r["converged"] else "not converged", r["newton_iterations"],
-          r["build_s"], r["solve_ms"]] for r in rows]))
+          r["build_s"], r["solve_ms"]] for r in report["rows"]])]
+
+
+TABLES = (_order_table, _turned_section, _pareto_table, _all_runs_table)
+"""The tables of accuracy.md, in order: each renders its part of the report."""
+
+
+def _reportmarkdown_table(report: dict) -> str:
+    parts = [f"Machine: {report['machine']}. Produced by `ancf-opt bench accuracy` (solve "
+             f"times: median of {report['repeats']} solves after the build; structural "
+             f"compiled, continuum in the VM)."]
+    for table in TABLES:
+        parts += [""] + table(report)
     return "\n".join(parts) + "\n"
 
 

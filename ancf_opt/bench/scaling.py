@@ -82,19 +82,8 @@ def _inverse(data: dict, repeats: int) -> dict:
             "reached": all(r.reached for r in results)}
 
 
-def run_scaling_benchmark(trajectory_scene: Path, folder: ResultFolder, repeats: int = 5,
-                          elements=(4, 8, 16, 32, 64, 128)) -> dict:
-    trajectory = read_scene_file(trajectory_scene)
-    report: dict = {"machine": platform.platform(), "repeats": repeats}
-    report["forward"] = []
-    for n in elements:
-        report["forward"].append(_forward(n, repeats))
-        print(f"  forward {n} el.", flush=True)
-    report["inverse"] = []
-    for n in (n for n in elements if n >= 8):
-        report["inverse"].append(_inverse(_inverse_scene(trajectory, n), repeats))
-        print(f"  inverse {n} el.", flush=True)
-    # What each measure saves, 16 elements.
+def _measures(trajectory: dict, repeats: int) -> list[list[str]]:
+    """What each measure saves, 16 elements: (measure, with, without)."""
     measures = []
     planar, full = _forward(16, repeats), _forward(16, repeats, planar=False)
     measures.append(["forward: a planar scene on the planar element (4 coordinates per node), "
@@ -118,13 +107,28 @@ def run_scaling_benchmark(trajectory_scene: Path, folder: ResultFolder, repeats:
         cached = _forward(16, 1)
     measures.append(["forward build: compiled code from the disk cache (second run)",
                      f"{cached['build_s']:.3f} s", f"{cold['build_s']:.2f} s (empty cache)"])
-    report["measures"] = measures
+    return measures
+
+
+def run_scaling_benchmark(trajectory_scene: Path, folder: ResultFolder, repeats: int = 5,
+                          elements=(4, 8, 16, 32, 64, 128)) -> dict:
+    trajectory = read_scene_file(trajectory_scene)
+    report: dict = {"machine": platform.platform(), "repeats": repeats}
+    report["forward"] = []
+    for n in elements:
+        report["forward"].append(_forward(n, repeats))
+        print(f"  forward {n} el.", flush=True)
+    report["inverse"] = []
+    for n in (n for n in elements if n >= 8):
+        report["inverse"].append(_inverse(_inverse_scene(trajectory, n), repeats))
+        print(f"  inverse {n} el.", flush=True)
+    report["measures"] = _measures(trajectory, repeats)
     write_report(folder, "scaling", report, _reportmarkdown_table(report),
                  ("scaling.png", lambda path: _plot(report, path)))
     return report
 
 
-def _reportmarkdown_table(report: dict) -> str:
+def _exponents(report: dict) -> list[str]:
     fwd, inv = report["forward"], report["inverse"]
     e_fwd = _exponent([r["elements"] for r in fwd], [r["ms_per_iteration"] for r in fwd])
     e_fwd_big = _exponent([r["elements"] for r in fwd if r["elements"] >= 32],
@@ -132,27 +136,46 @@ def _reportmarkdown_table(report: dict) -> str:
     e_inv = _exponent([r["elements"] for r in inv], [r["ms_per_iteration"] for r in inv])
     e_inv_big = _exponent([r["elements"] for r in inv if r["elements"] >= 32],
                           [r["ms_per_iteration"] for r in inv if r["elements"] >= 32])
-    parts = [f"Machine: {report['machine']}. Produced by `ancf-opt bench scaling` (medians "
-             f"of {report['repeats']} runs after the build).", "",
-             f"Per-iteration cost exponent in element count (log-log slope): forward "
-             f"{e_fwd:.2f} over {fwd[0]['elements']}-{fwd[-1]['elements']} elements "
-             f"({e_fwd_big:.2f} from 32 on); inverse {e_inv:.2f} over "
-             f"{inv[0]['elements']}-{inv[-1]['elements']} ({e_inv_big:.2f} from 32 on).", "",
-             "### Forward statics, rolling-up lambda = 1 (structural, compiled, planar)", ""]
-    parts.append(markdown_table(["elements", "free coordinates", "build s", "solve ms",
+    return [f"Per-iteration cost exponent in element count (log-log slope): forward "
+            f"{e_fwd:.2f} over {fwd[0]['elements']}-{fwd[-1]['elements']} elements "
+            f"({e_fwd_big:.2f} from 32 on); inverse {e_inv:.2f} over "
+            f"{inv[0]['elements']}-{inv[-1]['elements']} ({e_inv_big:.2f} from 32 on)."]
+
+
+def _forward_table(report: dict) -> list[str]:
+    return ["### Forward statics, rolling-up lambda = 1 (structural, compiled, planar)", "",
+            markdown_table(["elements", "free coordinates", "build s", "solve ms",
                             "Newton it.", "ms per iteration"],
                            [[r["elements"], r["free"], r["build_s"], r["solve_ms"],
-                             r["iterations"], r["ms_per_iteration"]] for r in fwd]))
-    parts += ["", "### Inverse statics (reduced method), stepped robot, moments at every even "
-              "node, warm targets", ""]
-    parts.append(markdown_table(["elements", "free coordinates", "build s",
+                             r["iterations"], r["ms_per_iteration"]]
+                            for r in report["forward"]])]
+
+
+def _inverse_table(report: dict) -> list[str]:
+    return ["### Inverse statics (reduced method), stepped robot, moments at every even "
+            "node, warm targets", "",
+            markdown_table(["elements", "free coordinates", "build s",
                             "warm ms per target (with check)", "forward solves",
                             "ms per forward solve", "all reached"],
                            [[r["elements"], r["free"], r["build_s"], r["warm_ms"],
                              r["iterations"], r["ms_per_iteration"], r["reached"]]
-                            for r in inv]))
-    parts += ["", "### Build only what the scene needs (16 elements)", ""]
-    parts.append(markdown_table(["measure", "with", "without"], report["measures"]))
+                            for r in report["inverse"]])]
+
+
+def _measures_table(report: dict) -> list[str]:
+    return ["### Build only what the scene needs (16 elements)", "",
+            markdown_table(["measure", "with", "without"], report["measures"])]
+
+
+TABLES = (_exponents, _forward_table, _inverse_table, _measures_table)
+"""The parts of scaling.md, in order: each renders its part of the report."""
+
+
+def _reportmarkdown_table(report: dict) -> str:
+    parts = [f"Machine: {report['machine']}. Produced by `ancf-opt bench scaling` (medians "
+             f"of {report['repeats']} runs after the build)."]
+    for table in TABLES:
+        parts += [""] + table(report)
     return "\n".join(parts) + "\n"
 
 

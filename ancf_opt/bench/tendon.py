@@ -109,31 +109,47 @@ def run_tendon_benchmark(data: dict, folder: ResultFolder, repeats: int = 7,
         print(f"  {n} elements: forward {forward['solve_ms']:.1f} ms, trajectory "
               f"{trajectory['total_s']:.2f} s ({trajectory['reached']}/"
               f"{trajectory['targets']} reached)", flush=True)
-    table_forward = markdown_table(
-        ["elements", "free coordinates", "cold forward solve ms (median)", "max ms",
-         "Newton iterations", "load steps", "tangent assembly ms", "of which cable terms ms"],
-        [[r["elements"], r["free_coordinates"], r["forward"]["solve_ms"],
-          r["forward"]["solve_ms_max"], r["forward"]["newton_iterations"],
-          r["forward"]["load_steps"], r["forward"]["tangent_ms"],
-          r["forward"]["cable_terms_ms"]] for r in rows])
-    table_inverse = markdown_table(
-        ["elements", "reached", "worst tip error / L", "target #1 ms (cold)",
-         "warm target ms (median)", "warm max ms", "forward solves per warm target",
-         "trajectory total s", "lowest tension N"],
-        [[r["elements"], f"{r['trajectory']['reached']}/{r['trajectory']['targets']}",
-          r["trajectory"]["worst_tip_error_L"], r["trajectory"]["first_ms"], r["trajectory"]["warm_ms_median"],
-          r["trajectory"]["warm_ms_max"], r["trajectory"]["forward_solves_median"],
-          r["trajectory"]["total_s"], r["trajectory"]["min_tension_N"]] for r in rows])
-    markdown = (
-        "# Tendon robot benchmark\n\n"
-        "`ancf-opt bench tendon` (scene `problems/tendon_robot.toml`: six cables with spacer "
-        "discs at every node, two segments, gravity; compiled element and cable functions).\n\n"
-        "### Tendon robot: forward statics\n\n"
-        f"Cold solves from the straight robot under {repeats} random tension sets (each cable "
-        "slack with probability 1/2), medians.\n\n" + table_forward +
-        "\n\n### Tendon robot: inverse statics\n\n"
-        "The 12-target circle of `problems/tendon_robot.toml`, warm-started (reduced method)."
-        "\n\n" + table_inverse + "\n")
     report = {"repeats": repeats, "rows": rows}
-    write_report(folder, "tendon", report, markdown)
+    write_report(folder, "tendon", report, _reportmarkdown_table(report))
     return report
+
+
+def _forward_table(report: dict) -> list[str]:
+    return ["### Tendon robot: forward statics", "",
+            f"Cold solves from the straight robot under {report['repeats']} random tension "
+            "sets (each cable slack with probability 1/2), medians.", "", markdown_table(
+                ["elements", "free coordinates", "cold forward solve ms (median)", "max ms",
+                 "Newton iterations", "load steps", "tangent assembly ms",
+                 "of which cable terms ms"],
+                [[r["elements"], r["free_coordinates"], r["forward"]["solve_ms"],
+                  r["forward"]["solve_ms_max"], r["forward"]["newton_iterations"],
+                  r["forward"]["load_steps"], r["forward"]["tangent_ms"],
+                  r["forward"]["cable_terms_ms"]] for r in report["rows"]])]
+
+
+def _inverse_table(report: dict) -> list[str]:
+    return ["### Tendon robot: inverse statics", "",
+            "The 12-target circle of `problems/tendon_robot.toml`, warm-started (reduced "
+            "method).", "", markdown_table(
+                ["elements", "reached", "worst tip error / L", "target #1 ms (cold)",
+                 "warm target ms (median)", "warm max ms", "forward solves per warm target",
+                 "trajectory total s", "lowest tension N"],
+                [[r["elements"], f"{r['trajectory']['reached']}/{r['trajectory']['targets']}",
+                  r["trajectory"]["worst_tip_error_L"], r["trajectory"]["first_ms"],
+                  r["trajectory"]["warm_ms_median"], r["trajectory"]["warm_ms_max"],
+                  r["trajectory"]["forward_solves_median"], r["trajectory"]["total_s"],
+                  r["trajectory"]["min_tension_N"]] for r in report["rows"]])]
+
+
+TABLES = (_forward_table, _inverse_table)
+"""The tables of tendon.md, in order: each renders its part of the report."""
+
+
+def _reportmarkdown_table(report: dict) -> str:
+    parts = ["# Tendon robot benchmark", "",
+             "`ancf-opt bench tendon` (scene `problems/tendon_robot.toml`: six cables with "
+             "spacer discs at every node, two segments, gravity; compiled element and cable "
+             "functions)."]
+    for table in TABLES:
+        parts += [""] + table(report)
+    return "\n".join(parts) + "\n"
