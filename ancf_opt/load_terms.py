@@ -104,6 +104,11 @@ class LoadTerms:
         return [self.loads[k].cable for k in self._cable_loads]
 
     @cached_property
+    def cable_slots(self) -> np.ndarray:
+        """(n_cables,) index in u of every cable's tension, in the order of the cables."""
+        return np.array([self.load_slices[k].start for k in self._cable_loads], dtype=int)
+
+    @cached_property
     def _measures(self) -> list[tuple[Batch, ca.Function]]:
         """The batches that have a measure, with it mapped over their blocks (once)."""
         return [(batch, batch.functions.measure.map(batch.count)) for batch in self.batches

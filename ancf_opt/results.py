@@ -6,12 +6,13 @@ import numpy as np
 from .element import COORDINATES_PER_NODE
 from .forward import ForwardResult
 from .inverse import InverseResult
+from .length_control import LengthSolve
 from .model import BeamModel
 from .scene import LoadCase
 from .strain import cross_section_deformation
 from .target import TargetShape
 
-SCHEMA_VERSION = 7
+SCHEMA_VERSION = 8
 
 
 def tip_frame(e: np.ndarray) -> dict[str, list[float]]:
@@ -28,15 +29,29 @@ def cable_length_changes_mm(model: BeamModel, e: np.ndarray) -> np.ndarray:
 
 
 def case_record(case: LoadCase, result: ForwardResult,
-                strain_range: tuple[float, float] | None, model: BeamModel) -> dict:
-    """The result schema of one load case (see README, "Result files"); strain_range is
-    the outer-surface axial strain (min, max) [-] of a converged case, else None."""
+                strain_range: tuple[float, float] | None, model: BeamModel,
+                control: LengthSolve | None = None) -> dict:
+    """The result schema of one load case (see docs/results.md); strain_range is the
+    outer-surface axial strain (min, max) [-] of a converged case, else None; control the
+    length-control solve of a case with cables commanded by length."""
     frame = tip_frame(result.nodal_coordinates)
+    by_length = case.by_length
     return {
         "name": case.name,
         "parameter": {case.parameter: case.value},
         "loads": case.vectors.tolist(),
-        "tensions": case.tensions.tolist(),
+        "tensions": result.loads[model.load_terms.cable_slots].tolist(),
+        "displacements_mm": [1e3 * float(d) if commanded else None
+                             for d, commanded in zip(
+                                 case.displacements if case.displacements is not None
+                                 else case.tensions, by_length)],
+        "slack_cables": ([int(k) + 1 for k in np.flatnonzero(by_length)[control.slack]]
+                         if control is not None and control.converged else []),
+        "length_control": None if control is None else {
+            "iterations": control.iterations,
+            "active_set_changes": control.active_set_changes,
+            "complementarity": (control.complementarity if control.converged else None),
+            "gaps_m": [float(g) if np.isfinite(g) else None for g in control.gaps]},
         "cable_length_changes_mm": (cable_length_changes_mm(model, result.nodal_coordinates)
                                     .tolist() if result.converged
                                     else [None] * len(model.cables)),

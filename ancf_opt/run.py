@@ -2,6 +2,7 @@
 result document (CLI ``solve``)."""
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from dataclasses import dataclass
@@ -10,6 +11,7 @@ import numpy as np
 
 from . import __version__
 from .forward import ForwardResult, ForwardSolver
+from .length_control import LengthCommand, LengthSolve, solve_by_length
 from .model import BeamModel
 from .inverse import InverseResult, InverseSolver
 from .results import SCHEMA_VERSION, case_record, inverse_record, target_record
@@ -44,14 +46,14 @@ def run_scene(scene: Scene, progress=None) -> SceneRun:
     records, shapes = [], []
     previous: ForwardResult | None = None
     for case in load_cases(scene):
-        result = solver.solve(case.loads, initial=previous)
+        result, control = _solve_case(solver, scene, case, previous)
         strain_range = None
         if result.converged:
             previous = result
             shapes.append((f"{case.name}: {_loads_label(scene, case)}",
                            result.nodal_coordinates))
             strain_range = outer_surface_axial_strain(model, result.nodal_coordinates).range
-        records.append(case_record(case, result, strain_range, model))
+        records.append(case_record(case, result, strain_range, model, control))
         if progress is not None:
             progress(case.name, result)
     document = {
@@ -72,14 +74,39 @@ def run_scene(scene: Scene, progress=None) -> SceneRun:
     return SceneRun(document, shapes, model, targets)
 
 
+def _solve_case(solver: ForwardSolver, scene: Scene, case: LoadCase,
+                previous: ForwardResult | None) -> tuple[ForwardResult, LengthSolve | None]:
+    """One forward case: by tension, or (with cables commanded by length) the tensions
+    that meet the length commands (:func:`.length_control.solve_by_length`); a length
+    solve that did not settle makes the case not converged, with its reason."""
+    if not case.by_length.any():
+        return solver.solve(case.loads, initial=previous), None
+    model = solver.model
+    rest = model.cable_lengths(model.reference_coordinates)
+    commands = tuple(LengthCommand(k, float(rest[k]), float(case.displacements[j]),
+                                   spec.stiffness)
+                     for j, (k, spec) in enumerate(scene.loaded_cables) if case.by_length[j])
+    control = solve_by_length(solver, case.loads, commands, initial=previous)
+    result = control.forward
+    if not control.converged:
+        return dataclasses.replace(result, converged=False, status=control.status), control
+    slack = int(np.sum(control.slack))
+    return dataclasses.replace(result, status=(
+        f"{result.status}; cable lengths met in {control.iterations} tension iterations"
+        + (f", {slack} slack" if slack else ""))), control
+
+
 LOAD_UNITS = {"force": "N", "moment": "N m", "gravity": "m/s^2"}
 
 
 def _loads_label(scene: Scene, case: LoadCase) -> str:
-    """The case's loads in SI units, for a legend: 'tip moment 0.0987 N m, A1 12 N'."""
+    """The case's loads in SI units, for a legend: 'tip moment 0.0987 N m, A1 12 N'; a
+    cable commanded by length by what its motor reels in ('A2 3 mm')."""
     parts = [f"{spec.name} {np.linalg.norm(vector):.3g} {LOAD_UNITS[spec.kind]}"
              for spec, vector in zip(scene.loads, case.vectors)]
-    parts += [f"{c.name} {t:.3g} N" for (_, c), t in zip(scene.loaded_cables, case.tensions)]
+    parts += [f"{c.name} {1e3 * case.displacements[j]:.3g} mm" if by_length else
+              f"{c.name} {case.tensions[j]:.3g} N"
+              for j, ((_, c), by_length) in enumerate(zip(scene.loaded_cables, case.by_length))]
     return ", ".join(parts)
 
 

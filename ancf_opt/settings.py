@@ -49,6 +49,12 @@ class ForwardSettings:
         "half as many: quadruples it)", AT_LEAST_ONE)
     max_iterations: int = option(2000, "Newton iterations over the whole solve", AT_LEAST_ONE)
     time_limit_s: float = option(120.0, "wall time of one solve", POSITIVE, unit="s")
+    length_tolerance: float = option(
+        1e-12, "cables commanded by length: |l - l_commanded| / L at which a taut cable is "
+        "at its length (the tensions' Newton iteration, :mod:`.length_control`)", POSITIVE)
+    max_length_iterations: int = option(
+        50, "cables commanded by length: Newton iterations on the tensions (each a warm "
+        "forward solve)", AT_LEAST_ONE)
 
     def __post_init__(self) -> None:
         check_options(self, "solver")

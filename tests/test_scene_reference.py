@@ -38,7 +38,8 @@ def every_key_scenes() -> list[dict]:
                {"kind": "moment", "node": "tip", "direction": [0, 1, 0], "magnitude": 0.1}],
         cables=[{"name": "A", "offset": 0.004, "offset_end": 0.003, "angle": 90.0,
                  "twist": 0.0, "termination": "tip", "guides": "nodes", "tension": 0.1,
-                 "max_tension": 1.0, "scaled": True}],
+                 "max_tension": 1.0, "scaled": True},
+                {"name": "B", "offset": 0.004, "displacement": 1e-4, "stiffness": 1e4}],
         cases={"parameter": "lambda", "values": [0.5]},
         targets=[{"tip": [0.3, 0.0, -0.2], "tip_direction": [1, 0, 0],
                   "intermediate_points": [], "parameterization": "arc_length", "name": "t"}],
@@ -46,7 +47,8 @@ def every_key_scenes() -> list[dict]:
                 "step_tolerance": 1e-9, "residual_tolerance": 1e-8, "path_tolerance": 1e-5,
                 "initial_load_step": 0.5, "min_load_step": 1e-4,
                 "max_step_iterations": 15, "grow_below": 8, "max_iterations": 2000,
-                "time_limit_s": 120.0})
+                "time_limit_s": 120.0, "length_tolerance": 1e-12,
+                "max_length_iterations": 50})
     continuum = scene_dict(elastic={"model": "continuum", "locking_remedy": "split_axial",
                                     "axial_points": 5, "radial_points": 3,
                                     "angular_points": 5, "moment_frame": "section",

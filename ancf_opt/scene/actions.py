@@ -61,8 +61,10 @@ def read_cases(t: Table) -> CaseSpec:
 
 
 def read_cable(t: Table, index: int, length: float,
-                sections: tuple[CircularSection, ...], cable_actuated: bool) -> CableSpec:
-    """One [[cables]] entry, checked against the mesh and the sections it runs through."""
+                sections: tuple[CircularSection, ...], cable_actuated: bool,
+                inverse: bool = False) -> CableSpec:
+    """One [[cables]] entry, checked against the mesh and the sections it runs through;
+    ``inverse``: the scene has an [inverse] table (no length commands)."""
     key = f"cables[{index}]"
     n = len(sections)
     name = t.get("name", f"cable {index + 1}")
@@ -100,11 +102,16 @@ def read_cable(t: Table, index: int, length: float,
         raise SceneError(f"{key}.guides: expected \"nodes\", \"channel\" or a list of arc "
                          f"positions [m], got {raw_guides!r}")
     tension = t.get("tension", None)
+    displacement, stiffness = _length_command(t, key, termination, inverse)
     if cable_actuated and tension is not None:
         raise SceneError(f"{key}.tension: the tensions are the unknowns when "
                          f"inverse.actuation = \"cables\"; remove it")
-    if not cable_actuated and tension is None:
-        raise SceneError(f"{key}.tension: missing required key (the cable's tension [N])")
+    if tension is not None and displacement is not None:
+        raise SceneError(f"{key}.displacement: a cable is commanded by tension or by "
+                         f"length, not both; remove tension or displacement")
+    if not cable_actuated and tension is None and displacement is None:
+        raise SceneError(f"{key}.tension: missing required key (the cable's tension [N], "
+                         f"or displacement [m] to command it by length)")
     if tension is not None and not (0 <= tension <= MAX_LOAD):
         raise SceneError(f"{key}.tension: a cable can only pull: 0 <= tension <= "
                          f"{MAX_LOAD:g} N, got {tension:g}")
@@ -124,7 +131,26 @@ def read_cable(t: Table, index: int, length: float,
     except ValueError as err:
         raise SceneError(f"{key}: {err}") from None
     _check_cable_inside(cable, sections, length, key)
-    return CableSpec(cable, tension, scaled, max_tension)
+    return CableSpec(cable, tension, scaled, max_tension, displacement, stiffness)
+
+
+def _length_command(t: Table, key: str, termination: float,
+                    inverse: bool) -> tuple[float | None, float]:
+    """(displacement [m] or None, stiffness [N]) of a cable: a length command is for
+    forward scenes, and reels in less than the cable is long."""
+    displacement = t.get("displacement", None)
+    stiffness = t.get("stiffness", math.inf)
+    if displacement is not None and inverse:
+        raise SceneError(f"{key}.displacement: length commands are for forward scenes; the "
+                         f"inverse solves for tensions (and reports the length changes that "
+                         f"realize them)")
+    if displacement is not None and not abs(displacement) < termination:
+        raise SceneError(f"{key}.displacement: {displacement:g} m is not below the cable's "
+                         f"length ({termination:g} m along the robot)")
+    if not stiffness > 0:
+        raise SceneError(f"{key}.stiffness: must be > 0 N (the tendon's EA), got "
+                         f"{stiffness:g}")
+    return displacement, stiffness
 
 
 def _check_cable_inside(cable: Cable, sections: tuple[CircularSection, ...], length: float,

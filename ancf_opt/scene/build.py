@@ -169,8 +169,9 @@ def inverse_problem(scene: Scene) -> InverseProblem:
 
 def load_cases(scene: Scene) -> list[LoadCase]:
     """The load vector u of every case: direction x magnitude x unit (x parameter) per
-    [[loads]] entry, then each cable's tension (x parameter); no cases for a scene
-    without loads (a target-shape scene)."""
+    [[loads]] entry, then each cable's tension (x parameter), with the length commands
+    (x parameter) of the cables commanded by length; no cases for a scene without loads
+    (a target-shape scene)."""
     forward_cables = [c for _, c in scene.loaded_cables]
     if not scene.loads and not forward_cables:
         return []
@@ -184,9 +185,16 @@ def load_cases(scene: Scene) -> list[LoadCase]:
         vectors = [_structure_direction(spec.direction, spec.frame, scene)
                    * spec.magnitude * unit_values[spec.unit] * (value if spec.scaled else 1.0)
                    for spec in scene.loads]
-        tensions = [c.tension * (value if c.scaled else 1.0) for c in forward_cables]
+        scale = [value if c.scaled else 1.0 for c in forward_cables]
+        tensions = [0.0 if c.tension is None else c.tension * k
+                    for c, k in zip(forward_cables, scale)]
+        displacements = None
+        if any(c.displacement is not None for c in forward_cables):
+            displacements = np.array([math.nan if c.displacement is None else
+                                      c.displacement * k for c, k in zip(forward_cables, scale)])
         cases.append(LoadCase(f"{scene.cases.parameter}={value:g}", scene.cases.parameter,
-                              value, np.array(vectors).reshape(-1, 3), np.array(tensions)))
+                              value, np.array(vectors).reshape(-1, 3), np.array(tensions),
+                              displacements))
     return cases
 
 

@@ -145,8 +145,16 @@ SCENE_KEYS: tuple[Key, ...] = (
         "\"nodes\", \"channel\", or arc positions [m] increasing in (0, termination]",
         "spacer discs at every node up to the termination, a continuous channel, or discs "
         "at these arc positions (the termination is always the last guide)"),
-    Key("cables[].tension", "number", "N", Described(REQUIRED + " unless the cables actuate"),
+    Key("cables[].tension", "number", "N",
+        Described(REQUIRED + " in a forward scene without displacement"),
         "[0, max_tension]", "the cable's tension in forward load cases"),
+    Key("cables[].displacement", "number", "m",
+        Described("none (commanded by tension)"), "finite, below the cable's length",
+        "forward scenes: command the cable by length instead of tension: what its motor "
+        "reels in from the straight robot's cable length (negative pays out); the cable is "
+        "taut at that length or slack at zero tension"),
+    Key("cables[].stiffness", "number", "N", Described("inf (inextensible)"), "> 0",
+        "EA of the tendon: a commanded cable stretches by T l / EA"),
     Key("cables[].max_tension", "number", "N",
         Described(REQUIRED + " when the cables actuate, else inf"), "(0, 1e12]",
         "tension limit: the inverse keeps 0 <= T <= max_tension (pull-only)"),

@@ -77,7 +77,8 @@ def parse_scene(data: dict, name: str = "scene", source: str = "") -> Scene:
     if not (load_tables or cable_tables or target_tables):
         raise SceneError("loads: at least one [[loads]] (or [[cables]] or [[targets]]) entry "
                          "is required")
-    cables = tuple(read_cable(t, i, length, sections, actuation == "cables")
+    cables = tuple(read_cable(t, i, length, sections, actuation == "cables",
+                              "inverse" in data)
                    for i, t in enumerate(cable_tables))
     names = [c.cable.name for c in cables]
     for i, cable_name in enumerate(names):
@@ -127,6 +128,13 @@ def _check_load_sizes(scene: Scene) -> None:
                     raise SceneError(f"cables[{k}].tension: {spec.tension:g} N gives "
                                      f"{tension:.3g} N in case {case.name}; a case needs "
                                      f"0 <= tension <= {MAX_LOAD:g} N")
+            if case.displacements is None:
+                continue
+            for (k, spec), displacement in zip(scene.loaded_cables, case.displacements):
+                if not np.isnan(displacement) and not abs(displacement) < spec.cable.termination:
+                    raise SceneError(f"cables[{k}].displacement: {spec.displacement:g} m gives "
+                                     f"{displacement:.3g} m in case {case.name}, not below the "
+                                     f"cable's length ({spec.cable.termination:g} m)")
 
 
 MAX_SCENE_BYTES = 10_000_000

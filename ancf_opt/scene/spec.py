@@ -2,6 +2,7 @@
 builder (:mod:`.build`) consumes. Every key, its unit and default: :mod:`.keys`."""
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -57,13 +58,17 @@ class LoadSpec:
 @dataclass(frozen=True)
 class CableSpec:
     """One [[cables]] entry: the cable on the mesh (arc positions in m, angles in rad),
-    its forward tension [N] (None in a cable-actuated inverse scene), whether the case
-    parameter scales it, and its tension limit [N] (pull-only: 0 <= T <= max)."""
+    its forward tension [N] (None in a cable-actuated inverse scene, or when commanded by
+    length), whether the case parameter scales it, its tension limit [N] (pull-only:
+    0 <= T <= max), its length command [m] (what the motor reels in; None when commanded
+    by tension) and the tendon's EA [N] (inf: inextensible)."""
 
     cable: Cable
     tension: float | None
     scaled: bool
     max_tension: float
+    displacement: float | None = None
+    stiffness: float = math.inf
 
     @property
     def name(self) -> str:
@@ -130,20 +135,34 @@ class Scene:
 
     @property
     def loaded_cables(self) -> tuple[tuple[int, CableSpec], ...]:
-        """(index, spec) of the cables with a forward tension, in the load vector's order."""
-        return tuple((k, c) for k, c in enumerate(self.cables) if c.tension is not None)
+        """(index, spec) of the cables that act in forward cases (by tension or by
+        length), in the load vector's order."""
+        return tuple((k, c) for k, c in enumerate(self.cables)
+                     if c.tension is not None or c.displacement is not None)
 
 
 @dataclass(frozen=True)
 class LoadCase:
     """A named case: the parameter value, the load vector (3,) of every [[loads]] entry
-    (n_loads, 3) [N, N m, m/s^2] and the tension of every cable (n_cables,) [N]."""
+    (n_loads, 3) [N, N m, m/s^2], the tension of every cable (n_cables,) [N] and the
+    length commands."""
 
     name: str
     parameter: str
     value: float
     vectors: np.ndarray
     tensions: np.ndarray
+    displacements: np.ndarray | None = None
+    """(n_cables,) [m] what each cable's motor reels in, NaN for a cable commanded by
+    tension (its tension is then in ``tensions``; a commanded cable's entry there is 0,
+    the start of its solve); None when no cable is commanded by length."""
+
+    @property
+    def by_length(self) -> np.ndarray:
+        """(n_cables,) bool: the cables commanded by length."""
+        if self.displacements is None:
+            return np.zeros(self.tensions.size, dtype=bool)
+        return ~np.isnan(self.displacements)
 
     @property
     def loads(self) -> np.ndarray:

@@ -1,0 +1,196 @@
+"""Cables commanded by length (issue 23): the tensions that realize given cable lengths,
+slack cables at exactly zero tension, and elastic tendons, against closed forms and
+against the tension-controlled solve they must reproduce."""
+import math
+
+import jsonschema
+import numpy as np
+import pytest
+
+from ancf_opt.forward import ForwardSolver
+from ancf_opt.length_control import LengthCommand, solve_by_length
+from ancf_opt.run import run_scene
+from ancf_opt.scene import SceneError, build_model, load_cases, parse_scene
+
+from conftest import DIAMETER, LENGTH, SCHEMA, YOUNG, scene_dict
+
+EA = YOUNG * math.pi * DIAMETER**2 / 4
+TIGHT = {"step_tolerance": 1e-12, "residual_tolerance": 1e-12, "length_tolerance": 1e-13,
+         "compile": True}
+TENSIONS = (2.0, 1.0, 0.5)
+"""[N] of three cables at 0, 120 and 240 deg (offset 6 mm, discs at the nodes)."""
+
+
+def robot(cables, elements=8, planar=False, turn=0.0):
+    """A straight 3D robot with only these cables (turned by ``turn`` deg about its
+    axis): (model, solver, load vector u of its case)."""
+    data = scene_dict(mesh={"elements": elements, "planar": planar}, solver=TIGHT,
+                      cables=[{**c, "angle": c.get("angle", 0.0) + turn} for c in cables])
+    del data["loads"], data["cases"]
+    scene = parse_scene(data)
+    model = build_model(scene)
+    return model, ForwardSolver(model, scene.solver), load_cases(scene)[0].loads
+
+
+def three_cables(turn=0.0):
+    return robot([{"offset": 0.006, "angle": a, "tension": t}
+                  for a, t in zip((0.0, 120.0, 240.0), TENSIONS)], turn=turn)
+
+
+def commands_of(model, e, margins=(0.0, 0.0, 0.0)):
+    """Length commands that reel in what the cables shortened to at e, minus margins [m]
+    (a positive margin commands the cable longer)."""
+    rest = model.cable_lengths(model.reference_coordinates)
+    lengths = model.cable_lengths(e)
+    return tuple(LengthCommand(k, rest[k], rest[k] - lengths[k] - margins[k])
+                 for k in range(len(lengths)))
+
+
+def zero_tensions(model, u):
+    u = u.copy()
+    u[model.load_terms.cable_slots] = 0.0
+    return u
+
+
+@pytest.mark.parametrize("turn", [0.0, 30.0])
+def test_tensions_to_lengths_and_back_is_the_same_equilibrium(turn):
+    """Tensions -> equilibrium -> lengths -> forward by length: the same coordinates to
+    1e-9 relative and the same tensions to 1e-9 N, with the robot turned about its axis
+    or not."""
+    model, solver, u = three_cables(turn)
+    by_tension = solver.solve(u)
+    assert by_tension.converged
+    solved = solve_by_length(solver, zero_tensions(model, u),
+                             commands_of(model, by_tension.nodal_coordinates))
+    assert solved.converged, solved.status
+    assert np.max(np.abs(solved.tensions - TENSIONS)) <= 1e-9
+    e, reference = solved.forward.nodal_coordinates, by_tension.nodal_coordinates
+    assert np.max(np.abs(e - reference)) <= 1e-9 * np.max(np.abs(reference))
+    assert not solved.slack.any() and solved.complementarity <= 1e-10
+
+
+def test_a_cable_commanded_longer_than_its_path_is_slack_at_exactly_zero_tension():
+    model, solver, u = three_cables()
+    taut = solver.solve(u)
+    commands = commands_of(model, taut.nodal_coordinates, margins=(0.0, 0.0, 1e-3))
+    solved = solve_by_length(solver, zero_tensions(model, u), commands)
+    assert solved.converged, solved.status
+    assert solved.tensions[2] == 0.0 and list(solved.slack) == [False, False, True]
+    assert solved.gaps[2] > 0 and solved.complementarity <= 1e-10
+    # The same as the two taut cables commanded alone, the third left at zero tension.
+    alone = solve_by_length(solver, zero_tensions(model, u), commands[:2])
+    assert np.max(np.abs(alone.tensions - solved.tensions[:2])) <= 1e-9
+    assert np.max(np.abs(alone.forward.nodal_coordinates
+                         - solved.forward.nodal_coordinates)) <= 1e-12
+
+
+def test_an_antagonistic_pair_shortened_alike_is_the_pretensioned_straight_robot():
+    """Two cables at 0 and 180 deg, each reeled in by Delta: no bending, the rod shortened
+    by Delta, so T = Delta EA / (2 L) on each (the rod's axial strain is exact in the
+    structural element); the tension solve under that T gives the same robot."""
+    model, solver, u = robot([{"offset": 0.006, "angle": 0.0, "tension": 0.0},
+                              {"offset": 0.006, "angle": 180.0, "tension": 0.0}])
+    rest = model.cable_lengths(model.reference_coordinates)
+    delta = 1e-4
+    solved = solve_by_length(solver, u, tuple(LengthCommand(k, rest[k], delta)
+                                              for k in range(2)))
+    assert solved.converged, solved.status
+    np.testing.assert_allclose(solved.tensions, delta * EA / (2 * LENGTH), rtol=1e-10)
+    u_tension = u.copy()
+    u_tension[model.load_terms.cable_slots] = solved.tensions
+    by_tension = solver.solve(u_tension)
+    assert np.max(np.abs(by_tension.nodal_coordinates
+                         - solved.forward.nodal_coordinates)) <= 1e-12
+
+
+@pytest.mark.parametrize("stiffness", [math.inf, 5000.0])
+def test_an_elastic_cable_on_the_centre_line_is_two_springs_in_series(stiffness):
+    """The robot shortens to L (1 - T / EA) and the tendon, commanded to the free length
+    L - Delta, stretches to (L - Delta)(1 + T / EA_c): T = Delta / ((L - Delta) / EA_c
+    + L / EA)."""
+    model, solver, u = robot([{"offset": 0.0, "tension": 0.0}])
+    rest = model.cable_lengths(model.reference_coordinates)[0]
+    delta = 1e-4
+    solved = solve_by_length(solver, u, (LengthCommand(0, rest, delta, stiffness),))
+    assert solved.converged, solved.status
+    exact = delta / ((LENGTH - delta) / stiffness + LENGTH / EA)
+    assert abs(solved.tensions[0] - exact) <= 1e-10 * exact
+
+
+def test_length_control_runs_on_a_planar_scene():
+    """Cables at +-90 deg keep the robot in its plane: the out-of-plane coordinates are
+    held (mesh.planar = "auto"), and the tensions' Newton iteration works on that free
+    map."""
+    model, solver, u = robot([{"offset": 0.006, "angle": 90.0, "tension": 1.5},
+                              {"offset": 0.006, "angle": -90.0, "tension": 0.2}],
+                             planar="auto")
+    assert model.n_free < 12 * 8
+    by_tension = solver.solve(u)
+    solved = solve_by_length(solver, zero_tensions(model, u),
+                             commands_of(model, by_tension.nodal_coordinates))
+    assert solved.converged and np.max(np.abs(solved.tensions - (1.5, 0.2))) <= 1e-9
+
+
+def test_a_length_command_is_checked_when_made():
+    with pytest.raises(ValueError, match="stiffness: must be > 0"):
+        LengthCommand(0, 0.4, 1e-3, -1.0)
+    with pytest.raises(ValueError, match="displacement: must be finite and below"):
+        LengthCommand(0, 0.4, 0.5)
+
+
+def length_scene(**cable):
+    data = scene_dict(mesh={"elements": 4}, cables=[{"offset": 0.006, **cable}])
+    del data["loads"]
+    return data
+
+
+@pytest.mark.parametrize("cable, message", [
+    ({"tension": 1.0, "displacement": 1e-3},
+     r"cables\[0\]\.displacement: a cable is commanded by tension or by length, not both"),
+    ({"displacement": 1e-3, "stiffness": -5.0}, r"cables\[0\]\.stiffness: must be > 0 N"),
+    ({"displacement": 0.5}, r"cables\[0\]\.displacement: 0.5 m is not below the cable's "
+                            r"length"),
+    ({}, r"cables\[0\]\.tension: missing required key \(the cable's tension \[N\], or "
+         r"displacement"),
+])
+def test_bad_length_commands_are_named(cable, message):
+    with pytest.raises(SceneError, match=message):
+        parse_scene(length_scene(**cable))
+
+
+def test_a_length_command_in_an_inverse_scene_is_refused():
+    data = length_scene(displacement=1e-3)
+    data["inverse"] = {"actuated_nodes": [5]}
+    data["targets"] = [{"tip": [0.39, 0.0, -0.05]}]
+    del data["cases"]
+    with pytest.raises(SceneError, match=r"cables\[0\]\.displacement: length commands are "
+                                         r"for forward scenes"):
+        parse_scene(data)
+
+
+def test_a_scene_commanded_by_length_records_tensions_and_slack_cables():
+    """The solve's document (what `ancf-opt solve` writes) for a scene with a cable
+    pulled in, one opposite it paid out by 1 mm (slack: the bend lengthens its path by
+    less) and one by tension."""
+    data = scene_dict(mesh={"elements": 8, "planar": False},
+                      cables=[{"name": "pull", "offset": 0.006, "displacement": 2e-3},
+                              {"name": "loose", "offset": 0.006, "angle": 180.0,
+                               "displacement": -1e-3},
+                              {"name": "held", "offset": 0.006, "angle": 90.0,
+                               "tension": 0.5}])
+    del data["loads"]
+    data["cases"] = {"parameter": "scale", "values": [0.5, 1.0]}
+    document = run_scene(parse_scene(data)).document
+    jsonschema.validate(document, SCHEMA)
+    for case in document["cases"]:
+        assert case["converged"]
+        pull, loose, held = case["tensions"]
+        assert pull > 0 and loose == 0.0 and held == 0.5 * case["parameter"]["scale"]
+        assert case["slack_cables"] == [2]
+        assert case["displacements_mm"][:2] == pytest.approx(
+            [2.0 * case["parameter"]["scale"], -1.0 * case["parameter"]["scale"]])
+        assert case["displacements_mm"][2] is None
+        assert case["length_control"]["complementarity"] <= 1e-10
+        # The cable pulled in is as short as commanded.
+        assert case["cable_length_changes_mm"][0] == pytest.approx(
+            -case["displacements_mm"][0], abs=1e-6)
