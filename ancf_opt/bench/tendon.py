@@ -1,6 +1,7 @@
 """``ancf-opt bench tendon``: the tendon robot (``problems/tendon_robot.toml``) at 16 and
-32 elements: cold forward solves under random tensions, the warm-started 3D trajectory
-(time per target and in total) and where a forward solve's time goes.
+32 elements: cold forward solves under random tensions and the same played back by
+length, the warm-started 3D trajectory (time per target and in total) and where a
+forward solve's time goes.
 
 Writes ``tendon.md`` and ``tendon.json``. Times are medians; the cables' termination
 nodes are moved with the mesh so that the robot stays the same. Accuracy of the cable
@@ -18,6 +19,7 @@ from .common import markdown_table, write_report
 from ..output import ResultFolder
 from ..forward import ForwardSolver
 from ..inverse import InverseSolver
+from ..length_control import LengthCommand, solve_by_length
 from ..scene import inverse_problem, parse_scene, target_shapes
 
 
@@ -79,6 +81,46 @@ def _forward(problem, repeats: int, rng) -> dict:
             "cable_terms_ms": 1e3 * median_call(cable_terms)}
 
 
+SLACK_MARGIN = 1e-3
+"""[m] a cable left at zero tension in a random set is paid out beyond its path by this
+much when the set is played by length (a motor path keeps unused cables loose)."""
+
+
+def _by_length(problem, repeats: int, rng) -> dict:
+    """The random tension sets of :func:`_forward` (same seed) played back by length: each
+    cable commanded to the length its set gave it (the unused ones paid out by
+    SLACK_MARGIN), solved cold from zero tension; the time against the tension solve's
+    and the tensions recovered."""
+    solver = ForwardSolver(problem.model, problem.forward)
+    model = problem.model
+    upper = np.array(problem.actuation.upper)
+    rest = model.cable_lengths(model.reference_coordinates)
+    zero = problem.loads(np.zeros(upper.size))
+    times, ratios, iterations, changes, errors = [], [], [], [], []
+    for _ in range(repeats):
+        tensions = rng.uniform(0, 1, upper.size) * upper * (rng.uniform(size=upper.size) > 0.5)
+        by_tension = solver.solve(problem.loads(tensions))
+        lengths = model.cable_lengths(by_tension.nodal_coordinates)
+        commands = tuple(LengthCommand(k, rest[k], rest[k] - lengths[k]
+                                       - (SLACK_MARGIN if tensions[k] == 0 else 0.0))
+                         for k in range(upper.size))
+        start = time.perf_counter()
+        solved = solve_by_length(solver, zero, commands)
+        elapsed = time.perf_counter() - start
+        if not solved.converged:
+            raise RuntimeError(f"tendon bench: length solve failed: {solved.status}")
+        times.append(elapsed)
+        ratios.append(elapsed / by_tension.solve_time_s)
+        iterations.append(solved.iterations)
+        changes.append(solved.active_set_changes)
+        errors.append(float(np.max(np.abs(solved.tensions - tensions))))
+    return {"solve_ms": 1e3 * statistics.median(times), "solve_ms_max": 1e3 * max(times),
+            "ratio_to_tension_solve": statistics.median(ratios),
+            "tension_iterations": statistics.median(iterations),
+            "active_set_changes_max": max(changes),
+            "max_tension_error_N": max(errors)}
+
+
 def _trajectory(problem, targets) -> dict:
     solver = InverseSolver(problem)
     start = time.perf_counter()
@@ -102,10 +144,11 @@ def run_tendon_benchmark(data: dict, folder: ResultFolder, repeats: int = 7,
         problem = inverse_problem(scene)
         problem.model.prepare()   # compiled (or loaded from the cache) before timing
         forward = _forward(problem, repeats, np.random.default_rng(n))
+        by_length = _by_length(problem, repeats, np.random.default_rng(n))
         trajectory = _trajectory(problem, target_shapes(scene))
         rows.append({"elements": n, "free_coordinates": problem.model.n_free,
                      "half_bandwidth": problem.model.half_bandwidth,
-                     "forward": forward, "trajectory": trajectory})
+                     "forward": forward, "by_length": by_length, "trajectory": trajectory})
         print(f"  {n} elements: forward {forward['solve_ms']:.1f} ms, trajectory "
               f"{trajectory['total_s']:.2f} s ({trajectory['reached']}/"
               f"{trajectory['targets']} reached)", flush=True)
@@ -127,6 +170,22 @@ def _forward_table(report: dict) -> list[str]:
                   r["forward"]["cable_terms_ms"]] for r in report["rows"]])]
 
 
+def _by_length_table(report: dict) -> list[str]:
+    return ["### Tendon robot: forward statics by length", "",
+            f"The same {report['repeats']} random tension sets played back by length: every "
+            f"cable commanded to the length its set gave it (those at zero tension paid out "
+            f"{1e3 * SLACK_MARGIN:g} mm more), solved cold from zero tension by the tensions' "
+            "Newton iteration (`ancf_opt/length_control.py`). Medians; the ratio is to the "
+            "tension solve of the same set.", "", markdown_table(
+                ["elements", "by length ms (median)", "max ms", "ratio to by tension",
+                 "tension iterations", "active-set changes (max)", "max tension error N"],
+                [[r["elements"], r["by_length"]["solve_ms"], r["by_length"]["solve_ms_max"],
+                  r["by_length"]["ratio_to_tension_solve"],
+                  r["by_length"]["tension_iterations"],
+                  r["by_length"]["active_set_changes_max"],
+                  r["by_length"]["max_tension_error_N"]] for r in report["rows"]])]
+
+
 def _inverse_table(report: dict) -> list[str]:
     return ["### Tendon robot: inverse statics", "",
             "The 12-target circle of `problems/tendon_robot.toml`, warm-started (reduced "
@@ -141,7 +200,7 @@ def _inverse_table(report: dict) -> list[str]:
                   r["trajectory"]["min_tension_N"]] for r in report["rows"]])]
 
 
-TABLES = (_forward_table, _inverse_table)
+TABLES = (_forward_table, _by_length_table, _inverse_table)
 """The tables of tendon.md, in order: each renders its part of the report."""
 
 
