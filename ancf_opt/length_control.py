@@ -172,3 +172,38 @@ def _failed(forward, tensions, commands, iterations, changes, status) -> LengthS
     n = len(commands)
     return LengthSolve(forward, tensions, np.full(n, np.nan), np.zeros(n, bool), math.nan,
                        iterations, changes, False, status)
+
+
+def motor_commands(model, e: np.ndarray, tensions: np.ndarray,
+                   stiffness: np.ndarray) -> tuple[LengthCommand, ...]:
+    """The length commands that realize an equilibrium: every cable reeled in by
+    Delta = l_0 - l(q) / (1 + T / EA_c), what its motor must take up so that its path at e
+    (12 n_nodes,) is its length under its tension T (n_cables,) [N] (stiffness EA_c
+    (n_cables,) [N], inf: inextensible)."""
+    rest = model.cable_lengths(model.reference_coordinates)
+    lengths = model.cable_lengths(e)
+    return tuple(LengthCommand(k, float(rest[k]),
+                               float(rest[k] - lengths[k] / (1 + tensions[k] / stiffness[k])),
+                               float(stiffness[k]))
+                 for k in range(len(lengths)))
+
+
+def played_by_length(solver: ForwardSolver, equilibrium: ForwardResult,
+                     stiffness: np.ndarray) -> tuple[LengthSolve, float, float]:
+    """The check of an equilibrium's cable tensions by its motors: its length commands
+    (:func:`motor_commands`) played forward by length from zero tension. Returns the
+    solve, the largest node position difference [m] and the largest tension difference
+    [N] from the equilibrium (NaN when the solve failed)."""
+    model = solver.model
+    slots = model.load_terms.cable_slots
+    tensions = equilibrium.loads[slots]
+    commands = motor_commands(model, equilibrium.nodal_coordinates, tensions, stiffness)
+    start = np.array(equilibrium.loads, dtype=float)
+    start[slots] = 0.0
+    solved = solve_by_length(solver, start, commands)
+    if not solved.converged:
+        return solved, math.nan, math.nan
+    positions = model.node_positions(solved.forward.nodal_coordinates) \
+        - model.node_positions(equilibrium.nodal_coordinates)
+    return (solved, float(np.max(np.linalg.norm(positions, axis=1))),
+            float(np.max(np.abs(solved.tensions - tensions))))

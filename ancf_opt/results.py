@@ -90,15 +90,17 @@ def target_record(target: TargetShape) -> dict:
     }
 
 
-def inverse_record(result: InverseResult, model: BeamModel, actuation_kind: str) -> dict:
-    """One target of an inverse run (see README, "Inverse statics"): the moments [N m],
-    or the tensions [N] with each cable's length change [mm] and the slack cables (at
-    zero tension; numbered 1..n)."""
+def inverse_record(result: InverseResult, model: BeamModel, actuation_kind: str,
+                   length_check: dict | None = None) -> dict:
+    """One target of an inverse run (see docs/results.md): the moments [N m], or the
+    tensions [N] with each cable's length change [mm], the slack cables (at zero tension;
+    numbered 1..n) and ``length_check``, the motors' length commands played forward."""
     if actuation_kind == "cables":
         actuation = {"tensions": result.actuation.tolist(),
                      "cable_length_changes_mm": cable_length_changes_mm(
                          model, result.forward.nodal_coordinates).tolist(),
-                     "slack_cables": [k + 1 for k, t in enumerate(result.actuation) if t <= 0.0]}
+                     "slack_cables": [k + 1 for k, t in enumerate(result.actuation) if t <= 0.0],
+                     "length_check": length_check}
     else:
         actuation = {"moments": result.actuation.tolist()}
     return {

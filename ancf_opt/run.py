@@ -11,7 +11,8 @@ import numpy as np
 
 from . import __version__
 from .forward import ForwardResult, ForwardSolver
-from .length_control import LengthCommand, LengthSolve, solve_by_length
+from .length_control import LengthCommand, LengthSolve, motor_commands, played_by_length, \
+    solve_by_length
 from .model import BeamModel
 from .inverse import InverseResult, InverseSolver
 from .results import SCHEMA_VERSION, case_record, inverse_record, target_record
@@ -124,6 +125,22 @@ class InverseRun:
         return self.document["all_reached"]
 
 
+def _length_check(solver: InverseSolver, scene: Scene, result: InverseResult) -> dict | None:
+    """A cable-actuated target's tensions proved by its motors: the length commands that
+    realize them played forward by length (:func:`.length_control.played_by_length`);
+    None for moments or without a converged equilibrium."""
+    if solver.problem.actuation.kind != "cables" or not result.forward.converged:
+        return None
+    stiffness = np.array([c.stiffness for c in scene.cables])
+    solved, positions, tensions = played_by_length(solver.forward, result.forward, stiffness)
+    return {"converged": solved.converged, "tension_iterations": solved.iterations,
+            "max_position_difference_m": positions if solved.converged else None,
+            "max_tension_difference_N": tensions if solved.converged else None,
+            "displacements_mm": [1e3 * c.displacement for c in motor_commands(
+                solver.problem.model, result.forward.nodal_coordinates, result.actuation,
+                stiffness)]}
+
+
 def run_inverse_scene(scene: Scene, progress=None) -> InverseRun:
     """Inverse statics of every target in order, warm-started, by the scene's method and
     (``compare_ism``) the paper's ISM; ``progress(method, k, n, result)`` after each."""
@@ -154,9 +171,7 @@ def run_inverse_scene(scene: Scene, progress=None) -> InverseRun:
         "element": "planar" if solver.forward.planar else "3D",
         "compiled": solver.forward.kernel.compiled,   # false when compiling fell back to the VM
         "actuation": actuation.kind,
-        "actuated_nodes": list(getattr(actuation, "nodes", ())),
-        "moment_axes": [list(a) for a in getattr(actuation, "axes", ())],
-        "cables": list(getattr(actuation, "names", ())),
+        **actuation.description(),
         # JSON has no infinity: an absent bound is null.
         "actuator_bounds": [[b if math.isfinite(b) else None for b in bounds]
                             for bounds in (actuation.lower, actuation.upper)],
@@ -166,7 +181,8 @@ def run_inverse_scene(scene: Scene, progress=None) -> InverseRun:
         "build_time_s": build_time,
         "all_reached": all(r.reached for r in default),
         "targets": [target_record(t) for t in targets],
-        "methods": {m: [inverse_record(r, problem.model, actuation.kind) for r in rs]
-                    for m, rs in results.items()},
+        "methods": {m: [inverse_record(r, problem.model, actuation.kind,
+                                       _length_check(solver, scene, r))
+                        for r in rs] for m, rs in results.items()},
     }
     return InverseRun(document, results, problem.model, targets)

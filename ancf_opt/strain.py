@@ -15,8 +15,8 @@ from functools import lru_cache
 import casadi as ca
 import numpy as np
 
-from .elastic import DEFAULT_IN_PLANE_POINTS, gauss_legendre_unit, green_lagrange_strain, \
-    voigt
+from .elastic import DEFAULT_IN_PLANE_POINTS, ContinuumModel, gauss_legendre_unit, \
+    green_lagrange_strain, voigt
 from .element import COORDINATES_PER_ELEMENT, COORDINATES_PER_NODE, GRADIENT_Y, GRADIENT_Z, \
     gradient_matrix
 from .arguments import real_array
@@ -113,8 +113,8 @@ def cross_section_deformation(model: BeamModel, e: np.ndarray) -> CrossSectionDe
     nodes, reference = (np.asarray(v).reshape(-1, COORDINATES_PER_NODE)
                         for v in (e, model.reference_coordinates))
     # A model without an in-plane rule (the structural one) is sampled on the default's.
-    xi, weights = gauss_legendre_unit(getattr(model.elastic, "in_plane_rule",
-                                              DEFAULT_IN_PLANE_POINTS))
+    xi, weights = gauss_legendre_unit(model.elastic.in_plane_rule if isinstance(
+        model.elastic, ContinuumModel) else DEFAULT_IN_PLANE_POINTS)
 
     def at_points(v, columns):
         # (n_elements, points, 3): the linear director field between each element's nodes

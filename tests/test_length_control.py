@@ -9,7 +9,7 @@ import pytest
 
 from ancf_opt.forward import ForwardSolver
 from ancf_opt.length_control import LengthCommand, solve_by_length
-from ancf_opt.run import run_scene
+from ancf_opt.run import run_inverse_scene, run_scene
 from ancf_opt.scene import SceneError, build_model, load_cases, parse_scene
 
 from conftest import DIAMETER, LENGTH, SCHEMA, YOUNG, scene_dict
@@ -194,3 +194,33 @@ def test_a_scene_commanded_by_length_records_tensions_and_slack_cables():
         # The cable pulled in is as short as commanded.
         assert case["cable_length_changes_mm"][0] == pytest.approx(
             -case["displacements_mm"][0], abs=1e-6)
+
+
+def test_an_inverse_targets_tensions_played_by_their_motors_give_its_shape():
+    """Issue 23, item 4: the length commands that realize a cable inverse's tensions
+    (Delta = l_0 - l / (1 + T / EA_c), an elastic tendon among them), played forward by
+    length from zero tension, give the same robot and the same tensions, slack cables
+    included."""
+    model, solver, u = three_cables()
+    tip = model.tip_position(solver.solve(u).nodal_coordinates)
+    data = scene_dict(mesh={"elements": 8, "planar": False}, solver=TIGHT,
+                      cables=[{"offset": 0.006, "angle": a, "max_tension": 5.0,
+                               **({"stiffness": 2000.0} if a == 120.0 else {})}
+                              for a in (0.0, 120.0, 240.0, 300.0)],
+                      inverse={"actuation": "cables"},
+                      targets=[{"tip": tip.tolist()}])
+    del data["loads"], data["cases"]
+    document = run_inverse_scene(parse_scene(data)).document
+    jsonschema.validate(document, SCHEMA)
+    record = document["methods"]["reduced"][0]
+    assert record["reached"]
+    check = record["length_check"]
+    assert check["converged"]
+    assert check["max_position_difference_m"] <= 1e-9 * LENGTH
+    assert check["max_tension_difference_N"] <= 1e-9
+    # The elastic tendon's motor takes up its stretch as well as its path's shortening.
+    stretch = record["tensions"][1] / 2000.0 * (LENGTH + 1e-3 * record[
+        "cable_length_changes_mm"][1])
+    assert check["displacements_mm"][1] == pytest.approx(
+        -record["cable_length_changes_mm"][1] + 1e3 * stretch / (1 + record["tensions"][1]
+                                                                 / 2000.0), rel=1e-9)

@@ -102,6 +102,11 @@ class Actuation:
         """How results name the actuators: their node numbers."""
         return self.nodes
 
+    def description(self) -> dict:
+        """What a result document says of the actuators: nodes and axes, no cables."""
+        return {"actuated_nodes": list(self.nodes), "moment_axes": [list(a) for a in self.axes],
+                "cables": []}
+
     def load_matrix(self) -> np.ndarray:
         """B (3 n_act, n_act): the moment vectors u = B m of signed moments m [N m]."""
         b = np.zeros((3 * self.count, self.count))
@@ -154,6 +159,10 @@ class CableActuation:
     @property
     def bounds(self) -> ActuatorBounds:
         return ActuatorBounds(self.lower, self.upper)
+
+    def description(self) -> dict:
+        """What a result document says of the actuators: the cables' names."""
+        return {"actuated_nodes": [], "moment_axes": [], "cables": list(self.names)}
 
     def load_matrix(self) -> np.ndarray:
         """The identity (n_act, n_act): a cable load's parameter is its tension [N]."""
