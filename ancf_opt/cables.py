@@ -204,3 +204,20 @@ def cable_paths(model: "BeamModel", e: np.ndarray, per_element: int = 8) -> list
                     model.elastic.rigid_section)).ravel())
             paths.append(np.array(points))
         return paths
+
+
+def disc_rings(model: "BeamModel", e: np.ndarray, positions, radii,
+               points: int = 24) -> list[np.ndarray]:
+    """(points + 1, 3) [m] closed polyline of every spacer disc's rim at full coordinates
+    e: the circle of radius r_k in the deformed section at arc position s_k [m] (the
+    section frame the cables' holes sit in)."""
+    lengths = model.properties[:, 0]
+    theta = np.linspace(0.0, 2 * np.pi, points + 1)
+    rings = []
+    for s_k, radius in zip(positions, radii):
+        j, xi = locate(s_k, lengths)
+        element = ca.DM(e[model.element_dofs[j]])
+        rings.append(np.array([np.array(cable_point(
+            element, xi, radius * np.cos(t), radius * np.sin(t), lengths[j],
+            model.elastic.rigid_section)).ravel() for t in theta]))
+    return rings

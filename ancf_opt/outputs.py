@@ -38,8 +38,12 @@ def _json(scene, run, path):
 
 def _vtk(shapes):
     def write(scene, run, path):
+        from .cables import disc_rings
         from .export import write_shapes_vtk
-        write_shapes_vtk(shapes(run), _lengths(run), path)
+        rims = None if scene.discs is None else [
+            disc_rings(run.model, e, scene.discs.positions, scene.discs.radii)
+            for _, e in shapes(run)]
+        write_shapes_vtk(shapes(run), _lengths(run), path, rims)
     return write
 
 
@@ -51,7 +55,8 @@ def _shapes(scene, run, path):
 def _shapes_3d(scene, run, path):
     from .plots import plot_robot_3d
     plot_robot_3d(run.model, run.shapes, path,
-                  f"{scene.name}: deformed shapes and cables ({_what(scene)})")
+                  f"{scene.name}: deformed shapes and cables ({_what(scene)})",
+                  discs=scene.discs)
 
 
 def _strain(scene, run, path):
@@ -104,7 +109,7 @@ def _inverse_3d(scene, run, path):
     from .plots import plot_robot_3d
     plot_robot_3d(run.model, _verified_shapes(run), path,
                   f"{_inverse_title(scene)}: forward-verified shapes and cables",
-                  np.array([t.control_points[-1] for t in run.targets]))
+                  np.array([t.control_points[-1] for t in run.targets]), scene.discs)
 
 
 def _moments(scene, run, path):

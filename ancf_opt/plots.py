@@ -10,7 +10,7 @@ import numpy as np
 
 from .element import AXES, COORDINATES_PER_ELEMENT, COORDINATES_PER_NODE, centre_line, \
     position
-from .cables import cable_paths
+from .cables import cable_paths, disc_rings
 from .model import BeamModel
 from .output import write_atomically
 from .strain import cross_section_deformation, green_lagrange_strains
@@ -272,9 +272,10 @@ def plot_inverse_tip_error(results: dict[str, list], tolerance: float, path: Pat
 
 
 def plot_robot_3d(model: BeamModel, shapes: list[tuple[str, np.ndarray]], path: Path,
-                  title: str, targets: np.ndarray | None = None) -> None:
+                  title: str, targets: np.ndarray | None = None, discs=None) -> None:
     """3D view of deformed robots with their cables: centre line per shape (colour), its
-    cables as thin lines of the same colour, the clamp, and target tips (n, 3) [m] as x."""
+    cables as thin lines of the same colour, the rims of its spacer discs (``discs``: a
+    :class:`.scene.spec.Discs`) in grey, the clamp, and target tips (n, 3) [m] as x."""
     lengths = model.properties[:, 0]
     fig = plt.figure(figsize=(7.0, 6.0), layout="constrained")
     ax = fig.add_subplot(projection="3d")
@@ -285,9 +286,15 @@ def plot_robot_3d(model: BeamModel, shapes: list[tuple[str, np.ndarray]], path: 
         ax.plot(*curve.T, color=colour, lw=2.2, label=short_label(name))
         for path_points in cable_paths(model, e):
             ax.plot(*path_points.T, color=colour, lw=0.7, alpha=0.8)
+        if discs is not None:
+            for ring in disc_rings(model, e, discs.positions, discs.radii):
+                ax.plot(*ring.T, color="0.55", lw=0.6)
+                points.append(ring)
         points.append(curve)
     if model.cables:
         ax.plot([], [], color="grey", lw=0.7, label="cables")
+    if discs is not None:
+        ax.plot([], [], color="0.55", lw=0.6, label="spacer discs")
     if targets is not None and len(targets):
         ax.scatter(*np.asarray(targets).T, marker="x", color="k", s=25, label="target tips")
         points.append(np.asarray(targets))

@@ -247,7 +247,8 @@ def bad(change_cable=None, **changes):
     (bad({"termination": 9}), r"cables\[0\]\.termination: node 9 does not exist"),
     (bad({"termination": 1}), r"cables\[0\]\.termination: node 1 does not exist"),
     (bad({"guides": [0.2, 0.1]}), r"cables\[0\]\.guides: arc positions must increase"),
-    (bad({"guides": "discs"}), r"cables\[0\]\.guides: expected \"nodes\""),
+    (bad({"guides": "rings"}), r"cables\[0\]\.guides: expected \"nodes\", \"channel\", "
+                              r"\"discs\""),
     (bad({"colour": "red"}), r"cables\[0\]\.colour"),
     (bad({"tension": 2.0, "max_tension": 1.0}), r"cables\[0\]\.tension: 2 N exceeds"),
     (bad(inverse={"actuation": "cables"}, targets=[{"tip": [0.39, 0.0, 0.01]}]),

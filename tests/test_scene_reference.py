@@ -31,6 +31,7 @@ def every_key_scenes() -> list[dict]:
         mesh={"elements": 4, "planar": "auto"},
         base={"position": [0.0, 0.0, 0.0], "rotation": [[1, 0, 0], [0, 1, 0], [0, 0, 1]]},
         boundary={"clamp": [1], "fix": [{"node": 2, "coordinates": ["r_y"]}]},
+        discs={"at": "nodes", "radius": 0.012, "mass": 0.0},
         elastic={"model": "structural", "axial_points": 3, "penalty_factor": 1e3},
         loads=[{"kind": "force", "element": 2, "xi": 0.5, "y": 0.0, "z": 0.0,
                 "direction": [0, 0, 1], "magnitude": 0.01, "unit": "1", "frame": "body",

@@ -27,9 +27,12 @@ def gravity_generalized_forces(length: float, area: float, density: float,
 
 @dataclass(frozen=True)
 class Gravity:
-    """Gravitational acceleration [m/s^2] (3 parameters, structure frame) on every element."""
+    """Gravitational acceleration [m/s^2] (3 parameters, structure frame) on every element
+    and on ``point_masses``: (element (0-based), xi, mass [kg]) of rigid bodies carried on
+    the centre line (spacer discs), each weighing m g at its point, Q = m S(xi)^T g."""
 
     n_parameters: ClassVar[int] = 3
+    point_masses: tuple[tuple[int, float, float], ...] = ()
 
     def check(self, mesh: Mesh) -> None:
         if mesh.densities is None:
@@ -40,6 +43,9 @@ class Gravity:
         for j in range(mesh.n_elements):
             w[mesh.element_dofs[j]] += np.array(gravity_generalized_forces(
                 mesh.element_lengths[j], mesh.areas[j], mesh.densities[j], ca.DM.eye(3)))
+        for element, xi, mass in self.point_masses:
+            w[mesh.element_dofs[element]] += mass * shape_function_matrix(
+                xi, 0.0, 0.0, mesh.element_lengths[element]).T
         return [ConstantBlock(np.arange(mesh.n_coordinates), slots, w)]
 
     def blocks(self, mesh: Mesh, slots: np.ndarray) -> list[Block]:

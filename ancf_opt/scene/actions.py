@@ -12,7 +12,7 @@ from ..cross_section import CircularSection
 from ..settings import ForwardSettings
 from ..inverse import ActuatorBounds, InverseSettings
 from ..target import TargetError, TipTarget, control_points
-from .spec import CableSpec, CaseSpec, InverseSpec, LoadSpec, SceneError
+from .spec import CableSpec, CaseSpec, Discs, InverseSpec, LoadSpec, SceneError
 from .table import MAX_LOAD, Table, check_direction, check_type, node_number
 
 MAX_TURN_PER_ELEMENT = 360.0
@@ -62,7 +62,7 @@ def read_cases(t: Table) -> CaseSpec:
 
 def read_cable(t: Table, index: int, length: float,
                 sections: tuple[CircularSection, ...], cable_actuated: bool,
-                inverse: bool = False) -> CableSpec:
+                inverse: bool = False, discs: Discs | None = None) -> CableSpec:
     """One [[cables]] entry, checked against the mesh and the sections it runs through;
     ``inverse``: the scene has an [inverse] table (no length commands)."""
     key = f"cables[{index}]"
@@ -85,6 +85,8 @@ def read_cable(t: Table, index: int, length: float,
         guides = tuple(length * k / n for k in range(1, node))
     elif raw_guides == "channel":
         guides = "channel"
+    elif raw_guides == "discs":
+        guides = _disc_guides(discs, termination, key)
     elif isinstance(raw_guides, list):
         if not raw_guides:
             raise SceneError(f"{key}.guides: a cable needs at least one guide; give arc "
@@ -99,8 +101,8 @@ def read_cable(t: Table, index: int, length: float,
         guides = tuple(values[:-1]) + (termination,) if math.isclose(
             values[-1], termination, rel_tol=1e-12) else tuple(values) + (termination,)
     else:
-        raise SceneError(f"{key}.guides: expected \"nodes\", \"channel\" or a list of arc "
-                         f"positions [m], got {raw_guides!r}")
+        raise SceneError(f"{key}.guides: expected \"nodes\", \"channel\", \"discs\" or a list "
+                         f"of arc positions [m], got {raw_guides!r}")
     tension = t.get("tension", None)
     displacement, stiffness = _length_command(t, key, termination, inverse)
     if cable_actuated and tension is not None:
@@ -130,7 +132,10 @@ def read_cable(t: Table, index: int, length: float,
                       offset_end=offset_end, guides=guides, name=name)
     except ValueError as err:
         raise SceneError(f"{key}: {err}") from None
-    _check_cable_inside(cable, sections, length, key)
+    if raw_guides == "discs":
+        _check_holes_in_discs(cable, discs, key)
+    else:
+        _check_cable_inside(cable, sections, length, key)
     return CableSpec(cable, tension, scaled, max_tension, displacement, stiffness)
 
 
@@ -151,6 +156,29 @@ def _length_command(t: Table, key: str, termination: float,
         raise SceneError(f"{key}.stiffness: must be > 0 N (the tendon's EA), got "
                          f"{stiffness:g}")
     return displacement, stiffness
+
+
+def _disc_guides(discs: Discs | None, termination: float, key: str) -> tuple[float, ...]:
+    """The arc positions of the discs a cable passes, ending at its termination, which
+    must be a disc."""
+    if discs is None:
+        raise SceneError(f"{key}.guides: \"discs\" needs a [discs] table")
+    if discs.at(termination) is None:
+        raise SceneError(f"{key}.termination: a cable guided by discs ends at one; there is "
+                         f"no disc at its termination (s = {termination:g} m)")
+    return tuple(s for s in discs.positions if s < termination * (1 - 1e-12)) + (termination,)
+
+
+def _check_holes_in_discs(cable: Cable, discs: Discs, key: str) -> None:
+    """Every hole the cable passes inside its disc: 0 <= offset < the disc's radius."""
+    for s in cable.guides:
+        k = discs.at(s)
+        rho = float(cable.radius(s))
+        which = "offset_end" if s > 0.5 * cable.termination else "offset"
+        if not 0 <= rho < discs.radii[k]:
+            raise SceneError(f"{key}.{which}: the cable's hole in disc {k + 1} (s = {s:g} m) "
+                             f"is {rho:g} m off the centre line, beyond the disc's radius "
+                             f"{discs.radii[k]:g} m")
 
 
 def _check_cable_inside(cable: Cable, sections: tuple[CircularSection, ...], length: float,

@@ -115,7 +115,7 @@ def build_model(scene: Scene, extra_loads: tuple[Load, ...] = ()) -> BeamModel:
             columns = [start + axis] if which == "normal" else \
                 [start + k for k in range(3) if k != axis]
             per_node[:, columns] = True
-    loads = [_load(spec, n) for spec in scene.loads]
+    loads = [_load(spec, scene) for spec in scene.loads]
     loads += [CableLoad(spec.cable) for spec in scene.cables]
     # A clamp holds the section, not the axial strain under it: its slope keeps the base
     # axis but not its length (with |r_x| = 1 forced at the clamp an axially loaded robot
@@ -128,15 +128,29 @@ def build_model(scene: Scene, extra_loads: tuple[Load, ...] = ()) -> BeamModel:
                      stretched_nodes=stretched)
 
 
-def _load(spec: LoadSpec, n_elements: int) -> Load:
-    """The load of a [[loads]] entry."""
+def _load(spec: LoadSpec, scene: Scene) -> Load:
+    """The load of a [[loads]] entry (gravity with the weight of the spacer discs)."""
+    n_elements = scene.n_elements
     if spec.kind == "gravity":
-        return Gravity()
+        return Gravity(_disc_masses(scene))
     element, xi = _load_location(spec, n_elements)
     if spec.kind == "moment":
         return Moment(element, xi)
     force = SectionForce if spec.frame == "section" else PointForce
     return force(element, xi, spec.y, spec.z)
+
+
+def _disc_masses(scene: Scene) -> tuple[tuple[int, float, float], ...]:
+    """(element, xi, mass [kg]) of every spacer disc with a mass."""
+    if scene.discs is None:
+        return ()
+    h = scene.length / scene.n_elements
+    out = []
+    for s, mass in zip(scene.discs.positions, scene.discs.masses):
+        if mass > 0:
+            element = min(int(s / h), scene.n_elements - 1)
+            out.append((element, s / h - element, mass))
+    return tuple(out)
 
 
 def _node_location(node: int, n_elements: int) -> tuple[int, float]:

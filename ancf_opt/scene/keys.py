@@ -107,6 +107,15 @@ SCENE_KEYS: tuple[Key, ...] = (
         "which 3-vectors of that node are held"),
     Key("elastic.model", "string", "", "structural", tuple(ELASTIC_MODELS),
         "Kirchhoff rod from ANCF coordinates, or the paper's Green-Lagrange continuum"),
+    Key("discs.at", "string or list of numbers", "m", "nodes",
+        "\"nodes\", or arc positions [m] increasing in (0, L], each once",
+        "where rigid spacer discs sit on the backbone: at every node but the clamp's, or "
+        "at these arc positions"),
+    Key("discs.radius", "number or list", "m", REQUIRED, Range(1e-6, 10.0),
+        "radius of every disc, or one per disc (any size against the backbone's); cables "
+        "with guides = \"discs\" pass through holes inside it"),
+    Key("discs.mass", "number or list", "kg", 0.0, Range(0.0, 1e3),
+        "mass of every disc, or one per disc; its weight enters gravity at the centre line"),
     Key("loads[].kind", "string", "", REQUIRED, LOAD_KINDS, "what the load is"),
     Key("loads[].direction", "3 numbers", "-", REQUIRED, "finite, not zero (any length: it is normalized)",
         "direction of the force, moment axis or gravity"),
@@ -142,9 +151,12 @@ SCENE_KEYS: tuple[Key, ...] = (
     Key("cables[].termination", "integer or \"tip\"", "", "tip", "2..elements+1",
         "node where the cable ends (is fixed)"),
     Key("cables[].guides", "string or list of numbers", "", "nodes",
-        "\"nodes\", \"channel\", or arc positions [m] increasing in (0, termination]",
-        "spacer discs at every node up to the termination, a continuous channel, or discs "
-        "at these arc positions (the termination is always the last guide)"),
+        "\"nodes\", \"channel\", \"discs\", or arc positions [m] increasing in (0, "
+        "termination]",
+        "holes at every node up to the termination, a continuous channel, the [discs] below "
+        "the termination (which must be a disc; the offset is then checked against the discs' "
+        "radii, not the backbone's), or holes at these arc positions (the termination is "
+        "always the last guide)"),
     Key("cables[].tension", "number", "N",
         Described(REQUIRED + " in a forward scene without displacement"),
         "[0, max_tension]", "the cable's tension in forward load cases"),

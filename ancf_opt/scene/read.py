@@ -17,7 +17,8 @@ from ..elastic import ContinuumModel
 from .actions import actuation_choice, read_cable, read_cases, \
     read_inverse, read_load, read_solver, read_targets
 from .build import is_planar, load_cases
-from .robot import read_base, read_boundary, read_elastic, read_material, read_sections
+from .robot import read_base, read_boundary, read_discs, read_elastic, read_material, \
+    read_sections
 from .spec import Scene, SceneError
 from .keys import CONTINUUM_MAX_POISSON
 from .table import MAX_LOAD, Table
@@ -28,7 +29,8 @@ no leading dot, at most 100 characters."""
 
 
 TOP_LEVEL_KEYS = ("name", "description", "material", "mesh", "geometry", "base", "boundary",
-                  "elastic", "loads", "cables", "cases", "targets", "solver", "inverse")
+                  "elastic", "discs", "loads", "cables", "cases", "targets", "solver",
+                  "inverse")
 """The tables and keys a scene may hold at its top level."""
 
 
@@ -77,8 +79,9 @@ def parse_scene(data: dict, name: str = "scene", source: str = "") -> Scene:
     if not (load_tables or cable_tables or target_tables):
         raise SceneError("loads: at least one [[loads]] (or [[cables]] or [[targets]]) entry "
                          "is required")
+    discs = read_discs(top.table("discs"), length, n_elements) if "discs" in data else None
     cables = tuple(read_cable(t, i, length, sections, actuation == "cables",
-                              "inverse" in data)
+                              "inverse" in data, discs)
                    for i, t in enumerate(cable_tables))
     names = [c.cable.name for c in cables]
     for i, cable_name in enumerate(names):
@@ -103,7 +106,7 @@ def parse_scene(data: dict, name: str = "scene", source: str = "") -> Scene:
     scene = Scene(scene_name, material, length, sections, average, base_position,
                   base_rotation, clamped, fixed, elastic, loads, cases, targets, solver,
                   compile_functions, str(planar) if isinstance(planar, str) else planar,
-                  inverse, source, cables)
+                  inverse, source, cables, discs)
     if planar is True and not is_planar(scene):
         raise SceneError("mesh.planar: the loads or moment axes leave the body x-z plane, "
                          "or body y is not a structure axis; use planar = \"auto\"")

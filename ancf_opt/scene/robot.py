@@ -7,8 +7,8 @@ import numpy as np
 from ..cross_section import CircularSection
 from ..elastic import ELASTIC_MODELS, ElasticModel
 from ..material import Material
-from .spec import COORDINATE_NAMES, SceneError
-from .table import Table, in_range, per_element
+from .spec import COORDINATE_NAMES, Discs, SceneError
+from .table import Table, check_type, in_range, per_element
 
 def read_material(t: Table) -> Material:
     try:
@@ -97,3 +97,38 @@ def _elastic_model(t: Table) -> ElasticModel:
     rest)."""
     model = ELASTIC_MODELS[t.get("model")]
     return model(**t.given(model))
+
+
+def read_discs(t: Table, length: float, n_elements: int) -> Discs:
+    """The [discs] table: positions at every node but the clamp's, or listed, each once;
+    a radius and a mass for all or one per disc."""
+    at = t.get("at")
+    if at == "nodes":
+        positions = tuple(length * k / n_elements for k in range(1, n_elements + 1))
+    elif isinstance(at, list) and at:
+        positions = tuple(check_type(v, "number", f"discs.at[{i}]") for i, v in enumerate(at))
+        for i, (a, b) in enumerate(zip(positions, positions[1:])):
+            if not b > a:
+                raise SceneError(f"discs.at[{i + 1}]: {b:g} m is not beyond discs.at[{i}] = "
+                                 f"{a:g} m; discs sit at increasing arc positions, each once")
+        if not 0 < positions[0] or positions[-1] > length * (1 + 1e-12):
+            raise SceneError(f"discs.at: arc positions must lie in (0, {length:g}] m (the "
+                             f"robot's length)")
+    else:
+        raise SceneError(f"discs.at: expected \"nodes\" or a list of arc positions [m], got "
+                         f"{at!r}")
+    radii = _per_disc(t.get("radius"), len(positions), "discs.radius")
+    masses = _per_disc(t.get("mass"), len(positions), "discs.mass")
+    t.finish()
+    return Discs(positions, radii, masses)
+
+
+def _per_disc(value, count: int, key: str) -> tuple[float, ...]:
+    """One number for every disc, or a list of one per disc, each within the key's range."""
+    if isinstance(value, list):
+        if len(value) != count:
+            raise SceneError(f"{key}: give one number for all discs or one per disc "
+                             f"({count}), got {len(value)}")
+        return tuple(in_range(check_type(v, "number", f"{key}[{i}]"), key)
+                     for i, v in enumerate(value))
+    return (in_range(check_type(value, "number", key), key),) * count

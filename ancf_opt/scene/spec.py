@@ -56,6 +56,24 @@ class LoadSpec:
 
 
 @dataclass(frozen=True)
+class Discs:
+    """Rigid spacer discs on the backbone: arc positions (n_discs,) [m], increasing in
+    (0, L], their radii (n_discs,) [m] (any size against the backbone's) and masses
+    (n_discs,) [kg] (their weight enters gravity, at the centre line)."""
+
+    positions: tuple[float, ...]
+    radii: tuple[float, ...]
+    masses: tuple[float, ...]
+
+    def at(self, s: float) -> int | None:
+        """Index of the disc at arc position s [m], if there is one."""
+        for k, position in enumerate(self.positions):
+            if abs(position - s) <= 1e-12 * max(abs(s), 1.0):
+                return k
+        return None
+
+
+@dataclass(frozen=True)
 class CableSpec:
     """One [[cables]] entry: the cable on the mesh (arc positions in m, angles in rad),
     its forward tension [N] (None in a cable-actuated inverse scene, or when commanded by
@@ -123,6 +141,7 @@ class Scene:
     inverse: InverseSpec | None = None
     source: str = ""
     cables: tuple[CableSpec, ...] = ()
+    discs: Discs | None = None
 
     @property
     def n_elements(self) -> int:

@@ -1,0 +1,178 @@
+"""Spacer discs (issue 23, item 1): rigid discs wider than the backbone carry the cable
+holes and their weight; a disc-guided cable is checked against its discs, not against the
+backbone's section."""
+import math
+
+import meshio
+import numpy as np
+import pytest
+
+from ancf_opt.forward import ForwardSolver
+from ancf_opt.run import run_scene
+from ancf_opt.outputs import FORWARD_OUTPUTS, write_outputs
+from ancf_opt.scene import SceneError, build_model, load_cases, parse_scene
+
+from conftest import DIAMETER, LENGTH, YOUNG, scene_dict
+
+BACKBONE = {"length": LENGTH, "outer_diameter": 0.0014}
+"""A thin rod (1.4 mm, like a NiTi backbone) under the shipped robot's length."""
+
+
+def thin_robot(cables, discs=None, **changes):
+    data = scene_dict(geometry=BACKBONE, mesh={"elements": 8, "planar": False},
+                      cables=cables, **changes)
+    del data["loads"]
+    if discs is not None:
+        data["discs"] = discs
+    return data
+
+
+def test_a_tendon_far_outside_a_thin_backbone_runs_through_its_discs():
+    """A 10 mm tendon on a 1.4 mm backbone: refused against the section, accepted through
+    discs of radius 12 mm, and it bends the robot."""
+    cable = {"offset": 0.01, "tension": 0.05}
+    with pytest.raises(SceneError, match=r"cables\[0\]\.offset: .* outside the section"):
+        parse_scene(thin_robot([cable]))
+    scene = parse_scene(thin_robot([{**cable, "guides": "discs"}],
+                                   {"at": "nodes", "radius": 0.012}))
+    model = build_model(scene)
+    result = ForwardSolver(model, scene.solver).solve(load_cases(scene)[0].loads)
+    assert result.converged
+    # The cable passes a hole in every disc: its path is the polygon through them.
+    assert model.cables[0].guides == scene.discs.positions
+
+
+def test_discs_at_the_nodes_guide_a_cable_as_the_node_guides_do():
+    """Inside the section, guides = "discs" with discs at the nodes is the same cable as
+    guides = "nodes": the same equilibrium to round-off."""
+    def solve(extra, discs):
+        data = scene_dict(mesh={"elements": 8, "planar": False},
+                          cables=[{"offset": 0.006, "angle": 30.0, "tension": 2.0, **extra}])
+        del data["loads"]
+        if discs:
+            data["discs"] = {"at": "nodes", "radius": 0.009}
+        scene = parse_scene(data)
+        model = build_model(scene)
+        return ForwardSolver(model, scene.solver).solve(load_cases(scene)[0].loads)
+    by_nodes, by_discs = solve({}, False), solve({"guides": "discs"}, True)
+    assert np.max(np.abs(by_nodes.nodal_coordinates - by_discs.nodal_coordinates)) <= 1e-15
+
+
+@pytest.mark.parametrize("elements", [4, 8, 16])
+def test_the_discs_weight_bends_the_cantilever_as_point_loads(elements):
+    """Discs of mass m at every node of a horizontal cantilever under gravity, small
+    deflection: the tip deflection is sum m g a^2 (3 L - a) / (6 EI) plus the rod's own
+    w L^4 / (8 EI) (Euler-Bernoulli, exact for nodal loads on the cubic element)."""
+    mass, density, g = 1e-7, 1e-6, 9.81
+    data = scene_dict(mesh={"elements": elements}, material={"density": density},
+                      discs={"at": "nodes", "radius": 0.02, "mass": mass},
+                      loads=[{"kind": "gravity", "direction": [0, 0, -1], "magnitude": g,
+                              "frame": "structure", "scaled": False}],
+                      solver={"step_tolerance": 1e-13, "residual_tolerance": 1e-13})
+    data["cases"] = {"values": [1.0]}
+    scene = parse_scene(data)
+    model = build_model(scene)
+    result = ForwardSolver(model, scene.solver).solve(load_cases(scene)[0].loads)
+    ei = YOUNG * math.pi * DIAMETER**4 / 64
+    a = np.array(scene.discs.positions)
+    exact = (np.sum(mass * g * a**2 * (3 * LENGTH - a)) / (6 * ei)
+             + density * math.pi * DIAMETER**2 / 4 * g * LENGTH**4 / (8 * ei))
+    assert abs(-model.tip_position(result.nodal_coordinates)[2] - exact) <= 1e-9 * exact
+
+
+@pytest.mark.parametrize("discs, cable, message", [
+    ({"at": "nodes", "radius": 0.008}, {"offset": 0.01},
+     r"cables\[0\]\.offset: the cable's hole in disc 1 .* beyond the disc's radius 0.008 m"),
+    ({"at": [0.1, 0.1, 0.4], "radius": 0.012}, {"offset": 0.01},
+     r"discs\.at\[1\]: 0.1 m is not beyond discs\.at\[0\] = 0.1 m"),
+    ({"at": "nodes", "radius": -0.012}, {"offset": 0.01}, r"discs\.radius: must lie in"),
+    ({"at": "nodes", "radius": 0.012, "mass": -1e-3}, {"offset": 0.01},
+     r"discs\.mass: must lie in"),
+    ({"at": "nodes", "radius": [0.012, 0.012]}, {"offset": 0.01},
+     r"discs\.radius: give one number for all discs or one per disc \(8\), got 2"),
+    ({"at": [0.1, 0.2], "radius": 0.012}, {"offset": 0.01},
+     r"cables\[0\]\.termination: a cable guided by discs ends at one"),
+    ({"at": [0.0, 0.4], "radius": 0.012}, {"offset": 0.01},
+     r"discs\.at: arc positions must lie in \(0, 0.4\] m"),
+    (None, {"offset": 0.01}, r"cables\[0\]\.guides: \"discs\" needs a \[discs\] table"),
+])
+def test_bad_discs_are_named(discs, cable, message):
+    with pytest.raises(SceneError, match=message):
+        parse_scene(thin_robot([{**cable, "guides": "discs", "tension": 0.1}], discs))
+
+
+def test_the_discs_are_drawn_and_exported(tmp_path):
+    """shape_3d.png is drawn and shapes.vtu holds a rim per disc and shape (part 1)."""
+    scene = parse_scene(thin_robot([{"offset": 0.01, "guides": "discs", "tension": 0.05}],
+                                   {"at": "nodes", "radius": 0.012, "mass": 1e-4},
+                                   cases={"parameter": "scale", "values": [0.5, 1.0]}))
+    run = run_scene(scene)
+    outputs = tuple(o for o in FORWARD_OUTPUTS if o.file in ("shapes.vtu", "shape_3d.png"))
+    write_outputs(outputs, scene, run, lambda name: tmp_path / name)
+    assert (tmp_path / "shape_3d.png").stat().st_size > 0
+    mesh = meshio.read(tmp_path / "shapes.vtu")
+    part, shape = mesh.cell_data["part"][0], mesh.cell_data["shape"][0]
+    rim_segments = 24   # disc_rings' points per rim
+    assert np.sum(part == 1) == 2 * len(scene.discs.positions) * rim_segments
+    assert set(shape[part == 1]) == {0, 1}
+
+
+E_NITI, NU_NITI, R_BACKBONE, R_TENDON = 54e9, 0.3, 0.7e-3, 0.01
+"""The benchmark robot of Rao et al. (2021): two 0.2 m segments of 10 discs each, a NiTi
+backbone of radius 0.7 mm, tendons 10 mm from its axis."""
+EXAMPLE = ((4.0, 0.2, 90.0), (2.0, 0.4, -30.0))
+"""Their example: (tension [N], termination [m], angle [deg]): 4 N on segment 1's first
+tendon, 2 N on segment 2's second."""
+
+
+def benchmark_tip_error(elements: int, disc_count: int, reference: np.ndarray) -> float:
+    """Tip error / L of the benchmark robot on ``elements`` elements with ``disc_count``
+    equally spaced discs (every element end a multiple of the spacing)."""
+    discs = [round(0.4 * k / disc_count, 12) for k in range(1, disc_count + 1)]
+    data = {"material": {"youngs_modulus": E_NITI, "poissons_ratio": NU_NITI},
+            "geometry": {"length": 0.4, "outer_diameter": 2 * R_BACKBONE},
+            "mesh": {"elements": elements}, "discs": {"at": discs, "radius": 0.012},
+            "solver": {"compile": True, "step_tolerance": 1e-12, "residual_tolerance": 1e-11},
+            "cables": [{"offset": R_TENDON, "angle": angle, "guides": "discs",
+                        "termination": 1 + round(end / 0.4 * elements), "tension": tension}
+                       for tension, end, angle in EXAMPLE]}
+    scene = parse_scene(data)
+    model = build_model(scene)
+    result = ForwardSolver(model, scene.solver).solve(load_cases(scene)[0].loads)
+    assert result.converged, result.status
+    return float(np.linalg.norm(model.tip_position(result.nodal_coordinates) - reference)
+                 / 0.4)
+
+
+def benchmark_stiffness():
+    area, inertia = math.pi * R_BACKBONE**2, math.pi * R_BACKBONE**4 / 4
+    return (E_NITI * area, E_NITI * inertia, E_NITI / (2 * (1 + NU_NITI)) * 2 * inertia)
+
+
+def test_the_benchmark_robot_matches_the_subsegment_cosserat_rod():
+    """Against the subsegment Cosserat rod (validation/subsegment.py: tendons straight
+    between the 20 discs' holes, solved by scipy): within 1e-4 L with one element per
+    disc span, and converging at fourth order under refinement (the tip moves 0.21 m)."""
+    from ancf_opt.validation.subsegment import subsegment_tendon_tip
+    discs = [round(0.02 * k, 12) for k in range(1, 21)]
+    reference = subsegment_tendon_tip(
+        [(t, end, (R_TENDON * math.cos(math.radians(a)), R_TENDON * math.sin(math.radians(a))))
+         for t, end, a in EXAMPLE], discs, *benchmark_stiffness())
+    errors = [benchmark_tip_error(n, 20, reference) for n in (20, 40, 80)]
+    assert errors[0] <= 1e-4
+    assert all(coarse / fine >= 2**3.5 for coarse, fine in zip(errors, errors[1:]))
+
+
+def test_many_discs_tend_to_the_channel_cable():
+    """More and more discs (one per element) tend to the tendon in a continuous channel
+    (the Rucker-Webster Cosserat model, validation/references.py) at second order."""
+    from ancf_opt.validation.references import cosserat_tendon_tip
+
+    def route(angle):
+        y, z = R_TENDON * math.cos(math.radians(angle)), R_TENDON * math.sin(math.radians(angle))
+        return lambda s: (y, z, 0.0, 0.0)
+    reference = cosserat_tendon_tip([(t, end, route(a)) for t, end, a in EXAMPLE], 0.4,
+                                    *benchmark_stiffness())
+    errors = [benchmark_tip_error(n, n, reference) for n in (20, 40, 80)]
+    assert errors[-1] <= 1e-3
+    assert all(3.5 <= coarse / fine <= 4.5 for coarse, fine in zip(errors, errors[1:]))
