@@ -224,3 +224,23 @@ def test_an_inverse_targets_tensions_played_by_their_motors_give_its_shape():
     assert check["displacements_mm"][1] == pytest.approx(
         -record["cable_length_changes_mm"][1] + 1e3 * stretch / (1 + record["tensions"][1]
                                                                  / 2000.0), rel=1e-9)
+
+
+def test_an_elastic_channel_cable_commanded_by_length_gives_the_exact_arc():
+    """A straight channel cable at offset d, EA_c = 3 kN, reeled in by 4 mm: the rod bends
+    into an arc of curvature T d / EI, shortened by T / EA, so the cable's path is
+    L (1 - T / EA) - d^2 T L / EI, and the tendon stretched to it gives
+    T = Delta / ((L - Delta) / EA_c + L / EA + L d^2 / EI) exactly; the tip is the arc's."""
+    from ancf_opt.validation.references import chain_of_arcs_tip
+    d, delta, stiffness = 0.007, 4e-3, 3000.0
+    ei = YOUNG * math.pi * DIAMETER**4 / 64
+    tension = delta / ((LENGTH - delta) / stiffness + LENGTH / EA + LENGTH * d**2 / ei)
+    model, solver, u = robot([{"offset": d, "guides": "channel", "tension": 0.0}], elements=16)
+    rest = model.cable_lengths(model.reference_coordinates)[0]
+    solved = solve_by_length(solver, u, (LengthCommand(0, rest, delta, stiffness),))
+    assert solved.converged, solved.status
+    assert abs(solved.tensions[0] - tension) <= 1e-9 * tension
+    planar = chain_of_arcs_tip(np.array([tension * d / ei]), np.array([LENGTH]))
+    arc_tip = (1 - tension / EA) * np.array([planar[0], -planar[2], 0.0])   # towards body y
+    assert np.linalg.norm(model.tip_position(solved.forward.nodal_coordinates) - arc_tip) \
+        <= 1e-9 * LENGTH

@@ -20,7 +20,7 @@ def test_shipped_problems_parse(path):
             load_scene(path)
         return
     scene = load_scene(path)
-    assert scene.n_elements >= 1 and (scene.loads or scene.targets)
+    assert scene.n_elements >= 1 and (scene.loads or scene.targets or scene.cables)
 
 
 BAD = {
