@@ -176,3 +176,27 @@ def test_many_discs_tend_to_the_channel_cable():
     errors = [benchmark_tip_error(n, n, reference) for n in (20, 40, 80)]
     assert errors[-1] <= 1e-3
     assert all(3.5 <= coarse / fine <= 4.5 for coarse, fine in zip(errors, errors[1:]))
+
+
+def test_a_cable_in_a_tubes_bore_is_checked_against_the_bore():
+    """A channel cable in the lumen of a tube (in_bore = true) lies below the inner
+    radius; without the flag the same offset is refused as inside the bore."""
+    tube = {"length": LENGTH, "outer_diameter": 0.02, "inner_diameter": 0.012}
+    cable = {"offset": 0.004, "guides": "channel", "tension": 0.5}
+    data = scene_dict(geometry=tube, cables=[cable])
+    del data["loads"]
+    with pytest.raises(SceneError, match=r"cables\[0\]\.offset: .* inside the bore of "
+                                         r"element 1 .*in_bore = true puts it there"):
+        parse_scene(data)
+    data["cables"] = [{**cable, "in_bore": True}]
+    scene = parse_scene(data)
+    result = ForwardSolver(build_model(scene), scene.solver).solve(load_cases(scene)[0].loads)
+    assert result.converged
+    data["cables"] = [{**cable, "offset": 0.007, "in_bore": True}]
+    with pytest.raises(SceneError, match=r"cables\[0\]\.offset: a cable in the bore runs "
+                                         r".* outside the bore"):
+        parse_scene(data)
+    data["cables"] = [{**cable, "guides": "discs", "in_bore": True}]
+    data["discs"] = {"at": "nodes", "radius": 0.02}
+    with pytest.raises(SceneError, match=r"cables\[0\]\.in_bore: a cable guided by discs"):
+        parse_scene(data)

@@ -126,6 +126,7 @@ def read_cable(t: Table, index: int, length: float,
         raise SceneError(f"{key}.tension: {tension:g} N exceeds max_tension = "
                          f"{max_tension:g} N")
     scaled = t.get("scaled")
+    in_bore = t.get("in_bore")
     t.finish()
     try:
         cable = Cable(offset=offset, termination=termination, angle=angle, twist=twist,
@@ -133,9 +134,12 @@ def read_cable(t: Table, index: int, length: float,
     except ValueError as err:
         raise SceneError(f"{key}: {err}") from None
     if raw_guides == "discs":
+        if in_bore:
+            raise SceneError(f"{key}.in_bore: a cable guided by discs runs through their holes, "
+                             f"not in the bore")
         _check_holes_in_discs(cable, discs, key)
     else:
-        _check_cable_inside(cable, sections, length, key)
+        _check_cable_inside(cable, sections, length, key, in_bore)
     return CableSpec(cable, tension, scaled, max_tension, displacement, stiffness)
 
 
@@ -182,9 +186,10 @@ def _check_holes_in_discs(cable: Cable, discs: Discs, key: str) -> None:
 
 
 def _check_cable_inside(cable: Cable, sections: tuple[CircularSection, ...], length: float,
-                        key: str) -> None:
-    """The cable's offset within every section it runs through (the offset is linear in
-    s, so the ends of each element's stretch decide)."""
+                        key: str, in_bore: bool) -> None:
+    """The cable's offset within the wall of every section it runs through, or (``in_bore``)
+    within its bore (the offset is linear in s, so the ends of each element's stretch
+    decide)."""
     n = len(sections)
     for j, section in enumerate(sections):
         start = length * j / n
@@ -193,14 +198,20 @@ def _check_cable_inside(cable: Cable, sections: tuple[CircularSection, ...], len
         for s in (start, min(length * (j + 1) / n, cable.termination)):
             rho = float(cable.radius(s))
             which = "offset_end" if s > 0.5 * cable.termination else "offset"
+            where = f"{rho:g} m off the centre line at s = {s:g} m"
+            if in_bore and not 0 <= rho < section.inner_radius:
+                raise SceneError(f"{key}.{which}: a cable in the bore runs {where}, outside the "
+                                 f"bore of element {j + 1} (inner radius "
+                                 f"{section.inner_radius:g} m)")
+            if in_bore:
+                continue
             if rho < 0 or rho >= section.outer_radius:
-                raise SceneError(f"{key}.{which}: the cable runs {rho:g} m off the centre line "
-                                 f"at s = {s:g} m, outside the section of element {j + 1} "
-                                 f"(outer radius {section.outer_radius:g} m)")
+                raise SceneError(f"{key}.{which}: the cable runs {where}, outside the section "
+                                 f"of element {j + 1} (outer radius {section.outer_radius:g} m)")
             if section.inner_radius > 0 and rho <= section.inner_radius:
-                raise SceneError(f"{key}.{which}: the cable runs {rho:g} m off the centre line "
-                                 f"at s = {s:g} m, inside the bore of element {j + 1} "
-                                 f"(inner radius {section.inner_radius:g} m)")
+                raise SceneError(f"{key}.{which}: the cable runs {where}, inside the bore of "
+                                 f"element {j + 1} (inner radius {section.inner_radius:g} m); "
+                                 f"in_bore = true puts it there")
 
 
 def read_targets(tables: list[Table], base, rotation, length: float) -> tuple[TipTarget, ...]:

@@ -157,6 +157,9 @@ SCENE_KEYS: tuple[Key, ...] = (
         "the termination (which must be a disc; the offset is then checked against the discs' "
         "radii, not the backbone's), or holes at these arc positions (the termination is "
         "always the last guide)"),
+    Key("cables[].in_bore", "bool", "", False, "true, false",
+        "the cable runs in a tube's bore (lumen): its offset is checked below the inner "
+        "radius instead of inside the wall"),
     Key("cables[].tension", "number", "N",
         Described(REQUIRED + " in a forward scene without displacement"),
         "[0, max_tension]", "the cable's tension in forward load cases"),
