@@ -344,9 +344,12 @@ def console() -> None:
     try:
         code = _run()   # not main(): the handler stays ignored after a committed solve
         signal.signal(signal.SIGINT, signal.SIG_IGN)
-    except KeyboardInterrupt:   # in the instant between the two lines above
-        signal.signal(signal.SIGINT, signal.SIG_IGN)
-        code = EXIT_INTERRUPTED
+    except KeyboardInterrupt:
+        # A Ctrl-C that escaped _run: a second one (CasADi can leave one pending) landing
+        # in _run's own handling before it ignores SIGINT (found under load), or one in
+        # the instant between the two lines above. A solve ignores Ctrl-C once its set is
+        # committed, so nothing was written: the same exit and message as any interrupt.
+        code = _interrupted()
     sys.stdout.flush()
     sys.stderr.flush()
     if code == EXIT_INTERRUPTED:
