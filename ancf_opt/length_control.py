@@ -189,11 +189,12 @@ def motor_commands(model, e: np.ndarray, tensions: np.ndarray,
 
 
 def played_by_length(solver: ForwardSolver, equilibrium: ForwardResult,
-                     stiffness: np.ndarray) -> tuple[LengthSolve, float, float]:
+                     stiffness: np.ndarray) -> tuple[LengthSolve, tuple[LengthCommand, ...],
+                                                     float, float]:
     """The check of an equilibrium's cable tensions by its motors: its length commands
     (:func:`motor_commands`) played forward by length from zero tension. Returns the
-    solve, the largest node position difference [m] and the largest tension difference
-    [N] from the equilibrium (NaN when the solve failed)."""
+    solve, the commands, the largest node position difference [m] and the largest
+    tension difference [N] from the equilibrium (NaN when the solve failed)."""
     model = solver.model
     slots = model.load_terms.cable_slots
     tensions = equilibrium.loads[slots]
@@ -202,8 +203,8 @@ def played_by_length(solver: ForwardSolver, equilibrium: ForwardResult,
     start[slots] = 0.0
     solved = solve_by_length(solver, start, commands)
     if not solved.converged:
-        return solved, math.nan, math.nan
+        return solved, commands, math.nan, math.nan
     positions = model.node_positions(solved.forward.nodal_coordinates) \
         - model.node_positions(equilibrium.nodal_coordinates)
-    return (solved, float(np.max(np.linalg.norm(positions, axis=1))),
+    return (solved, commands, float(np.max(np.linalg.norm(positions, axis=1))),
             float(np.max(np.abs(solved.tensions - tensions))))

@@ -41,10 +41,9 @@ def case_record(case: LoadCase, result: ForwardResult,
         "parameter": {case.parameter: case.value},
         "loads": case.vectors.tolist(),
         "tensions": result.loads[model.load_terms.cable_slots].tolist(),
-        "displacements_mm": [1e3 * float(d) if commanded else None
-                             for d, commanded in zip(
-                                 case.displacements if case.displacements is not None
-                                 else case.tensions, by_length)],
+        "displacements_mm": [1e3 * float(d) if commanded else None for d, commanded in
+                             zip(case.displacements, by_length)] if case.displacements
+                            is not None else [None] * len(by_length),
         "slack_cables": ([int(k) + 1 for k in np.flatnonzero(by_length)[control.slack]]
                          if control is not None and control.converged else []),
         "length_control": None if control is None else {

@@ -11,8 +11,7 @@ import numpy as np
 
 from . import __version__
 from .forward import ForwardResult, ForwardSolver
-from .length_control import LengthCommand, LengthSolve, motor_commands, played_by_length, \
-    solve_by_length
+from .length_control import LengthCommand, LengthSolve, played_by_length, solve_by_length
 from .model import BeamModel
 from .inverse import InverseResult, InverseSolver
 from .results import SCHEMA_VERSION, case_record, inverse_record, target_record
@@ -132,13 +131,12 @@ def _length_check(solver: InverseSolver, scene: Scene, result: InverseResult) ->
     if solver.problem.actuation.kind != "cables" or not result.forward.converged:
         return None
     stiffness = np.array([c.stiffness for c in scene.cables])
-    solved, positions, tensions = played_by_length(solver.forward, result.forward, stiffness)
+    solved, commands, positions, tensions = played_by_length(solver.forward, result.forward,
+                                                             stiffness)
     return {"converged": solved.converged, "tension_iterations": solved.iterations,
             "max_position_difference_m": positions if solved.converged else None,
             "max_tension_difference_N": tensions if solved.converged else None,
-            "displacements_mm": [1e3 * c.displacement for c in motor_commands(
-                solver.problem.model, result.forward.nodal_coordinates, result.actuation,
-                stiffness)]}
+            "displacements_mm": [1e3 * c.displacement for c in commands]}
 
 
 def run_inverse_scene(scene: Scene, progress=None) -> InverseRun:
