@@ -11,6 +11,8 @@ from ancf_opt.forward import ForwardSolver
 from ancf_opt.run import run_scene
 from ancf_opt.outputs import FORWARD_OUTPUTS, write_outputs
 from ancf_opt.scene import SceneError, build_model, load_cases, parse_scene
+from ancf_opt.validation.subsegment import RAO_ROBOT, rao_channel_tip, rao_holes, rao_scene, \
+    rao_stiffness, subsegment_tendon_tip
 
 from conftest import DIAMETER, LENGTH, YOUNG, scene_dict
 
@@ -117,47 +119,22 @@ def test_the_discs_are_drawn_and_exported(tmp_path):
     assert set(shape[part == 1]) == {0, 1}
 
 
-E_NITI, NU_NITI, R_BACKBONE, R_TENDON = 54e9, 0.3, 0.7e-3, 0.01
-"""The benchmark robot of Rao et al. (2021): two 0.2 m segments of 10 discs each, a NiTi
-backbone of radius 0.7 mm, tendons 10 mm from its axis."""
-EXAMPLE = ((4.0, 0.2, 90.0), (2.0, 0.4, -30.0))
-"""Their example: (tension [N], termination [m], angle [deg]): 4 N on segment 1's first
-tendon, 2 N on segment 2's second."""
-
-
 def benchmark_tip_error(elements: int, disc_count: int, reference: np.ndarray) -> float:
-    """Tip error / L of the benchmark robot on ``elements`` elements with ``disc_count``
-    equally spaced discs (every element end a multiple of the spacing)."""
-    discs = [round(0.4 * k / disc_count, 12) for k in range(1, disc_count + 1)]
-    data = {"material": {"youngs_modulus": E_NITI, "poissons_ratio": NU_NITI},
-            "geometry": {"length": 0.4, "outer_diameter": 2 * R_BACKBONE},
-            "mesh": {"elements": elements}, "discs": {"at": discs, "radius": 0.012},
-            "solver": {"compile": True, "step_tolerance": 1e-12, "residual_tolerance": 1e-11},
-            "cables": [{"offset": R_TENDON, "angle": angle, "guides": "discs",
-                        "termination": 1 + round(end / 0.4 * elements), "tension": tension}
-                       for tension, end, angle in EXAMPLE]}
-    scene = parse_scene(data)
+    """Tip error / L of the benchmark robot (validation/subsegment.py, ``rao_scene``)."""
+    scene = parse_scene(rao_scene(elements, disc_count))
     model = build_model(scene)
     result = ForwardSolver(model, scene.solver).solve(load_cases(scene)[0].loads)
     assert result.converged, result.status
     return float(np.linalg.norm(model.tip_position(result.nodal_coordinates) - reference)
-                 / 0.4)
-
-
-def benchmark_stiffness():
-    area, inertia = math.pi * R_BACKBONE**2, math.pi * R_BACKBONE**4 / 4
-    return (E_NITI * area, E_NITI * inertia, E_NITI / (2 * (1 + NU_NITI)) * 2 * inertia)
+                 / RAO_ROBOT["length"])
 
 
 def test_the_benchmark_robot_matches_the_subsegment_cosserat_rod():
     """Against the subsegment Cosserat rod (validation/subsegment.py: tendons straight
     between the 20 discs' holes, solved by scipy): within 1e-4 L with one element per
     disc span, and converging at fourth order under refinement (the tip moves 0.21 m)."""
-    from ancf_opt.validation.subsegment import subsegment_tendon_tip
     discs = [round(0.02 * k, 12) for k in range(1, 21)]
-    reference = subsegment_tendon_tip(
-        [(t, end, (R_TENDON * math.cos(math.radians(a)), R_TENDON * math.sin(math.radians(a))))
-         for t, end, a in EXAMPLE], discs, *benchmark_stiffness())
+    reference = subsegment_tendon_tip(rao_holes(), discs, *rao_stiffness())
     errors = [benchmark_tip_error(n, 20, reference) for n in (20, 40, 80)]
     assert errors[0] <= 1e-4
     assert all(coarse / fine >= 2**3.5 for coarse, fine in zip(errors, errors[1:]))
@@ -166,13 +143,7 @@ def test_the_benchmark_robot_matches_the_subsegment_cosserat_rod():
 def test_many_discs_tend_to_the_channel_cable():
     """More and more discs (one per element) tend to the tendon in a continuous channel
     (the Rucker-Webster Cosserat model, validation/references.py) at second order."""
-    from ancf_opt.validation.references import cosserat_tendon_tip
-
-    def route(angle):
-        y, z = R_TENDON * math.cos(math.radians(angle)), R_TENDON * math.sin(math.radians(angle))
-        return lambda s: (y, z, 0.0, 0.0)
-    reference = cosserat_tendon_tip([(t, end, route(a)) for t, end, a in EXAMPLE], 0.4,
-                                    *benchmark_stiffness())
+    reference = rao_channel_tip()
     errors = [benchmark_tip_error(n, n, reference) for n in (20, 40, 80)]
     assert errors[-1] <= 1e-3
     assert all(3.5 <= coarse / fine <= 4.5 for coarse, fine in zip(errors, errors[1:]))

@@ -20,7 +20,9 @@ from ..output import ResultFolder
 from ..forward import ForwardSolver
 from ..inverse import InverseSolver
 from ..length_control import LengthCommand, solve_by_length
-from ..scene import inverse_problem, parse_scene, target_shapes
+from ..scene import build_model, inverse_problem, load_cases, parse_scene, target_shapes
+from ..validation.subsegment import RAO_ROBOT, rao_channel_tip, rao_holes, rao_scene, \
+    rao_stiffness, subsegment_tendon_tip
 
 
 def _remeshed(data: dict, elements: int) -> dict:
@@ -121,6 +123,40 @@ def _by_length(problem, repeats: int, rng) -> dict:
             "max_tension_error_N": max(errors)}
 
 
+def _tip_error(data: dict, reference: np.ndarray) -> float:
+    scene = parse_scene(data)
+    model = build_model(scene)
+    result = ForwardSolver(model, scene.solver).solve(load_cases(scene)[0].loads)
+    if not result.converged:
+        raise RuntimeError(f"tendon bench: benchmark robot: {result.status}")
+    return float(np.linalg.norm(model.tip_position(result.nodal_coordinates) - reference)
+                 / RAO_ROBOT["length"])
+
+
+def _benchmark_robot() -> dict:
+    """Rao et al.'s robot under their example against the subsegment Cosserat rod
+    (refined, and turned about the axis), and with one disc per element against the
+    channel model."""
+    discs = RAO_ROBOT["discs"]
+    positions = [RAO_ROBOT["length"] * k / discs for k in range(1, discs + 1)]
+    reference = subsegment_tendon_tip(rao_holes(), positions, *rao_stiffness())
+    refined = [{"elements": n, "tip_error_L": _tip_error(rao_scene(n, discs), reference)}
+               for n in (20, 40, 80, 160)]
+    turned = []
+    for turn in (30.0, 120.0):
+        own = subsegment_tendon_tip(rao_holes(turn), positions, *rao_stiffness())
+        c, s_ = np.cos(np.radians(turn)), np.sin(np.radians(turn))
+        rotated = np.array([[1, 0, 0], [0, c, -s_], [0, s_, c]]) @ reference
+        turned.append({"turn_deg": turn, "elements": 40,
+                       "tip_error_L": _tip_error(rao_scene(40, discs, turn), own),
+                       "references_apart_L": float(np.linalg.norm(own - rotated)
+                                                   / RAO_ROBOT["length"])})
+    channel = rao_channel_tip()
+    limit = [{"discs": n, "tip_error_L": _tip_error(rao_scene(n, n), channel)}
+             for n in (20, 40, 80, 160)]
+    return {"refined": refined, "turned": turned, "channel": limit}
+
+
 def _trajectory(problem, targets) -> dict:
     solver = InverseSolver(problem)
     start = time.perf_counter()
@@ -152,7 +188,8 @@ def run_tendon_benchmark(data: dict, folder: ResultFolder, repeats: int = 7,
         print(f"  {n} elements: forward {forward['solve_ms']:.1f} ms, trajectory "
               f"{trajectory['total_s']:.2f} s ({trajectory['reached']}/"
               f"{trajectory['targets']} reached)", flush=True)
-    report = {"repeats": repeats, "rows": rows}
+    print("  benchmark robot against the subsegment and channel models ...", flush=True)
+    report = {"repeats": repeats, "rows": rows, "benchmark_robot": _benchmark_robot()}
     write_report(folder, "tendon", report, _reportmarkdown_table(report))
     return report
 
@@ -200,7 +237,27 @@ def _inverse_table(report: dict) -> list[str]:
                   r["trajectory"]["min_tension_N"]] for r in report["rows"]])]
 
 
-TABLES = (_forward_table, _by_length_table, _inverse_table)
+def _benchmark_robot_table(report: dict) -> list[str]:
+    b = report["benchmark_robot"]
+    return ["### The benchmark robot of Rao et al. (2021) against independent models", "",
+            "Their example (4 N and 2 N on two tendons 10 mm out, 20 discs, NiTi backbone "
+            "r = 0.7 mm; `problems/tdcr_benchmark.toml` is this robot standing up): tip "
+            "error / L against the subsegment Cosserat rod (`ancf_opt/validation/"
+            "subsegment.py`), refined; with the tendons turned about the axis (against the "
+            "reference solved turned, and how far that is from the unturned one turned); and "
+            "with one disc per element against the tendons in channels (Rucker-Webster, the "
+            "discs' limit).", "",
+            markdown_table(["elements", "tip error / L"],
+                           [[r["elements"], r["tip_error_L"]] for r in b["refined"]]), "",
+            markdown_table(["turn deg", "elements", "tip error / L",
+                            "turned reference from the unturned one, turned / L"],
+                           [[f"{r['turn_deg']:g}", r["elements"], r["tip_error_L"],
+                             r["references_apart_L"]] for r in b["turned"]]), "",
+            markdown_table(["discs = elements", "tip error / L against the channel"],
+                           [[r["discs"], r["tip_error_L"]] for r in b["channel"]])]
+
+
+TABLES = (_forward_table, _by_length_table, _inverse_table, _benchmark_robot_table)
 """The tables of tendon.md, in order: each renders its part of the report."""
 
 

@@ -93,3 +93,53 @@ def _anderson(history: list[tuple[np.ndarray, np.ndarray]]) -> np.ndarray:
     df, dx = np.diff(fs, axis=0), np.diff(xs, axis=0)
     gamma = np.linalg.lstsq(df.T, fs[-1], rcond=None)[0]
     return xs[-1] + fs[-1] - (dx + df).T @ gamma
+
+
+RAO_EXAMPLE = ((4.0, 0.2, 90.0), (2.0, 0.4, -30.0))
+"""Rao et al.'s example on their benchmark robot: (tension [N], termination [m], angle
+[deg] from body y towards body z) of the two tendons pulled."""
+RAO_ROBOT = {"youngs_modulus": 54e9, "poissons_ratio": 0.3, "backbone_radius": 0.7e-3,
+             "tendon_offset": 0.01, "length": 0.4, "discs": 20}
+"""Their robot: a NiTi backbone [Pa, -, m], tendons 10 mm out, two 0.2 m segments of 10
+discs each."""
+
+
+def rao_stiffness() -> tuple[float, float, float]:
+    """(EA [N], EI [N m^2], GJ [N m^2]) of the benchmark robot's backbone."""
+    r, young = RAO_ROBOT["backbone_radius"], RAO_ROBOT["youngs_modulus"]
+    area, inertia = np.pi * r**2, np.pi * r**4 / 4
+    return young * area, young * inertia, young / (2 * (1 + RAO_ROBOT["poissons_ratio"])) \
+        * 2 * inertia
+
+
+def rao_holes(turn: float = 0.0) -> list:
+    """The example's tendons for :func:`subsegment_tendon_tip`, turned by ``turn`` [deg]
+    about the robot's axis."""
+    r = RAO_ROBOT["tendon_offset"]
+    return [(t, end, (r * np.cos(np.radians(a + turn)), r * np.sin(np.radians(a + turn))))
+            for t, end, a in RAO_EXAMPLE]
+
+
+def rao_scene(elements: int, disc_count: int, turn: float = 0.0) -> dict:
+    """The benchmark robot as a scene (base at the origin along structure X) on
+    ``elements`` elements with ``disc_count`` equal disc spans (a multiple of which every
+    element ends on), the example's tendons turned by ``turn`` [deg] about the axis."""
+    length = RAO_ROBOT["length"]
+    discs = [round(length * k / disc_count, 12) for k in range(1, disc_count + 1)]
+    return {"material": {"youngs_modulus": RAO_ROBOT["youngs_modulus"],
+                         "poissons_ratio": RAO_ROBOT["poissons_ratio"]},
+            "geometry": {"length": length, "outer_diameter": 2 * RAO_ROBOT["backbone_radius"]},
+            "mesh": {"elements": elements}, "discs": {"at": discs, "radius": 0.012},
+            "solver": {"compile": True, "step_tolerance": 1e-12, "residual_tolerance": 1e-11},
+            "cables": [{"offset": RAO_ROBOT["tendon_offset"], "angle": angle + turn,
+                        "guides": "discs", "termination": 1 + round(end / length * elements),
+                        "tension": tension} for tension, end, angle in RAO_EXAMPLE]}
+
+
+def rao_channel_tip() -> np.ndarray:
+    """Tip (3,) [m] of the benchmark robot with the example's tendons in continuous
+    channels (the discs' limit): the Rucker-Webster model of :mod:`.references`."""
+    from .references import cosserat_tendon_tip
+    routes = [(t, end, (lambda y, z: lambda s: (y, z, 0.0, 0.0))(*hole))
+              for t, end, hole in rao_holes()]
+    return cosserat_tendon_tip(routes, RAO_ROBOT["length"], *rao_stiffness())
