@@ -39,10 +39,10 @@ class BandedLU:
                                         else f"banded LU: bad argument {-info}")
         return BandedLU(factors, pivots, half_bandwidth)
 
-    def solve(self, rhs: np.ndarray) -> np.ndarray:
-        """x with A x = rhs, rhs (n,) or (n, k)."""
+    def solve(self, rhs: np.ndarray, transposed: bool = False) -> np.ndarray:
+        """x with A x = rhs (A^T x = rhs when ``transposed``), rhs (n,) or (n, k)."""
         x, info = dgbtrs(self.factors, self.half_bandwidth, self.half_bandwidth, rhs,
-                         self.pivots)
+                         self.pivots, trans=int(transposed))
         if info != 0:
             raise np.linalg.LinAlgError(f"banded solve: bad argument {-info}")
         return x

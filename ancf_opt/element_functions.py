@@ -1,6 +1,7 @@
 """CasADi element functions of one elastic model: the elastic forces Q_k = dU/de
 (Eq. 18), the exact tangent, the linearized stresses and the energy (Eq. 17), built
-symbolically once per elastic model from its strain groups."""
+symbolically once per elastic model from its strain groups; and, built only when an
+inverse solve asks for second derivatives, the Hessian of lambda . Q_k."""
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -80,3 +81,45 @@ class ElementFunctions:
                                [ca.cse(ca.vertcat(*stresses))]),
             elastic_forces=ca.Function("elastic_forces", [e, e0, props], [forces]),
             energy=ca.Function("strain_energy", [e, e0, props], [energy]))
+
+
+@lru_cache(maxsize=None)
+def adjoint_hessian(elastic: ElasticModel) -> ca.Function:
+    """(e, e0, props, lam) -> d^2 (lam . Q_k(e)) / de^2 (k_e x k_e) [N/m^2 ... per unit
+    lam]: the third derivative of the strain energy contracted with an adjoint lam (k_e,),
+    the curvature of the equilibrium an exact inverse Hessian needs.
+
+    Per strain group, lam . Q_k = (J v) . C ds with v = A lam, J = ds/dq, so its Hessian in
+    q is d^2 (c . J v)/dq^2 + d^2 (w . s)/dq^2 + D^T C J + J^T C D, with c = C ds and
+    w = C J v held fixed in the first two terms and D = d(J v)/dq: derivatives in the few
+    point quantities q, chained through A last (2.8x the tangent's instructions for the
+    structural rod, where the Hessian of lam . Q_k taken directly in e is 8.4x)."""
+    size = elastic.coordinates_per_element
+    e, e0 = ca.SX.sym("e", size), ca.SX.sym("e0", size)
+    props = ca.SX.sym("props", len(PROPERTY_NAMES))
+    lam = ca.SX.sym("lam", size)
+    point_functions: dict[str, ca.Function] = {}
+    hessian = 0
+    for group in elastic.strain_groups(e0, props):
+        a, f = group.kinematics, group.strains
+        n_q, n_s = f.size1_in(0), f.size1_out(0)
+        if f.name() not in point_functions:
+            q, q0, v = ca.SX.sym("q", n_q), ca.SX.sym("q0", n_q), ca.SX.sym("v", n_q)
+            c, w = ca.SX.sym("c", n_s), ca.SX.sym("w", n_s)
+            s = f(q, q0, props)
+            jac = ca.jacobian(s, q)
+            jv = jac @ v
+            point_functions[f.name()] = ca.Function(
+                f.name() + "_adjoint", [q, q0, props, v, c, w],
+                [s, jac, ca.jacobian(jv, q),
+                 _symmetric_hessian(ca.dot(c, jv) + ca.dot(w, s), q)])
+        point = point_functions[f.name()]
+        q0, v = a @ e0, a @ lam
+        zeros = ca.SX.zeros(n_s)
+        s, jac, _, _ = point(a @ e, q0, props, v, zeros, zeros)
+        c = group.weight @ (s - f(q0, q0, props))
+        _, _, d, h = point(a @ e, q0, props, v, c, group.weight @ (jac @ v))
+        cross = d.T @ group.weight @ jac
+        hessian += ca.tril(a.T @ (h + cross + cross.T) @ a)
+    hessian = ca.densify(hessian + ca.tril(hessian, False).T)
+    return ca.Function("element_adjoint_hessian", [e, e0, props, lam], [ca.cse(hessian)])

@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING
 import casadi as ca
 
 from .codegen import CompileError, NativeFunction
+from .element_functions import adjoint_hessian
 
 if TYPE_CHECKING:
     from .assembly import CompiledAssembly, NumpyAssembly
@@ -68,6 +69,13 @@ class Evaluation:
     def stress(self) -> ca.Function:
         """The element generalized stresses over all elements."""
         return self.evaluated(self.model.element_functions.stress, self.model.n_elements)
+
+    @cached_property
+    def adjoint_hessian(self) -> ca.Function:
+        """d^2 (lam . Q_k) / de^2 over all elements
+        (:func:`.element_functions.adjoint_hessian`), built on first use: only an inverse
+        solve with exact second derivatives needs it."""
+        return self.evaluated(adjoint_hessian(self.model.elastic), self.model.n_elements)
 
     @cached_property
     def assembly(self) -> "CompiledAssembly | None":

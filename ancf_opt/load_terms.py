@@ -65,6 +65,12 @@ class LoadTerms:
             batch.functions.residual, batch.functions.tangent,
             batch.functions.parameter_jacobian)) for batch in self.batches]
 
+    @cached_property
+    def hessians(self) -> list:
+        """Per batch: d^2 (lam . R) / d[q; parameters]^2 (:attr:`.TermFunctions.hessian`)
+        as evaluated; built on first use (an inverse solve's second derivatives)."""
+        return [self.evaluate(batch.functions.hessian, batch.count) for batch in self.batches]
+
     def residual(self, e: np.ndarray, u: np.ndarray, with_tangent: bool):
         """-Q_ext (n_coords,) [N, N m] at full coordinates e under u and, if asked, the
         values of d(-Q_ext)/de of the configuration-dependent loads in the order of the

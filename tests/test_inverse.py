@@ -169,7 +169,7 @@ def test_bounds_are_solve_time_data(solver):
 
 
 @pytest.mark.parametrize("call, message", [
-    (lambda s, t: s.solve(t, method="bogus"), r"method: choose reduced, nlp, ism"),
+    (lambda s, t: s.solve(t, method="bogus"), r"method: choose newton, reduced, nlp, ism"),
     (lambda s, t: s.solve(TargetShape("coarse", t.control_points, None,
                                       t.nodal_coordinates[:-12], L)),
      r"nodal_coordinates must be 204 real numbers \(this mesh\)"),

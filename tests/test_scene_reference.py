@@ -112,10 +112,10 @@ def test_the_reader_takes_its_defaults_from_the_table():
 
 def test_the_reader_can_read_only_documented_keys_and_their_defaults_are_the_tables():
     table = table_module.Table({"offset": 0.001}, "cables[0]")
-    with pytest.raises(KeyError, match="cables\[\].no_such_key: read by the scene reader "
+    with pytest.raises(KeyError, match=r"cables\[\].no_such_key: read by the scene reader "
                                        "but not in scene/keys.py"):
         table.get("no_such_key")
-    with pytest.raises(TypeError, match="cables\[\].angle: its default is in "
+    with pytest.raises(TypeError, match=r"cables\[\].angle: its default is in "
                                         "scene/keys.py"):
         table.get("angle", 0.0)
 

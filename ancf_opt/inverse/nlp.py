@@ -52,9 +52,13 @@ def _scaled_residual(problem: InverseProblem, x: ca.MX) -> ca.MX:
 
 
 class FullSpaceNlp:
-    """The IPOPT instance, built once from a problem; bounds are given per solve."""
+    """The IPOPT instance, built once from a problem; bounds are given per solve.
 
-    def __init__(self, problem: InverseProblem):
+    ``tip_constraint``: the problem Newton solves (:mod:`.newton`) instead: the tip on the
+    target as equality constraints (r_tip - r*) / L = 0 and the tip term left out of the
+    objective, an independent check of Newton's optimum."""
+
+    def __init__(self, problem: InverseProblem, tip_constraint: bool = False):
         self.problem = problem
         settings, n = problem.settings, problem.model.n_free
         n_act = problem.actuation.count
@@ -73,7 +77,9 @@ class FullSpaceNlp:
         shape_rows = ca.DM.triplet(list(range(rows.size)), rows.tolist(),
                                    ca.DM.ones(rows.size), rows.size, n)
         residual = _scaled_residual(problem, x)
-        objective = (tip_weight * ca.sumsqr(tip - target[:3]) / problem.length**2
+        tip_rows = [i for i, k in enumerate(problem.tip_index) if k >= 0]
+        tip_gap = (tip - target[:3])[tip_rows] / problem.length
+        objective = ((0 if tip_constraint else tip_weight * ca.sumsqr(tip_gap))
                      + shape_weight * ca.sumsqr(shape_rows @ (p_s - target[3:3 + n]))
                      / rows.size
                      + effort_weight * ca.sumsqr(m_s) / n_act)
@@ -81,11 +87,14 @@ class FullSpaceNlp:
             objective = objective + settings.residual_weight * ca.sumsqr(residual) / n
         # Expanded to SX once: the scalar graph's derivatives are several times cheaper
         # to evaluate than those of the mapped MX graph.
-        nlp_function = ca.Function("inverse_nlp", [x, target], [objective, residual]).expand()
+        constraints = ca.vertcat(*([residual] if settings.formulation == "equality" else []),
+                                 *([tip_gap] if tip_constraint else []))
+        nlp_function = ca.Function("inverse_nlp", [x, target],
+                                   [objective, constraints]).expand()
         xs, ps = ca.SX.sym("x", x.numel()), ca.SX.sym("target", target.numel())
         fs, gs = nlp_function(xs, ps)
         nlp = {"x": xs, "p": ps, "f": fs}
-        if settings.formulation == "equality":
+        if gs.numel():
             nlp["g"] = gs
         # Every solve starts from an equilibrium with the last multipliers, so one
         # warm-start instance serves all: primal and dual start, small barrier parameter.
@@ -99,7 +108,7 @@ class FullSpaceNlp:
             "ipopt.warm_start_init_point": "yes", "ipopt.mu_init": settings.warm_mu_init,
             "ipopt.warm_start_bound_push": push, "ipopt.warm_start_mult_bound_push": push,
             "ipopt.warm_start_slack_bound_push": push})
-        self.n_constraints = n if settings.formulation == "equality" else 0
+        self.n_constraints = gs.numel()
 
     def primal(self, p: np.ndarray, moments: np.ndarray) -> np.ndarray:
         """Scaled primal x of free coordinates p [m, -] and moments [N m]."""

@@ -14,7 +14,7 @@ from ..settings import ForwardSettings
 from ..loads import CableLoad, Moment, unit_direction
 from ..model import BeamModel
 
-Method = Literal["reduced", "nlp", "ism"]
+Method = Literal["newton", "reduced", "nlp", "ism"]
 METHODS: tuple[str, ...] = get_args(Method)
 Formulation = Literal["equality", "penalty"]
 ReducedSolverName = Literal["trust-region", "ipopt"]
@@ -176,8 +176,9 @@ class InverseSettings:
     dimensionless (every term is scaled to O(1) before weighting)."""
 
     method: Method = option(
-        "reduced", "reduced (equilibrium by the forward solver), nlp (IPOPT over coordinates "
-        "and actuation) or ism (the paper's least squares, moments only)")
+        "reduced", "newton (the tip as a constraint, SQP with exact second derivatives), "
+        "reduced (weighted least squares, equilibrium by the forward solver), nlp (IPOPT "
+        "over coordinates and actuation) or ism (the paper's least squares, moments only)")
     reduced_solver: ReducedSolverName = option(
         "trust-region", "reduced method: trust-region (bounded Gauss-Newton trust region) or "
         "ipopt on the reduced problem")
@@ -200,8 +201,11 @@ class InverseSettings:
         "effort weights times refine_factor", POSITIVE)
     refine_factor: float = option(1e-3, "factor on the shape and effort weights when "
                                   "refining", POSITIVE)
-    max_iterations: int = option(500, "IPOPT iterations or trust-region iterations per "
+    max_iterations: int = option(500, "IPOPT, trust-region or Newton iterations per "
                                  "solve", AT_LEAST_ONE)
+    kkt_tolerance: float = option(
+        1e-9, "newton: scaled first-order optimality residual (and tip constraint / L) at "
+        "or below which Newton stops", POSITIVE)
     tolerance: float = option(1e-10, "IPOPT's tol and the trust region's relative "
                               "tolerances", POSITIVE)
     warm_start: bool = option(True, "start each target from the previous solution")

@@ -96,6 +96,21 @@ class EquilibriumMap:
         self.forward_time_s += time.perf_counter() - start
         return Equilibrium(moments, forward)
 
+    def near(self, moments: np.ndarray, anchor: Equilibrium) -> Equilibrium:
+        """The equilibrium under ``moments`` corrected from the anchor's first-order
+        prediction (:meth:`.ForwardSolver.corrected`; the anchor needs its sensitivity),
+        else as :meth:`at`."""
+        start = time.perf_counter()
+        guess = anchor.forward.free_coordinates + anchor.sensitivity @ (
+            moments - anchor.moments)
+        forward = self.forward.corrected(self.problem.loads(moments), guess)
+        if forward is None:
+            self.forward_time_s += time.perf_counter() - start
+            return self.at(moments, anchor)
+        self.evaluations += 1
+        self.forward_time_s += time.perf_counter() - start
+        return Equilibrium(moments, forward)
+
     def with_sensitivity(self, equilibrium: Equilibrium) -> Equilibrium:
         if equilibrium.sensitivity is not None:
             return equilibrium

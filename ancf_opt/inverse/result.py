@@ -59,6 +59,9 @@ class InverseResult:
     bounds_respected: bool
     forward: ForwardResult = field(repr=False)
     nlp_state: NlpState | None = field(default=None, repr=False)
+    optimality_history: tuple[float, ...] = field(default=(), repr=False)
+    """Newton: the scaled first-order residual at each iterate of the solve that gave
+    the result (empty for the other methods)."""
 
     @property
     def reached(self) -> bool:

@@ -37,6 +37,7 @@ from scipy.optimize import lsq_linear
 
 from ..forward import ForwardSolver
 from ..target import TargetShape, TipTarget, target_shape
+from .newton import NewtonSolver
 from .nlp import FullSpaceNlp, InverseStaticsModel, NlpOutcome
 from .problem import METHODS, ActuatorBounds, InverseProblem, Method, Weights
 from .reduced import (Equilibrium, EquilibriumMap, ReducedObjective, ReducedOutcome,
@@ -64,6 +65,7 @@ class _Attempt:
     iterations: int
     nlp_state: NlpState | None = None
     closest: ReducedOutcome | None = None
+    history: tuple[float, ...] = ()
 
 
 class InverseSolver:
@@ -82,6 +84,10 @@ class InverseSolver:
     @cached_property
     def nlp(self) -> FullSpaceNlp:
         return FullSpaceNlp(self.problem)
+
+    @cached_property
+    def newton(self) -> NewtonSolver:
+        return NewtonSolver(self.problem, self.equilibria)
 
     @cached_property
     def ism(self) -> InverseStaticsModel:
@@ -107,6 +113,8 @@ class InverseSolver:
             attempt = _Attempt(Equilibrium(moments, None), "least squares (Eq. 67)", True, 1)
         elif method == "nlp":
             attempt = self._nlp_attempt(checked, anchor, previous, lower, upper)
+        elif method == "newton":
+            attempt = self._newton_attempt(checked, anchor, lower, upper)
         else:
             attempt = self._reduced_attempt(checked, anchor, lower, upper)
         solve_time = time.perf_counter() - start
@@ -122,6 +130,8 @@ class InverseSolver:
         if method != "ism" and not self._reaches(attempt.equilibrium, checked):
             start = time.perf_counter()
             attempt = self._closest_point(checked, attempt, lower, upper)
+            if method == "newton" and self._reaches(attempt.equilibrium, checked):
+                attempt = self._newton_from_closest(checked, attempt, lower, upper)
             solve_time += time.perf_counter() - start
         return _result(self.problem, checked, method, attempt, lower, upper, solve_time,
                        check_time, self.equilibria.evaluations - evaluations)
@@ -209,6 +219,45 @@ class InverseSolver:
             return attempt
         return _Attempt(best.equilibrium, f"{attempt.status}; closest point: {best.status}",
                         attempt.success, attempt.iterations + best.iterations, None, best)
+
+    # -- Newton -------------------------------------------------------------------------
+    def _newton_attempt(self, target: _Target, anchor, lower, upper) -> _Attempt:
+        """Newton from the previous equilibrium (warm), then, if that does not reach the
+        target (``retry_cold``) or there is none, from the zero-actuation equilibrium."""
+        settings = self.problem.settings
+        starts = []
+        if anchor is not None:
+            starts.append(lambda: anchor)
+        if anchor is None or settings.retry_cold:
+            starts.append(lambda: self._zero_moment_start(lower, upper))
+        best, iterations, statuses = None, 0, []
+        for make_start in starts:
+            outcome = self.newton.solve(target.coordinates, settings.weights, make_start(),
+                                        lower, upper)
+            iterations += outcome.iterations
+            statuses.append(outcome.status)
+            attempt = _Attempt(outcome.equilibrium, "; then cold: ".join(statuses),
+                               outcome.converged, iterations, history=outcome.history)
+            if outcome.converged and self._reaches(outcome.equilibrium, target):
+                return attempt
+            if best is None or self._tip_error(outcome.equilibrium, target) < \
+                    self._tip_error(best.equilibrium, target):
+                best = attempt
+        return _Attempt(best.equilibrium, "; then cold: ".join(statuses), best.success,
+                        iterations, history=best.history)
+
+    def _newton_from_closest(self, target: _Target, attempt: _Attempt, lower,
+                             upper) -> _Attempt:
+        """A target that the closest-point problem reaches (Newton's linearization
+        missed it) solved once more by Newton from there, for the optimum of the
+        secondary objective; the closest point stands if that does not converge."""
+        outcome = self.newton.solve(target.coordinates, self.problem.settings.weights,
+                                    attempt.equilibrium, lower, upper)
+        if not (outcome.converged and self._reaches(outcome.equilibrium, target)):
+            return attempt
+        return _Attempt(outcome.equilibrium, f"{attempt.status}; {outcome.status} from it",
+                        True, attempt.iterations + outcome.iterations,
+                        history=outcome.history)
 
     # -- full-space NLP -----------------------------------------------------------------
     def _nlp_attempt(self, target: _Target, anchor, previous, lower, upper) -> _Attempt:
@@ -406,7 +455,8 @@ def _result(problem: InverseProblem, target: _Target, method: str, attempt: _Att
         outcome=outcome, status=status, solver_success=attempt.success,
         iterations=attempt.iterations, evaluations=evaluations, solve_time_s=solve_time,
         check_time_s=check_time, tip_error_L=error, tip=tip, active_bounds=active,
-        bounds_respected=respected, forward=forward, nlp_state=attempt.nlp_state)
+        bounds_respected=respected, forward=forward, nlp_state=attempt.nlp_state,
+        optimality_history=attempt.history)
 
 
 def _inside(equilibria: EquilibriumMap, equilibrium: Equilibrium, lower,

@@ -18,6 +18,7 @@ that implements :class:`Load`, and its scene keys.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Protocol, runtime_checkable
 
 import casadi as ca
@@ -62,13 +63,26 @@ class TermFunctions:
     (w,), parameters (m,)): ``residual`` R = -Q_ext (k,) [N, N m], the block's share of
     the residual Q_k - Q_ext; ``tangent`` (R, dR/dq (k, k)); ``parameter_jacobian``
     dR/dparameters (k, m) (R is linear in them); ``measure``, if the form has one, a
-    scalar of (q, geometry) that outputs sum per load (a cable piece's length [m])."""
+    scalar of (q, geometry) that outputs sum per load (a cable piece's length [m]);
+    ``hessian`` (q, geometry, parameters, lam (k,)) -> d^2 (lam . R) / dz^2 (k + m, k + m),
+    z = [q; parameters], for an inverse solve's exact second derivatives."""
 
     name: str
     residual: ca.Function
     tangent: ca.Function
     parameter_jacobian: ca.Function
     measure: ca.Function | None = None
+    expressions: tuple = field(default=(), repr=False)
+    """(q, geometry, parameters, R): the symbols and the residual expression, kept for
+    the Hessian, which only an inverse solve builds."""
+
+    @cached_property
+    def hessian(self) -> ca.Function:
+        q, geometry, parameters, residual = self.expressions
+        lam = ca.SX.sym("lam", q.numel())
+        return ca.Function(self.name + "_hessian", [q, geometry, parameters, lam],
+                           [ca.densify(ca.hessian(ca.dot(lam, residual),
+                                                  ca.vertcat(q, parameters))[0])])
 
     @staticmethod
     def build(name: str, q: ca.SX, geometry: ca.SX, parameters: ca.SX, residual: ca.SX,
@@ -83,7 +97,8 @@ class TermFunctions:
             ca.Function(name + "_tangent", inputs, [residual, tangent]),
             ca.Function(name + "_parameters", inputs, [ca.jacobian(residual, parameters)]),
             None if measure is None else ca.Function(name + "_measure", [q, geometry],
-                                                     [measure]))
+                                                     [measure]),
+            (q, geometry, parameters, residual))
 
 
 @dataclass(frozen=True)
