@@ -96,7 +96,13 @@ def equilibrium_derivatives(solver: "ForwardSolver", result: "ForwardResult",
     (n_load_parameters, k): K is the exact tangent there (true stresses), factorized
     once for S and for every adjoint; with ``reuse_factorization``, the LU the result
     kept, if any (of the exact tangent at the last Newton iterate, within the step
-    tolerance of the equilibrium)."""
+    tolerance of the equilibrium).
+
+    A load-stepping solve's last LU is never reused: a MIP iteration's tangent carries
+    its predicted stresses, which a first-order start can leave inconsistent while the
+    coordinates already meet the step tolerance, and the inverse's stationarity tests
+    need the exact derivative (one design-study target went from unreachable to failed
+    with that LU)."""
     model = solver.kernel
     p = solver.kernel_coordinates(result.free_coordinates)
     e = model.nodal_coordinates(p)

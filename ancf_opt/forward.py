@@ -352,19 +352,11 @@ class ForwardSolver:
         return p + dp, model.stresses(model.nodal_coordinates(p), model.free_map.step(dp))
 
     def load_sensitivity(self, result: ForwardResult, directions: np.ndarray) -> np.ndarray:
-        """dp/du @ directions (n_free, k) [m/N, ...] at the equilibrium ``result``.
-
-        Differentiating Q(p(u), u) = 0 gives K dp = dQ_ext/du du (implicit function
-        theorem), with K = dQ/dp the exact tangent at the equilibrium (true stresses) and
-        dQ_ext/du from :meth:`BeamModel.load_matrix`; one banded LU solves all k
-        directions (n_load_parameters, k) of the load vector. The LU of the last Newton
-        iteration is not reused: a MIP iteration's tangent carries its predicted stresses,
-        which a first-order start can leave inconsistent while the coordinates already
-        meet the step tolerance, and the inverse's stationarity test (closest points)
-        needs the exact derivative (one design-study target went from unreachable to
-        failed with the reused LU). On the planar element dp/du is mapped to the 3D
-        coordinates by the derivative of :meth:`.PlanarBeamModel.spatial`.
-        """
+        """dp/du @ directions (n_free, k) [m/N, ...] at the equilibrium ``result``:
+        K dp = dQ_ext/du du with the exact tangent K at the equilibrium, one banded LU for
+        all k directions (n_load_parameters, k) (:func:`.curvature.equilibrium_derivatives`,
+        which says why it is not the last Newton iteration's); on the planar element
+        mapped to the 3D coordinates."""
         return self.derivatives(result, directions).sensitivity
 
     def derivatives(self, result: ForwardResult, directions: np.ndarray,

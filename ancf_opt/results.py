@@ -12,7 +12,7 @@ from .scene import LoadCase
 from .strain import cross_section_deformation
 from .target import TargetShape
 
-SCHEMA_VERSION = 8
+SCHEMA_VERSION = 9
 
 
 def tip_frame(e: np.ndarray) -> dict[str, list[float]]:

@@ -233,9 +233,11 @@ def test_leftovers_of_a_killed_run_are_swept_and_a_live_runs_kept(tmp_path):
 
 
 # -- an actuator held at a value --------------------------------------------------------------
-@pytest.mark.parametrize("settings", [{"reduced_solver": "trust-region"},
-                                      {"reduced_solver": "ipopt"}, {"method": "nlp"}],
-                         ids=["trust-region", "reduced-ipopt", "nlp"])
+@pytest.mark.parametrize("settings", [{"method": "newton"},
+                                      {"method": "reduced", "reduced_solver": "trust-region"},
+                                      {"method": "reduced", "reduced_solver": "ipopt"},
+                                      {"method": "nlp"}],
+                         ids=["newton", "trust-region", "reduced-ipopt", "nlp"])
 def test_an_actuator_with_equal_bounds_is_held_and_the_others_solve(settings):
     """lower == upper (a real use: a motor locked at a value) was exit 3 from scipy's
     least_squares although the reader accepts lower <= upper."""

@@ -12,7 +12,8 @@ import pytest
 from ancf_opt.cli import main
 from ancf_opt.forward import ForwardSolver
 from ancf_opt.inverse import ActuatorBounds, InverseSolver
-from ancf_opt.inverse.reduced import Equilibrium, ReducedObjective
+from ancf_opt.inverse.equilibria import Equilibrium
+from ancf_opt.inverse.reduced import ReducedObjective
 from ancf_opt.scene import (SceneError, build_model, inverse_problem, load_cases, parse_scene,
                             target_shapes)
 from ancf_opt.target import TargetShape, TipTarget, target_shape
@@ -77,7 +78,7 @@ def test_random_reachable_targets_are_reached_cold_and_warm(solver, seed):
 def test_a_warm_target_reuses_the_previous_results_sensitivity(monkeypatch):
     """dp/dm at the previous result was computed at the end of its solve; the next target
     starts there and must not compute it again."""
-    solver = InverseSolver(inverse_problem(inverse_scene()))
+    solver = InverseSolver(inverse_problem(inverse_scene(method="reduced")))
     first, second = reachable_targets(solver, 5, 2)
     previous = solver.solve(first)
     assert previous.reached
@@ -250,7 +251,7 @@ def test_planar_restriction_gives_the_3d_answer():
     ({"lower": -0.1}, r"inverse.max_moment: give either max_moment or lower/upper"),
     ({"max_moment": -1.0}, r"inverse.max_moment: must be > 0"),
     ({"formulation": "magic"}, r"inverse.formulation: unknown .magic.; choose one of equality, penalty"),
-    ({"method": "bogus"}, r"inverse.method: unknown .bogus.; choose one of reduced, nlp, ism"),
+    ({"method": "bogus"}, r"inverse.method: unknown .bogus.; choose one of newton, reduced, nlp, ism"),
     ({"colour": 1}, r"inverse.colour: unknown key"),
 ])
 def test_bad_inverse_tables_are_rejected(change, message):
@@ -275,7 +276,7 @@ def test_cli_inverse_writes_moments_errors_and_plots(tmp_path, capsys):
     assert main(["solve", str(scene), "--out", str(out)]) == 0
     document = json.loads((out / "result.json").read_text())
     assert document["kind"] == "inverse" and document["all_reached"]
-    records = document["methods"]["reduced"]
+    records = document["methods"]["newton"]
     assert [r["name"] for r in records] == ["#1", "#2", "#3"]
     for record in records:
         assert record["reached"] and record["tip_error_L"] <= 1e-4

@@ -212,7 +212,7 @@ def test_an_inverse_targets_tensions_played_by_their_motors_give_its_shape():
     del data["loads"], data["cases"]
     document = run_inverse_scene(parse_scene(data)).document
     jsonschema.validate(document, SCHEMA)
-    record = document["methods"]["reduced"][0]
+    record = document["methods"][document["method"]][0]
     assert record["reached"]
     check = record["length_check"]
     assert check["converged"]

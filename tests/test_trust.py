@@ -411,7 +411,7 @@ def test_the_schema_rejects_what_it_should():
     shipped = json.loads((ROOT / "results" / "inverse_trajectory" / "result.json").read_text())
     validate_result(shipped)
     broken = copy.deepcopy(shipped)
-    broken["methods"]["reduced"][0]["outcome"] = "probably"
+    broken["methods"][shipped["method"]][0]["outcome"] = "probably"
     with pytest.raises(jsonschema.ValidationError):
         validate_result(broken)
     del broken["methods"]

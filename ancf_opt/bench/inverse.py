@@ -3,9 +3,10 @@
 Sets: (a) the scene's target trajectory, warm-started in order (``repeats`` runs,
 medians per target); (b) ``random`` reachable targets (forward solves of random moments
 inside 0.8 x the bounds, seeded), each solved cold; (c) the same targets in sequence,
-warm-started. Methods: reduced with the trust region (the default), reduced with IPOPT,
-the full-space NLP, and, on (a), the paper's ISM. Times include the forward check. Also
-the trajectory under a 0.034 N m bound, and where the reduced method's time goes.
+warm-started. Methods: Newton (the default), reduced with the trust region, reduced with
+IPOPT, the full-space NLP, and, on (a), the paper's ISM. Times include the forward check.
+Also the trajectory under a 0.034 N m bound, where the reduced method's time goes, and
+the control-rate tables of :mod:`.inverse_rate` (both robots).
 
 Writes ``inverse.md``, ``inverse.json`` and ``inverse_times.png``.
 """
@@ -26,10 +27,16 @@ from ..output import ResultFolder
 from ..inverse import ActuatorBounds, InverseResult, InverseSolver
 from ..scene import Scene, inverse_problem, target_shapes
 from ..target import TargetShape, TipTarget, target_shape
+from .inverse_rate import TABLES as RATE_TABLES, run_rate_benchmark
 
-METHODS = {"reduced, trust region": {"method": "reduced", "reduced_solver": "trust-region"},
+METHODS = {"Newton": {"method": "newton"},
+           "reduced, trust region": {"method": "reduced", "reduced_solver": "trust-region"},
            "reduced, IPOPT": {"method": "reduced", "reduced_solver": "ipopt"},
            "full-space NLP": {"method": "nlp"}}
+
+
+REDUCED = {"method": "reduced"}
+"""The settings of the tables about the reduced method alone."""
 
 
 def _solver(scene: Scene, **settings) -> tuple[InverseSolver, float]:
@@ -120,7 +127,7 @@ def _precision_sweep(scene: Scene, sets: dict, repeats: int) -> list[dict]:
     rows = []
     reference = {}
     for tolerance in (REFERENCE_TOLERANCE, *PRECISION_TOLERANCES):
-        solver, _ = _solver(scene, tolerance=tolerance)
+        solver, _ = _solver(scene, tolerance=tolerance, **REDUCED)
         for name, targets in sets.items():
             results, times, _ = _trajectory(solver, targets, repeats)
             if tolerance == REFERENCE_TOLERANCE:
@@ -193,17 +200,18 @@ def run_inverse_benchmark(scene: Scene, folder: ResultFolder, repeats: int = 5,
     for name, settings in METHODS.items():
         print(f"  {name}: build, trajectory, {random} cold, {random} warm ...", flush=True)
         report["methods"][name] = _method_entry(scene, settings, trajectory, randoms, repeats)
-    solver, _ = _solver(scene)
+    solver, _ = _solver(scene, **REDUCED)
     report["ism_trajectory"] = _ism_trajectory(solver, trajectory)
     report["time_shares_random_warm"] = _time_shares(solver,
                                                      lambda: solver.trajectory(randoms))
     report["time_shares_trajectory"] = _time_shares(solver,
                                                     lambda: solver.trajectory(trajectory))
-    report[f"bound_{BOUND_NM:g}"] = _bounded_trajectory(solver, trajectory)
+    report[f"bound_{BOUND_NM:g}"] = _bounded_trajectory(_solver(scene)[0], trajectory)
     print("  precision sweep ...", flush=True)
     report["precision"] = _precision_sweep(
         scene, {f"(a) trajectory ({len(trajectory)}, warm)": trajectory,
                 f"(c) {random} random, warm": randoms}, repeats=3)
+    report["control_rate"] = run_rate_benchmark(scene, randoms, repeats)
     report["load_average_end"] = os.getloadavg()[0]
     write_report(folder, "inverse", report, _reportmarkdown_table(report),
                  ("inverse_times.png", lambda path: _plot(report, path)))
@@ -279,7 +287,7 @@ def _precision_table(report: dict) -> list[str]:
 
 
 def _bounded_table(report: dict) -> list[str]:
-    return [f"### The trajectory with |M| <= {BOUND_NM:g} N m (reduced)", "", markdown_table(
+    return [f"### The trajectory with |M| <= {BOUND_NM:g} N m (Newton)", "", markdown_table(
         ["target", "outcome", "tip error / L", "bounds active at nodes"],
         [[r["target"], r["outcome"], r["tip_error_L"],
           " ".join(map(str, r["active_bounds"])) or "-"]
@@ -299,6 +307,8 @@ def _reportmarkdown_table(report: dict) -> str:
              f"one solve each). Scene `{report['scene']}`. Times include the forward check."]
     for table in TABLES:
         parts += [""] + table(report)
+    for table in RATE_TABLES:
+        parts += [""] + table(report["control_rate"])
     return "\n".join(parts) + "\n"
 
 

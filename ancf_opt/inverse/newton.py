@@ -38,13 +38,18 @@ from scipy.optimize import lsq_linear
 
 from ..curvature import EquilibriumDerivatives
 from .problem import InverseProblem, Weights
-from .reduced import Equilibrium, EquilibriumMap
+from .equilibria import Equilibrium, EquilibriumMap
 
 ARMIJO = 1e-4
 """Fraction of the merit function's predicted decrease a step must achieve."""
 
 BACKTRACKS = 12
 """Halvings of a step before the line search gives up."""
+
+STALL_ITERATIONS = 8
+"""Iterations within which the best optimality residual must halve; else Newton stops
+(a target at the edge of the workspace, where the tip constraint's Jacobian loses rank,
+can make the merit function's steps tiny) and the solver goes on as for a miss."""
 
 STALLED = 1e-3
 """A step whose linearized tip violation |c + J d| is within this fraction of |c| cannot
@@ -84,7 +89,8 @@ class NewtonOutcome:
 @dataclass(frozen=True)
 class _Point:
     """An iterate: x, its equilibrium (with dp/dm), derivatives, c (n_c,), J (n_c, n_act),
-    f, grad f (n_act,) and grad_p f (n_free,)."""
+    f, grad f (n_act,), grad_p f (n_free,) and whether the derivatives are from the
+    tangent at the equilibrium itself."""
 
     x: np.ndarray
     equilibrium: Equilibrium
@@ -94,6 +100,7 @@ class _Point:
     f: float
     gradient: np.ndarray
     coordinate_gradient: np.ndarray
+    exact: bool
 
 
 @dataclass(frozen=True)
@@ -136,25 +143,28 @@ class NewtonSolver:
         lb, ub = lower / scale, upper / scale
         objective = _Objective(problem, target_coordinates, weights)
         before = self.equilibria.evaluations
-        self.exact = False
         x = np.clip(start.moments / scale, lb, ub)
         if not np.array_equal(x * scale, start.moments):
             start = self.equilibria.at(x * scale, start)
         if not start.forward.converged:
             return self._outcome(start, False, False, "the start's forward solve failed",
                                  0, before, [], None)
-        point = self._point(objective, x, start)
+        point = self._point(objective, x, start, exact=False)
         penalty, history, status, step = 0.0, [], "", None
         for iteration in range(settings.max_iterations + 1):
             # The first-order test needs gradients only: a converged iterate costs no
             # Hessian.
             residual, nu = _first_order(point, lb, ub)
-            if residual <= EXACT_BELOW * settings.kkt_tolerance and not self.exact:
+            if residual <= EXACT_BELOW * settings.kkt_tolerance and not point.exact:
                 # Near the solution the derivatives at the equilibrium itself decide.
-                self.exact = True
-                point = self._point(objective, point.x, point.equilibrium)
+                point = self._point(objective, point.x, point.equilibrium, exact=True)
                 residual, nu = _first_order(point, lb, ub)
             history.append(residual)
+            if len(history) > STALL_ITERATIONS and min(history[-STALL_ITERATIONS:]) > \
+                    0.5 * min(history[:-STALL_ITERATIONS]):
+                status = (f"stalled: the residual fell less than half in "
+                          f"{STALL_ITERATIONS} iterations (at iteration {iteration})")
+                break
             if residual <= settings.kkt_tolerance:
                 return self._outcome(point.equilibrium, True, False,
                                      f"converged in {iteration} iterations", iteration,
@@ -165,10 +175,18 @@ class NewtonSolver:
             if step is not None:
                 nu = step.nu   # the quadratic model's multipliers: Newton's in (x, nu)
             hessian = self._hessian(objective, point, nu)
+            if not (np.all(np.isfinite(hessian)) and np.all(np.isfinite(nu))):
+                # Multipliers that blow up where the tip constraint's Jacobian loses rank.
+                status = f"non-finite Hessian or multipliers at iteration {iteration}"
+                break
             started = time.perf_counter()
-            step, violation = _quadratic_step(hessian, point.gradient, point.jacobian,
-                                              point.c, lb - point.x, ub - point.x)
+            quadratic = _quadratic_step(hessian, point.gradient, point.jacobian, point.c,
+                                        lb - point.x, ub - point.x)
             self.times.step += time.perf_counter() - started
+            if quadratic is None:
+                status = f"the actuators' active set did not settle at iteration {iteration}"
+                break
+            step, violation = quadratic
             if np.linalg.norm(violation) >= (1.0 - STALLED) * np.linalg.norm(point.c) > 0:
                 return self._outcome(point.equilibrium, False, True,
                                      "the linearized tip constraint cannot come closer "
@@ -182,11 +200,23 @@ class NewtonSolver:
         return self._outcome(point.equilibrium, False, False, status, len(history) - 1,
                              before, history, nu)
 
-    def _point(self, objective: "_Objective", x: np.ndarray,
-               equilibrium: Equilibrium) -> _Point:
+    def optimality(self, target_coordinates: np.ndarray, weights: Weights, actuation,
+                   forward, lower: np.ndarray, upper: np.ndarray) -> float:
+        """The first-order residual (:func:`_first_order`) of actuator values (n_act,)
+        with their converged forward solve, from the exact tangent there."""
+        scale = self.problem.moment_scale
+        point = self._point(_Objective(self.problem, target_coordinates, weights),
+                            np.asarray(actuation) / scale, Equilibrium(actuation, forward),
+                            exact=True)
+        return _first_order(point, lower / scale, upper / scale)[0]
+
+    def _point(self, objective: "_Objective", x: np.ndarray, equilibrium: Equilibrium,
+               exact: bool) -> _Point:
+        """An iterate; ``exact``: its derivatives from the tangent at the equilibrium,
+        else from the forward solve's last LU where it kept one."""
         started = time.perf_counter()
         derivatives = self.equilibria.forward.derivatives(
-            equilibrium.forward, self._directions, reuse_factorization=not self.exact)
+            equilibrium.forward, self._directions, reuse_factorization=not exact)
         self.times.derivatives += time.perf_counter() - started
         s = derivatives.sensitivity
         equilibrium = Equilibrium(equilibrium.moments, equilibrium.forward,
@@ -196,7 +226,7 @@ class NewtonSolver:
         return _Point(x, equilibrium, derivatives, objective.constraint(p),
                       s[objective.tip_rows] / objective.length, f,
                       s.T @ coordinate_gradient + objective.effort_gradient(x),
-                      coordinate_gradient)
+                      coordinate_gradient, exact)
 
     def _hessian(self, objective: "_Objective", point: _Point, nu: np.ndarray) -> np.ndarray:
         """The exact Hessian of f + nu . c at the point (n_act, n_act)."""
@@ -250,7 +280,7 @@ class NewtonSolver:
         equilibrium = self.equilibria.near(x * self.problem.moment_scale, point.equilibrium)
         if not equilibrium.forward.converged:
             return None
-        return self._point(objective, x, equilibrium)
+        return self._point(objective, x, equilibrium, point.exact)
 
     def _outcome(self, equilibrium, converged, infeasible, status, iterations, before,
                  history, nu) -> NewtonOutcome:
@@ -327,21 +357,26 @@ def _floored(reduced: np.ndarray) -> np.ndarray:
 def _reachable_step(jacobian, c, low, high) -> np.ndarray:
     """v (n_act,) minimizing |c + J v| within low <= v <= high: the linearized tip
     constraint's step when it can be met (then J v = -c), its closest approach when not."""
-    if not c.size:
-        return np.zeros(low.size)
-    # Mostly the least-norm step lies within the bounds; the bounded one costs 10x more.
-    v = -np.linalg.lstsq(jacobian, c, rcond=None)[0]
-    if np.all((v >= low) & (v <= high)):
+    v = np.where(np.isfinite(low), low, 0.0)   # held actuators: low == high
+    free = low < high
+    if not c.size or not free.any():
         return v
-    return lsq_linear(jacobian, -c, bounds=(low, high), method="bvls").x
+    # Mostly the least-norm step lies within the bounds; the bounded one costs 10x more.
+    v[free] = -np.linalg.lstsq(jacobian[:, free], c, rcond=None)[0]
+    if not np.all((v >= low) & (v <= high)):
+        v[free] = lsq_linear(jacobian[:, free], -c, bounds=(low[free], high[free]),
+                             method="bvls").x
+    return v
 
 
-def _quadratic_step(hessian, gradient, jacobian, c, low, high) -> tuple[_Step, np.ndarray]:
+def _quadratic_step(hessian, gradient, jacobian, c, low,
+                    high) -> tuple[_Step, np.ndarray] | None:
     """min 1/2 d^T H d + g . d s.t. J d = J v, low <= d <= high, v from
     :func:`_reachable_step` (so J d = -c whenever the bounds allow): the primal active-set
     method from the feasible point v (Nocedal and Wright, Algorithm 16.3), on a handful of
     actuators, with each face's reduced Hessian floored (:func:`_floored`). Returns the
-    step and c + J v (zero when the constraint can be met)."""
+    step and c + J v (zero when the constraint can be met); None if the active set does
+    not settle."""
     k = gradient.size
     null = _null_space(jacobian)
     if c.size <= k and np.array_equal(_floored(null.T @ hessian @ null),
@@ -397,7 +432,7 @@ def _quadratic_step(hessian, gradient, jacobian, c, low, high) -> tuple[_Step, n
             return _Step(d, nu, beta, held), c + jacobian @ d
         held[int(np.argmax(wrong))] = 0
         minimized = False
-    raise RuntimeError("the actuators' active set did not settle")
+    return None
 
 
 def _null_space(matrix: np.ndarray) -> np.ndarray:

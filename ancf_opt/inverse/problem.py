@@ -176,7 +176,7 @@ class InverseSettings:
     dimensionless (every term is scaled to O(1) before weighting)."""
 
     method: Method = option(
-        "reduced", "newton (the tip as a constraint, SQP with exact second derivatives), "
+        "newton", "newton (the tip as a constraint, SQP with exact second derivatives), "
         "reduced (weighted least squares, equilibrium by the forward solver), nlp (IPOPT "
         "over coordinates and actuation) or ism (the paper's least squares, moments only)")
     reduced_solver: ReducedSolverName = option(

@@ -16,26 +16,15 @@ reduced NLP (the equilibrium as a callback, its Gauss-Newton Hessian J^T J).
 """
 from __future__ import annotations
 
-import time
 from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
 from scipy.optimize import least_squares
 
-from ..forward import ForwardResult, ForwardSolver
 from ..interrupts import solver_call
+from .equilibria import Equilibrium, EquilibriumMap
 from .problem import InverseProblem, Weights
-
-
-@dataclass(frozen=True)
-class Equilibrium:
-    """p(m): moments (n_act,) [N m], the forward solve there (None until solved), and
-    dp/dm (n_free, n_act) [m/(N m), 1/(N m)] once computed."""
-
-    moments: np.ndarray
-    forward: ForwardResult | None
-    sensitivity: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -61,69 +50,6 @@ class ReducedOutcome:
 
 STATIONARITY = 1e-6
 """Largest |projected gradient| / (|r| |J|_F) of a stationary point."""
-
-
-class EquilibriumMap:
-    """m -> p(m) and its sensitivity, on one forward solver."""
-
-    def __init__(self, problem: InverseProblem, forward: ForwardSolver):
-        self.problem = problem
-        self.forward = forward
-        self.evaluations = 0
-        # Cumulative wall time [s] of the forward solves and of the sensitivities: what a
-        # benchmark subtracts from the solve time to find the minimizer's own share.
-        self.forward_time_s = 0.0
-        self.sensitivity_time_s = 0.0
-        # The last equilibrium given a sensitivity: a trajectory's next target starts
-        # from it (the previous result holds the same forward solve), so it is not redone.
-        self._last: Equilibrium | None = None
-
-    def at(self, moments: np.ndarray, anchor: Equilibrium | None) -> Equilibrium:
-        """The equilibrium under ``moments``, continued from ``anchor`` (with its
-        first-order prediction when the anchor has a sensitivity), else from the straight
-        robot along the load path."""
-        self.evaluations += 1
-        start = time.perf_counter()
-        loads = self.problem.loads(moments)
-        if anchor is None:
-            forward = self.forward.solve(loads)
-        else:
-            guess = None
-            if anchor.sensitivity is not None:
-                guess = anchor.forward.free_coordinates + anchor.sensitivity @ (
-                    moments - anchor.moments)
-            forward = self.forward.solve(loads, initial=anchor.forward, guess=guess)
-        self.forward_time_s += time.perf_counter() - start
-        return Equilibrium(moments, forward)
-
-    def near(self, moments: np.ndarray, anchor: Equilibrium) -> Equilibrium:
-        """The equilibrium under ``moments`` corrected from the anchor's first-order
-        prediction (:meth:`.ForwardSolver.corrected`; the anchor needs its sensitivity),
-        else as :meth:`at`."""
-        start = time.perf_counter()
-        guess = anchor.forward.free_coordinates + anchor.sensitivity @ (
-            moments - anchor.moments)
-        forward = self.forward.corrected(self.problem.loads(moments), guess)
-        if forward is None:
-            self.forward_time_s += time.perf_counter() - start
-            return self.at(moments, anchor)
-        self.evaluations += 1
-        self.forward_time_s += time.perf_counter() - start
-        return Equilibrium(moments, forward)
-
-    def with_sensitivity(self, equilibrium: Equilibrium) -> Equilibrium:
-        if equilibrium.sensitivity is not None:
-            return equilibrium
-        last = self._last
-        if last is not None and last.forward is equilibrium.forward \
-                and np.array_equal(last.moments, equilibrium.moments):
-            return last
-        start = time.perf_counter()
-        sensitivity = self.forward.load_sensitivity(equilibrium.forward,
-                                                    self.problem.moment_directions)
-        self.sensitivity_time_s += time.perf_counter() - start
-        self._last = Equilibrium(equilibrium.moments, equilibrium.forward, sensitivity)
-        return self._last
 
 
 class ReducedObjective:
