@@ -169,7 +169,8 @@ def _trajectory(problem, targets) -> dict:
             "first_ms": 1e3 * results[0].total_time_s,
             "warm_ms_median": 1e3 * statistics.median(warm), "warm_ms_max": 1e3 * max(warm),
             "forward_solves_median": statistics.median(r.evaluations for r in results[1:]),
-            "min_tension_N": float(min(r.actuation.min() for r in results))}
+            "min_tension_N": float(min(r.actuation.min() for r in results)),
+            "method": results[0].method}
 
 
 def run_tendon_benchmark(data: dict, folder: ResultFolder, repeats: int = 7,
@@ -225,8 +226,9 @@ def _by_length_table(report: dict) -> list[str]:
 
 def _inverse_table(report: dict) -> list[str]:
     return ["### Tendon robot: inverse statics", "",
-            "The 12-target circle of `problems/tendon_robot.toml`, warm-started (reduced "
-            "method).", "", markdown_table(
+            "The 12-target circle of `problems/tendon_robot.toml`, warm-started (method "
+            f"`{report['rows'][0]['trajectory']['method']}`, the scene's).", "",
+            markdown_table(
                 ["elements", "reached", "worst tip error / L", "target #1 ms (cold)",
                  "warm target ms (median)", "warm max ms", "forward solves per warm target",
                  "trajectory total s", "lowest tension N"],
