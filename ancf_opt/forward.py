@@ -45,8 +45,7 @@ from .model import BeamModel
 from .planar import NotPlanar, PlanarBeamModel, planar_model
 
 CORRECTOR_ITERATIONS = 8
-"""Most steps of :meth:`ForwardSolver.corrected` before the load-stepping solve takes
-over."""
+"""Most steps of :func:`corrected` before the load-stepping solve takes over."""
 
 
 @dataclass
@@ -69,8 +68,8 @@ class ForwardResult:
     stresses: np.ndarray = field(repr=False)
     factorization: BandedLU | None = field(default=None, repr=False)
     """The LU of the exact tangent (true stresses) at the last Newton iterate, within the
-    step tolerance of the equilibrium, when the solve kept one (:meth:`ForwardSolver.
-    corrected`); the solver's derivatives then reuse it."""
+    step tolerance of the equilibrium, when the solve kept one (:func:`corrected`); the
+    solver's derivatives then reuse it."""
 
 
 @dataclass
@@ -293,48 +292,6 @@ class ForwardSolver:
             loads=u_start + s * (u_full - u_start),
             free_coordinates=self.model.free_coordinates(e), stresses=sigma)
 
-    def corrected(self, loads: np.ndarray, guess: np.ndarray,
-                  max_iterations: int = CORRECTOR_ITERATIONS) -> ForwardResult | None:
-        """Equilibrium under ``loads`` by Newton from free coordinates ``guess``
-        (n_free,) that a first-order prediction put close, with the exact tangent (true
-        stresses) and no load stepping; the result keeps the LU of its last tangent
-        (``factorization``), within the step tolerance of the equilibrium, for its
-        derivatives. The same tolerances as :meth:`solve`; None unless they are met
-        within ``max_iterations`` steps with a falling residual (the caller then solves
-        by :meth:`solve`)."""
-        start = time.perf_counter()
-        model, settings = self.kernel, self.settings
-        u = np.asarray(loads, dtype=float)
-        p = self.kernel_coordinates(guess)
-        limit = settings.residual_tolerance * self.force_scale(u)
-        previous = math.inf
-        for iteration in range(1, max_iterations + 1):
-            r, band = model.residual_and_tangent(p, u, model.stresses(
-                model.nodal_coordinates(p)))
-            size = float(np.max(np.abs(r * self._residual_weight)))
-            if not size < previous:
-                return None
-            previous = size
-            try:
-                factorization = BandedLU.factorize(band, model.half_bandwidth)
-            except np.linalg.LinAlgError:
-                return None
-            dp = factorization.solve(-r)
-            p = p + dp
-            if np.linalg.norm(dp * self._step_weight) <= settings.step_tolerance:
-                residual = self._scaled_residual(p, u)
-                if residual <= limit:
-                    e = self._spatial_coordinates(model.nodal_coordinates(p))
-                    return ForwardResult(
-                        converged=True, status="converged", nodal_coordinates=e,
-                        newton_iterations=iteration, load_steps=1, failed_steps=0,
-                        load_factor=1.0, residual_norm=residual / self.force_scale(u),
-                        solve_time_s=time.perf_counter() - start, loads=u,
-                        free_coordinates=self.model.free_coordinates(e),
-                        stresses=model.stresses(model.nodal_coordinates(p)),
-                        factorization=factorization)
-        return None
-
     def kernel_coordinates(self, p: np.ndarray) -> np.ndarray:
         """The kernel's free coordinates of the model's free coordinates p."""
         if not self.planar:
@@ -372,6 +329,49 @@ class ForwardSolver:
             raise ValueError(f"directions: need {self.model.n_load_parameters} rows (one per "
                              f"load parameter), got shape {directions.shape}")
         return equilibrium_derivatives(self, result, directions, reuse_factorization)
+
+
+def corrected(solver: ForwardSolver, loads: np.ndarray, guess: np.ndarray,
+              max_iterations: int = CORRECTOR_ITERATIONS) -> ForwardResult | None:
+    """Equilibrium under ``loads`` by Newton from free coordinates ``guess``
+    (n_free,) that a first-order prediction put close, with the exact tangent (true
+    stresses) and no load stepping; the result keeps the LU of its last tangent
+    (``factorization``), within the step tolerance of the equilibrium, for its
+    derivatives. The same tolerances as :meth:`ForwardSolver.solve`; None unless they are met
+    within ``max_iterations`` steps with a falling residual (the caller then solves
+    by :meth:`solve`)."""
+    start = time.perf_counter()
+    model, settings = solver.kernel, solver.settings
+    u = np.asarray(loads, dtype=float)
+    p = solver.kernel_coordinates(guess)
+    limit = settings.residual_tolerance * solver.force_scale(u)
+    previous = math.inf
+    for iteration in range(1, max_iterations + 1):
+        r, band = model.residual_and_tangent(p, u, model.stresses(
+            model.nodal_coordinates(p)))
+        size = float(np.max(np.abs(r * solver._residual_weight)))
+        if not size < previous:
+            return None
+        previous = size
+        try:
+            factorization = BandedLU.factorize(band, model.half_bandwidth)
+        except np.linalg.LinAlgError:
+            return None
+        dp = factorization.solve(-r)
+        p = p + dp
+        if np.linalg.norm(dp * solver._step_weight) <= settings.step_tolerance:
+            residual = solver._scaled_residual(p, u)
+            if residual <= limit:
+                e = solver._spatial_coordinates(model.nodal_coordinates(p))
+                return ForwardResult(
+                    converged=True, status="converged", nodal_coordinates=e,
+                    newton_iterations=iteration, load_steps=1, failed_steps=0,
+                    load_factor=1.0, residual_norm=residual / solver.force_scale(u),
+                    solve_time_s=time.perf_counter() - start, loads=u,
+                    free_coordinates=solver.model.free_coordinates(e),
+                    stresses=model.stresses(model.nodal_coordinates(p)),
+                    factorization=factorization)
+    return None
 
 
 def _kernel(model: BeamModel, element: str) -> BeamModel:
