@@ -75,8 +75,9 @@ def _inverse(data: dict, repeats: int) -> dict:
         evaluations.append(statistics.median(r.evaluations for r in results[2:]))
     solve = statistics.median(warm)
     count = statistics.median(evaluations)
-    # The reduced method's unit of work is a forward solve (with its sensitivity).
+    # The unit of work is a forward solve (with its derivatives), for either method.
     return {"elements": scene.n_elements, "free": solver.problem.model.n_free,
+            "method": solver.problem.settings.method,
             "build_s": build, "warm_ms": 1e3 * solve, "iterations": count,
             "ms_per_iteration": 1e3 * solve / count,
             "reached": all(r.reached for r in results)}
@@ -152,8 +153,8 @@ def _forward_table(report: dict) -> list[str]:
 
 
 def _inverse_table(report: dict) -> list[str]:
-    return ["### Inverse statics (reduced method), stepped robot, moments at every even "
-            "node, warm targets", "",
+    return [f"### Inverse statics ({report['inverse'][0]['method']} method), stepped robot, "
+            "moments at every even node, warm targets", "",
             markdown_table(["elements", "free coordinates", "build s",
                             "warm ms per target (with check)", "forward solves",
                             "ms per forward solve", "all reached"],
@@ -182,7 +183,7 @@ def _reportmarkdown_table(report: dict) -> str:
 def _plot(report: dict, path: Path) -> None:
     fig, ax = plt.subplots(figsize=(6.5, 4.5), layout="constrained")
     for key, label in (("forward", "forward (Newton iteration)"),
-                       ("inverse", "inverse (reduced: forward solve with sensitivity)")):
+                       ("inverse", "inverse (forward solve with its derivatives)")):
         rows = report[key]
         n = np.array([r["elements"] for r in rows])
         cost = np.array([r["ms_per_iteration"] for r in rows])

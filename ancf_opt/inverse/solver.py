@@ -1,7 +1,15 @@
 """The inverse solver: made once from an :class:`.InverseProblem`, it solves any number of
-targets under any actuator bounds, by the reduced method, the full-space NLP or the ISM.
+targets under any actuator bounds, by Newton, the reduced method, the full-space NLP or
+the ISM.
 
-``reduced`` (default)
+``newton`` (default)
+    The tip as a constraint, SQP in the actuator values with the exact Hessian
+    (:mod:`.newton`), from the previous result (warm), then, if that misses
+    (``retry_cold``) or there is none, from the zero-actuation equilibrium. Where it
+    misses, the reduced method's attempt follows from the same starts and, if still
+    missed, the closest-point decision, exactly as for ``reduced``; a target reached
+    that way is solved once more by Newton from there.
+``reduced``
     The moments are the unknowns and every objective evaluation is a forward solve
     (:mod:`.reduced`). Starts: the previous target's moments (warm), then, if that misses
     (``retry_cold``) or there is no previous target, the zero-moment equilibrium. Each
@@ -18,7 +26,7 @@ targets under any actuator bounds, by the reduced method, the full-space NLP or 
 ``ism``
     The paper's least squares (Eq. 67), checked by a forward solve; no bounds.
 
-A target not reached by ``reduced`` or ``nlp`` is decided by the bounded closest-point
+A target not reached by ``newton``, ``reduced`` or ``nlp`` is decided by the bounded closest-point
 problem min |tip(m) - target|^2 (reduced, tip term only) from the best moments found
 and from the zero-moment start: if it converges to a stationary point whose tip is out
 of tolerance, the target is ``unreachable`` and the result holds that closest point;
@@ -98,6 +106,15 @@ class InverseSolver:
             attempt = self.full_space.attempt(checked, anchor, previous, lower, upper)
         elif method == "newton":
             attempt = self._newton_attempt(checked, anchor, lower, upper)
+            if not self._reaches(attempt.equilibrium, checked):
+                # Where Newton misses, the reduced method's attempt from the same starts
+                # leads into the closest-point decision: the verdicts and certificates
+                # are the reduced method's (from Newton's misses alone, 2 of 1820
+                # unreachable design-study targets ended failed).
+                reduced = self._reduced_attempt(checked, anchor, lower, upper)
+                attempt = Attempt(reduced.equilibrium, f"{attempt.status}; then the reduced "
+                                  f"method: {reduced.status}", reduced.success,
+                                  attempt.iterations + reduced.iterations)
         else:
             attempt = self._reduced_attempt(checked, anchor, lower, upper)
         solve_time = time.perf_counter() - start
@@ -110,12 +127,13 @@ class InverseSolver:
                                attempt.status, attempt.success, attempt.iterations,
                                attempt.nlp_state)
             check_time = time.perf_counter() - start
+        start = time.perf_counter()
         if method != "ism" and not self._reaches(attempt.equilibrium, checked):
-            start = time.perf_counter()
             attempt = self._closest_point(checked, attempt, lower, upper)
-            if method == "newton" and self._reaches(attempt.equilibrium, checked):
-                attempt = self._newton_from_closest(checked, attempt, lower, upper)
-            solve_time += time.perf_counter() - start
+        if method == "newton" and not attempt.history and \
+                self._reaches(attempt.equilibrium, checked):
+            attempt = self._newton_from(checked, attempt, lower, upper)
+        solve_time += time.perf_counter() - start
         return verdict(self.problem, checked, method, attempt, lower, upper, solve_time,
                        check_time, self.equilibria.evaluations - evaluations)
 
@@ -205,35 +223,45 @@ class InverseSolver:
 
     # -- Newton -------------------------------------------------------------------------
     def _newton_attempt(self, target: Target, anchor, lower, upper) -> Attempt:
-        """Newton from the previous equilibrium (warm), then, if that does not reach the
-        target (``retry_cold``) or there is none, from the zero-actuation equilibrium."""
+        """Newton from the previous equilibrium (warm) and, if that does not reach the
+        target (``retry_cold``) or there is none, from the zero-actuation equilibrium,
+        the one whose tip is closer to the target first (a previous target far away is
+        a worse start than the straight robot: 60 against 18 ms per random target).
+        No further start after one that ended where the linearized tip constraint
+        cannot come closer within the bounds (likely unreachable: the reduced method and
+        the closest-point problem decide it next, and a cold Newton made the tendon
+        study slower)."""
         settings = self.problem.settings
         starts = []
         if anchor is not None:
-            starts.append(lambda: anchor)
+            starts.append(("warm", lambda: anchor))
         if anchor is None or settings.retry_cold:
-            starts.append(lambda: self._zero_moment_start(lower, upper))
+            starts.append(("cold", lambda: self._zero_moment_start(lower, upper)))
+        if len(starts) == 2 and self._tip_error(self._zero_moment_start(lower, upper),
+                                                target) < self._tip_error(anchor, target):
+            starts.reverse()
         best, iterations, statuses = None, 0, []
-        for make_start in starts:
+        for label, make_start in starts:
             outcome = self.newton.solve(target.coordinates, settings.weights, make_start(),
                                         lower, upper)
             iterations += outcome.iterations
-            statuses.append(outcome.status)
-            attempt = Attempt(outcome.equilibrium, "; then cold: ".join(statuses),
-                               outcome.converged, iterations, history=outcome.history)
+            statuses.append(f"{label}: {outcome.status}")
+            attempt = Attempt(outcome.equilibrium, "; then ".join(statuses),
+                              outcome.converged, iterations, history=outcome.history)
             if outcome.converged and self._reaches(outcome.equilibrium, target):
                 return attempt
             if best is None or self._tip_error(outcome.equilibrium, target) < \
                     self._tip_error(best.equilibrium, target):
                 best = attempt
-        return Attempt(best.equilibrium, "; then cold: ".join(statuses), best.success,
+            if outcome.infeasible:
+                break
+        return Attempt(best.equilibrium, "; then ".join(statuses), best.success,
                         iterations, history=best.history)
 
-    def _newton_from_closest(self, target: Target, attempt: Attempt, lower,
-                             upper) -> Attempt:
-        """A target that the closest-point problem reaches (Newton's linearization
-        missed it) solved once more by Newton from there, for the optimum of the
-        secondary objective; the closest point stands if that does not converge."""
+    def _newton_from(self, target: Target, attempt: Attempt, lower, upper) -> Attempt:
+        """A target that Newton missed but the reduced method or the closest-point problem
+        reached, solved once more by Newton from there, for the optimum of the stated
+        problem; the reaching attempt stands if that does not converge."""
         outcome = self.newton.solve(target.coordinates, self.problem.settings.weights,
                                     attempt.equilibrium, lower, upper)
         if not (outcome.converged and self._reaches(outcome.equilibrium, target)):
