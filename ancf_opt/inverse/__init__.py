@@ -2,8 +2,10 @@
 robot's tip on a target.
 
 The problem (:mod:`.problem`: actuation, bounds, settings) is kept apart from the solvers
-(:mod:`.solver`, which dispatches to the reduced-space method of :mod:`.reduced` and to
-the full-space NLP and ISM of :mod:`.nlp`); results are the records of :mod:`.result`.
+(:mod:`.solver`, which dispatches to Newton with the tip as a constraint, :mod:`.newton`,
+the default; the reduced-space least squares of :mod:`.reduced`; the full-space NLP of
+:mod:`.full_space` and :mod:`.nlp`; the ISM), all on the equilibrium map of
+:mod:`.equilibria`; results are the records of :mod:`.result`, verdicts :mod:`.verdict`.
 """
 from .problem import (METHODS, ActuatorBounds, Actuation, CableActuation, InverseProblem,
                       InverseSettings, Method, Weights)

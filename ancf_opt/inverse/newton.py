@@ -25,8 +25,8 @@ Hessian that is not positive definite on the constraints' null space is shifted 
 from a solution: at one the exact Hessian is used and convergence is quadratic).
 
 A target the linearized constraint cannot meet within the bounds ends the iteration as
-``infeasible``: the solver then decides it by the closest-point problem
-(:mod:`.solver`).
+``infeasible``; that, a stall or a failed line search is a miss, which the solver hands
+to the reduced method and then to the closest-point problem (:mod:`.solver`).
 """
 from __future__ import annotations
 
