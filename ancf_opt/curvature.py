@@ -63,7 +63,6 @@ class EquilibriumDerivatives:
         model, e, u = self.kernel, self.coordinates, self.loads
         lam_full = model.free_map.step(lam)
         v_full = model.free_map.step(self.kernel_sensitivity)
-        k = v_full.shape[1]
         dofs = model.element_dofs
         size = dofs.shape[1]
         blocks = np.asarray(model.evaluation.adjoint_hessian(
@@ -74,7 +73,7 @@ class EquilibriumDerivatives:
             blocks = np.asarray(hessian(e[batch.dofs].T, batch.geometry.T, u[batch.slots].T,
                                         lam_full[batch.dofs].T))
             out += _contracted(blocks, z, z.shape[1])
-        return 0.5 * (out + out.T) if k else out
+        return 0.5 * (out + out.T)
 
     @property
     def _spatial_jacobian(self) -> np.ndarray:

@@ -73,8 +73,7 @@ class NewtonOutcome:
     equilibrium: the last iterate (moments [N m or N], its forward solve and dp/dm);
     converged: the scaled first-order residual and |c| are at or below the tolerance;
     infeasible: the linearized tip constraint cannot be met within the bounds;
-    history: the optimality residual of :func:`_first_order` at each iterate [-];
-    tip_multipliers: nu (n_c,) at the last iterate (least squares)."""
+    history: the optimality residual of :func:`_first_order` at each iterate [-]."""
 
     equilibrium: Equilibrium
     converged: bool
@@ -83,7 +82,6 @@ class NewtonOutcome:
     iterations: int
     evaluations: int
     history: tuple[float, ...]
-    tip_multipliers: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -105,14 +103,11 @@ class _Point:
 
 @dataclass(frozen=True)
 class _Step:
-    """The quadratic model's solution: step d (n_act,), tip multipliers nu (n_c,), bound
-    multipliers beta (n_act,) with H d + grad f + J^T nu + beta = 0 (<= 0 on a lower
-    bound, >= 0 on an upper one, 0 when free) and the actuators held on a bound (-1
-    lower, +1 upper, 0 free)."""
+    """The quadratic model's solution: step d (n_act,), tip multipliers nu (n_c,) and the
+    actuators held on a bound (-1 lower, +1 upper, 0 free)."""
 
     d: np.ndarray
     nu: np.ndarray
-    bound_multipliers: np.ndarray
     held: np.ndarray
 
 
@@ -148,7 +143,7 @@ class NewtonSolver:
             start = self.equilibria.at(x * scale, start)
         if not start.forward.converged:
             return self._outcome(start, False, False, "the start's forward solve failed",
-                                 0, before, [], None)
+                                 0, before, [])
         point = self._point(objective, x, start, exact=False)
         penalty, history, status, step = 0.0, [], "", None
         for iteration in range(settings.max_iterations + 1):
@@ -168,7 +163,7 @@ class NewtonSolver:
             if residual <= settings.kkt_tolerance:
                 return self._outcome(point.equilibrium, True, False,
                                      f"converged in {iteration} iterations", iteration,
-                                     before, history, nu)
+                                     before, history)
             if iteration == settings.max_iterations:
                 status = f"iteration limit ({settings.max_iterations}) reached"
                 break
@@ -190,7 +185,7 @@ class NewtonSolver:
             if np.linalg.norm(violation) >= (1.0 - STALLED) * np.linalg.norm(point.c) > 0:
                 return self._outcome(point.equilibrium, False, True,
                                      "the linearized tip constraint cannot come closer "
-                                     "within the bounds", iteration, before, history, nu)
+                                     "within the bounds", iteration, before, history)
             penalty = max(penalty, 1.5 * float(np.max(np.abs(step.nu), initial=0.0)))
             accepted = self._line_search(objective, point, step, penalty, lb, ub)
             if accepted is None:
@@ -198,7 +193,7 @@ class NewtonSolver:
                 break
             point = accepted
         return self._outcome(point.equilibrium, False, False, status, len(history) - 1,
-                             before, history, nu)
+                             before, history)
 
     def optimality(self, target_coordinates: np.ndarray, weights: Weights, actuation,
                    forward, lower: np.ndarray, upper: np.ndarray) -> float:
@@ -283,10 +278,10 @@ class NewtonSolver:
         return self._point(objective, x, equilibrium, point.exact)
 
     def _outcome(self, equilibrium, converged, infeasible, status, iterations, before,
-                 history, nu) -> NewtonOutcome:
+                 history) -> NewtonOutcome:
         return NewtonOutcome(equilibrium, converged, infeasible, "Newton: " + status,
                              iterations, self.equilibria.evaluations - before,
-                             tuple(history), np.zeros(0) if nu is None else nu)
+                             tuple(history))
 
 
 class _Objective:
@@ -379,8 +374,8 @@ def _quadratic_step(hessian, gradient, jacobian, c, low,
     not settle."""
     k = gradient.size
     null = _null_space(jacobian)
-    if c.size <= k and np.array_equal(_floored(null.T @ hessian @ null),
-                                      null.T @ hessian @ null):
+    reduced = null.T @ hessian @ null
+    if c.size <= k and _floored(reduced) is reduced:   # positive definite as it is
         # Mostly no bound is in the way: one KKT solve.
         kkt = np.block([[hessian, jacobian.T], [jacobian, np.zeros((c.size, c.size))]])
         try:
@@ -389,7 +384,7 @@ def _quadratic_step(hessian, gradient, jacobian, c, low,
             solution = np.full(k + c.size, np.nan)
         d = solution[:k]
         if np.all((d >= low) & (d <= high)):
-            return _Step(d, solution[k:], np.zeros(k), np.zeros(k, dtype=int)), \
+            return _Step(d, solution[k:], np.zeros(k, dtype=int)), \
                 c + jacobian @ d
     d = _reachable_step(jacobian, c, low, high)
     span = np.where(np.isfinite(high - low), np.maximum(high - low, 1e-300), 1.0)
@@ -429,7 +424,7 @@ def _quadratic_step(hessian, gradient, jacobian, c, low,
         wrong[low == high] = 0.0
         if np.max(wrong, initial=0.0) <= 1e-12 * max(float(np.max(np.abs(gradient))),
                                                      1e-300):
-            return _Step(d, nu, beta, held), c + jacobian @ d
+            return _Step(d, nu, held), c + jacobian @ d
         held[int(np.argmax(wrong))] = 0
         minimized = False
     return None
