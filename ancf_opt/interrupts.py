@@ -28,6 +28,11 @@ def solver_call() -> Iterator[None]:
     previous = signal.signal(signal.SIGINT, note)
     try:
         yield
+    except Exception:
+        # CasADi wraps the KeyboardInterrupt raised in its call into a RuntimeError.
+        if seen:
+            raise KeyboardInterrupt from None
+        raise
     finally:
         signal.signal(signal.SIGINT, previous)
     if seen:
