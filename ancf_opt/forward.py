@@ -102,8 +102,8 @@ class ForwardSolver:
         self.length_scale = float(np.sum(np.linalg.norm(np.diff(nodes, axis=0), axis=1)))
         # Positions in units of the robot length, gradients as they are (dimensionless);
         # residual rows of gradients carry N m, so divide them by the length.
-        self._step_weight = np.where(is_position, 1.0 / self.length_scale, 1.0)
-        self._residual_weight = np.where(is_position, 1.0, 1.0 / self.length_scale)
+        self.step_weight = np.where(is_position, 1.0 / self.length_scale, 1.0)
+        self.residual_weight = np.where(is_position, 1.0, 1.0 / self.length_scale)
         self._stiffness_force = float(np.max(model.bending_stiffness)) / self.length_scale**2
         if settings.method == "rootfinder":
             self._rootfinder = ca.rootfinder(
@@ -127,17 +127,19 @@ class ForwardSolver:
     def _reference_load_matrix(self) -> np.ndarray:
         """dQ_ext/du at the reference, rows scaled by the residual weights."""
         return self.kernel.load_matrix(self.kernel.reference_coordinates) \
-            * self._residual_weight[:, None]
+            * self.residual_weight[:, None]
 
-    def _scaled_residual(self, p: np.ndarray, u: np.ndarray) -> float:
-        r = self.kernel.residual(p, u) * self._residual_weight
+    def scaled_residual(self, p: np.ndarray, u: np.ndarray) -> float:
+        """|Q(p, u) w|_inf [N]: the kernel's residual with the gradients' rows (N m)
+        divided by the length (``residual_weight``); inf where it is not finite."""
+        r = self.kernel.residual(p, u) * self.residual_weight
         return float(np.max(np.abs(r))) if np.all(np.isfinite(r)) else math.inf
 
     def _newton(self, p: np.ndarray, sigma: np.ndarray, u: np.ndarray,
                 residual_limit: float, step_limit: float) -> _Newton:
         model, settings = self.kernel, self.settings
         if settings.method == "rootfinder":
-            return _rootfinder_step(self._rootfinder, self._scaled_residual, p, sigma, u,
+            return _rootfinder_step(self._rootfinder, self.scaled_residual, p, sigma, u,
                                     residual_limit)
         first_size = math.inf
         step_met = False   # the last step met the step tolerance, the residual did not
@@ -145,11 +147,11 @@ class ForwardSolver:
             if settings.method == "displacement":
                 sigma = model.stresses(model.nodal_coordinates(p))
             r, band = model.residual_and_tangent(p, u, sigma)
-            size = float(np.max(np.abs(r * self._residual_weight)))
+            size = float(np.max(np.abs(r * self.residual_weight)))
             if iteration == 1:
                 first_size = size
             if step_met:
-                floor = round_off_floor(band, model.half_bandwidth, p, self._residual_weight)
+                floor = round_off_floor(band, model.half_bandwidth, p, self.residual_weight)
                 if size <= FLOOR_MARGIN * floor:
                     return _Newton(True, p, sigma, iteration - 1, size, "", factorization,
                                    floor)
@@ -164,21 +166,21 @@ class ForwardSolver:
                 dp = factorization.solve(-r)
             except (np.linalg.LinAlgError, ValueError) as err:
                 return _Newton(False, p, sigma, iteration, math.inf, f"singular tangent: {err}")
-            step = float(np.linalg.norm(dp * self._step_weight))
+            step = float(np.linalg.norm(dp * self.step_weight))
             if not math.isfinite(step):   # NaN or inf anywhere in dp
                 return _Newton(False, p, sigma, iteration, math.inf, "non-finite Newton step")
             if settings.method == "mip":
-                p, sigma = self._predict(p, dp)
+                p, sigma = self.predict(p, dp)
             else:
                 p = p + dp
             if step > 1e3:
                 return _Newton(False, p, sigma, iteration, math.inf, f"diverged (|dp| = {step:.3g})")
             step_met = step <= step_limit
             if step_met:
-                residual = self._scaled_residual(p, u)
+                residual = self.scaled_residual(p, u)
                 if residual <= residual_limit:
                     return _Newton(True, p, sigma, iteration, residual, "", factorization)
-        residual = self._scaled_residual(p, u)
+        residual = self.scaled_residual(p, u)
         return _Newton(False, p, sigma, settings.max_step_iterations, residual,
                        f"no convergence in {settings.max_step_iterations} Newton iterations "
                        f"(scaled residual {residual:.3g})")
@@ -225,7 +227,7 @@ class ForwardSolver:
         factorization = None
         rate = None
         if np.array_equal(u_full, u_start):
-            residual = self._scaled_residual(p0, u_full)
+            residual = self.scaled_residual(p0, u_full)
             if residual <= limit:
                 s = 1.0  # already in equilibrium under these loads: nothing to step
         while s < 1.0:
@@ -242,7 +244,7 @@ class ForwardSolver:
                 if rate is None or rate[0] != s_last:
                     rate = (s_last, _load_rate(model, p_last, sigma_last, u_start + s_last * (
                         u_full - u_start), u_full - u_start, factorization))
-                p_guess, sigma_guess = self._predict(p_last, (s_try - s_last) * rate[1])
+                p_guess, sigma_guess = self.predict(p_last, (s_try - s_last) * rate[1])
             else:
                 p_guess, sigma_guess = _extrapolate(history, s_try)
             u = u_start + s_try * (u_full - u_start)
@@ -277,7 +279,7 @@ class ForwardSolver:
         converged = s >= 1.0
         _, p, sigma = history[-1]
         if not converged:
-            residual = self._scaled_residual(p, u_full)
+            residual = self.scaled_residual(p, u_full)
         elif floor:
             status = _floor_status(residual / force_scale, floor / force_scale,
                                    settings.residual_tolerance)
@@ -303,7 +305,7 @@ class ForwardSolver:
         """The model's full coordinates of the kernel's full coordinates e."""
         return self.kernel.spatial(e) if self.planar else e
 
-    def _predict(self, p: np.ndarray, dp: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def predict(self, p: np.ndarray, dp: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(p + dp, the stresses linearized along dp): the MIP update, and a Newton start."""
         model = self.kernel
         return p + dp, model.stresses(model.nodal_coordinates(p), model.free_map.step(dp))
@@ -349,7 +351,7 @@ def corrected(solver: ForwardSolver, loads: np.ndarray, guess: np.ndarray,
     for iteration in range(1, max_iterations + 1):
         r, band = model.residual_and_tangent(p, u, model.stresses(
             model.nodal_coordinates(p)))
-        size = float(np.max(np.abs(r * solver._residual_weight)))
+        size = float(np.max(np.abs(r * solver.residual_weight)))
         if not size < previous:
             return None
         previous = size
@@ -359,8 +361,8 @@ def corrected(solver: ForwardSolver, loads: np.ndarray, guess: np.ndarray,
             return None
         dp = factorization.solve(-r)
         p = p + dp
-        if np.linalg.norm(dp * solver._step_weight) <= settings.step_tolerance:
-            residual = solver._scaled_residual(p, u)
+        if np.linalg.norm(dp * solver.step_weight) <= settings.step_tolerance:
+            residual = solver.scaled_residual(p, u)
             if residual <= limit:
                 e = solver._spatial_coordinates(model.nodal_coordinates(p))
                 return ForwardResult(

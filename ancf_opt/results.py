@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .contact import ContactResult
 from .element import COORDINATES_PER_NODE
 from .forward import ForwardResult
 from .inverse import InverseResult
@@ -12,7 +13,7 @@ from .scene import LoadCase
 from .strain import cross_section_deformation
 from .target import TargetShape
 
-SCHEMA_VERSION = 9
+SCHEMA_VERSION = 10
 
 
 def tip_frame(e: np.ndarray) -> dict[str, list[float]]:
@@ -69,6 +70,32 @@ def case_record(case: LoadCase, result: ForwardResult,
         "nodal_coordinates": result.nodal_coordinates.tolist(),
         "cross_section": (_cross_section_record(model, result.nodal_coordinates)
                           if result.converged and not model.elastic.rigid_section else None),
+        "contact": contact_record(result),
+    }
+
+
+def contact_record(result: ForwardResult) -> dict | None:
+    """The contact of a converged equilibrium among obstacles (None otherwise): every
+    candidate's reference arc [m] and gap to each obstacle [m], the contacts (candidates
+    with a force) with their obstacle, point [m], normal force [N] and direction, the
+    smallest gap over the whole centre line [m], the complementarity residual and the
+    resultant contact force [N]."""
+    if not isinstance(result, ContactResult) or result.contact is None:
+        return None
+    contact = result.contact
+    names = [obstacle.name for obstacle in contact.obstacles]
+    return {
+        "obstacles": names,
+        "candidate_arc_m": contact.points.arc.tolist(),
+        "candidate_gaps_m": contact.gaps.tolist(),
+        "contacts": [{"obstacle": names[o], "arc_m": float(contact.points.arc[k]),
+                      "point": contact.positions[k].tolist(),
+                      "force_N": float(contact.forces[k, o]),
+                      "normal": contact.normals[k, o].tolist()}
+                     for k, o in zip(*np.nonzero(contact.active))],
+        "smallest_gap_m": contact.smallest_gap,
+        "complementarity": contact.complementarity,
+        "resultant_N": contact.resultant.tolist(),
     }
 
 
@@ -121,4 +148,5 @@ def inverse_record(result: InverseResult, model: BeamModel, actuation_kind: str,
         "bounds_respected": result.bounds_respected,
         "forward_converged": result.forward.converged,
         "nodal_coordinates": result.forward.nodal_coordinates.tolist(),
+        "contact": contact_record(result.forward),
     }

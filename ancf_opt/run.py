@@ -10,12 +10,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import __version__
+from .contact import ContactSolver
 from .forward import ForwardResult, ForwardSolver
 from .length_control import LengthCommand, LengthSolve, played_by_length, solve_by_length
 from .model import BeamModel
 from .inverse import InverseResult, InverseSolver
 from .results import SCHEMA_VERSION, case_record, inverse_record, target_record
-from .scene import LoadCase, Scene, build_model, inverse_problem, load_cases, target_shapes
+from .scene import (LoadCase, Scene, build_model, inverse_problem, load_cases, scene_solver,
+                    target_shapes)
 from .strain import outer_surface_axial_strain
 from .target import TargetShape
 
@@ -41,7 +43,7 @@ def run_scene(scene: Scene, progress=None) -> SceneRun:
     start = time.perf_counter()
     targets = target_shapes(scene)
     model = build_model(scene)
-    solver = ForwardSolver(model, scene.solver)
+    solver = scene_solver(scene, model)
     build_time = time.perf_counter() - start
     records, shapes = [], []
     previous: ForwardResult | None = None
@@ -74,7 +76,7 @@ def run_scene(scene: Scene, progress=None) -> SceneRun:
     return SceneRun(document, shapes, model, targets)
 
 
-def _solve_case(solver: ForwardSolver, scene: Scene, case: LoadCase,
+def _solve_case(solver: ForwardSolver | ContactSolver, scene: Scene, case: LoadCase,
                 previous: ForwardResult | None) -> tuple[ForwardResult, LengthSolve | None]:
     """One forward case: by tension, or (with cables commanded by length) the tensions
     that meet the length commands (:func:`.length_control.solve_by_length`); a length

@@ -56,5 +56,13 @@ class ForwardSettings:
         50, "cables commanded by length: Newton iterations on the tensions (each a warm "
         "forward solve)", AT_LEAST_ONE)
 
+    contact_points: int = option(
+        4, "obstacles: contact candidate points inside every element, evenly spaced (the "
+        "free nodes and every disc are candidates too; more are added where the surface "
+        "penetrates between them, :mod:`.contact.candidates`)", Range(0, 64))
+    gap_tolerance: float = option(
+        1e-10, "obstacles: penetration / L between candidates that adds a candidate there "
+        "(the centre line is projected onto every obstacle after each load step)", POSITIVE)
+
     def __post_init__(self) -> None:
         check_options(self, "solver")

@@ -70,7 +70,16 @@ def every_key_scenes() -> list[dict]:
     gravity = scene_dict(material={"density": 1200.0},
                          loads=[{"kind": "gravity", "direction": [0, 0, -1],
                                  "magnitude": 9.81}])
-    return [forward, continuum, inverse, bounded, gravity, cable_actuated]
+    obstacles = scene_dict(
+        obstacles=[{"kind": "half-space", "name": "floor", "point": [0, 0, -0.5],
+                    "normal": [0, 0, 1]},
+                   {"kind": "sphere", "centre": [0.2, 0.0, 0.3], "radius": 0.05},
+                   {"kind": "capsule", "start": [0.3, -0.1, 0.2], "end": [0.3, 0.1, 0.2],
+                    "radius": 0.02},
+                   {"kind": "box", "centre": [0.2, 0.0, -0.3], "size": [0.1, 0.1, 0.1],
+                    "rotation": [[1, 0, 0], [0, 1, 0], [0, 0, 1]]}],
+        solver={"contact_points": 4, "gap_tolerance": 1e-10})
+    return [forward, continuum, inverse, bounded, gravity, cable_actuated, obstacles]
 
 
 def read_keys() -> list[str]:

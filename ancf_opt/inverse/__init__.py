@@ -7,10 +7,10 @@ the default; the reduced-space least squares of :mod:`.reduced`; the full-space 
 :mod:`.full_space` and :mod:`.nlp`; the ISM), all on the equilibrium map of
 :mod:`.equilibria`; results are the records of :mod:`.result`, verdicts :mod:`.verdict`.
 """
-from .problem import (METHODS, ActuatorBounds, Actuation, CableActuation, InverseProblem,
+from .problem import (METHODS, WITH_CONTACT, ActuatorBounds, Actuation, CableActuation, InverseProblem,
                       InverseSettings, Method, Weights)
 from .result import InverseResult, NlpState, Outcome
 from .solver import InverseSolver
 
-__all__ = ["METHODS", "ActuatorBounds", "Actuation", "CableActuation", "InverseProblem", "InverseResult",
+__all__ = ["METHODS", "WITH_CONTACT", "ActuatorBounds", "Actuation", "CableActuation", "InverseProblem", "InverseResult",
            "InverseSettings", "InverseSolver", "Method", "NlpState", "Outcome", "Weights"]

@@ -12,10 +12,15 @@ import numpy as np
 from ..options import AT_LEAST_ONE, NON_NEGATIVE, POSITIVE, check_options, option
 from ..settings import ForwardSettings
 from ..loads import CableLoad, Moment, unit_direction
+from ..contact.obstacles import Obstacle
 from ..model import BeamModel
 
 Method = Literal["newton", "reduced", "nlp", "ism"]
 METHODS: tuple[str, ...] = get_args(Method)
+WITH_CONTACT: tuple[str, ...] = ("reduced", "ism")
+"""The methods that solve among obstacles, on the contact solver's equilibria (newton
+needs the equilibrium's second derivatives and nlp its equations; neither knows contact
+yet)."""
 Formulation = Literal["equality", "penalty"]
 ReducedSolverName = Literal["trust-region", "ipopt"]
 Hessian = Literal["exact", "limited-memory"]
@@ -178,7 +183,8 @@ class InverseSettings:
     method: Method = option(
         "newton", "newton (the tip as a constraint, SQP with exact second derivatives), "
         "reduced (weighted least squares, equilibrium by the forward solver), nlp (IPOPT "
-        "over coordinates and actuation) or ism (the paper's least squares, moments only)")
+        "over coordinates and actuation) or ism (the paper's least squares, moments only); "
+        "a scene with [[obstacles]] takes reduced (the default there) or ism")
     reduced_solver: ReducedSolverName = option(
         "trust-region", "reduced method: trust-region (bounded Gauss-Newton trust region) or "
         "ipopt on the reduced problem")
@@ -246,13 +252,18 @@ class InverseProblem:
     """What to solve: a model whose last ``actuation.count`` loads are the actuated
     moments or cables (any loads before them are constant, ``fixed_loads`` [N, N m,
     m/s^2], 3 per vector load and 1 per cable), the actuation, the settings and the
-    forward settings used to verify."""
+    forward settings used to verify; obstacles (and the discs that may touch them) make
+    every equilibrium one with contact."""
 
     model: BeamModel
     actuation: Actuation | CableActuation
     settings: InverseSettings = field(default_factory=InverseSettings)
     forward: ForwardSettings = field(default_factory=ForwardSettings)
     fixed_loads: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    obstacles: tuple[Obstacle, ...] = ()
+    """Rigid obstacles the robot must stay out of (:mod:`..contact`)."""
+    discs: tuple[tuple[float, float], ...] = ()
+    """(arc position [m], radius [m]) of every spacer disc: contact candidates."""
 
     def __post_init__(self) -> None:
         n_actuated = self.actuation.load_matrix().shape[0]

@@ -40,12 +40,12 @@ from typing import Callable
 
 import numpy as np
 
-from ..forward import ForwardSolver
+from ..contact import forward_solver
 from ..target import TargetShape
 from .full_space import FullSpaceMethod
 from .newton import NewtonSolver
 from .nlp import FullSpaceNlp, InverseStaticsModel
-from .problem import METHODS, ActuatorBounds, InverseProblem, Method, Weights
+from .problem import METHODS, WITH_CONTACT, ActuatorBounds, InverseProblem, Method, Weights
 from .equilibria import Equilibrium, EquilibriumMap
 from .reduced import (ReducedObjective, ReducedOutcome, minimize_ipopt,
                       minimize_trust_region)
@@ -61,7 +61,8 @@ class InverseSolver:
 
     def __init__(self, problem: InverseProblem):
         self.problem = problem
-        self.forward = ForwardSolver(problem.model, problem.forward)
+        self.forward = forward_solver(problem.model, problem.forward, problem.obstacles,
+                                      problem.discs)
         self.equilibria = EquilibriumMap(problem, self.forward)
         self._zero_moment: dict[bytes, Equilibrium] = {}
         self._minimize = minimize_trust_region \
@@ -93,6 +94,9 @@ class InverseSolver:
         method = method or self.problem.settings.method
         if method not in METHODS:
             raise ValueError(f"method: choose {', '.join(METHODS)}, got {method!r}")
+        if self.problem.obstacles and method not in WITH_CONTACT:
+            raise ValueError(f"method: {method!r} does not handle obstacles; choose "
+                             f"{' or '.join(WITH_CONTACT)}")
         checked = checked_target(self.problem, target)
         bounds = checked_bounds(self.problem, bounds)
         lower, upper = bounds.arrays

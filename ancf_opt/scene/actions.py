@@ -10,7 +10,7 @@ import numpy as np
 from ..cables import CHANNEL_POINTS, Cable
 from ..cross_section import CircularSection
 from ..settings import ForwardSettings
-from ..inverse import ActuatorBounds, InverseSettings
+from ..inverse import WITH_CONTACT, ActuatorBounds, InverseSettings
 from ..target import TargetError, TipTarget, control_points
 from .spec import CableSpec, CaseSpec, Discs, InverseSpec, LoadSpec, SceneError
 from .table import MAX_LOAD, Table, check_direction, check_type, node_number
@@ -249,7 +249,8 @@ def _bounds(value: Any, n: int, key: str) -> tuple[float, ...]:
     return (check_type(value, "number", key),) * n
 
 
-def read_inverse(t: Table, n_elements: int, cables: tuple[CableSpec, ...]) -> InverseSpec:
+def read_inverse(t: Table, n_elements: int, cables: tuple[CableSpec, ...],
+                 obstacles: bool = False) -> InverseSpec:
     actuation = actuation_choice(t.data)
     t.get("actuation")
     if actuation == "cables":
@@ -261,6 +262,12 @@ def read_inverse(t: Table, n_elements: int, cables: tuple[CableSpec, ...]) -> In
     else:
         nodes, axes, frame, lower, upper = _read_moment_actuation(t, n_elements)
     kwargs = t.given(InverseSettings)
+    if obstacles:
+        kwargs.setdefault("method", "reduced")
+        if kwargs["method"] not in WITH_CONTACT:
+            raise SceneError(f"inverse.method: {kwargs['method']!r} does not handle "
+                             f"[[obstacles]]; use {' or '.join(WITH_CONTACT)} (reduced is "
+                             f"the default with obstacles)")
     compare = t.get("compare_ism", actuation == "moments")
     t.finish()
     try:

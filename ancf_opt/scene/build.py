@@ -6,7 +6,9 @@ import math
 
 import numpy as np
 
+from ..contact import ContactSolver, forward_solver
 from ..cross_section import average_second_moment
+from ..forward import ForwardSolver
 from ..element import COORDINATES_PER_NODE, straight_nodal_coordinates
 from ..inverse import Actuation, CableActuation, InverseProblem
 from ..loads import CableLoad, Gravity, Load, Moment, PointForce, SectionForce, unit_direction
@@ -65,9 +67,9 @@ def is_planar(scene: Scene) -> bool:
     """True when every load, moment axis and cable keeps the robot in its body x-z plane
     (forces and gravity in the plane, at y = 0; moments about body y; cables at y = 0)
     and body y is a structure axis, so the out-of-plane coordinates can be fixed
-    exactly."""
+    exactly. A scene with obstacles is solved in 3D (:mod:`..contact`)."""
     axis = _plane_normal_axis(scene)
-    if axis is None:
+    if axis is None or scene.obstacles:
         return False
     normal = np.array(scene.base_rotation)[:, 1]
     moment_axes = [(spec.direction, spec.frame) for spec in scene.loads if spec.kind == "moment"]
@@ -172,13 +174,26 @@ def inverse_problem(scene: Scene) -> InverseProblem:
     if spec.actuation == "cables":
         actuation = CableActuation(tuple(c.name for c in scene.cables), spec.upper)
         return InverseProblem(build_model(scene), actuation, spec.settings, scene.solver,
-                              fixed_loads)
+                              fixed_loads, scene.obstacles, disc_places(scene))
     moments = tuple(Moment(*_node_location(node, scene.n_elements)) for node in spec.nodes)
     model = build_model(scene, moments)
     axes = tuple(tuple(_structure_direction(axis, spec.frame, scene).tolist())
                  for axis in spec.axes)
     actuation = Actuation(spec.nodes, axes, spec.lower, spec.upper)
-    return InverseProblem(model, actuation, spec.settings, scene.solver, fixed_loads)
+    return InverseProblem(model, actuation, spec.settings, scene.solver, fixed_loads,
+                          scene.obstacles, disc_places(scene))
+
+
+def disc_places(scene: Scene) -> tuple[tuple[float, float], ...]:
+    """(arc position [m], radius [m]) of every spacer disc: contact candidates."""
+    if scene.discs is None:
+        return ()
+    return tuple(zip(scene.discs.positions, scene.discs.radii))
+
+
+def scene_solver(scene: Scene, model: BeamModel) -> ForwardSolver | ContactSolver:
+    """The forward solver of a scene's model: with contact where it has obstacles."""
+    return forward_solver(model, scene.solver, scene.obstacles, disc_places(scene))
 
 
 def load_cases(scene: Scene) -> list[LoadCase]:

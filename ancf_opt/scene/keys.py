@@ -18,7 +18,8 @@ from typing import Any
 from ..cross_section import AVERAGE_SECOND_MOMENTS
 from ..elastic import ELASTIC_MODELS, ContinuumModel, StructuralModel
 from ..material import DENSITY_RANGE, POISSONS_RATIO_RANGE, YOUNGS_MODULUS_RANGE
-from ..options import AT_LEAST_ONE, Range, accepted_text, option_choices, \
+from ..contact.obstacles import OBSTACLE_KINDS
+from ..options import POSITIVE, AT_LEAST_ONE, Range, accepted_text, option_choices, \
     option_fields, option_kinds
 from ..settings import ForwardSettings
 from ..target import PARAMETERIZATIONS
@@ -26,6 +27,9 @@ from ..inverse import InverseSettings
 from .spec import ACTUATIONS, COORDINATE_NAMES, LOAD_FRAMES, LOAD_KINDS, LOAD_UNITS
 
 REQUIRED = "required"
+
+OBSTACLE_KIND_NAMES = tuple(OBSTACLE_KINDS)
+"""The kinds of an [[obstacles]] entry."""
 
 CONTINUUM_MAX_POISSON = 0.49
 """The largest Poisson's ratio at which the continuum element is measured (`bench
@@ -175,6 +179,31 @@ SCENE_KEYS: tuple[Key, ...] = (
         "tension limit: the inverse keeps 0 <= T <= max_tension (pull-only)"),
     Key("cables[].scaled", "bool", "", True, "true, false",
         "multiply the tension by the case parameter"),
+    Key("obstacles[].kind", "string", "", REQUIRED, OBSTACLE_KIND_NAMES,
+        "a rigid obstacle the robot's surface may touch but not enter (frictionless): the "
+        "solid side of a plane, a ball, a capsule (a cylinder with round ends: a post or a "
+        "pipe) or a box; placed in the structure frame"),
+    Key("obstacles[].name", "string", "", Described("\"<kind> <k>\""), "any",
+        "label in results and figures"),
+    Key("obstacles[].point", "3 numbers", "m", Described(REQUIRED + " for a half-space"),
+        "finite", "a point of the plane", read_as="point"),
+    Key("obstacles[].normal", "3 numbers", "-", Described(REQUIRED + " for a half-space"),
+        "not zero (any length: it is normalized)",
+        "the plane's normal, pointing out of the solid (towards the robot's side)"),
+    Key("obstacles[].centre", "3 numbers", "m", Described(REQUIRED + " for a sphere or a box"),
+        "finite", "the centre", read_as="point"),
+    Key("obstacles[].radius", "number", "m",
+        Described(REQUIRED + " for a sphere or a capsule"), POSITIVE,
+        "the ball's or the capsule's radius"),
+    Key("obstacles[].start", "3 numbers", "m", Described(REQUIRED + " for a capsule"),
+        "finite", "one end of the capsule's axis", read_as="point"),
+    Key("obstacles[].end", "3 numbers", "m", Described(REQUIRED + " for a capsule"),
+        "finite", "the other end of the capsule's axis", read_as="point"),
+    Key("obstacles[].size", "3 numbers", "m", Described(REQUIRED + " for a box"),
+        "each > 0", "the box's edge lengths along its axes", read_as="vector"),
+    Key("obstacles[].rotation", "3 x 3 numbers", "-", [[1, 0, 0], [0, 1, 0], [0, 0, 1]],
+        "a rotation (orthonormal, det +1)", "a box: its columns are the box's axes in the "
+        "structure frame"),
     Key("cases.parameter", "string", "", "scale", "any", "name of the load parameter (e.g. lambda)"),
     Key("cases.values", "list of numbers", "-", [1.0], "finite", "one load case per value"),
     Key("targets[].tip", "3 numbers", "m", REQUIRED, "within L of the base (anywhere in 3D)",

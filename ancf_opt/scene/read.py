@@ -19,6 +19,7 @@ from .actions import actuation_choice, read_cable, read_cases, \
 from .build import is_planar, load_cases
 from .robot import read_base, read_boundary, read_discs, read_elastic, read_material, \
     read_sections
+from .obstacles import check_clear, read_obstacle
 from .spec import Scene, SceneError
 from .keys import CONTINUUM_MAX_POISSON
 from .table import MAX_LOAD, Table
@@ -29,8 +30,8 @@ no leading dot, at most 100 characters."""
 
 
 TOP_LEVEL_KEYS = ("name", "description", "material", "mesh", "geometry", "base", "boundary",
-                  "elastic", "discs", "loads", "cables", "cases", "targets", "solver",
-                  "inverse")
+                  "elastic", "discs", "loads", "cables", "obstacles", "cases", "targets",
+                  "solver", "inverse")
 """The tables and keys a scene may hold at its top level."""
 
 
@@ -89,6 +90,8 @@ def parse_scene(data: dict, name: str = "scene", source: str = "") -> Scene:
             raise SceneError(f"cables[{i}].name: {cable_name!r} is also cables"
                              f"[{names.index(cable_name)}]'s name; results list cables by name")
     loads = tuple(read_load(t, i, n_elements) for i, t in enumerate(load_tables))
+    obstacles = tuple(read_obstacle(t, i) for i, t in enumerate(top.entries("obstacles")))
+    check_clear(obstacles, base_position, base_rotation, length, sections, discs)
     if any(l.kind == "gravity" for l in loads) and material.density <= 0:
         raise SceneError("material.density: gravity needs a density > 0 kg/m^3")
     cases = read_cases(top.table("cases"))
@@ -96,7 +99,7 @@ def parse_scene(data: dict, name: str = "scene", source: str = "") -> Scene:
     solver, compile_functions = read_solver(top.table("solver"))
     inverse = None
     if "inverse" in top.data:
-        inverse = read_inverse(top.table("inverse"), n_elements, cables)
+        inverse = read_inverse(top.table("inverse"), n_elements, cables, bool(obstacles))
         if not targets:
             raise SceneError("inverse: needs [[targets]] to solve for")
         if "cases" in top.data:
@@ -106,10 +109,11 @@ def parse_scene(data: dict, name: str = "scene", source: str = "") -> Scene:
     scene = Scene(scene_name, material, length, sections, average, base_position,
                   base_rotation, clamped, fixed, elastic, loads, cases, targets, solver,
                   compile_functions, str(planar) if isinstance(planar, str) else planar,
-                  inverse, source, cables, discs)
+                  inverse, source, cables, discs, obstacles)
     if planar is True and not is_planar(scene):
         raise SceneError("mesh.planar: the loads or moment axes leave the body x-z plane, "
-                         "or body y is not a structure axis; use planar = \"auto\"")
+                         "body y is not a structure axis, or there are [[obstacles]] (solved "
+                         "in 3D); use planar = \"auto\"")
     _check_load_sizes(scene)
     return scene
 

@@ -40,20 +40,26 @@ def read_sections(t: Table, n: int) -> tuple[float, tuple[CircularSection, ...],
 
 def read_base(t: Table):
     position = t.get("position")
-    rotation = t.get("rotation")
+    rotation = read_rotation(t.get("rotation"), "base.rotation")
     t.finish()
+    return position, rotation
+
+
+def read_rotation(value, key: str) -> tuple[tuple[float, float, float], ...]:
+    """A 3 x 3 rotation matrix (rows) given as lists; SceneError naming ``key``."""
     try:
-        a = np.array(rotation, dtype=float)
+        a = np.array(value, dtype=float)
     except (TypeError, ValueError):
-        raise SceneError("base.rotation: expected a 3 x 3 matrix of numbers") from None
+        raise SceneError(f"{key}: expected a 3 x 3 matrix of numbers") from None
     if a.shape != (3, 3) or not np.all(np.isfinite(a)):
-        raise SceneError("base.rotation: expected a 3 x 3 matrix of numbers")
+        raise SceneError(f"{key}: expected a 3 x 3 matrix of numbers")
     # Entries beyond 1 cannot be a rotation's (and would overflow the products below).
     if np.max(np.abs(a)) > 1.0 + 1e-9 or not (
             np.allclose(a.T @ a, np.eye(3), atol=1e-9) and np.linalg.det(a) > 0):
-        raise SceneError("base.rotation: must be a rotation (orthonormal, det = +1); its "
-                         "columns are the body axes in the structure frame (A_o, Eq. 2)")
-    return position, tuple(tuple(row) for row in a.tolist())
+        raise SceneError(f"{key}: must be a rotation (orthonormal, det = +1); its columns "
+                         f"are the {'body' if key == 'base.rotation' else 'box'} axes in the "
+                         f"structure frame" + (" (A_o, Eq. 2)" if key == "base.rotation" else ""))
+    return tuple(tuple(row) for row in a.tolist())
 
 
 def read_boundary(t: Table, n_nodes: int):

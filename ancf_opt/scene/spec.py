@@ -8,6 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..cables import Cable
+from ..contact.obstacles import Obstacle
 from ..elastic import ElasticModel
 from ..errors import BadInput
 from ..settings import ForwardSettings
@@ -142,6 +143,7 @@ class Scene:
     source: str = ""
     cables: tuple[CableSpec, ...] = ()
     discs: Discs | None = None
+    obstacles: tuple[Obstacle, ...] = ()
 
     @property
     def n_elements(self) -> int:

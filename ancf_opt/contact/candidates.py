@@ -1,0 +1,192 @@
+"""Contact candidate points: where along the robot the no-penetration constraints
+g = d(r_c(xi)) - rho >= 0 are imposed (issue 25).
+
+A candidate is a material point of the centre line, (element, xi), with the radius rho
+[m] of the surface around it there: the section's outer radius on the backbone, a
+disc's radius at a disc (a disc is taken as the ball of its radius about its centre:
+exact where an obstacle meets its rim, conservative by up to its radius against a
+surface facing its flat side). The centre line is linear in the nodal coordinates (the
+Hermite functions of Eq. 4 on r and r_x), so every candidate's position is x = x_0 + P p
+with a constant P (3, n_free): its gap's derivatives are the obstacle's, mapped by P.
+
+Which candidates: every node whose position is free, ``contact_points`` evenly spaced
+interior points of every element, and every disc. Between candidates a contact is not
+missed: after each converged load step the solver projects each element's centre line
+onto each obstacle (:func:`element_minima`, the smallest gap over xi in [0, 1]) and adds
+a candidate wherever that gap is below -``gap_tolerance`` L, then solves that step again
+(:mod:`.statics`).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..element import COORDINATES_PER_NODE, GRADIENT_X, POSITION, hermite
+from ..model import BeamModel
+from .obstacles import Obstacle
+
+SAMPLES_PER_ELEMENT = 32
+"""Samples of xi per element that bracket the projection's minimum before refinement."""
+
+REFINEMENTS = 40
+"""Golden-section steps of the projection (each shrinks the bracket by 0.618: 40 reach
+1e-8 of a sample interval)."""
+
+
+def _centre_line_rows(model: BeamModel, element: int, xi: float) -> np.ndarray:
+    """S_c (3, n_coords): the centre line r_c(xi) of ``element`` as rows on the full
+    coordinates e (the Hermite functions on its nodes' r and l r_x)."""
+    length = model.properties[element, 0]
+    h1, h2, h3, h4 = hermite(xi)
+    rows = np.zeros((3, model.reference_coordinates.size))
+    first = COORDINATES_PER_NODE * element
+    for node_start, (w_r, w_x) in ((first, (h1, length * h2)),
+                                   (first + COORDINATES_PER_NODE, (h3, length * h4))):
+        rows[:, node_start + POSITION:node_start + POSITION + 3] += w_r * np.eye(3)
+        rows[:, node_start + GRADIENT_X:node_start + GRADIENT_X + 3] += w_x * np.eye(3)
+    return rows
+
+
+@dataclass(frozen=True, eq=False)
+class ContactPoints:
+    """m candidates: ``element`` (m,) int, ``xi`` (m,) [-], ``radius`` (m,) [m] of the
+    surface about the centre line there, ``arc`` (m,) [m] their reference arc
+    positions; positions x = ``offset`` + ``matrix`` @ p: offset (m, 3) [m], matrix
+    (m, 3, n_free) [m/m, m]; ``columns`` (m, k) int: the free coordinates each
+    candidate's position depends on (its element's)."""
+
+    element: np.ndarray
+    xi: np.ndarray
+    radius: np.ndarray
+    arc: np.ndarray
+    offset: np.ndarray
+    matrix: np.ndarray
+    columns: tuple[np.ndarray, ...]
+
+    @staticmethod
+    def build(model: BeamModel, places: list[tuple[int, float, float]]) -> "ContactPoints":
+        """Candidates at ``places``: (element, xi, radius [m]) each."""
+        free_map = model.free_map
+        lengths = model.properties[:, 0]
+        starts = np.concatenate([[0.0], np.cumsum(lengths)])
+        offsets, matrices, columns = [], [], []
+        for element, xi, _ in places:
+            rows = _centre_line_rows(model, element, xi)
+            offsets.append(rows @ free_map.held)
+            matrix = free_map.reduce(rows.T).T
+            matrices.append(matrix)
+            columns.append(np.flatnonzero(np.any(matrix != 0, axis=0)))
+        n_free = model.n_free
+        return ContactPoints(
+            np.array([p[0] for p in places], dtype=int),
+            np.array([p[1] for p in places], dtype=float),
+            np.array([p[2] for p in places], dtype=float),
+            np.array([starts[e] + xi * lengths[e] for e, xi, _ in places], dtype=float),
+            np.array(offsets).reshape(-1, 3),
+            np.array(matrices).reshape(-1, 3, n_free), tuple(columns))
+
+    @property
+    def size(self) -> int:
+        return int(self.element.size)
+
+    def positions(self, p: np.ndarray) -> np.ndarray:
+        """(m, 3) [m]: the candidates' centre-line points at free coordinates p."""
+        return self.offset + self.matrix @ p
+
+    def with_places(self, model: BeamModel,
+                    places: list[tuple[int, float, float]]) -> "ContactPoints":
+        """These candidates and new ones at ``places`` after them."""
+        new = ContactPoints.build(model, places)
+        return ContactPoints(
+            np.concatenate([self.element, new.element]), np.concatenate([self.xi, new.xi]),
+            np.concatenate([self.radius, new.radius]), np.concatenate([self.arc, new.arc]),
+            np.concatenate([self.offset, new.offset]),
+            np.concatenate([self.matrix, new.matrix]), self.columns + new.columns)
+
+
+def default_candidates(model: BeamModel, interior: int,
+                       discs: tuple[tuple[float, float], ...] = ()) -> ContactPoints:
+    """The nodes whose position is free and ``interior`` evenly spaced points inside
+    every element, with the element's outer radius; and a candidate at every disc
+    (arc position [m], radius [m])."""
+    lengths, radii = model.properties[:, 0], model.properties[:, 3]
+    starts = np.concatenate([[0.0], np.cumsum(lengths)])
+    free = model.free_map.is_free
+    places = []
+    for element in range(model.n_elements):
+        for node_end, xi in ((0, 0.0), (1, 1.0)):
+            node = element + node_end
+            if node_end == 1 and element + 1 < model.n_elements:
+                continue   # the next element's start
+            position = COORDINATES_PER_NODE * node + POSITION + np.arange(3)
+            if free[position].any():
+                places.append((element, xi, float(radii[element])))
+        places += [(element, k / (interior + 1), float(radii[element]))
+                   for k in range(1, interior + 1)]
+    for arc, radius in discs:
+        element = min(int(np.searchsorted(starts, arc, side="right")) - 1,
+                      model.n_elements - 1)
+        places.append((element, (arc - starts[element]) / lengths[element], radius))
+    return ContactPoints.build(model, places)
+
+
+def _centre_lines(model: BeamModel, e: np.ndarray, xi: np.ndarray) -> np.ndarray:
+    """(n_elements, k, 3) [m]: element j's centre line at its parameters xi[j] (xi
+    (n_elements, k)), from nodal coordinates e."""
+    nodes = e.reshape(-1, COORDINATES_PER_NODE)
+    r = nodes[:, None, POSITION:POSITION + 3]
+    l_r_x = nodes[:, None, GRADIENT_X:GRADIENT_X + 3]
+    lengths = model.properties[:, 0][:, None, None]
+    h1, h2, h3, h4 = (h[:, :, None] for h in hermite(xi))
+    return (h1 * r[:-1] + h2 * lengths * l_r_x[:-1] + h3 * r[1:]
+            + h4 * lengths * l_r_x[1:])
+
+
+@dataclass(frozen=True)
+class ElementMinima:
+    """Per element and obstacle, the smallest gap of the backbone surface over xi in
+    [0, 1]: ``gap`` (n_elements, n_obstacles) [m] and where, ``xi`` (same shape)."""
+
+    gap: np.ndarray
+    xi: np.ndarray
+
+
+def element_minima(model: BeamModel, e: np.ndarray,
+                   obstacles: tuple[Obstacle, ...]) -> ElementMinima:
+    """The projection of every element's centre line onto every obstacle at nodal
+    coordinates e: the smallest d(r_c(xi)) - rho_element, from the best of
+    SAMPLES_PER_ELEMENT + 1 samples refined by golden section within its neighbours."""
+    n_el = model.n_elements
+    radius = model.properties[:, 3]
+    grid = np.linspace(0.0, 1.0, SAMPLES_PER_ELEMENT + 1)
+    samples = _centre_lines(model, e, np.broadcast_to(grid, (n_el, grid.size)))
+    gaps = np.empty((n_el, len(obstacles)))
+    where = np.empty((n_el, len(obstacles)))
+    ratio = (np.sqrt(5.0) - 1.0) / 2.0
+    for k, obstacle in enumerate(obstacles):
+        def gap(xi: np.ndarray) -> np.ndarray:
+            points = _centre_lines(model, e, xi[:, None]).reshape(-1, 3)
+            return obstacle.distance(points).value - radius
+
+        sampled = obstacle.distance(samples.reshape(-1, 3)).value.reshape(n_el, -1) \
+            - radius[:, None]
+        best = np.argmin(sampled, axis=1)
+        # Golden section on the two sample intervals beside the best sample.
+        a = grid[np.maximum(best - 1, 0)]
+        b = grid[np.minimum(best + 1, SAMPLES_PER_ELEMENT)]
+        c, d = b - ratio * (b - a), a + ratio * (b - a)
+        fc, fd = gap(c), gap(d)
+        for _ in range(REFINEMENTS):
+            left = fc < fd   # the minimum is in [a, d]
+            a, b = np.where(left, a, c), np.where(left, d, b)
+            c, d = np.where(left, b - ratio * (b - a), d), np.where(left, c, a + ratio * (b - a))
+            value = gap(np.where(left, c, d))
+            fc, fd = np.where(left, value, fd), np.where(left, fc, value)
+        refined_xi, refined = np.where(fc < fd, c, d), np.minimum(fc, fd)
+        at_best = sampled[np.arange(n_el), best]
+        use = refined < at_best
+        gaps[:, k] = np.where(use, refined, at_best)
+        where[:, k] = np.where(use, refined_xi, grid[best])
+    return ElementMinima(gaps, where)
+

@@ -1,0 +1,339 @@
+"""Forward statics with frictionless contact (issue 25): the equilibrium of Eq. 38 with
+the robot's surface kept out of rigid obstacles,
+
+    Q(p, u) - J(p)^T lambda = 0,    g(p) >= 0,    lambda >= 0,    lambda_k g_k = 0,
+
+g the gaps of the contact candidates (:mod:`.candidates`) to every obstacle, J = dg/dp,
+lambda the normal contact forces [N]: the minimum of the potential subject to the
+contact constraints. Solved by Newton's method on these conditions (sequential
+quadratic programming): each step is the quadratic program of the linearization,
+
+    K~ dp - J^T lambda = -Q,   w = g + J dp >= 0,   lambda >= 0,   lambda . w = 0,
+
+K~ = K - sum lambda_k H_k the tangent with the contact forces' share (H_k = d2 g_k/dp2,
+the obstacle's curvature mapped to the coordinates), solved in the forces alone: with
+the banded LU of K~, dp = K~^-1 (-Q) + X lambda, X = K~^-1 J^T, it is the linear
+complementarity problem of S = J X (:mod:`.complementarity`), over the candidates near
+an obstacle. Near the solution the contacts stop changing and the iteration is Newton's
+on the equalities of the touching ones: quadratic, forces exactly 0 where a gap is open,
+gaps 0 to Newton's accuracy where a force acts. The stresses follow the mixed (MIP)
+update of :mod:`..forward`. The load is applied in
+steps (halved on failure, grown when easy), each started from the secant prediction of
+the last two, so contacts open and close along the path; after every converged step the
+centre line is projected onto the obstacles and a candidate is added wherever the
+surface penetrates between candidates, and the step solved again.
+
+The solve runs on the 3D element (an obstacle can push out of any plane).
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..arguments import real_array
+from ..banded import BandedLU
+from ..forward import ForwardResult, ForwardSolver
+from ..model import BeamModel
+from ..settings import ForwardSettings
+from .complementarity import nonnegative_quadratic
+from .gaps import add_contact_curvature, linearized_gaps
+from .candidates import ContactPoints, default_candidates, element_minima
+from .obstacles import Obstacle
+
+MAX_INSERTIONS = 16
+"""Rounds of candidate insertion in one load step before it counts as failed."""
+
+NEAR = 0.25
+"""Constraints with a gap below NEAR L (or carrying a force) enter a Newton step."""
+
+
+@dataclass(frozen=True)
+class ContactState:
+    """The contact at an equilibrium, per candidate (m) and obstacle (n_o):
+    ``gaps`` (m, n_o) [m] (surface to obstacle), ``forces`` (m, n_o) [N] (normal
+    contact forces lambda >= 0), ``normals`` (m, n_o, 3) (the obstacle's outward
+    normals, the forces' directions), ``positions`` (m, 3) [m] (the candidates'
+    centre-line points); ``points`` the candidates, ``obstacles`` the obstacles;
+    ``complementarity`` max |lambda g| /
+    (force scale x L) [-]; ``smallest_gap`` [m] over the whole centre line (every
+    element projected onto every obstacle, and every disc)."""
+
+    points: ContactPoints
+    obstacles: tuple[Obstacle, ...]
+    gaps: np.ndarray
+    forces: np.ndarray
+    normals: np.ndarray
+    positions: np.ndarray
+    complementarity: float
+    smallest_gap: float
+
+    @property
+    def active(self) -> np.ndarray:
+        """(m, n_o) bool: the candidates in contact (force > 0)."""
+        return self.forces > 0
+
+    @property
+    def resultant(self) -> np.ndarray:
+        """(3,) [N]: the sum of the contact forces on the robot."""
+        return np.einsum("ko,koi->i", self.forces, self.normals)
+
+
+@dataclass
+class ContactResult(ForwardResult):
+    """A forward result with its contact state (None when it did not converge)."""
+
+    contact: ContactState | None = None
+
+
+@dataclass
+class _Step:
+    converged: bool
+    p: np.ndarray
+    forces: np.ndarray
+    iterations: int
+    residual: float
+    reason: str = ""
+
+
+def forward_solver(model: BeamModel, settings: ForwardSettings,
+                   obstacles: tuple[Obstacle, ...] = (),
+                   discs: tuple[tuple[float, float], ...] = ()) -> "ForwardSolver | ContactSolver":
+    """The forward solver of a model: with contact where there are obstacles."""
+    if obstacles:
+        return ContactSolver(model, settings, obstacles, discs)
+    return ForwardSolver(model, settings)
+
+
+class ContactSolver:
+    """Forward statics of one BeamModel among ``obstacles``; build once, ``solve`` for
+    many loads. ``discs``: (arc position [m], radius [m]) of every spacer disc, each a
+    contact candidate of its radius."""
+
+    planar = False
+
+    def __init__(self, model: BeamModel, settings: ForwardSettings,
+                 obstacles: tuple[Obstacle, ...],
+                 discs: tuple[tuple[float, float], ...] = ()):
+        self.forward = ForwardSolver(model, dataclasses.replace(settings, element="spatial"))
+        self.model = self.kernel = model
+        self.settings = settings
+        self.obstacles = tuple(obstacles)
+        self.candidates = default_candidates(model, settings.contact_points, discs)
+        self.length_scale = self.forward.length_scale
+        self.gap_tolerance = settings.gap_tolerance * self.length_scale
+        # Which constraints count as active: lambda - c g > 0 with c = force / length,
+        # the round-off of a touching gap (1e-3 of its tolerance) not enough to enter.
+        self._entry = 1e-3 * self.gap_tolerance
+
+    def force_scale(self, u: np.ndarray) -> float:
+        return self.forward.force_scale(u)
+
+    def kernel_coordinates(self, p: np.ndarray) -> np.ndarray:
+        return p
+
+    # -- one load step --------------------------------------------------------------------
+    def _newton(self, points: ContactPoints, p: np.ndarray, forces: np.ndarray,
+                u: np.ndarray, residual_limit: float, step_limit: float) -> _Step:
+        model, settings = self.model, self.settings
+        weight = self.forward.residual_weight
+        sigma = model.stresses(model.nodal_coordinates(p))
+        step = math.inf
+        for iteration in range(1, settings.max_step_iterations + 1):
+            r, band = model.residual_and_tangent(p, u, sigma)
+            constraints = linearized_gaps(self.obstacles, points, p)
+            g, jacobian = constraints.gaps, constraints.jacobian
+            residual = float(np.max(np.abs((r - jacobian.T @ forces) * weight)))
+            if not math.isfinite(residual):
+                return _Step(False, p, forces, iteration, math.inf, "non-finite residual")
+            touching = forces > 0
+            if (step <= step_limit and residual <= residual_limit
+                    and np.all(g >= -self.gap_tolerance)
+                    and np.all(np.abs(g[touching]) <= self.gap_tolerance)):
+                return _Step(True, p, forces, iteration - 1, residual)
+            add_contact_curvature(band, self.model.half_bandwidth, points, constraints, forces)
+            # The constraints within reach of this step: a far obstacle's linearization
+            # says nothing about it.
+            near = np.flatnonzero((g < NEAR * self.length_scale) | touching)
+            try:
+                factorization = BandedLU.factorize(band, model.half_bandwidth)
+                dp = factorization.solve(-r)
+                new_forces = np.zeros_like(forces)
+                if near.size:
+                    j_near = jacobian[near]
+                    x = factorization.solve(np.ascontiguousarray(j_near.T)).reshape(
+                        model.n_free, -1)
+                    schur = j_near @ x
+                    solved = nonnegative_quadratic(0.5 * (schur + schur.T),
+                                                   g[near] + j_near @ dp, self._entry)
+                    if solved is None:
+                        return _Step(False, p, forces, iteration, math.inf,
+                                     "contact step: the tangent is not positive definite")
+                    new_forces[near] = solved
+                    dp = dp + x @ solved
+            except (np.linalg.LinAlgError, ValueError) as err:
+                return _Step(False, p, forces, iteration, math.inf,
+                             f"singular tangent: {err}")
+            step = float(np.linalg.norm(dp * self.forward.step_weight))
+            if not math.isfinite(step) or step > 1e3:
+                return _Step(False, p, forces, iteration, math.inf,
+                             f"diverged (|dp| = {step:.3g})")
+            # The mixed (MIP) update of the forward solver: the stresses linearized along
+            # the step, which keeps Newton from wandering after large rotations.
+            (p, sigma), forces = self.forward.predict(p, dp), new_forces
+        return _Step(False, p, forces, settings.max_step_iterations, math.inf,
+                     f"no convergence in {settings.max_step_iterations} contact Newton "
+                     f"iterations")
+
+    def _penetrations(self, p: np.ndarray) -> list[tuple[int, float, float]]:
+        """Where the backbone surface penetrates an obstacle between candidates by more
+        than the gap tolerance: (element, xi, radius) of each new candidate."""
+        minima = element_minima(self.model, self.model.nodal_coordinates(p), self.obstacles)
+        places = []
+        for element, k in zip(*np.nonzero(minima.gap < -self.gap_tolerance)):
+            places.append((int(element), float(minima.xi[element, k]),
+                           float(self.model.properties[element, 3])))
+        return places
+
+    # -- the solve ------------------------------------------------------------------------
+    def solve(self, loads: np.ndarray, initial: ForwardResult | None = None,
+              guess: np.ndarray | None = None) -> ContactResult:
+        """Equilibrium with contact under the load vector u (3 n_loads,) [N, N m, m/s^2];
+        ``initial`` a converged result of this solver to continue from (its loads start the
+        load path, its candidates and contact forces the iteration), ``guess`` predicted
+        free coordinates (n_free,) under the full loads (the first step is then the whole
+        increment)."""
+        model, settings = self.model, self.settings
+        u_full = real_array(loads, "loads", (model.n_load_parameters,))
+        start = time.perf_counter()
+        points = self.candidates
+        n_o = len(self.obstacles)
+        if isinstance(initial, ContactResult) and initial.contact is not None:
+            points = initial.contact.points
+            p0, forces0 = initial.free_coordinates, initial.contact.forces.ravel()
+            u_start = initial.loads
+        elif initial is not None:
+            raise TypeError("initial: expected a converged ContactResult of this solver")
+        else:
+            p0 = model.free_coordinates(model.reference_coordinates)
+            forces0 = np.zeros(points.size * n_o)
+            u_start = np.zeros_like(u_full)
+        force_scale = self.force_scale(u_full)
+        history = [(0.0, p0, forces0)]
+        s, ds = 0.0, settings.initial_load_step
+        if guess is not None:
+            guess = real_array(guess, "guess (free coordinates)", (model.n_free,))
+            ds = 1.0
+        iterations = steps = failed = 0
+        status, residual = "", math.nan
+        while s < 1.0:
+            elapsed = time.perf_counter() - start
+            if iterations >= settings.max_iterations or elapsed > settings.time_limit_s:
+                status = (f"budget exhausted at load factor {s:.4g} after {iterations} "
+                          f"Newton iterations and {elapsed:.3g} s")
+                break
+            s_try = min(1.0, s + ds)
+            p_guess, forces_guess = self._predict(history, s_try, guess, p0)
+            u = u_start + s_try * (u_full - u_start)
+            final = s_try >= 1.0
+            tolerance = settings.step_tolerance if final else settings.path_tolerance
+            limit = (settings.residual_tolerance if final else settings.path_tolerance) \
+                * force_scale
+            outcome = self._newton(points, p_guess, forces_guess, u, limit, tolerance)
+            iterations += outcome.iterations
+            rounds = 0
+            while outcome.converged and (places := self._penetrations(outcome.p)):
+                rounds += 1
+                if rounds > MAX_INSERTIONS:
+                    outcome = _Step(False, outcome.p, outcome.forces, 0, math.inf,
+                                    f"still penetrating after {MAX_INSERTIONS} rounds of "
+                                    f"added contact candidates")
+                    break
+                points = points.with_places(model, places)
+                history = [(h[0], h[1], np.concatenate([h[2], np.zeros(len(places) * n_o)]))
+                           for h in history]
+                forces = np.concatenate([outcome.forces, np.zeros(len(places) * n_o)])
+                outcome = self._newton(points, outcome.p, forces, u, limit, tolerance)
+                iterations += outcome.iterations
+            if outcome.converged:
+                s, steps, residual = s_try, steps + 1, outcome.residual
+                history = history[-1:] + [(s, outcome.p, outcome.forces)]
+                if outcome.iterations <= settings.grow_below // 2:
+                    ds *= 4.0
+                elif outcome.iterations <= settings.grow_below:
+                    ds *= 2.0
+                continue
+            failed += 1
+            ds = 0.5 * (s_try - s)
+            status = outcome.reason
+            if ds < settings.min_load_step:
+                status = (f"load step fell below {settings.min_load_step:g} at load factor "
+                          f"{s:.4g}: {outcome.reason}")
+                break
+        converged = s >= 1.0
+        _, p, forces = history[-1]
+        e = model.nodal_coordinates(p)
+        contact = self._state(points, p, forces, force_scale) if converged else None
+        if not converged:
+            residual = self.forward.scaled_residual(p, u_full)
+        return ContactResult(
+            converged=converged, status="converged" if converged else status,
+            nodal_coordinates=e, newton_iterations=iterations, load_steps=steps,
+            failed_steps=failed, load_factor=s, residual_norm=residual / force_scale,
+            solve_time_s=time.perf_counter() - start,
+            loads=u_start + s * (u_full - u_start), free_coordinates=p,
+            stresses=model.stresses(e), contact=contact)
+
+    def _predict(self, history, s_next: float, guess, p0):
+        """(p, lambda) to start the step to load factor s_next: the secant through the
+        last two converged steps (forces kept >= 0), or along the guess."""
+        if guess is not None and len(history) == 1:
+            return p0 + s_next * (guess - p0), history[0][2]
+        if len(history) == 1:
+            return history[0][1], history[0][2]
+        (s0, p_a, f_a), (s1, p_b, f_b) = history[-2], history[-1]
+        w = (s_next - s1) / (s1 - s0)
+        return p_b + w * (p_b - p_a), np.maximum(f_b + w * (f_b - f_a), 0.0)
+
+    def _state(self, points: ContactPoints, p: np.ndarray, forces: np.ndarray,
+               force_scale: float) -> ContactState:
+        constraints = linearized_gaps(self.obstacles, points, p)
+        shape = (points.size, len(self.obstacles))
+        minima = element_minima(self.model, self.model.nodal_coordinates(p), self.obstacles)
+        gaps = constraints.gaps.reshape(shape)
+        return ContactState(
+            points, self.obstacles, gaps, forces.reshape(shape),
+            constraints.normals.reshape(shape + (3,)),
+            constraints.positions,
+            float(np.max(np.abs(forces * constraints.gaps), initial=0.0))
+            / (force_scale * self.length_scale),
+            float(min(np.min(minima.gap), np.min(gaps))))
+
+    # -- derivatives ----------------------------------------------------------------------
+    def load_sensitivity(self, result: ForwardResult, directions: np.ndarray) -> np.ndarray:
+        """dp/du @ directions (n_free, k) at the equilibrium ``result`` with its contacts
+        held (the active gaps stay 0): dp = (I - X S^-1 J_A) K~^-1 dQ_ext/du du, K~ the
+        tangent with the contact curvature, X = K~^-1 J_A^T, S = J_A X. Exact where every
+        active contact carries a force > 0 (strict complementarity)."""
+        if not isinstance(result, ContactResult) or result.contact is None:
+            raise ValueError("result: load_sensitivity needs a converged ContactResult")
+        directions = real_array(directions, "directions")
+        model, contact = self.model, result.contact
+        p, u = result.free_coordinates, result.loads
+        e = model.nodal_coordinates(p)
+        _, band = model.residual_and_tangent(p, u, model.stresses(e))
+        constraints = linearized_gaps(self.obstacles, contact.points, p)
+        forces = contact.forces.ravel()
+        add_contact_curvature(band, model.half_bandwidth, contact.points, constraints, forces)
+        factorization = BandedLU.factorize(band, model.half_bandwidth)
+        dp = factorization.solve(model.load_matrix(e) @ directions)
+        active = forces > 0
+        if active.any():
+            j_active = constraints.jacobian[active]
+            x = factorization.solve(np.ascontiguousarray(j_active.T)).reshape(
+                model.n_free, -1)
+            dp = dp - x @ np.linalg.solve(j_active @ x, j_active @ dp)
+        return dp
