@@ -127,13 +127,16 @@ class NumpyAssembly:
         return np.array(model.evaluation.stress(ee, model.element_reference, model.properties.T,
                                              dd))
 
-    def residual(self, p: np.ndarray, u: np.ndarray) -> np.ndarray:
+    def full_residual(self, e: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """Q_k - Q_ext (n_coords,) on every coordinate, the held ones included."""
         model = self.model
-        e = model.nodal_coordinates(p)
         qk = model.evaluation.forces(e[model.element_dofs].T, model.element_reference,
                                   model.properties.T)
-        r = self._assemble(qk) + model.load_terms.residual(e, u, with_tangent=False)[0]
-        return model.free_map.reduce(r)
+        return self._assemble(qk) + model.load_terms.residual(e, u, with_tangent=False)[0]
+
+    def residual(self, p: np.ndarray, u: np.ndarray) -> np.ndarray:
+        return self.model.free_map.reduce(self.full_residual(
+            self.model.nodal_coordinates(p), u))
 
     def residual_and_tangent(self, p: np.ndarray, u: np.ndarray, sigma: np.ndarray):
         model = self.model

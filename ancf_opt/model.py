@@ -241,6 +241,12 @@ class BeamModel:
         """Q(p, u) = Q_k - Q_ext restricted to the free coordinates (n_free,)."""
         return self.evaluation.backend.residual(p, u)
 
+    def generalized_forces(self, e: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """Q_k - Q_ext (n_coords,) [N, N m] at full coordinates e on every coordinate: at
+        an equilibrium the held rows are what the supports take (their reactions with the
+        sign reversed). Evaluated in numpy (checks and reports, not the Newton loop)."""
+        return self.evaluation.numpy_assembly.full_residual(e, u)
+
     def residual_and_tangent(self, p: np.ndarray, u: np.ndarray, sigma: np.ndarray):
         """(Q (n_free,), banded tangent dQ/dp in the layout of LAPACK's gbtrf: (3 b + 1,
         n_free), Fortran order, K[i, j] at [2 b + i - j, j], the first b rows left for the

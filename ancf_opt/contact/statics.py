@@ -35,7 +35,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..arguments import real_array
-from ..banded import BandedLU
+from ..banded import FLOOR_MARGIN, BandedLU
 from ..forward import ForwardResult, ForwardSolver
 from ..model import BeamModel
 from ..settings import ForwardSettings
@@ -97,6 +97,8 @@ class _Step:
     iterations: int
     residual: float
     reason: str = ""
+    floor: float = 0.0
+    """The last step |dp| / L where it stalled above the step tolerance, else 0."""
 
 
 def forward_solver(model: BeamModel, settings: ForwardSettings,
@@ -141,7 +143,7 @@ class ContactSolver:
         model, settings = self.model, self.settings
         weight = self.forward.residual_weight
         sigma = model.stresses(model.nodal_coordinates(p))
-        step = math.inf
+        step = previous = math.inf
         for iteration in range(1, settings.max_step_iterations + 1):
             r, band = model.residual_and_tangent(p, u, sigma)
             constraints = linearized_gaps(self.obstacles, points, p)
@@ -150,10 +152,16 @@ class ContactSolver:
             if not math.isfinite(residual):
                 return _Step(False, p, forces, iteration, math.inf, "non-finite residual")
             touching = forces > 0
-            if (step <= step_limit and residual <= residual_limit
-                    and np.all(g >= -self.gap_tolerance)
-                    and np.all(np.abs(g[touching]) <= self.gap_tolerance)):
+            settled = (residual <= residual_limit and np.all(g >= -self.gap_tolerance)
+                       and np.all(np.abs(g[touching]) <= self.gap_tolerance))
+            if settled and step <= step_limit:
                 return _Step(True, p, forces, iteration - 1, residual)
+            if settled and step <= FLOOR_MARGIN * step_limit and step > 0.5 * previous:
+                # The steps stopped shrinking just above the tolerance: many touching
+                # candidates nearly dependent (a rod lying along a surface) make the
+                # forces' split, and so dp, as uncertain as the Schur complement is
+                # ill-conditioned. Converged there, and the status says so.
+                return _Step(True, p, forces, iteration - 1, residual, floor=step)
             add_contact_curvature(band, self.model.half_bandwidth, points, constraints, forces)
             # The constraints within reach of this step: a far obstacle's linearization
             # says nothing about it.
@@ -177,7 +185,7 @@ class ContactSolver:
             except (np.linalg.LinAlgError, ValueError) as err:
                 return _Step(False, p, forces, iteration, math.inf,
                              f"singular tangent: {err}")
-            step = float(np.linalg.norm(dp * self.forward.step_weight))
+            previous, step = step, float(np.linalg.norm(dp * self.forward.step_weight))
             if not math.isfinite(step) or step > 1e3:
                 return _Step(False, p, forces, iteration, math.inf,
                              f"diverged (|dp| = {step:.3g})")
@@ -228,7 +236,7 @@ class ContactSolver:
             guess = real_array(guess, "guess (free coordinates)", (model.n_free,))
             ds = 1.0
         iterations = steps = failed = 0
-        status, residual = "", math.nan
+        status, residual, floor = "", math.nan, 0.0
         while s < 1.0:
             elapsed = time.perf_counter() - start
             if iterations >= settings.max_iterations or elapsed > settings.time_limit_s:
@@ -260,6 +268,7 @@ class ContactSolver:
                 iterations += outcome.iterations
             if outcome.converged:
                 s, steps, residual = s_try, steps + 1, outcome.residual
+                floor = outcome.floor
                 history = history[-1:] + [(s, outcome.p, outcome.forces)]
                 if outcome.iterations <= settings.grow_below // 2:
                     ds *= 4.0
@@ -279,8 +288,15 @@ class ContactSolver:
         contact = self._state(points, p, forces, force_scale) if converged else None
         if not converged:
             residual = self.forward.scaled_residual(p, u_full)
+        elif floor:
+            status = (f"converged at the contact floor: the last steps stalled at |dp| = "
+                      f"{floor:.2g} L, within {FLOOR_MARGIN:g}x solver.step_tolerance = "
+                      f"{settings.step_tolerance:g} (nearly dependent touching candidates; "
+                      f"residual and gaps within their tolerances)")
+        else:
+            status = "converged"
         return ContactResult(
-            converged=converged, status="converged" if converged else status,
+            converged=converged, status=status,
             nodal_coordinates=e, newton_iterations=iterations, load_steps=steps,
             failed_steps=failed, load_factor=s, residual_norm=residual / force_scale,
             solve_time_s=time.perf_counter() - start,
