@@ -36,27 +36,29 @@ def _json(scene, run, path):
     write_json_atomically(path, run.document)
 
 
-def _vtk(shapes):
+def _vtk(shapes, contacts):
     def write(scene, run, path):
         from .cables import disc_rings
         from .export import write_shapes_vtk
         rims = None if scene.discs is None else [
             disc_rings(run.model, e, scene.discs.positions, scene.discs.radii)
             for _, e in shapes(run)]
-        write_shapes_vtk(shapes(run), _lengths(run), path, rims)
+        write_shapes_vtk(shapes(run), _lengths(run), path, rims, scene.obstacles,
+                         contacts(run))
     return write
 
 
 def _shapes(scene, run, path):
     from .plots import plot_shapes
-    plot_shapes(run.shapes, _lengths(run), path, f"{scene.name}: deformed shapes ({_what(scene)})")
+    plot_shapes(run.shapes, _lengths(run), path, f"{scene.name}: deformed shapes ({_what(scene)})",
+                scene.obstacles, run.contacts)
 
 
 def _shapes_3d(scene, run, path):
     from .plots import plot_robot_3d
     plot_robot_3d(run.model, run.shapes, path,
                   f"{scene.name}: deformed shapes and cables ({_what(scene)})",
-                  discs=scene.discs)
+                  discs=scene.discs, obstacles=scene.obstacles, contacts=run.contacts)
 
 
 def _strain(scene, run, path):
@@ -85,6 +87,11 @@ def _verified_shapes(run) -> list:
     return [(r.name, r.forward.nodal_coordinates) for r in _main_results(run)]
 
 
+def _verified_contacts(run) -> list:
+    from .contact import contact_of
+    return [contact_of(r.forward) for r in _main_results(run)]
+
+
 def _inverse_title(scene: Scene) -> str:
     return f"{scene.name}, {scene.n_elements} elements"
 
@@ -92,7 +99,7 @@ def _inverse_title(scene: Scene) -> str:
 def _inverse_shapes(scene, run, path):
     from .plots import plot_inverse_shapes
     plot_inverse_shapes(run.model, run.targets, run.results, path,
-                        f"{_inverse_title(scene)}: forward-verified shapes")
+                        f"{_inverse_title(scene)}: forward-verified shapes", scene.obstacles)
 
 
 def _cables(scene, run, path):
@@ -109,7 +116,8 @@ def _inverse_3d(scene, run, path):
     from .plots import plot_robot_3d
     plot_robot_3d(run.model, _verified_shapes(run), path,
                   f"{_inverse_title(scene)}: forward-verified shapes and cables",
-                  np.array([t.control_points[-1] for t in run.targets]), scene.discs)
+                  np.array([t.control_points[-1] for t in run.targets]), scene.discs,
+                  scene.obstacles, _verified_contacts(run))
 
 
 def _moments(scene, run, path):
@@ -128,11 +136,17 @@ def _cable_actuated(scene, run) -> bool:
     return scene.inverse.actuation == "cables"
 
 
+def _in_3d(scene, run) -> bool:
+    """Whether the run has a 3D view: its cables or obstacles are best seen in one."""
+    return bool(scene.cables) or bool(scene.obstacles)
+
+
 FORWARD_OUTPUTS = (
     Output("result.json", _json, figure=False),
-    Output("shapes.vtu", _vtk(lambda run: run.shapes), lambda s, run: bool(run.shapes), False),
+    Output("shapes.vtu", _vtk(lambda run: run.shapes, lambda run: run.contacts),
+           lambda s, run: bool(run.shapes), False),
     Output("shape.png", _shapes, lambda s, run: bool(run.shapes)),
-    Output("shape_3d.png", _shapes_3d, lambda s, run: bool(run.shapes) and bool(s.cables)),
+    Output("shape_3d.png", _shapes_3d, lambda s, run: bool(run.shapes) and _in_3d(s, run)),
     Output("strain.png", _strain, lambda s, run: bool(run.shapes)),
     Output("cross_section.png", _cross_section,
            lambda s, run: bool(run.shapes) and not run.model.elastic.rigid_section),
@@ -142,10 +156,11 @@ FORWARD_OUTPUTS = (
 
 INVERSE_OUTPUTS = (
     Output("result.json", _json, figure=False),
-    Output("shapes.vtu", _vtk(_verified_shapes), figure=False),
+    Output("shapes.vtu", _vtk(_verified_shapes, _verified_contacts), figure=False),
     Output("inverse_shapes.png", _inverse_shapes),
     Output("inverse_cables.png", _cables, _cable_actuated),
-    Output("inverse_shapes_3d.png", _inverse_3d, _cable_actuated),
+    Output("inverse_shapes_3d.png", _inverse_3d,
+           lambda s, run: _cable_actuated(s, run) or bool(s.obstacles)),
     Output("inverse_moments.png", _moments, lambda s, run: not _cable_actuated(s, run)),
     Output("inverse_tip_error.png", _tip_error),
     Output("target.png", _targets),

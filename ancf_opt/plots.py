@@ -11,6 +11,8 @@ import numpy as np
 from .element import AXES, COORDINATES_PER_ELEMENT, COORDINATES_PER_NODE, centre_line, \
     position
 from .cables import cable_paths, disc_rings
+from .contact import contact_of
+from .contact.drawing import draw_contact_2d, draw_forces_3d, draw_obstacle_surfaces
 from .model import BeamModel
 from .output import write_atomically
 from .strain import cross_section_deformation, green_lagrange_strains
@@ -32,13 +34,17 @@ def centre_line_points(e: np.ndarray, lengths: np.ndarray, per_element: int = 8)
 
 
 def plot_shapes(shapes: list[tuple[str, np.ndarray]], lengths: np.ndarray, path: Path,
-                title: str) -> None:
+                title: str, obstacles: tuple = (), contacts: list | None = None) -> None:
     """Deformed centre lines of all cases in their plane of largest extent, tip frames
-    drawn as the unit tangent (r_x) and the in-plane cross-section gradient."""
+    drawn as the unit tangent (r_x) and the in-plane cross-section gradient; the
+    obstacles' sections with that plane and the contact forces (``contacts``, one
+    :class:`.contact.ContactState` or None per shape) as arrows."""
     curves = [(name, centre_line_points(e, lengths), e) for name, e in shapes]
     i, j = _plane_axes([c for _, c, _ in curves])
     arrow = 0.08 * float(np.sum(lengths))
     fig, ax = plt.subplots(figsize=(6.5, 5.5))
+    draw_contact_2d(ax, obstacles, contacts or [], [c for _, c, _ in curves], (i, j),
+                    float(np.sum(lengths)))
     for name, curve, e in curves:
         (line,) = ax.plot(curve[:, i], curve[:, j], lw=2, label=short_label(name))
         nodes = e.reshape(-1, COORDINATES_PER_NODE)
@@ -200,8 +206,10 @@ def plot_targets(targets: list[TargetShape], lengths: np.ndarray, path: Path,
 
 
 def plot_inverse_shapes(model: BeamModel, targets: list[TargetShape],
-                        results: dict[str, list], path: Path, title: str) -> None:
-    """Forward-verified shapes per method with the tip targets (paper Fig. 12c)."""
+                        results: dict[str, list], path: Path, title: str,
+                        obstacles: tuple = ()) -> None:
+    """Forward-verified shapes per method with the tip targets (paper Fig. 12c), the
+    obstacles' sections and the contact forces."""
     lengths = model.properties[:, 0]
     fig, axes = plt.subplots(1, len(results), figsize=(5.2 * len(results), 5.0),
                              squeeze=False, layout="constrained")
@@ -210,6 +218,8 @@ def plot_inverse_shapes(model: BeamModel, targets: list[TargetShape],
               for m, rs in results.items()}
     i, j = _plane_axes([c for cs in curves.values() for c in cs] + [tips])
     for ax, (method, rs) in zip(axes[0], results.items()):
+        draw_contact_2d(ax, obstacles, [contact_of(r.forward) for r in rs],
+                        curves[method] + [tips], (i, j), float(np.sum(lengths)))
         colours = plt.cm.viridis(np.linspace(0, 1, len(rs)))
         for result, curve, colour, tip in zip(rs, curves[method], colours, tips):
             ax.plot(curve[:, i], curve[:, j], color=colour, lw=1.5,
@@ -272,10 +282,13 @@ def plot_inverse_tip_error(results: dict[str, list], tolerance: float, path: Pat
 
 
 def plot_robot_3d(model: BeamModel, shapes: list[tuple[str, np.ndarray]], path: Path,
-                  title: str, targets: np.ndarray | None = None, discs=None) -> None:
+                  title: str, targets: np.ndarray | None = None, discs=None,
+                  obstacles: tuple = (), contacts: list | None = None) -> None:
     """3D view of deformed robots with their cables: centre line per shape (colour), its
     cables as thin lines of the same colour, the rims of its spacer discs (``discs``: a
-    :class:`.scene.spec.Discs`) in grey, the clamp, and target tips (n, 3) [m] as x."""
+    :class:`.scene.spec.Discs`) in grey, the clamp, target tips (n, 3) [m] as x, the
+    obstacles' surfaces and the contact forces (``contacts``: one
+    :class:`.contact.ContactState` or None per shape) as arrows."""
     lengths = model.properties[:, 0]
     fig = plt.figure(figsize=(7.0, 6.0), layout="constrained")
     ax = fig.add_subplot(projection="3d")
@@ -300,6 +313,10 @@ def plot_robot_3d(model: BeamModel, shapes: list[tuple[str, np.ndarray]], path: 
         points.append(np.asarray(targets))
     base = shapes[0][1][:3]
     ax.scatter(*base, marker="s", color="k", s=40, label="clamp (base)")
+    if obstacles:
+        length = float(np.sum(lengths))
+        draw_obstacle_surfaces(ax, obstacles, np.vstack(points).mean(axis=0), 1.2 * length)
+        draw_forces_3d(ax, contacts or [], length)
     cloud = np.vstack(points + [base[None, :]])
     centre, half = cloud.mean(axis=0), 0.55 * np.ptp(cloud, axis=0).max()
     for setter, c in zip((ax.set_xlim, ax.set_ylim, ax.set_zlim), centre):

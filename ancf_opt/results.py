@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .contact import ContactResult
+from .contact import contact_of
 from .element import COORDINATES_PER_NODE
 from .forward import ForwardResult
 from .inverse import InverseResult
@@ -80,9 +80,9 @@ def contact_record(result: ForwardResult) -> dict | None:
     with a force) with their obstacle, point [m], normal force [N] and direction, the
     smallest gap over the whole centre line [m], the complementarity residual and the
     resultant contact force [N]."""
-    if not isinstance(result, ContactResult) or result.contact is None:
+    contact = contact_of(result)
+    if contact is None:
         return None
-    contact = result.contact
     names = [obstacle.name for obstacle in contact.obstacles]
     return {
         "obstacles": names,

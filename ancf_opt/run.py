@@ -5,12 +5,12 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from . import __version__
-from .contact import ContactSolver
+from .contact import ContactSolver, ContactState, contact_of
 from .forward import ForwardResult, ForwardSolver
 from .length_control import LengthCommand, LengthSolve, played_by_length, solve_by_length
 from .model import BeamModel
@@ -24,13 +24,15 @@ from .target import TargetShape
 
 @dataclass
 class SceneRun:
-    """The JSON document of a run, the converged shapes and the target shapes, for
+    """The JSON document of a run, the converged shapes, their contacts (one
+    :class:`.contact.ContactState` or None per shape) and the target shapes, for
     plotting."""
 
     document: dict
     shapes: list[tuple[str, np.ndarray]]
     model: BeamModel
     targets: list[TargetShape]
+    contacts: list[ContactState | None] = field(default_factory=list)
 
     @property
     def all_converged(self) -> bool:
@@ -45,7 +47,7 @@ def run_scene(scene: Scene, progress=None) -> SceneRun:
     model = build_model(scene)
     solver = scene_solver(scene, model)
     build_time = time.perf_counter() - start
-    records, shapes = [], []
+    records, shapes, contacts = [], [], []
     previous: ForwardResult | None = None
     for case in load_cases(scene):
         result, control = _solve_case(solver, scene, case, previous)
@@ -54,6 +56,7 @@ def run_scene(scene: Scene, progress=None) -> SceneRun:
             previous = result
             shapes.append((f"{case.name}: {_loads_label(scene, case)}",
                            result.nodal_coordinates))
+            contacts.append(contact_of(result))
             strain_range = outer_surface_axial_strain(model, result.nodal_coordinates).range
         records.append(case_record(case, result, strain_range, model, control))
         if progress is not None:
@@ -73,7 +76,7 @@ def run_scene(scene: Scene, progress=None) -> SceneRun:
         "cases": records,
         "targets": [target_record(t) for t in targets],
     }
-    return SceneRun(document, shapes, model, targets)
+    return SceneRun(document, shapes, model, targets, contacts)
 
 
 def _solve_case(solver: ForwardSolver | ContactSolver, scene: Scene, case: LoadCase,

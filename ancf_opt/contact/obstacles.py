@@ -40,6 +40,41 @@ class Obstacle(Protocol):
     def distance(self, points: np.ndarray) -> Distance:
         """Signed distance, normal and curvature at ``points`` (n, 3) [m]."""
 
+    def surface(self, around: np.ndarray, size: float) -> "Surface":
+        """Triangles of its surface for figures and VTK (a plane: the square of side
+        ``size`` [m] about the point nearest ``around`` (3,) [m])."""
+
+
+@dataclass(frozen=True)
+class Surface:
+    """A triangulated surface: ``points`` (n, 3) [m], ``triangles`` (k, 3) int."""
+
+    points: np.ndarray
+    triangles: np.ndarray
+
+
+def _grid_triangles(rows: int, columns: int) -> np.ndarray:
+    """Two triangles per cell of a rows x columns grid of points numbered row-major."""
+    r, c = np.meshgrid(np.arange(rows - 1), np.arange(columns - 1), indexing="ij")
+    a = (r * columns + c).ravel()
+    return np.concatenate([np.stack([a, a + 1, a + columns], axis=1),
+                           np.stack([a + 1, a + columns + 1, a + columns], axis=1)])
+
+
+def _revolved(profile_radius: np.ndarray, profile_axial: np.ndarray, start: np.ndarray,
+              axis: np.ndarray, segments: int = 32) -> Surface:
+    """The surface swept by the profile (radius, axial position) [m] about ``axis``
+    (unit, 3) through ``start`` (3,)."""
+    helper = np.eye(3)[np.argmin(np.abs(axis))]
+    u = np.cross(axis, helper)
+    u /= np.linalg.norm(u)
+    v = np.cross(axis, u)
+    angle = np.linspace(0.0, 2 * np.pi, segments + 1)
+    ring = np.cos(angle)[:, None] * u + np.sin(angle)[:, None] * v
+    points = (start + profile_axial[:, None, None] * axis
+              + profile_radius[:, None, None] * ring[None]).reshape(-1, 3)
+    return Surface(points, _grid_triangles(len(profile_radius), segments + 1))
+
 
 def _ball(offset: np.ndarray, radius: float) -> Distance:
     """The distance |v| - radius of the offsets v (n, 3) from a centre (or an axis)
@@ -67,6 +102,16 @@ class HalfSpace:
         return Distance(value, np.broadcast_to(n, points.shape).copy(),
                         np.zeros((len(points), 3, 3)))
 
+    def surface(self, around: np.ndarray, size: float) -> Surface:
+        n = np.asarray(self.normal)
+        foot = around - ((around - np.asarray(self.point)) @ n) * n
+        u = np.cross(n, np.eye(3)[np.argmin(np.abs(n))])
+        u /= np.linalg.norm(u)
+        v = np.cross(n, u)
+        s = np.linspace(-0.5 * size, 0.5 * size, 2)
+        grid = foot + s[:, None, None] * u + s[None, :, None] * v
+        return Surface(grid.reshape(-1, 3), _grid_triangles(2, 2))
+
 
 @dataclass(frozen=True)
 class Sphere:
@@ -79,6 +124,11 @@ class Sphere:
 
     def distance(self, points: np.ndarray) -> Distance:
         return _ball(points - np.asarray(self.centre), self.radius)
+
+    def surface(self, around: np.ndarray, size: float) -> Surface:
+        polar = np.linspace(0.0, np.pi, 17)
+        return _revolved(self.radius * np.sin(polar), -self.radius * np.cos(polar),
+                         np.asarray(self.centre, dtype=float), np.array([0.0, 0.0, 1.0]))
 
 
 @dataclass(frozen=True)
@@ -108,6 +158,15 @@ class Capsule:
             out.hessian[inside] -= (np.outer(unit_axis, unit_axis)[None]
                                     / np.where(size > 0, size, 1.0)[:, None, None])
         return out
+
+    def surface(self, around: np.ndarray, size: float) -> Surface:
+        a, b = np.asarray(self.start, dtype=float), np.asarray(self.end, dtype=float)
+        length = float(np.linalg.norm(b - a))
+        axis = (b - a) / length if length > 0 else np.array([0.0, 0.0, 1.0])
+        cap = np.linspace(0.0, 0.5 * np.pi, 9)
+        radius = np.concatenate([self.radius * np.sin(cap), self.radius * np.cos(cap)])
+        axial = np.concatenate([-self.radius * np.cos(cap), length + self.radius * np.sin(cap)])
+        return _revolved(radius, axial, a, axis)
 
 
 @dataclass(frozen=True)
@@ -149,6 +208,15 @@ class Box:
             gradient[np.flatnonzero(~out), face] = sign[~out][np.arange(face.size), face]
         return Distance(value, gradient @ axes.T,
                         np.einsum("ia,nab,jb->nij", axes, hessian, axes))
+
+    def surface(self, around: np.ndarray, size: float) -> Surface:
+        corners = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)])
+        points = np.asarray(self.centre) + (0.5 * corners * np.asarray(self.size)) \
+            @ np.asarray(self.rotation).T
+        faces = [(0, 1, 3, 2), (4, 6, 7, 5), (0, 4, 5, 1), (2, 3, 7, 6), (0, 2, 6, 4),
+                 (1, 5, 7, 3)]
+        triangles = [t for a, b, c, d in faces for t in ((a, b, c), (a, c, d))]
+        return Surface(points.astype(float), np.array(triangles))
 
 
 OBSTACLE_KINDS = {"half-space": HalfSpace, "sphere": Sphere, "capsule": Capsule, "box": Box}

@@ -101,6 +101,11 @@ class _Step:
     """The last step |dp| / L where it stalled above the step tolerance, else 0."""
 
 
+def contact_of(result: ForwardResult) -> ContactState | None:
+    """The contact state of a forward result: None without obstacles or convergence."""
+    return result.contact if isinstance(result, ContactResult) else None
+
+
 def forward_solver(model: BeamModel, settings: ForwardSettings,
                    obstacles: tuple[Obstacle, ...] = (),
                    discs: tuple[tuple[float, float], ...] = ()) -> "ForwardSolver | ContactSolver":
@@ -261,9 +266,10 @@ class ContactSolver:
                                     f"added contact candidates")
                     break
                 points = points.with_places(model, places)
-                history = [(h[0], h[1], np.concatenate([h[2], np.zeros(len(places) * n_o)]))
+                added = len(places) * n_o
+                history = [(h[0], h[1], np.concatenate([h[2], np.zeros(added)]))
                            for h in history]
-                forces = np.concatenate([outcome.forces, np.zeros(len(places) * n_o)])
+                forces = np.concatenate([outcome.forces, np.zeros(added)])
                 outcome = self._newton(points, outcome.p, forces, u, limit, tolerance)
                 iterations += outcome.iterations
             if outcome.converged:
@@ -351,5 +357,8 @@ class ContactSolver:
             j_active = constraints.jacobian[active]
             x = factorization.solve(np.ascontiguousarray(j_active.T)).reshape(
                 model.n_free, -1)
-            dp = dp - x @ np.linalg.solve(j_active @ x, j_active @ dp)
+            # Least squares: touching candidates can be nearly dependent (two close
+            # together on a post), and then S is singular while the projection onto the
+            # motions that keep every active gap closed is still well defined.
+            dp = dp - x @ np.linalg.lstsq(j_active @ x, j_active @ dp, rcond=1e-10)[0]
         return dp
