@@ -111,6 +111,11 @@ class _Evaluations:
 
     def with_sensitivity(self, x: np.ndarray) -> Equilibrium:
         equilibrium = self.at(x)
+        if equilibrium is None:
+            # The forward solve failed at x (a minimizer can end on a rejected trial;
+            # among obstacles a contact change can stop a solve): the last accepted
+            # iterate is the best equilibrium known.
+            return self.anchor
         self.anchor = self.equilibria.with_sensitivity(equilibrium)
         self.known[self.anchor.moments.tobytes()] = self.anchor
         return self.anchor
