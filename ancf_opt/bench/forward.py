@@ -14,6 +14,7 @@ import time
 import numpy as np
 
 from . import exudyn_reference
+from .contact import contact_forward_markdown, contact_forward_table
 from .common import DIAMETER, EA, EI, LENGTH, NU, ROLLING_UP, YOUNG, write_report
 from .forward_cases import (MODELS, CONTINUUM_CANDIDATES, SLENDER_DIAMETERS,
     IN_PLANE_RULES, CONTINUUM_SECTIONS, DIRECTOR_ROD_AXIAL, PATHS, ELEMENT_LABELS,
@@ -95,10 +96,11 @@ def run_forward_benchmark(folder: ResultFolder, repeats: int = 5,
     for table in (_cold_compile, _rolling_up_timing, _accuracy_every_lambda,
                   _continuum_candidates, _continuum_sections, _slender_sections,
                   _inner_methods, _tip_force_references, _stepped_robot, _element_tangent,
-                  _iteration_table, _exudyn):
+                  _iteration_table, _exudyn, contact_forward_table):
         table(report, elements, repeats, compile_functions)
 
-    write_report(folder, "forward", report, forward_markdown(report, elements),
+    write_report(folder, "forward", report,
+                 forward_markdown(report, elements) + contact_forward_markdown(report),
                  ("forward_error_vs_time.png", lambda path: plot_error_against_time(report, path)))
     return report
 
