@@ -120,7 +120,8 @@ def contact_forward_markdown(report: dict) -> str:
     return ("\n### Obstacles in forward statics\n\n"
             "problems/contact_wall.toml at scale 1 (the tendon robot, 3D element, bent "
             "towards +X by A1 and back by B2), cold from the straight robot: without the "
-            "wall, with the wall out of reach, and 5 mm closer than shipped (X = 0.04 m: segment 1 leans on it on every mesh). "
+            "wall, with the wall out of reach, and 5 mm closer than shipped (X = 0.04 m: "
+            "segment 1 leans on it on every mesh). "
             "Medians of the repeated solves of this run; the last column is the ratio to "
             "the same mesh without an obstacle.\n\n" + table +
             "\n\nThe rod pressed over a cylinder (15 N at the tip, cylinder radius 0.3 m, "
