@@ -300,3 +300,18 @@ def test_newton_with_obstacles_is_refused_by_name():
     data["inverse"] = {"actuated_nodes": [9], "max_moment": 0.1, "method": "newton"}
     with pytest.raises(SceneError, match=r"^inverse.method: 'newton' does not handle"):
         parse_scene(data)
+
+
+def test_a_study_sweeps_an_obstacles_position():
+    """study.obstacle_shift moves every obstacle's placing points by the swept vector;
+    a value that is not three numbers is refused by name."""
+    from ancf_opt.study.plan import design_scene
+    base = scene_dict(obstacles=[{"kind": "capsule", "start": [0.1, -0.1, 0.2],
+                                  "end": [0.1, 0.1, 0.2], "radius": 0.02},
+                                 {"kind": "sphere", "centre": [0.2, 0.0, 0.3], "radius": 0.05}])
+    moved = parse_scene(design_scene(base, {"obstacle_shift": [0.05, 0.0, -0.01]})).obstacles
+    assert moved[0].start == pytest.approx((0.15, -0.1, 0.19))
+    assert moved[0].end == pytest.approx((0.15, 0.1, 0.19))
+    assert moved[1].centre == pytest.approx((0.25, 0.0, 0.29))
+    with pytest.raises(SceneError, match=r"^study.obstacle_shift: expected lists of three"):
+        design_scene(base, {"obstacle_shift": [0.05, 0.0]})

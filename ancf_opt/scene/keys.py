@@ -287,6 +287,9 @@ STUDY_KEYS: tuple[Key, ...] = (
     _swept("cable_count", "list of integers", "",
            "cables per segment (cables sharing a termination), equally spaced from the "
            "segment's first cable"),
+    _swept("obstacle_shift", "list of 3-number lists", "m",
+           "move every [[obstacles]] entry by this vector (structure frame): an obstacle's "
+           "position swept"),
     Key("study.required_actuation", "bool", "", False, "true, false",
         "find the smallest uniform actuator bound that reaches all [[targets]] "
         "(bisection)"),

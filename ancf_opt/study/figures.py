@@ -7,6 +7,7 @@ from pathlib import Path
 import matplotlib.pyplot as plt
 import numpy as np
 
+from ..contact.drawing import draw_obstacle_sections, draw_obstacle_surfaces
 from ..plots import save_figure
 
 SWEEP_UNITS = {"max_moment": "N m", "youngs_modulus": "Pa", "outer_diameter": "m",
@@ -44,11 +45,13 @@ def reached_region(points: np.ndarray, reached: np.ndarray):
 
 
 def plot_workspaces(rows: list[dict], designs: list[dict], path: Path, title: str,
-                    tolerance: float, base_xz: tuple[float, float] = (0.0, 0.0)) -> list:
+                    tolerance: float, base_xz: tuple[float, float] = (0.0, 0.0),
+                    obstacles: list[tuple] | None = None) -> list:
     """Reachable workspace per design: reached grid targets coloured by the forward-checked
-    tip error, unreachable ones as grey crosses, failed solves as red crosses, and the
-    reached region (:func:`reached_region`) shaded and outlined. Returns the filled
-    region's contour set per design (None where there is none)."""
+    tip error, unreachable ones as grey crosses, failed solves as red crosses, the
+    reached region (:func:`reached_region`) shaded and outlined, and each design's
+    obstacles (``obstacles``: a tuple per design) cut by the plane Y = 0.
+    Returns the filled region's contour set per design (None where there is none)."""
     from matplotlib.colors import LogNorm
     count = len(designs)
     columns = min(count, 5)
@@ -57,7 +60,7 @@ def plot_workspaces(rows: list[dict], designs: list[dict], path: Path, title: st
                              squeeze=False, layout="constrained", sharex=True, sharey=True)
     norm = LogNorm(1e-10, tolerance)
     scatter, regions = None, []
-    for ax, design in zip(axes.ravel(), designs):
+    for k, (ax, design) in enumerate(zip(axes.ravel(), designs)):
         mine = [r for r in rows if r["design"] == design["design"]]
         points = np.array([[r["x"], r["z"]] for r in mine]).reshape(-1, 2)
         reached = np.array([bool(r["reached"]) for r in mine])
@@ -76,6 +79,12 @@ def plot_workspaces(rows: list[dict], designs: list[dict], path: Path, title: st
             scatter = ax.scatter(points[reached, 0], points[reached, 1], c=errors, s=10,
                                  norm=norm, cmap="viridis")
         ax.plot([base_xz[0]], [base_xz[1]], "ks", ms=5)   # the clamp at the base
+        if obstacles and obstacles[k]:
+            span = np.vstack([points, [base_xz]])
+            margin = 0.1 * float(np.ptp(span, axis=0).max())
+            draw_obstacle_sections(ax, obstacles[k], (0, 2), 0.0,
+                                   tuple((float(span[:, a].min() - margin),
+                                          float(span[:, a].max() + margin)) for a in (0, 1)))
         ax.set_title(f"{design_label(design)}\n{design['reached']}/{design['targets']} reached",
                      fontsize=7)
         ax.set_aspect("equal", adjustable="box")
@@ -96,10 +105,11 @@ def plot_workspaces(rows: list[dict], designs: list[dict], path: Path, title: st
 
 
 def plot_workspaces_3d(rows: list[dict], designs: list[dict], path: Path, title: str,
-                       tolerance: float, base: tuple[float, float, float]) -> None:
+                       tolerance: float, base: tuple[float, float, float],
+                       obstacles: list[tuple] | None = None) -> None:
     """3D workspace per design: reached grid targets coloured by the forward-checked tip
     error, unreachable ones as small grey dots, failed solves as red crosses, the base as
-    a black square."""
+    a black square, and each design's obstacles (``obstacles``: a tuple per design)."""
     from matplotlib.colors import LogNorm
     count = len(designs)
     columns = min(count, 4)
@@ -120,6 +130,9 @@ def plot_workspaces_3d(rows: list[dict], designs: list[dict], path: Path, title:
             errors = [max(r["tip_error_L"], 1e-10) for r in mine if r["reached"]]
             scatter = ax.scatter(*points[reached].T, c=errors, s=8, norm=norm, cmap="viridis")
         ax.scatter(*base, color="k", marker="s", s=25)
+        if obstacles and obstacles[k] and len(points):
+            draw_obstacle_surfaces(ax, obstacles[k], points.mean(axis=0),
+                                   float(np.ptp(points, axis=0).max()))
         ax.set_title(f"{design_label(design)}\n{design['reached']}/{design['targets']} "
                      f"reached", fontsize=7)
         ax.set_xlabel("X [m]", fontsize=7)
@@ -154,7 +167,8 @@ def plot_study_summary(designs: list[dict], path: Path, title: str,
     left.set_xlabel(f"actuator bound ({bound}) [{unit}]")
     left.set_ylabel("fraction of workspace grid reached")
     left.grid(alpha=0.3)
-    left.legend(fontsize=7)
+    if left.get_legend_handles_labels()[0]:   # a study that does not sweep the bound has none
+        left.legend(fontsize=7)
     names = list(groups)
     required = [groups[k][0].get(required_column) for k in names]
     right.bar(range(len(names)), [r if r is not None else np.nan for r in required])

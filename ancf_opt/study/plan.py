@@ -56,6 +56,28 @@ def _cable_count(data: dict, count: Any) -> None:
     data["cables"] = cables
 
 
+OBSTACLE_POINTS = ("point", "centre", "start", "end")
+"""The keys that place an [[obstacles]] entry: an obstacle shift moves them all."""
+
+
+def _shift_obstacles(data: dict, shift: Any) -> None:
+    """Every [[obstacles]] entry moved by ``shift`` (3 numbers [m] in the structure
+    frame)."""
+    if (not isinstance(shift, list) or len(shift) != 3
+            or any(isinstance(v, bool) or not isinstance(v, (int, float)) for v in shift)):
+        raise SceneError(f"study.obstacle_shift: expected lists of three numbers [m], got "
+                         f"{shift!r}")
+    obstacles = data.get("obstacles", [])
+    if not isinstance(obstacles, list) or not all(isinstance(o, dict) for o in obstacles):
+        raise SceneError("obstacles: expected [[obstacles]] tables")
+    if not obstacles:
+        raise SceneError("study.obstacle_shift: the scene has no [[obstacles]]")
+    for obstacle in obstacles:
+        for key in OBSTACLE_POINTS:
+            if isinstance(obstacle.get(key), list) and len(obstacle[key]) == 3:
+                obstacle[key] = [a + b for a, b in zip(obstacle[key], shift)]
+
+
 SWEEPS: dict[str, Callable[[dict, Any], None]] = {
     "max_moment": _setter("inverse", "max_moment"),
     "actuated_nodes": _setter("inverse", "actuated_nodes"),
@@ -64,7 +86,8 @@ SWEEPS: dict[str, Callable[[dict, Any], None]] = {
     "elements": _setter("mesh", "elements"),
     "max_tension": _every_cable("max_tension"),
     "cable_offset": _every_cable("offset"),
-    "cable_count": _cable_count}
+    "cable_count": _cable_count,
+    "obstacle_shift": _shift_obstacles}
 """Sweepable parameters and how each changes the scene."""
 
 STUDY_FILES = ("study.csv", "designs.csv", "study.json", "summary.png", "workspace.png",

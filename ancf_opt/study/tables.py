@@ -44,12 +44,16 @@ def draw_figures(study: Study, document: dict, folder: ResultFolder) -> None:
     scene = parse_scene(design_scene(study.base, {}))
     tolerance = scene.inverse.settings.tip_tolerance
     title = f"{study.name}: reachable workspace per design"
+    # Each design's obstacles, in the order of the designs' table (a sweep can move them).
+    obstacles = [parse_scene(design_scene(study.base, design)).obstacles
+                 for design in study.designs]
     if study.workspace is not None and study.workspace.kind == "cap":
         plot_workspaces_3d(document["rows"], document["designs"], folder.path("workspace.png"),
-                           title, tolerance, scene.base_position)
+                           title, tolerance, scene.base_position, obstacles)
     elif study.workspace is not None:
         plot_workspaces(document["rows"], document["designs"], folder.path("workspace.png"),
-                        title, tolerance, (scene.base_position[0], scene.base_position[2]))
+                        title, tolerance, (scene.base_position[0], scene.base_position[2]),
+                        obstacles)
     plot_study_summary(document["designs"], folder.path("summary.png"),
                        f"{study.name}: workspace and required actuation",
                        BOUND_KEYS[study.actuation], COLUMNS[study.actuation][0],
