@@ -36,8 +36,18 @@ POSTS = {"no obstacle": None, "post at X = 0.3 m (open)": 0.3,
 it out of reach, and as shipped."""
 
 
-def _toml(name: str) -> dict:
-    return tomllib.loads((PROBLEMS / name).read_text())
+def _on_mesh(name: str, elements: int) -> dict:
+    """A shipped scene on ``elements`` elements, with every cable's termination node
+    moved to the same arc position (the shipped scenes have 16 elements; on 32 a
+    termination at node 9 would end a segment at L/4, another robot)."""
+    data = tomllib.loads((PROBLEMS / name).read_text())
+    shipped = data["mesh"]["elements"]
+    data["mesh"]["elements"] = elements
+    for cable in data.get("cables", []):
+        node = cable.get("termination", "tip")
+        if node != "tip":
+            cable["termination"] = (node - 1) * elements // shipped + 1
+    return data
 
 
 def contact_forward_table(report: dict, elements, repeats: int,
@@ -46,8 +56,7 @@ def contact_forward_table(report: dict, elements, repeats: int,
     rows = []
     for n in MESHES:
         for label, point in WALLS.items():
-            data = _toml("contact_wall.toml")
-            data["mesh"]["elements"] = n
+            data = _on_mesh("contact_wall.toml", n)
             data["cases"]["values"] = [1.0]
             data["solver"] = {"compile": compile_functions}
             data["obstacles"] = [] if point is None else [{**WALL, "point": point}]
@@ -119,7 +128,8 @@ def contact_forward_markdown(report: dict) -> str:
          for r in report["contact_wrap"]])
     return ("\n### Obstacles in forward statics\n\n"
             "problems/contact_wall.toml at scale 1 (the tendon robot, 3D element, bent "
-            "towards +X by A1 and back by B2), cold from the straight robot: without the "
+            "towards +X by A1 and back by B2; on 32 elements segment 1's cables end at "
+            "node 17, the same arc), cold from the straight robot: without the "
             "wall, with the wall out of reach, and 5 mm closer than shipped (X = 0.04 m: "
             "segment 1 leans on it on every mesh). "
             "Medians of the repeated solves of this run; the last column is the ratio to "
@@ -135,8 +145,7 @@ def contact_inverse_table(report: dict, repeats: int) -> None:
     rows = []
     for n in MESHES:
         for label, x in POSTS.items():
-            data = _toml("contact_reach.toml")
-            data["mesh"]["elements"] = n
+            data = _on_mesh("contact_reach.toml", n)
             data["inverse"]["method"] = "reduced"   # the same method in every row
             data["obstacles"] = [] if x is None else [{
                 "name": "post", "kind": "capsule", "start": [x, 0.0, 0.05],
@@ -174,7 +183,8 @@ def contact_inverse_markdown(report: dict) -> str:
           r["per_target_ms_median"] / free[r["elements"]]] for r in rows])
     return ("\n### Obstacles in inverse statics\n\n"
             "problems/contact_reach.toml's four targets beside and behind the post, warm "
-            "in sequence (the tendon robot, six pull-only cables), per mesh: without the "
+            "in sequence (the tendon robot, six pull-only cables; on 32 elements segment "
+            "1's cables end at node 17, the same arc), per mesh: without the "
             "post, with the post out of reach and as shipped, all by the reduced method "
             "(obstacles take reduced or ism). Median time per target over the repeated "
             "trajectories of this run; the last column is the ratio to the same mesh "
