@@ -40,6 +40,7 @@ from .arguments import real_array
 from .banded import FLOOR_MARGIN, BandedLU, round_off_floor
 from .curvature import EquilibriumDerivatives, equilibrium_derivatives
 from .interrupts import solver_call
+from .load_path import grown_increment, halved_increment
 from .settings import ForwardSettings
 from .model import BeamModel
 from .planar import NotPlanar, PlanarBeamModel, planar_model
@@ -262,19 +263,11 @@ class ForwardSolver:
                 kept = history[len(history) - settings.predictor_order:] \
                     if settings.predictor_order else []
                 history = kept + [(s, outcome.p, outcome.sigma)]
-                if outcome.iterations <= settings.grow_below // 2:
-                    ds *= 4.0
-                elif outcome.iterations <= settings.grow_below:
-                    ds *= 2.0
+                ds = grown_increment(ds, outcome.iterations, settings)
                 continue
             failed += 1
-            # Halve the increment that failed: the nominal one can exceed what is left of
-            # the path, and halving that would retry the same clipped step.
-            ds = 0.5 * (s_try - s)
-            status = outcome.reason
-            if ds < settings.min_load_step:
-                status = (f"load step fell below {settings.min_load_step:g} at load factor "
-                          f"{s:.4g}: {outcome.reason}")
+            ds, status, stop = halved_increment(s, s_try, outcome.reason, settings)
+            if stop:
                 break
         converged = s >= 1.0
         _, p, sigma = history[-1]

@@ -1,15 +1,19 @@
 """Contact with rigid obstacles (issue 25) against closed forms and an independent
 shooting solution, with the obstacles' geometry, the conditions of contact and the
 scene's errors."""
+import dataclasses
 import tomllib
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from ancf_opt.contact import Box, Capsule, ContactSolver, HalfSpace, Sphere
+from ancf_opt.contact import (Box, Capsule, ContactPoints, ContactSolver, HalfSpace,
+                              Sphere, element_minima)
 from ancf_opt.element import shape_function_matrix
-from ancf_opt.scene import SceneError, build_model, load_cases, parse_scene, scene_solver
+from ancf_opt.inverse import InverseSettings
+from ancf_opt.scene import (SceneError, build_model, inverse_problem, load_cases, parse_scene,
+                            scene_solver)
 from ancf_opt.validation.contact import cylinder_wrap
 
 from conftest import DIAMETER, LENGTH, YOUNG, scene_dict
@@ -246,9 +250,54 @@ def test_contact_opens_and_closes_along_the_cases():
         assert r.contact.smallest_gap >= -scene.solver.gap_tolerance * scene.length
 
 
-def test_sensitivity_with_contacts_held_matches_finite_differences():
-    """dp/du of an equilibrium pressed onto a ball (curved, so the contact's curvature is
-    in the tangent) against central differences of full solves."""
+def test_sensitivity_at_a_held_tip_contact_matches_finite_differences():
+    """dp/du of a tip pressed onto a plane and pushed sideways (the contact stays at the
+    tip node: a fixed candidate's linearization) against central differences of full
+    solves."""
+    force = 2.0
+    scene = tip_force_scene(8, force)
+    model = build_model(scene)
+    u = load_cases(scene)[0].loads
+    free = ContactSolver(model, scene.solver, (HalfSpace((0, 0, -1.0), (0, 0, 1)),)).solve(u)
+    solver = ContactSolver(model, scene.solver,
+                           (HalfSpace((0, 0, 0.5 * (tip(free)[2] - RADIUS)), (0, 0, 1)),))
+    base = solver.solve(u)
+    touching = base.contact.active[:, 0]
+    assert base.converged and base.contact.points.xi[touching].tolist() == [1.0]
+    direction = np.zeros_like(u)
+    direction[1] = 1.0   # sideways: the tip slides on the plane
+    exact = solver.load_sensitivity(base, direction[:, None])[:, 0]
+    h = 1e-4
+    plus = solver.solve(u + h * direction, initial=base).free_coordinates
+    minus = solver.solve(u - h * direction, initial=base).free_coordinates
+    difference = (plus - minus) / (2 * h)
+    assert np.linalg.norm(exact - difference) <= 1e-6 * np.linalg.norm(exact)
+
+
+def following_the_projection(solver, model, obstacle, u, element, xi):
+    """The equilibrium under u with a single candidate moved onto the projection of the
+    centre line onto ``obstacle`` until it stays (the continuous contact, written apart
+    from the solver's own treatment of a rolling contact)."""
+    for _ in range(60):
+        solver.candidates = ContactPoints.build(model, [(element, xi, RADIUS)])
+        result = solver.solve(u)
+        assert result.converged, result.status
+        minima = element_minima(model, result.nodal_coordinates, (obstacle,))
+        closest = int(np.argmin(minima.gap[:, 0]))
+        moved = abs(closest + minima.xi[closest, 0] - element - xi)
+        element, xi = closest, float(minima.xi[closest, 0])
+        if moved < 1e-9:
+            return result
+    raise AssertionError(f"the candidate still moves by {moved:.2g} of an element")
+
+
+def test_sensitivity_at_a_rolling_contact_is_the_continuous_contacts():
+    """A tip force presses the rod onto a ball: the contact rolls along the backbone
+    as the load changes. dp/du (rolling contact, :mod:`ancf_opt.contact.rolling`) against
+    central differences of equilibria whose one candidate follows the projection
+    onto the ball: the derivative of the continuous contact, which the solver's added
+    candidates follow to the gap tolerance. (The fixed candidate's own linearization
+    pivots the rod about a material point and is 3 % off here.)"""
     force, ball = 2.0, 0.05
     scene = tip_force_scene(8, force)
     model = build_model(scene)
@@ -256,15 +305,19 @@ def test_sensitivity_with_contacts_held_matches_finite_differences():
     solver = ContactSolver(model, scene.solver, (obstacle,))
     u = load_cases(scene)[0].loads
     base = solver.solve(u)
-    assert base.converged and base.contact.active.any()
+    touching = np.flatnonzero(base.contact.active[:, 0])
+    assert base.converged and touching.size == 1
+    element, xi = int(base.contact.points.element[touching[0]]), \
+        float(base.contact.points.xi[touching[0]])
+    assert 0 < xi < 1
     direction = np.zeros_like(u)
     direction[2] = 1.0
     exact = solver.load_sensitivity(base, direction[:, None])[:, 0]
-    h = 1e-4
-    plus = solver.solve(u + h * direction, initial=base).free_coordinates
-    minus = solver.solve(u - h * direction, initial=base).free_coordinates
+    h = 1e-3
+    plus, minus = (following_the_projection(solver, model, obstacle, u + sign * h * direction,
+                                            element, xi).free_coordinates for sign in (1, -1))
     difference = (plus - minus) / (2 * h)
-    assert np.linalg.norm(exact - difference) <= 1e-6 * np.linalg.norm(exact)
+    assert np.linalg.norm(exact - difference) <= 1e-5 * np.linalg.norm(exact)
 
 
 @pytest.mark.parametrize("obstacle, message", [
@@ -300,6 +353,12 @@ def test_newton_with_obstacles_is_refused_by_name():
     data["inverse"] = {"actuated_nodes": [9], "max_moment": 0.1, "method": "newton"}
     with pytest.raises(SceneError, match=r"^inverse.method: 'newton' does not handle"):
         parse_scene(data)
+    # From Python: the problem refuses the default method (newton) among obstacles when
+    # it is built, not at its first solve.
+    data["inverse"]["method"] = "reduced"
+    problem = inverse_problem(parse_scene(data))
+    with pytest.raises(ValueError, match=r"^settings.method: 'newton' does not handle"):
+        dataclasses.replace(problem, settings=InverseSettings())
 
 
 def test_a_study_sweeps_an_obstacles_position():

@@ -46,18 +46,15 @@ def test_the_shipped_targets_behind_the_post_are_reached(reach):
 
 def test_targets_from_random_tensions_with_contact_are_reached(reach):
     """Targets made by forward-solving random tensions (half the cables slack) that
-    press the robot on the post, solved cold: every reached one within 1e-5 L with every
-    gap above -gap_tolerance L; one that is not is reported failed or unreachable with
-    its tip clear of the post and its tensions within bounds. All 8 should be reached,
-    and are not (6 of 8 measured): where the robot crosses the post the contact rolls
-    along an element, the candidates added under it make the tip's dependence on the
-    tensions kink, and the trust region can stall there. Marked an expected failure for
-    that part, so that a fix shows."""
+    press the robot on the post, solved cold: every one reached within 1e-5 L with every
+    gap above -gap_tolerance L and the tensions within their bounds. (Where the robot
+    crosses the post the contact rolls along an element; with the fixed candidates'
+    linearization in the derivatives 6 of 8 were reached, with the rolling contact's
+    all.)"""
     scene, solver = reach
     problem = solver.problem
     rng = np.random.default_rng(0)
     upper = problem.actuation.bounds.arrays[1]
-    reached = 0
     for _ in range(8):
         while True:
             tensions = rng.uniform(0, 0.6 * upper) * (rng.uniform(size=upper.size) < 0.5)
@@ -65,14 +62,35 @@ def test_targets_from_random_tensions_with_contact_are_reached(reach):
             if made.converged and contact_of(made).active.any():
                 break
         result = solver.solve(shape_for(scene, problem.tip(made.nodal_coordinates)))
+        assert result.reached and result.tip_error_L <= 1e-5, result.status
         assert contact_of(result.forward).smallest_gap \
             >= -scene.solver.gap_tolerance * scene.length
         assert result.bounds_respected
-        if result.reached:
-            reached += 1
-            assert result.tip_error_L <= 1e-5
-        else:
-            assert result.outcome in ("failed", "unreachable")
-    if reached < 8:
-        pytest.xfail(f"{reached} of 8 reached: the rolling contact's kinks stall the trust "
-                     f"region (issue 25, open)")
+
+
+def test_a_target_behind_a_wall_is_unreachable_with_the_closest_tip_on_the_wall():
+    """The tendon robot of problems/contact_reach.toml with a wall at X = 0.03 m in place
+    of the post, and the tip target that 40 N on cable A1 reaches without the wall (0.059
+    m beyond the axis, so inside the wall): unreachable, the closest tip outside the
+    wall and where geometry puts it, the target moved onto the plane the centre line
+    can reach (X = 0.03 m - the radius), since the robot can lean there."""
+    raw = tomllib.loads((ROOT / "problems" / "contact_reach.toml").read_text())
+    raw.pop("obstacles")
+    free = parse_scene(raw, "no wall")
+    problem = inverse_problem(free)
+    tensions = np.zeros(problem.actuation.count)
+    tensions[0] = 40.0
+    made = InverseSolver(problem).forward.solve(problem.loads(tensions))
+    target = problem.tip(made.nodal_coordinates)
+    raw["obstacles"] = [{"kind": "half-space", "name": "wall", "point": [0.03, 0.0, 0.0],
+                         "normal": [-1.0, 0.0, 0.0]}]
+    scene = parse_scene(raw, "wall")
+    radius = raw["geometry"]["outer_diameter"] / 2
+    assert target[0] > 0.03 + radius
+    result = InverseSolver(inverse_problem(scene)).solve(shape_for(scene, target))
+    assert result.outcome == "unreachable", result.status
+    assert contact_of(result.forward).smallest_gap \
+        >= -scene.solver.gap_tolerance * scene.length
+    closest = np.array([0.03 - radius, target[1], target[2]])
+    assert np.linalg.norm(result.tip - closest) <= 1e-5 * scene.length
+    assert result.bounds_respected

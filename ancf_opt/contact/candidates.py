@@ -34,11 +34,13 @@ REFINEMENTS = 40
 1e-8 of a sample interval)."""
 
 
-def _centre_line_rows(model: BeamModel, element: int, xi: float) -> np.ndarray:
+def centre_line_rows(model: BeamModel, element: int, xi: float,
+                     weights=hermite) -> np.ndarray:
     """S_c (3, n_coords): the centre line r_c(xi) of ``element`` as rows on the full
-    coordinates e (the Hermite functions on its nodes' r and l r_x)."""
+    coordinates e (the Hermite functions on its nodes' r and l r_x); with ``weights``
+    :func:`..element.hermite_first_derivatives` (or second) its derivatives in xi."""
     length = model.properties[element, 0]
-    h1, h2, h3, h4 = hermite(xi)
+    h1, h2, h3, h4 = weights(xi)
     rows = np.zeros((3, model.reference_coordinates.size))
     first = COORDINATES_PER_NODE * element
     for node_start, (w_r, w_x) in ((first, (h1, length * h2)),
@@ -72,7 +74,7 @@ class ContactPoints:
         starts = np.concatenate([[0.0], np.cumsum(lengths)])
         offsets, matrices, columns = [], [], []
         for element, xi, _ in places:
-            rows = _centre_line_rows(model, element, xi)
+            rows = centre_line_rows(model, element, xi)
             offsets.append(rows @ free_map.held)
             matrix = free_map.reduce(rows.T).T
             matrices.append(matrix)
@@ -190,3 +192,13 @@ def element_minima(model: BeamModel, e: np.ndarray,
         where[:, k] = np.where(use, refined_xi, grid[best])
     return ElementMinima(gaps, where)
 
+
+
+def penetrations(model: BeamModel, e: np.ndarray, obstacles: tuple[Obstacle, ...],
+                 tolerance: float) -> list[tuple[int, float, float]]:
+    """Where the backbone surface at nodal coordinates e penetrates an obstacle between
+    candidates by more than ``tolerance`` [m]: (element, xi, radius [m]) of each
+    candidate to add, the deepest point per element and obstacle."""
+    minima = element_minima(model, e, obstacles)
+    return [(int(element), float(minima.xi[element, k]), float(model.properties[element, 3]))
+            for element, k in zip(*np.nonzero(minima.gap < -tolerance))]

@@ -44,7 +44,6 @@ def add_contact_curvature(band: np.ndarray, half_bandwidth: int, points: Contact
     :meth:`..model.BeamModel.residual_and_tangent`): the contact forces' share of the
     tangent, their normals turning with the configuration on a curved obstacle.
     ``forces`` (c,) [N]."""
-    b = half_bandwidth
     n_obstacles = gaps.gaps.size // points.size
     for c in np.flatnonzero(forces):
         hessian = gaps.hessians[c]
@@ -53,6 +52,12 @@ def add_contact_curvature(band: np.ndarray, half_bandwidth: int, points: Contact
         k = c // n_obstacles
         cols = points.columns[k]
         local = points.matrix[k][:, cols]
-        rows, columns = np.meshgrid(cols, cols, indexing="ij")
-        np.subtract.at(band, (2 * b + rows - columns, columns),
-                       forces[c] * (local.T @ hessian @ local))
+        subtract_block(band, half_bandwidth, cols, forces[c] * (local.T @ hessian @ local))
+
+
+def subtract_block(band: np.ndarray, half_bandwidth: int, columns: np.ndarray,
+                   block: np.ndarray) -> None:
+    """band[columns, columns] -= block (k, k) in place, in the banded layout of
+    :meth:`..model.BeamModel.residual_and_tangent`."""
+    rows, cols = np.meshgrid(columns, columns, indexing="ij")
+    np.subtract.at(band, (2 * half_bandwidth + rows - cols, cols), block)

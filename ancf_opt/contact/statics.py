@@ -37,12 +37,14 @@ import numpy as np
 from ..arguments import real_array
 from ..banded import FLOOR_MARGIN, BandedLU
 from ..forward import ForwardResult, ForwardSolver
+from ..load_path import grown_increment, halved_increment
 from ..model import BeamModel
 from ..settings import ForwardSettings
 from .complementarity import nonnegative_quadratic
 from .gaps import add_contact_curvature, linearized_gaps
-from .candidates import ContactPoints, default_candidates, element_minima
+from .candidates import ContactPoints, default_candidates, element_minima, penetrations
 from .obstacles import Obstacle
+from .rolling import rolling_contacts
 
 MAX_INSERTIONS = 16
 """Rounds of candidate insertion in one load step before it counts as failed."""
@@ -149,6 +151,7 @@ class ContactSolver:
         weight = self.forward.residual_weight
         sigma = model.stresses(model.nodal_coordinates(p))
         step = previous = math.inf
+        at_floor: _Step | None = None
         for iteration in range(1, settings.max_step_iterations + 1):
             r, band = model.residual_and_tangent(p, u, sigma)
             constraints = linearized_gaps(self.obstacles, points, p)
@@ -167,6 +170,11 @@ class ContactSolver:
                 # forces' split, and so dp, as uncertain as the Schur complement is
                 # ill-conditioned. Converged there, and the status says so.
                 return _Step(True, p, forces, iteration - 1, residual, floor=step)
+            if settled and step <= FLOOR_MARGIN * step_limit and \
+                    (at_floor is None or step < at_floor.floor):
+                # Kept in case the steps keep wandering at the floor instead of stalling
+                # (touching candidates trading force): the best such iterate converged.
+                at_floor = _Step(True, p, forces, iteration - 1, residual, floor=step)
             add_contact_curvature(band, self.model.half_bandwidth, points, constraints, forces)
             # The constraints within reach of this step: a far obstacle's linearization
             # says nothing about it.
@@ -197,19 +205,11 @@ class ContactSolver:
             # The mixed (MIP) update of the forward solver: the stresses linearized along
             # the step, which keeps Newton from wandering after large rotations.
             (p, sigma), forces = self.forward.predict(p, dp), new_forces
+        if at_floor is not None:
+            return dataclasses.replace(at_floor, iterations=settings.max_step_iterations)
         return _Step(False, p, forces, settings.max_step_iterations, math.inf,
                      f"no convergence in {settings.max_step_iterations} contact Newton "
                      f"iterations")
-
-    def _penetrations(self, p: np.ndarray) -> list[tuple[int, float, float]]:
-        """Where the backbone surface penetrates an obstacle between candidates by more
-        than the gap tolerance: (element, xi, radius) of each new candidate."""
-        minima = element_minima(self.model, self.model.nodal_coordinates(p), self.obstacles)
-        places = []
-        for element, k in zip(*np.nonzero(minima.gap < -self.gap_tolerance)):
-            places.append((int(element), float(minima.xi[element, k]),
-                           float(self.model.properties[element, 3])))
-        return places
 
     # -- the solve ------------------------------------------------------------------------
     def solve(self, loads: np.ndarray, initial: ForwardResult | None = None,
@@ -258,7 +258,9 @@ class ContactSolver:
             outcome = self._newton(points, p_guess, forces_guess, u, limit, tolerance)
             iterations += outcome.iterations
             rounds = 0
-            while outcome.converged and (places := self._penetrations(outcome.p)):
+            while outcome.converged and (places := penetrations(
+                    model, model.nodal_coordinates(outcome.p), self.obstacles,
+                    self.gap_tolerance)):
                 rounds += 1
                 if rounds > MAX_INSERTIONS:
                     outcome = _Step(False, outcome.p, outcome.forces, 0, math.inf,
@@ -276,17 +278,11 @@ class ContactSolver:
                 s, steps, residual = s_try, steps + 1, outcome.residual
                 floor = outcome.floor
                 history = history[-1:] + [(s, outcome.p, outcome.forces)]
-                if outcome.iterations <= settings.grow_below // 2:
-                    ds *= 4.0
-                elif outcome.iterations <= settings.grow_below:
-                    ds *= 2.0
+                ds = grown_increment(ds, outcome.iterations, settings)
                 continue
             failed += 1
-            ds = 0.5 * (s_try - s)
-            status = outcome.reason
-            if ds < settings.min_load_step:
-                status = (f"load step fell below {settings.min_load_step:g} at load factor "
-                          f"{s:.4g}: {outcome.reason}")
+            ds, status, stop = halved_increment(s, s_try, outcome.reason, settings)
+            if stop:
                 break
         converged = s >= 1.0
         _, p, forces = history[-1]
@@ -338,8 +334,10 @@ class ContactSolver:
     def load_sensitivity(self, result: ForwardResult, directions: np.ndarray) -> np.ndarray:
         """dp/du @ directions (n_free, k) at the equilibrium ``result`` with its contacts
         held (the active gaps stay 0): dp = (I - X S^-1 J_A) K~^-1 dQ_ext/du du, K~ the
-        tangent with the contact curvature, X = K~^-1 J_A^T, S = J_A X. Exact where every
-        active contact carries a force > 0 (strict complementarity)."""
+        tangent with the contact curvature, X = K~^-1 J_A^T, S = J_A X. Where touching
+        candidates make a point contact rolling along the backbone, that contact's own
+        linearization replaces theirs (:mod:`.rolling`). Exact where every active
+        contact carries a force > 0 (strict complementarity)."""
         if not isinstance(result, ContactResult) or result.contact is None:
             raise ValueError("result: load_sensitivity needs a converged ContactResult")
         directions = real_array(directions, "directions")
@@ -349,16 +347,18 @@ class ContactSolver:
         _, band = model.residual_and_tangent(p, u, model.stresses(e))
         constraints = linearized_gaps(self.obstacles, contact.points, p)
         forces = contact.forces.ravel()
-        add_contact_curvature(band, model.half_bandwidth, contact.points, constraints, forces)
+        rolling = rolling_contacts(model, contact.points, self.obstacles, p, forces)
+        fixed = np.where(rolling.replaced, 0.0, forces)
+        add_contact_curvature(band, model.half_bandwidth, contact.points, constraints, fixed)
+        rolling.subtract_curvature(band, model.half_bandwidth)
         factorization = BandedLU.factorize(band, model.half_bandwidth)
         dp = factorization.solve(model.load_matrix(e) @ directions)
-        active = forces > 0
-        if active.any():
-            j_active = constraints.jacobian[active]
+        j_active = np.vstack([constraints.jacobian[fixed > 0], rolling.rows])
+        if j_active.size:
             x = factorization.solve(np.ascontiguousarray(j_active.T)).reshape(
                 model.n_free, -1)
-            # Least squares: touching candidates can be nearly dependent (two close
-            # together on a post), and then S is singular while the projection onto the
+            # Least squares: touching candidates can be nearly dependent (a rod lying
+            # along a surface), and then S is singular while the projection onto the
             # motions that keep every active gap closed is still well defined.
             dp = dp - x @ np.linalg.lstsq(j_active @ x, j_active @ dp, rcond=1e-10)[0]
         return dp

@@ -277,6 +277,9 @@ class InverseProblem:
                              f"actuated {self.actuation.kind}")
         if np.all(self.tip_index < 0):
             raise ValueError("inverse statics needs a free tip position")
+        if self.obstacles and self.settings.method not in WITH_CONTACT:
+            raise ValueError(f"settings.method: {self.settings.method!r} does not handle "
+                             f"obstacles; choose {' or '.join(WITH_CONTACT)}")
 
     def loads(self, moments: np.ndarray) -> np.ndarray:
         """The model's load vector u for actuator values (n_act,): signed moments [N m]

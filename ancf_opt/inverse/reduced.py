@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
-from scipy.optimize import least_squares
+from scipy.optimize import OptimizeResult, least_squares
 
 from ..interrupts import solver_call
 from .equilibria import Equilibrium, EquilibriumMap
@@ -282,13 +282,22 @@ def _least_squares(fun, jac, x, free, lb, ub, tolerance, max_nfev):
         full[free] = y
         return full
 
-    solution = least_squares(lambda y: fun(embed(y)), x[free],
-                             jac=lambda y: jac(embed(y))[:, free],
-                             bounds=(lb[free], ub[free]), method="trf",
-                             # the exact subproblem takes an SVD of J per iteration:
-                             # cheap for the few moments it is meant for, not for many
-                             tr_solver="exact" if free.sum() <= EXACT_SUBPROBLEM else "lsmr",
-                             ftol=tolerance, xtol=tolerance, gtol=tolerance, max_nfev=max_nfev)
+    try:
+        solution = least_squares(lambda y: fun(embed(y)), x[free],
+                                 jac=lambda y: jac(embed(y))[:, free],
+                                 bounds=(lb[free], ub[free]), method="trf",
+                                 # the exact subproblem takes an SVD of J per iteration:
+                                 # cheap for the few moments it is meant for, not for many
+                                 tr_solver="exact" if free.sum() <= EXACT_SUBPROBLEM
+                                 else "lsmr",
+                                 ftol=tolerance, xtol=tolerance, gtol=tolerance,
+                                 max_nfev=max_nfev)
+    except ValueError as err:
+        # trf starts strictly inside the box: from moments on a bound it moves them in by
+        # a relative 1e-10, and the forward solve can fail there (among obstacles, a
+        # contact changing). The start stands, the attempt ends unconverged.
+        return OptimizeResult(x=x, nfev=1, status=0,
+                              message=f"no trust-region step from the start ({err})")
     solution.x = embed(solution.x)
     return solution
 
