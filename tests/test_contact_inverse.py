@@ -68,29 +68,37 @@ def test_targets_from_random_tensions_with_contact_are_reached(reach):
         assert result.bounds_respected
 
 
-def test_a_target_behind_a_wall_is_unreachable_with_the_closest_tip_on_the_wall():
-    """The tendon robot of problems/contact_reach.toml with a wall at X = 0.03 m in place
-    of the post, and the tip target that 40 N on cable A1 reaches without the wall (0.059
-    m beyond the axis, so inside the wall): unreachable, the closest tip outside the
-    wall and where geometry puts it, the target moved onto the plane the centre line
-    can reach (X = 0.03 m - the radius), since the robot can lean there."""
+WALL = {"kind": "half-space", "name": "wall", "point": [0.03, 0.0, 0.0],
+        "normal": [-1.0, 0.0, 0.0]}
+
+
+@pytest.mark.parametrize("obstacle, tensions, closest_x", [
+    # A wall at X = 0.03 m; 40 N on cable A1 bends the tip 0.059 m beyond the axis.
+    (WALL, [40.0, 0, 0, 0, 0, 0], 0.03),
+    # The shipped post (axis X = 0.07 m, radius 15 mm); A1 and B2 bend the robot into an
+    # S whose tip ends 15 mm before the post's axis.
+    (None, [89.1, 0, 0, 0, 39.7, 0], 0.07 - 0.015),
+], ids=["wall", "post"])
+def test_a_target_inside_an_obstacle_is_unreachable_with_the_closest_tip_outside(
+        obstacle, tensions, closest_x):
+    """The tendon robot of problems/contact_reach.toml, and a tip target it reaches
+    without obstacles but that lies inside the obstacle: unreachable, the closest tip
+    outside the obstacle and where geometry puts it, the target moved in X onto the
+    surface the centre line can reach (the obstacle's face minus the robot's radius),
+    the robot leaning there."""
     raw = tomllib.loads((ROOT / "problems" / "contact_reach.toml").read_text())
-    raw.pop("obstacles")
-    free = parse_scene(raw, "no wall")
-    problem = inverse_problem(free)
-    tensions = np.zeros(problem.actuation.count)
-    tensions[0] = 40.0
-    made = InverseSolver(problem).forward.solve(problem.loads(tensions))
+    post = raw.pop("obstacles")
+    problem = inverse_problem(parse_scene(raw, "no obstacle"))
+    made = InverseSolver(problem).forward.solve(problem.loads(np.array(tensions)))
     target = problem.tip(made.nodal_coordinates)
-    raw["obstacles"] = [{"kind": "half-space", "name": "wall", "point": [0.03, 0.0, 0.0],
-                         "normal": [-1.0, 0.0, 0.0]}]
-    scene = parse_scene(raw, "wall")
+    raw["obstacles"] = [obstacle] if obstacle else post
+    scene = parse_scene(raw, "obstacle")
     radius = raw["geometry"]["outer_diameter"] / 2
-    assert target[0] > 0.03 + radius
+    assert target[0] > closest_x - radius and abs(target[1]) < 1e-12
     result = InverseSolver(inverse_problem(scene)).solve(shape_for(scene, target))
     assert result.outcome == "unreachable", result.status
     assert contact_of(result.forward).smallest_gap \
         >= -scene.solver.gap_tolerance * scene.length
-    closest = np.array([0.03 - radius, target[1], target[2]])
+    closest = np.array([closest_x - radius, target[1], target[2]])
     assert np.linalg.norm(result.tip - closest) <= 1e-5 * scene.length
     assert result.bounds_respected

@@ -133,16 +133,17 @@ def default_candidates(model: BeamModel, interior: int,
     return ContactPoints.build(model, places)
 
 
-def _centre_lines(model: BeamModel, e: np.ndarray, xi: np.ndarray) -> np.ndarray:
-    """(n_elements, k, 3) [m]: element j's centre line at its parameters xi[j] (xi
-    (n_elements, k)), from nodal coordinates e."""
+def _centre_lines(model: BeamModel, e: np.ndarray, xi: np.ndarray,
+                  elements: np.ndarray) -> np.ndarray:
+    """(k, j, 3) [m]: the centre lines of the k ``elements`` at their parameters xi
+    (k, j), from nodal coordinates e."""
     nodes = e.reshape(-1, COORDINATES_PER_NODE)
     r = nodes[:, None, POSITION:POSITION + 3]
     l_r_x = nodes[:, None, GRADIENT_X:GRADIENT_X + 3]
-    lengths = model.properties[:, 0][:, None, None]
+    lengths = model.properties[elements, 0][:, None, None]
     h1, h2, h3, h4 = (h[:, :, None] for h in hermite(xi))
-    return (h1 * r[:-1] + h2 * lengths * l_r_x[:-1] + h3 * r[1:]
-            + h4 * lengths * l_r_x[1:])
+    return (h1 * r[elements] + h2 * lengths * l_r_x[elements] + h3 * r[elements + 1]
+            + h4 * lengths * l_r_x[elements + 1])
 
 
 @dataclass(frozen=True)
@@ -154,29 +155,43 @@ class ElementMinima:
     xi: np.ndarray
 
 
-def element_minima(model: BeamModel, e: np.ndarray,
-                   obstacles: tuple[Obstacle, ...]) -> ElementMinima:
+NEAR_SAMPLES = 0.05
+"""Refinement margin of :func:`penetrations`, in element lengths: an element whose
+samples all clear an obstacle by more cannot dip below it between samples L / 32 apart
+(that would need the gap to curve on a radius of L / 410)."""
+
+
+def element_minima(model: BeamModel, e: np.ndarray, obstacles: tuple[Obstacle, ...],
+                   refine_below: np.ndarray | float = np.inf) -> ElementMinima:
     """The projection of every element's centre line onto every obstacle at nodal
     coordinates e: the smallest d(r_c(xi)) - rho_element, from the best of
-    SAMPLES_PER_ELEMENT + 1 samples refined by golden section within its neighbours."""
+    SAMPLES_PER_ELEMENT + 1 samples refined by golden section within its neighbours;
+    only where the best sample's gap is below ``refine_below`` [m] (a number or one per
+    element), the best sample elsewhere."""
     n_el = model.n_elements
     radius = model.properties[:, 3]
     grid = np.linspace(0.0, 1.0, SAMPLES_PER_ELEMENT + 1)
-    samples = _centre_lines(model, e, np.broadcast_to(grid, (n_el, grid.size)))
+    every = np.arange(n_el)
+    samples = _centre_lines(model, e, np.broadcast_to(grid, (n_el, grid.size)), every)
     gaps = np.empty((n_el, len(obstacles)))
     where = np.empty((n_el, len(obstacles)))
     ratio = (np.sqrt(5.0) - 1.0) / 2.0
     for k, obstacle in enumerate(obstacles):
-        def gap(xi: np.ndarray) -> np.ndarray:
-            points = _centre_lines(model, e, xi[:, None]).reshape(-1, 3)
-            return obstacle.distance(points).value - radius
-
         sampled = obstacle.distance(samples.reshape(-1, 3)).value.reshape(n_el, -1) \
             - radius[:, None]
         best = np.argmin(sampled, axis=1)
+        gaps[:, k], where[:, k] = sampled[every, best], grid[best]
+        near = np.flatnonzero(gaps[:, k] < refine_below)
+        if near.size == 0:
+            continue
+
+        def gap(xi: np.ndarray) -> np.ndarray:
+            points = _centre_lines(model, e, xi[:, None], near).reshape(-1, 3)
+            return obstacle.distance(points).value - radius[near]
+
         # Golden section on the two sample intervals beside the best sample.
-        a = grid[np.maximum(best - 1, 0)]
-        b = grid[np.minimum(best + 1, SAMPLES_PER_ELEMENT)]
+        a = grid[np.maximum(best[near] - 1, 0)]
+        b = grid[np.minimum(best[near] + 1, SAMPLES_PER_ELEMENT)]
         c, d = b - ratio * (b - a), a + ratio * (b - a)
         fc, fd = gap(c), gap(d)
         for _ in range(REFINEMENTS):
@@ -186,12 +201,10 @@ def element_minima(model: BeamModel, e: np.ndarray,
             value = gap(np.where(left, c, d))
             fc, fd = np.where(left, value, fd), np.where(left, fc, value)
         refined_xi, refined = np.where(fc < fd, c, d), np.minimum(fc, fd)
-        at_best = sampled[np.arange(n_el), best]
-        use = refined < at_best
-        gaps[:, k] = np.where(use, refined, at_best)
-        where[:, k] = np.where(use, refined_xi, grid[best])
+        use = refined < gaps[near, k]
+        gaps[near, k] = np.where(use, refined, gaps[near, k])
+        where[near, k] = np.where(use, refined_xi, where[near, k])
     return ElementMinima(gaps, where)
-
 
 
 def penetrations(model: BeamModel, e: np.ndarray, obstacles: tuple[Obstacle, ...],
@@ -199,6 +212,7 @@ def penetrations(model: BeamModel, e: np.ndarray, obstacles: tuple[Obstacle, ...
     """Where the backbone surface at nodal coordinates e penetrates an obstacle between
     candidates by more than ``tolerance`` [m]: (element, xi, radius [m]) of each
     candidate to add, the deepest point per element and obstacle."""
-    minima = element_minima(model, e, obstacles)
+    minima = element_minima(model, e, obstacles,
+                            refine_below=NEAR_SAMPLES * model.properties[:, 0])
     return [(int(element), float(minima.xi[element, k]), float(model.properties[element, 3]))
             for element, k in zip(*np.nonzero(minima.gap < -tolerance))]

@@ -23,6 +23,7 @@ surface (G_ss near 0, no isolated minimum) keeps its fixed candidates, and so do
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -63,7 +64,9 @@ class _Projection:
 def _project(model: BeamModel, obstacle: Obstacle, e: np.ndarray, element: int,
              xi: float) -> _Projection | None:
     """The strict minimum of G along the backbone near (element, xi), crossing into the
-    neighbouring elements; None where G_xixi <= 0 or the projection does not settle."""
+    neighbouring elements of the same radius; None where G_xixi <= 0, the minimum is at
+    an end of the robot or a step of its radius (a fixed candidate holds it there), or
+    the projection does not settle."""
     for _ in range(PROJECTION_STEPS):
         rows = [centre_line_rows(model, element, xi, weights) for weights in
                 (hermite, hermite_first_derivatives, hermite_second_derivatives)]
@@ -77,11 +80,14 @@ def _project(model: BeamModel, obstacle: Obstacle, e: np.ndarray, element: int,
         if abs(step) < 1e-13:
             break
         xi += step
-        if xi < 0.0 and element > 0:
-            element, xi = element - 1, xi + 1.0
-        elif xi > 1.0 and element < model.n_elements - 1:
-            element, xi = element + 1, xi - 1.0
-        xi = min(max(xi, 0.0), 1.0)
+        if not 0.0 <= xi <= 1.0:
+            neighbour = element + (1 if xi > 1.0 else -1)
+            if not 0 <= neighbour < model.n_elements or \
+                    model.properties[neighbour, 3] != model.properties[element, 3]:
+                # Beyond the robot's end, or at a step of the radius: the contact is at
+                # the end or the step's edge, a fixed material point.
+                return None
+            element, xi = neighbour, min(max(xi - math.copysign(1.0, xi), 0.0), 1.0)
     else:
         return None
     p0, p1 = (model.free_map.reduce(r.T).T for r in rows[:2])

@@ -153,7 +153,8 @@ SCENE_KEYS: tuple[Key, ...] = (
         "|twist| <= 360 elements / length (one turn per element)",
         "d angle / d s: helical routing when not 0"),
     Key("cables[].termination", "integer or \"tip\"", "", "tip", "2..elements+1",
-        "node where the cable ends (is fixed)"),
+        "node where the cable ends (is fixed); a node number, so on another "
+        "mesh.elements the same number is another arc (node k at (k - 1) L / elements)"),
     Key("cables[].guides", "string or list of numbers", "", "nodes",
         "\"nodes\", \"channel\", \"discs\", or arc positions [m] increasing in (0, "
         "termination]",
