@@ -8,8 +8,9 @@ and the map loads -> equilibrium that the solver follows is that of the continuo
 constraint g(p) = min_xi G(xi, p) >= 0, G = d(r_c(xi; p)) - rho. Its fixed-candidate
 linearization is wrong there: one touching candidate lets the rod pivot about a
 material point (into the surface beside it), two close together hold its rotation (a
-local clamp). Measured on the shipped post, the tip's derivative in the tensions was 10
-to 20 times too small with two, and the inverse's trust region stalled. The rolling
+local clamp). At an end point where the inverse's trust region stalled on the shipped
+post, two touching candidates made the tip's derivative in each tension 1.4 to 24
+times smaller than central differences of the solves. The rolling
 constraint's derivatives, by the envelope theorem at the projection xi*:
 
     dg/dp = G_p(xi*),    d2g/dp2 = G_pp - G_pxi G_xip / G_xixi,
