@@ -52,7 +52,6 @@ candidate, which lies micrometres from it)."""
 @dataclass(frozen=True)
 class _Projection:
     element: int
-    xi: float
     gradient: np.ndarray
     """G_p (n_free,)."""
     hessian: np.ndarray
@@ -98,7 +97,7 @@ def _project(model: BeamModel, obstacle: Obstacle, e: np.ndarray, element: int,
     gradient = np.zeros(model.n_free)
     gradient[columns] = p0.T @ n
     # G_ss = G_xixi / |r_c'|^2: at the minimum G_xi = 0, so no term in r_c''.
-    return _Projection(element, xi, gradient,
+    return _Projection(element, gradient,
                        p0.T @ h @ p0 - np.outer(g_pxi, g_pxi) / g_xixi, columns,
                        g_xixi / float(x1 @ x1))
 
@@ -143,10 +142,10 @@ def rolling_contacts(model: BeamModel, points: ContactPoints,
             if cluster.size == 0:
                 continue
             first = cluster[np.argmax(by_candidate[cluster, o])]
-            element = int(points.element[first])
-            projection = _project(model, obstacle, e, element, float(points.xi[first]))
+            projection = _project(model, obstacle, e, int(points.element[first]),
+                                  float(points.xi[first]))
             if projection is None or \
-                    projection.curvature * lengths[element] < ROLLING_CURVATURE:
+                    projection.curvature * lengths[projection.element] < ROLLING_CURVATURE:
                 continue
             replaced[cluster * n_o + o] = True
             rows.append(projection.gradient)

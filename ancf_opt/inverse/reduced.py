@@ -282,8 +282,16 @@ def _least_squares(fun, jac, x, free, lb, ub, tolerance, max_nfev):
         full[free] = y
         return full
 
+    start_finite: list[bool] = []
+
+    def residuals(y):
+        r = fun(embed(y))
+        if not start_finite:
+            start_finite.append(bool(np.all(np.isfinite(r))))
+        return r
+
     try:
-        solution = least_squares(lambda y: fun(embed(y)), x[free],
+        solution = least_squares(residuals, x[free],
                                  jac=lambda y: jac(embed(y))[:, free],
                                  bounds=(lb[free], ub[free]), method="trf",
                                  # the exact subproblem takes an SVD of J per iteration:
@@ -292,12 +300,15 @@ def _least_squares(fun, jac, x, free, lb, ub, tolerance, max_nfev):
                                  else "lsmr",
                                  ftol=tolerance, xtol=tolerance, gtol=tolerance,
                                  max_nfev=max_nfev)
-    except ValueError as err:
+    except ValueError:
+        if start_finite != [False]:
+            raise
         # trf starts strictly inside the box: from moments on a bound it moves them in by
         # a relative 1e-10, and the forward solve can fail there (among obstacles, a
         # contact changing). The start stands, the attempt ends unconverged.
         return OptimizeResult(x=x, nfev=1, status=0,
-                              message=f"no trust-region step from the start ({err})")
+                              message="no trust-region step: the forward solve failed at "
+                                      "the start moved strictly inside the bounds")
     solution.x = embed(solution.x)
     return solution
 
