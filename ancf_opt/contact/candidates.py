@@ -56,7 +56,8 @@ class ContactPoints:
     surface about the centre line there, ``arc`` (m,) [m] their reference arc
     positions; positions x = ``offset`` + ``matrix`` @ p: offset (m, 3) [m], matrix
     (m, 3, n_free) [m/m, m]; ``columns`` (m, k) int: the free coordinates each
-    candidate's position depends on (its element's)."""
+    candidate's position depends on (its element's); ``follows`` (m,) int: the obstacle
+    a rolling candidate follows (:mod:`.rolling`), -1 for a fixed material point."""
 
     element: np.ndarray
     xi: np.ndarray
@@ -65,15 +66,17 @@ class ContactPoints:
     offset: np.ndarray
     matrix: np.ndarray
     columns: tuple[np.ndarray, ...]
+    follows: np.ndarray
 
     @staticmethod
-    def build(model: BeamModel, places: list[tuple[int, float, float]]) -> "ContactPoints":
-        """Candidates at ``places``: (element, xi, radius [m]) each."""
+    def build(model: BeamModel, places: list[tuple]) -> "ContactPoints":
+        """Candidates at ``places``: (element, xi, radius [m]) each, fixed, or (element,
+        xi, radius [m], obstacle index) for one that rolls on that obstacle."""
         free_map = model.free_map
         lengths = model.properties[:, 0]
         starts = np.concatenate([[0.0], np.cumsum(lengths)])
         offsets, matrices, columns = [], [], []
-        for element, xi, _ in places:
+        for element, xi, *_ in places:
             rows = centre_line_rows(model, element, xi)
             offsets.append(rows @ free_map.held)
             matrix = free_map.reduce(rows.T).T
@@ -84,9 +87,10 @@ class ContactPoints:
             np.array([p[0] for p in places], dtype=int),
             np.array([p[1] for p in places], dtype=float),
             np.array([p[2] for p in places], dtype=float),
-            np.array([starts[e] + xi * lengths[e] for e, xi, _ in places], dtype=float),
+            np.array([starts[p[0]] + p[1] * lengths[p[0]] for p in places], dtype=float),
             np.array(offsets).reshape(-1, 3),
-            np.array(matrices).reshape(-1, 3, n_free), tuple(columns))
+            np.array(matrices).reshape(-1, 3, n_free), tuple(columns),
+            np.array([p[3] if len(p) > 3 else -1 for p in places], dtype=int))
 
     @property
     def size(self) -> int:
@@ -96,15 +100,30 @@ class ContactPoints:
         """(m, 3) [m]: the candidates' centre-line points at free coordinates p."""
         return self.offset + self.matrix @ p
 
-    def with_places(self, model: BeamModel,
-                    places: list[tuple[int, float, float]]) -> "ContactPoints":
-        """These candidates and new ones at ``places`` after them."""
+    def with_places(self, model: BeamModel, places: list[tuple]) -> "ContactPoints":
+        """These candidates and new ones at ``places`` (as :meth:`build`) after them."""
         new = ContactPoints.build(model, places)
         return ContactPoints(
             np.concatenate([self.element, new.element]), np.concatenate([self.xi, new.xi]),
             np.concatenate([self.radius, new.radius]), np.concatenate([self.arc, new.arc]),
             np.concatenate([self.offset, new.offset]),
-            np.concatenate([self.matrix, new.matrix]), self.columns + new.columns)
+            np.concatenate([self.matrix, new.matrix]), self.columns + new.columns,
+            np.concatenate([self.follows, new.follows]))
+
+    def moved(self, model: BeamModel, moves: list[tuple[int, int, float]]) -> "ContactPoints":
+        """These candidates with candidate k moved to (element, xi) for every (k,
+        element, xi) of ``moves`` (a rolling candidate following its obstacle)."""
+        index = np.array([m[0] for m in moves], dtype=int)
+        new = ContactPoints.build(model, [(m[1], m[2], float(self.radius[m[0]]),
+                                           int(self.follows[m[0]])) for m in moves])
+        element, xi, arc = self.element.copy(), self.xi.copy(), self.arc.copy()
+        offset, matrix, columns = self.offset.copy(), self.matrix.copy(), list(self.columns)
+        element[index], xi[index], arc[index] = new.element, new.xi, new.arc
+        offset[index], matrix[index] = new.offset, new.matrix
+        for k, c in zip(index, new.columns):
+            columns[k] = c
+        return ContactPoints(element, xi, self.radius, arc, offset, matrix, tuple(columns),
+                             self.follows)
 
 
 def default_candidates(model: BeamModel, interior: int,
@@ -208,11 +227,12 @@ def element_minima(model: BeamModel, e: np.ndarray, obstacles: tuple[Obstacle, .
 
 
 def penetrations(model: BeamModel, e: np.ndarray, obstacles: tuple[Obstacle, ...],
-                 tolerance: float) -> list[tuple[int, float, float]]:
+                 tolerance: float) -> list[tuple[int, float, float, int]]:
     """Where the backbone surface at nodal coordinates e penetrates an obstacle between
-    candidates by more than ``tolerance`` [m]: (element, xi, radius [m]) of each
-    candidate to add, the deepest point per element and obstacle."""
+    candidates by more than ``tolerance`` [m]: (element, xi, radius [m], obstacle index)
+    of each candidate to add (one that rolls on that obstacle, :mod:`.rolling`), the
+    deepest point per element and obstacle."""
     minima = element_minima(model, e, obstacles,
                             refine_below=NEAR_SAMPLES * model.properties[:, 0])
-    return [(int(element), float(minima.xi[element, k]), float(model.properties[element, 3]))
-            for element, k in zip(*np.nonzero(minima.gap < -tolerance))]
+    return [(int(element), float(minima.xi[element, k]), float(model.properties[element, 3]),
+             int(k)) for element, k in zip(*np.nonzero(minima.gap < -tolerance))]

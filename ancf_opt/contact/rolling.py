@@ -1,26 +1,33 @@
-"""Rolling contacts: the linearization of a point contact whose place on the backbone
-moves, for the derivatives of the equilibrium (issue 25).
+"""Rolling contacts: candidates that follow the point of the backbone closest to an
+obstacle, with the exact linearization of that continuous contact (issue 33).
 
-The solver keeps the surface out of an obstacle at fixed material points, the
-candidates (:mod:`.candidates`), and adds one wherever the surface penetrates between
-them; where the robot crosses a convex obstacle the contact rolls along the backbone,
-and the map loads -> equilibrium that the solver follows is that of the continuous
-constraint g(p) = min_xi G(xi, p) >= 0, G = d(r_c(xi; p)) - rho. Its fixed-candidate
-linearization is wrong there: one touching candidate lets the rod pivot about a
-material point (into the surface beside it), two close together hold its rotation (a
-local clamp). At an end point where the inverse's trust region stalled on the shipped
-post, two touching candidates made the tip's derivative in each tension 1.4 to 24
-times smaller than central differences of the solves. The rolling
-constraint's derivatives, by the envelope theorem at the projection xi*:
+Where the robot crosses a convex obstacle the point of contact rolls along the backbone
+as the loads change: the constraint is the continuous one, g(p) = min_xi G(xi, p) >= 0,
+G = d(r_c(xi; p)) - rho, not the gap of a material point. A fixed material point
+linearizes it wrongly: it lets the rod pivot about itself (into the surface beside it),
+and the contact force times the obstacle's curvature, lambda P^T H P, is a negative
+stiffness of order lambda / (R + rho) that the rod does not have (a rod pressed over a
+2 mm knife edge lost its positive tangent at 0.41 of a 4 N tip force). So every
+candidate that an obstacle touches where the minimum is strict is a rolling candidate:
+before every Newton iteration it moves to the projection xi* (Newton on G_xi = 0,
+crossing into the neighbouring elements of the same radius), and its gap has the
+derivatives of the envelope theorem,
 
     dg/dp = G_p(xi*),    d2g/dp2 = G_pp - G_pxi G_xip / G_xixi,
 
 G_p = P^T n, G_pp = P^T H P, G_pxi = P^T H r_c' + P'^T n, G_xixi = r_c'^T H r_c' + n . r_c''
 (P, P' the rows of r_c and r_c' = dr_c/dxi on the free coordinates, n and H the
-obstacle's normal and curvature). Touching candidates on one obstacle within
-ROLLING_EXTENT of an element length of each other make one rolling contact when the
-minimum is strict (G_ss L_element >= ROLLING_CURVATURE, s the arc); a rod lying along a
-surface (G_ss near 0, no isolated minimum) keeps its fixed candidates, and so do discs.
+obstacle's normal and curvature). The first two terms are a fixed candidate's at xi*
+(:mod:`.gaps`); this module adds the last one, + lambda c c^T with c = G_pxi /
+sqrt(G_xixi). Newton then converges quadratically on the continuous contact.
+
+The minimum is strict where the relative curvature G_ss (s the arc) times the element
+length is at least ROLLING_CURVATURE; a rod lying along a surface (no isolated minimum),
+a contact at the robot's end or at a step of its radius (the minimum at a fixed material
+point) and the discs keep fixed candidates. A fixed candidate within ROLLING_EXTENT of
+an element length of a rolling one on the same obstacle is dominated by it (its gap is
+larger) and nearly the same constraint: it is not imposed there, and neither is a second
+rolling candidate that reached the same minimum.
 """
 from __future__ import annotations
 
@@ -29,127 +36,200 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..element import hermite, hermite_first_derivatives, hermite_second_derivatives
+from ..element import (COORDINATES_PER_NODE, GRADIENT_X, POSITION, hermite,
+                       hermite_first_derivatives, hermite_second_derivatives)
 from ..model import BeamModel
-from .candidates import ContactPoints, centre_line_rows
+from .candidates import ContactPoints
 from .gaps import subtract_block
 from .obstacles import Obstacle
 
 ROLLING_EXTENT = 0.02
-"""Largest arc between touching candidates of one rolling contact, in element lengths:
-the candidates added under a rolling contact lie micrometres apart, the fixed ones an
-element / (contact_points + 1) apart."""
+"""Arc within which two candidates on one obstacle are the same contact, in element
+lengths (a rolling candidate sits at the minimum, so a fixed one that close has a gap
+larger by at most G_ss (0.02 l)^2 / 2)."""
 
-ROLLING_CURVATURE = 1e-2
+ROLLING_CURVATURE = 1e-6
 """Smallest relative curvature G_ss [1/m] times the element length [m] of a strict
 minimum: below it the surface and the backbone conform and the minimum is not isolated."""
 
 PROJECTION_STEPS = 30
-"""Newton steps of the projection onto the obstacle (quadratic from the touching
-candidate, which lies micrometres from it)."""
+"""Newton steps of the projection onto the obstacle (quadratic near the minimum)."""
+
+SETTLED = 1e-10
+"""A projection step below this (in xi) ends it: the gap is then stationary to
+G_xixi (1e-10)^2, far below round-off."""
 
 
 @dataclass(frozen=True)
-class _Projection:
+class Projection:
+    """The strict minimum of G along the backbone: its ``element`` and ``xi``; the
+    envelope theorem's correction ``correction`` c = G_pxi / sqrt(G_xixi) (k,) on the
+    free coordinates ``columns`` (k,)."""
+
     element: int
-    gradient: np.ndarray
-    """G_p (n_free,)."""
-    hessian: np.ndarray
-    """d2g/dp2 (k, k) on ``columns``."""
+    xi: float
+    correction: np.ndarray
     columns: np.ndarray
-    curvature: float
-    """G_ss [1/m]."""
 
 
-def _project(model: BeamModel, obstacle: Obstacle, e: np.ndarray, element: int,
-             xi: float) -> _Projection | None:
-    """The strict minimum of G along the backbone near (element, xi), crossing into the
-    neighbouring elements of the same radius; None where G_xixi <= 0, the minimum is at
-    an end of the robot or a step of its radius (a fixed candidate holds it there), or
-    the projection does not settle."""
+def _centre_line(model: BeamModel, nodes: np.ndarray, element: np.ndarray,
+                 xi: np.ndarray) -> list[np.ndarray]:
+    """r_c, dr_c/dxi, d2r_c/dxi2 (each (k, 3)) of ``element`` (k,) at ``xi`` (k,) from
+    the nodal coordinates as rows (n_nodes, 12)."""
+    length = model.properties[element, 0][:, None]
+    r0, r1 = nodes[element, POSITION:POSITION + 3], nodes[element + 1, POSITION:POSITION + 3]
+    x0 = length * nodes[element, GRADIENT_X:GRADIENT_X + 3]
+    x1 = length * nodes[element + 1, GRADIENT_X:GRADIENT_X + 3]
+    return [h1[:, None] * r0 + h2[:, None] * x0 + h3[:, None] * r1 + h4[:, None] * x1
+            for h1, h2, h3, h4 in (weights(xi) for weights in
+                                   (hermite, hermite_first_derivatives,
+                                    hermite_second_derivatives))]
+
+
+def project(model: BeamModel, obstacle: Obstacle, e: np.ndarray, element: np.ndarray,
+            xi: np.ndarray) -> list[Projection | None]:
+    """The strict minima of G along the backbone near the places (``element`` (k,),
+    ``xi`` (k,)), each crossing into the neighbouring elements of the same radius, at
+    nodal coordinates e; None where G_xixi <= 0, the minimum is not strict
+    (ROLLING_CURVATURE), it lies at an end of the robot or a step of its radius (a fixed
+    candidate holds it there), or the projection does not settle."""
+    lengths, radii = model.properties[:, 0], model.properties[:, 3]
+    nodes = e.reshape(-1, COORDINATES_PER_NODE)
+    element, xi = np.array(element, dtype=int), np.array(xi, dtype=float)
+    alive = np.ones(element.size, dtype=bool)
+    settled = np.zeros(element.size, dtype=bool)
     for _ in range(PROJECTION_STEPS):
-        rows = [centre_line_rows(model, element, xi, weights) for weights in
-                (hermite, hermite_first_derivatives, hermite_second_derivatives)]
-        x, x1, x2 = (r @ e for r in rows)
-        distance = obstacle.distance(x[None])
-        n, h = distance.gradient[0], distance.hessian[0]
-        g_xixi = float(x1 @ h @ x1 + n @ x2)
-        if g_xixi <= 0.0:
-            return None
-        step = -float(n @ x1) / g_xixi
-        if abs(step) < 1e-13:
+        work = np.flatnonzero(alive & ~settled)
+        if work.size == 0:
             break
-        xi += step
-        if not 0.0 <= xi <= 1.0:
-            neighbour = element + (1 if xi > 1.0 else -1)
-            if not 0 <= neighbour < model.n_elements or \
-                    model.properties[neighbour, 3] != model.properties[element, 3]:
-                # Beyond the robot's end, or at a step of the radius: the contact is at
-                # the end or the step's edge, a fixed material point.
-                return None
-            element, xi = neighbour, min(max(xi - math.copysign(1.0, xi), 0.0), 1.0)
-    else:
-        return None
-    p0, p1 = (model.free_map.reduce(r.T).T for r in rows[:2])
-    columns = np.flatnonzero(np.any(p0 != 0, axis=0) | np.any(p1 != 0, axis=0))
-    p0, p1 = p0[:, columns], p1[:, columns]
-    g_pxi = p0.T @ h @ x1 + p1.T @ n
-    gradient = np.zeros(model.n_free)
-    gradient[columns] = p0.T @ n
+        x, x1, x2 = _centre_line(model, nodes, element[work], xi[work])
+        distance = obstacle.distance(x)
+        n, h = distance.gradient, distance.hessian
+        g_xixi = np.einsum("ki,kij,kj->k", x1, h, x1) + np.einsum("ki,ki->k", n, x2)
+        alive[work[g_xixi <= 0.0]] = False
+        step = -np.einsum("ki,ki->k", n, x1) / np.where(g_xixi > 0.0, g_xixi, 1.0)
+        xi[work] += step
+        settled[work] = np.abs(step) < SETTLED
+        # Across a node into the neighbour of the same radius; beyond the robot's end or
+        # at a step of the radius the minimum is that fixed point's.
+        for k in work[(xi[work] < 0.0) | (xi[work] > 1.0)]:
+            neighbour = element[k] + (1 if xi[k] > 1.0 else -1)
+            if not 0 <= neighbour < model.n_elements or radii[neighbour] != radii[element[k]]:
+                alive[k] = False
+            else:
+                element[k], xi[k] = neighbour, min(max(xi[k] - math.copysign(1.0, xi[k]), 0.0),
+                                                   1.0)
+    out: list[Projection | None] = [None] * element.size
+    done = np.flatnonzero(alive & settled)
+    if done.size == 0:
+        return out
+    x, x1, x2 = _centre_line(model, nodes, element[done], xi[done])
+    distance = obstacle.distance(x)
+    n, h = distance.gradient, distance.hessian
+    g_xixi = np.einsum("ki,kij,kj->k", x1, h, x1) + np.einsum("ki,ki->k", n, x2)
     # G_ss = G_xixi / |r_c'|^2: at the minimum G_xi = 0, so no term in r_c''.
-    return _Projection(element, gradient,
-                       p0.T @ h @ p0 - np.outer(g_pxi, g_pxi) / g_xixi, columns,
-                       g_xixi / float(x1 @ x1))
+    curvature = g_xixi / np.einsum("ki,ki->k", x1, x1)
+    free_map = model.free_map
+    for j, k in enumerate(done):
+        el = int(element[k])
+        if not g_xixi[j] > 0.0 or curvature[j] * lengths[el] < ROLLING_CURVATURE:
+            continue
+        # G_pxi = P^T H r_c' + P'^T n on the element's coordinates, then the free ones.
+        h_x1, n_j = h[j] @ x1[j], n[j]
+        local = np.zeros(2 * COORDINATES_PER_NODE)
+        h1, h2, h3, h4 = hermite(xi[k])
+        d1, d2, d3, d4 = hermite_first_derivatives(xi[k])
+        length = lengths[el]
+        for node, (w_r, w_x, v_r, v_x) in enumerate(((h1, length * h2, d1, length * d2),
+                                                      (h3, length * h4, d3, length * d4))):
+            start = COORDINATES_PER_NODE * node
+            local[start + POSITION:start + POSITION + 3] = w_r * h_x1 + v_r * n_j
+            local[start + GRADIENT_X:start + GRADIENT_X + 3] = w_x * h_x1 + v_x * n_j
+        full = np.zeros(model.reference_coordinates.size)
+        full[COORDINATES_PER_NODE * el:COORDINATES_PER_NODE * (el + 2)] = local
+        g_pxi = free_map.reduce(full)
+        columns = np.flatnonzero(g_pxi)
+        out[k] = Projection(el, float(xi[k]), g_pxi[columns] / math.sqrt(g_xixi[j]), columns)
+    return out
 
 
 @dataclass(frozen=True)
-class RollingContacts:
-    """The rolling contacts at an equilibrium: ``replaced`` (c,) bool, the candidate
-    constraints (candidate-major, c = m n_o) they stand for; ``rows`` (r, n_free) their
-    gradients dg/dp [m/m, m]; ``forces`` (r,) [N] (the sum of the replaced ones'); their
-    second derivatives per contact on its free columns."""
+class Following:
+    """The candidates after they followed the obstacles at one configuration:
+    ``points`` (m), ``forces`` (m n_o,) [N] (moved with their contacts), ``imposed``
+    (m n_o,) bool (the constraints a Newton step imposes), and the envelope corrections
+    of the rolling candidates at a strict minimum, (constraint index, Projection)."""
 
-    replaced: np.ndarray
-    rows: np.ndarray
+    points: ContactPoints
     forces: np.ndarray
-    hessians: tuple[tuple[np.ndarray, np.ndarray], ...]
+    imposed: np.ndarray
+    corrections: tuple[tuple[int, Projection], ...]
 
-    def subtract_curvature(self, band: np.ndarray, half_bandwidth: int) -> None:
-        """band -= sum_r lambda_r d2g_r/dp2 (the tangent's contact share, as
-        :func:`.gaps.add_contact_curvature` for fixed candidates)."""
-        for force, (columns, hessian) in zip(self.forces, self.hessians):
-            subtract_block(band, half_bandwidth, columns, force * hessian)
+    def add_curvature(self, band: np.ndarray, half_bandwidth: int) -> None:
+        """band += sum lambda_c c c^T in place: the rolling contacts' share of the
+        tangent beyond a fixed candidate's at the same point (:mod:`.gaps`)."""
+        for constraint, projection in self.corrections:
+            force = self.forces[constraint]
+            if force > 0:
+                c = projection.correction
+                subtract_block(band, half_bandwidth, projection.columns,
+                               -force * np.outer(c, c))
 
 
-def rolling_contacts(model: BeamModel, points: ContactPoints,
-                     obstacles: tuple[Obstacle, ...], p: np.ndarray,
-                     forces: np.ndarray) -> RollingContacts:
-    """The touching backbone candidates (``forces`` (c,) [N] > 0) grouped into rolling
-    contacts where their minimum is strict, at free coordinates p (n_free,)."""
+def follow(model: BeamModel, points: ContactPoints, obstacles: tuple[Obstacle, ...],
+           p: np.ndarray, forces: np.ndarray) -> Following:
+    """Move every rolling candidate onto its obstacle's projection at free coordinates p
+    (n_free,), make a touching fixed backbone candidate whose minimum is strict a
+    rolling one, and impose one constraint per contact (``forces`` (m n_o,) [N])."""
     e = model.nodal_coordinates(p)
     n_o = len(obstacles)
     lengths, radii = model.properties[:, 0], model.properties[:, 3]
-    by_candidate = forces.reshape(points.size, n_o)
-    backbone = points.radius == radii[points.element]
-    replaced = np.zeros(forces.size, dtype=bool)
-    rows, totals, hessians = [], [], []
+    forces = forces.reshape(points.size, n_o).copy()
+    backbone = (points.radius == radii[points.element]) & (points.follows < 0)
+    # A touching fixed candidate at a strict minimum becomes a rolling one.
+    spawned = []
     for o, obstacle in enumerate(obstacles):
-        touching = np.flatnonzero((by_candidate[:, o] > 0) & backbone)
-        touching = touching[np.argsort(points.arc[touching])]
-        breaks = np.flatnonzero(np.diff(points.arc[touching])
-                                > ROLLING_EXTENT * lengths[points.element[touching[1:]]])
-        for cluster in np.split(touching, breaks + 1):
-            if cluster.size == 0:
-                continue
-            first = cluster[np.argmax(by_candidate[cluster, o])]
-            projection = _project(model, obstacle, e, int(points.element[first]),
-                                  float(points.xi[first]))
-            if projection is None or \
-                    projection.curvature * lengths[projection.element] < ROLLING_CURVATURE:
-                continue
-            replaced[cluster * n_o + o] = True
-            rows.append(projection.gradient)
-            totals.append(float(by_candidate[cluster, o].sum()))
-            hessians.append((projection.columns, projection.hessian))
-    return RollingContacts(replaced, np.array(rows).reshape(-1, model.n_free),
-                           np.array(totals), tuple(hessians))
+        touching = np.flatnonzero((forces[:, o] > 0) & backbone)
+        for k, projection in zip(touching, project(model, obstacle, e, points.element[touching],
+                                                   points.xi[touching])):
+            if projection is not None:
+                spawned.append((projection.element, projection.xi, float(points.radius[k]),
+                                o, float(forces[k, o])))
+                forces[k, o] = 0.0
+    if spawned:
+        points = points.with_places(model, [s[:4] for s in spawned])
+        added = np.zeros((len(spawned), n_o))
+        added[np.arange(len(spawned)), [s[3] for s in spawned]] = [s[4] for s in spawned]
+        forces = np.vstack([forces, added])
+    # Every rolling candidate to its projection.
+    rolling = np.flatnonzero(points.follows >= 0)
+    projections: dict[int, Projection] = {}
+    for o, obstacle in enumerate(obstacles):
+        mine = rolling[points.follows[rolling] == o]
+        for k, projection in zip(mine, project(model, obstacle, e, points.element[mine],
+                                               points.xi[mine])):
+            if projection is not None:
+                projections[int(k)] = projection
+    if projections:
+        points = points.moved(model, [(k, q.element, q.xi) for k, q in projections.items()])
+    imposed = np.ones((points.size, n_o), dtype=bool)
+    imposed[rolling] = False
+    imposed[rolling, points.follows[rolling]] = True
+    # One constraint per contact: the candidates of one obstacle within ROLLING_EXTENT of
+    # a rolling one at a strict minimum (its gap is theirs at most) are not imposed.
+    fixed = (points.radius == radii[points.element]) & (points.follows < 0)
+    extent = ROLLING_EXTENT * lengths[points.element]
+    for k, projection in projections.items():
+        o = int(points.follows[k])
+        if not imposed[k, o]:
+            continue
+        others = np.flatnonzero(imposed[:, o] & (fixed | (points.follows == o))
+                                & (np.abs(points.arc - points.arc[k]) <= extent[k]))
+        others = others[others != k]
+        imposed[others, o] = False
+        forces[k, o] += forces[others, o].sum()
+    forces[~imposed] = 0.0
+    corrections = tuple((int(k) * n_o + int(points.follows[k]), projection)
+                        for k, projection in projections.items()
+                        if imposed[k, points.follows[k]])
+    return Following(points, forces.ravel(), imposed.ravel(), corrections)

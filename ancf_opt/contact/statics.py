@@ -41,10 +41,10 @@ from ..load_path import grown_increment, halved_increment
 from ..model import BeamModel
 from ..settings import ForwardSettings
 from .complementarity import nonnegative_quadratic
-from .gaps import add_contact_curvature, linearized_gaps
+from .gaps import LinearizedGaps, add_contact_curvature, linearized_gaps
 from .candidates import ContactPoints, default_candidates, element_minima, penetrations
 from .obstacles import Obstacle
-from .rolling import rolling_contacts
+from .rolling import Following, follow
 
 MAX_INSERTIONS = 16
 """Rounds of candidate insertion in one load step before it counts as failed."""
@@ -94,6 +94,7 @@ class ContactResult(ForwardResult):
 @dataclass
 class _Step:
     converged: bool
+    points: ContactPoints
     p: np.ndarray
     forces: np.ndarray
     iterations: int
@@ -101,6 +102,12 @@ class _Step:
     reason: str = ""
     floor: float = 0.0
     """The last step |dp| / L where it stalled above the step tolerance, else 0."""
+
+
+def _padded(history: list, size: int) -> list:
+    """The load path's (s, p, forces) with every force vector padded by zeros to ``size``
+    (candidates were added after them)."""
+    return [(s, p, np.concatenate([f, np.zeros(size - f.size)])) for s, p, f in history]
 
 
 def contact_of(result: ForwardResult) -> ContactState | None:
@@ -153,63 +160,79 @@ class ContactSolver:
         step = previous = math.inf
         at_floor: _Step | None = None
         for iteration in range(1, settings.max_step_iterations + 1):
+            following = follow(model, points, self.obstacles, p, forces)
+            points, forces = following.points, following.forces
             r, band = model.residual_and_tangent(p, u, sigma)
             constraints = linearized_gaps(self.obstacles, points, p)
-            g, jacobian = constraints.gaps, constraints.jacobian
+            jacobian = constraints.jacobian
+            g = np.where(following.imposed, constraints.gaps, np.inf)
             residual = float(np.max(np.abs((r - jacobian.T @ forces) * weight)))
             if not math.isfinite(residual):
-                return _Step(False, p, forces, iteration, math.inf, "non-finite residual")
+                return _Step(False, points, p, forces, iteration, math.inf,
+                             "non-finite residual")
             touching = forces > 0
             settled = (residual <= residual_limit and np.all(g >= -self.gap_tolerance)
                        and np.all(np.abs(g[touching]) <= self.gap_tolerance))
             if settled and step <= step_limit:
-                return _Step(True, p, forces, iteration - 1, residual)
+                return _Step(True, points, p, forces, iteration - 1, residual)
             if settled and step <= FLOOR_MARGIN * step_limit and step > 0.5 * previous:
                 # The steps stopped shrinking just above the tolerance: many touching
                 # candidates nearly dependent (a rod lying along a surface) make the
                 # forces' split, and so dp, as uncertain as the Schur complement is
                 # ill-conditioned. Converged there, and the status says so.
-                return _Step(True, p, forces, iteration - 1, residual, floor=step)
+                return _Step(True, points, p, forces, iteration - 1, residual, floor=step)
             if settled and step <= FLOOR_MARGIN * step_limit and \
                     (at_floor is None or step < at_floor.floor):
                 # Kept in case the steps keep wandering at the floor instead of stalling
                 # (touching candidates trading force): the best such iterate converged.
-                at_floor = _Step(True, p, forces, iteration - 1, residual, floor=step)
-            add_contact_curvature(band, self.model.half_bandwidth, points, constraints, forces)
+                at_floor = _Step(True, points, p, forces, iteration - 1, residual,
+                                 floor=step)
             # The constraints within reach of this step: a far obstacle's linearization
             # says nothing about it.
-            near = np.flatnonzero((g < NEAR * self.length_scale) | touching)
-            try:
-                factorization = BandedLU.factorize(band, model.half_bandwidth)
-                dp = factorization.solve(-r)
-                new_forces = np.zeros_like(forces)
-                if near.size:
-                    j_near = jacobian[near]
-                    x = factorization.solve(np.ascontiguousarray(j_near.T)).reshape(
-                        model.n_free, -1)
-                    schur = j_near @ x
-                    solved = nonnegative_quadratic(0.5 * (schur + schur.T),
-                                                   g[near] + j_near @ dp, self._entry)
-                    if solved is None:
-                        return _Step(False, p, forces, iteration, math.inf,
-                                     "contact step: the tangent is not positive definite")
-                    new_forces[near] = solved
-                    dp = dp + x @ solved
-            except (np.linalg.LinAlgError, ValueError) as err:
-                return _Step(False, p, forces, iteration, math.inf,
-                             f"singular tangent: {err}")
+            # A candidate at a held node (a rolling one reaching the clamp) cannot move.
+            near = np.flatnonzero(((g < NEAR * self.length_scale) | touching)
+                                  & np.any(jacobian != 0, axis=1))
+            self._add_contact_curvature(band, following, constraints)
+            solved = self._step(band, r, jacobian, g, forces, near)
+            if isinstance(solved, str):
+                return _Step(False, points, p, forces, iteration, math.inf, solved)
+            dp, new_forces = solved
             previous, step = step, float(np.linalg.norm(dp * self.forward.step_weight))
             if not math.isfinite(step) or step > 1e3:
-                return _Step(False, p, forces, iteration, math.inf,
+                return _Step(False, points, p, forces, iteration, math.inf,
                              f"diverged (|dp| = {step:.3g})")
             # The mixed (MIP) update of the forward solver: the stresses linearized along
             # the step, which keeps Newton from wandering after large rotations.
             (p, sigma), forces = self.forward.predict(p, dp), new_forces
         if at_floor is not None:
             return dataclasses.replace(at_floor, iterations=settings.max_step_iterations)
-        return _Step(False, p, forces, settings.max_step_iterations, math.inf,
+        return _Step(False, points, p, forces, settings.max_step_iterations, math.inf,
                      f"no convergence in {settings.max_step_iterations} contact Newton "
                      f"iterations")
+
+    def _step(self, band: np.ndarray, r: np.ndarray, jacobian: np.ndarray, g: np.ndarray,
+              forces: np.ndarray, near: np.ndarray) -> tuple[np.ndarray, np.ndarray] | str:
+        """(dp, lambda) of one Newton step with tangent ``band`` (its quadratic program in
+        the forces of the constraints ``near``), or why it failed."""
+        model = self.model
+        try:
+            factorization = BandedLU.factorize(band, model.half_bandwidth)
+            dp = factorization.solve(-r)
+            new_forces = np.zeros_like(forces)
+            if near.size:
+                j_near = jacobian[near]
+                x = factorization.solve(np.ascontiguousarray(j_near.T)).reshape(
+                    model.n_free, -1)
+                schur = j_near @ x
+                solved = nonnegative_quadratic(0.5 * (schur + schur.T),
+                                               g[near] + j_near @ dp, self._entry)
+                if solved is None:
+                    return "contact step: the tangent is not positive definite"
+                new_forces[near] = solved
+                dp = dp + x @ solved
+        except (np.linalg.LinAlgError, ValueError) as err:
+            return f"singular tangent: {err}"
+        return dp, new_forces
 
     # -- the solve ------------------------------------------------------------------------
     def solve(self, loads: np.ndarray, initial: ForwardResult | None = None,
@@ -256,6 +279,7 @@ class ContactSolver:
             limit = (settings.residual_tolerance if final else settings.path_tolerance) \
                 * force_scale
             outcome = self._newton(points, p_guess, forces_guess, u, limit, tolerance)
+            points, history = outcome.points, _padded(history, outcome.forces.size)
             iterations += outcome.iterations
             rounds = 0
             while outcome.converged and (places := penetrations(
@@ -263,16 +287,15 @@ class ContactSolver:
                     self.gap_tolerance)):
                 rounds += 1
                 if rounds > MAX_INSERTIONS:
-                    outcome = _Step(False, outcome.p, outcome.forces, 0, math.inf,
+                    outcome = _Step(False, points, outcome.p, outcome.forces, 0, math.inf,
                                     f"still penetrating after {MAX_INSERTIONS} rounds of "
                                     f"added contact candidates")
                     break
                 points = points.with_places(model, places)
-                added = len(places) * n_o
-                history = [(h[0], h[1], np.concatenate([h[2], np.zeros(added)]))
-                           for h in history]
-                forces = np.concatenate([outcome.forces, np.zeros(added)])
+                forces = np.concatenate([outcome.forces,
+                                         np.zeros(points.size * n_o - outcome.forces.size)])
                 outcome = self._newton(points, outcome.p, forces, u, limit, tolerance)
+                points, history = outcome.points, _padded(history, outcome.forces.size)
                 iterations += outcome.iterations
             if outcome.converged:
                 s, steps, residual = s_try, steps + 1, outcome.residual
@@ -335,25 +358,23 @@ class ContactSolver:
         """dp/du @ directions (n_free, k) at the equilibrium ``result`` with its contacts
         held (the active gaps stay 0): dp = (I - X S^-1 J_A) K~^-1 dQ_ext/du du, K~ the
         tangent with the contact curvature, X = K~^-1 J_A^T, S = J_A X. Where touching
-        candidates make a point contact rolling along the backbone, that contact's own
-        linearization replaces theirs (:mod:`.rolling`). Exact where every active
-        contact carries a force > 0 (strict complementarity)."""
+        candidates roll along the backbone, their tangent and Jacobian are the continuous
+        contact's (:mod:`.rolling`), as in the Newton iteration that found ``result``.
+        Exact where every active contact carries a force > 0 (strict
+        complementarity)."""
         if not isinstance(result, ContactResult) or result.contact is None:
             raise ValueError("result: load_sensitivity needs a converged ContactResult")
         directions = real_array(directions, "directions")
         model, contact = self.model, result.contact
         p, u = result.free_coordinates, result.loads
         e = model.nodal_coordinates(p)
+        following = follow(model, contact.points, self.obstacles, p, contact.forces.ravel())
         _, band = model.residual_and_tangent(p, u, model.stresses(e))
-        constraints = linearized_gaps(self.obstacles, contact.points, p)
-        forces = contact.forces.ravel()
-        rolling = rolling_contacts(model, contact.points, self.obstacles, p, forces)
-        fixed = np.where(rolling.replaced, 0.0, forces)
-        add_contact_curvature(band, model.half_bandwidth, contact.points, constraints, fixed)
-        rolling.subtract_curvature(band, model.half_bandwidth)
+        constraints = linearized_gaps(self.obstacles, following.points, p)
+        self._add_contact_curvature(band, following, constraints)
         factorization = BandedLU.factorize(band, model.half_bandwidth)
         dp = factorization.solve(model.load_matrix(e) @ directions)
-        j_active = np.vstack([constraints.jacobian[fixed > 0], rolling.rows])
+        j_active = constraints.jacobian[following.forces > 0]
         if j_active.size:
             x = factorization.solve(np.ascontiguousarray(j_active.T)).reshape(
                 model.n_free, -1)
@@ -362,3 +383,11 @@ class ContactSolver:
             # motions that keep every active gap closed is still well defined.
             dp = dp - x @ np.linalg.lstsq(j_active @ x, j_active @ dp, rcond=1e-10)[0]
         return dp
+
+    def _add_contact_curvature(self, band: np.ndarray, following: Following,
+                               constraints: LinearizedGaps) -> None:
+        """The contact forces' share of the tangent, in place: -lambda P^T H P at every
+        touching candidate, and the rolling ones' envelope terms (:mod:`.rolling`)."""
+        add_contact_curvature(band, self.model.half_bandwidth, following.points,
+                              constraints, following.forces)
+        following.add_curvature(band, self.model.half_bandwidth)
