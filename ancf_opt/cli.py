@@ -5,7 +5,7 @@
                 reaches every target, checked by forward solves
   study SCENE   design study ([study]): workspace maps and required actuation
   check SCENE   read and check a scene or study file, solve nothing
-  bench SUITE   benchmarks (forward, accuracy, stress, scaling, inverse, tendon) into
+  bench SUITE   benchmarks (forward, accuracy, stress, scaling, inverse, tendon, contact) into
                 results/bench
 
 Exit codes: 0 done; 1 solved but not converged or a target not reached; 2 bad input
@@ -203,6 +203,10 @@ def _run_suite(args: argparse.Namespace, folder: ResultFolder) -> int:
         from .bench.tendon import run_tendon_benchmark
         scene = args.scene if args.scene != INVERSE_SCENE else "problems/tendon_robot.toml"
         run_tendon_benchmark(read_scene_file(scene), folder, repeats=args.repeats)
+        return 0
+    if args.suite == "contact":
+        from .bench.contact import run_contact_benchmark
+        run_contact_benchmark(folder, repeats=args.repeats)
         return 0
     if args.suite == "inverse":
         from .bench.inverse import run_inverse_benchmark

@@ -2,7 +2,7 @@
 into the benchmark folder (``results/bench/`` by default); exact references come from
 :mod:`ancf_opt.validation`. Importing this package loads nothing heavy."""
 
-SUITES = ("forward", "accuracy", "stress", "scaling", "inverse", "tendon")
+SUITES = ("forward", "accuracy", "stress", "scaling", "inverse", "tendon", "contact")
 """The benchmark suites, each an ``ancf-opt bench`` command."""
 
 FIGURES = ("forward_error_vs_time.png", "accuracy_pareto.png", "scaling.png",

@@ -19,7 +19,8 @@ from ..inverse import InverseSolver
 from ..scene import build_model, inverse_problem, load_cases, parse_scene, scene_solver, \
     target_shapes
 from ..validation.contact import cylinder_wrap
-from .common import EA, EI, LENGTH, ROLLING_UP, markdown_table
+from ..validation.contact_cases import knife_edge, plane_lift_off
+from .common import EA, EI, LENGTH, ROLLING_UP, markdown_table, write_report
 
 PROBLEMS = Path(__file__).resolve().parents[2] / "problems"
 MESHES = (16, 32)
@@ -53,6 +54,13 @@ def _on_mesh(name: str, elements: int) -> dict:
 def contact_forward_table(report: dict, elements, repeats: int,
                           compile_functions: bool) -> None:
     """Forward solves of the tendon robot at scale 1 beside the wall; then the wrap."""
+    report["contact_forward"] = _wall_rows(repeats, compile_functions)
+    report["contact_wrap"] = _wrap_rows(repeats, compile_functions)
+
+
+def _wall_rows(repeats: int, compile_functions: bool) -> list[dict]:
+    """problems/contact_wall.toml at scale 1 without the wall, with it out of reach and
+    closer than shipped, per mesh: iterations, touching candidates, median solve time."""
     rows = []
     for n in MESHES:
         for label, point in WALLS.items():
@@ -73,8 +81,7 @@ def contact_forward_table(report: dict, elements, repeats: int,
                          "solve_ms_median": 1e3 * statistics.median(times)})
             print(f"  contact forward {n} el, {label}: {rows[-1]['solve_ms_median']:.1f} ms",
                   flush=True)
-    report["contact_forward"] = rows
-    report["contact_wrap"] = _wrap_rows(repeats, compile_functions)
+    return rows
 
 
 def _wrap_rows(repeats: int, compile_functions: bool) -> list[dict]:
@@ -113,19 +120,26 @@ def _wrap_rows(repeats: int, compile_functions: bool) -> list[dict]:
 
 
 def contact_forward_markdown(report: dict) -> str:
-    rows = report["contact_forward"]
-    free = {r["elements"]: r["solve_ms_median"] for r in rows if r["case"] == "no obstacle"}
-    table = markdown_table(
-        ["elements", "case", "touching candidates", "Newton iterations", "load steps",
-         "solve [ms]", "/ no obstacle"],
-        [[r["elements"], r["case"], r["touching"], r["newton_iterations"], r["load_steps"],
-          r["solve_ms_median"], r["solve_ms_median"] / free[r["elements"]]] for r in rows])
     wrap = markdown_table(
         ["elements", "tip error / L", "contact resultant error", "touching", "candidates",
          "complementarity", "solve [ms]"],
         [[r["elements"], r["tip_error_L"], r["contact_force_error"], r["touching"],
           r["candidates"], r["complementarity"], r["solve_ms_median"]]
          for r in report["contact_wrap"]])
+    return (_wall_markdown(report["contact_forward"]) +
+            "\n\nThe rod pressed over a cylinder (15 N at the tip, cylinder radius 0.3 m, "
+            "5 mm below the rod at x = 0.12 m; tests/test_contact.py) against the "
+            "shooting solution of validation/contact.py (both ends of the contact "
+            "unknown); bend about body y.\n\n" + wrap + "\n")
+
+
+def _wall_markdown(rows: list[dict]) -> str:
+    free = {r["elements"]: r["solve_ms_median"] for r in rows if r["case"] == "no obstacle"}
+    table = markdown_table(
+        ["elements", "case", "touching candidates", "Newton iterations", "load steps",
+         "solve [ms]", "/ no obstacle"],
+        [[r["elements"], r["case"], r["touching"], r["newton_iterations"], r["load_steps"],
+          r["solve_ms_median"], r["solve_ms_median"] / free[r["elements"]]] for r in rows])
     return ("\n### Obstacles in forward statics\n\n"
             "problems/contact_wall.toml at scale 1 (the tendon robot, 3D element, bent "
             "towards +X by A1 and back by B2; on 32 elements segment 1's cables end at "
@@ -133,11 +147,7 @@ def contact_forward_markdown(report: dict) -> str:
             "wall, with the wall out of reach, and 5 mm closer than shipped (X = 0.04 m: "
             "segment 1 leans on it on every mesh). "
             "Medians of the repeated solves of this run; the last column is the ratio to "
-            "the same mesh without an obstacle.\n\n" + table +
-            "\n\nThe rod pressed over a cylinder (15 N at the tip, cylinder radius 0.3 m, "
-            "5 mm below the rod at x = 0.12 m; tests/test_contact.py) against the "
-            "shooting solution of validation/contact.py (both ends of the contact "
-            "unknown); bend about body y.\n\n" + wrap + "\n")
+            "the same mesh without an obstacle.\n\n" + table)
 
 
 def contact_inverse_table(report: dict, repeats: int) -> None:
@@ -189,3 +199,159 @@ def contact_inverse_markdown(report: dict) -> str:
             "(obstacles take reduced or ism). Median time per target over the repeated "
             "trajectories of this run; the last column is the ratio to the same mesh "
             "without the post.\n\n" + table + "\n")
+
+
+# -- the textbook cases of issue 33 (``bench contact``) -----------------------------------
+ROD = {"length": 0.4, "outer_diameter": 2e-3, "youngs_modulus": 100e9}
+"""The slender rod of the textbook cases: L = 0.4 m, D = 2 mm, E = 100 GPa."""
+ROD_RADIUS = ROD["outer_diameter"] / 2
+ROD_EI = ROD["youngs_modulus"] * np.pi * ROD_RADIUS**4 / 4
+ROD_EA = ROD["youngs_modulus"] * np.pi * ROD_RADIUS**2
+TEXTBOOK = ("knife edge", "lift-off", "wrap")
+TEXTBOOK_MESHES = (16, 32, 64, 128)
+KNIFE = {"force": 4.0, "centre": (0.2, -0.004), "radius": 2e-3}
+"""A capsule across the rod at mid-span, its surface 1 mm below the rod's."""
+LIFT_OFF = {"force": 4.0, "moment": 0.65}
+"""The rod clamped lying on the plane z = -rho, pressed by the tip force and lifted by
+the tip moment."""
+WRAP = {"force": 10.0, "radius": 0.15, "x": 0.12, "clearance": 5e-3}
+"""A cylinder under the rod, its surface 5 mm below the rod's at x = 0.12 m."""
+
+
+def _tip_force(force: float) -> dict:
+    return {"kind": "force", "node": "tip", "direction": [0, 0, -1], "magnitude": force}
+
+
+def _across(centre, radius: float, turn: np.ndarray) -> dict:
+    """A capsule along body y through ``centre`` (x, z) [m], turned by ``turn``."""
+    point = np.array([centre[0], 0.0, centre[1]])
+    return {"kind": "capsule", "radius": radius, "start": (turn @ (point - [0, 1, 0])).tolist(),
+            "end": (turn @ (point + [0, 1, 0])).tolist()}
+
+
+def textbook_scene(name: str, elements: int, turn: np.ndarray = np.eye(3)) -> dict:
+    """The scene (a dict) of one textbook case on ``elements`` elements, its base, loads
+    (in the body frame) and obstacle turned by ``turn`` (3, 3)."""
+    wrap_z = -(WRAP["radius"] + ROD_RADIUS + WRAP["clearance"])
+    obstacle, loads = {
+        "knife edge": (_across(KNIFE["centre"], KNIFE["radius"], turn),
+                       [_tip_force(KNIFE["force"])]),
+        "lift-off": ({"kind": "half-space", "point": (turn @ [0, 0, -ROD_RADIUS]).tolist(),
+                      "normal": (turn @ [0.0, 0.0, 1.0]).tolist()},
+                     # The couple about -body y curls the end up, away from the plane.
+                     [_tip_force(LIFT_OFF["force"]),
+                      {"kind": "moment", "node": "tip", "direction": [0, -1, 0],
+                       "magnitude": LIFT_OFF["moment"]}]),
+        "wrap": (_across((WRAP["x"], wrap_z), WRAP["radius"], turn),
+                 [_tip_force(WRAP["force"])]),
+    }[name]
+    return {"name": name.replace(" ", "_"),
+            "material": {"youngs_modulus": ROD["youngs_modulus"], "poissons_ratio": 0.3},
+            "geometry": {"length": ROD["length"], "outer_diameter": ROD["outer_diameter"]},
+            "mesh": {"elements": elements}, "boundary": {"clamp": [1]},
+            "base": {"rotation": turn.tolist()}, "elastic": {"model": "structural"},
+            "loads": loads, "obstacles": [{"name": name, **obstacle}],
+            "cases": {"parameter": "s", "values": [1.0]}, "solver": {"compile": True}}
+
+
+def textbook_reference(name: str) -> tuple[np.ndarray, np.ndarray]:
+    """(tip (3,) [m], contact resultant (3,) [N]) of a textbook case from its independent
+    reference (:mod:`..validation.contact_cases`, :mod:`..validation.contact`)."""
+    length = ROD["length"]
+    if name == "knife edge":
+        knife = knife_edge(KNIFE["force"], length, ROD_EI, ROD_EA,
+                           KNIFE["radius"] + ROD_RADIUS, KNIFE["centre"])
+        return knife.tip, knife.contact_force
+    if name == "lift-off":
+        lift = plane_lift_off(LIFT_OFF["force"], LIFT_OFF["moment"], length, ROD_EI, ROD_EA)
+        return lift.tip, lift.contact_force
+    a = WRAP["radius"] + ROD_RADIUS
+    wrap = cylinder_wrap(WRAP["force"], length, ROD_EI, ROD_EA, a,
+                         (WRAP["x"], -(a + WRAP["clearance"])))
+    return wrap.tip, wrap.contact_force
+
+
+def textbook_applied_force(name: str) -> np.ndarray:
+    """(3,) [N]: the tip force of a textbook case (structure frame, unturned)."""
+    return np.array([0.0, 0.0, -{"knife edge": KNIFE, "lift-off": LIFT_OFF,
+                                 "wrap": WRAP}[name]["force"]])
+
+
+def _textbook_rows(repeats: int) -> list[dict]:
+    rows = []
+    for name in TEXTBOOK:
+        tip, force = textbook_reference(name)
+        for n in TEXTBOOK_MESHES:
+            scene = parse_scene(textbook_scene(name, n), name)
+            solver = scene_solver(scene, build_model(scene))
+            loads = load_cases(scene)[0].loads
+            result = solver.solve(loads)
+            # A solve that fails is timed once (it runs to its budget).
+            times = [solver.solve(loads).solve_time_s for _ in range(repeats)] \
+                if result.converged else [result.solve_time_s]
+            contact = contact_of(result)
+            if contact is None:
+                rows.append({"case": name, "elements": n, "converged": False,
+                             "status": result.status, "newton_iterations":
+                             result.newton_iterations,
+                             "solve_ms_median": 1e3 * result.solve_time_s})
+                print(f"  {name}, {n} el: {result.status}", flush=True)
+                continue
+            rows.append({
+                "case": name, "elements": n, "converged": result.converged,
+                "status": result.status,
+                "tip_error_L": float(np.linalg.norm(result.nodal_coordinates[-12:-9] - tip)
+                                     / ROD["length"]),
+                "contact_force_error": float(np.linalg.norm(contact.resultant - force)
+                                             / np.linalg.norm(force)),
+                "complementarity": contact.complementarity,
+                "smallest_gap_L": contact.smallest_gap / ROD["length"],
+                "newton_iterations": result.newton_iterations,
+                "solve_ms_median": 1e3 * statistics.median(times)})
+            print(f"  {name}, {n} el: tip {rows[-1]['tip_error_L']:.2e} L, "
+                  f"{rows[-1]['solve_ms_median']:.1f} ms", flush=True)
+    return rows
+
+
+def _textbook_markdown(rows: list[dict]) -> str:
+    body = []
+    for r in rows:
+        if not r["converged"]:
+            body.append([r["case"], r["elements"], "no", "", "", "", "", "", r["newton_iterations"],
+                         r["solve_ms_median"], r["status"]])
+            continue
+        before = [q for q in rows if q["case"] == r["case"] and q["elements"] * 2 == r["elements"]
+                  and q["converged"]]
+        order = np.log2(before[0]["tip_error_L"] / r["tip_error_L"]) if before else None
+        body.append([r["case"], r["elements"], "yes" if r["converged"] else "no",
+                     r["tip_error_L"], "" if order is None else f"{order:.2f}",
+                     r["contact_force_error"], r["complementarity"], r["smallest_gap_L"],
+                     r["newton_iterations"], r["solve_ms_median"],
+                     "floor" if "floor" in r["status"] else ""])
+    return markdown_table(
+        ["case", "elements", "converged", "tip error / L", "order", "resultant error",
+         "complementarity", "smallest gap / L", "Newton iterations", "solve [ms]",
+         "note"], body)
+
+
+def run_contact_benchmark(folder, repeats: int = 5) -> dict:
+    """``bench contact``: what obstacles cost in forward statics (the tendon robot at the
+    wall, open and closed, against no wall) and the textbook cases against their
+    references, error and time per mesh, into ``folder`` (contact.json, contact.md)."""
+    report = {"repeats": repeats, "contact_forward": _wall_rows(repeats, True),
+              "textbook": _textbook_rows(max(1, repeats // 2))}
+    markdown = (
+        "# Contact in forward statics (`ancf-opt bench contact`)\n"
+        + _wall_markdown(report["contact_forward"]) + "\n\n"
+        "### Textbook cases against independent references\n\n"
+        "A slender rod (L = 0.4 m, D = 2 mm, E = 100 GPa, structural model, bend about "
+        "body y) pressed over a knife edge at mid-span (4 N at the tip, a capsule of "
+        "radius 2 mm 1 mm below the rod), clamped lying on a plane and lifted by a tip "
+        "moment of 0.65 N m against 4 N into it, and wrapped over a cylinder (10 N, radius "
+        "0.15 m, 5 mm below the rod at x = 0.12 m); against solve_bvp solutions with the "
+        "contact's place unknown (validation/contact_cases.py, validation/contact.py). "
+        "Cold from the straight rod; medians of the repeated solves of this run; "
+        "'floor': converged at the contact floor (the status says so).\n\n"
+        + _textbook_markdown(report["textbook"]) + "\n")
+    write_report(folder, "contact", report, markdown)
+    return report

@@ -124,6 +124,31 @@ def forward_solver(model: BeamModel, settings: ForwardSettings,
     return ForwardSolver(model, settings)
 
 
+def _contact_step(model: BeamModel, band: np.ndarray, r: np.ndarray, jacobian: np.ndarray,
+                  g: np.ndarray, forces: np.ndarray, near: np.ndarray,
+                  entry: float) -> tuple[np.ndarray, np.ndarray] | str:
+    """(dp, lambda) of one Newton step with tangent ``band`` (its quadratic program in
+    the forces of the constraints ``near``, gaps below -``entry`` [m] entering), or why
+    it failed."""
+    try:
+        factorization = BandedLU.factorize(band, model.half_bandwidth)
+        dp = factorization.solve(-r)
+        new_forces = np.zeros_like(forces)
+        if near.size:
+            j_near = jacobian[near]
+            x = factorization.solve(np.ascontiguousarray(j_near.T)).reshape(model.n_free, -1)
+            schur = j_near @ x
+            solved = nonnegative_quadratic(0.5 * (schur + schur.T), g[near] + j_near @ dp,
+                                           entry)
+            if solved is None:
+                return "contact step: the tangent is not positive definite"
+            new_forces[near] = solved
+            dp = dp + x @ solved
+    except (np.linalg.LinAlgError, ValueError) as err:
+        return f"singular tangent: {err}"
+    return dp, new_forces
+
+
 class ContactSolver:
     """Forward statics of one BeamModel among ``obstacles``; build once, ``solve`` for
     many loads. ``discs``: (arc position [m], radius [m]) of every spacer disc, each a
@@ -193,7 +218,7 @@ class ContactSolver:
             near = np.flatnonzero(((g < NEAR * self.length_scale) | touching)
                                   & np.any(jacobian != 0, axis=1))
             self._add_contact_curvature(band, following, constraints)
-            solved = self._step(band, r, jacobian, g, forces, near)
+            solved = _contact_step(model, band, r, jacobian, g, forces, near, self._entry)
             if isinstance(solved, str):
                 return _Step(False, points, p, forces, iteration, math.inf, solved)
             dp, new_forces = solved
@@ -209,30 +234,6 @@ class ContactSolver:
         return _Step(False, points, p, forces, settings.max_step_iterations, math.inf,
                      f"no convergence in {settings.max_step_iterations} contact Newton "
                      f"iterations")
-
-    def _step(self, band: np.ndarray, r: np.ndarray, jacobian: np.ndarray, g: np.ndarray,
-              forces: np.ndarray, near: np.ndarray) -> tuple[np.ndarray, np.ndarray] | str:
-        """(dp, lambda) of one Newton step with tangent ``band`` (its quadratic program in
-        the forces of the constraints ``near``), or why it failed."""
-        model = self.model
-        try:
-            factorization = BandedLU.factorize(band, model.half_bandwidth)
-            dp = factorization.solve(-r)
-            new_forces = np.zeros_like(forces)
-            if near.size:
-                j_near = jacobian[near]
-                x = factorization.solve(np.ascontiguousarray(j_near.T)).reshape(
-                    model.n_free, -1)
-                schur = j_near @ x
-                solved = nonnegative_quadratic(0.5 * (schur + schur.T),
-                                               g[near] + j_near @ dp, self._entry)
-                if solved is None:
-                    return "contact step: the tangent is not positive definite"
-                new_forces[near] = solved
-                dp = dp + x @ solved
-        except (np.linalg.LinAlgError, ValueError) as err:
-            return f"singular tangent: {err}"
-        return dp, new_forces
 
     # -- the solve ------------------------------------------------------------------------
     def solve(self, loads: np.ndarray, initial: ForwardResult | None = None,
