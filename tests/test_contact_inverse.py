@@ -44,6 +44,25 @@ def test_the_shipped_targets_behind_the_post_are_reached(reach):
         previous = result
 
 
+def test_the_shipped_targets_that_lean_on_the_post_are_reached_pressed_on_it():
+    """problems/contact_lean.toml, warm target by target as `ancf-opt solve` runs it:
+    every target within 1e-5 L, the answer pressed on the post (a contact force of at
+    least 0.1 N; measured 0.76, 0.39, 0.18 N), every gap above -gap_tolerance L and the
+    tensions within their bounds."""
+    raw = tomllib.loads((ROOT / "problems" / "contact_lean.toml").read_text())
+    scene = parse_scene(raw, "contact_lean")
+    solver = InverseSolver(inverse_problem(scene))
+    previous = None
+    for shape in target_shapes(scene):
+        result = solver.solve(shape, previous=previous)
+        contact = contact_of(result.forward)
+        assert result.reached and result.tip_error_L <= 1e-5, result.status
+        assert contact.forces.max() >= 0.1
+        assert contact.smallest_gap >= -scene.solver.gap_tolerance * scene.length
+        assert result.bounds_respected
+        previous = result
+
+
 def test_targets_from_random_tensions_with_contact_are_reached(reach):
     """Targets made by forward-solving random tensions (half the cables slack) that
     press the robot on the post, solved cold: every one reached within 1e-5 L with every
