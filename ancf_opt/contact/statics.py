@@ -21,7 +21,9 @@ update of :mod:`..forward`. The load is applied in
 steps (halved on failure, grown when easy), each started from the secant prediction of
 the last two, so contacts open and close along the path; after every converged step the
 centre line is projected onto the obstacles and a candidate is added wherever the
-surface penetrates between candidates, and the step solved again.
+surface penetrates between candidates, and the step solved again. Before every Newton
+iteration the touching candidates at a strict minimum of the gap along the backbone
+move with the point of contact, with the continuous contact's tangent (:mod:`.rolling`).
 
 The solve runs on the 3D element (an obstacle can push out of any plane).
 """
