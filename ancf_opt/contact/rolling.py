@@ -37,9 +37,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..element import (COORDINATES_PER_NODE, GRADIENT_X, POSITION, hermite,
-                       hermite_first_derivatives, hermite_second_derivatives)
+                       hermite_first_derivatives, hermite_interpolation,
+                       hermite_second_derivatives)
 from ..model import BeamModel
-from .candidates import ContactPoints
+from .candidates import ContactPoints, centre_line_rows
 from .gaps import subtract_block
 from .obstacles import Obstacle
 
@@ -77,13 +78,11 @@ def _centre_line(model: BeamModel, nodes: np.ndarray, element: np.ndarray,
     """r_c, dr_c/dxi, d2r_c/dxi2 (each (k, 3)) of ``element`` (k,) at ``xi`` (k,) from
     the nodal coordinates as rows (n_nodes, 12)."""
     length = model.properties[element, 0][:, None]
-    r0, r1 = nodes[element, POSITION:POSITION + 3], nodes[element + 1, POSITION:POSITION + 3]
-    x0 = length * nodes[element, GRADIENT_X:GRADIENT_X + 3]
-    x1 = length * nodes[element + 1, GRADIENT_X:GRADIENT_X + 3]
-    return [h1[:, None] * r0 + h2[:, None] * x0 + h3[:, None] * r1 + h4[:, None] * x1
-            for h1, h2, h3, h4 in (weights(xi) for weights in
-                                   (hermite, hermite_first_derivatives,
-                                    hermite_second_derivatives))]
+    ends = [nodes[element + node, start:start + 3] for node in (0, 1)
+            for start in (POSITION, GRADIENT_X)]
+    return [hermite_interpolation(ends[0], ends[1], ends[2], ends[3],
+                                  [w[:, None] for w in weights(xi)], length)
+            for weights in (hermite, hermite_first_derivatives, hermite_second_derivatives)]
 
 
 def project(model: BeamModel, obstacle: Obstacle, e: np.ndarray, element: np.ndarray,
@@ -134,20 +133,10 @@ def project(model: BeamModel, obstacle: Obstacle, e: np.ndarray, element: np.nda
         el = int(element[k])
         if not g_xixi[j] > 0.0 or curvature[j] * lengths[el] < ROLLING_CURVATURE:
             continue
-        # G_pxi = P^T H r_c' + P'^T n on the element's coordinates, then the free ones.
-        h_x1, n_j = h[j] @ x1[j], n[j]
-        local = np.zeros(2 * COORDINATES_PER_NODE)
-        h1, h2, h3, h4 = hermite(xi[k])
-        d1, d2, d3, d4 = hermite_first_derivatives(xi[k])
-        length = lengths[el]
-        for node, (w_r, w_x, v_r, v_x) in enumerate(((h1, length * h2, d1, length * d2),
-                                                      (h3, length * h4, d3, length * d4))):
-            start = COORDINATES_PER_NODE * node
-            local[start + POSITION:start + POSITION + 3] = w_r * h_x1 + v_r * n_j
-            local[start + GRADIENT_X:start + GRADIENT_X + 3] = w_x * h_x1 + v_x * n_j
-        full = np.zeros(model.reference_coordinates.size)
-        full[COORDINATES_PER_NODE * el:COORDINATES_PER_NODE * (el + 2)] = local
-        g_pxi = free_map.reduce(full)
+        # G_pxi = P^T H r_c' + P'^T n, on the free coordinates.
+        rows, rows_xi = (centre_line_rows(model, el, float(xi[k]), weights)
+                         for weights in (hermite, hermite_first_derivatives))
+        g_pxi = free_map.reduce(rows.T @ (h[j] @ x1[j]) + rows_xi.T @ n[j])
         columns = np.flatnonzero(g_pxi)
         out[k] = Projection(el, float(xi[k]), g_pxi[columns] / math.sqrt(g_xixi[j]), columns)
     return out

@@ -65,6 +65,26 @@ def _free_part(theta, m, n, span, ea, ei):
                              stretch * (n[0] * np.sin(theta) + n[1] * np.cos(theta))])
 
 
+def _continued(problem, start: float, load: float, y, p, sigma, tol: float, what: str,
+               at: str):
+    """solve_bvp continued in the load from ``start`` to ``load`` in steps of at most a
+    doubling, each level started from the last one's solution (y, p on ``sigma``):
+    ``problem(level)`` gives (rhs, bc); the intermediate levels to 1e-6, the last to
+    ``tol``. RuntimeError naming ``what`` and the level (``at``, a format) when one does
+    not converge."""
+    steps = max(1, int(np.ceil(np.log2(load / start))))
+    levels = np.geomspace(start, load, steps + 1)[1:] if load > start else [load]
+    for level in levels:
+        rhs, bc = problem(float(level))
+        solution = solve_bvp(rhs, bc, sigma, y, p=p,
+                             tol=tol if level == levels[-1] else 1e-6, max_nodes=400000)
+        if not solution.success:
+            raise RuntimeError(f"{what} BVP did not converge at {at.format(float(level))}: "
+                               f"{solution.message}")
+        y, p = solution.sol(sigma), solution.p
+    return solution
+
+
 def knife_edge(force: float, length: float, bending_stiffness: float,
                axial_stiffness: float, edge_radius: float,
                centre: tuple[float, float]) -> KnifeEdge:
@@ -108,36 +128,28 @@ def _knife_edge(force, length, bending_stiffness, axial_stiffness, edge_radius, 
         raise ValueError(f"knife edge: the circle cuts the undeformed rod (gap {gap:g} m)")
     sigma = np.linspace(0.0, 1.0, int(nodes))
 
-    def rhs(_, y, p):
-        sc, pc, theta_c = p
-        n1 = (pc * np.sin(theta_c), -f + pc * np.cos(theta_c))
-        return np.vstack([_free_part(y[2], y[3], n1, sc, ea, ei),
-                          _free_part(y[6], y[7], (0.0, -f), ln - sc, ea, ei)])
+    def problem(f):
+        def rhs(_, y, p):
+            sc, pc, theta_c = p
+            n1 = (pc * np.sin(theta_c), -f + pc * np.cos(theta_c))
+            return np.vstack([_free_part(y[2], y[3], n1, sc, ea, ei),
+                              _free_part(y[6], y[7], (0.0, -f), ln - sc, ea, ei)])
 
-    def bc(ya, yb, p):
-        sc, pc, theta_c = p
-        return np.array([
-            ya[0], ya[1], ya[2],                                   # the clamp
-            yb[0] - (cx + a * np.sin(theta_c)),                    # on the circle,
-            yb[1] - (cz + a * np.cos(theta_c)), yb[2] - theta_c,   # tangent to it
-            ya[4] - yb[0], ya[5] - yb[1], ya[6] - yb[2], ya[7] - yb[3],   # continuity
-            yb[7]])                                                # m(L) = 0
+        def bc(ya, yb, p):
+            sc, pc, theta_c = p
+            return np.array([
+                ya[0], ya[1], ya[2],                                   # the clamp
+                yb[0] - (cx + a * np.sin(theta_c)),                    # on the circle,
+                yb[1] - (cz + a * np.cos(theta_c)), yb[2] - theta_c,   # tangent to it
+                ya[4] - yb[0], ya[5] - yb[1], ya[6] - yb[2], ya[7] - yb[3],   # continuity
+                yb[7]])                                                # m(L) = 0
+        return rhs, bc
 
     # the linear propped cantilever's threshold: the free tip-loaded rod reaches the gap
     touch = 6.0 * ei * gap / (cx**2 * (3.0 * ln - cx))
     start = min(f, max(2.0 * touch, 0.1 * ei / ln**2))
-    steps = max(1, int(np.ceil(np.log2(f / start))))
-    levels = np.geomspace(start, f, steps + 1)[1:] if f > start else [f]
     y, p = _knife_edge_linear(start, ln, ei, cx, gap, sigma)
-    for level in levels:
-        f = float(level)
-        final = level == levels[-1]
-        solution = solve_bvp(rhs, bc, sigma, y, p=p, tol=tol if final else 1e-6,
-                             max_nodes=400000)
-        if not solution.success:
-            raise RuntimeError(f"knife edge BVP did not converge at F = {f:g} N: "
-                               f"{solution.message}")
-        y, p = solution.sol(sigma), solution.p
+    solution = _continued(problem, start, f, y, p, sigma, tol, "knife edge", "F = {:g} N")
     sc, pc, theta_c = (float(v) for v in solution.p)
     if pc < 0.0:
         raise ValueError(f"knife edge: F = {f:g} N does not reach the edge (P = {pc:g} N)")
@@ -220,29 +232,22 @@ def _plane_lift_off(force, moment, length, bending_stiffness, axial_stiffness,
                          f"lifting off a flat part")
     sigma = np.linspace(0.0, 1.0, int(nodes))
 
-    def rhs(_, y, p):
-        return _free_part(y[2], y[3], (0.0, -f), ln - p[0], ea, ei)
+    def problem(mt):
+        def rhs(_, y, p):
+            return _free_part(y[2], y[3], (0.0, -f), ln - p[0], ea, ei)
 
-    def bc(ya, yb, p):
-        return np.array([ya[0] - p[0], ya[1], ya[2], ya[3],   # leaving the plane flat
-                         yb[3] + mt])                          # m(L) = -M
+        def bc(ya, yb, p):
+            return np.array([ya[0] - p[0], ya[1], ya[2], ya[3],   # leaving the plane flat
+                             yb[3] + mt])                          # m(L) = -M
+        return rhs, bc
 
     start = min(mt, np.sqrt(0.4 * ei * f))
-    steps = max(1, int(np.ceil(np.log2(mt / start))))
-    levels = np.geomspace(start, mt, steps + 1)[1:] if mt > start else [mt]
     free = start / f
     u = free * sigma
     y = np.vstack([ln - free + u, f * u**3 / (6 * ei), -f * u**2 / (2 * ei), -f * u])
     p = np.array([ln - free])
-    for level in levels:
-        mt = float(level)
-        final = level == levels[-1]
-        solution = solve_bvp(rhs, bc, sigma, y, p=p, tol=tol if final else 1e-6,
-                             max_nodes=400000)
-        if not solution.success:
-            raise RuntimeError(f"plane lift-off BVP did not converge at M = {mt:g} N m: "
-                               f"{solution.message}")
-        y, p = solution.sol(sigma), solution.p
+    solution = _continued(problem, start, mt, y, p, sigma, tol, "plane lift-off",
+                          "M = {:g} N m")
     s0 = float(solution.p[0])
     if s0 <= 0.0:
         raise ValueError(f"plane lift-off: s_0 = {s0:g} m <= 0, the rod lifts off at the "
