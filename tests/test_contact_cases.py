@@ -1,7 +1,8 @@
 """Contact in forward statics on three textbook cases of a slender rod (issue 33), each
 against an independent solve_bvp reference with the contact's place as an unknown
 (ancf_opt/validation/contact_cases.py, ancf_opt/validation/contact.py): a rod pressed
-over a knife edge at large deflection (a point contact that rolls along the rod), a rod
+over a knife edge at large deflection (8 N, 4.9x the force at which the fixed
+candidates failed; a point contact that rolls along the rod), a rod
 clamped lying on a plane and lifted by a tip moment against a tip force (it lies flat up
 to a lift-off point), and a rod wrapped over a cylinder by a tip force. L = 0.4 m,
 D = 2 mm, E = 100 GPa, structural model; every case at 16, 32, 64 and 128 elements, and
@@ -32,9 +33,10 @@ def solve(name: str, elements: int, turn: np.ndarray = np.eye(3)):
     return model, result
 
 
-TIP_BOUNDS = {16: 1.5e-4, 32: 5e-5, 64: 5e-6, 128: 1e-6}
-"""Tip error / L allowed (measured: knife edge 1.1e-4, 6.0e-6, 1.0e-6, 1.0e-7; lift-off
-1.1e-4, 3.6e-5, 1.0e-6, 2.3e-7; wrap 7.1e-5, 2.5e-5, 2.6e-6, 6.5e-7)."""
+TIP_BOUNDS = {16: 3e-4, 32: 5e-5, 64: 5e-6, 128: 1e-6}
+"""Tip error / L allowed (measured: knife edge at 8 N 2.0e-4, 1.6e-5, 8.0e-7, 4.4e-7;
+lift-off 1.1e-4, 3.6e-5, 1.0e-6, 2.3e-7; wrap 7.1e-5, 2.5e-5, 2.6e-6); 1e-4 L at 32
+elements is the issue's."""
 
 
 @pytest.fixture(scope="module")
@@ -82,7 +84,7 @@ def test_every_case_converges_on_every_mesh_to_the_reference(name, references, s
 def test_the_contact_resultant_converges_to_the_references(name, bound, references,
                                                            solutions):
     """The resultant of the contact forces on the finest mesh (128 elements, the wrap 64)
-    against the reference's, relative (measured 7.3e-6, 4.3e-7, 4.7e-6; the lift-off's is
+    against the reference's, relative (measured 1.7e-5, 4.0e-7, 4.7e-6; the lift-off's is
     exactly the tip force)."""
     _, force_reference = references[name]
     _, result = solutions[name, MESHES[name][-1]]
@@ -93,7 +95,8 @@ def test_the_contact_resultant_converges_to_the_references(name, bound, referenc
 @pytest.mark.parametrize("name", TEXTBOOK)
 def test_every_case_turned_about_the_axis_is_the_turned_answer(name, solutions):
     """Base, loads (in the body frame) and obstacle turned 30 deg about the robot's axis,
-    at 32 elements: the turned tip (measured 1e-13 to 1e-12 L) and contact resultant."""
+    at 32 elements: the turned tip (measured 6e-14 to 4e-12 L) and contact resultant (to
+    1.3e-10 of itself)."""
     turn = turn_about_axis(30.0)
     _, straight = solutions[name, 32]
     _, turned = solve(name, 32, turn)

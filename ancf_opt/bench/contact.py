@@ -209,8 +209,9 @@ ROD_EI = ROD["youngs_modulus"] * np.pi * ROD_RADIUS**4 / 4
 ROD_EA = ROD["youngs_modulus"] * np.pi * ROD_RADIUS**2
 TEXTBOOK = ("knife edge", "lift-off", "wrap")
 TEXTBOOK_MESHES = (16, 32, 64, 128)
-KNIFE = {"force": 4.0, "centre": (0.2, -0.004), "radius": 2e-3}
-"""A capsule across the rod at mid-span, its surface 1 mm below the rod's."""
+KNIFE = {"force": 8.0, "centre": (0.2, -0.004), "radius": 2e-3}
+"""A capsule across the rod at mid-span, its surface 1 mm below the rod's; 8 N is 4.9x
+the 1.64 N (load factor 0.41 of 4 N) at which the fixed candidates' tangent failed."""
 LIFT_OFF = {"force": 4.0, "moment": 0.65}
 """The rod clamped lying on the plane z = -rho, pressed by the tip force and lifted by
 the tip moment."""
@@ -345,7 +346,7 @@ def run_contact_benchmark(folder, repeats: int = 5) -> dict:
         + _wall_markdown(report["contact_forward"]) + "\n\n"
         "### Textbook cases against independent references\n\n"
         "A slender rod (L = 0.4 m, D = 2 mm, E = 100 GPa, structural model, bend about "
-        "body y) pressed over a knife edge at mid-span (4 N at the tip, a capsule of "
+        "body y) pressed over a knife edge at mid-span (8 N at the tip, a capsule of "
         "radius 2 mm 1 mm below the rod), clamped lying on a plane and lifted by a tip "
         "moment of 0.65 N m against 4 N into it, and wrapped over a cylinder (10 N, radius "
         "0.15 m, 5 mm below the rod at x = 0.12 m); against solve_bvp solutions with the "
