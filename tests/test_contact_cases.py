@@ -5,7 +5,7 @@ over a knife edge at large deflection (8 N, 4.9x the force at which the fixed
 candidates failed; a point contact that rolls along the rod), a rod
 clamped lying on a plane and lifted by a tip moment against a tip force (it lies flat up
 to a lift-off point), and a rod wrapped over a cylinder by a tip force. L = 0.4 m,
-D = 2 mm, E = 100 GPa, structural model; every case at 16, 32, 64 and 128 elements, and
+D = 2 mm, E = 100 GPa, structural model; every case at 16, 32 and 64 elements (128: slow), and
 turned by 30 deg about the robot's axis with its obstacle."""
 import numpy as np
 import pytest
@@ -26,7 +26,11 @@ def turn_about_axis(degrees: float) -> np.ndarray:
 
 
 def solve(name: str, elements: int, turn: np.ndarray = np.eye(3)):
-    scene = parse_scene(textbook_scene(name, elements, turn))
+    data = textbook_scene(name, elements, turn)
+    # No wall-time budget: on a loaded machine a fine mesh can take minutes, and the
+    # iteration budget still ends a solve that does not converge.
+    data["solver"]["time_limit_s"] = 3600.0
+    scene = parse_scene(data)
     model = build_model(scene)
     result = scene_solver(scene, model).solve(load_cases(scene)[0].loads)
     assert result.converged, f"{name}, {elements} elements: {result.status}"
@@ -44,52 +48,67 @@ def references():
     return {name: textbook_reference(name) for name in TEXTBOOK}
 
 
-MESHES = {"knife edge": TEXTBOOK_MESHES, "lift-off": TEXTBOOK_MESHES,
-          "wrap": TEXTBOOK_MESHES[:-1]}
-"""The wrap at 128 elements is a known limit (test_the_wrap_on_128_elements)."""
+MESHES = TEXTBOOK_MESHES[:-1]
+"""The default run's meshes; 128 elements: test_the_knife_edge_and_the_lift_off_on_128_
+elements (slow) and test_the_wrap_on_128_elements (slow, a known limit)."""
 
 
 @pytest.fixture(scope="module")
 def solutions():
-    return {(name, n): solve(name, n) for name in TEXTBOOK for n in MESHES[name]}
+    return {(name, n): solve(name, n) for name in TEXTBOOK for n in MESHES}
 
 
-@pytest.mark.parametrize("name", TEXTBOOK)
-def test_every_case_converges_on_every_mesh_to_the_reference(name, references, solutions):
-    """At 16, 32, 64 and 128 elements (the wrap to 64): converged, the tip within TIP_BOUNDS of the
-    reference (1e-4 L at 32 elements as the issue asks, and below), an observed order of
-    at least 2 from 32 elements on, complementarity below 1e-10, the smallest gap
-    over the whole centre line above -1e-10 L (the projection, apart from the solver),
-    and the clamp reaction balancing the applied and contact forces to 1e-6 of the
-    applied force."""
-    tip_reference, _ = references[name]
-    errors = []
-    for n in MESHES[name]:
+def tip_error(name, result, references) -> float:
+    """|tip - reference tip| / L."""
+    return float(np.linalg.norm(result.nodal_coordinates[-12:-9] - references[name][0])
+                 / LENGTH)
+
+
+def check_contact(name, model, result, references, elements, resultant_bound):
+    """The tip within TIP_BOUNDS, complementarity below 1e-10, the smallest gap over the
+    whole centre line above -1e-10 L (the projection, apart from the solver), the clamp
+    reaction balancing the applied and contact forces to 1e-6 of the applied force, and
+    the contact resultant within ``resultant_bound`` of the reference's (relative)."""
+    error = tip_error(name, result, references)
+    assert error <= TIP_BOUNDS[elements], f"{name}, {elements} elements: tip {error:.3g} L"
+    contact = result.contact
+    assert contact.complementarity <= 1e-10
+    assert contact.smallest_gap >= -1e-10 * LENGTH
+    applied = textbook_applied_force(name)
+    balance = clamp_reaction(model, result) + applied + contact.resultant
+    assert np.linalg.norm(balance) <= 1e-6 * np.linalg.norm(applied)
+    force_reference = references[name][1]
+    assert np.linalg.norm(contact.resultant - force_reference) \
+        <= resultant_bound * np.linalg.norm(force_reference)
+
+
+@pytest.mark.parametrize("name, resultant_bound", [("knife edge", 1e-3), ("lift-off", 1e-4),
+                                                   ("wrap", 1e-3)])
+def test_every_case_converges_on_every_mesh_to_the_reference(name, resultant_bound,
+                                                             references, solutions):
+    """At 16, 32 and 64 elements: converged and :func:`check_contact` (the resultant
+    within 1e-3 / 1e-4 / 1e-3; measured on 16-64 elements at most 4.7e-4, 5.5e-5,
+    6.1e-4), and an observed order of at least 2 from 32 to 64 elements (measured 4.3,
+    5.2, 3.2)."""
+    for n in MESHES:
         model, result = solutions[name, n]
-        error = np.linalg.norm(result.nodal_coordinates[-12:-9] - tip_reference) / LENGTH
-        assert error <= TIP_BOUNDS[n], f"{name}, {n} elements: tip {error:.3g} L"
-        errors.append(error)
-        contact = result.contact
-        assert contact.complementarity <= 1e-10
-        assert contact.smallest_gap >= -1e-10 * LENGTH
-        applied = textbook_applied_force(name)
-        balance = clamp_reaction(model, result) + applied + contact.resultant
-        assert np.linalg.norm(balance) <= 1e-6 * np.linalg.norm(applied)
-    order = np.log2(errors[1] / errors[-1]) / (len(errors) - 2)
-    assert order >= 2.0, f"{name}: observed order {order:.2f} from 32 elements on"
+        check_contact(name, model, result, references, n, resultant_bound)
+    order = np.log2(tip_error(name, solutions[name, 32][1], references)
+                    / tip_error(name, solutions[name, 64][1], references))
+    assert order >= 2.0, f"{name}: observed order {order:.2f} from 32 to 64 elements"
 
 
-@pytest.mark.parametrize("name, bound", [("knife edge", 5e-5), ("lift-off", 2e-6),
-                                         ("wrap", 2e-5)])
-def test_the_contact_resultant_converges_to_the_references(name, bound, references,
-                                                           solutions):
-    """The resultant of the contact forces on the finest mesh (128 elements, the wrap 64)
-    against the reference's, relative (measured 1.7e-5, 4.0e-7, 4.7e-6; the lift-off's is
-    exactly the tip force)."""
-    _, force_reference = references[name]
-    _, result = solutions[name, MESHES[name][-1]]
-    assert np.linalg.norm(result.contact.resultant - force_reference) \
-        <= bound * np.linalg.norm(force_reference)
+@pytest.mark.slow
+@pytest.mark.parametrize("name, resultant_bound", [("knife edge", 5e-5), ("lift-off", 2e-6)])
+def test_the_knife_edge_and_the_lift_off_on_128_elements(name, resultant_bound, references):
+    """At 128 elements: converged and :func:`check_contact` (the resultant measured
+    1.7e-5 and 4.0e-7 of the reference's; the lift-off's is exactly the tip force), and
+    an observed order of at least 2 from 32 to 128 elements (measured 2.6 and 3.6)."""
+    model, result = solve(name, 128)
+    check_contact(name, model, result, references, 128, resultant_bound)
+    _, coarse = solve(name, 32)
+    order = np.log2(tip_error(name, coarse, references) / tip_error(name, result, references)) / 2
+    assert order >= 2.0, f"{name}: observed order {order:.2f} from 32 to 128 elements"
 
 
 @pytest.mark.parametrize("name", TEXTBOOK)
