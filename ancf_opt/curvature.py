@@ -60,24 +60,33 @@ class EquilibriumDerivatives:
             # The planar map's only nonlinear rows are r_z's; positions map linearly.
             g = self._spatial_jacobian.T @ g
         lam = -self.factorization.solve(g, transposed=True)
-        model, e, u = self.kernel, self.coordinates, self.loads
-        lam_full = model.free_map.step(lam)
-        v_full = model.free_map.step(self.kernel_sensitivity)
-        dofs = model.element_dofs
-        size = dofs.shape[1]
-        blocks = np.asarray(model.evaluation.adjoint_hessian(
-            e[dofs].T, model.element_reference, model.properties.T, lam_full[dofs].T))
-        out = _contracted(blocks, v_full[dofs], size)
-        for batch, hessian in zip(model.load_terms.batches, model.load_terms.hessians):
-            z = np.concatenate([v_full[batch.dofs], self.directions[batch.slots]], axis=1)
-            blocks = np.asarray(hessian(e[batch.dofs].T, batch.geometry.T, u[batch.slots].T,
-                                        lam_full[batch.dofs].T))
-            out += _contracted(blocks, z, z.shape[1])
-        return 0.5 * (out + out.T)
+        return adjoint_curvature(self.kernel, self.coordinates, self.loads, lam,
+                                 self.kernel_sensitivity, self.directions)
 
     @property
     def _spatial_jacobian(self) -> np.ndarray:
         return self.kernel.spatial_step(self.coordinates, np.eye(self.kernel.n_free))
+
+
+def adjoint_curvature(model: "BeamModel", e: np.ndarray, u: np.ndarray, lam: np.ndarray,
+                      sensitivity: np.ndarray, directions: np.ndarray) -> np.ndarray:
+    """Z^T [d^2 (lam . Q) / d(p, u)^2] Z (k, k), Z = [dp/dx; D], at full coordinates e and
+    loads u, for an adjoint lam (n_free,), dp/dx ``sensitivity`` (n_free, k) and load
+    directions D (n_load_parameters, k): the elements' strain-energy third derivatives
+    and the configuration-dependent loads' second derivatives, symmetrized."""
+    lam_full = model.free_map.step(lam)
+    v_full = model.free_map.step(sensitivity)
+    dofs = model.element_dofs
+    size = dofs.shape[1]
+    blocks = np.asarray(model.evaluation.adjoint_hessian(
+        e[dofs].T, model.element_reference, model.properties.T, lam_full[dofs].T))
+    out = _contracted(blocks, v_full[dofs], size)
+    for batch, hessian in zip(model.load_terms.batches, model.load_terms.hessians):
+        z = np.concatenate([v_full[batch.dofs], directions[batch.slots]], axis=1)
+        blocks = np.asarray(hessian(e[batch.dofs].T, batch.geometry.T, u[batch.slots].T,
+                                    lam_full[batch.dofs].T))
+        out += _contracted(blocks, z, z.shape[1])
+    return 0.5 * (out + out.T)
 
 
 def _contracted(blocks: np.ndarray, z: np.ndarray, size: int) -> np.ndarray:

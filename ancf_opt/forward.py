@@ -303,6 +303,12 @@ class ForwardSolver:
         model = self.kernel
         return p + dp, model.stresses(model.nodal_coordinates(p), model.free_map.step(dp))
 
+    def corrected(self, loads: np.ndarray, guess: np.ndarray,
+                  initial: ForwardResult | None = None) -> ForwardResult | None:
+        """Newton without load steps from a predicted ``guess`` (:func:`corrected`);
+        ``initial``, the equilibrium it was predicted from, is not needed here."""
+        return corrected(self, loads, guess)
+
     def load_sensitivity(self, result: ForwardResult, directions: np.ndarray) -> np.ndarray:
         """dp/du @ directions (n_free, k) [m/N, ...] at the equilibrium ``result``:
         K dp = dQ_ext/du du with the exact tangent K at the equilibrium, one banded LU for

@@ -26,3 +26,14 @@ def halved_increment(s: float, s_try: float, reason: str,
         return increment, (f"load step fell below {settings.min_load_step:g} at load "
                            f"factor {s:.4g}: {reason}"), True
     return increment, reason, False
+
+
+def capped_increment(increment: float, s: float,
+                     failed: tuple[float, float] | None) -> float:
+    """The increment from load factor s, at most ``failed``'s (the load factor a failed
+    step aimed at, the halved increment after it) until the path has passed that load
+    factor: approaching a fold, where no equilibrium lies beyond, each failure then halves
+    the distance to it, instead of growing back past it after every success."""
+    if failed is not None and s < failed[0]:
+        return min(increment, failed[1])
+    return increment

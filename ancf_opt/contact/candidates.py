@@ -186,7 +186,8 @@ def element_minima(model: BeamModel, e: np.ndarray, obstacles: tuple[Obstacle, .
     coordinates e: the smallest d(r_c(xi)) - rho_element, from the best of
     SAMPLES_PER_ELEMENT + 1 samples refined by golden section within its neighbours;
     only where the best sample's gap is below ``refine_below`` [m] (a number or one per
-    element), the best sample elsewhere."""
+    element) or within NEAR_SAMPLES element lengths of the obstacle's smallest sampled
+    gap (so that the smallest gap is always refined), the best sample elsewhere."""
     n_el = model.n_elements
     radius = model.properties[:, 3]
     grid = np.linspace(0.0, 1.0, SAMPLES_PER_ELEMENT + 1)
@@ -200,7 +201,8 @@ def element_minima(model: BeamModel, e: np.ndarray, obstacles: tuple[Obstacle, .
             - radius[:, None]
         best = np.argmin(sampled, axis=1)
         gaps[:, k], where[:, k] = sampled[every, best], grid[best]
-        near = np.flatnonzero(gaps[:, k] < refine_below)
+        near = np.flatnonzero((gaps[:, k] < refine_below) | (
+            gaps[:, k] <= gaps[:, k].min() + NEAR_SAMPLES * model.properties[:, 0]))
         if near.size == 0:
             continue
 
@@ -226,13 +228,20 @@ def element_minima(model: BeamModel, e: np.ndarray, obstacles: tuple[Obstacle, .
     return ElementMinima(gaps, where)
 
 
-def penetrations(model: BeamModel, e: np.ndarray, obstacles: tuple[Obstacle, ...],
+def contact_minima(model: BeamModel, e: np.ndarray,
+                   obstacles: tuple[Obstacle, ...]) -> ElementMinima:
+    """:func:`element_minima` refined where an element comes within NEAR_SAMPLES of its
+    length of an obstacle (and at the smallest gap): what :func:`penetrations` and a
+    contact state's smallest gap need."""
+    return element_minima(model, e, obstacles,
+                          refine_below=NEAR_SAMPLES * model.properties[:, 0])
+
+
+def penetrations(model: BeamModel, minima: ElementMinima,
                  tolerance: float) -> list[tuple[int, float, float, int]]:
-    """Where the backbone surface at nodal coordinates e penetrates an obstacle between
-    candidates by more than ``tolerance`` [m]: (element, xi, radius [m], obstacle index)
-    of each candidate to add (one that rolls on that obstacle, :mod:`.rolling`), the
-    deepest point per element and obstacle."""
-    minima = element_minima(model, e, obstacles,
-                            refine_below=NEAR_SAMPLES * model.properties[:, 0])
+    """Where the backbone surface penetrates an obstacle between candidates by more than
+    ``tolerance`` [m], from the elements' ``minima`` (:func:`contact_minima`): (element,
+    xi, radius [m], obstacle index) of each candidate to add (one that rolls on that
+    obstacle, :mod:`.rolling`), the deepest point per element and obstacle."""
     return [(int(element), float(minima.xi[element, k]), float(model.properties[element, 3]),
              int(k)) for element, k in zip(*np.nonzero(minima.gap < -tolerance))]

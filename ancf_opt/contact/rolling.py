@@ -41,7 +41,7 @@ from ..element import (COORDINATES_PER_NODE, GRADIENT_X, POSITION, hermite,
                        hermite_second_derivatives)
 from ..model import BeamModel
 from .candidates import ContactPoints, centre_line_rows
-from .gaps import subtract_block
+from .gaps import LinearizedGaps, add_contact_curvature, subtract_block
 from .obstacles import Obstacle
 
 ROLLING_EXTENT = 0.02
@@ -222,3 +222,14 @@ def follow(model: BeamModel, points: ContactPoints, obstacles: tuple[Obstacle, .
                         for k, projection in projections.items()
                         if imposed[k, points.follows[k]])
     return Following(points, forces.ravel(), imposed.ravel(), corrections)
+
+
+def add_contact_tangent(band: np.ndarray, half_bandwidth: int, following: Following,
+                        constraints: LinearizedGaps) -> None:
+    """The contact forces' share of the tangent, in place (the layout of
+    :meth:`..model.BeamModel.residual_and_tangent`): -lambda P^T H P at every touching
+    candidate (:func:`.gaps.add_contact_curvature`), and the rolling ones' envelope
+    terms."""
+    add_contact_curvature(band, half_bandwidth, following.points, constraints,
+                          following.forces)
+    following.add_curvature(band, half_bandwidth)

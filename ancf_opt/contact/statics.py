@@ -39,14 +39,16 @@ import numpy as np
 from ..arguments import real_array
 from ..banded import FLOOR_MARGIN, BandedLU
 from ..forward import ForwardResult, ForwardSolver
-from ..load_path import grown_increment, halved_increment
+from ..load_path import capped_increment, grown_increment, halved_increment
 from ..model import BeamModel
 from ..settings import ForwardSettings
 from .complementarity import nonnegative_quadratic
-from .gaps import LinearizedGaps, add_contact_curvature, linearized_gaps
-from .candidates import ContactPoints, default_candidates, element_minima, penetrations
+from .derivatives import ContactDerivatives, held_derivatives
+from .gaps import linearized_gaps
+from .candidates import (ContactPoints, ElementMinima, contact_minima, default_candidates,
+                         penetrations)
 from .obstacles import Obstacle
-from .rolling import Following, follow
+from .rolling import add_contact_tangent, follow
 
 MAX_INSERTIONS = 16
 """Rounds of candidate insertion in one load step before it counts as failed."""
@@ -151,6 +153,45 @@ def _contact_step(model: BeamModel, band: np.ndarray, r: np.ndarray, jacobian: n
     return dp, new_forces
 
 
+def _predicted(history, s_next: float, guess, p0):
+    """(p, lambda) to start the step to load factor s_next: the secant through the last
+    two converged steps (forces kept >= 0), or along the guess."""
+    if guess is not None and len(history) == 1:
+        return p0 + s_next * (guess - p0), history[0][2]
+    if len(history) == 1:
+        return history[0][1], history[0][2]
+    (s0, p_a, f_a), (s1, p_b, f_b) = history[-2], history[-1]
+    w = (s_next - s1) / (s1 - s0)
+    return p_b + w * (p_b - p_a), np.maximum(f_b + w * (f_b - f_a), 0.0)
+
+
+def _record(solver: "ContactSolver", converged: bool, status: str, points: ContactPoints,
+            p: np.ndarray, forces: np.ndarray, u: np.ndarray, force_scale: float,
+            residual: float, start: float, counts: tuple[int, int, int],
+            load_factor: float, minima: ElementMinima | None) -> ContactResult:
+    """The result record of a solve; ``counts``: Newton iterations, load steps, failed
+    steps; ``minima``: the elements' projections at p (when converged)."""
+    model, obstacles = solver.model, solver.obstacles
+    e = model.nodal_coordinates(p)
+    contact = None
+    if converged:
+        constraints = linearized_gaps(obstacles, points, p)
+        shape = (points.size, len(obstacles))
+        gaps = constraints.gaps.reshape(shape)
+        contact = ContactState(
+            points, obstacles, gaps, forces.reshape(shape),
+            constraints.normals.reshape(shape + (3,)), constraints.positions,
+            float(np.max(np.abs(forces * constraints.gaps), initial=0.0))
+            / (force_scale * solver.length_scale),
+            float(min(np.min(minima.gap), np.min(gaps))))
+    return ContactResult(
+        converged=converged, status=status, nodal_coordinates=e,
+        newton_iterations=counts[0], load_steps=counts[1], failed_steps=counts[2],
+        load_factor=load_factor, residual_norm=residual / force_scale,
+        solve_time_s=time.perf_counter() - start, loads=u, free_coordinates=p,
+        stresses=model.stresses(e), contact=contact)
+
+
 class ContactSolver:
     """Forward statics of one BeamModel among ``obstacles``; build once, ``solve`` for
     many loads. ``discs``: (arc position [m], radius [m]) of every spacer disc, each a
@@ -219,7 +260,7 @@ class ContactSolver:
             # A candidate at a held node (a rolling one reaching the clamp) cannot move.
             near = np.flatnonzero(((g < NEAR * self.length_scale) | touching)
                                   & np.any(jacobian != 0, axis=1))
-            self._add_contact_curvature(band, following, constraints)
+            add_contact_tangent(band, model.half_bandwidth, following, constraints)
             solved = _contact_step(model, band, r, jacobian, g, forces, near, self._entry)
             if isinstance(solved, str):
                 return _Step(False, points, p, forces, iteration, math.inf, solved)
@@ -267,7 +308,7 @@ class ContactSolver:
             guess = real_array(guess, "guess (free coordinates)", (model.n_free,))
             ds = 1.0
         iterations = steps = failed = 0
-        status, residual, floor = "", math.nan, 0.0
+        status, residual, floor, failure, minima = "", math.nan, 0.0, None, None
         while s < 1.0:
             elapsed = time.perf_counter() - start
             if iterations >= settings.max_iterations or elapsed > settings.time_limit_s:
@@ -275,7 +316,7 @@ class ContactSolver:
                           f"Newton iterations and {elapsed:.3g} s")
                 break
             s_try = min(1.0, s + ds)
-            p_guess, forces_guess = self._predict(history, s_try, guess, p0)
+            p_guess, forces_guess = _predicted(history, s_try, guess, p0)
             u = u_start + s_try * (u_full - u_start)
             final = s_try >= 1.0
             tolerance = settings.step_tolerance if final else settings.path_tolerance
@@ -285,9 +326,12 @@ class ContactSolver:
             points, history = outcome.points, _padded(history, outcome.forces.size)
             iterations += outcome.iterations
             rounds = 0
-            while outcome.converged and (places := penetrations(
-                    model, model.nodal_coordinates(outcome.p), self.obstacles,
-                    self.gap_tolerance)):
+            while outcome.converged:
+                minima = contact_minima(model, model.nodal_coordinates(outcome.p),
+                                        self.obstacles)
+                places = penetrations(model, minima, self.gap_tolerance)
+                if not places:
+                    break
                 rounds += 1
                 if rounds > MAX_INSERTIONS:
                     outcome = _Step(False, points, outcome.p, outcome.forces, 0, math.inf,
@@ -304,16 +348,16 @@ class ContactSolver:
                 s, steps, residual = s_try, steps + 1, outcome.residual
                 floor = outcome.floor
                 history = history[-1:] + [(s, outcome.p, outcome.forces)]
-                ds = grown_increment(ds, outcome.iterations, settings)
+                ds = capped_increment(grown_increment(ds, outcome.iterations, settings), s,
+                                      failure)
                 continue
             failed += 1
             ds, status, stop = halved_increment(s, s_try, outcome.reason, settings)
+            failure = (s_try, ds)
             if stop:
                 break
         converged = s >= 1.0
         _, p, forces = history[-1]
-        e = model.nodal_coordinates(p)
-        contact = self._state(points, p, forces, force_scale) if converged else None
         if not converged:
             residual = self.forward.scaled_residual(p, u_full)
         elif floor:
@@ -323,74 +367,53 @@ class ContactSolver:
                       f"residual and gaps within their tolerances)")
         else:
             status = "converged"
-        return ContactResult(
-            converged=converged, status=status,
-            nodal_coordinates=e, newton_iterations=iterations, load_steps=steps,
-            failed_steps=failed, load_factor=s, residual_norm=residual / force_scale,
-            solve_time_s=time.perf_counter() - start,
-            loads=u_start + s * (u_full - u_start), free_coordinates=p,
-            stresses=model.stresses(e), contact=contact)
+        return _record(self, converged, status, points, p, forces,
+                       u_start + s * (u_full - u_start), force_scale, residual, start,
+                       (iterations, steps, failed), s, minima)
 
-    def _predict(self, history, s_next: float, guess, p0):
-        """(p, lambda) to start the step to load factor s_next: the secant through the
-        last two converged steps (forces kept >= 0), or along the guess."""
-        if guess is not None and len(history) == 1:
-            return p0 + s_next * (guess - p0), history[0][2]
-        if len(history) == 1:
-            return history[0][1], history[0][2]
-        (s0, p_a, f_a), (s1, p_b, f_b) = history[-2], history[-1]
-        w = (s_next - s1) / (s1 - s0)
-        return p_b + w * (p_b - p_a), np.maximum(f_b + w * (f_b - f_a), 0.0)
-
-    def _state(self, points: ContactPoints, p: np.ndarray, forces: np.ndarray,
-               force_scale: float) -> ContactState:
-        constraints = linearized_gaps(self.obstacles, points, p)
-        shape = (points.size, len(self.obstacles))
-        minima = element_minima(self.model, self.model.nodal_coordinates(p), self.obstacles)
-        gaps = constraints.gaps.reshape(shape)
-        return ContactState(
-            points, self.obstacles, gaps, forces.reshape(shape),
-            constraints.normals.reshape(shape + (3,)),
-            constraints.positions,
-            float(np.max(np.abs(forces * constraints.gaps), initial=0.0))
-            / (force_scale * self.length_scale),
-            float(min(np.min(minima.gap), np.min(gaps))))
+    def corrected(self, loads: np.ndarray, guess: np.ndarray,
+                  initial: ForwardResult | None = None) -> ContactResult | None:
+        """Equilibrium under ``loads`` by the contact Newton iteration without load
+        steps, from the predicted free coordinates ``guess`` (n_free,) and the
+        candidates and forces of ``initial`` (a converged result of this solver); None
+        where that does not converge or a candidate must be added (the caller then
+        solves by :meth:`solve`)."""
+        contact = contact_of(initial) if initial is not None else None
+        if contact is None:
+            return None
+        model, settings = self.model, self.settings
+        start = time.perf_counter()
+        u = real_array(loads, "loads", (model.n_load_parameters,))
+        force_scale = self.force_scale(u)
+        outcome = self._newton(contact.points, guess, contact.forces.ravel(), u,
+                               settings.residual_tolerance * force_scale,
+                               settings.step_tolerance)
+        if not outcome.converged or outcome.floor:
+            return None
+        minima = contact_minima(model, model.nodal_coordinates(outcome.p), self.obstacles)
+        if penetrations(model, minima, self.gap_tolerance):
+            return None
+        return _record(self, True, "converged", outcome.points, outcome.p, outcome.forces, u,
+                       force_scale, outcome.residual, start, (outcome.iterations, 1, 0), 1.0,
+                       minima)
 
     # -- derivatives ----------------------------------------------------------------------
     def load_sensitivity(self, result: ForwardResult, directions: np.ndarray) -> np.ndarray:
         """dp/du @ directions (n_free, k) at the equilibrium ``result`` with its contacts
-        held (the active gaps stay 0): dp = (I - X S^-1 J_A) K~^-1 dQ_ext/du du, K~ the
-        tangent with the contact curvature, X = K~^-1 J_A^T, S = J_A X. Where touching
-        candidates roll along the backbone, their tangent and Jacobian are the continuous
-        contact's (:mod:`.rolling`), as in the Newton iteration that found ``result``.
-        Exact where every active contact carries a force > 0 (strict
-        complementarity)."""
+        held (the active gaps stay 0): :class:`.derivatives.ContactDerivatives`. Exact where
+        every active contact carries a force > 0 (strict complementarity)."""
+        return self.derivatives(result, directions).sensitivity
+
+    def derivatives(self, result: ForwardResult, directions: np.ndarray,
+                    reuse_factorization: bool = False,
+                    hold: np.ndarray | None = None) -> ContactDerivatives:
+        """The derivatives at ``result`` with contacts held (:func:`.derivatives.
+        held_derivatives`; ``hold`` as there, default the touching ones);
+        ``reuse_factorization`` is the plain solver's option (this one keeps no LU)."""
         if not isinstance(result, ContactResult) or result.contact is None:
             raise ValueError("result: load_sensitivity needs a converged ContactResult")
-        directions = real_array(directions, "directions")
-        model, contact = self.model, result.contact
-        p, u = result.free_coordinates, result.loads
-        e = model.nodal_coordinates(p)
-        following = follow(model, contact.points, self.obstacles, p, contact.forces.ravel())
-        _, band = model.residual_and_tangent(p, u, model.stresses(e))
-        constraints = linearized_gaps(self.obstacles, following.points, p)
-        self._add_contact_curvature(band, following, constraints)
-        factorization = BandedLU.factorize(band, model.half_bandwidth)
-        dp = factorization.solve(model.load_matrix(e) @ directions)
-        j_active = constraints.jacobian[following.forces > 0]
-        if j_active.size:
-            x = factorization.solve(np.ascontiguousarray(j_active.T)).reshape(
-                model.n_free, -1)
-            # Least squares: touching candidates can be nearly dependent (a rod lying
-            # along a surface), and then S is singular while the projection onto the
-            # motions that keep every active gap closed is still well defined.
-            dp = dp - x @ np.linalg.lstsq(j_active @ x, j_active @ dp, rcond=1e-10)[0]
-        return dp
-
-    def _add_contact_curvature(self, band: np.ndarray, following: Following,
-                               constraints: LinearizedGaps) -> None:
-        """The contact forces' share of the tangent, in place: -lambda P^T H P at every
-        touching candidate, and the rolling ones' envelope terms (:mod:`.rolling`)."""
-        add_contact_curvature(band, self.model.half_bandwidth, following.points,
-                              constraints, following.forces)
-        following.add_curvature(band, self.model.half_bandwidth)
+        return held_derivatives(self.model, self.obstacles, result.contact,
+                                result.free_coordinates, result.loads,
+                                real_array(directions, "directions"), hold,
+                                self.force_scale(result.loads), self.length_scale,
+                                NEAR * self.length_scale)

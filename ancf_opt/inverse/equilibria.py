@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..forward import ForwardResult, ForwardSolver, corrected
+from ..forward import ForwardResult, ForwardSolver
 from .problem import InverseProblem
 
 
@@ -59,12 +59,12 @@ class EquilibriumMap:
 
     def near(self, moments: np.ndarray, anchor: Equilibrium) -> Equilibrium:
         """The equilibrium under ``moments`` corrected from the anchor's first-order
-        prediction (:func:`.forward.corrected`; the anchor needs its sensitivity),
-        else as :meth:`at`."""
+        prediction by Newton without load steps (the solver's ``corrected``; the anchor
+        needs its sensitivity), else as :meth:`at`."""
         start = time.perf_counter()
         guess = anchor.forward.free_coordinates + anchor.sensitivity @ (
             moments - anchor.moments)
-        forward = corrected(self.forward, self.problem.loads(moments), guess)
+        forward = self.forward.corrected(self.problem.loads(moments), guess, anchor.forward)
         if forward is None:
             self.forward_time_s += time.perf_counter() - start
             return self.at(moments, anchor)
