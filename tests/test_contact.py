@@ -345,20 +345,21 @@ def test_bad_obstacles_are_one_line_errors_naming_the_key(obstacle, message):
     assert "\n" not in str(err.value)
 
 
-def test_newton_with_obstacles_is_refused_by_name():
+def test_nlp_with_obstacles_is_refused_by_name_and_newton_is_the_default():
     data = scene_dict(obstacles=[{"kind": "half-space", "point": [0, 0, -1],
                                   "normal": [0, 0, 1]}])
     data.pop("cases")
     data["targets"] = [{"tip": [0.3, 0.0, -0.2]}]
-    data["inverse"] = {"actuated_nodes": [9], "max_moment": 0.1, "method": "newton"}
-    with pytest.raises(SceneError, match=r"^inverse.method: 'newton' does not handle"):
+    data["inverse"] = {"actuated_nodes": [9], "max_moment": 0.1, "method": "nlp"}
+    with pytest.raises(SceneError, match=r"^inverse.method: 'nlp' does not handle"):
         parse_scene(data)
-    # From Python: the problem refuses the default method (newton) among obstacles when
-    # it is built, not at its first solve.
-    data["inverse"]["method"] = "reduced"
+    # From Python: the problem refuses nlp among obstacles when it is built, not at its
+    # first solve; the default method (newton) solves among them.
+    data["inverse"].pop("method")
     problem = inverse_problem(parse_scene(data))
-    with pytest.raises(ValueError, match=r"^settings.method: 'newton' does not handle"):
-        dataclasses.replace(problem, settings=InverseSettings())
+    assert problem.settings.method == "newton"
+    with pytest.raises(ValueError, match=r"^settings.method: 'nlp' does not handle"):
+        dataclasses.replace(problem, settings=InverseSettings(method="nlp"))
 
 
 def test_a_study_sweeps_an_obstacles_position():

@@ -17,10 +17,10 @@ from ..model import BeamModel
 
 Method = Literal["newton", "reduced", "nlp", "ism"]
 METHODS: tuple[str, ...] = get_args(Method)
-WITH_CONTACT: tuple[str, ...] = ("reduced", "ism")
+WITH_CONTACT: tuple[str, ...] = ("newton", "reduced", "ism")
 """The methods that solve among obstacles, on the contact solver's equilibria (newton
-needs the equilibrium's second derivatives and nlp its equations; neither knows contact
-yet)."""
+with the touching contacts held, :mod:`..contact.derivatives`; nlp would need the
+complementarity conditions among its equations, which it does not have)."""
 Formulation = Literal["equality", "penalty"]
 ReducedSolverName = Literal["trust-region", "ipopt"]
 Hessian = Literal["exact", "limited-memory"]
@@ -184,7 +184,7 @@ class InverseSettings:
         "newton", "newton (the tip as a constraint, SQP with exact second derivatives), "
         "reduced (weighted least squares, equilibrium by the forward solver), nlp (IPOPT "
         "over coordinates and actuation) or ism (the paper's least squares, moments only); "
-        "a scene with [[obstacles]] takes reduced (the default there) or ism")
+        "a scene with [[obstacles]] takes newton, reduced or ism")
     reduced_solver: ReducedSolverName = option(
         "trust-region", "reduced method: trust-region (bounded Gauss-Newton trust region) or "
         "ipopt on the reduced problem")

@@ -42,6 +42,7 @@ import numpy as np
 
 from ..contact import forward_solver
 from ..target import TargetShape
+from .closest import ClosestPoint, reaches, tip_error
 from .full_space import FullSpaceMethod
 from .newton import NewtonSolver
 from .nlp import FullSpaceNlp, InverseStaticsModel
@@ -65,6 +66,8 @@ class InverseSolver:
                                       problem.discs)
         self.equilibria = EquilibriumMap(problem, self.forward)
         self._zero_moment: dict[bytes, Equilibrium] = {}
+        self.closest = ClosestPoint(problem, self.equilibria, lambda: self.newton,
+                                    self._reduced, self._zero_moment_start)
         self._minimize = minimize_trust_region \
             if problem.settings.reduced_solver == "trust-region" else minimize_ipopt
 
@@ -110,11 +113,14 @@ class InverseSolver:
             attempt = self.full_space.attempt(checked, anchor, previous, lower, upper)
         elif method == "newton":
             attempt = self._newton_attempt(checked, anchor, lower, upper)
-            if not self._reaches(attempt.equilibrium, checked):
+            if not self._reaches(attempt.equilibrium, checked) and not self.problem.obstacles:
                 # Where Newton misses, the reduced method's attempt from the same starts
                 # leads into the closest-point decision: the verdicts and certificates
                 # are the reduced method's (from Newton's misses alone, 2 of 1820
-                # unreachable design-study targets ended failed).
+                # unreachable design-study targets ended failed). Among obstacles the
+                # closest point by Newton decides from Newton's best (the reduced
+                # attempt took 45 % of contact_study's time and reached none of its
+                # targets that Newton missed).
                 reduced = self._reduced_attempt(checked, anchor, lower, upper)
                 attempt = Attempt(reduced.equilibrium, f"{attempt.status}; then the reduced "
                                   f"method: {reduced.status}", reduced.success,
@@ -133,7 +139,7 @@ class InverseSolver:
             check_time = time.perf_counter() - start
         start = time.perf_counter()
         if method != "ism" and not self._reaches(attempt.equilibrium, checked):
-            attempt = self._closest_point(checked, attempt, lower, upper)
+            attempt = self.closest.decide(checked, attempt, lower, upper, method)
         if method == "newton" and not attempt.history and \
                 self._reaches(attempt.equilibrium, checked):
             attempt = self._newton_from(checked, attempt, lower, upper)
@@ -142,12 +148,10 @@ class InverseSolver:
                        check_time, self.equilibria.evaluations - evaluations)
 
     def _reaches(self, equilibrium: Equilibrium, target: Target) -> bool:
-        return equilibrium.forward.converged and \
-            self._tip_error(equilibrium, target) <= self.problem.settings.tip_tolerance
+        return reaches(self.problem, equilibrium, target)
 
     def _tip_error(self, equilibrium: Equilibrium, target: Target) -> float:
-        tip = self.problem.tip(equilibrium.forward.nodal_coordinates)
-        return float(np.linalg.norm(tip - target.tip) / self.problem.length)
+        return tip_error(self.problem, equilibrium, target)
 
     def _zero_moment_start(self, lower, upper) -> Equilibrium:
         """The equilibrium under the moments nearest to zero within the bounds (the
@@ -203,27 +207,10 @@ class InverseSolver:
         return self._minimize(self.equilibria, objective, start, lower, upper, target.tip,
                               settings.max_iterations, settings.tolerance)
 
-    def _closest_point(self, target: Target, attempt: Attempt, lower, upper) -> Attempt:
-        """The verdict on a missed target: min |tip(m) - target|^2 over the bounds from the
-        best moments found and from the zero-moment start; the closer end point counts
-        (the trust region only descends, so it is never farther than the attempt)."""
-        weights = self.problem.settings.weights.tip_only
-        starts = [self._zero_moment_start(lower, upper)]
-        if attempt.equilibrium.forward.converged:
-            starts.insert(0, self.equilibria.inside(attempt.equilibrium, lower, upper))
-        best = None
-        for start in starts:
-            if not start.forward.converged:
-                continue
-            outcome = self._reduced(target, start, weights, lower, upper)
-            if best is None or outcome.tip_error_L < best.tip_error_L:
-                best = outcome
-            if self._reaches(outcome.equilibrium, target):
-                break
-        if best is None:
-            return attempt
-        return Attempt(best.equilibrium, f"{attempt.status}; closest point: {best.status}",
-                        attempt.success, attempt.iterations + best.iterations, None, best)
+    def sample_starts(self, actuations: np.ndarray) -> int:
+        """Forward samples for every later closest-point decision
+        (:meth:`.closest.ClosestPoint.add_samples`); returns how many converged."""
+        return self.closest.add_samples(actuations)
 
     # -- Newton -------------------------------------------------------------------------
     def _newton_attempt(self, target: Target, anchor, lower, upper) -> Attempt:

@@ -262,18 +262,15 @@ def read_inverse(t: Table, n_elements: int, cables: tuple[CableSpec, ...],
     else:
         nodes, axes, frame, lower, upper = _read_moment_actuation(t, n_elements)
     kwargs = t.given(InverseSettings)
-    if obstacles:
-        kwargs.setdefault("method", "reduced")
-        if kwargs["method"] not in WITH_CONTACT:
-            raise SceneError(f"inverse.method: {kwargs['method']!r} does not handle "
-                             f"[[obstacles]]; use {' or '.join(WITH_CONTACT)} (reduced is "
-                             f"the default with obstacles)")
     compare = t.get("compare_ism", actuation == "moments")
     t.finish()
     try:
         settings = InverseSettings(**kwargs)
     except ValueError as err:
         raise SceneError(str(err)) from None
+    if obstacles and settings.method not in WITH_CONTACT:
+        raise SceneError(f"inverse.method: {settings.method!r} does not handle "
+                         f"[[obstacles]]; use {' or '.join(WITH_CONTACT)}")
     return InverseSpec(actuation, tuple(nodes), axes, frame, lower, upper, settings, compare)
 
 

@@ -1,0 +1,124 @@
+"""The closest-point problem that decides a missed target (:mod:`.solver`):
+min |tip(m) - target|^2 / L^2 within the bounds. A stationary end point whose tip is out
+of tolerance makes the target ``unreachable`` with that closest tip as its certificate;
+none, ``failed`` (:func:`.verdict.verdict`).
+
+Starts: the best answer the method found, the zero-actuation equilibrium and, where
+forward samples were given (:meth:`ClosestPoint.add_samples`) and the one nearest the
+target is nearer than the closest point found from those, that sample (a stationary
+point is one of its branch of equilibria: among obstacles one actuation has equilibria on
+either side of an obstacle). With ``newton`` each start is minimized by Newton first
+(:mod:`.newton` with the tip's distance as its objective: a contact on its verge is
+held there as a constraint of the step, so a closest point at a kink of the equilibrium
+map is decided, where the trust region's one Jacobian stalls), else, or where Newton
+does not converge, by the reduced method's trust region.
+"""
+from __future__ import annotations
+
+import dataclasses
+from typing import Callable
+
+import numpy as np
+
+from .equilibria import Equilibrium, EquilibriumMap
+from .newton import NewtonSolver
+from .problem import InverseProblem, Method, Weights
+from .reduced import ReducedOutcome
+from .verdict import Attempt, Target
+
+
+def tip_error(problem: InverseProblem, equilibrium: Equilibrium, target: Target) -> float:
+    """|tip - target| / L [-] of an equilibrium."""
+    tip = problem.tip(equilibrium.forward.nodal_coordinates)
+    return float(np.linalg.norm(tip - target.tip) / problem.length)
+
+
+def reaches(problem: InverseProblem, equilibrium: Equilibrium, target: Target) -> bool:
+    """The equilibrium converged with its tip within the tip tolerance of the target."""
+    return equilibrium.forward.converged and \
+        tip_error(problem, equilibrium, target) <= problem.settings.tip_tolerance
+
+
+class ClosestPoint:
+    """The closest-point decisions of one inverse solver: ``newton`` gives its Newton
+    solver, ``reduced`` minimizes (target, start, weights, lower, upper) by the reduced
+    method, ``zero_start`` (lower, upper) the zero-actuation equilibrium."""
+
+    def __init__(self, problem: InverseProblem, equilibria: EquilibriumMap,
+                 newton: Callable[[], NewtonSolver], reduced: Callable[..., ReducedOutcome],
+                 zero_start: Callable[[np.ndarray, np.ndarray], Equilibrium]):
+        self.problem = problem
+        self.equilibria = equilibria
+        self._newton, self._reduced, self._zero_start = newton, reduced, zero_start
+        self._samples: list[Equilibrium] = []
+
+    def decide(self, target: Target, attempt: Attempt, lower: np.ndarray,
+               upper: np.ndarray, method: Method) -> Attempt:
+        """The attempt with the closest point found from every start (the closer end
+        point counts; both minimizers only descend, so it is never farther than the
+        attempt's)."""
+        weights = self.problem.settings.weights.tip_only
+        starts = [self._zero_start(lower, upper)]
+        if attempt.equilibrium.forward.converged:
+            starts.insert(0, self.equilibria.inside(attempt.equilibrium, lower, upper))
+        best = None
+        for start in starts:
+            if not start.forward.converged:
+                continue
+            outcome = self._from(target, start, weights, lower, upper, method)
+            if best is None or outcome.tip_error_L < best.tip_error_L:
+                best = outcome
+            if reaches(self.problem, outcome.equilibrium, target):
+                break
+        sample = self._nearest_sample(target, lower, upper)
+        if sample is not None and (best is None or tip_error(self.problem, sample, target)
+                                   < best.tip_error_L):
+            outcome = self._from(target, sample, weights, lower, upper, method)
+            if best is None or outcome.tip_error_L < best.tip_error_L:
+                best = dataclasses.replace(outcome, status=f"{outcome.status} (from the "
+                                           f"nearest forward sample)")
+        if best is None:
+            return attempt
+        return Attempt(best.equilibrium, f"{attempt.status}; closest point: {best.status}",
+                       attempt.success, attempt.iterations + best.iterations, None, best)
+
+    def add_samples(self, actuations: np.ndarray) -> int:
+        """Forward-solve actuator values (n, n_act) [N m or N] from the straight robot and
+        keep the converged equilibria as starts (see the module); returns how many
+        converged."""
+        actuations = np.atleast_2d(np.asarray(actuations, dtype=float))
+        if actuations.shape[1:] != (self.problem.actuation.count,):
+            raise ValueError(f"actuations: need {self.problem.actuation.count} columns, got "
+                             f"shape {actuations.shape}")
+        solved = [self.equilibria.at(m, None) for m in actuations]
+        self._samples += [e for e in solved if e.forward.converged]
+        return sum(e.forward.converged for e in solved)
+
+    def _from(self, target: Target, start: Equilibrium, weights: Weights, lower, upper,
+              method: Method) -> ReducedOutcome:
+        outcome = self._by_newton(target, start, weights, lower, upper) \
+            if method == "newton" else None
+        return outcome or self._reduced(target, start, weights, lower, upper)
+
+    def _by_newton(self, target: Target, start: Equilibrium, weights: Weights, lower,
+                   upper) -> ReducedOutcome | None:
+        """Newton's closest point as a stationary outcome; None where it does not
+        converge."""
+        outcome = self._newton().solve(target.coordinates, weights, start, lower, upper,
+                                       closest=True)
+        if not outcome.converged:
+            return None
+        equilibrium = self.equilibria.with_sensitivity(outcome.equilibrium)
+        moments = equilibrium.moments
+        active = np.where(moments <= lower, -1, np.where(moments >= upper, 1, 0))
+        return ReducedOutcome(equilibrium, True, True, outcome.status, outcome.iterations,
+                              outcome.evaluations, active,
+                              tip_error(self.problem, equilibrium, target))
+
+    def _nearest_sample(self, target: Target, lower, upper) -> Equilibrium | None:
+        inside = [e for e in self._samples
+                  if np.all(e.moments >= lower) and np.all(e.moments <= upper)]
+        if not inside:
+            return None
+        return self.equilibria.with_sensitivity(
+            min(inside, key=lambda e: tip_error(self.problem, e, target)))
