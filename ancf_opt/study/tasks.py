@@ -42,6 +42,39 @@ def _target_row(design: dict, k: int, point: np.ndarray, result: InverseResult |
     return row
 
 
+SAMPLES = 64
+"""Among obstacles, forward samples of the actuation (uniform within the bounds, half at
+their corners) that seed every closest-point decision of a workspace map."""
+
+SAMPLE_SEED = 20261224
+"""The samples' seed: a map is the same for the same inputs."""
+
+RETRIES = 2
+"""Among obstacles, the reached grid targets nearest to a missed one whose answers start
+it again before its verdict stands."""
+
+
+def _retried(solver: InverseSolver, shape, point: np.ndarray, result: InverseResult,
+             previous: InverseResult | None, reached: list) -> InverseResult:
+    """A grid target missed from the previous answer, solved again from the answers to
+    the RETRIES nearest reached targets (among obstacles one actuation has equilibria on
+    either side of an obstacle: a neighbour's answer on the other side can be a start
+    from which the target cannot be reached, while it is from another); the best
+    outcome stands (reached, then unreachable, then the closer tip)."""
+    rank = {"reached": 0, "unreachable": 1, "failed": 2}
+    nearest = sorted((r for r in reached if r[2] is not previous),
+                     key=lambda r: float(np.linalg.norm(r[1] - point)))[:RETRIES]
+    for k, _, start in nearest:
+        retry = solver.solve(shape, start)
+        if (rank[retry.outcome], retry.tip_error_L) < (rank[result.outcome],
+                                                        result.tip_error_L):
+            result = dataclasses.replace(retry, status=f"{retry.status} (started from the "
+                                                       f"answer to grid {k})")
+        if result.reached:
+            break
+    return result
+
+
 def workspace_task(base: dict, design: dict, workspace: Workspace) -> dict:
     """Solve every grid target of one design; runs in a worker."""
     start = time.perf_counter()
@@ -51,7 +84,17 @@ def workspace_task(base: dict, design: dict, workspace: Workspace) -> dict:
     base_point = np.array(scene.base_position)
     rotation = np.array(scene.base_rotation)
     arc = scene.node_arc_positions
-    rows, previous = [], None
+    rows, previous, reached = [], None, []
+    if scene.obstacles:
+        # Among obstacles a closest point is stationary on its branch of equilibria;
+        # forward samples are the other branches' starts (``sample_starts``).
+        lower, upper = solver.problem.actuation.bounds.arrays
+        rng = np.random.default_rng(SAMPLE_SEED)
+        samples = rng.uniform(lower, upper, (SAMPLES, lower.size))
+        # Half at the corners of the bounds, where closest points sit.
+        corners = rng.uniform(size=samples.shape) < 0.5
+        samples[::2] = np.where(corners, lower, upper)[::2]
+        solver.sample_starts(samples)
     for k, point in enumerate(workspace.points(base_point, rotation)):
         if np.linalg.norm(point - base_point) > scene.length:
             rows.append(_target_row(design, k, point, None, "beyond the robot length",
@@ -65,9 +108,13 @@ def workspace_task(base: dict, design: dict, workspace: Workspace) -> dict:
                                     actuation))
             continue
         result = solver.solve(shape, previous)
+        if not result.reached and scene.obstacles:
+            result = _retried(solver, shape, point, result, previous, reached)
         rows.append(_target_row(design, k, point, result, result.status, actuation))
         if result.outcome != "failed":   # a failed solve is no start for the next target
             previous = result
+        if result.reached:
+            reached.append((k, point, result))
     return {"kind": "workspace", "design": design, "rows": rows,
             "wall_s": time.perf_counter() - start}
 
