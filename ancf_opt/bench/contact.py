@@ -36,6 +36,9 @@ POSTS = {"no obstacle": None, "post at X = 0.3 m (open)": 0.3,
 """The inverse cases: problems/contact_reach.toml's trajectory without the post, with
 it out of reach, and as shipped."""
 
+PRESSED = "pressed on the post (contact_lean)"
+"""The inverse case whose targets the robot reaches only pressed on the post."""
+
 
 def _on_mesh(name: str, elements: int) -> dict:
     """A shipped scene on ``elements`` elements, with every cable's termination node
@@ -150,55 +153,76 @@ def _wall_markdown(rows: list[dict]) -> str:
             "the same mesh without an obstacle.\n\n" + table)
 
 
+INVERSE_METHODS = ("newton", "reduced")
+"""The inverse methods among obstacles, compared in the same run."""
+
+
+def _inverse_scene(label: str, n: int) -> tuple[str, dict]:
+    """(scene file, scene data) of one inverse case on ``n`` elements: contact_reach's
+    trajectory with the post where POSTS puts it, or contact_lean's pressed targets."""
+    if label == PRESSED:
+        return "contact_lean.toml", _on_mesh("contact_lean.toml", n)
+    data = _on_mesh("contact_reach.toml", n)
+    x = POSTS[label]
+    data["obstacles"] = [] if x is None else [{
+        "name": "post", "kind": "capsule", "start": [x, 0.0, 0.05], "end": [x, 0.0, 0.5],
+        "radius": 0.015}]
+    return "contact_reach.toml", data
+
+
 def contact_inverse_table(report: dict, repeats: int) -> None:
-    """problems/contact_reach.toml's trajectory (warm, in order) per mesh and post."""
+    """problems/contact_reach.toml's trajectory (warm, in order) per mesh and post, and
+    problems/contact_lean.toml's pressed targets, by each of INVERSE_METHODS."""
     rows = []
     for n in MESHES:
-        for label, x in POSTS.items():
-            data = _on_mesh("contact_reach.toml", n)
-            data["inverse"]["method"] = "reduced"   # the same method in every row
-            data["obstacles"] = [] if x is None else [{
-                "name": "post", "kind": "capsule", "start": [x, 0.0, 0.05],
-                "end": [x, 0.0, 0.5], "radius": 0.015}]
-            scene = parse_scene(data, "contact_reach")
-            solver = InverseSolver(inverse_problem(scene))
-            targets = target_shapes(scene)
-            solver.trajectory(targets)   # builds and caches what a first solve needs
-            times, results = [], []
-            for _ in range(max(1, repeats // 2)):
-                start = time.perf_counter()
-                results = solver.trajectory(targets)
-                times.append((time.perf_counter() - start) / len(targets))
-            leaning = sum(bool(contact_of(r.forward) is not None
-                               and contact_of(r.forward).active.any()) for r in results)
-            rows.append({"elements": n, "case": label, "method": results[0].method,
-                         "reached": sum(r.reached for r in results), "targets": len(results),
-                         "leaning": leaning,
-                         "worst_tip_error_L": max(r.tip_error_L for r in results),
-                         "per_target_ms_median": 1e3 * statistics.median(times)})
-            print(f"  contact inverse {n} el, {label}: "
-                  f"{rows[-1]['per_target_ms_median']:.0f} ms per target", flush=True)
+        for label in (*POSTS, PRESSED):
+            for method in INVERSE_METHODS:
+                name, data = _inverse_scene(label, n)
+                data["inverse"]["method"] = method
+                scene = parse_scene(data, name)
+                solver = InverseSolver(inverse_problem(scene))
+                targets = target_shapes(scene)
+                solver.trajectory(targets)   # builds and caches what a first solve needs
+                times, results = [], []
+                for _ in range(max(1, repeats // 2)):
+                    start = time.perf_counter()
+                    results = solver.trajectory(targets)
+                    times.append((time.perf_counter() - start) / len(targets))
+                leaning = sum(bool(contact_of(r.forward) is not None
+                                   and contact_of(r.forward).active.any()) for r in results)
+                rows.append({"elements": n, "case": label, "method": method,
+                             "reached": sum(r.reached for r in results),
+                             "targets": len(results), "leaning": leaning,
+                             "worst_tip_error_L": max(r.tip_error_L for r in results),
+                             "per_target_ms_median": 1e3 * statistics.median(times)})
+                print(f"  contact inverse {n} el, {label}, {method}: "
+                      f"{rows[-1]['per_target_ms_median']:.0f} ms per target", flush=True)
     report["contact_inverse"] = rows
 
 
 def contact_inverse_markdown(report: dict) -> str:
     rows = report["contact_inverse"]
-    free = {r["elements"]: r["per_target_ms_median"] for r in rows
-            if r["case"] == "no obstacle"}
+    time_of = {(r["elements"], r["case"], r["method"]): r["per_target_ms_median"]
+               for r in rows}
     table = markdown_table(
         ["elements", "case", "method", "reached", "leaning on the post", "worst tip error / L",
-         "per target [ms]", "/ no obstacle"],
+         "per target [ms]", "/ no obstacle", "/ reduced"],
         [[r["elements"], r["case"], r["method"], f"{r['reached']}/{r['targets']}",
           r["leaning"], r["worst_tip_error_L"], r["per_target_ms_median"],
-          r["per_target_ms_median"] / free[r["elements"]]] for r in rows])
+          "" if r["case"] == PRESSED else
+          r["per_target_ms_median"] / time_of[(r["elements"], "no obstacle", r["method"])],
+          r["per_target_ms_median"] / time_of[(r["elements"], r["case"], "reduced")]]
+         for r in rows])
     return ("\n### Obstacles in inverse statics\n\n"
             "problems/contact_reach.toml's four targets beside and behind the post, warm "
             "in sequence (the tendon robot, six pull-only cables; on 32 elements segment "
             "1's cables end at node 17, the same arc), per mesh: without the "
-            "post, with the post out of reach and as shipped, all by the reduced method "
-            "(obstacles take reduced or ism). Median time per target over the repeated "
-            "trajectories of this run; the last column is the ratio to the same mesh "
-            "without the post.\n\n" + table + "\n")
+            "post, with the post out of reach and as shipped; and problems/contact_lean.toml's "
+            "three targets that the robot reaches only pressed on the post; each by Newton "
+            "and by the reduced method. Median time per target over the repeated "
+            "trajectories of this run; the last columns are the ratios to the same mesh "
+            "and method without the post, and to the reduced method on the same case.\n\n"
+            + table + "\n")
 
 
 # -- the textbook cases of issue 33 (``bench contact``) -----------------------------------
@@ -337,12 +361,14 @@ def _textbook_markdown(rows: list[dict]) -> str:
 
 def run_contact_benchmark(folder, repeats: int = 5) -> dict:
     """``bench contact``: what obstacles cost in forward statics (the tendon robot at the
-    wall, open and closed, against no wall) and the textbook cases against their
-    references, error and time per mesh, into ``folder`` (contact.json, contact.md)."""
+    wall, open and closed, against no wall), the textbook cases against their
+    references, error and time per mesh, and the inverse among obstacles by Newton and
+    by the reduced method, into ``folder`` (contact.json, contact.md)."""
     report = {"repeats": repeats, "contact_forward": _wall_rows(repeats, True),
               "textbook": _textbook_rows(max(1, repeats // 2))}
+    contact_inverse_table(report, repeats)
     markdown = (
-        "# Contact in forward statics (`ancf-opt bench contact`)\n"
+        "# Contact in forward and inverse statics (`ancf-opt bench contact`)\n"
         + _wall_markdown(report["contact_forward"]) + "\n\n"
         "### Textbook cases against independent references\n\n"
         "A slender rod (L = 0.4 m, D = 2 mm, E = 100 GPa, structural model, bend about "
@@ -353,6 +379,7 @@ def run_contact_benchmark(folder, repeats: int = 5) -> dict:
         "contact's place unknown (validation/contact_cases.py, validation/contact.py). "
         "Cold from the straight rod; medians of the repeated solves of this run; "
         "'floor': converged at the contact floor (the status says so).\n\n"
-        + _textbook_markdown(report["textbook"]) + "\n")
+        + _textbook_markdown(report["textbook"]) + "\n"
+        + contact_inverse_markdown(report))
     write_report(folder, "contact", report, markdown)
     return report

@@ -23,7 +23,6 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from .common import markdown_table, write_report
-from .contact import contact_inverse_markdown, contact_inverse_table
 from ..output import ResultFolder
 from ..inverse import ActuatorBounds, InverseResult, InverseSolver
 from ..scene import Scene, inverse_problem, target_shapes
@@ -213,11 +212,8 @@ def run_inverse_benchmark(scene: Scene, folder: ResultFolder, repeats: int = 5,
         scene, {f"(a) trajectory ({len(trajectory)}, warm)": trajectory,
                 f"(c) {random} random, warm": randoms}, repeats=3)
     report["control_rate"] = run_rate_benchmark(scene, randoms, repeats)
-    print("  obstacles ...", flush=True)
-    contact_inverse_table(report, repeats)
     report["load_average_end"] = os.getloadavg()[0]
-    write_report(folder, "inverse", report,
-                 _reportmarkdown_table(report) + contact_inverse_markdown(report),
+    write_report(folder, "inverse", report, _reportmarkdown_table(report),
                  ("inverse_times.png", lambda path: _plot(report, path)))
     return report
 

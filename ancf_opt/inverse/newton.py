@@ -240,7 +240,8 @@ class NewtonSolver:
     def _model_step(self, objective: "NewtonObjective", point: _Point, nu: np.ndarray, lb,
                     ub) -> tuple[Step, np.ndarray] | str:
         """The quadratic model's step at the point (:func:`.quadratic.quadratic_step`) with
-        the exact Hessian for tip multipliers nu, and c + J d; or why there is none."""
+        the exact Hessian for multipliers nu (:meth:`_hessian`), and c + J d; or why
+        there is none."""
         hessian = self._hessian(objective, point, nu)
         if not (np.all(np.isfinite(hessian)) and np.all(np.isfinite(nu))):
             # Multipliers that blow up where the tip constraint's Jacobian loses rank.
