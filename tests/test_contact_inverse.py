@@ -1,5 +1,6 @@
 """Inverse statics among obstacles (issue 25): tip targets that the tendon robot reaches
 only while leaning on a post, on the contact solver's equilibria."""
+import copy
 import tomllib
 from pathlib import Path
 
@@ -121,3 +122,30 @@ def test_a_target_inside_an_obstacle_is_unreachable_with_the_closest_tip_outside
     closest = np.array([closest_x - radius, target[1], target[2]])
     assert np.linalg.norm(result.tip - closest) <= 1e-5 * scene.length
     assert result.bounds_respected
+
+
+def test_the_leaning_answers_turn_with_the_robot_and_its_post():
+    """problems/contact_lean.toml turned by 30 deg about the robot's axis (structure Z:
+    the base, the post and the targets turned; gravity along the axis): the same
+    tensions to 1e-6 N and the turned tips and contact forces, each target solved cold
+    (a warm start would carry the unturned path's round-off)."""
+    raw = tomllib.loads((ROOT / "problems" / "contact_lean.toml").read_text())
+    c, s = np.cos(np.radians(30.0)), np.sin(np.radians(30.0))
+    turn = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    turned = copy.deepcopy(raw)
+    turned["base"]["rotation"] = (turn @ np.array(raw["base"]["rotation"])).tolist()
+    for key in ("start", "end"):
+        turned["obstacles"][0][key] = (turn @ np.array(raw["obstacles"][0][key])).tolist()
+    for target in turned["targets"]:
+        target["tip"] = (turn @ np.array(target["tip"])).tolist()
+    answers = []
+    for data in (raw, turned):
+        scene = parse_scene(data, "contact_lean")
+        solver = InverseSolver(inverse_problem(scene))
+        answers.append([solver.solve(shape) for shape in target_shapes(scene)])
+    for plain, rotated in zip(*answers):
+        assert plain.reached and rotated.reached, (plain.status, rotated.status)
+        assert np.max(np.abs(plain.actuation - rotated.actuation)) <= 1e-6
+        assert np.linalg.norm(turn @ plain.tip - rotated.tip) <= 1e-9
+        assert contact_of(rotated.forward).resultant == pytest.approx(
+            turn @ contact_of(plain.forward).resultant, abs=1e-6)
