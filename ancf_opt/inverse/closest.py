@@ -96,18 +96,23 @@ class ClosestPoint:
 
     def _from(self, target: Target, start: Equilibrium, weights: Weights, lower, upper,
               method: Method) -> ReducedOutcome:
-        outcome = self._by_newton(target, start, weights, lower, upper) \
-            if method == "newton" else None
-        return outcome or self._reduced(target, start, weights, lower, upper)
+        if method != "newton":
+            return self._reduced(target, start, weights, lower, upper)
+        outcome = self._by_newton(target, start, weights, lower, upper)
+        if isinstance(outcome, ReducedOutcome):
+            return outcome
+        reduced = self._reduced(target, start, weights, lower, upper)
+        # Why Newton did not settle it is the user's clue where the trust region stalls.
+        return dataclasses.replace(reduced, status=f"{outcome}; then {reduced.status}")
 
     def _by_newton(self, target: Target, start: Equilibrium, weights: Weights, lower,
-                   upper) -> ReducedOutcome | None:
-        """Newton's closest point as a stationary outcome; None where it does not
+                   upper) -> ReducedOutcome | str:
+        """Newton's closest point as a stationary outcome; its status where it does not
         converge."""
         outcome = self._newton().solve(target.coordinates, weights, start, lower, upper,
                                        closest=True)
         if not outcome.converged:
-            return None
+            return outcome.status
         equilibrium = self.equilibria.with_sensitivity(outcome.equilibrium)
         moments = equilibrium.moments
         active = np.where(moments <= lower, -1, np.where(moments >= upper, 1, 0))
