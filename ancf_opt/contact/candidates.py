@@ -181,13 +181,15 @@ samples all clear an obstacle by more cannot dip below it between samples L / 32
 
 
 def element_minima(model: BeamModel, e: np.ndarray, obstacles: tuple[Obstacle, ...],
-                   refine_below: np.ndarray | float = np.inf) -> ElementMinima:
+                   refine_below: np.ndarray | float = np.inf,
+                   smallest: bool = True) -> ElementMinima:
     """The projection of every element's centre line onto every obstacle at nodal
     coordinates e: the smallest d(r_c(xi)) - rho_element, from the best of
     SAMPLES_PER_ELEMENT + 1 samples refined by golden section within its neighbours;
     only where the best sample's gap is below ``refine_below`` [m] (a number or one per
-    element) or within NEAR_SAMPLES element lengths of the obstacle's smallest sampled
-    gap (so that the smallest gap is always refined), the best sample elsewhere."""
+    element) or, with ``smallest``, within NEAR_SAMPLES element lengths of the obstacle's
+    smallest sampled gap (so that the smallest gap is refined), the best sample
+    elsewhere."""
     n_el = model.n_elements
     radius = model.properties[:, 3]
     grid = np.linspace(0.0, 1.0, SAMPLES_PER_ELEMENT + 1)
@@ -201,8 +203,8 @@ def element_minima(model: BeamModel, e: np.ndarray, obstacles: tuple[Obstacle, .
             - radius[:, None]
         best = np.argmin(sampled, axis=1)
         gaps[:, k], where[:, k] = sampled[every, best], grid[best]
-        near = np.flatnonzero((gaps[:, k] < refine_below) | (
-            gaps[:, k] <= gaps[:, k].min() + NEAR_SAMPLES * model.properties[:, 0]))
+        near = np.flatnonzero((gaps[:, k] < refine_below) | (smallest & (
+            gaps[:, k] <= gaps[:, k].min() + NEAR_SAMPLES * model.properties[:, 0])))
         if near.size == 0:
             continue
 
@@ -228,13 +230,14 @@ def element_minima(model: BeamModel, e: np.ndarray, obstacles: tuple[Obstacle, .
     return ElementMinima(gaps, where)
 
 
-def contact_minima(model: BeamModel, e: np.ndarray,
-                   obstacles: tuple[Obstacle, ...]) -> ElementMinima:
+def contact_minima(model: BeamModel, e: np.ndarray, obstacles: tuple[Obstacle, ...],
+                   smallest: bool) -> ElementMinima:
     """:func:`element_minima` refined where an element comes within NEAR_SAMPLES of its
-    length of an obstacle (and at the smallest gap): what :func:`penetrations` and a
-    contact state's smallest gap need."""
+    length of an obstacle: what :func:`penetrations` needs; with ``smallest`` also at the
+    smallest gap, what a contact state records (a final load step)."""
     return element_minima(model, e, obstacles,
-                          refine_below=NEAR_SAMPLES * model.properties[:, 0])
+                          refine_below=NEAR_SAMPLES * model.properties[:, 0],
+                          smallest=smallest)
 
 
 def penetrations(model: BeamModel, minima: ElementMinima,

@@ -328,7 +328,7 @@ class ContactSolver:
             rounds = 0
             while outcome.converged:
                 minima = contact_minima(model, model.nodal_coordinates(outcome.p),
-                                        self.obstacles)
+                                        self.obstacles, smallest=final)
                 places = penetrations(model, minima, self.gap_tolerance)
                 if not places:
                     break
@@ -390,7 +390,8 @@ class ContactSolver:
                                settings.step_tolerance)
         if not outcome.converged or outcome.floor:
             return None
-        minima = contact_minima(model, model.nodal_coordinates(outcome.p), self.obstacles)
+        minima = contact_minima(model, model.nodal_coordinates(outcome.p), self.obstacles,
+                                smallest=True)
         if penetrations(model, minima, self.gap_tolerance):
             return None
         return _record(self, True, "converged", outcome.points, outcome.p, outcome.forces, u,
