@@ -305,26 +305,27 @@ class ForwardSolver:
 
     def corrected(self, loads: np.ndarray, guess: np.ndarray,
                   initial: ForwardResult | None = None) -> ForwardResult | None:
-        """Newton without load steps from a predicted ``guess`` (:func:`corrected`);
-        ``initial``, the equilibrium it was predicted from, is not needed here."""
+        """:func:`corrected` (``initial``, what the guess was predicted from: unused)."""
         return corrected(self, loads, guess)
 
     def load_sensitivity(self, result: ForwardResult, directions: np.ndarray) -> np.ndarray:
-        """dp/du @ directions (n_free, k) [m/N, ...] at the equilibrium ``result``:
-        K dp = dQ_ext/du du with the exact tangent K at the equilibrium, one banded LU for
-        all k directions (n_load_parameters, k) (:func:`.curvature.equilibrium_derivatives`,
-        which says why it is not the last Newton iteration's); on the planar element
-        mapped to the 3D coordinates."""
+        """dp/du @ directions (n_free, k) [m/N, ...] at the equilibrium ``result``: K dp =
+        dQ_ext/du du with the exact tangent K there, one banded LU for all k directions
+        (n_load_parameters, k) (:func:`.curvature.equilibrium_derivatives` says why not
+        the last Newton iteration's); on the planar element mapped to 3D coordinates."""
         return self.derivatives(result, directions).sensitivity
 
     def derivatives(self, result: ForwardResult, directions: np.ndarray,
-                    reuse_factorization: bool = False) -> EquilibriumDerivatives:
-        """dp/du @ directions as in :meth:`load_sensitivity`, with the second derivatives
-        of the equilibrium along them (:class:`.curvature.EquilibriumDerivatives`);
-        ``reuse_factorization``: from the LU the result kept, if any (one tangent less,
-        derivatives to about the step tolerance)."""
+                    reuse_factorization: bool = False,
+                    hold: np.ndarray | None = None) -> EquilibriumDerivatives:
+        """dp/du @ directions as in :meth:`load_sensitivity` with the second derivatives
+        along them (:class:`.curvature.EquilibriumDerivatives`); ``reuse_factorization``:
+        from the result's LU, if any (derivatives to about the step tolerance); ``hold``:
+        the contact solver's (here no contact to hold)."""
         if not isinstance(result, ForwardResult) or not result.converged:
             raise ValueError("result: load_sensitivity needs a converged ForwardResult")
+        if hold is not None:
+            raise ValueError("hold: the solver without obstacles has no contact to hold")
         directions = real_array(directions, "directions")
         if directions.shape[:1] != (self.model.n_load_parameters,):
             raise ValueError(f"directions: need {self.model.n_load_parameters} rows (one per "

@@ -78,25 +78,30 @@ class HeldContacts:
         ``constraints``') at free coordinates p (n_free,), for v (n_free, m); a rolling
         contact's at its projection there (``moved``: p is not the equilibrium's, so it
         is projected again)."""
-        e = model.nodal_coordinates(p)
+        e = model.nodal_coordinates(p) if moved else None
         points, n_o = self.following.points, len(self.obstacles)
         rolling = dict(self.following.corrections)
         constraints = self.constraints if constraints is None else constraints
         out = np.zeros((constraints.size, v.shape[1], v.shape[1]))
+        positions = points.positions(p)
         for j, c in enumerate(constraints):
             k, o = divmod(int(c), n_o)
             obstacle = self.obstacles[o]
-            element, xi, correction = int(points.element[k]), float(points.xi[k]), None
+            # A candidate's point is x = x_0 + P p (its stored rows), unless a rolling
+            # one is projected again at a moved p.
+            matrix, x, correction = points.matrix[k], positions[k], None
             if c in rolling:
-                projection = project(model, obstacle, e, [element], [xi])[0] \
-                    if moved else rolling[c]
+                projection = rolling[c]
+                if moved:
+                    projection = project(model, obstacle, e, [int(points.element[k])],
+                                         [float(points.xi[k])])[0]
+                    if projection is not None:
+                        rows = centre_line_rows(model, projection.element, projection.xi)
+                        matrix, x = model.free_map.reduce(rows.T).T, rows @ e
                 if projection is not None:
-                    element, xi = projection.element, projection.xi
                     correction = projection.correction @ v[projection.columns]
-            rows = centre_line_rows(model, element, xi)
-            position = model.free_map.reduce(rows.T).T @ v   # (3, m)
-            hessian = obstacle.distance((rows @ e)[None]).hessian[0]
-            out[j] = position.T @ hessian @ position
+            position = matrix @ v   # (3, m)
+            out[j] = position.T @ obstacle.distance(x[None]).hessian[0] @ position
             if correction is not None:
                 out[j] -= np.outer(correction, correction)
         return out
@@ -105,14 +110,12 @@ class HeldContacts:
 @dataclass(frozen=True)
 class OpenContacts:
     """The open constraints within reach of an equilibrium (not held): ``constraints``
-    (o,) int (as :attr:`HeldContacts.constraints`), ``gaps`` (o,) [m], their
-    ``jacobian`` dg/dp (o, n_free) and sensitivity ``gap_sensitivity`` dg/dx (o, k) [m
-    per unit of x] with the held contacts held."""
+    (o,) int (as :attr:`HeldContacts.constraints`), ``gaps`` (o,) [m] and their
+    ``jacobian`` dg/dp (o, n_free)."""
 
     constraints: np.ndarray
     gaps: np.ndarray
     jacobian: np.ndarray
-    gap_sensitivity: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -234,7 +237,7 @@ class ContactDerivatives:
                 np.concatenate([held.forces / self.force_unit,
                                 opened.gaps / self.length_unit]),
                 np.concatenate([self.force_sensitivity / self.force_unit,
-                                opened.gap_sensitivity / self.length_unit]))
+                                opened.jacobian @ self.sensitivity / self.length_unit]))
 
     def _difference_step(self, mu: np.ndarray) -> float:
         """h with |P_k mu| h = DIFFERENCE_STEP x the smallest radius of curvature of the
@@ -285,6 +288,5 @@ def held_derivatives(model: BeamModel, obstacles: tuple[Obstacle, ...],
     return ContactDerivatives(
         dp, dforces, HeldContacts(following, obstacles, active, following.forces[active],
                                   j_active),
-        OpenContacts(opened, constraints.gaps[opened], constraints.jacobian[opened],
-                     constraints.jacobian[opened] @ dp),
+        OpenContacts(opened, constraints.gaps[opened], constraints.jacobian[opened]),
         force_unit, length_unit, model, e, np.asarray(u, float), factorization, directions)

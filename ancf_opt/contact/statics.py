@@ -327,9 +327,7 @@ class ContactSolver:
             iterations += outcome.iterations
             rounds = 0
             while outcome.converged:
-                minima = contact_minima(model, model.nodal_coordinates(outcome.p),
-                                        self.obstacles, smallest=final)
-                places = penetrations(model, minima, self.gap_tolerance)
+                minima, places = self._penetrations(outcome.p, smallest=final)
                 if not places:
                     break
                 rounds += 1
@@ -390,13 +388,20 @@ class ContactSolver:
                                settings.step_tolerance)
         if not outcome.converged or outcome.floor:
             return None
-        minima = contact_minima(model, model.nodal_coordinates(outcome.p), self.obstacles,
-                                smallest=True)
-        if penetrations(model, minima, self.gap_tolerance):
+        minima, places = self._penetrations(outcome.p, smallest=True)
+        if places:
             return None
         return _record(self, True, "converged", outcome.points, outcome.p, outcome.forces, u,
                        force_scale, outcome.residual, start, (outcome.iterations, 1, 0), 1.0,
                        minima)
+
+    def _penetrations(self, p: np.ndarray, smallest: bool) -> tuple[ElementMinima, list]:
+        """The elements' projections onto the obstacles at free coordinates p
+        (:func:`.candidates.contact_minima`) and the candidates to add where the surface
+        penetrates between candidates (:func:`.candidates.penetrations`)."""
+        minima = contact_minima(self.model, self.model.nodal_coordinates(p), self.obstacles,
+                                smallest)
+        return minima, penetrations(self.model, minima, self.gap_tolerance)
 
     # -- derivatives ----------------------------------------------------------------------
     def load_sensitivity(self, result: ForwardResult, directions: np.ndarray) -> np.ndarray:
@@ -408,9 +413,10 @@ class ContactSolver:
     def derivatives(self, result: ForwardResult, directions: np.ndarray,
                     reuse_factorization: bool = False,
                     hold: np.ndarray | None = None) -> ContactDerivatives:
-        """The derivatives at ``result`` with contacts held (:func:`.derivatives.
-        held_derivatives`; ``hold`` as there, default the touching ones);
-        ``reuse_factorization`` is the plain solver's option (this one keeps no LU)."""
+        """The derivatives at ``result`` with contacts held
+        (:func:`.derivatives.held_derivatives`; ``hold`` as there, default the touching
+        ones); ``reuse_factorization`` is the plain solver's option (this one keeps no
+        LU)."""
         if not isinstance(result, ContactResult) or result.contact is None:
             raise ValueError("result: load_sensitivity needs a converged ContactResult")
         return held_derivatives(self.model, self.obstacles, result.contact,

@@ -296,9 +296,8 @@ class NewtonSolver:
         obstacles, the contacts held (:meth:`..contact.ContactSolver.derivatives`), else
         the touching ones."""
         started = time.perf_counter()
-        chosen = {} if hold is None else {"hold": hold}
         derivatives = self.equilibria.forward.derivatives(
-            equilibrium.forward, self._directions, reuse_factorization=not exact, **chosen)
+            equilibrium.forward, self._directions, reuse_factorization=not exact, hold=hold)
         self.times.derivatives += time.perf_counter() - started
         s = derivatives.sensitivity
         equilibrium = Equilibrium(equilibrium.moments, equilibrium.forward,
