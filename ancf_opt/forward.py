@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import cached_property
 
@@ -40,7 +41,7 @@ from .arguments import real_array
 from .banded import FLOOR_MARGIN, BandedLU, round_off_floor
 from .curvature import EquilibriumDerivatives, equilibrium_derivatives
 from .interrupts import solver_call
-from .load_path import grown_increment, halved_increment
+from .load_path import extrapolated, grown_increment, halved_increment
 from .settings import ForwardSettings
 from .model import BeamModel
 from .planar import NotPlanar, PlanarBeamModel, planar_model
@@ -107,11 +108,7 @@ class ForwardSolver:
         self.residual_weight = np.where(is_position, 1.0, 1.0 / self.length_scale)
         self._stiffness_force = float(np.max(model.bending_stiffness)) / self.length_scale**2
         if settings.method == "rootfinder":
-            self._rootfinder = ca.rootfinder(
-                "forward", "newton", model.residual_function,
-                {"line_search": False, "abstol": 1e-300, "error_on_fail": False,
-                 "abstolStep": settings.step_tolerance * min(1.0, self.length_scale),
-                 "max_iter": settings.max_step_iterations})
+            self._rootfinder = _rootfinder(model, settings, self.length_scale)
 
     @property
     def planar(self) -> bool:
@@ -187,7 +184,8 @@ class ForwardSolver:
                        f"(scaled residual {residual:.3g})")
 
     def solve(self, loads: np.ndarray, initial: ForwardResult | None = None,
-              guess: np.ndarray | None = None) -> ForwardResult:
+              guess: np.ndarray | None = None,
+              admissible: Callable[[np.ndarray], bool] | None = None) -> ForwardResult:
         """Equilibrium under the load vector u (3 n_loads,) [N, N m, m/s^2].
 
         ``initial``: a converged result to start from (warm start); its loads are taken as
@@ -196,6 +194,9 @@ class ForwardSolver:
         the first-order prediction p + dp/du du of :meth:`load_sensitivity`. The first load
         step is then the whole increment, started from the guess; a failed step is retried
         shorter from the prediction p0 + s (guess - p0).
+        ``admissible``: called with the model's free coordinates (n_free,) of every
+        converged load step; False ends the solve unconverged at the step before it (the
+        contact solver's test that the robot is still clear of its obstacles).
         """
         model, settings = self.kernel, self.settings
         u_full = _checked_loads(loads, initial, self.model)
@@ -247,7 +248,7 @@ class ForwardSolver:
                         u_full - u_start), u_full - u_start, factorization))
                 p_guess, sigma_guess = self.predict(p_last, (s_try - s_last) * rate[1])
             else:
-                p_guess, sigma_guess = _extrapolate(history, s_try)
+                p_guess, sigma_guess = extrapolated(history, s_try)
             u = u_start + s_try * (u_full - u_start)
             # Intermediate steps only start the next one: solve them to path_tolerance.
             if s_try >= 1.0:
@@ -257,6 +258,11 @@ class ForwardSolver:
                                        settings.path_tolerance * force_scale,
                                        settings.path_tolerance)
             iterations += outcome.iterations
+            if outcome.converged and admissible is not None and not admissible(
+                    self.model.free_coordinates(self._spatial_coordinates(
+                        model.nodal_coordinates(outcome.p)))):
+                status = f"the load step to load factor {s_try:.4g} is not admissible"
+                break
             if outcome.converged:
                 s, steps, residual = s_try, steps + 1, outcome.residual
                 factorization, floor = outcome.factorization, outcome.floor
@@ -389,6 +395,14 @@ def _kernel(model: BeamModel, element: str) -> BeamModel:
         return model
 
 
+def _rootfinder(model: BeamModel, settings: ForwardSettings, length_scale: float) -> ca.Function:
+    """CasADi's Newton on the residual to the step tolerance (method = "rootfinder")."""
+    return ca.rootfinder("forward", "newton", model.residual_function,
+                         {"line_search": False, "abstol": 1e-300, "error_on_fail": False,
+                          "abstolStep": settings.step_tolerance * min(1.0, length_scale),
+                          "max_iter": settings.max_step_iterations})
+
+
 def _rootfinder_step(rootfinder: ca.Function, scaled_residual, p: np.ndarray,
                      sigma: np.ndarray, u: np.ndarray, residual_limit: float) -> _Newton:
     """One load step by CasADi's rootfinder (settings.method = "rootfinder")."""
@@ -434,17 +448,3 @@ def _floor_status(residual: float, floor: float, tolerance: float) -> str:
             f"residual's round-off floor {floor:.2g} on this mesh (eps |K| |p|, what "
             f"rounding the coordinates alone changes): a tolerance below that floor "
             f"cannot be told from round-off")
-
-
-def _extrapolate(history, s_next: float):
-    """Lagrange extrapolation of (p, sigma) in the load factor through the stored steps."""
-    s_values = [h[0] for h in history]
-    weights = []
-    for i, si in enumerate(s_values):
-        w = 1.0
-        for j, sj in enumerate(s_values):
-            if j != i:
-                w *= (s_next - sj) / (si - sj)
-        weights.append(w)
-    return (sum(w * h[1] for w, h in zip(weights, history)),
-            sum(w * h[2] for w, h in zip(weights, history)))

@@ -37,3 +37,19 @@ def capped_increment(increment: float, s: float,
     if failed is not None and s < failed[0]:
         return min(increment, failed[1])
     return increment
+
+
+def extrapolated(history: list, s_next: float) -> tuple:
+    """Lagrange extrapolation of the stored steps' (p, sigma) to load factor s_next:
+    ``history`` [(s, p, sigma)] of the converged steps kept (the plain solver's
+    ``predictor = "extrapolation"``)."""
+    s_values = [h[0] for h in history]
+    weights = []
+    for i, si in enumerate(s_values):
+        w = 1.0
+        for j, sj in enumerate(s_values):
+            if j != i:
+                w *= (s_next - sj) / (si - sj)
+        weights.append(w)
+    return (sum(w * h[1] for w, h in zip(weights, history)),
+            sum(w * h[2] for w, h in zip(weights, history)))

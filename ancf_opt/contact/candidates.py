@@ -22,16 +22,26 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..element import COORDINATES_PER_NODE, GRADIENT_X, POSITION, hermite
+from ..element import (COORDINATES_PER_NODE, GRADIENT_X, POSITION, hermite,
+                       hermite_first_derivatives, hermite_interpolation,
+                       hermite_second_derivatives)
 from ..model import BeamModel
 from .obstacles import Obstacle
 
 SAMPLES_PER_ELEMENT = 32
 """Samples of xi per element that bracket the projection's minimum before refinement."""
 
+NEWTON_STEPS = 8
+"""Newton steps of the projection from the best sample (quadratic where the gap is
+smooth: a start 1/64 of the element from the minimum settles in 4-5)."""
+
+SETTLED = 1e-12
+"""A Newton step below this (in xi) ends the projection."""
+
 REFINEMENTS = 40
-"""Golden-section steps of the projection (each shrinks the bracket by 0.618: 40 reach
-1e-8 of a sample interval)."""
+"""Golden-section steps where Newton does not settle (a kink of the distance inside a
+box, a concave stretch): each shrinks the bracket by 0.618, 40 reach 1e-8 of a sample
+interval."""
 
 
 def centre_line_rows(model: BeamModel, element: int, xi: float,
@@ -165,6 +175,25 @@ def _centre_lines(model: BeamModel, e: np.ndarray, xi: np.ndarray,
             + h4 * lengths * l_r_x[elements + 1])
 
 
+def centre_line_points(model: BeamModel, e: np.ndarray, element: np.ndarray,
+                       xi: np.ndarray) -> np.ndarray:
+    """(m, 3) [m]: the centre-line points of m material points (``element`` (m,) int,
+    ``xi`` (m,)) at nodal coordinates e."""
+    return _centre_lines(model, e, xi[:, None], element)[:, 0]
+
+
+def centre_line_derivatives(model: BeamModel, nodes: np.ndarray, element: np.ndarray,
+                 xi: np.ndarray) -> list[np.ndarray]:
+    """r_c, dr_c/dxi, d2r_c/dxi2 (each (k, 3)) of ``element`` (k,) at ``xi`` (k,) from
+    the nodal coordinates as rows (n_nodes, 12)."""
+    length = model.properties[element, 0][:, None]
+    ends = [nodes[element + node, start:start + 3] for node in (0, 1)
+            for start in (POSITION, GRADIENT_X)]
+    return [hermite_interpolation(ends[0], ends[1], ends[2], ends[3],
+                                  [w[:, None] for w in weights(xi)], length)
+            for weights in (hermite, hermite_first_derivatives, hermite_second_derivatives)]
+
+
 @dataclass(frozen=True)
 class ElementMinima:
     """Per element and obstacle, the smallest gap of the backbone surface over xi in
@@ -182,62 +211,101 @@ samples all clear an obstacle by more cannot dip below it between samples L / 32
 
 def element_minima(model: BeamModel, e: np.ndarray, obstacles: tuple[Obstacle, ...],
                    refine_below: np.ndarray | float = np.inf,
-                   smallest: bool = True) -> ElementMinima:
+                   smallest: bool = True, pairs: np.ndarray | None = None) -> ElementMinima:
     """The projection of every element's centre line onto every obstacle at nodal
     coordinates e: the smallest d(r_c(xi)) - rho_element, from the best of
-    SAMPLES_PER_ELEMENT + 1 samples refined by golden section within its neighbours;
+    SAMPLES_PER_ELEMENT + 1 samples refined within its neighbours (:func:`_refined`);
     only where the best sample's gap is below ``refine_below`` [m] (a number or one per
     element) or, with ``smallest``, within NEAR_SAMPLES element lengths of the obstacle's
     smallest sampled gap (so that the smallest gap is refined), the best sample
-    elsewhere."""
+    elsewhere. ``pairs`` (n_elements, n_obstacles) bool: project only these (the others
+    +inf, at xi 0: the caller has shown that they cannot matter, :mod:`.clearance`)."""
     n_el = model.n_elements
     radius = model.properties[:, 3]
     grid = np.linspace(0.0, 1.0, SAMPLES_PER_ELEMENT + 1)
-    every = np.arange(n_el)
-    samples = _centre_lines(model, e, np.broadcast_to(grid, (n_el, grid.size)), every)
-    gaps = np.empty((n_el, len(obstacles)))
-    where = np.empty((n_el, len(obstacles)))
-    ratio = (np.sqrt(5.0) - 1.0) / 2.0
+    if pairs is None:
+        pairs = np.ones((n_el, len(obstacles)), dtype=bool)
+    gaps = np.full((n_el, len(obstacles)), np.inf)
+    where = np.zeros((n_el, len(obstacles)))
+    sampled_elements = np.flatnonzero(np.any(pairs, axis=1))
+    samples = _centre_lines(model, e, np.broadcast_to(grid, (sampled_elements.size, grid.size)),
+                            sampled_elements)
+    slot = np.zeros(n_el, dtype=int)
+    slot[sampled_elements] = np.arange(sampled_elements.size)
     for k, obstacle in enumerate(obstacles):
-        sampled = obstacle.distance(samples.reshape(-1, 3)).value.reshape(n_el, -1) \
-            - radius[:, None]
-        best = np.argmin(sampled, axis=1)
-        gaps[:, k], where[:, k] = sampled[every, best], grid[best]
+        mine = np.flatnonzero(pairs[:, k])
+        if mine.size == 0:
+            continue
+        sampled = obstacle.distance(samples[slot[mine]].reshape(-1, 3), False).value.reshape(
+            mine.size, -1) - radius[mine, None]
+        best_of_mine = np.argmin(sampled, axis=1)
+        best = np.zeros(n_el, dtype=int)
+        best[mine] = best_of_mine
+        gaps[mine, k] = sampled[np.arange(mine.size), best_of_mine]
+        where[mine, k] = grid[best_of_mine]
         near = np.flatnonzero((gaps[:, k] < refine_below) | (smallest & (
             gaps[:, k] <= gaps[:, k].min() + NEAR_SAMPLES * model.properties[:, 0])))
         if near.size == 0:
             continue
 
-        def gap(xi: np.ndarray) -> np.ndarray:
-            points = _centre_lines(model, e, xi[:, None], near).reshape(-1, 3)
-            return obstacle.distance(points).value - radius[near]
-
-        # Golden section on the two sample intervals beside the best sample.
         a = grid[np.maximum(best[near] - 1, 0)]
         b = grid[np.minimum(best[near] + 1, SAMPLES_PER_ELEMENT)]
-        c, d = b - ratio * (b - a), a + ratio * (b - a)
-        fc, fd = gap(c), gap(d)
-        for _ in range(REFINEMENTS):
-            left = fc < fd   # the minimum is in [a, d]
-            a, b = np.where(left, a, c), np.where(left, d, b)
-            c, d = np.where(left, b - ratio * (b - a), d), np.where(left, c, a + ratio * (b - a))
-            value = gap(np.where(left, c, d))
-            fc, fd = np.where(left, value, fd), np.where(left, fc, value)
-        refined_xi, refined = np.where(fc < fd, c, d), np.minimum(fc, fd)
+        refined_xi, refined = _refined(model, e, obstacle, near, grid[best[near]], a, b)
         use = refined < gaps[near, k]
         gaps[near, k] = np.where(use, refined, gaps[near, k])
         where[near, k] = np.where(use, refined_xi, where[near, k])
     return ElementMinima(gaps, where)
 
 
-def contact_minima(model: BeamModel, e: np.ndarray, obstacles: tuple[Obstacle, ...],
-                   smallest: bool) -> ElementMinima:
-    """:func:`element_minima` refined where an element comes within NEAR_SAMPLES of its
-    length of an obstacle: what :func:`penetrations` needs; with ``smallest`` also at the
-    smallest gap, what a contact state records (a final load step)."""
-    return element_minima(model, e, obstacles,
-                          refine_below=NEAR_SAMPLES * model.properties[:, 0],
-                          smallest=smallest)
+def _refined(model: BeamModel, e: np.ndarray, obstacle: Obstacle, elements: np.ndarray,
+             xi: np.ndarray, a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(xi, gap) (k,) of the smallest backbone gap to ``obstacle`` of ``elements`` (k,)
+    within the brackets [a, b] (k,) about the best samples ``xi`` (k,): Newton on
+    G_xi = 0 kept inside the bracket (G_xi = n . r_c', G_xixi = r_c'^T H r_c' + n . r_c''),
+    golden section where it does not settle in NEWTON_STEPS."""
+    nodes = e.reshape(-1, COORDINATES_PER_NODE)
+    radius = model.properties[elements, 3]
+    xi = xi.copy()
+    moving = np.ones(xi.size, dtype=bool)
+    for _ in range(NEWTON_STEPS):
+        work = np.flatnonzero(moving)
+        if work.size == 0:
+            break
+        x, x1, x2 = centre_line_derivatives(model, nodes, elements[work], xi[work])
+        distance = obstacle.distance(x)
+        g_xi = np.einsum("ki,ki->k", distance.gradient, x1)
+        g_xixi = np.einsum("ki,kij,kj->k", x1, distance.hessian, x1) \
+            + np.einsum("ki,ki->k", distance.gradient, x2)
+        # Not convex here: towards the bracket's end downhill.
+        step = np.where(g_xixi > 0.0, -g_xi / np.where(g_xixi > 0.0, g_xixi, 1.0),
+                        np.where(g_xi > 0.0, -1.0, 1.0))
+        new = np.clip(xi[work] + step, a[work], b[work])
+        moving[work] = np.abs(new - xi[work]) > SETTLED
+        xi[work] = new
+
+    def gap(at: np.ndarray, which: np.ndarray) -> np.ndarray:
+        points = _centre_lines(model, e, at[:, None], elements[which]).reshape(-1, 3)
+        return obstacle.distance(points, False).value - radius[which]
+
+    unsettled = np.flatnonzero(moving)
+    if unsettled.size:
+        xi[unsettled] = _golden(lambda at: gap(at, unsettled), a[unsettled], b[unsettled])
+    return xi, gap(xi, np.arange(xi.size))
+
+
+def _golden(gap, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """The minima (k,) of ``gap`` (a function of xi (k,)) in the brackets [a, b] (k,) by
+    REFINEMENTS steps of golden section."""
+    ratio = (np.sqrt(5.0) - 1.0) / 2.0
+    c, d = b - ratio * (b - a), a + ratio * (b - a)
+    fc, fd = gap(c), gap(d)
+    for _ in range(REFINEMENTS):
+        left = fc < fd   # the minimum is in [a, d]
+        a, b = np.where(left, a, c), np.where(left, d, b)
+        c, d = np.where(left, b - ratio * (b - a), d), np.where(left, c, a + ratio * (b - a))
+        value = gap(np.where(left, c, d))
+        fc, fd = np.where(left, value, fd), np.where(left, fc, value)
+    return np.where(fc < fd, c, d)
 
 
 def penetrations(model: BeamModel, minima: ElementMinima,

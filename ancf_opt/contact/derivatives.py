@@ -258,19 +258,23 @@ class ContactDerivatives:
 def held_derivatives(model: BeamModel, obstacles: tuple[Obstacle, ...],
                      contact: "ContactState", p: np.ndarray, u: np.ndarray,
                      directions: np.ndarray, hold: np.ndarray | None, force_unit: float,
-                     length_unit: float, reach: float) -> ContactDerivatives:
+                     length_unit: float, reach: float,
+                     factorization: BandedLU | None = None) -> ContactDerivatives:
     """The derivatives at a converged equilibrium with contact: free coordinates p
     (n_free,), loads u, its ``contact`` state, along ``directions`` (n_load_parameters,
     k); ``hold`` (c,) bool over the constraints after the rolling candidates followed,
     default the touching ones (force > 0); the open ones with a gap below ``reach`` [m]
     are predicted (:class:`OpenContacts`). The tangent is the one the forward iteration
-    used, with the contact curvature and the rolling contacts' envelope terms."""
+    used, with the contact curvature and the rolling contacts' envelope terms;
+    ``factorization`` that of the plain tangent where no contact carries a force (the
+    plain corrector's, within the step tolerance), else it is factorized here."""
     e = model.nodal_coordinates(p)
     following = follow(model, contact.points, obstacles, p, contact.forces.ravel())
-    _, band = model.residual_and_tangent(p, u, model.stresses(e))
     constraints = linearized_gaps(obstacles, following.points, p)
-    add_contact_tangent(band, model.half_bandwidth, following, constraints)
-    factorization = BandedLU.factorize(band, model.half_bandwidth)
+    if factorization is None or following.forces.any():
+        _, band = model.residual_and_tangent(p, u, model.stresses(e))
+        add_contact_tangent(band, model.half_bandwidth, following, constraints)
+        factorization = BandedLU.factorize(band, model.half_bandwidth)
     dp = factorization.solve(model.load_matrix(e) @ directions)
     held = following.forces > 0 if hold is None else hold & following.imposed
     active = np.flatnonzero(held)

@@ -26,7 +26,7 @@ def draw_obstacle_sections(ax, obstacles: tuple[Obstacle, ...], axes: tuple[int,
     points = np.zeros((gi.size, 3))
     points[:, i], points[:, j], points[:, k] = gi.ravel(), gj.ravel(), level
     for n, obstacle in enumerate(obstacles):
-        inside = obstacle.distance(points).value.reshape(gi.shape)
+        inside = obstacle.distance(points, False).value.reshape(gi.shape)
         if not (inside < 0).any():
             continue
         ax.contourf(gi, gj, inside, levels=[-np.inf, 0.0], colors=[OBSTACLE_COLOUR],

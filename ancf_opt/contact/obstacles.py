@@ -20,11 +20,12 @@ import numpy as np
 @dataclass(frozen=True)
 class Distance:
     """Signed distances at n points: ``value`` (n,) [m], ``gradient`` (n, 3) [-] (unit
-    outward normals), ``hessian`` (n, 3, 3) [1/m]."""
+    outward normals), ``hessian`` (n, 3, 3) [1/m]; both None where they were not asked
+    for (``derivatives=False``)."""
 
     value: np.ndarray
-    gradient: np.ndarray
-    hessian: np.ndarray
+    gradient: np.ndarray | None = None
+    hessian: np.ndarray | None = None
 
 
 @runtime_checkable
@@ -37,8 +38,9 @@ class Obstacle(Protocol):
     def kind(self) -> str:
         """The scene's name of its kind (``obstacles[].kind``)."""
 
-    def distance(self, points: np.ndarray) -> Distance:
-        """Signed distance, normal and curvature at ``points`` (n, 3) [m]."""
+    def distance(self, points: np.ndarray, derivatives: bool = True) -> Distance:
+        """Signed distance, normal and curvature at ``points`` (n, 3) [m] (the distance
+        alone without ``derivatives``: what a clearance test needs)."""
 
     def surface(self, around: np.ndarray, size: float) -> "Surface":
         """Triangles of its surface for figures and VTK (a plane: the square of side
@@ -76,10 +78,12 @@ def _revolved(profile_radius: np.ndarray, profile_axial: np.ndarray, start: np.n
     return Surface(points, _grid_triangles(len(profile_radius), segments + 1))
 
 
-def _ball(offset: np.ndarray, radius: float) -> Distance:
+def _ball(offset: np.ndarray, radius: float, derivatives: bool = True) -> Distance:
     """The distance |v| - radius of the offsets v (n, 3) from a centre (or an axis)
     in the space they span, with its gradient v/|v| and Hessian (I - u u^T)/|v|."""
     size = np.linalg.norm(offset, axis=1)
+    if not derivatives:
+        return Distance(size - radius)
     safe = np.where(size > 0, size, 1.0)
     unit = offset / safe[:, None]
     hessian = (np.eye(3)[None] - unit[:, :, None] * unit[:, None, :]) / safe[:, None, None]
@@ -96,9 +100,11 @@ class HalfSpace:
     name: str = "half-space"
     kind = "half-space"
 
-    def distance(self, points: np.ndarray) -> Distance:
+    def distance(self, points: np.ndarray, derivatives: bool = True) -> Distance:
         n = np.asarray(self.normal)
         value = (points - np.asarray(self.point)) @ n
+        if not derivatives:
+            return Distance(value)
         return Distance(value, np.broadcast_to(n, points.shape).copy(),
                         np.zeros((len(points), 3, 3)))
 
@@ -122,8 +128,8 @@ class Sphere:
     name: str = "sphere"
     kind = "sphere"
 
-    def distance(self, points: np.ndarray) -> Distance:
-        return _ball(points - np.asarray(self.centre), self.radius)
+    def distance(self, points: np.ndarray, derivatives: bool = True) -> Distance:
+        return _ball(points - np.asarray(self.centre), self.radius, derivatives)
 
     def surface(self, around: np.ndarray, size: float) -> Surface:
         polar = np.linspace(0.0, np.pi, 17)
@@ -142,7 +148,7 @@ class Capsule:
     name: str = "capsule"
     kind = "capsule"
 
-    def distance(self, points: np.ndarray) -> Distance:
+    def distance(self, points: np.ndarray, derivatives: bool = True) -> Distance:
         a, b = np.asarray(self.start), np.asarray(self.end)
         axis = b - a
         length2 = float(axis @ axis)
@@ -151,8 +157,8 @@ class Capsule:
         # has no axial part; beyond its ends it is a ball's.
         inside = (t > 0) & (t < 1)
         closest = a + np.clip(t, 0.0, 1.0)[:, None] * axis
-        out = _ball(points - closest, self.radius)
-        if length2 and inside.any():
+        out = _ball(points - closest, self.radius, derivatives)
+        if derivatives and length2 and inside.any():
             unit_axis = axis / np.sqrt(length2)
             size = np.linalg.norm(points - closest, axis=1)[inside]
             out.hessian[inside] -= (np.outer(unit_axis, unit_axis)[None]
@@ -181,11 +187,16 @@ class Box:
     name: str = "box"
     kind = "box"
 
-    def distance(self, points: np.ndarray) -> Distance:
+    def distance(self, points: np.ndarray, derivatives: bool = True) -> Distance:
         axes = np.asarray(self.rotation)
         local = (points - np.asarray(self.centre)) @ axes   # box-frame coordinates
         half = 0.5 * np.asarray(self.size)
         excess = np.abs(local) - half
+        if not derivatives:
+            # Outside the distance to the box, inside the nearest face's (negative).
+            return Distance(np.where(np.any(excess > 0, axis=1),
+                                     np.linalg.norm(np.maximum(excess, 0.0), axis=1),
+                                     np.max(excess, axis=1)))
         sign = np.where(local < 0, -1.0, 1.0)
         outside = np.maximum(excess, 0.0)
         n = len(points)

@@ -36,11 +36,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..element import (COORDINATES_PER_NODE, GRADIENT_X, POSITION, hermite,
-                       hermite_first_derivatives, hermite_interpolation,
-                       hermite_second_derivatives)
+from ..element import COORDINATES_PER_NODE, hermite, hermite_first_derivatives
 from ..model import BeamModel
-from .candidates import ContactPoints, centre_line_rows
+from .candidates import ContactPoints, centre_line_derivatives, centre_line_rows
 from .gaps import LinearizedGaps, add_contact_curvature, subtract_block
 from .obstacles import Obstacle
 
@@ -73,18 +71,6 @@ class Projection:
     columns: np.ndarray
 
 
-def _centre_line(model: BeamModel, nodes: np.ndarray, element: np.ndarray,
-                 xi: np.ndarray) -> list[np.ndarray]:
-    """r_c, dr_c/dxi, d2r_c/dxi2 (each (k, 3)) of ``element`` (k,) at ``xi`` (k,) from
-    the nodal coordinates as rows (n_nodes, 12)."""
-    length = model.properties[element, 0][:, None]
-    ends = [nodes[element + node, start:start + 3] for node in (0, 1)
-            for start in (POSITION, GRADIENT_X)]
-    return [hermite_interpolation(ends[0], ends[1], ends[2], ends[3],
-                                  [w[:, None] for w in weights(xi)], length)
-            for weights in (hermite, hermite_first_derivatives, hermite_second_derivatives)]
-
-
 def project(model: BeamModel, obstacle: Obstacle, e: np.ndarray, element: np.ndarray,
             xi: np.ndarray) -> list[Projection | None]:
     """The strict minima of G along the backbone near the places (``element`` (k,),
@@ -101,7 +87,7 @@ def project(model: BeamModel, obstacle: Obstacle, e: np.ndarray, element: np.nda
         work = np.flatnonzero(alive & ~settled)
         if work.size == 0:
             break
-        x, x1, x2 = _centre_line(model, nodes, element[work], xi[work])
+        x, x1, x2 = centre_line_derivatives(model, nodes, element[work], xi[work])
         distance = obstacle.distance(x)
         n, h = distance.gradient, distance.hessian
         g_xixi = np.einsum("ki,kij,kj->k", x1, h, x1) + np.einsum("ki,ki->k", n, x2)
@@ -122,7 +108,7 @@ def project(model: BeamModel, obstacle: Obstacle, e: np.ndarray, element: np.nda
     done = np.flatnonzero(alive & settled)
     if done.size == 0:
         return out
-    x, x1, x2 = _centre_line(model, nodes, element[done], xi[done])
+    x, x1, x2 = centre_line_derivatives(model, nodes, element[done], xi[done])
     distance = obstacle.distance(x)
     n, h = distance.gradient, distance.hessian
     g_xixi = np.einsum("ki,kij,kj->k", x1, h, x1) + np.einsum("ki,ki->k", n, x2)

@@ -37,24 +37,23 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..arguments import real_array
-from ..banded import FLOOR_MARGIN, BandedLU
+from ..banded import FLOOR_MARGIN
 from ..forward import ForwardResult, ForwardSolver
 from ..load_path import capped_increment, grown_increment, halved_increment
 from ..model import BeamModel
 from ..settings import ForwardSettings
-from .complementarity import nonnegative_quadratic
+from .candidates import ContactPoints, ElementMinima, default_candidates
+from .clearance import CandidateBounds, Clearance, clearance
 from .derivatives import ContactDerivatives, held_derivatives
 from .gaps import linearized_gaps
-from .candidates import (ContactPoints, ElementMinima, contact_minima, default_candidates,
-                         penetrations)
 from .obstacles import Obstacle
-from .rolling import add_contact_tangent, follow
+from .step import NEAR, ContactNewton, Step
 
 MAX_INSERTIONS = 16
 """Rounds of candidate insertion in one load step before it counts as failed."""
 
-NEAR = 0.25
-"""Constraints with a gap below NEAR L (or carrying a force) enter a Newton step."""
+LEFT_FREE = "a load step touched an obstacle"
+"""The plain solve's status where the robot left the obstacles' free space."""
 
 
 @dataclass(frozen=True)
@@ -95,19 +94,6 @@ class ContactResult(ForwardResult):
     contact: ContactState | None = None
 
 
-@dataclass
-class _Step:
-    converged: bool
-    points: ContactPoints
-    p: np.ndarray
-    forces: np.ndarray
-    iterations: int
-    residual: float
-    reason: str = ""
-    floor: float = 0.0
-    """The last step |dp| / L where it stalled above the step tolerance, else 0."""
-
-
 def _padded(history: list, size: int) -> list:
     """The load path's (s, p, forces) with every force vector padded by zeros to ``size``
     (candidates were added after them)."""
@@ -126,31 +112,6 @@ def forward_solver(model: BeamModel, settings: ForwardSettings,
     if obstacles:
         return ContactSolver(model, settings, obstacles, discs)
     return ForwardSolver(model, settings)
-
-
-def _contact_step(model: BeamModel, band: np.ndarray, r: np.ndarray, jacobian: np.ndarray,
-                  g: np.ndarray, forces: np.ndarray, near: np.ndarray,
-                  entry: float) -> tuple[np.ndarray, np.ndarray] | str:
-    """(dp, lambda) of one Newton step with tangent ``band`` (its quadratic program in
-    the forces of the constraints ``near``, gaps below -``entry`` [m] entering), or why
-    it failed."""
-    try:
-        factorization = BandedLU.factorize(band, model.half_bandwidth)
-        dp = factorization.solve(-r)
-        new_forces = np.zeros_like(forces)
-        if near.size:
-            j_near = jacobian[near]
-            x = factorization.solve(np.ascontiguousarray(j_near.T)).reshape(model.n_free, -1)
-            schur = j_near @ x
-            solved = nonnegative_quadratic(0.5 * (schur + schur.T), g[near] + j_near @ dp,
-                                           entry)
-            if solved is None:
-                return "contact step: the tangent is not positive definite"
-            new_forces[near] = solved
-            dp = dp + x @ solved
-    except (np.linalg.LinAlgError, ValueError) as err:
-        return f"singular tangent: {err}"
-    return dp, new_forces
 
 
 def _predicted(history, s_next: float, guess, p0):
@@ -209,74 +170,18 @@ class ContactSolver:
         self.candidates = default_candidates(model, settings.contact_points, discs)
         self.length_scale = self.forward.length_scale
         self.gap_tolerance = settings.gap_tolerance * self.length_scale
+        self._bounds = CandidateBounds.build(model, self.candidates)
         # Which constraints count as active: lambda - c g > 0 with c = force / length,
         # the round-off of a touching gap (1e-3 of its tolerance) not enough to enter.
-        self._entry = 1e-3 * self.gap_tolerance
+        self._step = ContactNewton(model, self.forward, settings, self.obstacles,
+                                   self.gap_tolerance, self.length_scale,
+                                   1e-3 * self.gap_tolerance)
 
     def force_scale(self, u: np.ndarray) -> float:
         return self.forward.force_scale(u)
 
     def kernel_coordinates(self, p: np.ndarray) -> np.ndarray:
         return p
-
-    # -- one load step --------------------------------------------------------------------
-    def _newton(self, points: ContactPoints, p: np.ndarray, forces: np.ndarray,
-                u: np.ndarray, residual_limit: float, step_limit: float) -> _Step:
-        model, settings = self.model, self.settings
-        weight = self.forward.residual_weight
-        sigma = model.stresses(model.nodal_coordinates(p))
-        step = previous = math.inf
-        at_floor: _Step | None = None
-        for iteration in range(1, settings.max_step_iterations + 1):
-            following = follow(model, points, self.obstacles, p, forces)
-            points, forces = following.points, following.forces
-            r, band = model.residual_and_tangent(p, u, sigma)
-            constraints = linearized_gaps(self.obstacles, points, p)
-            jacobian = constraints.jacobian
-            g = np.where(following.imposed, constraints.gaps, np.inf)
-            residual = float(np.max(np.abs((r - jacobian.T @ forces) * weight)))
-            if not math.isfinite(residual):
-                return _Step(False, points, p, forces, iteration, math.inf,
-                             "non-finite residual")
-            touching = forces > 0
-            settled = (residual <= residual_limit and np.all(g >= -self.gap_tolerance)
-                       and np.all(np.abs(g[touching]) <= self.gap_tolerance))
-            if settled and step <= step_limit:
-                return _Step(True, points, p, forces, iteration - 1, residual)
-            if settled and step <= FLOOR_MARGIN * step_limit and step > 0.5 * previous:
-                # The steps stopped shrinking just above the tolerance: many touching
-                # candidates nearly dependent (a rod lying along a surface) make the
-                # forces' split, and so dp, as uncertain as the Schur complement is
-                # ill-conditioned. Converged there, and the status says so.
-                return _Step(True, points, p, forces, iteration - 1, residual, floor=step)
-            if settled and step <= FLOOR_MARGIN * step_limit and \
-                    (at_floor is None or step < at_floor.floor):
-                # Kept in case the steps keep wandering at the floor instead of stalling
-                # (touching candidates trading force): the best such iterate converged.
-                at_floor = _Step(True, points, p, forces, iteration - 1, residual,
-                                 floor=step)
-            # The constraints within reach of this step: a far obstacle's linearization
-            # says nothing about it.
-            # A candidate at a held node (a rolling one reaching the clamp) cannot move.
-            near = np.flatnonzero(((g < NEAR * self.length_scale) | touching)
-                                  & np.any(jacobian != 0, axis=1))
-            add_contact_tangent(band, model.half_bandwidth, following, constraints)
-            solved = _contact_step(model, band, r, jacobian, g, forces, near, self._entry)
-            if isinstance(solved, str):
-                return _Step(False, points, p, forces, iteration, math.inf, solved)
-            dp, new_forces = solved
-            previous, step = step, float(np.linalg.norm(dp * self.forward.step_weight))
-            if not math.isfinite(step) or step > 1e3:
-                return _Step(False, points, p, forces, iteration, math.inf,
-                             f"diverged (|dp| = {step:.3g})")
-            # The mixed (MIP) update of the forward solver: the stresses linearized along
-            # the step, which keeps Newton from wandering after large rotations.
-            (p, sigma), forces = self.forward.predict(p, dp), new_forces
-        if at_floor is not None:
-            return dataclasses.replace(at_floor, iterations=settings.max_step_iterations)
-        return _Step(False, points, p, forces, settings.max_step_iterations, math.inf,
-                     f"no convergence in {settings.max_step_iterations} contact Newton "
-                     f"iterations")
 
     # -- the solve ------------------------------------------------------------------------
     def solve(self, loads: np.ndarray, initial: ForwardResult | None = None,
@@ -285,29 +190,65 @@ class ContactSolver:
         ``initial`` a converged result of this solver to continue from (its loads start the
         load path, its candidates and contact forces the iteration), ``guess`` predicted
         free coordinates (n_free,) under the full loads (the first step is then the whole
-        increment)."""
-        model, settings = self.model, self.settings
+        increment).
+
+        Where nothing touches, the load path is the plain solver's (its predictor, its
+        MIP stresses carried from step to step) for as long as the robot stays farther
+        than NEAR L from every obstacle at every converged step (:meth:`_far`; no
+        constraint would enter the contact iteration there); from the last such step on,
+        the contact iteration."""
+        model = self.model
         u_full = real_array(loads, "loads", (model.n_load_parameters,))
         start = time.perf_counter()
-        points = self.candidates
-        n_o = len(self.obstacles)
-        if isinstance(initial, ContactResult) and initial.contact is not None:
-            points = initial.contact.points
-            p0, forces0 = initial.free_coordinates, initial.contact.forces.ravel()
-            u_start = initial.loads
-        elif initial is not None:
+        contact = contact_of(initial)
+        if initial is not None and contact is None:
             raise TypeError("initial: expected a converged ContactResult of this solver")
-        else:
-            p0 = model.free_coordinates(model.reference_coordinates)
-            forces0 = np.zeros(points.size * n_o)
-            u_start = np.zeros_like(u_full)
-        force_scale = self.force_scale(u_full)
-        history = [(0.0, p0, forces0)]
-        s, ds = 0.0, settings.initial_load_step
         if guess is not None:
             guess = real_array(guess, "guess (free coordinates)", (model.n_free,))
-            ds = 1.0
-        iterations = steps = failed = 0
+        p0 = model.free_coordinates(model.reference_coordinates) if initial is None \
+            else initial.free_coordinates
+        u0 = np.zeros_like(u_full) if initial is None else initial.loads
+        zeros = np.zeros(self.candidates.size * len(self.obstacles))
+        if contact is not None and contact.active.any():
+            return self._path(u_full, contact.points, p0, contact.forces.ravel(), u0, guess,
+                              start)
+        if not self._far(p0):
+            return self._path(u_full, self.candidates, p0, zeros, u0, guess, start)
+        left: list[bool] = []
+
+        def far(p: np.ndarray) -> bool:
+            left.append(not self._far(p))
+            return not left[-1]
+
+        plain = self.forward.solve(u_full, initial, guess, admissible=far)
+        counts = (plain.newton_iterations, plain.load_steps, plain.failed_steps)
+        force_scale = self.force_scale(u_full)
+        if plain.converged:
+            final = self._clearance(plain.free_coordinates, smallest=True)
+            return _record(self, True, plain.status, self.candidates, plain.free_coordinates,
+                           zeros, u_full, force_scale, plain.residual_norm * force_scale, start,
+                           counts, 1.0, final.minima)
+        if not left or not left[-1]:
+            return _record(self, False, plain.status, self.candidates, plain.free_coordinates,
+                           zeros, plain.loads, force_scale, plain.residual_norm * force_scale,
+                           start, counts, plain.load_factor, None)
+        # The robot came within reach of an obstacle: the contact path from the last step
+        # that was still far from every one.
+        return self._path(u_full, self.candidates, plain.free_coordinates, zeros, plain.loads,
+                          guess if plain.load_factor == 0.0 else None, start, counts)
+
+    def _path(self, u_full: np.ndarray, points: ContactPoints, p0: np.ndarray,
+              forces0: np.ndarray, u_start: np.ndarray, guess: np.ndarray | None,
+              start: float, counts: tuple[int, int, int] = (0, 0, 0)) -> ContactResult:
+        """The load path from (p0, forces0) under u_start to u_full by the contact
+        iteration, counting on from ``counts`` (Newton iterations, load steps, failed
+        steps) and the clock from ``start``."""
+        model, settings = self.model, self.settings
+        n_o = len(self.obstacles)
+        force_scale = self.force_scale(u_full)
+        history = [(0.0, p0, forces0)]
+        s, ds = 0.0, 1.0 if guess is not None else settings.initial_load_step
+        iterations, steps, failed = counts
         status, residual, floor, failure, minima = "", math.nan, 0.0, None, None
         while s < 1.0:
             elapsed = time.perf_counter() - start
@@ -322,24 +263,25 @@ class ContactSolver:
             tolerance = settings.step_tolerance if final else settings.path_tolerance
             limit = (settings.residual_tolerance if final else settings.path_tolerance) \
                 * force_scale
-            outcome = self._newton(points, p_guess, forces_guess, u, limit, tolerance)
+            outcome = self._step(points, p_guess, forces_guess, u, limit, tolerance)
             points, history = outcome.points, _padded(history, outcome.forces.size)
             iterations += outcome.iterations
             rounds = 0
             while outcome.converged:
-                minima, places = self._penetrations(outcome.p, smallest=final)
-                if not places:
+                found = self._clearance(outcome.p, smallest=final)
+                minima = found.minima
+                if not found.insertions:
                     break
                 rounds += 1
                 if rounds > MAX_INSERTIONS:
-                    outcome = _Step(False, points, outcome.p, outcome.forces, 0, math.inf,
-                                    f"still penetrating after {MAX_INSERTIONS} rounds of "
-                                    f"added contact candidates")
+                    outcome = Step(False, points, outcome.p, outcome.forces, 0, math.inf,
+                                   f"still penetrating after {MAX_INSERTIONS} rounds of "
+                                   f"added contact candidates")
                     break
-                points = points.with_places(model, places)
+                points = points.with_places(model, found.insertions)
                 forces = np.concatenate([outcome.forces,
                                          np.zeros(points.size * n_o - outcome.forces.size)])
-                outcome = self._newton(points, outcome.p, forces, u, limit, tolerance)
+                outcome = self._step(points, outcome.p, forces, u, limit, tolerance)
                 points, history = outcome.points, _padded(history, outcome.forces.size)
                 iterations += outcome.iterations
             if outcome.converged:
@@ -371,11 +313,11 @@ class ContactSolver:
 
     def corrected(self, loads: np.ndarray, guess: np.ndarray,
                   initial: ForwardResult | None = None) -> ContactResult | None:
-        """Equilibrium under ``loads`` by the contact Newton iteration without load
-        steps, from the predicted free coordinates ``guess`` (n_free,) and the
-        candidates and forces of ``initial`` (a converged result of this solver); None
-        where that does not converge or a candidate must be added (the caller then
-        solves by :meth:`solve`)."""
+        """Equilibrium under ``loads`` by Newton without load steps, from the predicted
+        free coordinates ``guess`` (n_free,) and the candidates and forces of ``initial``
+        (a converged result of this solver): the plain corrector where nothing touched
+        and nothing touches, else the contact iteration; None where that does not
+        converge or a candidate must be added (the caller then solves by :meth:`solve`)."""
         contact = contact_of(initial) if initial is not None else None
         if contact is None:
             return None
@@ -383,25 +325,43 @@ class ContactSolver:
         start = time.perf_counter()
         u = real_array(loads, "loads", (model.n_load_parameters,))
         force_scale = self.force_scale(u)
-        outcome = self._newton(contact.points, guess, contact.forces.ravel(), u,
-                               settings.residual_tolerance * force_scale,
-                               settings.step_tolerance)
+        if not contact.active.any() and self._far(initial.free_coordinates):
+            plain = self.forward.corrected(u, guess)
+            if plain is None:
+                return None
+            if self._far(plain.free_coordinates):
+                found = self._clearance(plain.free_coordinates, smallest=True)
+                return dataclasses.replace(_record(
+                    self, True, "converged", self.candidates, plain.free_coordinates,
+                    np.zeros(self.candidates.size * len(self.obstacles)), u, force_scale,
+                    plain.residual_norm * force_scale, start, (plain.newton_iterations, 1, 0),
+                    1.0, found.minima), factorization=plain.factorization)
+        outcome = self._step(contact.points, guess, contact.forces.ravel(), u,
+                             settings.residual_tolerance * force_scale,
+                             settings.step_tolerance)
         if not outcome.converged or outcome.floor:
             return None
-        minima, places = self._penetrations(outcome.p, smallest=True)
-        if places:
+        found = self._clearance(outcome.p, smallest=True)
+        if found.insertions:
             return None
         return _record(self, True, "converged", outcome.points, outcome.p, outcome.forces, u,
                        force_scale, outcome.residual, start, (outcome.iterations, 1, 0), 1.0,
-                       minima)
+                       found.minima)
 
-    def _penetrations(self, p: np.ndarray, smallest: bool) -> tuple[ElementMinima, list]:
-        """The elements' projections onto the obstacles at free coordinates p
-        (:func:`.candidates.contact_minima`) and the candidates to add where the surface
-        penetrates between candidates (:func:`.candidates.penetrations`)."""
-        minima = contact_minima(self.model, self.model.nodal_coordinates(p), self.obstacles,
-                                smallest)
-        return minima, penetrations(self.model, minima, self.gap_tolerance)
+    def _far(self, p: np.ndarray) -> bool:
+        """Whether every point of the robot is farther than NEAR L from every obstacle at
+        free coordinates p: where no constraint would enter a contact Newton step
+        (:mod:`.step`), the plain solver's iteration is the contact iteration."""
+        gaps = self._bounds.gaps(self.model, self.model.nodal_coordinates(p), self.obstacles)
+        return bool(np.min(self._bounds.lower(self.model, gaps)) >= NEAR * self.length_scale
+                    and np.min(gaps) >= NEAR * self.length_scale)
+
+    def _clearance(self, p: np.ndarray, smallest: bool) -> Clearance:
+        """The robot against the obstacles at free coordinates p (:func:`.clearance.clearance`):
+        the projected elements' gaps, and the candidates to add where it penetrates
+        between candidates."""
+        return clearance(self.model, self._bounds, self.obstacles, p, self.gap_tolerance,
+                         smallest)
 
     # -- derivatives ----------------------------------------------------------------------
     def load_sensitivity(self, result: ForwardResult, directions: np.ndarray) -> np.ndarray:
@@ -415,12 +375,13 @@ class ContactSolver:
                     hold: np.ndarray | None = None) -> ContactDerivatives:
         """The derivatives at ``result`` with contacts held
         (:func:`.derivatives.held_derivatives`; ``hold`` as there, default the touching
-        ones); ``reuse_factorization`` is the plain solver's option (this one keeps no
-        LU)."""
+        ones); ``reuse_factorization``: from the LU the plain corrector kept where
+        nothing touched (:meth:`corrected`), as the plain solver's option."""
         if not isinstance(result, ContactResult) or result.contact is None:
             raise ValueError("result: load_sensitivity needs a converged ContactResult")
         return held_derivatives(self.model, self.obstacles, result.contact,
                                 result.free_coordinates, result.loads,
                                 real_array(directions, "directions"), hold,
                                 self.force_scale(result.loads), self.length_scale,
-                                NEAR * self.length_scale)
+                                NEAR * self.length_scale,
+                                result.factorization if reuse_factorization else None)
