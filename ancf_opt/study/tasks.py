@@ -51,27 +51,39 @@ SAMPLE_SEED = 20261224
 
 RETRIES = 2
 """Among obstacles, the reached grid targets nearest to a missed one whose answers start
-it again before its verdict stands."""
+it again before its verdict stands (and, where it still failed, as many of the nearest
+unreachable ones)."""
 
 
 def _retried(solver: InverseSolver, shape, point: np.ndarray, result: InverseResult,
-             previous: InverseResult | None, reached: list) -> InverseResult:
+             previous: InverseResult | None, answered: list) -> InverseResult:
     """A grid target missed from the previous answer, solved again from the answers to
     the RETRIES nearest reached targets (among obstacles one actuation has equilibria on
     either side of an obstacle: a neighbour's answer on the other side can be a start
-    from which the target cannot be reached, while it is from another); the best
-    outcome stands (reached, then unreachable, then the closer tip)."""
+    from which the target cannot be reached, while it is from another); where it still
+    failed (no stationary closest point found from those starts: a closest point on a
+    contact's kink is found from some starts and missed from others), from the RETRIES
+    nearest unreachable targets' closest points. The best outcome stands (reached, then
+    unreachable, then the closer tip). ``answered``: (grid index, target point, result)
+    of the targets reached or unreachable so far."""
     rank = {"reached": 0, "unreachable": 1, "failed": 2}
-    nearest = sorted((r for r in reached if r[2] is not previous),
-                     key=lambda r: float(np.linalg.norm(r[1] - point)))[:RETRIES]
-    for k, _, start in nearest:
-        retry = solver.solve(shape, start)
-        if (rank[retry.outcome], retry.tip_error_L) < (rank[result.outcome],
-                                                        result.tip_error_L):
-            result = dataclasses.replace(retry, status=f"{retry.status} (started from the "
-                                                       f"answer to grid {k})")
-        if result.reached:
+
+    def nearest(outcome: str) -> list:
+        return sorted((r for r in answered if r[2] is not previous
+                       and r[2].outcome == outcome),
+                      key=lambda r: float(np.linalg.norm(r[1] - point)))[:RETRIES]
+
+    for outcome in ("reached", "unreachable"):
+        if outcome == "unreachable" and result.outcome != "failed":
             break
+        for k, _, start in nearest(outcome):
+            retry = solver.solve(shape, start)
+            if (rank[retry.outcome], retry.tip_error_L) < (rank[result.outcome],
+                                                            result.tip_error_L):
+                result = dataclasses.replace(
+                    retry, status=f"{retry.status} (started from the answer to grid {k})")
+            if result.reached:
+                return result
     return result
 
 
@@ -84,7 +96,7 @@ def workspace_task(base: dict, design: dict, workspace: Workspace) -> dict:
     base_point = np.array(scene.base_position)
     rotation = np.array(scene.base_rotation)
     arc = scene.node_arc_positions
-    rows, previous, reached = [], None, []
+    rows, previous, answered = [], None, []
     if scene.obstacles:
         # Among obstacles a closest point is stationary on its branch of equilibria;
         # forward samples are the other branches' starts (``sample_starts``).
@@ -109,12 +121,11 @@ def workspace_task(base: dict, design: dict, workspace: Workspace) -> dict:
             continue
         result = solver.solve(shape, previous)
         if not result.reached and scene.obstacles:
-            result = _retried(solver, shape, point, result, previous, reached)
+            result = _retried(solver, shape, point, result, previous, answered)
         rows.append(_target_row(design, k, point, result, result.status, actuation))
         if result.outcome != "failed":   # a failed solve is no start for the next target
             previous = result
-        if result.reached:
-            reached.append((k, point, result))
+            answered.append((k, point, result))
     return {"kind": "workspace", "design": design, "rows": rows,
             "wall_s": time.perf_counter() - start}
 
