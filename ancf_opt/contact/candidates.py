@@ -183,7 +183,7 @@ def centre_line_points(model: BeamModel, e: np.ndarray, element: np.ndarray,
 
 
 def centre_line_derivatives(model: BeamModel, nodes: np.ndarray, element: np.ndarray,
-                 xi: np.ndarray) -> list[np.ndarray]:
+                            xi: np.ndarray) -> list[np.ndarray]:
     """r_c, dr_c/dxi, d2r_c/dxi2 (each (k, 3)) of ``element`` (k,) at ``xi`` (k,) from
     the nodal coordinates as rows (n_nodes, 12)."""
     length = model.properties[element, 0][:, None]
@@ -311,8 +311,9 @@ def _golden(gap, a: np.ndarray, b: np.ndarray) -> np.ndarray:
 def penetrations(model: BeamModel, minima: ElementMinima,
                  tolerance: float) -> list[tuple[int, float, float, int]]:
     """Where the backbone surface penetrates an obstacle between candidates by more than
-    ``tolerance`` [m], from the elements' ``minima`` (:func:`contact_minima`): (element,
-    xi, radius [m], obstacle index) of each candidate to add (one that rolls on that
-    obstacle, :mod:`.rolling`), the deepest point per element and obstacle."""
+    ``tolerance`` [m], from the elements' ``minima`` (:func:`element_minima`, as
+    :func:`.clearance.clearance` projects them): (element, xi, radius [m], obstacle
+    index) of each candidate to add (one that rolls on that obstacle, :mod:`.rolling`),
+    the deepest point per element and obstacle."""
     return [(int(element), float(minima.xi[element, k]), float(model.properties[element, 3]),
              int(k)) for element, k in zip(*np.nonzero(minima.gap < -tolerance))]

@@ -52,9 +52,6 @@ from .step import NEAR, ContactNewton, Step
 MAX_INSERTIONS = 16
 """Rounds of candidate insertion in one load step before it counts as failed."""
 
-LEFT_FREE = "a load step touched an obstacle"
-"""The plain solve's status where the robot left the obstacles' free space."""
-
 
 @dataclass(frozen=True)
 class ContactState:
