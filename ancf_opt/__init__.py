@@ -10,7 +10,7 @@ command line's start, ``--help`` and ``--version``) does not load CasADi.
 """
 from importlib import import_module
 
-__version__ = "0.13.0"
+__version__ = "0.14.0"
 
 _EXPORTS = {
     "CircularSection": "cross_section", "ContinuumModel": "elastic",
@@ -20,7 +20,8 @@ _EXPORTS = {
     "InverseSolver": "inverse", "Material": "material", "BeamModel": "model", "Load": "model",
     "Scene": "scene", "SceneError": "scene", "build_model": "scene",
     "inverse_problem": "scene", "load_cases": "scene", "load_scene": "scene",
-    "target_shapes": "scene", "TargetShape": "target", "TipTarget": "target",
+    "target_shapes": "scene", "Stability": "stability",
+    "equilibrium_stability": "stability", "TargetShape": "target", "TipTarget": "target",
     "target_shape": "target"}
 
 __all__ = sorted(_EXPORTS) + ["__version__"]

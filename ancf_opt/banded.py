@@ -3,10 +3,13 @@ the sensitivities use, the round-off floor of a residual, and the dense matrix o
 for checks."""
 from __future__ import annotations
 
+from contextlib import AbstractContextManager
 from dataclasses import dataclass
+from functools import cache
 
 import numpy as np
-from scipy.linalg.lapack import dgbtrf, dgbtrs
+from scipy.linalg.lapack import dgbtrf, dgbtrs, dpbtrf
+from threadpoolctl import ThreadpoolController
 
 
 def dense_tangent(band: np.ndarray, half_bandwidth: int) -> np.ndarray:
@@ -70,3 +73,49 @@ def round_off_floor(band: np.ndarray, half_bandwidth: int, p: np.ndarray,
     terms = np.abs(band[b:3 * b + 1]) * np.abs(p)[None, :]
     total = np.bincount(rows[inside], weights=terms[inside], minlength=n)
     return float(np.finfo(float).eps * np.max(total * row_weights, initial=0.0))
+
+
+def symmetric_upper(band: np.ndarray, half_bandwidth: int, d: np.ndarray) -> np.ndarray:
+    """The symmetric part of D A D, D = diag(d) (n,), in LAPACK's upper symmetric band
+    layout (b + 1, n), from a band A in the layout of BeamModel.residual_and_tangent."""
+    b = half_bandwidth
+    # Row b - o of the upper layout holds A[j - o, j]: the band's row 2 b - o as it is,
+    # and the transpose's A[j, j - o] from the band's row 2 b + o, shifted by o.
+    upper = 0.5 * band[b:2 * b + 1].copy()
+    for offset in range(1, b + 1):
+        upper[b - offset, offset:] += 0.5 * band[2 * b + offset, :-offset]
+    upper[b] *= 2.0
+    upper *= d[None, :]
+    for offset in range(b + 1):
+        upper[b - offset, offset:] *= d[:d.size - offset]
+    return upper
+
+
+@cache
+def _blas() -> ThreadpoolController:
+    return ThreadpoolController()
+
+
+def single_threaded() -> AbstractContextManager:
+    """One BLAS thread inside: LAPACK's symmetric band routines call BLAS level-2 kernels
+    that OpenBLAS runs on every core, and on a loaded 2-core machine those threads wait
+    on each other (a 193-column banded Cholesky: 5.7 ms threaded, 0.05 ms in one)."""
+    return _blas().limit(limits=1, user_api="blas")
+
+
+def positive_definite(band: np.ndarray, half_bandwidth: int, d: np.ndarray) -> bool:
+    """Whether the symmetric part of the band A (the layout of
+    BeamModel.residual_and_tangent) is positive definite, from one banded Cholesky
+    factorization of D A D (``d`` (n,): a scaling that keeps it well conditioned)."""
+    with single_threaded():
+        _, info = dpbtrf(symmetric_upper(band, half_bandwidth, d), lower=0)
+    return info == 0
+
+
+def floor_status(residual: float, floor: float, tolerance: float) -> str:
+    """The status of a solve converged at the round-off floor (scaled residuals)."""
+    return (f"converged at the round-off floor: scaled residual {residual:.2g} is above "
+            f"solver.residual_tolerance = {tolerance:g} but within {FLOOR_MARGIN:g}x the "
+            f"residual's round-off floor {floor:.2g} on this mesh (eps |K| |p|, what "
+            f"rounding the coordinates alone changes): a tolerance below that floor "
+            f"cannot be told from round-off")

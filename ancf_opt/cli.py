@@ -93,8 +93,24 @@ def _solve_forward(scene, folder: ResultFolder, no_plot: bool) -> int:
             strain = record["outer_surface_axial_strain"]
             print(f"  {record['name']}: outer-surface axial strain {strain['min']:+.4f} .. "
                   f"{strain['max']:+.4f}")
+        _print_stability(record)
     write_outputs(FORWARD_OUTPUTS, scene, run, folder.path, figures=not no_plot)
     return 0 if run.all_converged else EXIT_NOT_CONVERGED
+
+
+def _print_stability(record: dict) -> None:
+    """A warning line for an equilibrium that is not stable, and for a load path that
+    passed an unstable state (docs/stability.md)."""
+    stability, name = record["stability"], record["name"]
+    if stability is not None and stability["kind"] != "stable":
+        print(f"  warning: {name}: the equilibrium is {stability['kind'].upper()} (smallest "
+              f"scaled eigenvalue {stability['smallest_eigenvalue']:.3g}): a small "
+              f"disturbance moves the robot away from it")
+    unstable_at = record.get("unstable_along_path_at")
+    if unstable_at is not None and (stability is None or stability["kind"] == "stable"):
+        print(f"  warning: {name}: the load path passed an unstable state at load factor "
+              f"{unstable_at:.3g} (a bifurcation or a fold): the equilibrium reached need "
+              f"not be the one the robot takes as the load grows")
 
 
 def _progress_bar(method: str, k: int, n: int, result) -> None:
@@ -110,6 +126,8 @@ def _solve_inverse(scene, folder: ResultFolder, no_plot: bool) -> int:
     from .outputs import INVERSE_OUTPUTS, write_outputs
     from .run import run_inverse_scene
     run = run_inverse_scene(scene, _progress_bar)
+    for record in run.document["methods"][run.document["method"]]:
+        _print_stability(record)
     write_outputs(INVERSE_OUTPUTS, scene, run, folder.path, figures=not no_plot)
     return 0 if run.all_reached else EXIT_NOT_CONVERGED
 

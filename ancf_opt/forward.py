@@ -38,10 +38,11 @@ import casadi as ca
 import numpy as np
 
 from .arguments import real_array
-from .banded import FLOOR_MARGIN, BandedLU, round_off_floor
+from .banded import (FLOOR_MARGIN, BandedLU, floor_status, positive_definite,
+                     round_off_floor)
 from .curvature import EquilibriumDerivatives, equilibrium_derivatives
 from .interrupts import solver_call
-from .load_path import extrapolated, grown_increment, halved_increment
+from .load_path import extrapolated, grown_increment, halved_increment, load_rate
 from .settings import ForwardSettings
 from .model import BeamModel
 from .planar import NotPlanar, PlanarBeamModel, planar_model
@@ -72,6 +73,10 @@ class ForwardResult:
     """The LU of the exact tangent (true stresses) at the last Newton iterate, within the
     step tolerance of the equilibrium, when the solve kept one (:func:`corrected`); the
     solver's derivatives then reuse it."""
+    unstable_at: float | None = None
+    """The first load factor of the load path [-] where a converged step's tangent was not
+    positive definite (the path passed a bifurcation or a fold, or ends unstable there),
+    None where every step's was or the solver did not test (:mod:`.stability`)."""
 
 
 @dataclass
@@ -85,6 +90,8 @@ class _Newton:
     factorization: BandedLU | None = None
     floor: float = 0.0
     """The residual's round-off floor where the residual tolerance was below it, else 0."""
+    tangent: np.ndarray | None = None
+    """The band of the last tangent (before its factorization), for the stability test."""
 
 
 class ForwardSolver:
@@ -152,7 +159,7 @@ class ForwardSolver:
                 floor = round_off_floor(band, model.half_bandwidth, p, self.residual_weight)
                 if size <= FLOOR_MARGIN * floor:
                     return _Newton(True, p, sigma, iteration - 1, size, "", factorization,
-                                   floor)
+                                   floor, tangent)
             if iteration > 6 and not size < first_size:
                 # After six iterations the residual is still no smaller than where the step
                 # began: this start is outside Newton's basin, retry with a smaller step.
@@ -160,6 +167,7 @@ class ForwardSolver:
                                f"no progress in {iteration - 1} Newton iterations "
                                f"(scaled residual {size:.3g})")
             try:
+                tangent = band.copy()   # factorized in place; kept for the stability test
                 factorization = BandedLU.factorize(band, model.half_bandwidth)
                 dp = factorization.solve(-r)
             except (np.linalg.LinAlgError, ValueError) as err:
@@ -177,7 +185,8 @@ class ForwardSolver:
             if step_met:
                 residual = self.scaled_residual(p, u)
                 if residual <= residual_limit:
-                    return _Newton(True, p, sigma, iteration, residual, "", factorization)
+                    return _Newton(True, p, sigma, iteration, residual, "", factorization,
+                                   tangent=tangent)
         residual = self.scaled_residual(p, u)
         return _Newton(False, p, sigma, settings.max_step_iterations, residual,
                        f"no convergence in {settings.max_step_iterations} Newton iterations "
@@ -186,18 +195,15 @@ class ForwardSolver:
     def solve(self, loads: np.ndarray, initial: ForwardResult | None = None,
               guess: np.ndarray | None = None,
               admissible: Callable[[np.ndarray], bool] | None = None) -> ForwardResult:
-        """Equilibrium under the load vector u (3 n_loads,) [N, N m, m/s^2].
-
-        ``initial``: a converged result to start from (warm start); its loads are taken as
-        the start of the load path, so only the difference is stepped.
-        ``guess``: predicted free coordinates (n_free,) [m, -] under the full loads, e.g.
-        the first-order prediction p + dp/du du of :meth:`load_sensitivity`. The first load
-        step is then the whole increment, started from the guess; a failed step is retried
-        shorter from the prediction p0 + s (guess - p0).
-        ``admissible``: called with the model's free coordinates (n_free,) of every
-        converged load step; False ends the solve unconverged at the step before it (the
-        contact solver's test that the robot is still clear of its obstacles).
-        """
+        """Equilibrium under the load vector u (3 n_loads,) [N, N m, m/s^2]. ``initial``:
+        a converged result to start from (warm start; its loads start the load path).
+        ``guess``: predicted free coordinates (n_free,) [m, -] under the full loads (e.g.
+        p + dp/du du of :meth:`load_sensitivity`): the first load step is then the whole
+        increment, a failed step retried shorter from p0 + s (guess - p0). ``admissible``:
+        called with the model's free coordinates (n_free,) of every converged load step;
+        False ends the solve unconverged at the step before (the contact solver's test
+        that the robot is still far from its obstacles). Each converged step's tangent
+        is tested for stability (``unstable_at``)."""
         model, settings = self.kernel, self.settings
         u_full = _checked_loads(loads, initial, self.model)
         if self.planar:
@@ -224,10 +230,9 @@ class ForwardSolver:
             tangent = (guess - p0,
                        model.stresses(model.nodal_coordinates(guess)) - sigma0)
         iterations = steps = failed = 0
-        status, residual = "", math.nan
+        status, residual, unstable_at = "", math.nan, None
         floor = 0.0   # the final step's round-off floor when it ended there
-        factorization = None
-        rate = None
+        factorization = rate = None
         if np.array_equal(u_full, u_start):
             residual = self.scaled_residual(p0, u_full)
             if residual <= limit:
@@ -244,7 +249,7 @@ class ForwardSolver:
             elif settings.predictor == "tangent":
                 s_last, p_last, sigma_last = history[-1]
                 if rate is None or rate[0] != s_last:
-                    rate = (s_last, _load_rate(model, p_last, sigma_last, u_start + s_last * (
+                    rate = (s_last, load_rate(model, p_last, sigma_last, u_start + s_last * (
                         u_full - u_start), u_full - u_start, factorization))
                 p_guess, sigma_guess = self.predict(p_last, (s_try - s_last) * rate[1])
             else:
@@ -264,6 +269,7 @@ class ForwardSolver:
                 status = f"the load step to load factor {s_try:.4g} is not admissible"
                 break
             if outcome.converged:
+                unstable_at = _first_unstable(unstable_at, outcome, s_try, self)
                 s, steps, residual = s_try, steps + 1, outcome.residual
                 factorization, floor = outcome.factorization, outcome.floor
                 kept = history[len(history) - settings.predictor_order:] \
@@ -280,7 +286,7 @@ class ForwardSolver:
         if not converged:
             residual = self.scaled_residual(p, u_full)
         elif floor:
-            status = _floor_status(residual / force_scale, floor / force_scale,
+            status = floor_status(residual / force_scale, floor / force_scale,
                                    settings.residual_tolerance)
         e = self._spatial_coordinates(model.nodal_coordinates(p))
         return ForwardResult(
@@ -291,7 +297,8 @@ class ForwardSolver:
             residual_norm=residual / force_scale,
             solve_time_s=time.perf_counter() - start,
             loads=u_start + s * (u_full - u_start),
-            free_coordinates=self.model.free_coordinates(e), stresses=sigma)
+            free_coordinates=self.model.free_coordinates(e), stresses=sigma,
+            unstable_at=unstable_at)
 
     def kernel_coordinates(self, p: np.ndarray) -> np.ndarray:
         """The kernel's free coordinates of the model's free coordinates p."""
@@ -395,6 +402,16 @@ def _kernel(model: BeamModel, element: str) -> BeamModel:
         return model
 
 
+def _first_unstable(unstable_at: float | None, outcome: _Newton, s: float,
+                    solver: ForwardSolver) -> float | None:
+    """The path's first unstable load factor after the step to s converged."""
+    if unstable_at is not None or outcome.tangent is None:
+        return unstable_at
+    stable = positive_definite(outcome.tangent, solver.kernel.half_bandwidth,
+                               solver.residual_weight)
+    return None if stable else s
+
+
 def _rootfinder(model: BeamModel, settings: ForwardSettings, length_scale: float) -> ca.Function:
     """CasADi's Newton on the residual to the step tolerance (method = "rootfinder")."""
     return ca.rootfinder("forward", "newton", model.residual_function,
@@ -416,16 +433,6 @@ def _rootfinder_step(rootfinder: ca.Function, scaled_residual, p: np.ndarray,
                                  f"{residual:.3g}")
 
 
-def _load_rate(model: BeamModel, p: np.ndarray, sigma: np.ndarray, u: np.ndarray,
-               du: np.ndarray, factorization: BandedLU | None) -> np.ndarray:
-    """dp/ds = K^-1 dQ_ext/du du along the load path u + s du at (p, u): the tangent
-    predictor's direction, with the LU of the step just converged when there is one."""
-    if factorization is None:
-        _, band = model.residual_and_tangent(p, u, sigma)
-        factorization = BandedLU.factorize(band, model.half_bandwidth)
-    return factorization.solve(model.load_matrix(model.nodal_coordinates(p)) @ du)
-
-
 def _checked_loads(loads, initial, model: BeamModel) -> np.ndarray:
     """The load vector (3 numbers per vector load, 1 per cable) of a solve, and its
     ``initial`` checked to be a result of this model; TypeError or ValueError naming the
@@ -439,12 +446,3 @@ def _checked_loads(loads, initial, model: BeamModel) -> np.ndarray:
         raise ValueError(f"initial: a result of this model is needed ({model.n_free} free "
                          f"coordinates), got one with {initial.free_coordinates.size}")
     return u
-
-
-def _floor_status(residual: float, floor: float, tolerance: float) -> str:
-    """The status of a solve converged at the round-off floor (scaled residuals)."""
-    return (f"converged at the round-off floor: scaled residual {residual:.2g} is above "
-            f"solver.residual_tolerance = {tolerance:g} but within {FLOOR_MARGIN:g}x the "
-            f"residual's round-off floor {floor:.2g} on this mesh (eps |K| |p|, what "
-            f"rounding the coordinates alone changes): a tolerance below that floor "
-            f"cannot be told from round-off")

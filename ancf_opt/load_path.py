@@ -1,8 +1,13 @@
 """The load-step control shared by the forward solvers (with and without contact): how
 the increment of the load factor grows after an easy step and shrinks after a failed
-one (:class:`.settings.ForwardSettings` ``grow_below``, ``min_load_step``)."""
+one (:class:`.settings.ForwardSettings` ``grow_below``, ``min_load_step``), and where
+the plain solver starts the next step (``predictor``: the tangent or the extrapolation)."""
 from __future__ import annotations
 
+import numpy as np
+
+from .banded import BandedLU
+from .model import BeamModel
 from .settings import ForwardSettings
 
 
@@ -53,3 +58,13 @@ def extrapolated(history: list, s_next: float) -> tuple:
         weights.append(w)
     return (sum(w * h[1] for w, h in zip(weights, history)),
             sum(w * h[2] for w, h in zip(weights, history)))
+
+
+def load_rate(model: BeamModel, p: np.ndarray, sigma: np.ndarray, u: np.ndarray,
+              du: np.ndarray, factorization: BandedLU | None) -> np.ndarray:
+    """dp/ds = K^-1 dQ_ext/du du along the load path u + s du at (p, u): the tangent
+    predictor's direction, with the LU of the step just converged when there is one."""
+    if factorization is None:
+        _, band = model.residual_and_tangent(p, u, sigma)
+        factorization = BandedLU.factorize(band, model.half_bandwidth)
+    return factorization.solve(model.load_matrix(model.nodal_coordinates(p)) @ du)

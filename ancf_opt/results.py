@@ -10,10 +10,11 @@ from .inverse import InverseResult
 from .length_control import LengthSolve
 from .model import BeamModel
 from .scene import LoadCase
+from .stability import equilibrium_stability
 from .strain import cross_section_deformation
 from .target import TargetShape
 
-SCHEMA_VERSION = 10
+SCHEMA_VERSION = 11
 
 
 def tip_frame(e: np.ndarray) -> dict[str, list[float]]:
@@ -71,7 +72,18 @@ def case_record(case: LoadCase, result: ForwardResult,
         "cross_section": (_cross_section_record(model, result.nodal_coordinates)
                           if result.converged and not model.elastic.rigid_section else None),
         "contact": contact_record(result),
+        "stability": stability_record(model, result),
+        "unstable_along_path_at": result.unstable_at,
     }
+
+
+def stability_record(model: BeamModel, result: ForwardResult) -> dict | None:
+    """The equilibrium's stability (:func:`..stability.equilibrium_stability`); None where
+    it did not converge."""
+    stability = equilibrium_stability(model, result)
+    return None if stability is None else {
+        "smallest_eigenvalue": stability.smallest_eigenvalue, "kind": stability.kind,
+        "held_contacts": stability.held}
 
 
 def contact_record(result: ForwardResult) -> dict | None:
@@ -149,4 +161,5 @@ def inverse_record(result: InverseResult, model: BeamModel, actuation_kind: str,
         "forward_converged": result.forward.converged,
         "nodal_coordinates": result.forward.nodal_coordinates.tolist(),
         "contact": contact_record(result.forward),
+        "stability": stability_record(model, result.forward),
     }

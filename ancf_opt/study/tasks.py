@@ -18,22 +18,28 @@ import numpy as np
 from .. import __version__
 from ..inverse import ActuatorBounds, InverseResult, InverseSolver
 from ..output import OutputError
+from ..model import BeamModel
 from ..scene import inverse_problem, parse_scene, target_shapes
+from ..stability import equilibrium_stability
 from ..target import TargetError, TipTarget, target_shape
 from .plan import BOUND_KEYS, COLUMNS, Study, Workspace, design_id, design_scene
 
 def _target_row(design: dict, k: int, point: np.ndarray, result: InverseResult | None,
-                status: str, actuation: str) -> dict:
+                status: str, actuation: str, model: BeamModel | None = None) -> dict:
+    """One grid target's row; ``model`` the design's (for the equilibrium's stability)
+    where it was solved."""
     row = {"design": design_id(design), **{key: json.dumps(v) if isinstance(v, list) else v
                                             for key, v in design.items()},
            "target": k, "x": float(point[0]), "y": float(point[1]), "z": float(point[2])}
     peak = COLUMNS[actuation][2]
     if result is None:
-        row.update(reached=False, outcome="unreachable", tip_error_L=None,
+        row.update(reached=False, outcome="unreachable", stability="", tip_error_L=None,
                    **{peak: None}, active_bounds="", iterations=0, evaluations=0,
                    status=status)
     else:
+        stability = equilibrium_stability(model, result.forward)
         row.update(reached=result.reached, outcome=result.outcome,
+                   stability="" if stability is None else stability.kind,
                    tip_error_L=round(result.tip_error_L, 12),
                    **{peak: round(float(np.max(np.abs(result.actuation))), 12)},
                    active_bounds=" ".join(map(str, result.active_bounds)),
@@ -122,7 +128,8 @@ def workspace_task(base: dict, design: dict, workspace: Workspace) -> dict:
         result = solver.solve(shape, previous)
         if not result.reached and scene.obstacles:
             result = _retried(solver, shape, point, result, previous, answered)
-        rows.append(_target_row(design, k, point, result, result.status, actuation))
+        rows.append(_target_row(design, k, point, result, result.status, actuation,
+                                solver.problem.model))
         if result.outcome != "failed":   # a failed solve is no start for the next target
             previous = result
             answered.append((k, point, result))

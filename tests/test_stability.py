@@ -1,0 +1,175 @@
+"""The stability of equilibria (issue 34) against Euler's column and the elastica's
+post-buckled shape (closed forms), a column under its own weight (Greenhill's critical
+load), and a contact that holds."""
+import numpy as np
+import pytest
+from scipy.optimize import brentq
+from scipy.special import ellipe, ellipk
+
+from ancf_opt.banded import dense_tangent, positive_definite, symmetric_upper
+from ancf_opt.contact import ContactSolver, Sphere
+from ancf_opt.forward import ForwardSolver
+from ancf_opt.scene import build_model, load_cases, parse_scene
+from ancf_opt.stability import equilibrium_stability
+
+from conftest import DIAMETER, LENGTH, YOUNG, scene_dict
+
+RADIUS = DIAMETER / 2
+EI = YOUNG * np.pi * RADIUS**4 / 4
+EULER = np.pi**2 * EI / (4 * LENGTH**2)
+"""Euler's critical tip load of a clamped-free column [N]."""
+
+
+def column(elements: int = 16, lateral: float = 0.0, **changes):
+    """(model, solver, loads) of the shipped rod along +x clamped at x = 0 with a tip
+    force along -x (magnitude 1 N, scaled by the loads vector) and a lateral one along z."""
+    scene = parse_scene(scene_dict(
+        mesh={"elements": elements},
+        loads=[{"kind": "force", "node": "tip", "direction": [-1, 0, 0], "magnitude": 1.0},
+               {"kind": "force", "node": "tip", "direction": [0, 0, 1], "magnitude": 1.0}],
+        cases={"parameter": "s", "values": [1.0]}, **changes))
+    model = build_model(scene)
+    return model, ForwardSolver(model, scene.solver), scene
+
+
+def axial(p: float, lateral: float = 0.0) -> np.ndarray:
+    return np.array([-p, 0.0, 0.0, 0.0, 0.0, lateral])
+
+
+def test_a_straight_column_loses_stability_at_eulers_load():
+    """The smallest scaled eigenvalue of the straight column is linear in the load and
+    crosses zero at pi^2 EI / (4 L^2) (16 elements: measured 4e-4 above it)."""
+    model, solver, _ = column()
+    values = {}
+    for factor in (0.98, 1.02):
+        result = solver.solve(axial(factor * EULER))
+        assert result.converged
+        assert np.max(np.abs(result.nodal_coordinates[2::12])) < 1e-12   # still straight
+        values[factor] = equilibrium_stability(model, result)
+    assert values[0.98].kind == "stable" and values[1.02].kind == "unstable"
+    critical = 0.98 + 0.04 * values[0.98].smallest_eigenvalue / (
+        values[0.98].smallest_eigenvalue - values[1.02].smallest_eigenvalue)
+    assert critical == pytest.approx(1.0, abs=2e-3)
+
+
+def test_the_load_path_says_where_it_became_unstable():
+    """Three times Euler's load, straight: the first load step (1.5x) is already past
+    it, and the path and the equilibrium say so; below it nothing is flagged."""
+    model, solver, _ = column()
+    above = solver.solve(axial(3 * EULER))
+    assert above.converged and above.unstable_at == pytest.approx(0.5)
+    assert equilibrium_stability(model, above).kind == "unstable"
+    below = solver.solve(axial(0.9 * EULER))
+    assert below.converged and below.unstable_at is None
+
+
+def elastica_tip(load: float) -> tuple[float, float]:
+    """(axial, lateral) tip position [m] of the inextensible clamped-free elastica under
+    an axial tip load ``load`` [N] above Euler's: K(k^2) = L sqrt(P / EI), the tip
+    x = (2 E(k^2) - K(k^2)) / lambda, y = 2 k / lambda."""
+    lam = np.sqrt(load / EI)
+    k = brentq(lambda k: ellipk(k * k) - LENGTH * lam, 1e-9, 1 - 1e-12)
+    return (2 * ellipe(k * k) - ellipk(k * k)) / lam, 2 * k / lam
+
+
+def test_the_post_buckled_column_is_stable_and_on_the_elastica():
+    """1.5x Euler's load: pushed sideways (by 0.3 of the load) and released, the column
+    settles on the buckled branch, stable, with its tip on the inextensible elastica's
+    (measured 1.3e-4 L on 32 elements; the axial strain is 6e-4); held straight it is
+    unstable."""
+    model, solver, _ = column(32)
+    load = 1.5 * EULER
+    pushed = solver.solve(axial(load, 0.3 * load))
+    released = solver.solve(axial(load), initial=pushed)
+    assert released.converged, released.status
+    x_ref, z_ref = elastica_tip(load)
+    tip = released.nodal_coordinates[-12:-9]
+    assert abs(tip[2]) > 0.3 * LENGTH   # buckled, not straight
+    assert tip[0] == pytest.approx(x_ref, abs=5e-4 * LENGTH)
+    assert abs(tip[2]) == pytest.approx(z_ref, abs=5e-4 * LENGTH)
+    assert equilibrium_stability(model, released).kind == "stable"
+    straight = solver.solve(axial(load))
+    assert np.max(np.abs(straight.nodal_coordinates[2::12])) < 1e-12
+    assert equilibrium_stability(model, straight).kind == "unstable"
+
+
+def test_a_column_upright_under_its_own_weight_buckles_at_greenhills_load():
+    """Greenhill: a clamped-free column under its own weight q [N/m] buckles at
+    q L^3 / EI = 7.837. Upright and straight: stable at 0.9 of it, unstable at 1.1."""
+    density = 1200.0
+    mass_per_length = density * np.pi * RADIUS**2
+    critical_g = 7.837 * EI / (mass_per_length * LENGTH**3)
+    kinds = []
+    for factor in (0.9, 1.1):
+        scene = parse_scene(scene_dict(
+            mesh={"elements": 16},
+            loads=[{"kind": "gravity", "direction": [-1, 0, 0],
+                    "magnitude": factor * critical_g}],
+            cases={"parameter": "s", "values": [1.0]}))
+        model = build_model(scene)
+        result = ForwardSolver(model, scene.solver).solve(load_cases(scene)[0].loads)
+        assert result.converged
+        kinds.append(equilibrium_stability(model, result).kind)
+    assert kinds == ["stable", "unstable"]
+
+
+def test_a_held_contact_stiffens_the_equilibrium():
+    """A ball propping the tip of a cantilever bent onto it: the contact is held, the
+    equilibrium stable, and stiffer on the motions that keep it closed than the free
+    cantilever."""
+    model, solver, scene = column(8)
+    ball = 1e-3
+    props = ContactSolver(model, scene.solver, (Sphere((LENGTH, 0.0, -(RADIUS + ball)),
+                                                       ball),))
+    pressed = props.solve(np.array([0.0, 0.0, 0.0, 0.0, 0.0, -1e-3]))
+    assert pressed.converged and pressed.contact.active.any()
+    held = equilibrium_stability(model, pressed)
+    free = equilibrium_stability(model, solver.solve(np.zeros(6)))
+    assert held.kind == "stable" and held.held >= 1
+    assert held.smallest_eigenvalue > free.smallest_eigenvalue
+
+
+def test_the_stability_of_a_turned_column_is_the_columns():
+    """The base (and with it the body-frame loads) turned by 50 deg about an oblique
+    axis: the same smallest eigenvalue to 1e-9 of itself, below and above Euler's load
+    (the turned scene is solved on the 3D element, the unturned one on the planar)."""
+    axis = np.array([1.0, 2.0, 2.0]) / 3.0
+    angle = np.radians(50.0)
+    cross = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
+    turn = np.eye(3) + np.sin(angle) * cross + (1 - np.cos(angle)) * cross @ cross
+    plain_model, plain, _ = column()
+    turned_model, turned, _ = column(base={"rotation": turn.tolist()})
+    assert plain.planar and not turned.planar
+    for factor in (0.5, 1.5):
+        loads = axial(factor * EULER)
+        # The loads vector holds the forces in the structure frame: turned with the base.
+        turned_loads = (loads.reshape(-1, 3) @ turn.T).ravel()
+        values = [equilibrium_stability(m, s.solve(u)).smallest_eigenvalue
+                  for m, s, u in ((plain_model, plain, loads),
+                                  (turned_model, turned, turned_loads))]
+        assert values[1] == pytest.approx(values[0], rel=1e-9)
+
+
+def test_the_symmetric_band_is_the_dense_symmetric_part_and_its_definiteness():
+    """symmetric_upper against the dense D (A + A^T) / 2 D of a random non-symmetric band,
+    and positive_definite against its smallest eigenvalue, either sign."""
+    n, b = 40, 5
+    rng = np.random.default_rng(1)
+    band = rng.standard_normal((3 * b + 1, n))
+    dense = dense_tangent(band, b)
+    band = np.zeros_like(band)
+    rows, cols = np.nonzero(dense)
+    band[2 * b + rows - cols, cols] = dense[rows, cols]
+    d = rng.uniform(0.5, 2.0, n)
+    symmetric = d[:, None] * 0.5 * (dense + dense.T) * d
+    upper = symmetric_upper(band, b, d)
+    for offset in range(b + 1):
+        assert np.allclose(upper[b - offset, offset:],
+                           np.diagonal(symmetric, offset), atol=1e-15)
+    for shift in (-1.0, 1.0):
+        smallest = np.linalg.eigvalsh(0.5 * (dense + dense.T))[0]
+        moved = band.copy()
+        moved[2 * b] += shift * abs(smallest) * 2 - smallest   # the diagonal
+        expected = np.linalg.eigvalsh(0.5 * (dense + dense.T) + (
+            shift * abs(smallest) * 2 - smallest) * np.eye(n))[0] > 0
+        assert positive_definite(moved, b, d) == expected
