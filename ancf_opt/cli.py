@@ -10,7 +10,7 @@
 
 Exit codes: 0 done; 1 solved but not converged or a target not reached; 2 bad input
 (scene, options, output folder) or a full disk, named; 3 internal error (a bug: the traceback with --debug);
-130 interrupted (Ctrl-C), the previous result set kept (a Ctrl-C once the new set
+130 interrupted (Ctrl-C or SIGTERM), the previous result set kept (one once the new set
 is swapped in is ignored: the run is done).
 """
 from __future__ import annotations
@@ -30,6 +30,7 @@ from typing import TYPE_CHECKING
 from . import __version__
 from .bench import SUITES
 from .errors import BadInput
+from .interrupts import STOP_SIGNALS
 
 if TYPE_CHECKING:
     from .output import ResultFolder
@@ -297,16 +298,17 @@ def main(argv: list[str] | None = None) -> int:
     loads the solvers happens inside the handlers, so Ctrl-C during start-up is also a
     clean exit 130. A solve ignores Ctrl-C once its result set is written; the caller's
     SIGINT handler is restored on return."""
-    handler = signal.getsignal(signal.SIGINT)
+    handlers = {number: signal.getsignal(number) for number in STOP_SIGNALS}
     try:
         return _run(argv)
     finally:
         if threading.current_thread() is threading.main_thread():
-            signal.signal(signal.SIGINT, handler)
+            for number, handler in handlers.items():
+                signal.signal(number, handler)
 
 
 def _noted_interrupts() -> list[int]:
-    """A list that gets an entry at every Ctrl-C from now on; Ctrl-C still raises
+    """A list that gets an entry at every Ctrl-C or SIGTERM from now on; either raises
     KeyboardInterrupt. Only the main thread receives signals."""
     seen: list[int] = []
     if threading.current_thread() is threading.main_thread():
@@ -314,14 +316,20 @@ def _noted_interrupts() -> list[int]:
             seen.append(signum)
             raise KeyboardInterrupt
 
-        signal.signal(signal.SIGINT, note)
+        for number in STOP_SIGNALS:
+            signal.signal(number, note)
     return seen
+
+
+def _ignore_stop_signals() -> None:
+    for number in STOP_SIGNALS:
+        signal.signal(number, signal.SIG_IGN)
 
 
 def _interrupted() -> int:
     # A SIGINT that CasADi consumed in C code can still be pending for Python; ignore it,
     # or it would kill the process on its way out instead of exiting 130.
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    _ignore_stop_signals()
     print("interrupted: nothing written; an earlier result set is kept as it was",
           file=sys.stderr)
     return EXIT_INTERRUPTED
@@ -365,7 +373,7 @@ def console() -> None:
     left as it was before main returns)."""
     try:
         code = _run()   # not main(): the handler stays ignored after a committed solve
-        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        _ignore_stop_signals()
     except KeyboardInterrupt:
         # A Ctrl-C that escaped _run: a second one (CasADi can leave one pending) landing
         # in _run's own handling before it ignores SIGINT (found under load), or one in

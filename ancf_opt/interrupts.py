@@ -1,4 +1,4 @@
-"""Ctrl-C inside a CasADi solver call.
+"""Ctrl-C (and SIGTERM, which a run takes the same way) inside a CasADi solver call.
 
 IPOPT, called through CasADi, catches the KeyboardInterrupt that Python's SIGINT handler
 raises, prints a warning and returns "NonIpopt_Exception_Thrown", and the caller would
@@ -11,6 +11,10 @@ import signal
 import threading
 from contextlib import contextmanager
 from typing import Iterator
+
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+"""The signals that stop a run cleanly: Ctrl-C, and a polite kill (a job scheduler's, a
+terminal closing) taken the same way, exit 130 with the previous result set kept."""
 
 
 @contextmanager
@@ -25,7 +29,7 @@ def solver_call() -> Iterator[None]:
         seen.append(signum)
         raise KeyboardInterrupt   # makes CasADi abort the call promptly
 
-    previous = signal.signal(signal.SIGINT, note)
+    previous = {number: signal.signal(number, note) for number in STOP_SIGNALS}
     try:
         yield
     except Exception:
@@ -34,6 +38,7 @@ def solver_call() -> Iterator[None]:
             raise KeyboardInterrupt from None
         raise
     finally:
-        signal.signal(signal.SIGINT, previous)
+        for number, handler in previous.items():
+            signal.signal(number, handler)
     if seen:
         raise KeyboardInterrupt

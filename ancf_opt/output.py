@@ -23,6 +23,7 @@ from pathlib import Path
 from typing import Callable
 
 from .errors import BadInput
+from .interrupts import STOP_SIGNALS
 
 
 class OutputError(BadInput):
@@ -226,9 +227,9 @@ class ResultFolder:
 
     def commit(self) -> None:
         """Swap the staging folder into place, so the folder holds the old set or the new
-        one. Ctrl-C and SIGTERM are ignored during the two renames, and Ctrl-C after them:
-        the run is finished (the caller restores the SIGINT handler), and a Ctrl-C then
-        must not report an interrupted run over the new set. Dispositions, not a signal
+        one. Ctrl-C and SIGTERM are ignored during the two renames and after them: the run
+        is finished (the caller restores the handlers), and either then must not report
+        an interrupted run over the new set. Dispositions, not a signal
         mask: a signal sent to the process lands on any of its threads (BLAS, CasADi),
         where this thread's mask does not hold it."""
         foreign = self._foreign()
@@ -243,17 +244,16 @@ class ResultFolder:
         self._carry()
         main_thread = threading.current_thread() is threading.main_thread()
         if main_thread:
-            interrupt = signal.signal(signal.SIGINT, signal.SIG_IGN)
-            terminate = signal.signal(signal.SIGTERM, signal.SIG_IGN)
+            handlers = {number: signal.signal(number, signal.SIG_IGN)
+                        for number in STOP_SIGNALS}
         replaced: list[Path] = []
         try:
             replaced = self._swap()
             self.committed = True
         finally:
-            if main_thread:
-                signal.signal(signal.SIGTERM, terminate)
-                if not self.committed:
-                    signal.signal(signal.SIGINT, interrupt)
+            if main_thread and not self.committed:
+                for number, handler in handlers.items():
+                    signal.signal(number, handler)
         for folder in replaced:
             shutil.rmtree(folder, ignore_errors=True)
 

@@ -257,11 +257,25 @@ def bad(change_cable=None, **changes):
          cables=[{"offset": OFFSET}]), r"cables\[0\]\.max_tension: missing required key"),
     (bad(inverse={"actuation": "tendons"}, targets=[{"tip": [0.39, 0.0, 0.01]}]),
      r"inverse\.actuation: unknown .tendons.; choose one of moments, cables"),
+    (bad(inverse={"actuation": "cables", "method": "ism"}, targets=[{"tip": [0.39, 0.0, 0.01]}],
+         cables=[{"offset": OFFSET, "max_tension": 5.0}]),
+     r"inverse\.method: \"ism\" \(the paper's Eq\. 67\) solves for moments"),
+    (bad(inverse={"actuation": "cables", "compare_ism": True},
+         targets=[{"tip": [0.39, 0.0, 0.01]}], cables=[{"offset": OFFSET, "max_tension": 5.0}]),
+     r"inverse\.compare_ism: the paper's ISM"),
 ])
 def test_bad_cable_input_is_named(data, message):
     with pytest.raises(SceneError, match=message) as caught:
         parse_scene(data)
     assert "\n" not in str(caught.value)
+
+
+def test_an_inextensible_tendon_may_say_so():
+    """cables[].stiffness = inf is the documented default: given, it is accepted (it was
+    refused as "must be finite") and gives the answer of the default."""
+    given = parse_scene(bad({"stiffness": math.inf}))
+    default = parse_scene(bad())
+    assert given.cables[0].stiffness == default.cables[0].stiffness == math.inf
 
 
 def test_a_target_farther_than_the_robot_names_the_target():

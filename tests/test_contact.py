@@ -375,3 +375,15 @@ def test_a_study_sweeps_an_obstacles_position():
     assert moved[1].centre == pytest.approx((0.25, 0.0, 0.29))
     with pytest.raises(SceneError, match=r"^study.obstacle_shift: expected lists of three"):
         design_scene(base, {"obstacle_shift": [0.05, 0.0]})
+
+
+def test_the_planar_element_with_obstacles_is_refused_by_name():
+    """solver.element = "planar" was ignored among obstacles (solved in 3D although the
+    docs promise an error where the planar element cannot hold the scene)."""
+    raw = tomllib.loads((ROOT / "problems" / "contact_wall.toml").read_text())
+    raw.setdefault("solver", {})["element"] = "planar"
+    with pytest.raises(SceneError, match=r"^solver\.element: \"planar\" cannot hold "
+                                         r"\[\[obstacles\]\]"):
+        parse_scene(raw)
+    raw["solver"]["element"] = "auto"
+    assert parse_scene(raw).obstacles

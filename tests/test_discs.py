@@ -1,6 +1,7 @@
 """Spacer discs (issue 23, item 1): rigid discs wider than the backbone carry the cable
 holes and their weight; a disc-guided cable is checked against its discs, not against the
 backbone's section."""
+import dataclasses
 import math
 
 import meshio
@@ -45,18 +46,26 @@ def test_a_tendon_far_outside_a_thin_backbone_runs_through_its_discs():
 
 
 def test_discs_at_the_nodes_guide_a_cable_as_the_node_guides_do():
-    """Inside the section, guides = "discs" with discs at the nodes is the same cable as
-    guides = "nodes": the same equilibrium to round-off."""
-    def solve(extra, discs):
-        data = scene_dict(mesh={"elements": 8, "planar": False},
-                          cables=[{"offset": 0.006, "angle": 30.0, "tension": 2.0, **extra}])
-        del data["loads"]
-        if discs:
-            data["discs"] = {"at": "nodes", "radius": 0.009}
-        scene = parse_scene(data)
+    """guides = "discs" with discs at the nodes holds the cable at the nodes' arc
+    positions, and the discs (no gravity here) change nothing else: the same equilibrium
+    to round-off as the scene without them. (The holes sit outside the 5 mm backbone, so
+    the parser would refuse guides = "nodes" for the same offset.)"""
+    data = scene_dict(mesh={"elements": 8, "planar": False},
+                      geometry={"length": LENGTH, "outer_diameter": 0.01},
+                      cables=[{"offset": 0.006, "angle": 30.0, "tension": 2.0,
+                               "guides": "discs"}])
+    del data["loads"]
+    data["discs"] = {"at": "nodes", "radius": 0.009}
+    with_discs = parse_scene(data)
+    assert with_discs.cables[0].cable.guides == pytest.approx(
+        [LENGTH * k / 8 for k in range(1, 9)], abs=1e-15)
+
+    def solve(scene):
         model = build_model(scene)
         return ForwardSolver(model, scene.solver).solve(load_cases(scene)[0].loads)
-    by_nodes, by_discs = solve({}, False), solve({"guides": "discs"}, True)
+    by_discs = solve(with_discs)
+    by_nodes = solve(dataclasses.replace(with_discs, discs=None))
+    assert by_discs.converged
     assert np.max(np.abs(by_nodes.nodal_coordinates - by_discs.nodal_coordinates)) <= 1e-15
 
 
@@ -97,6 +106,9 @@ def test_the_discs_weight_bends_the_cantilever_as_point_loads(elements):
     ({"at": [0.0, 0.4], "radius": 0.012}, {"offset": 0.01},
      r"discs\.at: arc positions must lie in \(0, 0.4\] m"),
     (None, {"offset": 0.01}, r"cables\[0\]\.guides: \"discs\" needs a \[discs\] table"),
+    ({"at": "nodes", "radius": 0.012}, {"offset": 0.0005},
+     r"cables\[0\]\.offset: the cable's hole in disc 1 .* inside the backbone \(outer radius "
+     r"0.0007 m\)"),
 ])
 def test_bad_discs_are_named(discs, cable, message):
     with pytest.raises(SceneError, match=message):

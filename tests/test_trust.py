@@ -176,8 +176,9 @@ def test_ctrl_c_stops_promptly_and_keeps_the_previous_result_set(tmp_path, metho
         assert not [p for p in tmp_path.iterdir() if p.name.startswith(".out.")]
 
 
+@pytest.mark.parametrize("number", [signal.SIGINT, signal.SIGTERM], ids=["ctrl-c", "sigterm"])
 def test_a_ctrl_c_during_the_swap_does_not_report_a_written_set_as_interrupted(
-        tmp_path, monkeypatch, capsys):
+        tmp_path, monkeypatch, capsys, number):
     # The CI race: a Ctrl-C during or after the renames was delivered after them and
     # the run said "interrupted: nothing written" (130) over the complete new set.
     import ancf_opt.output as output
@@ -194,12 +195,12 @@ def test_a_ctrl_c_during_the_swap_does_not_report_a_written_set_as_interrupted(
     def rename_then_ctrl_c(src, dst):
         rename(src, dst)
         if Path(dst) == out:
-            signal.pthread_kill(other.ident, signal.SIGINT)
-            signal.pthread_kill(threading.main_thread().ident, signal.SIGINT)
+            signal.pthread_kill(other.ident, number)
+            signal.pthread_kill(threading.main_thread().ident, number)
             time.sleep(0.05)   # the other thread runs Python's C handler meanwhile
 
     monkeypatch.setattr(output.os, "rename", rename_then_ctrl_c)
-    before = signal.getsignal(signal.SIGINT)
+    before = signal.getsignal(number)
     try:
         code = main(["solve", str(scene), "--out", str(out), "--no-plot"])
     finally:
@@ -207,7 +208,48 @@ def test_a_ctrl_c_during_the_swap_does_not_report_a_written_set_as_interrupted(
     assert code == 0
     assert "interrupted" not in capsys.readouterr().err
     assert json.loads((out / "result.json").read_text())["all_converged"]
-    assert signal.getsignal(signal.SIGINT) is before   # main gives the handler back
+    assert signal.getsignal(number) is before   # main gives the handler back
+
+
+def test_sigterm_stops_a_run_as_ctrl_c_does(monkeypatch, capsys):
+    """A polite kill (SIGTERM: a job scheduler, a closing terminal) is an interruption:
+    exit 130, the interrupted message, the handler given back (it was exit -15 with a
+    staging folder left behind)."""
+    import ancf_opt.cli as cli
+
+    def killed(args):
+        os.kill(os.getpid(), signal.SIGTERM)
+        time.sleep(0.05)
+
+    monkeypatch.setattr(cli, "_solve", killed)
+    before = signal.getsignal(signal.SIGTERM)
+    assert main(["solve", "any.toml"]) == 130
+    assert capsys.readouterr().err.startswith("interrupted:")
+    assert signal.getsignal(signal.SIGTERM) is before
+
+
+def test_sigterm_during_a_solve_keeps_the_previous_result_set(tmp_path):
+    """The ancf-opt command killed politely once it has started solving (its first
+    line printed): exit 130 or, had it finished, 0 with the new complete set; the
+    previous set otherwise kept, no staging folder left."""
+    scene = write(tmp_path / "trajectory.toml",
+                  (ROOT / "problems" / "inverse_trajectory.toml").read_text())
+    out = tmp_path / "out"
+    assert _solve_process(scene, out).wait(timeout=300) == 0
+    previous = {name: (out / name).read_bytes() for name in _complete_set(out)}
+    run = _interruptible_solve(scene, out)
+    run.stdout.readline()   # the scene's first line: the command is running
+    run.send_signal(signal.SIGTERM)
+    code = run.wait(timeout=120)   # a hang guard, not a speed claim
+    stderr = run.stderr.read()
+    assert code in (0, 130), stderr
+    assert "Traceback" not in stderr
+    if code == 130:
+        assert stderr.strip().splitlines()[-1].startswith("interrupted:")
+        assert {name: (out / name).read_bytes() for name in _complete_set(out)} == previous
+    else:
+        assert _complete_set(out) == set(previous)
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".out.")]
 
 
 def test_a_ctrl_c_that_breaks_an_import_is_an_interruption_not_a_bug(monkeypatch, capsys):

@@ -137,7 +137,7 @@ def read_cable(t: Table, index: int, length: float,
         if in_bore:
             raise SceneError(f"{key}.in_bore: a cable guided by discs runs through their holes, "
                              f"not in the bore")
-        _check_holes_in_discs(cable, discs, key)
+        _check_holes_in_discs(cable, discs, sections, length, key)
     else:
         _check_cable_inside(cable, sections, length, key, in_bore)
     return CableSpec(cable, tension, scaled, max_tension, displacement, stiffness)
@@ -173,8 +173,11 @@ def _disc_guides(discs: Discs | None, termination: float, key: str) -> tuple[flo
     return tuple(s for s in discs.positions if s < termination * (1 - 1e-12)) + (termination,)
 
 
-def _check_holes_in_discs(cable: Cable, discs: Discs, key: str) -> None:
-    """Every hole the cable passes inside its disc: 0 <= offset < the disc's radius."""
+def _check_holes_in_discs(cable: Cable, discs: Discs, sections: tuple[CircularSection, ...],
+                          length: float, key: str) -> None:
+    """Every hole the cable passes inside its disc and outside the backbone there (the
+    tendon runs through free space from hole to hole): the backbone's outer radius <
+    offset < the disc's radius."""
     for s in cable.guides:
         k = discs.at(s)
         rho = float(cable.radius(s))
@@ -183,6 +186,12 @@ def _check_holes_in_discs(cable: Cable, discs: Discs, key: str) -> None:
             raise SceneError(f"{key}.{which}: the cable's hole in disc {k + 1} (s = {s:g} m) "
                              f"is {rho:g} m off the centre line, beyond the disc's radius "
                              f"{discs.radii[k]:g} m")
+        backbone = sections[min(int(s / length * len(sections)), len(sections) - 1)]
+        if rho <= backbone.outer_radius:
+            raise SceneError(f"{key}.{which}: the cable's hole in disc {k + 1} (s = {s:g} m) "
+                             f"is {rho:g} m off the centre line, inside the backbone (outer "
+                             f"radius {backbone.outer_radius:g} m): the tendon would run "
+                             f"through it from hole to hole")
 
 
 def _check_cable_inside(cable: Cable, sections: tuple[CircularSection, ...], length: float,
@@ -268,6 +277,12 @@ def read_inverse(t: Table, n_elements: int, cables: tuple[CableSpec, ...],
         settings = InverseSettings(**kwargs)
     except ValueError as err:
         raise SceneError(str(err)) from None
+    if actuation == "cables" and compare:
+        raise SceneError("inverse.compare_ism: the paper's ISM (Eq. 67) solves for moments; "
+                         "it cannot be compared with inverse.actuation = \"cables\"")
+    if actuation == "cables" and settings.method == "ism":
+        raise SceneError("inverse.method: \"ism\" (the paper's Eq. 67) solves for moments; "
+                         "with inverse.actuation = \"cables\" use newton, reduced or nlp")
     if obstacles and settings.method not in WITH_CONTACT:
         raise SceneError(f"inverse.method: {settings.method!r} does not handle "
                          f"[[obstacles]]; use {' or '.join(WITH_CONTACT)}")

@@ -159,8 +159,8 @@ SCENE_KEYS: tuple[Key, ...] = (
         "\"nodes\", \"channel\", \"discs\", or arc positions [m] increasing in (0, "
         "termination]",
         "holes at every node up to the termination, a continuous channel, the [discs] below "
-        "the termination (which must be a disc; the offset is then checked against the discs' "
-        "radii, not the backbone's), or holes at these arc positions (the termination is "
+        "the termination (which must be a disc; the offset is then checked to lie outside "
+        "the backbone and inside each disc), or holes at these arc positions (the termination is "
         "always the last guide)"),
     Key("cables[].in_bore", "bool", "", False, "true, false",
         "the cable runs in a tube's bore (lumen): its offset is checked below the inner "
@@ -173,7 +173,7 @@ SCENE_KEYS: tuple[Key, ...] = (
         "forward scenes: command the cable by length instead of tension: what its motor "
         "reels in from the straight robot's cable length (negative pays out); the cable is "
         "taut at that length or slack at zero tension"),
-    Key("cables[].stiffness", "number", "N", Described("inf (inextensible)"), "> 0",
+    Key("cables[].stiffness", "number or inf", "N", Described("inf (inextensible)"), "> 0",
         "EA of the tendon: a commanded cable stretches by T l / EA"),
     Key("cables[].max_tension", "number", "N",
         Described(REQUIRED + " when the cables actuate, else inf"), "(0, 1e12]",

@@ -110,6 +110,10 @@ def parse_scene(data: dict, name: str = "scene", source: str = "") -> Scene:
                   base_rotation, clamped, fixed, elastic, loads, cases, targets, solver,
                   compile_functions, str(planar) if isinstance(planar, str) else planar,
                   inverse, source, cables, discs, obstacles)
+    if obstacles and solver.element == "planar":
+        raise SceneError("solver.element: \"planar\" cannot hold [[obstacles]] (an obstacle "
+                         "can push the robot out of any plane: it is solved on the 3D "
+                         "element); use \"auto\" or \"spatial\"")
     if planar is True and not is_planar(scene):
         raise SceneError("mesh.planar: the loads or moment axes leave the body x-z plane, "
                          "body y is not a structure axis, or there are [[obstacles]] (solved "

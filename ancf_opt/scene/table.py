@@ -84,6 +84,8 @@ class Table:
 
 
 def check_type(value: Any, kind: str, key: str) -> Any:
+    if kind == "number or inf":   # inf means none (an inextensible tendon)
+        return math.inf if value == math.inf else check_type(value, "number", key)
     if kind == "number":
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise SceneError(f"{key}: expected a number, got {value!r}")
