@@ -114,9 +114,16 @@ def _print_stability(record: dict) -> None:
               f"not be the one the robot takes as the load grows")
 
 
+BASELINE = "ism"
+"""The paper's inverse method (Eq. 67), run beside the scene's method as the baseline it
+is compared with (``inverse.compare_ism``)."""
+
+
 def _progress_bar(method: str, k: int, n: int, result) -> None:
     done = int(20 * (k + 1) / n)
     state = "reached" if result.reached else result.outcome.upper()
+    if method == BASELINE and not result.reached:
+        state = f"missed by the baseline ({result.outcome})"
     print(f"  {method:7s} [{'#' * done}{'.' * (20 - done)}] {k + 1}/{n} {result.name}: "
           f"{state}, tip error {result.tip_error_L:.2e} L, {result.iterations} it, "
           f"{result.evaluations} forward solves, {1e3 * result.total_time_s:.1f} ms",
@@ -126,6 +133,10 @@ def _progress_bar(method: str, k: int, n: int, result) -> None:
 def _solve_inverse(scene, folder: ResultFolder, no_plot: bool) -> int:
     from .outputs import INVERSE_OUTPUTS, write_outputs
     from .run import run_inverse_scene
+    if scene.inverse.compare_ism and scene.inverse.settings.method != BASELINE:
+        print(f"  ({BASELINE}: the paper's inverse method (Eq. 67), solved as the baseline to "
+              f"compare with; its misses are not this toolkit's answers, which are "
+              f"{scene.inverse.settings.method}'s)")
     run = run_inverse_scene(scene, _progress_bar)
     for record in run.document["methods"][run.document["method"]]:
         _print_stability(record)

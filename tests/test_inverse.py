@@ -286,6 +286,22 @@ def test_cli_inverse_writes_moments_errors_and_plots(tmp_path, capsys):
     assert "3/3" in capsys.readouterr().out
 
 
+def test_the_papers_baseline_is_named_as_the_baseline_on_the_console(tmp_path, capsys):
+    """The main job compares the paper's ISM, which misses the trajectory's targets by
+    about L: the console says it is the baseline before its lines, and its misses are
+    "missed by the baseline", not FAILED lines of the toolkit's answer."""
+    text = PROBLEM.read_text()
+    scene = tmp_path / "two.toml"
+    scene.write_text(text[:text.index('[[targets]]\nname = "#3"')])   # targets #1, #2
+    assert main(["solve", str(scene), "--out", str(tmp_path / "out"), "--no-plot"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    header = [k for k, line in enumerate(lines) if "the paper's inverse method" in line]
+    ism = [k for k, line in enumerate(lines) if line.lstrip().startswith("ism ")]
+    assert header and ism and header[0] < ism[0]
+    assert all("FAILED" not in lines[k] for k in ism)
+    assert any("missed by the baseline" in lines[k] for k in ism)
+
+
 def test_each_actuated_node_may_have_its_own_axis():
     """inverse.axis as a list: one axis per node (issue 12); an axis out of the plane of
     motion turns the planar restriction off and bends the robot out of that plane."""

@@ -162,3 +162,50 @@ def test_a_study_reports_every_bad_design():
     lines = str(raised.value).splitlines()   # printed as "error: " + the message
     assert len(lines) == 2 and lines[1].startswith("error: study design")
     assert "'max_tension': -1.0" in lines[0] and "'max_tension': -2.0" in lines[1]
+
+
+# -- the first hour (issue 34): misspelt keys and unit slips -------------------------------
+def test_a_misspelt_key_is_named_with_the_key_it_was_meant_for():
+    data = scene_dict()
+    data["material"]["youngs_modulous"] = data["material"].pop("youngs_modulus")
+    with pytest.raises(SceneError, match=r"^material\.youngs_modulus: missing required key "
+                                         r"\(material\.youngs_modulous is not a key: misspelt\?\)$"):
+        parse_scene(data)
+    data = scene_dict()
+    data["material"]["densty"] = 1000.0
+    with pytest.raises(SceneError, match=r"^material\.densty: unknown key; did you mean "
+                                         r"density\?$"):
+        parse_scene(data)
+
+
+@pytest.mark.parametrize("change, key, slip", [
+    (lambda d: d["material"].update(youngs_modulus=54.0), "material.youngs_modulus",
+     "GPa meant"),
+    (lambda d: d["geometry"].update(outer_diameter=1.4), "geometry.outer_diameter", "mm meant"),
+    (lambda d: d.update(discs={"at": "nodes", "radius": 0.02, "mass": 3.0}), "discs.mass",
+     "g meant"),
+    (lambda d: d.update(discs={"at": "nodes", "radius": 0.005}), "discs.radius",
+     "not wider than the backbone"),
+], ids=["E in GPa", "diameter in mm", "disc mass in g", "disc inside the backbone"])
+def test_a_likely_unit_slip_is_a_warning_naming_the_key(change, key, slip):
+    """Physical values, so warnings, not refusals: each names its key and the slip."""
+    data = scene_dict()
+    change(data)
+    with pytest.warns(UserWarning) as caught:
+        parse_scene(data)
+    messages = [str(w.message) for w in caught]
+    assert any(m.startswith(f"{key}: ") and slip in m for m in messages), messages
+
+
+@pytest.mark.parametrize("path", [p for p in PROBLEMS if "[study]" not in p.read_text()],
+                         ids=lambda p: p.stem)
+def test_the_shipped_scenes_raise_no_unit_warning(path, recwarn):
+    load_scene(path)
+    assert not [w for w in recwarn if issubclass(w.category, UserWarning)]
+
+
+def test_an_entry_that_is_not_a_table_is_named_by_its_index():
+    data = scene_dict()
+    data["loads"] = [data["loads"][0], 5.0]
+    with pytest.raises(SceneError, match=r"^loads\[1\]: expected a \[\[loads\]\] table, got 5\.0$"):
+        parse_scene(data)

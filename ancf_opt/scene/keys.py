@@ -326,6 +326,14 @@ def _by_name() -> dict[str, Key]:
     return {key.name: key for key in all_keys()}
 
 
+def siblings(path: str) -> list[str]:
+    """The documented keys of the table at ``path`` (``cables[2]`` is ``cables[]``): their
+    last names, for "did you mean"."""
+    prefix = re.sub(r"\[\d+\]", "[]", path) + "." if path else ""
+    return [name[len(prefix):] for name in _by_name()
+            if name.startswith(prefix) and "." not in name[len(prefix):]]
+
+
 def key_named(path: str) -> Key:
     """The key at a reader's path (``cables[2].offset`` is ``cables[].offset``); a
     KeyError for a key the table does not hold: the reader may read only documented keys."""

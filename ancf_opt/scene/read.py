@@ -9,6 +9,7 @@ import os
 import re
 import stat
 import tomllib
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -20,6 +21,7 @@ from .build import is_planar, load_cases
 from .robot import read_base, read_boundary, read_discs, read_elastic, read_material, \
     read_sections
 from .obstacles import check_clear, read_obstacle
+from .plausibility import unit_slips
 from .spec import Scene, SceneError
 from .keys import CONTINUUM_MAX_POISSON
 from .table import MAX_LOAD, Table
@@ -119,6 +121,8 @@ def parse_scene(data: dict, name: str = "scene", source: str = "") -> Scene:
                          "body y is not a structure axis, or there are [[obstacles]] (solved "
                          "in 3D); use planar = \"auto\"")
     _check_load_sizes(scene)
+    for slip in unit_slips(scene):
+        warnings.warn(slip, UserWarning, stacklevel=2)
     return scene
 
 

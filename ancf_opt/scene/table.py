@@ -3,13 +3,14 @@ naming its key."""
 from __future__ import annotations
 
 import copy
+import difflib
 import math
 from dataclasses import fields
 from typing import Any
 
 from ..loads import unit_direction
 from ..options import Range
-from .keys import REQUIRED, Described, Key, key_named
+from .keys import REQUIRED, Described, Key, key_named, siblings
 from .spec import SceneError
 
 MAX_COORDINATE = 1e6
@@ -49,7 +50,9 @@ class Table:
             Table.read.append(self._key(key))
         if key not in self.data:
             if default is ... and (described or spec.default is REQUIRED):
-                raise SceneError(f"{self._key(key)}: missing required key")
+                near = [k for k in self._unknown() if difflib.get_close_matches(k, [key])]
+                raise SceneError(f"{self._key(key)}: missing required key" + (
+                    f" ({self._key(near[0])} is not a key: misspelt?)" if near else ""))
             return default if described else \
                 check_type(copy.deepcopy(spec.default), spec.check, spec.name)
         return accepted(check_type(self.data[key], spec.check, self._key(key)), spec,
@@ -64,8 +67,12 @@ class Table:
         """The tables of an array of tables (``[[loads]]``), none when it is absent."""
         self.used.add(key)
         raw = self.data.get(key, [])
-        if not isinstance(raw, list) or not all(isinstance(entry, dict) for entry in raw):
+        if not isinstance(raw, list):
             raise SceneError(f"{self._key(key)}: expected [[{self._key(key)}]] tables")
+        for i, entry in enumerate(raw):
+            if not isinstance(entry, dict):
+                raise SceneError(f"{self._key(key)}[{i}]: expected a [[{self._key(key)}]] "
+                                 f"table, got {entry!r}")
         return [Table(entry, f"{self._key(key)}[{i}]") for i, entry in enumerate(raw)]
 
     def table(self, key: str, required: bool = False) -> "Table":
@@ -76,10 +83,17 @@ class Table:
             return Table({}, self._key(key))
         return Table(self.data[key], self._key(key))
 
+    def _unknown(self) -> list[str]:
+        """The keys given here that this table does not document."""
+        known = set(siblings(self.path))
+        return sorted(k for k in self.data if isinstance(k, str) and k not in known)
+
     def finish(self) -> None:
         unknown = sorted(set(self.data) - self.used)
         if unknown:
+            near = difflib.get_close_matches(unknown[0], siblings(self.path), n=1)
             raise SceneError(f"{self._key(unknown[0])}: unknown key"
+                             + (f"; did you mean {near[0]}?" if near else "")
                              + (f" (also {', '.join(unknown[1:])})" if len(unknown) > 1 else ""))
 
 
