@@ -77,15 +77,16 @@ def equilibrium_stability(model: BeamModel, result: ForwardResult) -> Stability 
         add_contact_tangent(band, model.half_bandwidth, following, constraints)
         active = np.flatnonzero(following.forces > 0)
         held = int(active.size)
-        # The motions that keep every held gap closed, in the scaled coordinates.
-        jacobian = constraints.jacobian[active] / d
+        # The motions that keep every held gap closed, in the scaled coordinates
+        # p = D q: J p = (J D) q.
+        jacobian = constraints.jacobian[active] * d
         _, singular, vt = np.linalg.svd(jacobian)
         rank = int(np.sum(singular > ROUND_OFF * singular[0] * max(jacobian.shape)))
         null = vt[rank:].T
         scaled = d[:, None] * dense_tangent(band, model.half_bandwidth) * d / unit
         reduced = null.T @ (0.5 * (scaled + scaled.T)) @ null
         with single_threaded():
-            smallest = float(np.linalg.eigvalsh(reduced)[0]) if reduced.size else np.inf
+            smallest = float(np.linalg.eigvalsh(reduced)[0])
         size = float(np.max(np.abs(scaled)))
     else:
         upper = symmetric_upper(band, model.half_bandwidth, d) / unit

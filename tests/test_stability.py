@@ -173,3 +173,37 @@ def test_the_symmetric_band_is_the_dense_symmetric_part_and_its_definiteness():
         expected = np.linalg.eigvalsh(0.5 * (dense + dense.T) + (
             shift * abs(smallest) * 2 - smallest) * np.eye(n))[0] > 0
         assert positive_definite(moved, b, d) == expected
+
+
+def test_a_held_contact_inside_an_element_is_the_constrained_generalized_eigenproblem():
+    """A ball under element 7 of 16 (xi = 0.8, a rolling contact whose rows reach the
+    nodes' gradients) pressed by a tip force: the reported eigenvalue is min p^T K p /
+    p^T D^-2 p over the motions p that keep the contact closed, solved here apart from
+    the module as scipy's generalized symmetric eigenproblem on an unscaled null space."""
+    from scipy.linalg import eigh, null_space
+    from ancf_opt.contact.gaps import linearized_gaps
+    from ancf_opt.contact.rolling import add_contact_tangent, follow
+    from ancf_opt.stability import scaling
+
+    model, _, scene = column(16)
+    ball = 2e-3
+    props = ContactSolver(model, scene.solver,
+                          (Sphere((0.17, 0.0, -(RADIUS + ball)), ball),))
+    result = props.solve(np.array([0.0, 0.0, 0.0, 0.0, 0.0, -1e-3]))
+    assert result.converged and result.contact.active.any()
+    reported = equilibrium_stability(model, result)
+    p, u = result.free_coordinates, result.loads
+    _, band = model.residual_and_tangent(p, u, model.stresses(result.nodal_coordinates))
+    contact = result.contact
+    following = follow(model, contact.points, contact.obstacles, p, contact.forces.ravel())
+    constraints = linearized_gaps(contact.obstacles, following.points, p)
+    add_contact_tangent(band, model.half_bandwidth, following, constraints)
+    jacobian = constraints.jacobian[following.forces > 0]
+    assert np.any(jacobian[:, ~model.free_position_mask] != 0)   # gradients in the rows
+    tangent = dense_tangent(band, model.half_bandwidth)
+    d, unit = scaling(model)
+    z = null_space(jacobian)
+    smallest = eigh(z.T @ (0.5 * (tangent + tangent.T)) @ z, z.T @ (z / d[:, None] ** 2),
+                    eigvals_only=True)[0] / unit
+    assert reported.held >= 1 and reported.kind == "stable"
+    assert reported.smallest_eigenvalue == pytest.approx(smallest, rel=1e-8)
