@@ -194,10 +194,15 @@ def _check(args: argparse.Namespace) -> int:
         return 0
     scene = load_scene(args.scene)
     targets = target_shapes(scene)   # everything solve builds before solving
-    print(f"{args.scene}: ok ({scene.n_elements} elements, {len(scene.loads)} loads, "
-          f"{len(scene.cables)} cables, {len(scene.cases.values)} cases, {len(targets)} "
-          f"targets" + (f", inverse by {scene.inverse.actuation}" if scene.inverse is not None
-                        else "") + ")")
+    counts = [(scene.n_elements, "element"), (len(scene.loads), "load"),
+              (len(scene.cables), "cable"), (len(scene.obstacles), "obstacle")]
+    if scene.inverse is None:   # an inverse scene has no cases: its loads act as they are
+        counts.append((len(scene.cases.values), "case"))
+    counts.append((len(targets), "target"))
+    print(f"{args.scene}: ok (" + ", ".join(f"{n} {what}{'' if n == 1 else 's'}"
+                                            for n, what in counts)
+          + (f", inverse by {scene.inverse.actuation}" if scene.inverse is not None else "")
+          + ")")
     return 0
 
 

@@ -209,3 +209,14 @@ def test_an_entry_that_is_not_a_table_is_named_by_its_index():
     data["loads"] = [data["loads"][0], 5.0]
     with pytest.raises(SceneError, match=r"^loads\[1\]: expected a \[\[loads\]\] table, got 5\.0$"):
         parse_scene(data)
+
+
+def test_check_counts_what_a_scene_holds(capsys):
+    """`check` counts obstacles, says "1 load" not "1 loads", and an inverse scene (which has
+    no cases: its loads act as they are) gets no case count."""
+    root = Path(__file__).resolve().parents[1] / "problems"
+    assert main(["check", str(root / "contact_reach.toml")]) == 0
+    line = capsys.readouterr().out
+    assert "1 load," in line and "1 obstacle," in line and "case" not in line
+    assert main(["check", str(root / "rolling_up.toml")]) == 0
+    assert "4 cases" in capsys.readouterr().out
