@@ -26,8 +26,9 @@ from scipy.linalg import eig_banded
 
 from .banded import dense_tangent, single_threaded, symmetric_upper
 from .contact import contact_of
+from .contact.derivatives import held_tangent
 from .contact.gaps import linearized_gaps
-from .contact.rolling import add_contact_tangent, follow
+from .contact.rolling import follow
 from .forward import ForwardResult
 from .model import BeamModel
 
@@ -66,7 +67,6 @@ def equilibrium_stability(model: BeamModel, result: ForwardResult) -> Stability 
     if not result.converged:
         return None
     p, u = result.free_coordinates, result.loads
-    _, band = model.residual_and_tangent(p, u, model.stresses(result.nodal_coordinates))
     d, unit = scaling(model)
     contact = contact_of(result)
     held = 0
@@ -74,7 +74,7 @@ def equilibrium_stability(model: BeamModel, result: ForwardResult) -> Stability 
         following = follow(model, contact.points, contact.obstacles, p,
                            contact.forces.ravel())
         constraints = linearized_gaps(contact.obstacles, following.points, p)
-        add_contact_tangent(band, model.half_bandwidth, following, constraints)
+        band = held_tangent(model, following, constraints, p, u)
         active = np.flatnonzero(following.forces > 0)
         held = int(active.size)
         # The motions that keep every held gap closed, in the scaled coordinates
@@ -89,6 +89,7 @@ def equilibrium_stability(model: BeamModel, result: ForwardResult) -> Stability 
             smallest = float(np.linalg.eigvalsh(reduced)[0])
         size = float(np.max(np.abs(scaled)))
     else:
+        _, band = model.residual_and_tangent(p, u, model.stresses(result.nodal_coordinates))
         upper = symmetric_upper(band, model.half_bandwidth, d) / unit
         with single_threaded():
             smallest = float(eig_banded(upper, eigvals_only=True, select="i",

@@ -37,7 +37,7 @@ from ..banded import BandedLU
 from ..curvature import adjoint_curvature
 from ..model import BeamModel
 from .candidates import centre_line_rows
-from .gaps import linearized_gaps
+from .gaps import LinearizedGaps, linearized_gaps
 from .obstacles import Obstacle
 from .rolling import Following, add_contact_tangent, follow, project
 
@@ -255,6 +255,17 @@ class ContactDerivatives:
         return DIFFERENCE_STEP * radius / motion if motion > 0 else 0.0
 
 
+def held_tangent(model: BeamModel, following: Following, constraints: LinearizedGaps,
+                 p: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """The tangent K~ at free coordinates p under loads u with the true stresses and the
+    contact forces' share (the contact curvature and the rolling contacts' envelope
+    terms) of the candidates ``following`` has moved, as a band in the layout of
+    BeamModel.residual_and_tangent: what the forward iteration used."""
+    _, band = model.residual_and_tangent(p, u, model.stresses(model.nodal_coordinates(p)))
+    add_contact_tangent(band, model.half_bandwidth, following, constraints)
+    return band
+
+
 def held_derivatives(model: BeamModel, obstacles: tuple[Obstacle, ...],
                      contact: "ContactState", p: np.ndarray, u: np.ndarray,
                      directions: np.ndarray, hold: np.ndarray | None, force_unit: float,
@@ -272,8 +283,7 @@ def held_derivatives(model: BeamModel, obstacles: tuple[Obstacle, ...],
     following = follow(model, contact.points, obstacles, p, contact.forces.ravel())
     constraints = linearized_gaps(obstacles, following.points, p)
     if factorization is None or following.forces.any():
-        _, band = model.residual_and_tangent(p, u, model.stresses(e))
-        add_contact_tangent(band, model.half_bandwidth, following, constraints)
+        band = held_tangent(model, following, constraints, p, u)
         factorization = BandedLU.factorize(band, model.half_bandwidth)
     dp = factorization.solve(model.load_matrix(e) @ directions)
     held = following.forces > 0 if hold is None else hold & following.imposed
