@@ -190,11 +190,16 @@ def plot_cross_section(model: BeamModel, shapes: list[tuple[str, np.ndarray]], p
 def plot_targets(targets: list[TargetShape], lengths: np.ndarray, path: Path,
                  title: str) -> None:
     """Target shapes: the ANCF centre line from the mapped nodal coordinates, the nodes,
-    and the B-spline control polygon (paper Figs. 9, 12a-b)."""
+    and the B-spline control polygon (paper Figs. 9, 12a-b); a target without a shape as
+    its tip alone."""
     curves = [centre_line_points(t.nodal_coordinates, lengths) for t in targets]
     i, j = _plane_axes(curves + [t.control_points for t in targets])
     fig, ax = plt.subplots(figsize=(6.5, 5.5))
     for target, curve in zip(targets, curves):
+        if not target.shaped:
+            tip = target.control_points[-1]
+            ax.plot(tip[i], tip[j], "X", ms=9, label=f"{target.name} (tip alone: no shape)")
+            continue
         (line,) = ax.plot(curve[:, i], curve[:, j], lw=2, label=target.name)
         nodes = target.nodal_coordinates.reshape(-1, COORDINATES_PER_NODE)
         ax.plot(nodes[:, i], nodes[:, j], ".", color=line.get_color(), ms=4)

@@ -14,7 +14,7 @@ from .stability import equilibrium_stability
 from .strain import cross_section_deformation
 from .target import TargetShape
 
-SCHEMA_VERSION = 11
+SCHEMA_VERSION = 12
 
 
 def tip_frame(e: np.ndarray) -> dict[str, list[float]]:
@@ -118,13 +118,15 @@ def _cross_section_record(model: BeamModel, e: np.ndarray) -> dict:
 
 
 def target_record(target: TargetShape) -> dict:
-    """A B-spline target shape: control points [m], arc length [m], nodal coordinates."""
+    """A B-spline target shape: control points [m], arc length [m], nodal coordinates;
+    ``no_shape``, why a bare tip has none (the tip alone is the target), else None."""
     return {
         "name": target.name,
         "tip": target.control_points[-1].tolist(),
         "control_points": target.control_points.tolist(),
         "arc_length": target.arc_length,
         "nodal_coordinates": target.nodal_coordinates.tolist(),
+        "no_shape": target.no_shape,
     }
 
 

@@ -26,8 +26,14 @@ them, it does not pass through them), with a clamped uniform cubic knot vector. 
 may lie anywhere in 3D: the default tip direction is in the plane of the base axis and
 the chord, and the cross-section gradients follow a rotation-minimizing frame from the
 base's body y, so a target in the body x-z plane gets r_y = body y everywhere (the
-paper's targets). A tip farther than L from the base is an error: no inextensible robot
-reaches it.
+paper's targets).
+
+A bare tip (no direction, no intermediate points) for which the rule has no curve of arc
+length L (a tip on the robot's axis short of L, at the base, at the edge of the workspace
+or beyond L) is still a target: its tip alone, with no shape (``TargetShape.no_shape``
+says why), so the inverse decides it from the mechanics: the tip constraint with the
+effort term alone, reached or unreachable with its closest tip. A tip given with a
+direction or intermediate points the rule cannot honour is an error naming them.
 """
 from __future__ import annotations
 
@@ -86,9 +92,20 @@ class TargetShape:
 
     name: str
     control_points: np.ndarray
-    surface: BSplineSurface
+    surface: BSplineSurface | None
     nodal_coordinates: np.ndarray
     arc_length: float
+    no_shape: str | None = None
+    """Why the tip-target rule has no curve for this bare tip; None for a shape. A target
+    without a shape is its tip alone: the inverse's shape term is off, the control points
+    are the base and the tip (2, 3) [m], ``surface`` is None, the nodal coordinates are
+    the straight chord's from the base to the tip (their tip node is the target, the
+    rest unused) and ``arc_length`` the chord's length [m]."""
+
+    @property
+    def shaped(self) -> bool:
+        """Whether the target has a shape (else its tip alone is the target)."""
+        return self.no_shape is None
 
 
 class _ArcLength:
@@ -297,7 +314,8 @@ def target_shape(target: TipTarget, base: np.ndarray, rotation: np.ndarray, leng
                  arc_positions: np.ndarray) -> TargetShape:
     """The target shape of ``target`` on a mesh with nodes at ``arc_positions`` (n_nodes,)
     [m]: control points by the tip-target rule, the paper's surface (a parallel plane
-    offset along the body y axis, V = {0, 0, 1/2, 1, 1}) and its nodal coordinates."""
+    offset along the body y axis, V = {0, 0, 1/2, 1, 1}) and its nodal coordinates; for a
+    bare tip the rule has no curve for, the tip alone (:attr:`TargetShape.no_shape`)."""
     if not isinstance(target, TipTarget):
         raise TypeError(f"target: expected a TipTarget, got {type(target).__name__}")
     rotation = real_array(rotation, "rotation", (3, 3))
@@ -306,10 +324,29 @@ def target_shape(target: TipTarget, base: np.ndarray, rotation: np.ndarray, leng
             or arc_positions[0] < 0 or arc_positions[-1] > length * (1 + 1e-12):
         raise ValueError(f"arc_positions: the nodes' arc positions must increase within "
                          f"[0, length = {length:g}] m")
-    points = control_points(target, base, rotation, length)
+    base = real_array(base, "base", (3,))
+    try:
+        points = control_points(target, base, rotation, length)
+    except TargetError as err:
+        if target.tip_direction is not None or target.intermediate_points:
+            raise
+        return _tip_alone(target, base, rotation, length, arc_positions, str(err))
     offset = length * rotation[:, 1]
     net = np.stack([points, points + 0.5 * offset, points + offset], axis=1)
     surface = BSplineSurface.from_knots(net, _curve_knots(len(points)), 3, PAPER_KNOTS_V, 1)
     e, arc_length = surface_nodal_coordinates(surface, arc_positions, length,
                                               target.parameterization)
     return TargetShape(target.name, points, surface, e, arc_length)
+
+
+def _tip_alone(target: TipTarget, base: np.ndarray, rotation: np.ndarray, length: float,
+               arc_positions: np.ndarray, reason: str) -> TargetShape:
+    """A bare tip the rule has no curve for: the target without a shape
+    (:attr:`TargetShape.no_shape`)."""
+    tip = np.asarray(target.tip, dtype=float)
+    fraction = arc_positions / length
+    nodes = np.zeros((arc_positions.size, 4, 3))
+    nodes[:, 0] = base + fraction[:, None] * (tip - base)
+    nodes[:, 1:] = rotation.T   # r_x, r_y, r_z: the clamp's axes, as at the reference
+    return TargetShape(target.name, np.vstack([base, tip]), None, nodes.reshape(-1),
+                       float(np.linalg.norm(tip - base)), reason)

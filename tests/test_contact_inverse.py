@@ -149,3 +149,33 @@ def test_the_leaning_answers_turn_with_the_robot_and_its_post():
         assert np.linalg.norm(turn @ plain.tip - rotated.tip) <= 1e-9
         assert contact_of(rotated.forward).resultant == pytest.approx(
             turn @ contact_of(plain.forward).resultant, abs=1e-6)
+
+
+def test_a_target_in_a_discs_reach_of_a_ball_is_unreachable_with_its_closest_tip():
+    """problems/contact_study.toml's robot with a spacer disc of radius 15 mm at its tip
+    and a target 40 mm from the ball's centre, on the side facing the robot: within the
+    disc's radius of the ball's surface (issue 34: such targets ended failed with a
+    scipy termination string). Unreachable, the closest tip outside the ball by at least
+    the backbone's radius, every gap closed to the tolerance, and no forward solve at
+    random or corner moments within the bounds comes nearer."""
+    raw = tomllib.loads((ROOT / "problems" / "contact_study.toml").read_text())
+    raw.pop("study")
+    raw["discs"] = {"at": [0.4], "radius": 0.015}
+    scene = parse_scene(raw, "disc beside the ball")
+    solver = InverseSolver(inverse_problem(scene))
+    centre, target = np.array([0.12, 0.0, 0.30]), np.array([0.08, 0.0, 0.30])
+    result = solver.solve(shape_for(scene, target))
+    assert result.outcome == "unreachable", result.status
+    assert np.linalg.norm(result.tip - centre) >= 0.03 + 0.005
+    assert contact_of(result.forward).smallest_gap \
+        >= -scene.solver.gap_tolerance * scene.length
+    problem = solver.problem
+    lower, upper = problem.actuation.bounds.arrays
+    rng = np.random.default_rng(5)
+    for k in range(24):
+        moments = rng.uniform(lower, upper) if k % 2 else \
+            np.where(rng.uniform(size=lower.size) < 0.5, lower, upper)
+        forward = solver.forward.solve(problem.loads(moments))
+        if forward.converged:
+            distance = np.linalg.norm(problem.tip(forward.nodal_coordinates) - target)
+            assert distance / scene.length >= result.tip_error_L - 1e-9

@@ -153,10 +153,55 @@ def test_an_unreachable_target_is_reported_with_the_true_closest_tip():
         assert distance / L >= result.tip_error_L - 1e-9
 
 
+def test_a_target_on_the_axis_short_of_L_is_reached_by_an_s_bend(solver):
+    """The tip-target rule has no curve for a tip on the robot's axis short of L, and
+    the straight robot is a stationary point of the closest-point problem there (a
+    saddle: bending either way shortens the robot's reach along its axis), which was
+    called unreachable (issue 34). The tip alone is the target: an S-bend reaches it,
+    within the bounds, checked by a fresh forward solve from the straight robot."""
+    target = shape_for([0.0, 0.0, 0.38889])
+    assert not target.shaped and "axis" in target.no_shape
+    result = solver.solve(target)
+    problem = solver.problem
+    assert_reached_within_bounds(result, problem)
+    assert result.status.startswith("the tip alone (no target shape")
+    assert result.actuation.min() < -0.01 and result.actuation.max() > 0.01   # an S-bend
+    fresh = solver.forward.solve(problem.loads(result.actuation))
+    assert fresh.converged
+    assert np.linalg.norm(problem.tip(fresh.nodal_coordinates) - [0.0, 0.0, 0.38889]) \
+        <= 1e-5 * L
+
+
+def test_a_saddle_is_no_closest_point_certificate(solver):
+    """A tip on the axis farther in than any S-bend within the bounds reaches: the
+    straight robot is stationary but a saddle; the closest point past it is the
+    certificate, at least as near as forward solves at random and corner moments."""
+    target = shape_for([0.0, 0.0, 0.35])
+    result = solver.solve(target)
+    assert result.outcome == "unreachable" and "saddle point" in result.status
+    assert result.tip_error_L < 0.125 - 1e-3   # nearer than the straight robot's tip
+    problem = solver.problem
+    rng = np.random.default_rng(11)
+    samples = [rng.uniform(-0.1, 0.1, 8) for _ in range(30)]
+    samples += [np.sign(rng.standard_normal(8)) * 0.1 for _ in range(30)]
+    for moments in samples:
+        forward = solver.forward.solve(problem.loads(moments))
+        distance = np.linalg.norm(problem.tip(forward.nodal_coordinates) - [0, 0, 0.35])
+        assert distance / L >= result.tip_error_L - 1e-9
+
+
+def test_the_ism_says_a_tip_alone_gives_it_nothing_to_solve(solver):
+    result = solver.solve(shape_for([0.0, 0.0, 0.38889]), method="ism")
+    assert result.outcome == "failed" and "no target shape for the least squares" \
+        in result.status
+
+
 def test_a_solver_that_stops_early_says_failed_not_unreachable():
     solver = InverseSolver(inverse_problem(inverse_scene(max_iterations=1, retry_cold=False)))
     result = solver.solve(shape_for(DATA["targets"][-1]["tip"]))
     assert result.outcome == "failed" and "unreachable" not in result.status
+    # The reason first, in words: never a scipy termination string.
+    assert result.status.startswith("failed: ") and "termination" not in result.status
 
 
 def test_bounds_are_solve_time_data(solver):

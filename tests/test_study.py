@@ -54,6 +54,22 @@ def test_a_one_design_study_equals_the_single_inverse_solves(tmp_path):
         assert np.allclose([row["x"], row["y"], row["z"]], point)
 
 
+def test_every_grid_target_is_solved_those_on_the_axis_too(tmp_path):
+    """Grid targets on the robot's axis short of L have no target curve; they were
+    written unreachable without a solve (issue 34). Now each is solved as its tip
+    alone: reached by an S-bend here (|M| <= 0.1 N m at every even node), as is every
+    other target of this small grid."""
+    data = small_study(max_moment=[0.1], actuated_nodes=[[2, 4, 6, 8, 10, 12, 14, 16]],
+                       workspace={"radius": [0.385, 0.395, 2], "angle": [0.0, 5.0, 2]})
+    rows = run_study(parse_study(data), tmp_path)["rows"]
+    on_axis = [row for row in rows if row["x"] == 0.0]
+    assert len(on_axis) == 2 and len(rows) == 4
+    for row in on_axis:
+        assert row["outcome"] == "reached" and row["evaluations"] > 0, row
+        assert row["status"].startswith("the tip alone (no target shape")
+    assert all(row["reached"] for row in rows)
+
+
 def test_the_unbounded_workspace_contains_the_bounded_one(tmp_path):
     rows = run_study(parse_study(small_study()), tmp_path)["rows"]
     by_design = {}

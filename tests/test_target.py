@@ -115,6 +115,29 @@ def test_an_unreachable_target_is_rejected(target, message):
         control_points(target, np.zeros(3), np.eye(3), LENGTH)
 
 
+@pytest.mark.parametrize("tip, reason", [
+    ((0.5, 0.0, 0.0), "farther than the robot length"),
+    ((0.2, 0.0, 0.0), "lies on the robot's axis"),
+    ((0.0, 0.0, 0.0), "coincides with the base"),
+])
+def test_a_bare_tip_without_a_curve_is_its_tip_alone(tip, reason):
+    """The rule has no curve for these bare tips (issue 34): target_shape gives the tip
+    alone, whose tip node is the target, and says why."""
+    shape = target_shape(TipTarget(tip), np.zeros(3), np.eye(3), LENGTH, nodes(8))
+    assert not shape.shaped and reason in shape.no_shape and shape.surface is None
+    e = shape.nodal_coordinates.reshape(-1, 12)
+    assert np.array_equal(e[-1, :3], tip) and np.array_equal(e[0, :3], np.zeros(3))
+    assert np.array_equal(shape.control_points, [np.zeros(3), tip])
+    assert target_shape(TipTarget((0.3, 0.0, -0.2)), np.zeros(3), np.eye(3), LENGTH,
+                        nodes(8)).shaped
+
+
+def test_a_tip_given_with_a_direction_the_rule_cannot_honour_is_an_error():
+    with pytest.raises(TargetError, match="farther than the robot length"):
+        target_shape(TipTarget((0.5, 0.0, 0.0), tip_direction=(1.0, 0.0, 0.0)), np.zeros(3),
+                     np.eye(3), LENGTH, nodes(8))
+
+
 def test_paper_targets_keep_the_body_y_section_direction_exactly():
     """Planar targets come out as before the 3D mapping: r_y is body y at every node."""
     for tip in ((0.0303, 0.0, 0.3986), (0.0599, 0.0, 0.3945), (0.2582, 0.0, 0.2753)):
@@ -156,8 +179,10 @@ def test_scene_targets_are_checked_once_and_mapped_on_the_scene_mesh():
     data = scene_dict(targets=[{"name": "a", "tip": [0.3, 0.0, -0.2]}], mesh={"elements": 8})
     shapes = target_shapes(parse_scene(data))
     assert shapes[0].nodal_coordinates.shape == (12 * 9,)
-    bad = scene_dict(targets=[{"tip": [0.3, 0.0, -0.4]}])
-    with pytest.raises(SceneError, match=r"targets\[0\]\.tip: .*farther than the robot length"):
+    beyond = parse_scene(scene_dict(targets=[{"tip": [0.3, 0.0, -0.4]}]))
+    assert not target_shapes(beyond)[0].shaped   # the tip alone: the inverse decides it
+    bad = scene_dict(targets=[{"tip": [0.3, 0.0, -0.4], "tip_direction": [1.0, 0.0, 0.0]}])
+    with pytest.raises(SceneError, match=r"targets\[0\]: .*farther than the robot length"):
         parse_scene(bad)
     with pytest.raises(SceneError, match=r"targets\[0\]\.tip: expected three finite numbers"):
         parse_scene(scene_dict(targets=[{"tip": [0.3, float("nan"), -0.1]}]))

@@ -21,7 +21,7 @@ from typing import Callable
 import numpy as np
 
 from .equilibria import Equilibrium, EquilibriumMap
-from .newton import NewtonSolver
+from .newton import SADDLE_ESCAPES, NewtonSolver
 from .problem import InverseProblem, Method, Weights
 from .reduced import ReducedOutcome
 from .verdict import Attempt, Target
@@ -96,23 +96,52 @@ class ClosestPoint:
 
     def _from(self, target: Target, start: Equilibrium, weights: Weights, lower, upper,
               method: Method) -> ReducedOutcome:
+        if method == "newton":
+            outcome = self._by_newton(target, start, weights, lower, upper)
+            if isinstance(outcome, ReducedOutcome):
+                return outcome
+            status, last = outcome
+            if reaches(self.problem, last, target) or tip_error(
+                    self.problem, last, target) < tip_error(self.problem, start, target):
+                # Newton's last iterate is the nearer start (a target reached where the
+                # closest points form a manifold: its scaled residual cannot fall).
+                start = self.equilibria.with_sensitivity(last)
+        reduced = self._second_order(target, self._reduced(target, start, weights, lower,
+                                                           upper), weights, lower, upper)
         if method != "newton":
-            return self._reduced(target, start, weights, lower, upper)
-        outcome = self._by_newton(target, start, weights, lower, upper)
-        if isinstance(outcome, ReducedOutcome):
-            return outcome
-        reduced = self._reduced(target, start, weights, lower, upper)
+            return reduced
         # Why Newton did not settle it is the user's clue where the trust region stalls.
-        return dataclasses.replace(reduced, status=f"{outcome}; then {reduced.status}")
+        return dataclasses.replace(reduced, status=f"{status}; then {reduced.status}")
+
+    def _second_order(self, target: Target, outcome: ReducedOutcome, weights: Weights,
+                      lower, upper) -> ReducedOutcome:
+        """The trust region's stationary point tested for a direction of negative
+        curvature (Gauss-Newton cannot see one: the straight robot is stationary for a
+        target on its axis), minimized again down it where there is one."""
+        for escape in range(SADDLE_ESCAPES):
+            if not outcome.stationary or reaches(self.problem, outcome.equilibrium, target):
+                return outcome
+            lower_point = self._newton().descent(target.coordinates, weights,
+                                                 outcome.equilibrium, lower, upper)
+            if lower_point is None:
+                return outcome
+            again = self._reduced(target, self.equilibria.with_sensitivity(lower_point),
+                                  weights, lower, upper)
+            outcome = dataclasses.replace(
+                again, status=f"{outcome.status}; a saddle point: then {again.status}",
+                iterations=outcome.iterations + again.iterations,
+                evaluations=outcome.evaluations + again.evaluations)
+        return dataclasses.replace(outcome, stationary=False, status=f"{outcome.status}; "
+                                   f"still a saddle point after {SADDLE_ESCAPES} descents")
 
     def _by_newton(self, target: Target, start: Equilibrium, weights: Weights, lower,
-                   upper) -> ReducedOutcome | str:
-        """Newton's closest point as a stationary outcome; its status where it does not
-        converge."""
+                   upper) -> ReducedOutcome | tuple[str, Equilibrium]:
+        """Newton's closest point as a stationary outcome; its status and last iterate
+        where it does not converge."""
         outcome = self._newton().solve(target.coordinates, weights, start, lower, upper,
                                        closest=True)
         if not outcome.converged:
-            return outcome.status
+            return outcome.status, outcome.equilibrium
         equilibrium = self.equilibria.with_sensitivity(outcome.equilibrium)
         moments = equilibrium.moments
         active = np.where(moments <= lower, -1, np.where(moments >= upper, 1, 0))

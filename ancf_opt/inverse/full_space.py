@@ -17,7 +17,7 @@ from .nlp import FullSpaceNlp, NlpOutcome
 from .problem import InverseProblem
 from .equilibria import Equilibrium, EquilibriumMap
 from .reduced import ReducedObjective
-from .verdict import Attempt, Target
+from .verdict import Attempt, Target, checked_target
 
 
 class FullSpaceMethod:
@@ -40,7 +40,7 @@ class FullSpaceMethod:
         settings = self.problem.settings
         if anchor is None:
             return self._continued(target, lower, upper)
-        start = feasible_start(self.problem, self.equilibria, target.coordinates, anchor,
+        start = feasible_start(self.problem, self.equilibria, target, anchor,
                                 lower, upper)
         multipliers = None
         if previous is not None and previous.nlp_state is not None:
@@ -66,7 +66,7 @@ class FullSpaceMethod:
             # 2-coordinate tip) but pull the tip off the target in proportion to their
             # weights; re-solve from here with them scaled down.
             refined = nlp.solve(target.coordinates,
-                                settings.weights.regularization_scaled(settings.refine_factor),
+                                target.weights.regularization_scaled(settings.refine_factor),
                                 lower, upper, outcome.state.primal,
                                 (outcome.state.bound_multipliers,
                                  outcome.state.constraint_multipliers))
@@ -90,12 +90,11 @@ class FullSpaceMethod:
         multipliers, iterations = None, 0
         for k in range(1, steps + 1):
             tip = start_tip + k / steps * (target.tip - start_tip)
-            coordinates = target.coordinates if k == steps else target_shape(
+            step_target = target if k == steps else checked_target(problem, target_shape(
                 TipTarget(tuple(tip), name=f"{target.name} (continuation {k})"),
                 reference[:3], reference[3:12].reshape(3, 3).T, problem.length,
-                arc_positions).nodal_coordinates
-            step_target = Target(target.name, coordinates, tip)
-            start = feasible_start(self.problem, self.equilibria, coordinates, state,
+                arc_positions))
+            start = feasible_start(self.problem, self.equilibria, step_target, state,
                                     lower, upper)
             outcome = (self._refined if k == steps else self._plain)(
                 step_target, start, multipliers, lower, upper)
@@ -116,16 +115,16 @@ class FullSpaceMethod:
     def _plain(self, target: Target, start: Equilibrium, multipliers, lower,
                    upper) -> NlpOutcome:
         x0 = self.nlp.primal(start.forward.free_coordinates, start.moments)
-        return self.nlp.solve(target.coordinates, self.problem.settings.weights, lower, upper,
+        return self.nlp.solve(target.coordinates, target.weights, lower, upper,
                               x0, multipliers)
 
 
-def feasible_start(problem: InverseProblem, equilibria: EquilibriumMap, target_coordinates,
+def feasible_start(problem: InverseProblem, equilibria: EquilibriumMap, target: Target,
                     anchor: Equilibrium, lower, upper) -> Equilibrium:
     """An equilibrium near the solution for the new target: one bounded Gauss-Newton
     step of the reduced problem from ``anchor``, then a forward solve there."""
     anchor = equilibria.with_sensitivity(equilibria.inside(anchor, lower, upper))
-    objective = ReducedObjective(problem, target_coordinates, problem.settings.weights)
+    objective = ReducedObjective(problem, target.coordinates, target.weights)
     scale = problem.moment_scale
     x = anchor.moments / scale
     step = np.zeros(x.size)

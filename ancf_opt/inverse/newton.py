@@ -75,6 +75,16 @@ EXACT_BELOW = 1e3
 tangent at the equilibrium, not from the LU of the forward solve's last Newton iterate
 (within its step tolerance: a 1e-8 relative difference in the gradient)."""
 
+SADDLE_ESCAPES = 3
+"""Closest point: stationary points left down a direction of negative curvature before
+Newton ends at the next one regardless."""
+
+NEGATIVE_CURVATURE = 1e-6
+"""Closest point: an eigenvalue of the exact Hessian on the free actuators below minus
+this fraction of its largest magnitude is a direction of negative curvature (a saddle,
+not a closest point)."""
+
+
 @dataclass(frozen=True)
 class NewtonOutcome:
     """One Newton solve.
@@ -163,6 +173,7 @@ class NewtonSolver:
                                  0, before, [])
         point = self._point(objective, x, start, exact=False)
         penalty, history, status, step, folded_before = 0.0, [], "", None, ""
+        escapes, stall_from = 0, 0
         for iteration in range(settings.max_iterations + 1):
             # The first-order test needs gradients only: a converged iterate costs no
             # Hessian.
@@ -172,15 +183,27 @@ class NewtonSolver:
                 point = self._point(objective, point.x, point.equilibrium, exact=True)
                 residual, nu = _first_order(point, lb, ub)
             history.append(residual)
-            if len(history) > STALL_ITERATIONS and min(history[-STALL_ITERATIONS:]) > \
-                    0.5 * min(history[:-STALL_ITERATIONS]):
+            recent = history[stall_from:]
+            if len(recent) > STALL_ITERATIONS and min(recent[-STALL_ITERATIONS:]) > \
+                    0.5 * min(recent[:-STALL_ITERATIONS]):
                 status = (f"stalled: the residual fell less than half in "
                           f"{STALL_ITERATIONS} iterations (at iteration {iteration})")
                 break
             if residual <= settings.kkt_tolerance:
-                return self._outcome(point.equilibrium, True, False,
-                                     f"converged in {iteration} iterations", iteration,
-                                     before, history)
+                escaped = self._descent(objective, point, lb, ub) if closest and \
+                    escapes < SADDLE_ESCAPES else None
+                if escaped is None:
+                    return self._outcome(point.equilibrium, True, False,
+                                         f"converged in {iteration} iterations"
+                                         + (f" (after {escapes} saddle point"
+                                            f"{'s' if escapes > 1 else ''})"
+                                            if escapes else ""),
+                                         iteration, before, history)
+                # A stationary point with a direction of negative curvature (a straight
+                # robot for a target on its axis) is a saddle, no closest point.
+                point, escapes, stall_from = escaped, escapes + 1, len(history)
+                step = None
+                continue
             if iteration == settings.max_iterations:
                 status = f"iteration limit ({settings.max_iterations}) reached"
                 break
@@ -226,6 +249,49 @@ class NewtonSolver:
             point, folded_before = accepted, folded
         return self._outcome(point.equilibrium, False, False, status, len(history) - 1,
                              before, history)
+
+    def descent(self, target_coordinates: np.ndarray, weights: Weights,
+                equilibrium: Equilibrium, lower: np.ndarray,
+                upper: np.ndarray) -> Equilibrium | None:
+        """The closest-point problem's second-order test at a converged equilibrium
+        (actuation [N m or N] with its forward solve): a lower equilibrium down a
+        direction of negative curvature (:meth:`_descent`), or None where there is none
+        (the point is a closest point, not a saddle)."""
+        scale = self.problem.moment_scale
+        objective = NewtonObjective(self.problem, target_coordinates, weights, closest=True)
+        point = self._point(objective, equilibrium.moments / scale, equilibrium, exact=True)
+        lower_point = self._descent(objective, point, lower / scale, upper / scale)
+        return None if lower_point is None else lower_point.equilibrium
+
+    def _descent(self, objective: "NewtonObjective", point: _Point, lb,
+                 ub) -> _Point | None:
+        """From a first-order point of the closest-point problem, the iterate down its
+        direction of most negative curvature on the free actuators (the exact Hessian's
+        eigenvector, the sign that descends), halving from a step of 1 in scaled
+        actuation; None where the curvature is not negative beyond round-off or no
+        such step lowers f: then the point is a closest point."""
+        exact = point if point.exact else self._point(objective, point.x,
+                                                      point.equilibrium, exact=True)
+        free = (exact.x > lb) & (exact.x < ub)
+        if not free.any():
+            return None
+        hessian = self._hessian(objective, exact, np.zeros(0))[np.ix_(free, free)]
+        values, vectors = np.linalg.eigh(0.5 * (hessian + hessian.T))
+        if not values[0] < -NEGATIVE_CURVATURE * max(float(np.max(np.abs(values))), 1e-300):
+            return None
+        direction = np.zeros(exact.x.size)
+        direction[free] = vectors[:, 0]
+        sign = -1.0 if exact.gradient @ direction > 0 else 1.0
+        for signed in (sign * direction, -sign * direction):
+            alpha = 1.0
+            for _ in range(BACKTRACKS):
+                trial = self._trial(objective, exact, np.clip(exact.x + alpha * signed,
+                                                              lb, ub))
+                if isinstance(trial, _Point) and trial.f < exact.f + \
+                        0.5 * ARMIJO * values[0] * alpha**2:
+                    return trial
+                alpha *= 0.5
+        return None
 
     def optimality(self, target_coordinates: np.ndarray, weights: Weights, actuation,
                    forward, lower: np.ndarray, upper: np.ndarray) -> float:

@@ -310,7 +310,19 @@ def _least_squares(fun, jac, x, free, lb, ub, tolerance, max_nfev):
                               message="no trust-region step: the forward solve failed at "
                                       "the start moved strictly inside the bounds")
     solution.x = embed(solution.x)
+    solution.message = TERMINATION.get(solution.status, solution.message)
     return solution
+
+
+TERMINATION = {
+    -1: "improper input to the trust region",
+    0: "the evaluation budget (inverse.max_iterations) ran out",
+    1: "first-order optimal (projected gradient below inverse.tolerance)",
+    2: "the cost stopped falling (relative change below inverse.tolerance)",
+    3: "the steps stopped moving the actuation (relative step below inverse.tolerance)",
+    4: "the cost stopped falling and the steps stopped moving the actuation",
+}
+"""The trust region's ends in words (scipy ``least_squares`` status codes)."""
 
 
 def minimize_ipopt(equilibria: EquilibriumMap, objective: ReducedObjective,

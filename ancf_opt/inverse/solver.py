@@ -106,7 +106,11 @@ class InverseSolver:
         anchor = previous_equilibrium(self.problem, previous)
         evaluations = self.equilibria.evaluations
         start = time.perf_counter()
-        if method == "ism":
+        if method == "ism" and checked.no_shape is not None:
+            # The ISM makes a shape an equilibrium; a tip alone gives it nothing to solve.
+            attempt = Attempt(self._zero_moment_start(lower, upper), f"no target shape for "
+                              f"the least squares (Eq. 67): {checked.no_shape}", False, 0)
+        elif method == "ism":
             moments = self.ism.moments(checked.coordinates)
             attempt = Attempt(Equilibrium(moments, None), "least squares (Eq. 67)", True, 1)
         elif method == "nlp":
@@ -186,11 +190,11 @@ class InverseSolver:
         """Minimize with the scene's weights, then (when the tip is off by more than
         ``refine_tip_above``) with the regularization scaled down."""
         settings = self.problem.settings
-        outcome = self._reduced(target, start, settings.weights, lower, upper)
+        outcome = self._reduced(target, start, target.weights, lower, upper)
         if outcome.equilibrium.forward.converged and \
                 outcome.tip_error_L > settings.refine_tip_above:
             refined = self._reduced(target, outcome.equilibrium,
-                                    settings.weights.regularization_scaled(
+                                    target.weights.regularization_scaled(
                                         settings.refine_factor), lower, upper)
             if refined.tip_error_L < outcome.tip_error_L:
                 return ReducedOutcome(refined.equilibrium, refined.success, refined.stationary,
@@ -233,7 +237,7 @@ class InverseSolver:
             starts.reverse()
         best, iterations, statuses = None, 0, []
         for label, make_start in starts:
-            outcome = self.newton.solve(target.coordinates, settings.weights, make_start(),
+            outcome = self.newton.solve(target.coordinates, target.weights, make_start(),
                                         lower, upper)
             iterations += outcome.iterations
             statuses.append(f"{label}: {outcome.status}")
@@ -253,7 +257,7 @@ class InverseSolver:
         """A target that Newton missed but the reduced method or the closest-point problem
         reached, solved once more by Newton from there, for the optimum of the stated
         problem; the reaching attempt stands if that does not converge."""
-        outcome = self.newton.solve(target.coordinates, self.problem.settings.weights,
+        outcome = self.newton.solve(target.coordinates, target.weights,
                                     attempt.equilibrium, lower, upper)
         if not (outcome.converged and self._reaches(outcome.equilibrium, target)):
             return attempt

@@ -9,7 +9,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..target import TargetShape
-from .problem import ActuatorBounds, InverseProblem
+from .problem import ActuatorBounds, InverseProblem, Weights
 from .equilibria import Equilibrium
 from .reduced import ReducedOutcome
 from .result import InverseResult, NlpState, Outcome
@@ -18,11 +18,14 @@ from .result import InverseResult, NlpState, Outcome
 @dataclass(frozen=True)
 class Target:
     """A target checked against the model: name, full coordinates (12 n_nodes,) [m, -],
-    tip (3,) [m]."""
+    tip (3,) [m], the objective's weights (the scene's; without the shape term for a
+    target that is its tip alone) and why it has no shape (None: it has one)."""
 
     name: str
     coordinates: np.ndarray
     tip: np.ndarray
+    weights: Weights
+    no_shape: str | None = None
 
 
 @dataclass(frozen=True)
@@ -51,7 +54,11 @@ def checked_target(problem: InverseProblem, target: TargetShape) -> Target:
     coordinates = coordinates.astype(float)
     if not np.all(np.isfinite(coordinates)):
         raise ValueError(f"target {target.name!r}: nodal_coordinates are not all finite")
-    return Target(target.name, coordinates, problem.tip(coordinates))
+    weights = problem.settings.weights
+    if not target.shaped:
+        weights = Weights(weights.tip, 0.0, weights.effort)
+    return Target(target.name, coordinates, problem.tip(coordinates), weights,
+                  target.no_shape)
 
 def checked_bounds(problem: InverseProblem,
                     bounds: ActuatorBounds | None) -> ActuatorBounds:
@@ -106,7 +113,9 @@ def verdict(problem: InverseProblem, target: Target, method: str, attempt: Attem
     outcome: Outcome
     if not forward.converged:
         outcome = "failed"
-        status = f"{status}; forward check did not converge: {forward.status}"
+        status = (f"failed: the forward solve at the answer did not converge "
+                  f"({forward.status}); more load steps (solver.load_steps) or a target "
+                  f"nearer a reached one may settle it; tried: {status}")
     elif error <= problem.settings.tip_tolerance:
         outcome = "reached"
     elif attempt.closest is not None and attempt.closest.stationary:
@@ -115,14 +124,23 @@ def verdict(problem: InverseProblem, target: Target, method: str, attempt: Attem
                   f"away at {np.round(tip, 6).tolist()} m"
                   + (f", bounds active at {problem.actuation.identified_by} {active}"
                      if active else ""))
+    elif method == "ism":
+        outcome = "failed"
+        status = f"{status}; the {problem.actuation.kind} miss the target by {error:.3g} L"
     else:
         outcome = "failed"
-        status = (f"{status}; target not reached ({error:.3g} L away) and no stationary "
-                  f"closest point found" if method != "ism" else
-                  f"{status}; the {problem.actuation.kind} miss the target by "
-                  f"{error:.3g} L")
+        status = (f"failed: not reached, and no closest-point search converged to a "
+                  f"stationary point that would prove it out of reach (the nearest tip "
+                  f"found is {error:.3g} L away at {np.round(tip, 6).tolist()} m); where "
+                  f"the forward solves stop part of the way, the equilibria end there (a "
+                  f"fold, or an unstable contact) and the nearest tip may lie on that "
+                  f"edge; a start nearer a reached target, or more inverse.max_iterations, "
+                  f"may decide it; tried: "
+                  f"{status}")
     if not respected:
         status += f"; {problem.actuation.kind} outside the actuator bounds"
+    if target.no_shape is not None:
+        status = f"the tip alone (no target shape: {target.no_shape}); {status}"
     return InverseResult(
         name=target.name, method=method, target_tip=target.tip, actuation=moments,
         outcome=outcome, status=status, solver_success=attempt.success,

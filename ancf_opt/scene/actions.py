@@ -224,7 +224,8 @@ def _check_cable_inside(cable: Cable, sections: tuple[CircularSection, ...], len
 
 
 def read_targets(tables: list[Table], base, rotation, length: float) -> tuple[TipTarget, ...]:
-    """[[targets]] entries; each is checked against the tip-target rule here, once."""
+    """[[targets]] entries; each given with a direction or intermediate points is checked
+    against the tip-target rule here, once."""
     targets = []
     for i, t in enumerate(tables):
         key = t.path
@@ -244,7 +245,10 @@ def read_targets(tables: list[Table], base, rotation, length: float) -> tuple[Ti
         try:
             control_points(target, np.array(base), np.array(rotation), length)
         except TargetError as err:
-            raise SceneError(f"{key}.tip: {err}") from None
+            # A bare tip the rule has no curve for is the tip alone (the inverse decides
+            # it); a direction or intermediate points the rule cannot honour are wrong.
+            if direction is not None or via:
+                raise SceneError(f"{key}: {err}") from None
         targets.append(target)
     return tuple(targets)
 

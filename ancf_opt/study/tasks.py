@@ -21,30 +21,23 @@ from ..output import OutputError
 from ..model import BeamModel
 from ..scene import inverse_problem, parse_scene, target_shapes
 from ..stability import equilibrium_stability
-from ..target import TargetError, TipTarget, target_shape
+from ..target import TipTarget, target_shape
 from .plan import BOUND_KEYS, COLUMNS, Study, Workspace, design_id, design_scene
 
-def _target_row(design: dict, k: int, point: np.ndarray, result: InverseResult | None,
-                status: str, actuation: str, model: BeamModel | None = None) -> dict:
-    """One grid target's row; ``model`` the design's (for the equilibrium's stability)
-    where it was solved."""
+def _target_row(design: dict, k: int, point: np.ndarray, result: InverseResult,
+                actuation: str, model: BeamModel) -> dict:
+    """One grid target's row; ``model`` the design's (for the equilibrium's stability)."""
     row = {"design": design_id(design), **{key: json.dumps(v) if isinstance(v, list) else v
                                             for key, v in design.items()},
            "target": k, "x": float(point[0]), "y": float(point[1]), "z": float(point[2])}
-    peak = COLUMNS[actuation][2]
-    if result is None:
-        row.update(reached=False, outcome="unreachable", stability="", tip_error_L=None,
-                   **{peak: None}, active_bounds="", iterations=0, evaluations=0,
-                   status=status)
-    else:
-        stability = equilibrium_stability(model, result.forward)
-        row.update(reached=result.reached, outcome=result.outcome,
-                   stability="" if stability is None else stability.kind,
-                   tip_error_L=round(result.tip_error_L, 12),
-                   **{peak: round(float(np.max(np.abs(result.actuation))), 12)},
-                   active_bounds=" ".join(map(str, result.active_bounds)),
-                   iterations=result.iterations, evaluations=result.evaluations,
-                   status=result.status)
+    stability = equilibrium_stability(model, result.forward)
+    row.update(reached=result.reached, outcome=result.outcome,
+               stability="" if stability is None else stability.kind,
+               tip_error_L=round(result.tip_error_L, 12),
+               **{COLUMNS[actuation][2]: round(float(np.max(np.abs(result.actuation))), 12)},
+               active_bounds=" ".join(map(str, result.active_bounds)),
+               iterations=result.iterations, evaluations=result.evaluations,
+               status=result.status)
     return row
 
 
@@ -114,22 +107,15 @@ def workspace_task(base: dict, design: dict, workspace: Workspace) -> dict:
         samples[::2] = np.where(corners, lower, upper)[::2]
         solver.sample_starts(samples)
     for k, point in enumerate(workspace.points(base_point, rotation)):
-        if np.linalg.norm(point - base_point) > scene.length:
-            rows.append(_target_row(design, k, point, None, "beyond the robot length",
-                                    actuation))
-            continue
-        try:
-            shape = target_shape(TipTarget(tuple(point), name=f"grid {k}"), base_point,
-                                 rotation, scene.length, arc)
-        except TargetError as err:
-            rows.append(_target_row(design, k, point, None, f"no target shape: {err}",
-                                    actuation))
-            continue
+        # Every grid target is solved: where the tip-target rule has no curve (on the
+        # axis short of L, beyond L) the tip alone is the target, and only the
+        # closest-point problem may call it unreachable.
+        shape = target_shape(TipTarget(tuple(point), name=f"grid {k}"), base_point,
+                             rotation, scene.length, arc)
         result = solver.solve(shape, previous)
         if not result.reached and scene.obstacles:
             result = _retried(solver, shape, point, result, previous, answered)
-        rows.append(_target_row(design, k, point, result, result.status, actuation,
-                                solver.problem.model))
+        rows.append(_target_row(design, k, point, result, actuation, solver.problem.model))
         if result.outcome != "failed":   # a failed solve is no start for the next target
             previous = result
             answered.append((k, point, result))
