@@ -114,6 +114,16 @@ def _print_stability(record: dict) -> None:
               f"not be the one the robot takes as the load grows")
 
 
+def _print_second_start(record: dict) -> None:
+    """A line for a target whose two starts ended at different optima
+    (docs/results.md, ``second_start``)."""
+    second = record.get("second_start")
+    if second is not None and second["disagree"]:
+        print(f"  note: {record['name']}: two starts ended at different optima (objective "
+              f"{second['objective_first']:.4g} and {second['objective_second']:.4g}); the "
+              f"answer is the {second['kept']} start's, the lower")
+
+
 BASELINE = "ism"
 """The paper's inverse method (Eq. 67), run beside the scene's method as the baseline it
 is compared with (``inverse.compare_ism``)."""
@@ -140,6 +150,7 @@ def _solve_inverse(scene, folder: ResultFolder, no_plot: bool) -> int:
     run = run_inverse_scene(scene, _progress_bar)
     for record in run.document["methods"][run.document["method"]]:
         _print_stability(record)
+        _print_second_start(record)
     write_outputs(INVERSE_OUTPUTS, scene, run, folder.path, figures=not no_plot)
     return 0 if run.all_reached else EXIT_NOT_CONVERGED
 

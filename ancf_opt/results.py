@@ -1,6 +1,8 @@
 """Result records: the JSON documents of a run (written by :mod:`.output`)."""
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
 from .contact import contact_of
@@ -164,4 +166,7 @@ def inverse_record(result: InverseResult, model: BeamModel, actuation_kind: str,
         "nodal_coordinates": result.forward.nodal_coordinates.tolist(),
         "contact": contact_record(result.forward),
         "stability": stability_record(model, result.forward),
+        "second_start": None if result.second_start is None else {
+            **dataclasses.asdict(result.second_start),
+            "disagree": result.second_start.disagree},
     }

@@ -183,6 +183,45 @@ def test_newton_reaches_what_the_reduced_method_reaches_at_a_true_optimum(robot)
             1e-6 * np.max(np.abs(mine.actuation))
 
 
+def test_a_cold_solve_that_wandered_is_started_again_and_keeps_the_lower_optimum():
+    """Target 46 of `ancf-opt bench inverse`'s random set (paper robot, seed 2026): cold
+    Newton's residual rose 227-fold on the way and it ended at an optimum with 3.6 times
+    the objective of another (issue 34). The second start from the reduced method's
+    answer is taken, recorded, and agrees with IPOPT's tip-constrained optimum (tol
+    1e-12, started from the reduced method's solution) to 1e-6; with second_start off,
+    the first optimum stands and nothing is recorded."""
+    from ancf_opt.bench.inverse import random_reachable_targets
+    from ancf_opt.inverse.second_start import wandered
+    scene = scene_of(PAPER)
+    solver = InverseSolver(inverse_problem(scene))
+    target = random_reachable_targets(solver, scene, 47, 2026)[46]
+    result = solved(solver, target)
+    record = result.second_start
+    assert result.reached and record is not None and record.kept == "second"
+    assert record.disagree and record.objective_second < 0.5 * record.objective_first
+    assert "a second start from the reduced method's answer" in result.status
+    problem = solver.problem
+    assert first_order_residual(solver, result) <= 1e-8
+    ipopt = FullSpaceNlp(dataclasses.replace(problem, settings=dataclasses.replace(
+        problem.settings, tolerance=1e-12)), tip_constraint=True)
+    reduced = solver_of(PAPER, method="reduced").solve(target)
+    weights = problem.settings.weights
+    lower, upper = problem.actuation.bounds.arrays
+    check = ipopt.solve(target.nodal_coordinates,
+                        Weights(weights.tip, 1e4 * weights.shape, 1e4 * weights.effort),
+                        lower, upper, ipopt.primal(reduced.forward.free_coordinates,
+                                                   reduced.actuation), None)
+    assert check.success
+    assert np.max(np.abs(check.moments - result.actuation)) <= \
+        1e-6 * np.max(np.abs(result.actuation))
+    first = solver_of(PAPER, second_start=False).solve(target)
+    assert first.reached and first.second_start is None
+    assert wandered(first.optimality_history)
+    assert np.max(np.abs(first.actuation - result.actuation)) > 0.5 * np.max(
+        np.abs(result.actuation))
+    assert not wandered((1.0, 0.5, 20.0, 1e-3)) and wandered((1.0, 1e-3, 0.2))
+
+
 def test_a_warm_target_one_millimetre_on_converges_in_a_few_newton_steps(robot):
     data, newton, _ = robot
     scene = scene_of(data)

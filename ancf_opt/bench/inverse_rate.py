@@ -62,10 +62,34 @@ def circle_path(scene: Scene, centre, radius: float, axes, count: int = PATH_TAR
         scene.node_arc_positions) for k in range(count)]
 
 
-def _solver(scene: Scene, method: str) -> InverseSolver:
+def _solver(scene: Scene, method: str, **settings) -> InverseSolver:
     problem = inverse_problem(scene)
     return InverseSolver(dataclasses.replace(
-        problem, settings=dataclasses.replace(problem.settings, method=method)))
+        problem, settings=dataclasses.replace(problem.settings, method=method, **settings)))
+
+
+def _second_starts(scene: Scene, targets) -> dict:
+    """Newton cold on ``targets`` with the second start (``inverse.second_start``) and
+    without, alternating target by target: how many took one, how many kept it, the
+    largest objective ratio (first over kept) and the median and mean times [ms]."""
+    on, off = _solver(scene, "newton"), _solver(scene, "newton", second_start=False)
+    times: dict[str, list[float]] = {"on": [], "off": []}
+    taken = kept = 0
+    ratio = 1.0
+    for target in targets:
+        with_it, without = on.solve(target), off.solve(target)
+        times["on"].append(1e3 * with_it.total_time_s)
+        times["off"].append(1e3 * without.total_time_s)
+        record = with_it.second_start
+        if record is not None:
+            taken += 1
+            if record.kept == "second":
+                kept += 1
+                ratio = max(ratio, record.objective_first / record.objective_second)
+    return {"targets": len(targets), "taken": taken, "kept": kept,
+            "largest_objective_ratio": ratio,
+            **{f"{k}_median_ms": statistics.median(v) for k, v in times.items()},
+            **{f"{k}_mean_ms": statistics.mean(v) for k, v in times.items()}}
 
 
 def _exudyn_ms(repeats: int) -> float | None:
@@ -179,6 +203,7 @@ def run_rate_benchmark(paper: Scene, randoms: list[TargetShape], repeats: int) -
             entry["path"][name] = _path(solver, path)
             entry["shipped_warm"][name] = _times(solver.trajectory(shipped)[1:])
         entry["answers"] = _answers(solvers["Newton"], solvers["reduced"], random_set)
+        entry["second_start"] = _second_starts(scene, random_set)
         newton = solvers["Newton"]
         warm = newton.trajectory(path[:2])[1]
         cold = newton.solve(random_set[0])
@@ -263,6 +288,23 @@ def answers_table(report: dict) -> list[str]:
                             "IPOPT not converged"], rows)]
 
 
+def second_start_table(report: dict) -> list[str]:
+    rows = []
+    for robot, entry in report["robots"].items():
+        a = entry["second_start"]
+        rows.append([robot, a["targets"], a["taken"], a["kept"],
+                     f"{a['largest_objective_ratio']:.3g}", a["on_median_ms"],
+                     a["off_median_ms"], a["on_mean_ms"], a["off_mean_ms"]])
+    return ["### Second start (random sets, cold)", "",
+            "Newton cold with `inverse.second_start` (a cold solve whose optimality "
+            "residual rose 100-fold on the way starts again from the reduced method's "
+            "answer; the lower objective is kept) and without, alternating target by "
+            "target: how many took a second start, how many kept it, the largest ratio of "
+            "the first optimum's objective to the kept one, and the times [ms].", "",
+            markdown_table(["robot", "targets", "second starts", "kept", "objective ratio",
+                            "median, on", "median, off", "mean, on", "mean, off"], rows)]
+
+
 def convergence_table(report: dict) -> list[str]:
     rows = []
     for robot, entry in report["robots"].items():
@@ -288,4 +330,4 @@ def breakdown_table(report: dict) -> list[str]:
                             *[f"{n} [ms / it.]" for n in names]], rows)]
 
 
-TABLES = (rate_table, targets_table, answers_table, convergence_table, breakdown_table)
+TABLES = (rate_table, targets_table, answers_table, second_start_table, convergence_table, breakdown_table)

@@ -21,7 +21,8 @@ from typing import Callable
 import numpy as np
 
 from .equilibria import Equilibrium, EquilibriumMap
-from .newton import SADDLE_ESCAPES, NewtonSolver
+from .iterate import SADDLE_ESCAPES
+from .newton import NewtonSolver
 from .problem import InverseProblem, Method, Weights
 from .reduced import ReducedOutcome
 from .verdict import Attempt, Target

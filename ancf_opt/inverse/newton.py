@@ -38,23 +38,17 @@ obstacle) is retried short of where it stopped.
 from __future__ import annotations
 
 import dataclasses
-import time
 from dataclasses import dataclass
 
 import numpy as np
 
-from ..curvature import EquilibriumDerivatives
 from ..forward import ForwardResult
 from .problem import InverseProblem, Weights
 from .equilibria import Equilibrium, EquilibriumMap
+from .iterate import (ARMIJO, BACKTRACKS, SADDLE_ESCAPES, Iterate, Iterates, NewtonTimes,
+                      first_order)
 from .objective import NewtonObjective
-from .quadratic import Step, quadratic_step
-
-ARMIJO = 1e-4
-"""Fraction of the merit function's predicted decrease a step must achieve."""
-
-BACKTRACKS = 12
-"""Halvings of a step before the line search gives up."""
+from .quadratic import Step
 
 STALL_ITERATIONS = 8
 """Iterations within which the best optimality residual must halve; else Newton stops
@@ -75,15 +69,6 @@ EXACT_BELOW = 1e3
 tangent at the equilibrium, not from the LU of the forward solve's last Newton iterate
 (within its step tolerance: a 1e-8 relative difference in the gradient)."""
 
-SADDLE_ESCAPES = 3
-"""Closest point: stationary points left down a direction of negative curvature before
-Newton ends at the next one regardless."""
-
-NEGATIVE_CURVATURE = 1e-6
-"""Closest point: an eigenvalue of the exact Hessian on the free actuators below minus
-this fraction of its largest magnitude is a direction of negative curvature (a saddle,
-not a closest point)."""
-
 
 @dataclass(frozen=True)
 class NewtonOutcome:
@@ -92,7 +77,7 @@ class NewtonOutcome:
     equilibrium: the last iterate (moments [N m or N], its forward solve and dp/dm);
     converged: the scaled first-order residual and |c| are at or below the tolerance;
     infeasible: the linearized tip constraint cannot be met within the bounds;
-    history: the optimality residual of :func:`_first_order` at each iterate [-]."""
+    history: the optimality residual of :func:`.iterate.first_order` at each iterate [-]."""
 
     equilibrium: Equilibrium
     converged: bool
@@ -103,48 +88,6 @@ class NewtonOutcome:
     history: tuple[float, ...]
 
 
-@dataclass(frozen=True)
-class _Point:
-    """An iterate: x, its equilibrium (with dp/dm), derivatives, c (n_c,), J (n_c, n_act),
-    f, grad f (n_act,), grad_p f (n_free,) and whether the derivatives are from the
-    tangent at the equilibrium itself."""
-
-    x: np.ndarray
-    equilibrium: Equilibrium
-    derivatives: EquilibriumDerivatives
-    c: np.ndarray
-    jacobian: np.ndarray
-    f: float
-    gradient: np.ndarray
-    coordinate_gradient: np.ndarray
-    exact: bool
-    gradient_scale: float = 0.0
-    """max over the actuators of |dp/dx|^T |grad_p f| + |grad of the effort|: the size of
-    grad f's terms."""
-    verge: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
-    """Rows that keep contacts on their verge in this step: the constraints (n,), values
-    (n,) and derivatives (n, n_act), from
-    :meth:`..contact.derivatives.ContactDerivatives.rows`."""
-
-    @property
-    def constraints(self) -> tuple[np.ndarray, np.ndarray]:
-        """(values, Jacobian) of the step's equality constraints: the tip's, then the
-        verge rows."""
-        if self.verge is None:
-            return self.c, self.jacobian
-        return (np.concatenate([self.c, self.verge[1]]),
-                np.vstack([self.jacobian, self.verge[2]]))
-
-
-class NewtonTimes:
-    """Cumulative wall time [s] of a Newton solver's parts: forward solves are the
-    equilibrium map's; ``derivatives`` (tangent, LU, dp/dx), ``curvature`` (adjoint and
-    element and load Hessians), ``step`` (quadratic model and active set)."""
-
-    def __init__(self) -> None:
-        self.derivatives = self.curvature = self.step = 0.0
-
-
 class NewtonSolver:
     """The SQP iteration on one equilibrium map; ``solve`` one target from a start."""
 
@@ -152,7 +95,7 @@ class NewtonSolver:
         self.problem = problem
         self.equilibria = equilibria
         self.times = NewtonTimes()
-        self._directions = problem.moment_directions * problem.moment_scale
+        self.iterates = Iterates(problem, equilibria, self.times)
 
     def solve(self, target_coordinates: np.ndarray, weights: Weights, start: Equilibrium,
               lower: np.ndarray, upper: np.ndarray, closest: bool = False) -> NewtonOutcome:
@@ -171,17 +114,17 @@ class NewtonSolver:
         if not start.forward.converged:
             return self._outcome(start, False, False, "the start's forward solve failed",
                                  0, before, [])
-        point = self._point(objective, x, start, exact=False)
+        point = self.iterates.at(objective, x, start, exact=False)
         penalty, history, status, step, folded_before = 0.0, [], "", None, ""
         escapes, stall_from = 0, 0
         for iteration in range(settings.max_iterations + 1):
             # The first-order test needs gradients only: a converged iterate costs no
             # Hessian.
-            residual, nu = _first_order(point, lb, ub)
+            residual, nu = first_order(point, lb, ub)
             if residual <= EXACT_BELOW * settings.kkt_tolerance and not point.exact:
                 # Near the solution the derivatives at the equilibrium itself decide.
-                point = self._point(objective, point.x, point.equilibrium, exact=True)
-                residual, nu = _first_order(point, lb, ub)
+                point = self.iterates.at(objective, point.x, point.equilibrium, exact=True)
+                residual, nu = first_order(point, lb, ub)
             history.append(residual)
             recent = history[stall_from:]
             if len(recent) > STALL_ITERATIONS and min(recent[-STALL_ITERATIONS:]) > \
@@ -190,7 +133,7 @@ class NewtonSolver:
                           f"{STALL_ITERATIONS} iterations (at iteration {iteration})")
                 break
             if residual <= settings.kkt_tolerance:
-                escaped = self._descent(objective, point, lb, ub) if closest and \
+                escaped = self.iterates.descent(objective, point, lb, ub) if closest and \
                     escapes < SADDLE_ESCAPES else None
                 if escaped is None:
                     return self._outcome(point.equilibrium, True, False,
@@ -210,7 +153,7 @@ class NewtonSolver:
             if step is not None:
                 # The quadratic model's multipliers: Newton's in (x, nu).
                 nu = step.nu[:point.c.size]
-            solved = self._model_step(objective, point, nu, lb, ub)
+            solved = self.iterates.model_step(objective, point, nu, lb, ub)
             if isinstance(solved, str):
                 status = f"{solved} at iteration {iteration}"
                 break
@@ -221,7 +164,7 @@ class NewtonSolver:
                 if point.verge is not None:
                     # On a kink of the equilibrium map its rows are the point's
                     # constraints too: first-order optimal where the step stays there.
-                    history[-1] = _first_order(point, lb, ub)[0]
+                    history[-1] = first_order(point, lb, ub)[0]
                     if history[-1] <= settings.kkt_tolerance:
                         return self._outcome(point.equilibrium, True, False,
                                              f"converged in {iteration} iterations, with a "
@@ -259,68 +202,29 @@ class NewtonSolver:
         (the point is a closest point, not a saddle)."""
         scale = self.problem.moment_scale
         objective = NewtonObjective(self.problem, target_coordinates, weights, closest=True)
-        point = self._point(objective, equilibrium.moments / scale, equilibrium, exact=True)
-        lower_point = self._descent(objective, point, lower / scale, upper / scale)
+        point = self.iterates.at(objective, equilibrium.moments / scale, equilibrium, exact=True)
+        lower_point = self.iterates.descent(objective, point, lower / scale, upper / scale)
         return None if lower_point is None else lower_point.equilibrium
 
-    def _descent(self, objective: "NewtonObjective", point: _Point, lb,
-                 ub) -> _Point | None:
-        """From a first-order point of the closest-point problem, the iterate down its
-        direction of most negative curvature on the free actuators (the exact Hessian's
-        eigenvector, the sign that descends), halving from a step of 1 in scaled
-        actuation; None where the curvature is not negative beyond round-off or no
-        such step lowers f: then the point is a closest point."""
-        exact = point if point.exact else self._point(objective, point.x,
-                                                      point.equilibrium, exact=True)
-        free = (exact.x > lb) & (exact.x < ub)
-        if not free.any():
-            return None
-        hessian = self._hessian(objective, exact, np.zeros(0))[np.ix_(free, free)]
-        values, vectors = np.linalg.eigh(0.5 * (hessian + hessian.T))
-        if not values[0] < -NEGATIVE_CURVATURE * max(float(np.max(np.abs(values))), 1e-300):
-            return None
-        direction = np.zeros(exact.x.size)
-        direction[free] = vectors[:, 0]
-        sign = -1.0 if exact.gradient @ direction > 0 else 1.0
-        for signed in (sign * direction, -sign * direction):
-            alpha = 1.0
-            for _ in range(BACKTRACKS):
-                trial = self._trial(objective, exact, np.clip(exact.x + alpha * signed,
-                                                              lb, ub))
-                if isinstance(trial, _Point) and trial.f < exact.f + \
-                        0.5 * ARMIJO * values[0] * alpha**2:
-                    return trial
-                alpha *= 0.5
-        return None
+    def objective(self, target_coordinates: np.ndarray, weights: Weights,
+                  equilibrium: Equilibrium) -> float:
+        """The shape and effort terms f [-] at an equilibrium (the tip a constraint)."""
+        objective = NewtonObjective(self.problem, target_coordinates, weights)
+        return objective.value(equilibrium.forward.free_coordinates,
+                               equilibrium.moments / self.problem.moment_scale)[0]
 
     def optimality(self, target_coordinates: np.ndarray, weights: Weights, actuation,
                    forward, lower: np.ndarray, upper: np.ndarray) -> float:
-        """The first-order residual (:func:`_first_order`) of actuator values (n_act,)
+        """The first-order residual (:func:`.iterate.first_order`) of actuator values (n_act,)
         with their converged forward solve, from the exact tangent there."""
         scale = self.problem.moment_scale
-        point = self._point(NewtonObjective(self.problem, target_coordinates, weights),
+        point = self.iterates.at(NewtonObjective(self.problem, target_coordinates, weights),
                             np.asarray(actuation) / scale, Equilibrium(actuation, forward),
                             exact=True)
-        return _first_order(point, lower / scale, upper / scale)[0]
+        return first_order(point, lower / scale, upper / scale)[0]
 
-    def _model_step(self, objective: "NewtonObjective", point: _Point, nu: np.ndarray, lb,
-                    ub) -> tuple[Step, np.ndarray] | str:
-        """The quadratic model's step at the point (:func:`.quadratic.quadratic_step`) with
-        the exact Hessian for multipliers nu (:meth:`_hessian`), and c + J d; or why
-        there is none."""
-        hessian = self._hessian(objective, point, nu)
-        if not (np.all(np.isfinite(hessian)) and np.all(np.isfinite(nu))):
-            # Multipliers that blow up where the tip constraint's Jacobian loses rank.
-            return "non-finite Hessian or multipliers"
-        started = time.perf_counter()
-        c, jacobian = point.constraints
-        quadratic = quadratic_step(hessian, point.gradient, jacobian, c, lb - point.x,
-                                   ub - point.x)
-        self.times.step += time.perf_counter() - started
-        return "the actuators' active set did not settle" if quadratic is None else quadratic
-
-    def _verge(self, objective: "NewtonObjective", point: _Point, nu: np.ndarray, step: Step,
-               violation: np.ndarray, lb, ub) -> tuple[_Point, Step, np.ndarray]:
+    def _verge(self, objective: "NewtonObjective", point: Iterate, nu: np.ndarray, step: Step,
+               violation: np.ndarray, lb, ub) -> tuple[Iterate, Step, np.ndarray]:
         """Among obstacles, the step where it crosses a contact's side
         (:meth:`..contact.derivatives.ContactDerivatives.crossing`): the contacts on
         their verge are taken on their other side (released, or held); one that the step
@@ -335,8 +239,8 @@ class NewtonSolver:
         if on_verge.any():
             hold = point.derivatives.hold
             hold[crossing[on_verge]] ^= True
-            flipped = self._point(objective, point.x, point.equilibrium, point.exact, hold)
-            solved = self._model_step(objective, flipped, nu, lb, ub)
+            flipped = self.iterates.at(objective, point.x, point.equilibrium, point.exact, hold)
+            solved = self.iterates.model_step(objective, flipped, nu, lb, ub)
             if isinstance(solved, str):
                 return point, step, violation
             again, _ = flipped.derivatives.crossing(solved[0].d)
@@ -346,52 +250,17 @@ class NewtonSolver:
                 return (flipped,) + solved
             point = flipped
         point = dataclasses.replace(point, verge=(kinks,) + point.derivatives.rows(kinks))
-        solved = self._model_step(objective, point, nu, lb, ub)
+        solved = self.iterates.model_step(objective, point, nu, lb, ub)
         if not isinstance(solved, str):
             # Again with the rows' own curvature, by their multipliers: Newton's rate
             # along the kink.
-            solved = self._model_step(objective, point, solved[0].nu, lb, ub)
+            solved = self.iterates.model_step(objective, point, solved[0].nu, lb, ub)
         if isinstance(solved, str):
             return dataclasses.replace(point, verge=None), step, violation
         return (point,) + solved
 
-    def _point(self, objective: "NewtonObjective", x: np.ndarray, equilibrium: Equilibrium,
-               exact: bool, hold: np.ndarray | None = None) -> _Point:
-        """An iterate; ``exact``: its derivatives from the tangent at the equilibrium,
-        else from the forward solve's last LU where it kept one; ``hold``: among
-        obstacles, the contacts held (:meth:`..contact.ContactSolver.derivatives`), else
-        the touching ones."""
-        started = time.perf_counter()
-        derivatives = self.equilibria.forward.derivatives(
-            equilibrium.forward, self._directions, reuse_factorization=not exact, hold=hold)
-        self.times.derivatives += time.perf_counter() - started
-        s = derivatives.sensitivity
-        equilibrium = Equilibrium(equilibrium.moments, equilibrium.forward,
-                                  s / self.problem.moment_scale)
-        p = equilibrium.forward.free_coordinates
-        f, coordinate_gradient = objective.value(p, x)
-        effort = objective.effort_gradient(x)
-        return _Point(x, equilibrium, derivatives, objective.constraint(p),
-                      s[objective.tip_rows] / objective.length, f,
-                      s.T @ coordinate_gradient + effort, coordinate_gradient, exact,
-                      float(np.max(np.abs(s.T) @ np.abs(coordinate_gradient) + np.abs(effort))))
-
-    def _hessian(self, objective: "NewtonObjective", point: _Point, nu: np.ndarray) -> np.ndarray:
-        """The exact Hessian of f + nu . c at the point (n_act, n_act): nu the tip's
-        multipliers, or the tip's and the verge rows'."""
-        started = time.perf_counter()
-        g = point.coordinate_gradient.copy()
-        g[objective.tip_rows] += nu[:point.c.size] / objective.length
-        if point.verge is None or nu.size == point.c.size:
-            curvature = point.derivatives.second_derivative(g)
-        else:
-            curvature = point.derivatives.rows_curvature(point.verge[0],
-                                                         nu[point.c.size:], g)
-        self.times.curvature += time.perf_counter() - started
-        return objective.gauss_newton(point.derivatives.sensitivity) + curvature
-
-    def _line_search(self, objective, point: _Point, step: Step, penalty: float, lb,
-                     ub) -> tuple[_Point | None, str]:
+    def _line_search(self, objective, point: Iterate, step: Step, penalty: float, lb,
+                     ub) -> tuple[Iterate | None, str]:
         """Backtracking on the l1 merit f + penalty |c|_1 from ``point`` along the step,
         with one second-order correction of the full step (the tip constraint's
         curvature can reject a full step that Newton's convergence needs). A trial whose
@@ -407,8 +276,8 @@ class NewtonSolver:
             violation - float(np.sum(np.abs(point.c + point.jacobian @ step.d))))
         alpha, folded = 1.0, ""
         for trial_number in range(BACKTRACKS):
-            trial = self._trial(objective, point, np.clip(point.x + alpha * step.d, lb, ub))
-            if not isinstance(trial, _Point):
+            trial = self.iterates.trial(objective, point, np.clip(point.x + alpha * step.d, lb, ub))
+            if not isinstance(trial, Iterate):
                 folded = trial.status
                 alpha *= min(0.5, FOLD_BACKTRACK * trial.load_factor)
                 continue
@@ -417,14 +286,14 @@ class NewtonSolver:
                 return trial, folded
             if trial_number == 0:
                 corrected = self._corrected(objective, point, trial, step, lb, ub)
-                if isinstance(corrected, _Point) and corrected.f + penalty * float(
+                if isinstance(corrected, Iterate) and corrected.f + penalty * float(
                         np.sum(np.abs(corrected.c))) <= merit + ARMIJO * min(slope, 0.0):
                     return corrected, folded
             alpha *= 0.5
         return None, folded
 
-    def _corrected(self, objective, point: _Point, trial: _Point, step: Step, lb,
-                   ub) -> _Point | ForwardResult | None:
+    def _corrected(self, objective, point: Iterate, trial: Iterate, step: Step, lb,
+                   ub) -> Iterate | ForwardResult | None:
         """The full step plus the least-norm correction of the free actuators that
         removes the trial's constraint violation to first order (as :meth:`_trial`)."""
         free = step.held == 0
@@ -432,15 +301,7 @@ class NewtonSolver:
             return None
         correction = np.zeros(point.x.size)
         correction[free] = -np.linalg.lstsq(point.jacobian[:, free], trial.c, rcond=None)[0]
-        return self._trial(objective, point, np.clip(point.x + step.d + correction, lb, ub))
-
-    def _trial(self, objective, point: _Point, x: np.ndarray) -> _Point | ForwardResult:
-        """The iterate at x, continued from the point; where its forward solve fails,
-        that solve (its load factor is how far it got from the point's actuation)."""
-        equilibrium = self.equilibria.near(x * self.problem.moment_scale, point.equilibrium)
-        if not equilibrium.forward.converged:
-            return equilibrium.forward
-        return self._point(objective, x, equilibrium, point.exact)
+        return self.iterates.trial(objective, point, np.clip(point.x + step.d + correction, lb, ub))
 
     def _outcome(self, equilibrium, converged, infeasible, status, iterations, before,
                  history) -> NewtonOutcome:
@@ -449,28 +310,3 @@ class NewtonSolver:
                              tuple(history))
 
 
-def _first_order(point: _Point, lb, ub) -> tuple[float, np.ndarray]:
-    """(residual, nu): the first-order optimality residual at the point with least-squares
-    multipliers nu of grad f + J^T nu + beta = 0 (beta on the actuators that sit on a
-    bound), max(|grad f + J^T nu|_inf over the free actuators / its largest term, the
-    wrong-signed part of beta / the same, |c|_inf): zero exactly at a KKT point. c and J
-    are the tip's and any verge rows (:attr:`_Point.constraints`); nu the tip's."""
-    c, jacobian = point.constraints
-    held = np.where(point.x <= lb, -1, np.where(point.x >= ub, 1, 0))
-    free = held == 0
-    nu = np.zeros(c.size)
-    if free.any() and c.size:
-        nu = np.linalg.lstsq(jacobian[:, free].T, -point.gradient[free], rcond=None)[0]
-    lagrangian = point.gradient + jacobian.T @ nu
-    size = max(float(np.max(np.abs(point.gradient))),
-               float(np.max(np.abs(jacobian.T @ nu), initial=0.0)), 1e-300)
-    if not point.c.size:
-        # No tip constraint (the closest point): grad f itself vanishes there, so its
-        # scale is that of its terms, |dp/dx|^T |grad_p f|.
-        size = max(size, point.gradient_scale)
-    # On a lower bound the Lagrangian's gradient must be >= 0, on an upper one <= 0.
-    wrong = np.where(held < 0, -lagrangian, np.where(held > 0, lagrangian, 0.0))
-    wrong[lb == ub] = 0.0
-    stationarity = max(float(np.max(np.abs(np.where(free, lagrangian, 0.0)))),
-                       float(np.max(wrong, initial=0.0))) / size
-    return max(stationarity, float(np.max(np.abs(c), initial=0.0))), nu[:point.c.size]

@@ -218,6 +218,10 @@ class InverseSettings:
     retry_cold: bool = option(
         True, "retry a missed warm start from the zero-actuation equilibrium (reduced) or by "
         "continuation from the straight robot (nlp)")
+    second_start: bool = option(
+        True, "newton: a cold solve whose optimality residual rose more than 100-fold "
+        "above its best on the way starts again from the reduced method's answer, and the "
+        "lower objective is kept (the result records both)")
     warm_mu_init: float = option(1e-6, "IPOPT's barrier parameter for warm starts", POSITIVE)
     hessian: Hessian = option("exact", "nlp: exact or limited-memory Hessian")
 

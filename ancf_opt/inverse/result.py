@@ -26,6 +26,26 @@ class NlpState:
     constraint_multipliers: np.ndarray
 
 
+@dataclass(frozen=True)
+class SecondStart:
+    """A cold Newton solve started again from the reduced method's answer, because its
+    optimality residual rose on the way (it may have crossed into another local optimum
+    of the shape and effort terms; :data:`.solver.WANDERED`): each start's objective f
+    [-] (None: that start did not reach the target), the one kept (the lower f), and
+    the largest actuator difference between the two optima relative to the largest
+    actuator [-] (None unless both reached)."""
+
+    objective_first: float
+    objective_second: float | None
+    kept: Literal["first", "second"]
+    difference: float | None
+
+    @property
+    def disagree(self) -> bool:
+        """Whether the two starts ended at different optima."""
+        return self.difference is not None and self.difference > 1e-6
+
+
 @dataclass
 class InverseResult:
     """One target: the actuator values ``actuation`` (n_act,), moments [N m] about their
@@ -62,6 +82,8 @@ class InverseResult:
     optimality_history: tuple[float, ...] = field(default=(), repr=False)
     """Newton: the scaled first-order residual at each iterate of the solve that gave
     the result (empty for the other methods)."""
+    second_start: SecondStart | None = field(default=None, repr=False)
+    """Newton: the second start of a cold solve, where one ran."""
 
     @property
     def reached(self) -> bool:

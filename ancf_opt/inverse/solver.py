@@ -51,6 +51,7 @@ from .equilibria import Equilibrium, EquilibriumMap
 from .reduced import (ReducedObjective, ReducedOutcome, minimize_ipopt,
                       minimize_trust_region)
 from .result import InverseResult
+from .second_start import second_start, wandered
 from .verdict import (Attempt, Target, checked_bounds, checked_target, previous_equilibrium,
                       verdict)
 
@@ -244,6 +245,11 @@ class InverseSolver:
             attempt = Attempt(outcome.equilibrium, "; then ".join(statuses),
                               outcome.converged, iterations, history=outcome.history)
             if outcome.converged and self._reaches(outcome.equilibrium, target):
+                if label == "cold" and settings.second_start and wandered(outcome.history):
+                    reduced = self._refined(target, self._zero_moment_start(lower, upper),
+                                            lower, upper)
+                    return second_start(self.newton, target, attempt, reduced,
+                                        self._reaches, lower, upper)
                 return attempt
             if best is None or self._tip_error(outcome.equilibrium, target) < \
                     self._tip_error(best.equilibrium, target):
@@ -285,5 +291,6 @@ class InverseSolver:
             if progress is not None:
                 progress(k, result)
         return results
+
 
 

@@ -12,7 +12,7 @@ from ..target import TargetShape
 from .problem import ActuatorBounds, InverseProblem, Weights
 from .equilibria import Equilibrium
 from .reduced import ReducedOutcome
-from .result import InverseResult, NlpState, Outcome
+from .result import InverseResult, NlpState, Outcome, SecondStart
 
 
 @dataclass(frozen=True)
@@ -39,6 +39,7 @@ class Attempt:
     nlp_state: NlpState | None = None
     closest: ReducedOutcome | None = None
     history: tuple[float, ...] = ()
+    second_start: SecondStart | None = None
 
 
 def checked_target(problem: InverseProblem, target: TargetShape) -> Target:
@@ -147,4 +148,4 @@ def verdict(problem: InverseProblem, target: Target, method: str, attempt: Attem
         iterations=attempt.iterations, evaluations=evaluations, solve_time_s=solve_time,
         check_time_s=check_time, tip_error_L=error, tip=tip, active_bounds=active,
         bounds_respected=respected, forward=forward, nlp_state=attempt.nlp_state,
-        optimality_history=attempt.history)
+        optimality_history=attempt.history, second_start=attempt.second_start)
