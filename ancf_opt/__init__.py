@@ -22,7 +22,9 @@ _EXPORTS = {
     "inverse_problem": "scene", "load_cases": "scene", "load_scene": "scene",
     "target_shapes": "scene", "Stability": "stability",
     "equilibrium_stability": "stability", "TargetShape": "target", "TipTarget": "target",
-    "target_shape": "target"}
+    "target_shape": "target", "parse_scene": "scene", "LengthCommand": "length_control",
+    "LengthSolve": "length_control", "solve_by_length": "length_control",
+    "SecondStart": "inverse"}
 
 __all__ = sorted(_EXPORTS) + ["__version__"]
 

@@ -22,3 +22,21 @@ def real_array(value, name: str, shape: tuple[int, ...] | None = None) -> np.nda
     if not np.all(np.isfinite(array)):
         raise ValueError(f"{name}: must be finite numbers, got a NaN or an infinity")
     return array
+
+
+def instance_of(value, kind: type | tuple[type, ...], name: str):
+    """``value`` if it is a ``kind`` (or one of them); TypeError naming ``name`` and what
+    it got."""
+    if not isinstance(value, kind):
+        kinds = " or ".join(k.__name__ for k in (kind if isinstance(kind, tuple) else (kind,)))
+        article = "an" if kinds[0] in "AEIOU" else "a"
+        raise TypeError(f"{name}: expected {article} {kinds}, got {type(value).__name__}")
+    return value
+
+
+def positive_length(value, name: str) -> float:
+    """A finite length > 0 [m]; TypeError for a non-number, ValueError otherwise."""
+    number = float(real_array(value, name, ()))
+    if not number > 0:
+        raise ValueError(f"{name}: must be a length > 0 m, got {number!r}")
+    return number

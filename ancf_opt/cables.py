@@ -61,6 +61,14 @@ class Cable:
     guides: str | tuple[float, ...] = "channel"
     name: str = "cable"
 
+    @property
+    def route(self) -> tuple:
+        """What fixes the cable's path (not its name): two cables of one route have one
+        length function."""
+        return (self.offset, self.offset_end if self.offset_end is not None else self.offset,
+                round(math.remainder(self.angle, 2 * math.pi), 12), self.twist,
+                self.termination, self.guides)
+
     def __post_init__(self) -> None:
         for name in ("offset", "termination", "angle", "twist"):
             if not math.isfinite(getattr(self, name)):

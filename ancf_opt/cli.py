@@ -16,6 +16,7 @@ is swapped in is ignored: the run is done).
 from __future__ import annotations
 
 import argparse
+import logging
 import os
 import signal
 import sys
@@ -196,20 +197,21 @@ def _study(args: argparse.Namespace) -> int:
 
 
 def _check(args: argparse.Namespace) -> int:
-    from .scene import load_scene, read_scene_file, target_shapes
+    from .scene import load_scene, read_scene_file
     data = read_scene_file(Path(args.scene))
     if "study" in data:
         from .study import parse_study
         study = parse_study(data, name=Path(args.scene).stem)
         print(f"{args.scene}: ok (design study, {len(study.designs)} designs)")
         return 0
+    # Every target that can fail was checked by the tip-target rule as the scene was
+    # read; their shapes are built by the solve (65 ms each: 11 minutes for 10,000).
     scene = load_scene(args.scene)
-    targets = target_shapes(scene)   # everything solve builds before solving
     counts = [(scene.n_elements, "element"), (len(scene.loads), "load"),
               (len(scene.cables), "cable"), (len(scene.obstacles), "obstacle")]
     if scene.inverse is None:   # an inverse scene has no cases: its loads act as they are
         counts.append((len(scene.cases.values), "case"))
-    counts.append((len(targets), "target"))
+    counts.append((len(scene.targets), "target"))
     print(f"{args.scene}: ok (" + ", ".join(f"{n} {what}{'' if n == 1 else 's'}"
                                             for n, what in counts)
           + (f", inverse by {scene.inverse.actuation}" if scene.inverse is not None else "")
@@ -348,6 +350,19 @@ def _noted_interrupts() -> list[int]:
     return seen
 
 
+def _show_compiling() -> None:
+    """The compiled-code cache's first build of a run on the console (a cold cache can
+    keep a first run busy for a minute or more with nothing else on screen)."""
+    class Console(logging.Handler):
+        def emit(self, record: logging.LogRecord) -> None:
+            print(f"  {record.getMessage()}", flush=True)   # the stdout of the moment
+
+    log = logging.getLogger("ancf_opt.compile")
+    log.handlers = [Console()]
+    log.setLevel(logging.INFO)
+    log.propagate = False
+
+
 def _ignore_stop_signals() -> None:
     for number in STOP_SIGNALS:
         signal.signal(number, signal.SIG_IGN)
@@ -370,6 +385,7 @@ def _run(argv: list[str] | None = None) -> int:
         import matplotlib
         matplotlib.use("Agg")   # files only; chosen here, not at import of library modules
         warnings.formatwarning = lambda message, *_, **__: f"warning: {message}\n"
+        _show_compiling()
         return args.run(args)
     except BadInput as err:
         print(f"error: {err}", file=sys.stderr)

@@ -10,12 +10,14 @@ from __future__ import annotations
 import contextlib
 import ctypes
 import hashlib
+import logging
 import os
 import platform
 import shutil
 import subprocess
 import sys
 import tempfile
+import warnings
 from pathlib import Path
 
 import casadi as ca
@@ -71,10 +73,6 @@ class CompileError(RuntimeError):
     """Compiling or caching a library failed; callers fall back to CasADi's VM."""
 
 
-def _digest(path: Path) -> str:
-    return hashlib.sha256(path.read_bytes()).hexdigest()
-
-
 def _loads_in_a_child(library: Path) -> bool:
     """Whether the library loads, tried in a child process: a broken shared object can
     kill the process that maps it (SIGBUS), and that must not be this one."""
@@ -89,6 +87,19 @@ def _write_atomically(path: Path, data: bytes) -> None:
     os.replace(tmp, path)
 
 
+LOG = logging.getLogger("ancf_opt.compile")
+"""Says (once per process, at INFO) that a run compiles; the command line shows it."""
+
+_ANNOUNCED: list[str] = []
+
+_KEY_MARKER = "ancf_opt cache key {key}"
+_KEY_SOURCE = ("\n__attribute__((used, visibility(\"default\"))) const char "
+               "ancf_opt_cache_key[] = \"" + _KEY_MARKER + "\";\n")
+"""The cache key, compiled into the library as a string: a library is loaded only where
+its bytes hold its own key (one of another function's, copied under this name with
+its checksum file, held another key and was loaded: a segfault or a wrong answer)."""
+
+
 def compile_library(function: ca.Function, flags: tuple[str, ...] = DEFAULT_FLAGS,
                     extra_source: str = "") -> Path:
     """The shared library of ``function``'s generated C code, compiled on first use and
@@ -96,7 +107,8 @@ def compile_library(function: ca.Function, flags: tuple[str, ...] = DEFAULT_FLAG
 
     ``extra_source`` is C appended to the generated file (it may call the function).
     A cached library is used only if its SHA-256 matches the one recorded when it was
-    built (a truncated or overwritten file is rebuilt); a new library is loaded once in a
+    built and its bytes hold its own cache key (:data:`_KEY_SOURCE`; a truncated,
+    overwritten or foreign file is rebuilt, with a warning); a new library is loaded once in a
     child process before it enters the cache. CompileError when there is no compiler,
     the compiler fails or writes something that does not load, or the cache folder
     cannot be written."""
@@ -108,19 +120,33 @@ def compile_library(function: ca.Function, flags: tuple[str, ...] = DEFAULT_FLAG
     name = function.name()
     library = cache_directory() / f"{name}_{key}.so"
     checksum = library.with_name(library.name + ".sha256")
+    marker = _KEY_MARKER.format(key=key).encode()
     try:
-        if library.is_file() and checksum.is_file() and \
-                checksum.read_text().strip() == _digest(library):
-            return library
+        if library.is_file() and checksum.is_file():
+            data = library.read_bytes()
+            verified = checksum.read_text().strip() == hashlib.sha256(data).hexdigest()
+            if verified and marker in data:
+                return library
+            # Damaged, or another function's library under this one's name (the checksum
+            # file vouches for the bytes, the embedded key for their function); one built
+            # before keys were embedded is rebuilt without a word.
+            if not verified or _KEY_MARKER.split("{")[0].encode() in data:
+                warnings.warn(f"compiled-code cache: {library.name} is not the library of "
+                              f"this function (damaged, or another one's); building it "
+                              f"again", RuntimeWarning, stacklevel=2)
         library.parent.mkdir(parents=True, exist_ok=True)
+        if not _ANNOUNCED:
+            _ANNOUNCED.append(name)
+            LOG.info("compiling the model's functions to C: once per model and machine, "
+                     "then kept in %s (a first run can take a minute or more)",
+                     cache_directory())
         with tempfile.TemporaryDirectory() as work:
             source = Path(work) / f"{name}.c"
             generator = ca.CodeGenerator(source.name, {"with_header": False})
             generator.add(function)
             generator.generate(work + os.sep)
-            if extra_source:
-                with source.open("a") as f:
-                    f.write(extra_source)
+            with source.open("a") as f:
+                f.write(extra_source + _KEY_SOURCE.format(key=key))
             built = Path(work) / "lib.so"
             try:
                 subprocess.run([compiler, "-shared", "-fPIC", *flags, str(source), "-o",

@@ -37,7 +37,7 @@ from functools import cached_property
 import casadi as ca
 import numpy as np
 
-from .arguments import real_array
+from .arguments import instance_of, real_array
 from .banded import (FLOOR_MARGIN, BandedLU, floor_status, positive_definite,
                      round_off_floor)
 from .curvature import EquilibriumDerivatives, equilibrium_derivatives
@@ -102,8 +102,8 @@ class ForwardSolver:
     """
 
     def __init__(self, model: BeamModel, settings: ForwardSettings = ForwardSettings()):
-        self.model = model
-        self.settings = settings
+        self.model = instance_of(model, BeamModel, "model")
+        self.settings = instance_of(settings, ForwardSettings, "settings")
         self.kernel: BeamModel = (model := _kernel(model, settings.element))
         model.prepare()
         is_position = model.free_position_mask

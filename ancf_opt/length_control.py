@@ -45,6 +45,14 @@ class LengthCommand:
     stiffness: float = math.inf
 
     def __post_init__(self) -> None:
+        if isinstance(self.cable, bool) or not isinstance(self.cable, (int, np.integer)) \
+                or self.cable < 0:
+            raise TypeError(f"cable: the cable's index among the model's cables (an "
+                            f"integer >= 0), got {self.cable!r}")
+        for name in ("rest_length", "displacement", "stiffness"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float, np.number)):
+                raise TypeError(f"{name}: must be a number [m or N], got {value!r}")
         if not self.rest_length > 0 or not math.isfinite(self.rest_length):
             raise ValueError(f"rest_length: must be a finite length > 0 m, got "
                              f"{self.rest_length!r}")
@@ -83,6 +91,31 @@ class LengthSolve:
     status: str
 
 
+def _check_commands(model, commands) -> None:
+    """TypeError or ValueError naming the command: each a LengthCommand of a cable of
+    this model, once, at its reference length; no two through the same holes."""
+    if not isinstance(commands, (tuple, list)) or not all(
+            isinstance(c, LengthCommand) for c in commands):
+        raise TypeError("commands: expected a sequence of LengthCommand")
+    rest = model.cable_lengths(model.reference_coordinates)
+    for k, command in enumerate(commands):
+        if command.cable >= len(model.cables):
+            raise ValueError(f"commands[{k}].cable: {command.cable} is not a cable of this "
+                             f"model (0..{len(model.cables) - 1})")
+        if abs(command.rest_length - rest[command.cable]) > 1e-9 * model.length:
+            raise ValueError(f"commands[{k}].rest_length: {command.rest_length:.9g} m, but "
+                             f"cable {command.cable} is {rest[command.cable]:.9g} m long on "
+                             f"the reference robot")
+        for j, other in enumerate(commands[:k]):
+            if other.cable == command.cable:
+                raise ValueError(f"commands[{k}]: cable {command.cable} is commanded twice "
+                                 f"(also commands[{j}])")
+            if model.cables[other.cable].route == model.cables[command.cable].route:
+                raise ValueError(f"commands[{k}]: cable {command.cable} runs through the "
+                                 f"same holes as cable {other.cable} (commands[{j}]); by "
+                                 f"length their tensions are not determined")
+
+
 def solve_by_length(solver: ForwardSolver, loads: np.ndarray,
                     commands: tuple[LengthCommand, ...],
                     initial: ForwardResult | None = None) -> LengthSolve:
@@ -92,6 +125,7 @@ def solve_by_length(solver: ForwardSolver, loads: np.ndarray,
     gap [m / robot length] at which a taut cable counts as at its length
     (``length_tolerance``) and the iterations allowed (``max_length_iterations``)."""
     model = solver.model
+    _check_commands(model, commands)
     length_tolerance = solver.settings.length_tolerance
     max_iterations = solver.settings.max_length_iterations
     cables = np.array([c.cable for c in commands], dtype=int)

@@ -25,7 +25,8 @@ from typing import ClassVar
 import casadi as ca
 import numpy as np
 
-from .element import COORDINATES_PER_NODE, GRADIENT_X, straight_elements
+from .element import (COORDINATES_PER_NODE, GRADIENT_X, hermite, hermite_interpolation,
+                      straight_elements)
 from .arguments import real_array
 from .dofs import BandPattern, FreeMap
 from .cables import Cable
@@ -131,6 +132,11 @@ class BeamModel:
     def node_positions(self, e: np.ndarray) -> np.ndarray:
         """(n_nodes, dimension) nodal positions [m] of a full coordinate vector."""
         return np.asarray(e).reshape(-1, self.coordinates_per_node)[:, :self.dimension]
+
+    def centre_line(self, e: np.ndarray, arc: np.ndarray) -> np.ndarray:
+        """(m, dimension) centre-line points [m] at reference arc positions ``arc`` (m,)
+        [m] in [0, L] of a full coordinate vector e (:func:`centre_line_at`)."""
+        return centre_line_at(self, e, arc)
 
     def tip_position(self, e: np.ndarray) -> np.ndarray:
         """(dimension,) position [m] of the last node of a full coordinate vector."""
@@ -292,3 +298,21 @@ def _check_sizes(model: BeamModel) -> None:
     if any(not 0 <= node <= model.n_elements for node in model.stretched_nodes):
         raise ValueError(f"stretched_nodes {model.stretched_nodes}: the mesh has "
                          f"{model.n_elements + 1} nodes")
+
+
+def centre_line_at(model: BeamModel, e: np.ndarray, arc: np.ndarray) -> np.ndarray:
+    """(m, dimension) centre-line points [m] at reference arc positions ``arc`` (m,) [m]
+    in [0, L], between the nodes by each element's cubic Hermite interpolation (Eq. 4 at
+    y = z = 0), of a full coordinate vector e."""
+    arc = np.atleast_1d(real_array(arc, "arc"))
+    lengths = model.properties[:, 0]
+    ends = np.concatenate([[0.0], np.cumsum(lengths)])
+    if arc.ndim != 1 or np.any(arc < 0) or np.any(arc > ends[-1] * (1 + 1e-12)):
+        raise ValueError(f"arc: reference arc positions in [0, L = {ends[-1]:g}] m")
+    element = np.clip(np.searchsorted(ends, arc, side="right") - 1, 0, lengths.size - 1)
+    nodes = np.asarray(e, dtype=float).reshape(-1, model.coordinates_per_node)
+    d = model.dimension
+    weights = [w[:, None] for w in hermite((arc - ends[element]) / lengths[element])]
+    return hermite_interpolation(nodes[element, :d], nodes[element, d:2 * d],
+                                 nodes[element + 1, :d], nodes[element + 1, d:2 * d],
+                                 weights, lengths[element][:, None])

@@ -135,21 +135,27 @@ class ResultFolder:
     def __init__(self, out: Path, own_files: tuple[str, ...], carried: tuple[str, ...] = (),
                  resumable: tuple[str, ...] = (),
                  signature: Callable[[Path], bool] | None = None, kind: str = "result set"):
-        out = Path(out)
-        if out.is_symlink():
-            # Write where the link points: the swap would replace the link itself with a
-            # folder and leave the old set, a link, beside it.
-            if not out.exists():
-                raise OutputError(f"--out {out}: a symbolic link to nothing")
-            out = out.resolve()
         if not set(carried) | set(resumable) <= set(own_files):
             raise ValueError("carried and resumable names must be own files")
-        self.out = out
         self.own_files = own_files
         self.carried = tuple(dict.fromkeys(carried + resumable))
         self.resumable = resumable
         self.kind = kind
-        self._check_target(signature)
+        out = Path(out)
+        try:
+            if out.is_symlink():
+                # Write where the link points: the swap would replace the link itself
+                # with a folder and leave the old set, a link, beside it.
+                if not out.exists():
+                    raise OutputError(f"--out {out}: a symbolic link to nothing")
+                out = out.resolve()
+            self.out = out
+            self._check_target(signature)
+        except OSError as err:
+            # A path the OS refuses (too long, a component not a folder), found before
+            # any solving.
+            raise OutputError(f"--out {_shown(out)}: cannot be used: "
+                              f"{err.strerror or err}") from None
         try:
             self.out.parent.mkdir(parents=True, exist_ok=True)
             _sweep_leftovers(self.out)
@@ -250,6 +256,12 @@ class ResultFolder:
         try:
             replaced = self._swap()
             self.committed = True
+        except OSError as err:
+            # A folder the OS will not let us replace (read-only, on another device):
+            # the previous set stays where it was, the staged one is removed on exit.
+            raise OutputError(f"--out {_shown(self.out)}: cannot replace the {self.kind} "
+                              f"there: {err.strerror or err}; the previous one is kept as "
+                              f"it was") from None
         finally:
             if main_thread and not self.committed:
                 for number, handler in handlers.items():
@@ -275,6 +287,8 @@ class ResultFolder:
                 return replaced
             except OSError as err:
                 if err.errno not in (errno.ENOTEMPTY, errno.EEXIST):
+                    if replaced and not self.out.exists():
+                        os.rename(replaced[-1], self.out)   # the previous set back
                     raise
                 # Another run's set arrived between the renames: move it aside too.
         raise OutputError(f"--out {self.out}: other runs kept swapping sets into it; the "
@@ -289,6 +303,12 @@ class ResultFolder:
         full = disk_full(error, self.out) if error is not None else None
         if full is not None:
             raise full from None
+
+
+def _shown(path: Path, limit: int = 120) -> str:
+    """A path for a message, its middle elided past ``limit`` characters."""
+    text = str(path)
+    return text if len(text) <= limit else f"{text[:60]}...{text[-50:]}"
 
 
 def _link_or_copy(source, target) -> None:

@@ -279,9 +279,15 @@ def test_an_inextensible_tendon_may_say_so():
 
 
 def test_a_target_farther_than_the_robot_names_the_target():
+    """A bare tip beyond L is the tip alone, which the inverse decides (issue 34); given
+    with a direction, the curve rule cannot make it, and the target is named."""
+    from ancf_opt.scene import target_shapes
     data = bad(inverse={"actuation": "cables"}, targets=[{"tip": [0.5, 0.0, 0.0]}],
                cables=[{"offset": OFFSET, "max_tension": 5.0}])
-    with pytest.raises(SceneError, match=r"targets\[0\]\.tip: .*farther|targets\[0\]\.tip"):
+    shape = target_shapes(parse_scene(data))[0]
+    assert not shape.shaped and "farther than the robot length" in shape.no_shape
+    data["targets"][0]["tip_direction"] = [1.0, 0.0, 0.0]
+    with pytest.raises(SceneError, match=r"targets\[0\]: .*farther than the robot length"):
         parse_scene(data)
 
 

@@ -387,3 +387,42 @@ def test_the_planar_element_with_obstacles_is_refused_by_name():
         parse_scene(raw)
     raw["solver"]["element"] = "auto"
     assert parse_scene(raw).obstacles
+
+
+@pytest.mark.parametrize("make, kind, message", [
+    (lambda: Sphere((0.1, 0.0), 0.05), ValueError, "centre: must be 3 numbers"),
+    (lambda: Sphere((0.1, 0.0, 0.0), -0.05), ValueError, "radius: must be a length > 0"),
+    (lambda: Sphere((np.nan, 0.0, 0.0), 0.05), ValueError, "centre: must be finite"),
+    (lambda: Sphere((0.1, 0.0, 0.0), np.nan), ValueError, "radius: must be finite"),
+    (lambda: Sphere((0.1, 0.0, 0.0), "5 cm"), TypeError, "radius: must be numbers"),
+    (lambda: Capsule((0, 0, 0), (0, 0, 1), 0.0), ValueError, "radius: must be a length > 0"),
+    (lambda: Box((0, 0, 0), (0.1, -0.1, 0.1)), ValueError, r"size\[1\]: must be a length"),
+    (lambda: Box((0, 0, 0), (0.1, 0.1, 0.1), ((1, 0, 0), (1, 0, 0), (0, 0, 1))), ValueError,
+     "rotation: the box's axes must be orthonormal"),
+    (lambda: HalfSpace((0, 0, 0), (0, 0, 0)), ValueError, "normal: must not be zero"),
+], ids=["centre of two", "negative radius", "NaN centre", "NaN radius", "radius string",
+        "capsule radius 0", "negative size", "skew box", "zero normal"])
+def test_an_obstacle_made_wrong_in_python_is_refused_by_name(make, kind, message):
+    """Issue 34's API attacks: each was solved silently or failed deep in the solve."""
+    with pytest.raises(kind, match=message):
+        make()
+
+
+def test_a_half_space_normal_of_any_length_names_only_its_direction():
+    """A normal of length 2 doubled every gap and moved the equilibrium (issue 34)."""
+    unit, long = HalfSpace((0, 0, -0.05), (0, 0, 1)), HalfSpace((0, 0, -0.05), (0, 0, 2))
+    points = np.array([[0.1, 0.0, 0.0], [0.2, 0.1, -0.02]])
+    assert np.array_equal(unit.distance(points).value, long.distance(points).value)
+
+
+def test_a_contact_solver_given_the_wrong_arguments_names_them():
+    scene = tip_force_scene(4, 0.1)
+    model = build_model(scene)
+    ball = Sphere((0.2, 0.0, -0.1), 0.02)
+    for obstacles in ({"ball": ball}, "ball", None, (ball, "post")):
+        with pytest.raises(TypeError, match="obstacles: expected a"):
+            ContactSolver(model, scene.solver, obstacles)
+    with pytest.raises(TypeError, match="settings: expected a ForwardSettings, got NoneType"):
+        ContactSolver(model, None, (ball,))
+    with pytest.raises(TypeError, match="model: expected a BeamModel, got NoneType"):
+        ContactSolver(None, scene.solver, (ball,))

@@ -183,3 +183,27 @@ def test_a_cable_in_a_tubes_bore_is_checked_against_the_bore():
     data["discs"] = {"at": "nodes", "radius": 0.02}
     with pytest.raises(SceneError, match=r"cables\[0\]\.in_bore: a cable guided by discs"):
         parse_scene(data)
+
+
+@pytest.fixture(scope="module")
+def rao_length_errors():
+    from ancf_opt.validation.termination import rao_errors
+    return [rao_errors(n)["length_errors_m"] for n in (20, 40, 80)]
+
+
+def test_a_tendon_ending_at_the_tip_has_its_length_at_fourth_order(rao_length_errors):
+    """Against the subsegment Cosserat rod's hole positions (validation/termination.py):
+    the distal tendon's length error falls 16x per halving (measured 4.0e-7, 2.5e-8,
+    1.6e-9 m at 20, 40, 80 elements)."""
+    distal = [abs(e[1]) for e in rao_length_errors]
+    assert distal[2] <= 5e-9
+    assert np.log2(distal[0] / distal[1]) >= 3.5 and np.log2(distal[1] / distal[2]) >= 3.5
+
+
+@pytest.mark.xfail(strict=True, reason="issue 34 item 4, open: the backbone's axial strain "
+                   "jumps by T / EA at a mid-robot termination and the C1 node takes one "
+                   "stretch (docs/model.md); the node's position, so the length, is first "
+                   "order there")
+def test_a_tendon_ending_mid_robot_has_its_length_at_fourth_order(rao_length_errors):
+    proximal = [abs(e[0]) for e in rao_length_errors]
+    assert np.log2(proximal[1] / proximal[2]) >= 3.5

@@ -416,6 +416,47 @@ def test_a_set_swapped_in_by_another_run_between_the_renames_gives_one_whole_set
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]
 
 
+def test_an_out_the_os_refuses_to_replace_is_bad_input_and_keeps_the_old_set(
+        tmp_path, monkeypatch, capsys):
+    """A read-only --out made the staged set's rename fail with PermissionError: exit 3
+    (issue 34). Simulated (the tests run as root, who may write anywhere): exit 2 naming
+    --out, the previous set in place and whole, no staging folder left."""
+    import ancf_opt.output as output
+    out = tmp_path / "out"
+    scene = tmp_path / "small.toml"
+    scene.write_text(GOOD_TOML)
+    assert main(["solve", str(scene), "--out", str(out), "--no-plot"]) == 0
+    before = (out / "result.json").read_bytes()
+    rename = os.rename
+
+    def read_only(src, dst):
+        if Path(src).name.startswith(".out.partial-"):
+            raise PermissionError(13, "Permission denied")
+        return rename(src, dst)
+
+    monkeypatch.setattr(output.os, "rename", read_only)
+    capsys.readouterr()
+    assert main(["solve", str(scene), "--out", str(out), "--no-plot"]) == 2
+    err = capsys.readouterr().err
+    assert f"--out {out}: cannot replace the result set there: Permission denied" in err
+    assert (out / "result.json").read_bytes() == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out", "small.toml"]
+
+
+@pytest.mark.parametrize("command", ["solve", "study"])
+def test_an_out_path_over_the_os_limit_is_bad_input_before_solving(tmp_path, capsys,
+                                                                   command):
+    """A --out name longer than the file system allows was an internal error (exit 3)."""
+    scene = tmp_path / "scene.toml"
+    scene.write_text(GOOD_TOML if command == "solve"
+                     else (ROOT / "problems" / "design_study.toml").read_text())
+    out = tmp_path / ("x" * 300)
+    assert main([command, str(scene), "--out", str(out)]) == 2
+    captured = capsys.readouterr()
+    assert "--out " in captured.err and "File name too long" in captured.err
+    assert "case" not in captured.out and "task" not in captured.out   # nothing solved
+
+
 # -- one writer for solve, study and bench ------------------------------------------------------
 def test_a_file_written_into_a_studys_out_during_the_run_is_not_deleted(tmp_path):
     """The study shares the solve's writer: the old set stays with the stranger's file
@@ -579,3 +620,39 @@ def test_cables_with_a_vanishing_bound_are_unreachable_not_failed():
     count = len(result.actuation)
     slack = solver.solve(target, bounds=ActuatorBounds((0.0,) * count, (0.0,) * count))
     assert result.tip_error_L == pytest.approx(slack.tip_error_L, abs=1e-7)
+
+
+# -- slow where it should be instant (issue 34) ----------------------------------------------
+def test_check_of_many_targets_builds_no_target_shape(tmp_path, monkeypatch, capsys):
+    """`check` of a scene with 10,000 targets did not finish in 200 s: it built every
+    target shape (65 ms each). Bare tips always make a target (the tip alone where the
+    rule has no curve); check no longer maps them, which this test holds it to."""
+    import tomllib
+    import ancf_opt.target as target
+    from test_fuzz import to_toml
+    data = tomllib.loads((ROOT / "problems" / "inverse_trajectory.toml").read_text())
+    data["targets"] = [{"name": f"t{k}", "tip": [0.001 * k, 0.0, 0.3]} for k in range(2000)]
+    scene = tmp_path / "many.toml"
+    scene.write_text(to_toml(data))
+
+    def no_mapping(*_, **__):
+        raise AssertionError("check mapped a target shape")
+    monkeypatch.setattr(target, "surface_nodal_coordinates", no_mapping)
+    assert main(["check", str(scene)]) == 0
+    assert "2000 targets" in capsys.readouterr().out
+
+
+def test_a_study_of_too_many_designs_is_refused_before_checking_them(monkeypatch):
+    """A cable_count sweep of 100,000 values: check ran past 200 s parsing 400,000 design
+    scenes; it is refused by its count first."""
+    import tomllib
+    import ancf_opt.study.plan as plan
+    data = tomllib.loads((ROOT / "problems" / "tendon_study.toml").read_text())
+    data["study"]["cable_count"] = list(range(1, 100_001))
+
+    def no_parse(*_, **__):
+        raise AssertionError("a design scene was parsed")
+    monkeypatch.setattr(plan, "parse_scene", no_parse)
+    with pytest.raises(SceneError, match=r"^study: 100000 cable_count x 2 cable_offset x 2 "
+                                         r"max_tension = 400000 designs, more than 10000"):
+        parse_study(data)

@@ -312,3 +312,30 @@ def test_a_failed_step_is_retried_shorter_not_repeated(make_scene, monkeypatch):
     assert result.converged and result.failed_steps >= 1
     for (u, converged), (u_next, _) in zip(attempts, attempts[1:]):
         assert converged or not np.array_equal(u, u_next)
+
+
+def test_the_centre_line_between_nodes_lies_on_the_exact_circle():
+    """BeamModel.centre_line reads the centre line anywhere (issue 34: only at nodes):
+    at the nodes it is the nodes; under a tip moment pi EI / L the exact shape is a
+    half circle of radius L / pi, which 12 points per element of 16 elements follow to
+    5e-5 of it (measured 1.6e-5: the solve's error and the interpolation's; 2.5e-4 on 8
+    elements, fourth order)."""
+    import tomllib
+    from conftest import GOOD_TOML
+    from ancf_opt.scene import build_model, load_cases, parse_scene
+    data = tomllib.loads(GOOD_TOML)
+    data["mesh"]["elements"] = 16
+    data["cases"]["values"] = [1.0]
+    scene = parse_scene(data)
+    model = build_model(scene)
+    result = ForwardSolver(model, scene.solver).solve(load_cases(scene)[0].loads)
+    assert result.converged
+    e, length = result.nodal_coordinates, scene.length
+    nodes = model.centre_line(e, np.linspace(0.0, length, 17))
+    assert np.allclose(nodes, model.node_positions(e), rtol=0, atol=1e-15)
+    points = model.centre_line(e, np.linspace(0.0, length, 193))
+    radius = length / np.pi
+    centre = points[0] - radius * np.array([0.0, 0.0, 1.0])   # it bends towards -z
+    assert np.max(np.abs(np.linalg.norm(points - centre, axis=1) - radius)) <= 5e-5 * radius
+    with pytest.raises(ValueError, match=r"arc: reference arc positions in \[0, L"):
+        model.centre_line(e, [length * 1.01])

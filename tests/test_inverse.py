@@ -230,6 +230,23 @@ def test_bad_solve_arguments_are_named(solver, call, message):
         call(solver, target)
 
 
+def test_the_python_apis_misuses_name_the_argument(solver):
+    """Issue 34's API attacks: an AttributeError, a float() error or an IndexError deep
+    in the code, now a TypeError or ValueError naming the argument."""
+    problem = solver.problem
+    with pytest.raises(TypeError, match="problem: expected an InverseProblem, got NoneType"):
+        InverseSolver(None)
+    with pytest.raises(TypeError, match="settings: expected a ForwardSettings, got dict"):
+        ForwardSolver(problem.model, settings={"max_iterations": 5})
+    with pytest.raises(TypeError, match="bounds: lower must be numbers"):
+        ActuatorBounds(("-0.1",) * 8, (0.1,) * 8)
+    with pytest.raises(ValueError, match="base: must be 3 numbers"):
+        target_shape(TipTarget((0.1, 0.0, 0.3)), np.zeros(2), HANGING, L,
+                     np.linspace(0, L, 17))
+    with pytest.raises(ValueError, match="loads"):
+        solver.forward.solve(np.zeros(3))
+
+
 def test_the_nlp_warm_start_is_an_equilibrium():
     """#2 warm-started from #1: the feasible start keeps IPOPT from the large first-step
     constraint violation that cost 117 iterations."""

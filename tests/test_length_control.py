@@ -244,3 +244,44 @@ def test_an_elastic_channel_cable_commanded_by_length_gives_the_exact_arc():
     arc_tip = (1 - tension / EA) * np.array([planar[0], -planar[2], 0.0])   # towards body y
     assert np.linalg.norm(model.tip_position(solved.forward.nodal_coordinates) - arc_tip) \
         <= 1e-9 * LENGTH
+
+
+def test_misused_length_commands_are_named_not_deep_errors():
+    """Issue 34's API attacks on length control: cable -1 commanded the last cable, 99
+    was an IndexError, "A1" an int() error, a wrong rest length was accepted, commands
+    as dicts or one cable twice ended deep in the solve (LinAlgError)."""
+    model, solver, u = three_cables()
+    rest = model.cable_lengths(model.reference_coordinates)
+    for cable in (-1, "A1", 1.0, True):
+        with pytest.raises(TypeError, match="cable: the cable's index"):
+            LengthCommand(cable, rest[0], 1e-3)
+    with pytest.raises(TypeError, match="displacement: must be a number"):
+        LengthCommand(0, rest[0], "1e-3")
+    bad = [((LengthCommand(99, rest[0], 1e-3),), ValueError, r"commands\[0\]\.cable: 99 is "
+            r"not a cable of this model \(0\.\.2\)"),
+           ((LengthCommand(0, 1.01 * rest[0], 1e-3),), ValueError,
+            r"commands\[0\]\.rest_length: .* long on the reference robot"),
+           ((LengthCommand(0, rest[0], 1e-3), LengthCommand(0, rest[0], 2e-3)), ValueError,
+            r"commands\[1\]: cable 0 is commanded twice"),
+           (({"cable": 0, "rest_length": rest[0], "displacement": 1e-3},), TypeError,
+            "commands: expected a sequence of LengthCommand")]
+    for commands, kind, message in bad:
+        with pytest.raises(kind, match=message):
+            solve_by_length(solver, zero_tensions(model, u), commands)
+
+
+def test_two_cables_through_the_same_holes_by_length_are_refused_by_name():
+    """Their lengths are one function: by length only the sum of their tensions is
+    determined (it was a singular matrix, exit 3)."""
+    data = length_scene(displacement=1e-3)
+    data["cables"].append({"offset": 0.006, "angle": 360.0, "displacement": 2e-3,
+                           "name": "twin"})
+    with pytest.raises(SceneError, match=r"cables\[1\]\.displacement: cables\[0\] runs "
+                                         r"through the same holes"):
+        parse_scene(data)
+    model, solver, u = robot([{"offset": 0.006, "tension": 1.0},
+                              {"offset": 0.006, "tension": 1.0, "name": "twin"}])
+    rest = model.cable_lengths(model.reference_coordinates)
+    with pytest.raises(ValueError, match="runs through the same holes as cable 0"):
+        solve_by_length(solver, u, (LengthCommand(0, rest[0], 1e-3),
+                                    LengthCommand(1, rest[1], 1e-3)))

@@ -164,6 +164,34 @@ def test_a_study_reports_every_bad_design():
     assert "'max_tension': -1.0" in lines[0] and "'max_tension': -2.0" in lines[1]
 
 
+def test_a_study_names_a_bad_cable_as_written_and_once():
+    """A bad key in the tendon study's cables[1] was reported at cables[3] and cables[4]
+    (after cable_count copied the cables), once per design: eight lines (issue 34)."""
+    import tomllib
+    from ancf_opt.study import parse_study
+    root = Path(__file__).resolve().parents[1]
+    data = tomllib.loads((root / "problems" / "tendon_study.toml").read_text())
+    data["cables"][1]["colour"] = "red"
+    with pytest.raises(SceneError) as raised:
+        parse_study(data)
+    assert str(raised.value) == ("study: every one of the 12 design scenes: cables[1] "
+                                 "(copied by study.cable_count).colour: unknown key")
+
+
+def test_a_study_checks_its_required_actuation_scenes_before_solving():
+    """A bad base bound that the swept bound hides in the workspace maps: the required-
+    actuation search starts from it, and failed after minutes of solving (issue 34)."""
+    import tomllib
+    from ancf_opt.study import parse_study
+    root = Path(__file__).resolve().parents[1]
+    data = tomllib.loads((root / "problems" / "tendon_study.toml").read_text())
+    data["cables"][1]["max_tension"] = -5.0
+    with pytest.raises(SceneError, match=r"^study: 4 of the 12 design scenes: cables\[1\] "
+                                         r"\(copied by study\.cable_count\)\.max_tension: "
+                                         r".*starts from the scene's own bound\)$"):
+        parse_study(data)
+
+
 # -- the first hour (issue 34): misspelt keys and unit slips -------------------------------
 def test_a_misspelt_key_is_named_with_the_key_it_was_meant_for():
     data = scene_dict()

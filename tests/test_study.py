@@ -234,3 +234,25 @@ def test_cable_sweeps_need_cables():
     data = small_study(max_tension=[1.0])
     with pytest.raises(SceneError, match=r"study.max_tension: the scene has no \[\[cables\]\]"):
         parse_study(data)
+
+
+def test_a_required_only_study_of_the_bound_alone_says_its_designs_are_one(tmp_path):
+    """Sweeping only the bound with no workspace gave identical answers and a "fraction
+    of grid reached = 0" panel without a word (issue 34): a warning, and the summary has
+    the required-actuation panel alone."""
+    import matplotlib.pyplot as plt
+    data = copy.deepcopy(SHIPPED)
+    data["study"] = {"max_moment": [0.05, 0.1], "required_actuation": True,
+                     "bisection_steps": 2}
+    with pytest.warns(RuntimeWarning, match="designs differ only in max_moment"):
+        study = parse_study(data)
+    figures = []
+    original = plt.Figure.savefig
+
+    def keep(figure, *args, **kwargs):
+        figures.append(len(figure.axes))
+        return original(figure, *args, **kwargs)
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(plt.Figure, "savefig", keep)
+        run_study(study, tmp_path, figures=True)
+    assert figures == [1]   # summary.png: one panel; no workspace.png

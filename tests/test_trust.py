@@ -306,9 +306,50 @@ def test_a_truncated_cached_library_is_rebuilt(tmp_path, monkeypatch):
     monkeypatch.setenv("ANCF_OPT_CACHE", str(tmp_path / "cache"))
     library = compile_library(_tiny_function())
     library.write_bytes(library.read_bytes()[:1000])      # a crash mid-copy
-    rebuilt = compile_library(_tiny_function())
+    with pytest.warns(RuntimeWarning, match="building it again"):
+        rebuilt = compile_library(_tiny_function())
     assert rebuilt == library and len(rebuilt.read_bytes()) > 1000
     ctypes.CDLL(str(rebuilt))
+
+
+def test_another_functions_library_under_this_ones_name_is_rebuilt(tmp_path, monkeypatch):
+    """A poisoned cache (issue 34): another function's library copied under this one's
+    name with its own checksum file was loaded (a segfault, or a singular LU from wrong
+    numbers). Its bytes hold another cache key: rebuilt, with a warning."""
+    monkeypatch.setenv("ANCF_OPT_CACHE", str(tmp_path / "cache"))
+    x = ca.SX.sym("x", 2)
+    mine = compile_library(ca.Function("same_name", [x], [ca.sin(x) * 3]))
+    theirs = compile_library(ca.Function("same_name", [x], [ca.cos(x) * 5 + x]))
+    assert mine != theirs
+    own = mine.read_bytes()
+    mine.write_bytes(theirs.read_bytes())
+    sha = mine.with_name(mine.name + ".sha256")
+    sha.write_bytes(theirs.with_name(theirs.name + ".sha256").read_bytes())
+    with pytest.warns(RuntimeWarning, match="is not the library of this function"):
+        rebuilt = compile_library(ca.Function("same_name", [x], [ca.sin(x) * 3]))
+    assert rebuilt == mine and rebuilt.read_bytes() != theirs.read_bytes()
+    assert mine.name.split("_")[-1][:-3].encode() in rebuilt.read_bytes()   # its own key
+    assert len(rebuilt.read_bytes()) == len(own)
+
+
+def test_a_first_compile_says_so_on_the_console(tmp_path, monkeypatch, capsys):
+    """A cold cache kept a first tendon-robot run busy for 86 s with nothing on screen
+    (issue 34): the command line shows one line when a run first compiles."""
+    import ancf_opt.codegen as codegen
+    from ancf_opt.cli import _show_compiling
+    monkeypatch.setenv("ANCF_OPT_CACHE", str(tmp_path / "cache"))
+    monkeypatch.setattr(codegen, "_ANNOUNCED", [])
+    for name in ("handlers", "propagate", "level"):   # restored after the test
+        monkeypatch.setattr(codegen.LOG, name, getattr(codegen.LOG, name))
+    _show_compiling()
+    compile_library(_tiny_function("first"))
+    compile_library(_tiny_function("second"))
+    lines = capsys.readouterr().out.splitlines()
+    assert lines == [f"  compiling the model's functions to C: once per model and machine, "
+                     f"then kept in {tmp_path / 'cache'} (a first run can take a minute or "
+                     f"more)"]
+    compile_library(_tiny_function("first"))   # cached: nothing to say
+    assert capsys.readouterr().out == ""
 
 
 @pytest.mark.parametrize("body, message", [

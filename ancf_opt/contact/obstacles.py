@@ -16,6 +16,8 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
+from ..arguments import positive_length, real_array
+
 
 @dataclass(frozen=True)
 class Distance:
@@ -26,6 +28,14 @@ class Distance:
     value: np.ndarray
     gradient: np.ndarray | None = None
     hessian: np.ndarray | None = None
+
+
+def _vector(value, name: str) -> tuple[float, float, float]:
+    return tuple(real_array(value, name, (3,)))
+
+
+def _set(obstacle, name: str, value) -> None:
+    object.__setattr__(obstacle, name, value)   # a frozen dataclass's checked field
 
 
 @runtime_checkable
@@ -100,6 +110,15 @@ class HalfSpace:
     name: str = "half-space"
     kind = "half-space"
 
+    def __post_init__(self) -> None:
+        _set(self, "point", _vector(self.point, "point"))
+        normal = np.array(_vector(self.normal, "normal"))
+        size = float(np.linalg.norm(normal))
+        if not size > 0:
+            raise ValueError("normal: must not be zero")
+        # Any length names the direction; a non-unit normal would scale the gap.
+        _set(self, "normal", tuple(normal / size))
+
     def distance(self, points: np.ndarray, derivatives: bool = True) -> Distance:
         n = np.asarray(self.normal)
         value = (points - np.asarray(self.point)) @ n
@@ -128,6 +147,10 @@ class Sphere:
     name: str = "sphere"
     kind = "sphere"
 
+    def __post_init__(self) -> None:
+        _set(self, "centre", _vector(self.centre, "centre"))
+        _set(self, "radius", positive_length(self.radius, "radius"))
+
     def distance(self, points: np.ndarray, derivatives: bool = True) -> Distance:
         return _ball(points - np.asarray(self.centre), self.radius, derivatives)
 
@@ -147,6 +170,11 @@ class Capsule:
     radius: float
     name: str = "capsule"
     kind = "capsule"
+
+    def __post_init__(self) -> None:
+        _set(self, "start", _vector(self.start, "start"))
+        _set(self, "end", _vector(self.end, "end"))
+        _set(self, "radius", positive_length(self.radius, "radius"))
 
     def distance(self, points: np.ndarray, derivatives: bool = True) -> Distance:
         a, b = np.asarray(self.start), np.asarray(self.end)
@@ -186,6 +214,15 @@ class Box:
                                                         (0.0, 0.0, 1.0))
     name: str = "box"
     kind = "box"
+
+    def __post_init__(self) -> None:
+        _set(self, "centre", _vector(self.centre, "centre"))
+        _set(self, "size", tuple(positive_length(v, f"size[{k}]") for k, v in
+                                 enumerate(_vector(self.size, "size"))))
+        rotation = real_array(self.rotation, "rotation", (3, 3))
+        if not np.allclose(rotation.T @ rotation, np.eye(3), atol=1e-9):
+            raise ValueError("rotation: the box's axes must be orthonormal columns")
+        _set(self, "rotation", tuple(map(tuple, rotation)))
 
     def distance(self, points: np.ndarray, derivatives: bool = True) -> Distance:
         axes = np.asarray(self.rotation)

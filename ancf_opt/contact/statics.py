@@ -36,7 +36,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..arguments import real_array
+from ..arguments import instance_of, real_array
 from ..banded import FLOOR_MARGIN
 from ..forward import ForwardResult, ForwardSolver
 from ..load_path import capped_increment, grown_increment, halved_increment
@@ -160,6 +160,12 @@ class ContactSolver:
     def __init__(self, model: BeamModel, settings: ForwardSettings,
                  obstacles: tuple[Obstacle, ...],
                  discs: tuple[tuple[float, float], ...] = ()):
+        instance_of(settings, ForwardSettings, "settings")
+        if isinstance(obstacles, (str, bytes, dict)) or not all(
+                isinstance(o, Obstacle) for o in instance_of(obstacles, (tuple, list),
+                                                             "obstacles")):
+            raise TypeError("obstacles: expected a sequence of obstacles (Sphere, Capsule, "
+                            "Box, HalfSpace)")
         self.forward = ForwardSolver(model, dataclasses.replace(settings, element="spatial"))
         self.model = self.kernel = model
         self.settings = settings

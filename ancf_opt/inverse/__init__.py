@@ -9,8 +9,8 @@ the default; the reduced-space least squares of :mod:`.reduced`; the full-space 
 """
 from .problem import (METHODS, WITH_CONTACT, ActuatorBounds, Actuation, CableActuation, InverseProblem,
                       InverseSettings, Method, Weights)
-from .result import InverseResult, NlpState, Outcome
+from .result import InverseResult, NlpState, Outcome, SecondStart
 from .solver import InverseSolver
 
-__all__ = ["METHODS", "WITH_CONTACT", "ActuatorBounds", "Actuation", "CableActuation", "InverseProblem", "InverseResult",
+__all__ = ["METHODS", "WITH_CONTACT", "ActuatorBounds", "Actuation", "CableActuation", "InverseProblem", "InverseResult", "SecondStart",
            "InverseSettings", "InverseSolver", "Method", "NlpState", "Outcome", "Weights"]

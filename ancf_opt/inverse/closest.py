@@ -3,8 +3,8 @@ min |tip(m) - target|^2 / L^2 within the bounds. A stationary end point whose ti
 of tolerance makes the target ``unreachable`` with that closest tip as its certificate;
 none, ``failed`` (:func:`.verdict.verdict`).
 
-Starts: the best answer the method found, the zero-actuation equilibrium and, where
-forward samples were given (:meth:`ClosestPoint.add_samples`) and the one nearest the
+Starts: the best answer the method found, the zero-actuation equilibrium, the previous
+answer where those found no stationary point, and, where forward samples were given (:meth:`ClosestPoint.add_samples`) and the one nearest the
 target is nearer than the closest point found from those, that sample (a stationary
 point is one of its branch of equilibria: among obstacles one actuation has equilibria on
 either side of an obstacle). With ``newton`` each start is minimized by Newton first
@@ -40,6 +40,12 @@ def reaches(problem: InverseProblem, equilibrium: Equilibrium, target: Target) -
         tip_error(problem, equilibrium, target) <= problem.settings.tip_tolerance
 
 
+CERTIFICATE_SLACK = 1e-3
+"""A stationary closest point certifies a target unreachable where its tip is within
+this fraction of the tip tolerance (1e-7 L by default) of the nearest tip any start
+found."""
+
+
 class ClosestPoint:
     """The closest-point decisions of one inverse solver: ``newton`` gives its Newton
     solver, ``reduced`` minimizes (target, start, weights, lower, upper) by the reduced
@@ -54,32 +60,49 @@ class ClosestPoint:
         self._samples: list[Equilibrium] = []
 
     def decide(self, target: Target, attempt: Attempt, lower: np.ndarray,
-               upper: np.ndarray, method: Method) -> Attempt:
-        """The attempt with the closest point found from every start (the closer end
-        point counts; both minimizers only descend, so it is never farther than the
-        attempt's)."""
+               upper: np.ndarray, method: Method,
+               anchor: Equilibrium | None = None) -> Attempt:
+        """The attempt with the closest point found from every start: the attempt's,
+        the zero-actuation equilibrium, the previous answer ``anchor`` (a warm start the
+        method left; only where those two found no stationary point) and the nearest
+        forward sample. The nearest end point counts (both
+        minimizers only descend, so it is never farther than the attempt's), unless it
+        is no stationary point and a stationary one lies within :data:`CERTIFICATE_SLACK`
+        of it: that one is the certificate (a closest point on a contact's kink is
+        certified from some starts and only approached from others)."""
         weights = self.problem.settings.weights.tip_only
-        starts = [self._zero_start(lower, upper)]
+        starts = [(False, lambda: self._zero_start(lower, upper))]
         if attempt.equilibrium.forward.converged:
-            starts.insert(0, self.equilibria.inside(attempt.equilibrium, lower, upper))
-        best = None
-        for start in starts:
+            starts.insert(0, (False, lambda: self.equilibria.inside(attempt.equilibrium,
+                                                                   lower, upper)))
+        if anchor is not None and anchor.forward is not attempt.equilibrium.forward:
+            starts.append((True, lambda: self.equilibria.inside(anchor, lower, upper)))
+        outcomes: list[ReducedOutcome] = []
+        for only_uncertified, make_start in starts:
+            nearest = min(outcomes, key=lambda o: o.tip_error_L, default=None)
+            if only_uncertified and nearest is not None and nearest.stationary:
+                break   # the previous answer only where the others found no certificate
+            start = make_start()
             if not start.forward.converged:
                 continue
-            outcome = self._from(target, start, weights, lower, upper, method)
-            if best is None or outcome.tip_error_L < best.tip_error_L:
-                best = outcome
-            if reaches(self.problem, outcome.equilibrium, target):
+            outcomes.append(self._from(target, start, weights, lower, upper, method))
+            if reaches(self.problem, outcomes[-1].equilibrium, target):
                 break
+        nearest = min(outcomes, key=lambda o: o.tip_error_L, default=None)
         sample = self._nearest_sample(target, lower, upper)
-        if sample is not None and (best is None or tip_error(self.problem, sample, target)
-                                   < best.tip_error_L):
+        if sample is not None and (nearest is None or tip_error(self.problem, sample, target)
+                                   < nearest.tip_error_L):
             outcome = self._from(target, sample, weights, lower, upper, method)
-            if best is None or outcome.tip_error_L < best.tip_error_L:
-                best = dataclasses.replace(outcome, status=f"{outcome.status} (from the "
-                                           f"nearest forward sample)")
-        if best is None:
+            outcomes.append(dataclasses.replace(outcome, status=f"{outcome.status} (from "
+                                                f"the nearest forward sample)"))
+        if not outcomes:
             return attempt
+        best = min(outcomes, key=lambda o: o.tip_error_L)
+        slack = CERTIFICATE_SLACK * self.problem.settings.tip_tolerance
+        certified = [o for o in outcomes if o.stationary
+                     and o.tip_error_L <= best.tip_error_L + slack]
+        if not best.stationary and certified:
+            best = min(certified, key=lambda o: o.tip_error_L)
         return Attempt(best.equilibrium, f"{attempt.status}; closest point: {best.status}",
                        attempt.success, attempt.iterations + best.iterations, None, best)
 

@@ -36,8 +36,14 @@ class ActuatorBounds:
     upper: tuple[float, ...]
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "lower", tuple(float(v) for v in self.lower))
-        object.__setattr__(self, "upper", tuple(float(v) for v in self.upper))
+        for side in ("lower", "upper"):
+            values = getattr(self, side)
+            if isinstance(values, (str, bytes)) or not all(
+                    isinstance(v, (int, float, np.number)) and not isinstance(v, bool)
+                    for v in np.ravel(np.asarray(values, dtype=object))):
+                raise TypeError(f"bounds: {side} must be numbers [N m or N] (-inf / inf "
+                                f"for none), got {values!r}")
+            object.__setattr__(self, side, tuple(float(v) for v in np.ravel(values)))
         if len(self.lower) != len(self.upper):
             raise ValueError("actuator bounds: lower and upper need one entry per actuator")
         for k, (lo, hi) in enumerate(zip(self.lower, self.upper)):

@@ -40,6 +40,7 @@ from typing import Callable
 
 import numpy as np
 
+from ..arguments import instance_of
 from ..contact import forward_solver
 from ..target import TargetShape
 from .closest import ClosestPoint, reaches, tip_error
@@ -62,7 +63,7 @@ class InverseSolver:
     NLP and the ISM's function on first use."""
 
     def __init__(self, problem: InverseProblem):
-        self.problem = problem
+        self.problem = instance_of(problem, InverseProblem, "problem")
         self.forward = forward_solver(problem.model, problem.forward, problem.obstacles,
                                       problem.discs)
         self.equilibria = EquilibriumMap(problem, self.forward)
@@ -144,7 +145,7 @@ class InverseSolver:
             check_time = time.perf_counter() - start
         start = time.perf_counter()
         if method != "ism" and not self._reaches(attempt.equilibrium, checked):
-            attempt = self.closest.decide(checked, attempt, lower, upper, method)
+            attempt = self.closest.decide(checked, attempt, lower, upper, method, anchor)
         if method == "newton" and not attempt.history and \
                 self._reaches(attempt.equilibrium, checked):
             attempt = self._newton_from(checked, attempt, lower, upper)

@@ -242,12 +242,13 @@ def read_targets(tables: list[Table], base, rotation, length: float) -> tuple[Ti
         target = TipTarget(tip, direction, via, t.get("name", f"target {i + 1}"),
                            parameterization)
         t.finish()
-        try:
-            control_points(target, np.array(base), np.array(rotation), length)
-        except TargetError as err:
-            # A bare tip the rule has no curve for is the tip alone (the inverse decides
-            # it); a direction or intermediate points the rule cannot honour are wrong.
-            if direction is not None or via:
+        # A bare tip always makes a target (the tip alone where the rule has no curve:
+        # the inverse decides it); a direction or intermediate points the rule cannot
+        # honour are wrong.
+        if direction is not None or via:
+            try:
+                control_points(target, np.array(base), np.array(rotation), length)
+            except TargetError as err:
                 raise SceneError(f"{key}: {err}") from None
         targets.append(target)
     return tuple(targets)

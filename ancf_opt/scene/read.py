@@ -86,6 +86,14 @@ def parse_scene(data: dict, name: str = "scene", source: str = "") -> Scene:
     cables = tuple(read_cable(t, i, length, sections, actuation == "cables",
                               "inverse" in data, discs)
                    for i, t in enumerate(cable_tables))
+    by_length = [(i, c.cable) for i, c in enumerate(cables) if c.displacement is not None]
+    for k, (i, cable) in enumerate(by_length):
+        for j, other in by_length[:k]:
+            if other.route == cable.route:
+                raise SceneError(f"cables[{i}].displacement: cables[{j}] runs through the "
+                                 f"same holes; commanded by length, the two tensions are "
+                                 f"not determined (only their sum is): command one of "
+                                 f"them by length and the other by tension")
     names = [c.cable.name for c in cables]
     for i, cable_name in enumerate(names):
         if cable_name in names[:i]:

@@ -149,33 +149,42 @@ def plot_workspaces_3d(rows: list[dict], designs: list[dict], path: Path, title:
 
 def plot_study_summary(designs: list[dict], path: Path, title: str,
                        bound: str = "max_moment", required_column: str = "required_bound_Nm",
-                       unit: str = "N m") -> None:
+                       unit: str = "N m", workspace: bool = True,
+                       required: bool = True) -> None:
     """Reached fraction against the swept actuator bound (``bound``: max_moment [N m] or
-    max_tension [N]) per design structure, and the required uniform bound per structure
-    (when computed)."""
-    fig, (left, right) = plt.subplots(1, 2, figsize=(10, 4), layout="constrained")
+    max_tension [N]) per design structure (with a ``workspace`` map), and the required
+    uniform bound per structure (where ``required`` was computed)."""
+    count = int(workspace) + int(required)
+    fig, axes = plt.subplots(1, count, figsize=(5 * count, 4), layout="constrained",
+                             squeeze=False)
+    panels = iter(axes[0])
+    left = next(panels) if workspace else None
+    right = next(panels) if required else None
     groups: dict[str, list[dict]] = {}
     for d in designs:
         key = design_label(d, skip=(bound,)).replace("\n", "; ")
         groups.setdefault(key, []).append(d)
-    for key, members in groups.items():
-        members = sorted(members, key=lambda d: d.get(bound, 0.0))
-        if bound in members[0]:
-            left.plot([d[bound] for d in members],
-                      [d["reached"] / max(d["targets"], 1) for d in members], "o-",
-                      label=key or "every design")
-    left.set_xlabel(f"actuator bound ({bound}) [{unit}]")
-    left.set_ylabel("fraction of workspace grid reached")
-    left.grid(alpha=0.3)
-    if left.get_legend_handles_labels()[0]:   # a study that does not sweep the bound has none
-        left.legend(fontsize=7)
-    names = list(groups)
-    required = [groups[k][0].get(required_column) for k in names]
-    right.bar(range(len(names)), [r if r is not None else np.nan for r in required])
-    right.set_xticks(range(len(names)), [n.replace("; ", "\n") for n in names], fontsize=7)
-    right.set_ylabel(f"required uniform bound [{unit}]")
-    right.set_title("smallest bound reaching all [[targets]]", fontsize=9)
-    right.grid(alpha=0.3, axis="y")
+    if left is not None:
+        for key, members in groups.items():
+            members = sorted(members, key=lambda d: d.get(bound, 0.0))
+            if bound in members[0]:
+                left.plot([d[bound] for d in members],
+                          [d["reached"] / max(d["targets"], 1) for d in members], "o-",
+                          label=key or "every design")
+        left.set_xlabel(f"actuator bound ({bound}) [{unit}]")
+        left.set_ylabel("fraction of workspace grid reached")
+        left.grid(alpha=0.3)
+        if left.get_legend_handles_labels()[0]:   # a study not sweeping the bound has none
+            left.legend(fontsize=7)
+    if right is not None:
+        names = list(groups)
+        needed = [groups[k][0].get(required_column) for k in names]
+        right.bar(range(len(names)), [r if r is not None else np.nan for r in needed])
+        right.set_xticks(range(len(names)), [n.replace("; ", "\n") or "every design"
+                                             for n in names], fontsize=7)
+        right.set_ylabel(f"required uniform bound [{unit}]")
+        right.set_title("smallest bound reaching all [[targets]]", fontsize=9)
+        right.grid(alpha=0.3, axis="y")
     fig.suptitle(title, fontsize=10)
     save_figure(fig, path, 120)
     plt.close(fig)

@@ -7,6 +7,8 @@ import hashlib
 import itertools
 import json
 import math
+import re
+import warnings
 from dataclasses import dataclass
 from typing import Any, Callable
 
@@ -147,6 +149,9 @@ class Workspace:
             math.cos(azimuth) * rotation[:, 1] + math.sin(azimuth) * rotation[:, 2]))
 
 
+MAX_DESIGNS = 10_000
+"""Designs a study may sweep (every one is a scene checked up front, then a task)."""
+
 MAX_TARGET_SOLVES = 200_000
 """Designs x workspace grid points a study may hold: its rows are kept in memory and
 written to study.csv (about 450 bytes a row) and study.json (about 700 bytes a row)."""
@@ -188,6 +193,25 @@ def design_scene(base: dict, design: dict) -> dict:
     return data
 
 
+def _as_written(message: str, base: dict, design: dict) -> str:
+    """A design's scene error with its cable indices as the base scene numbers them:
+    ``cable_count`` makes copies of each segment's first cable."""
+    count = design.get("cable_count")
+    if isinstance(count, bool) or not isinstance(count, int) or count < 1:
+        return message   # no copies made (or the count itself is the error)
+    segments: dict[str, int] = {}
+    for index, cable in enumerate(_cable_tables(base)):
+        segments.setdefault(str(cable.get("termination", "tip")), index)
+    sources = [first for first in segments.values() for _ in range(count)]
+
+    def source(match: re.Match) -> str:
+        k = int(match.group(1))
+        if k >= len(sources):
+            return match.group(0)
+        return f"cables[{sources[k]}] (copied by study.cable_count)"
+    return re.sub(r"cables\[(\d+)\]", source, message)
+
+
 MAX_DESIGN_ERRORS = 10
 """Most invalid designs a study's error lists one by one."""
 
@@ -211,23 +235,44 @@ def parse_study(data: dict, name: str = "study") -> Study:
         if not isinstance(values, list) or not values:
             raise SceneError(f"study.{key}: expected a non-empty list of values to sweep")
         sweeps[key] = values
+    count = math.prod(len(values) for values in sweeps.values())
+    if count > MAX_DESIGNS:
+        raise SceneError(f"study: {' x '.join(f'{len(v)} {k}' for k, v in sweeps.items())} "
+                         f"= {count} designs, more than {MAX_DESIGNS} (each is a scene to "
+                         f"check and a task to solve); sweep fewer values, or split the study")
     designs = tuple(dict(zip(sweeps, combo)) for combo in itertools.product(*sweeps.values()))
     cable_sweeps = {"max_tension", "cable_offset", "cable_count"} & set(sweeps)
     if cable_sweeps and not _cable_tables(data):
         raise SceneError(f"study.{sorted(cable_sweeps)[0]}: the scene has no [[cables]]")
-    scenes, bad = [], []
-    for design in designs:
+    scenes, bad = [], {}
+    # The required-actuation tasks search the bound from the scene's own: their scenes
+    # (each design without its swept bound) are checked here too, before any solving.
+    checked = list(designs)
+    for design in designs if required else ():
+        structure = {k: v for k, v in design.items() if k not in BOUND_KEYS.values()}
+        if structure not in checked:
+            checked.append(structure)
+    for design in checked:
         try:
-            scenes.append(parse_scene(design_scene(data, design), name=name))
+            scene = parse_scene(design_scene(data, design), name=name)
+            if design in designs:
+                scenes.append(scene)
         except SceneError as err:
-            bad.append(f"study design {design}: {err}")
+            # Named as the user wrote it (a cable copied by cable_count by its source),
+            # and once however many designs it breaks.
+            bad.setdefault(_as_written(str(err), data, design), []).append(design)
     if bad:
-        # Every bad design at once, one error line each: a user fixing a sweep should
-        # not meet them one run at a time.
-        shown = bad[:MAX_DESIGN_ERRORS]
+        # Every distinct error at once, one line each: a user fixing a sweep should not
+        # meet them one run at a time.
+        shown = [f"study design {broken[0]}: {message}" if len(broken) == 1 else
+                 f"study: {'every one' if len(broken) == len(checked) else len(broken)} of "
+                 f"the {len(checked)} design scenes: {message}"
+                 + ("" if any(b in designs for b in broken) else
+                    " (a required-actuation search, which starts from the scene's own bound)")
+                 for message, broken in list(bad.items())[:MAX_DESIGN_ERRORS]]
         if len(bad) > len(shown):
-            shown.append(f"study: {len(bad) - len(shown)} more of the {len(designs)} "
-                         f"designs are not valid scenes")
+            shown.append(f"study: {len(bad) - len(shown)} more errors in the "
+                         f"{len(checked)} design scenes")
         raise SceneError("\nerror: ".join(shown))
     scene = scenes[0]
     if scene.inverse is None:
@@ -240,6 +285,12 @@ def parse_study(data: dict, name: str = "study") -> Study:
     if workspace is None and not required:
         raise SceneError("study: nothing to compute; give study.workspace or "
                          "required_actuation = true")
+    bound = BOUND_KEYS[scene.inverse.actuation]
+    if workspace is None and len(designs) > 1 and set(sweeps) == {bound}:
+        warnings.warn(f"study: without study.workspace the {len(designs)} designs differ "
+                      f"only in {bound}, which the required-actuation search does not use "
+                      f"(it finds the bound): they share one task and one answer",
+                      RuntimeWarning, stacklevel=2)
     # The scene's name rules (a folder-safe name, or the file's stem made one) name the
     # default output folder: a stem such as ".." must not become "results/..".
     return Study(data, designs, workspace, required, steps, scene.name,

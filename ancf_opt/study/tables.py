@@ -55,9 +55,13 @@ def draw_figures(study: Study, document: dict, folder: ResultFolder) -> None:
                         title, tolerance, (scene.base_position[0], scene.base_position[2]),
                         obstacles)
     plot_study_summary(document["designs"], folder.path("summary.png"),
-                       f"{study.name}: workspace and required actuation",
+                       f"{study.name}: " + ("workspace and required actuation"
+                                            if study.workspace is not None and study.required
+                                            else "workspace" if study.workspace is not None
+                                            else "required actuation"),
                        BOUND_KEYS[study.actuation], COLUMNS[study.actuation][0],
-                       "N" if study.actuation == "cables" else "N m")
+                       "N" if study.actuation == "cables" else "N m",
+                       workspace=study.workspace is not None, required=study.required)
 
 
 def _write_csv(path: Path, rows: list[dict]) -> None:

@@ -31,8 +31,18 @@ def subsegment_tendon_tip(tendons, discs, axial_stiffness: float, bending_stiffn
     """Tip position (3,) [m] of the robot, base at the origin, body axes the structure
     axes. ``tendons``: (tension [N], termination [m] (a disc's arc position), (y, z) [m]
     its hole in every disc's section, from body y towards body z); ``discs``: the disc arc
-    positions [m], increasing, the last at the robot's tip. The entry at the base is the
-    hole's place in the base section."""
+    positions [m], increasing, the last at the robot's tip (:func:`subsegment_tendon_solution`)."""
+    poses, _ = subsegment_tendon_solution(tendons, discs, axial_stiffness, bending_stiffness,
+                                          torsional_stiffness, tolerance, max_iterations)
+    return poses[-1][0]
+
+
+def subsegment_tendon_solution(tendons, discs, axial_stiffness: float,
+                               bending_stiffness: float, torsional_stiffness: float,
+                               tolerance: float = 1e-13, max_iterations: int = 500):
+    """The robot of :func:`subsegment_tendon_tip` solved: (poses, holes), poses the
+    (position (3,) [m], rotation (3, 3)) at the base and every disc, holes[i][k] (3,) [m]
+    tendon i's hole at station k (k = 0: its place in the base section)."""
     discs = np.asarray(discs, dtype=float)
     stiffness = np.array([torsional_stiffness, bending_stiffness, bending_stiffness])
     e1 = np.array([1.0, 0.0, 0.0])
@@ -77,7 +87,7 @@ def subsegment_tendon_tip(tendons, discs, axial_stiffness: float, bending_stiffn
         x, g = np.ravel(holes), np.ravel(new)
         residual = g - x
         if np.max(np.abs(residual)) <= tolerance:
-            return poses[-1][0]
+            return poses, new
         history.append((x, residual))
         history = history[-8:]
         x_next = _anderson(history) if len(history) > 1 else g
