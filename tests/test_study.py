@@ -256,3 +256,41 @@ def test_a_required_only_study_of_the_bound_alone_says_its_designs_are_one(tmp_p
         patch.setattr(plt.Figure, "savefig", keep)
         run_study(study, tmp_path, figures=True)
     assert figures == [1]   # summary.png: one panel; no workspace.png
+
+
+@pytest.mark.slow
+def test_the_shipped_design_studys_unreachable_verdicts_are_not_beaten_by_samples():
+    """results/design_study/study.csv, as `ancf-opt study problems/design_study.toml`
+    wrote it: for every design, no forward solve at 200 random or corner moments within
+    its bounds puts the tip nearer an unreachable target than its closest tip (the 290
+    rows once decided without a solve among them, issue 34), and every reached row is
+    within the tip tolerance."""
+    with (ROOT / "results" / "design_study" / "study.csv").open() as f:
+        rows = list(csv.DictReader(f))
+    study = parse_study(SHIPPED)
+    assert len(rows) == len(study.designs) * study.workspace.size
+    for design in study.designs:
+        scene = parse_scene(design_scene(SHIPPED, design))
+        solver = InverseSolver(inverse_problem(scene))
+        problem = solver.problem
+        lower, upper = problem.actuation.bounds.arrays
+        rng = np.random.default_rng(3)
+        tips = []
+        for k in range(200):
+            moments = rng.uniform(lower, upper) if k % 2 else \
+                np.where(rng.uniform(size=lower.size) < 0.5, lower, upper)
+            forward = solver.forward.solve(problem.loads(moments))
+            if forward.converged:
+                tips.append(problem.tip(forward.nodal_coordinates))
+        tips = np.array(tips)
+        mine = [r for r in rows if json.loads(r["actuated_nodes"]) == design["actuated_nodes"]
+                and float(r["max_moment"]) == design["max_moment"]]
+        assert len(mine) == study.workspace.size
+        for row in mine:
+            point = np.array([float(row["x"]), float(row["y"]), float(row["z"])])
+            if row["outcome"] == "reached":
+                assert float(row["tip_error_L"]) <= problem.settings.tip_tolerance
+                continue
+            assert row["outcome"] == "unreachable", row
+            nearest = np.min(np.linalg.norm(tips - point, axis=1)) / scene.length
+            assert float(row["tip_error_L"]) <= nearest + 1e-9, row

@@ -292,6 +292,3 @@ class InverseSolver:
             if progress is not None:
                 progress(k, result)
         return results
-
-
-
