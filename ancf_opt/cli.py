@@ -90,7 +90,12 @@ def _solve_forward(scene, folder: ResultFolder, no_plot: bool) -> int:
               flush=True)
 
     run = run_scene(scene, progress)
+    names = [c.cable.name for c in scene.cables]
     for record in run.document["cases"]:
+        if record["slack_cables"]:
+            slack = [names[k - 1] for k in record["slack_cables"]]
+            print(f"  {record['name']}: slack (commanded longer than their path, at zero "
+                  f"tension): {', '.join(slack)}")
         if record["outer_surface_axial_strain"]:
             strain = record["outer_surface_axial_strain"]
             print(f"  {record['name']}: outer-surface axial strain {strain['min']:+.4f} .. "

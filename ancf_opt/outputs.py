@@ -154,6 +154,13 @@ FORWARD_OUTPUTS = (
 )
 """The outputs of a forward or target-shape scene."""
 
+def _trajectory(scene, run, path):
+    from .animation import animate_trajectory
+    discs = None if scene.discs is None else (scene.discs.positions, scene.discs.radii)
+    animate_trajectory(run.model, run.targets, run.results[run.document["method"]], path,
+                       f"{_inverse_title(scene)}: the trajectory", scene.obstacles, discs)
+
+
 INVERSE_OUTPUTS = (
     Output("result.json", _json, figure=False),
     Output("shapes.vtu", _vtk(_verified_shapes, _verified_contacts), figure=False),
@@ -164,6 +171,7 @@ INVERSE_OUTPUTS = (
     Output("inverse_moments.png", _moments, lambda s, run: not _cable_actuated(s, run)),
     Output("inverse_tip_error.png", _tip_error),
     Output("target.png", _targets),
+    Output("trajectory.gif", _trajectory, lambda s, run: len(run.targets) > 1),
 )
 """The outputs of an inverse scene."""
 

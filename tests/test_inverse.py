@@ -346,6 +346,9 @@ def test_cli_inverse_writes_moments_errors_and_plots(tmp_path, capsys):
     for name in ("inverse_shapes.png", "inverse_moments.png", "inverse_tip_error.png"):
         assert (out / name).stat().st_size > 0
     assert "3/3" in capsys.readouterr().out
+    from PIL import Image
+    with Image.open(out / "trajectory.gif") as animation:   # one frame per target
+        assert animation.n_frames == 3
 
 
 def test_the_papers_baseline_is_named_as_the_baseline_on_the_console(tmp_path, capsys):

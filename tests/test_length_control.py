@@ -285,3 +285,17 @@ def test_two_cables_through_the_same_holes_by_length_are_refused_by_name():
     with pytest.raises(ValueError, match="runs through the same holes as cable 0"):
         solve_by_length(solver, u, (LengthCommand(0, rest[0], 1e-3),
                                     LengthCommand(1, rest[1], 1e-3)))
+
+
+def test_the_console_names_the_slack_cables(tmp_path, capsys):
+    """Slack cables were in result.json only (issue 34): the console names them."""
+    from test_fuzz import to_toml
+    from ancf_opt.cli import main
+    data = length_scene(displacement=-1e-3, name="loose")
+    data["cables"].append({"offset": 0.006, "angle": 180.0, "displacement": 1e-3,
+                           "name": "taut"})
+    scene = tmp_path / "slack.toml"
+    scene.write_text(to_toml(data))
+    assert main(["solve", str(scene), "--out", str(tmp_path / "out"), "--no-plot"]) == 0
+    out = capsys.readouterr().out
+    assert "slack (commanded longer than their path, at zero tension): loose\n" in out

@@ -74,3 +74,47 @@ def test_the_follower_force_is_the_same_on_every_back_end():
     load_matrix = vm.load_matrix(vm.nodal_coordinates(p))
     unloaded = vm.residual(p, np.zeros_like(u))
     assert np.max(np.abs(unloaded - load_matrix @ u - residual)) <= 1e-12 * scale
+
+
+def _tip_section_frame(e: np.ndarray) -> np.ndarray:
+    """(3, 3) columns t, n2, n3 of the tip node's section frame (element.section_frame)."""
+    from ancf_opt.element import section_frame
+    tip = np.asarray(e)[-12:]
+    return np.column_stack([np.array(v, dtype=float).ravel()
+                            for v in section_frame(tip[3:6], tip[6:9], tip[9:12])])
+
+
+def test_a_moment_that_follows_the_section_is_the_structure_moment_of_its_turned_axes():
+    """loads[].frame = "section" for a moment (issue 34: forces only). A tip moment with
+    a torsion and two bending components along the deformed tip section's (t, n2, n3):
+    its equilibrium is one of the structure-frame moment R_tip m, R_tip the tip section's
+    frame there, solved as an ordinary fixed moment from the straight robot (the same
+    configuration to 1e-10 L); and a bending moment about n2 alone in the plane of the
+    robot is the fixed moment about body y to round-off (the axis does not turn)."""
+    import tomllib
+    from conftest import GOOD_TOML
+    from ancf_opt.forward import ForwardSolver
+    from ancf_opt.scene import build_model, load_cases, parse_scene
+
+    def solved(direction, frame, magnitude=1.0):
+        data = tomllib.loads(GOOD_TOML)
+        data["mesh"] = {"elements": 8, "planar": False}
+        data["cases"]["values"] = [1.0]
+        data["loads"][0].update(direction=list(direction), frame=frame, magnitude=magnitude,
+                                unit="EI/L")
+        scene = parse_scene(data)
+        model = build_model(scene)
+        result = ForwardSolver(model, scene.solver).solve(load_cases(scene)[0].loads)
+        assert result.converged, result.status
+        return result.nodal_coordinates, scene.length
+
+    m = np.array([0.3, 0.8, 0.5])
+    follower, length = solved(m, "section", float(np.linalg.norm(m)))
+    fixed_axes = _tip_section_frame(follower) @ m
+    fixed, _ = solved(fixed_axes, "structure", float(np.linalg.norm(fixed_axes)))
+    assert np.max(np.abs(follower[-12:-9] - fixed[-12:-9])) <= 1e-10 * length
+    turned, _ = solved(m, "body", float(np.linalg.norm(m)))
+    assert np.max(np.abs(follower[-12:-9] - turned[-12:-9])) > 1e-3 * length   # it follows
+    in_plane, _ = solved((0.0, 1.0, 0.0), "section")
+    about_y, _ = solved((0.0, 1.0, 0.0), "body")
+    assert np.max(np.abs(in_plane - about_y)) <= 1e-12

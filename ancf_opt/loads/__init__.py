@@ -14,12 +14,13 @@ from .base import Batch, Block, ConstantBlock, ElementPoint, Load, Mesh, NotPlan
 from .cable import CableLoad
 from .force import PointForce
 from .gravity import Gravity, gravity_generalized_forces
-from .moment import MOMENT_FRAMES, Moment, MomentFrame, angular_velocity, \
+from .moment import MOMENT_FRAMES, Moment, MomentFrame, SectionMoment, angular_velocity, \
     velocity_transformation_function
 from .section_force import SectionForce
 
 __all__ = ["Batch", "Block", "CableLoad", "ConstantBlock", "ElementPoint", "Gravity", "Load", "MOMENT_FRAMES",
            "Mesh", "Moment", "MomentFrame", "NotPlanar", "PointForce", "SectionForce",
+           "SectionMoment",
            "TermFunctions", "angular_velocity", "batch_blocks", "gravity_generalized_forces",
            "unit_direction", "velocity_transformation_function"]
 

@@ -26,9 +26,9 @@ def read_load(t: Table, index: int, n_elements: int) -> LoadSpec:
     magnitude = t.get("magnitude")
     unit = t.get("unit")
     frame = t.get("frame")
-    if frame == "section" and kind != "force":
-        raise SceneError(f"{key}.frame: section is for forces only; choose body or structure "
-                         f"for a {kind}")
+    if frame == "section" and kind == "gravity":
+        raise SceneError(f"{key}.frame: section is for forces and moments; choose body or "
+                         f"structure for gravity")
     node = element = None
     xi = y = z = 0.0
     if kind != "gravity":

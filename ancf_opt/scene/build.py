@@ -11,7 +11,8 @@ from ..cross_section import average_second_moment
 from ..forward import ForwardSolver
 from ..element import COORDINATES_PER_NODE, straight_nodal_coordinates
 from ..inverse import Actuation, CableActuation, InverseProblem
-from ..loads import CableLoad, Gravity, Load, Moment, PointForce, SectionForce, unit_direction
+from ..loads import (CableLoad, Gravity, Load, Moment, PointForce, SectionForce, SectionMoment,
+                     unit_direction)
 from ..model import BeamModel
 from ..target import TargetShape, target_shape
 from .spec import COORDINATE_NAMES, LoadCase, LoadSpec, Scene, SceneError
@@ -137,7 +138,7 @@ def _load(spec: LoadSpec, scene: Scene) -> Load:
         return Gravity(_disc_masses(scene))
     element, xi = _load_location(spec, n_elements)
     if spec.kind == "moment":
-        return Moment(element, xi)
+        return SectionMoment(element, xi) if spec.frame == "section" else Moment(element, xi)
     force = SectionForce if spec.frame == "section" else PointForce
     return force(element, xi, spec.y, spec.z)
 

@@ -129,7 +129,7 @@ SCENE_KEYS: tuple[Key, ...] = (
         "unit of magnitude: 1 is N, N m or m/s^2; EI of element 1"),
     Key("loads[].frame", "string", "", "body", LOAD_FRAMES,
         "frame of direction: the base's body frame, the structure frame, or the deformed "
-        "section's (t, n2, n3): a force that follows the section (forces only)"),
+        "section's (t, n2, n3): a force or moment that follows the section (not gravity)"),
     Key("loads[].node", "integer or \"tip\"", "", Described("(element and xi instead)"), "1..elements+1",
         "node the load acts at (force, moment)"),
     Key("loads[].element", "integer", "", Described(REQUIRED + " without node"), "1..elements",
@@ -179,7 +179,8 @@ SCENE_KEYS: tuple[Key, ...] = (
         Described(REQUIRED + " when the cables actuate, else inf"), "(0, 1e12]",
         "tension limit: the inverse keeps 0 <= T <= max_tension (pull-only)"),
     Key("cables[].scaled", "bool", "", True, "true, false",
-        "multiply the tension by the case parameter"),
+        "multiply the tension, or the displacement of a cable commanded by length, by the "
+        "case parameter"),
     Key("obstacles[].kind", "string", "", REQUIRED, OBSTACLE_KIND_NAMES,
         "a rigid obstacle the robot's surface may touch but not enter (frictionless): the "
         "solid side of a plane, a ball, a capsule (a cylinder with round ends: a post or a "
@@ -206,9 +207,13 @@ SCENE_KEYS: tuple[Key, ...] = (
         "a rotation (orthonormal, det +1)", "a box: its columns are the box's axes in the "
         "structure frame"),
     Key("cases.parameter", "string", "", "scale", "any", "name of the load parameter (e.g. lambda)"),
-    Key("cases.values", "list of numbers", "-", [1.0], "finite", "one load case per value"),
-    Key("targets[].tip", "3 numbers", "m", REQUIRED, "within L of the base (anywhere in 3D)",
-        "tip target", read_as="point"),
+    Key("cases.values", "list of numbers", "-", [1.0], "finite",
+        "one load case per value: every scaled load, tension and length command times it"),
+    Key("targets[].tip", "3 numbers", "m", REQUIRED,
+        "anywhere in 3D (with a tip_direction or intermediate_points: where the curve rule "
+        "makes a curve of length L)",
+        "tip target; a bare tip the rule has no curve for (on the axis short of L, beyond L) "
+        "is the tip alone, decided by the inverse", read_as="point"),
     Key("targets[].tip_direction", "3 numbers", "-", Described("the circular arc's"), "not zero",
         "tangent at the tip of the target curve"),
     Key("targets[].intermediate_points", "list of 3 numbers", "m", [], "|x_i| <= 1e6",
