@@ -156,7 +156,7 @@ def test_ctrl_c_stops_promptly_and_keeps_the_previous_result_set(tmp_path, metho
     first = _solve_process(scene, out)
     assert first.wait(timeout=300) == 0
     previous = {name: (out / name).read_bytes() for name in _complete_set(out)}
-    assert "result.json" in previous and len(previous) == 6   # json, 4 figures, vtu
+    assert "result.json" in previous and len(previous) == 7   # json, 4 figures, gif, vtu
     for delay in (0.0, 0.1, 0.2, 0.3, 0.5, 0.9, 1.5, 2.2, 3.0):   # imports, build, solve, exit
         run = _interruptible_solve(scene, out)
         time.sleep(delay)
