@@ -426,3 +426,9 @@ def test_a_contact_solver_given_the_wrong_arguments_names_them():
         ContactSolver(model, None, (ball,))
     with pytest.raises(TypeError, match="model: expected a BeamModel, got NoneType"):
         ContactSolver(None, scene.solver, (ball,))
+    # A disc beyond the robot and an obstacle through it were solved as unconverged.
+    with pytest.raises(ValueError, match=r"discs\[0\]: \(arc position in \(0, L = 0\.4\] m"):
+        ContactSolver(model, scene.solver, (ball,), discs=((0.5, 0.01),))
+    with pytest.raises(ValueError, match="obstacles: 'through' cuts 0.03 m into the straight "
+                                         "reference robot"):
+        ContactSolver(model, scene.solver, (Sphere((0.2, 0.0, 0.0), 0.02, "through"),))

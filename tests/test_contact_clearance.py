@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 from scipy.optimize import minimize_scalar
 
-from ancf_opt.contact import Box, Capsule, ContactSolver, HalfSpace, Sphere, element_minima
-from ancf_opt.contact.candidates import centre_line_points, penetrations
+from ancf_opt.contact import Box, Capsule, HalfSpace, Sphere, element_minima
+from ancf_opt.contact.candidates import centre_line_points, default_candidates, penetrations
 from ancf_opt.contact.clearance import CandidateBounds, clearance
 from ancf_opt.forward import ForwardSolver
 from ancf_opt.scene import build_model, load_cases, parse_scene, scene_solver
@@ -43,6 +43,12 @@ def bent():
     return model, result.free_coordinates
 
 
+def _candidates(model):
+    """The contact solver's default candidates (obstacles the straight robot passes
+    through make no ContactSolver: these tests need only the candidates)."""
+    return default_candidates(model, parse_scene(scene_dict()).solver.contact_points, ())
+
+
 @pytest.mark.parametrize("obstacle", OBSTACLES)
 def test_the_distance_alone_is_the_distance_with_its_derivatives(obstacle):
     points = np.random.default_rng(5).uniform(-0.4, 0.4, (300, 3))
@@ -53,8 +59,7 @@ def test_the_distance_alone_is_the_distance_with_its_derivatives(obstacle):
 
 def test_every_elements_bound_is_below_its_smallest_gap(bent):
     model, p = bent
-    solver = ContactSolver(model, parse_scene(scene_dict()).solver, tuple(OBSTACLES))
-    bounds = CandidateBounds.build(model, solver.candidates)
+    bounds = CandidateBounds.build(model, _candidates(model))
     e = model.nodal_coordinates(p)
     full = element_minima(model, e, tuple(OBSTACLES))
     lower = bounds.lower(model, bounds.gaps(model, e, tuple(OBSTACLES)))
@@ -69,12 +74,12 @@ def test_clearance_projects_what_matters_and_agrees_with_the_full_projection(ben
     the smallest gap (with ``smallest``) is the full projection's to round-off."""
     model, p = bent
     obstacles = tuple(OBSTACLES)
-    solver = ContactSolver(model, parse_scene(scene_dict()).solver, obstacles)
-    bounds = CandidateBounds.build(model, solver.candidates)
-    found = clearance(model, bounds, obstacles, p, solver.gap_tolerance, smallest)
+    bounds = CandidateBounds.build(model, _candidates(model))
+    tolerance = parse_scene(scene_dict()).solver.gap_tolerance * LENGTH
+    found = clearance(model, bounds, obstacles, p, tolerance, smallest)
     full = element_minima(model, model.nodal_coordinates(p), obstacles, smallest=smallest,
                           refine_below=0.05 * model.properties[:, 0])
-    assert found.insertions == penetrations(model, full, solver.gap_tolerance)
+    assert found.insertions == penetrations(model, full, tolerance)
     assert len(found.insertions) > 0   # the robot passes through some of them
     if smallest:
         assert np.min(found.minima.gap) == pytest.approx(np.min(full.gap), abs=1e-14)

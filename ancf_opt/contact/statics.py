@@ -160,12 +160,7 @@ class ContactSolver:
     def __init__(self, model: BeamModel, settings: ForwardSettings,
                  obstacles: tuple[Obstacle, ...],
                  discs: tuple[tuple[float, float], ...] = ()):
-        instance_of(settings, ForwardSettings, "settings")
-        if isinstance(obstacles, (str, bytes, dict)) or not all(
-                isinstance(o, Obstacle) for o in instance_of(obstacles, (tuple, list),
-                                                             "obstacles")):
-            raise TypeError("obstacles: expected a sequence of obstacles (Sphere, Capsule, "
-                            "Box, HalfSpace)")
+        _check_arguments(model, settings, obstacles, discs)
         self.forward = ForwardSolver(model, dataclasses.replace(settings, element="spatial"))
         self.model = self.kernel = model
         self.settings = settings
@@ -179,6 +174,7 @@ class ContactSolver:
         self._step = ContactNewton(model, self.forward, settings, self.obstacles,
                                    self.gap_tolerance, self.length_scale,
                                    1e-3 * self.gap_tolerance)
+        _check_clear(self)
 
     def force_scale(self, u: np.ndarray) -> float:
         return self.forward.force_scale(u)
@@ -388,3 +384,33 @@ class ContactSolver:
                                 self.force_scale(result.loads), self.length_scale,
                                 NEAR * self.length_scale,
                                 result.factorization if reuse_factorization else None)
+
+
+def _check_arguments(model, settings, obstacles, discs) -> None:
+    """TypeError or ValueError naming the argument of a :class:`ContactSolver`."""
+    instance_of(settings, ForwardSettings, "settings")
+    if isinstance(obstacles, (str, bytes, dict)) or not all(
+            isinstance(o, Obstacle) for o in instance_of(obstacles, (tuple, list),
+                                                         "obstacles")):
+        raise TypeError("obstacles: expected a sequence of obstacles (Sphere, Capsule, "
+                        "Box, HalfSpace)")
+    length = float(np.sum(instance_of(model, BeamModel, "model").properties[:, 0]))
+    for k, (arc, radius) in enumerate(discs):
+        if not (0 < arc <= length * (1 + 1e-12) and 0 < radius < math.inf):
+            raise ValueError(f"discs[{k}]: (arc position in (0, L = {length:g}] m, "
+                             f"radius > 0 m), got ({arc!r}, {radius!r})")
+
+
+def _check_clear(solver: ContactSolver) -> None:
+    """ValueError naming the first obstacle that cuts into the reference robot (its
+    backbone or a disc) by more than the gap tolerance: no equilibrium starts there
+    (the scene refuses it; from Python it was solved as unconverged)."""
+    p = solver.model.free_coordinates(solver.model.reference_coordinates)
+    start = solver._clearance(p, smallest=True)
+    gaps = np.vstack([start.minima.gap, solver._bounds.gaps(
+        solver.model, solver.model.reference_coordinates, solver.obstacles)])
+    worst = np.min(gaps, axis=0)
+    for obstacle, gap in zip(solver.obstacles, worst):
+        if gap < -solver.gap_tolerance:
+            raise ValueError(f"obstacles: {obstacle.name!r} cuts {-gap:.3g} m into the "
+                             f"straight reference robot; move it clear of the robot")
