@@ -330,4 +330,5 @@ def breakdown_table(report: dict) -> list[str]:
                             *[f"{n} [ms / it.]" for n in names]], rows)]
 
 
-TABLES = (rate_table, targets_table, answers_table, second_start_table, convergence_table, breakdown_table)
+TABLES = (rate_table, targets_table, answers_table, second_start_table, convergence_table,
+          breakdown_table)

@@ -12,5 +12,6 @@ from .problem import (METHODS, WITH_CONTACT, ActuatorBounds, Actuation, CableAct
 from .result import InverseResult, NlpState, Outcome, SecondStart
 from .solver import InverseSolver
 
-__all__ = ["METHODS", "WITH_CONTACT", "ActuatorBounds", "Actuation", "CableActuation", "InverseProblem", "InverseResult", "SecondStart",
-           "InverseSettings", "InverseSolver", "Method", "NlpState", "Outcome", "Weights"]
+__all__ = ["METHODS", "WITH_CONTACT", "ActuatorBounds", "Actuation", "CableActuation",
+           "InverseProblem", "InverseResult", "SecondStart", "InverseSettings",
+           "InverseSolver", "Method", "NlpState", "Outcome", "Weights"]

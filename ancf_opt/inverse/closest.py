@@ -4,14 +4,17 @@ of tolerance makes the target ``unreachable`` with that closest tip as its certi
 none, ``failed`` (:func:`.verdict.verdict`).
 
 Starts: the best answer the method found, the zero-actuation equilibrium, the previous
-answer where those found no stationary point, and, where forward samples were given (:meth:`ClosestPoint.add_samples`) and the one nearest the
-target is nearer than the closest point found from those, that sample (a stationary
-point is one of its branch of equilibria: among obstacles one actuation has equilibria on
-either side of an obstacle). With ``newton`` each start is minimized by Newton first
-(:mod:`.newton` with the tip's distance as its objective: a contact on its verge is
-held there as a constraint of the step, so a closest point at a kink of the equilibrium
-map is decided, where the trust region's one Jacobian stalls), else, or where Newton
-does not converge, by the reduced method's trust region.
+answer where those found no stationary point, and, where forward samples were given
+(:meth:`ClosestPoint.add_samples`) and the one nearest the target is nearer than the
+closest point found from those, that sample (a stationary point is one of its branch of
+equilibria: among obstacles one actuation has equilibria on either side of an
+obstacle). A stationary point with a direction of negative curvature on the free
+actuators is a saddle, no certificate: the search goes on down that direction. With
+``newton`` each start is minimized by Newton first (:mod:`.newton` with the tip's
+distance as its objective: a contact on its verge is held there as a constraint of the
+step, so a closest point at a kink of the equilibrium map is decided, where the trust
+region's one Jacobian stalls), else, or where Newton does not converge, by the reduced
+method's trust region.
 """
 from __future__ import annotations
 
@@ -65,11 +68,11 @@ class ClosestPoint:
         """The attempt with the closest point found from every start: the attempt's,
         the zero-actuation equilibrium, the previous answer ``anchor`` (a warm start the
         method left; only where those two found no stationary point) and the nearest
-        forward sample. The nearest end point counts (both
-        minimizers only descend, so it is never farther than the attempt's), unless it
-        is no stationary point and a stationary one lies within :data:`CERTIFICATE_SLACK`
-        of it: that one is the certificate (a closest point on a contact's kink is
-        certified from some starts and only approached from others)."""
+        forward sample. The nearest end point counts (both minimizers only descend, so
+        it is never farther than the attempt's), unless it is no stationary point and a
+        stationary one lies within :data:`CERTIFICATE_SLACK` of it: that one is the
+        certificate (a closest point on a contact's kink is certified from some starts
+        and only approached from others)."""
         weights = self.problem.settings.weights.tip_only
         starts = [(False, lambda: self._zero_start(lower, upper))]
         if attempt.equilibrium.forward.converged:
@@ -125,8 +128,8 @@ class ClosestPoint:
             if isinstance(outcome, ReducedOutcome):
                 return outcome
             status, last = outcome
-            if reaches(self.problem, last, target) or tip_error(
-                    self.problem, last, target) < tip_error(self.problem, start, target):
+            if last.forward.converged and (reaches(self.problem, last, target) or tip_error(
+                    self.problem, last, target) < tip_error(self.problem, start, target)):
                 # Newton's last iterate is the nearer start (a target reached where the
                 # closest points form a manifold: its scaled residual cannot fall).
                 start = self.equilibria.with_sensitivity(last)

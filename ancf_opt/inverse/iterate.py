@@ -104,9 +104,11 @@ class Iterates:
         return Iterate(x, equilibrium, derivatives, objective.constraint(p),
                        s[objective.tip_rows] / objective.length, f,
                        s.T @ coordinate_gradient + effort, coordinate_gradient, exact,
-                       float(np.max(np.abs(s.T) @ np.abs(coordinate_gradient) + np.abs(effort))))
+                       float(np.max(np.abs(s.T) @ np.abs(coordinate_gradient)
+                                    + np.abs(effort))))
 
-    def hessian(self, objective: NewtonObjective, point: Iterate, nu: np.ndarray) -> np.ndarray:
+    def hessian(self, objective: NewtonObjective, point: Iterate,
+                nu: np.ndarray) -> np.ndarray:
         """The exact Hessian of f + nu . c at the point (n_act, n_act): nu the tip's
         multipliers, or the tip's and the verge rows'."""
         started = time.perf_counter()
@@ -136,7 +138,8 @@ class Iterates:
         self.times.step += time.perf_counter() - started
         return "the actuators' active set did not settle" if quadratic is None else quadratic
 
-    def trial(self, objective: NewtonObjective, point: Iterate, x: np.ndarray) -> Iterate | ForwardResult:
+    def trial(self, objective: NewtonObjective, point: Iterate,
+              x: np.ndarray) -> Iterate | ForwardResult:
         """The iterate at x, continued from the point; where its forward solve fails,
         that solve (its load factor is how far it got from the point's actuation)."""
         equilibrium = self.equilibria.near(x * self.problem.moment_scale, point.equilibrium)

@@ -202,7 +202,8 @@ class NewtonSolver:
         (the point is a closest point, not a saddle)."""
         scale = self.problem.moment_scale
         objective = NewtonObjective(self.problem, target_coordinates, weights, closest=True)
-        point = self.iterates.at(objective, equilibrium.moments / scale, equilibrium, exact=True)
+        point = self.iterates.at(objective, equilibrium.moments / scale, equilibrium,
+                                 exact=True)
         lower_point = self.iterates.descent(objective, point, lower / scale, upper / scale)
         return None if lower_point is None else lower_point.equilibrium
 
@@ -239,7 +240,8 @@ class NewtonSolver:
         if on_verge.any():
             hold = point.derivatives.hold
             hold[crossing[on_verge]] ^= True
-            flipped = self.iterates.at(objective, point.x, point.equilibrium, point.exact, hold)
+            flipped = self.iterates.at(objective, point.x, point.equilibrium, point.exact,
+                                       hold)
             solved = self.iterates.model_step(objective, flipped, nu, lb, ub)
             if isinstance(solved, str):
                 return point, step, violation
@@ -276,7 +278,8 @@ class NewtonSolver:
             violation - float(np.sum(np.abs(point.c + point.jacobian @ step.d))))
         alpha, folded = 1.0, ""
         for trial_number in range(BACKTRACKS):
-            trial = self.iterates.trial(objective, point, np.clip(point.x + alpha * step.d, lb, ub))
+            trial = self.iterates.trial(objective, point,
+                                        np.clip(point.x + alpha * step.d, lb, ub))
             if not isinstance(trial, Iterate):
                 folded = trial.status
                 alpha *= min(0.5, FOLD_BACKTRACK * trial.load_factor)
@@ -301,7 +304,8 @@ class NewtonSolver:
             return None
         correction = np.zeros(point.x.size)
         correction[free] = -np.linalg.lstsq(point.jacobian[:, free], trial.c, rcond=None)[0]
-        return self.iterates.trial(objective, point, np.clip(point.x + step.d + correction, lb, ub))
+        return self.iterates.trial(objective, point,
+                                   np.clip(point.x + step.d + correction, lb, ub))
 
     def _outcome(self, equilibrium, converged, infeasible, status, iterations, before,
                  history) -> NewtonOutcome:
