@@ -13,6 +13,7 @@ from .contact.drawing import draw_contact_2d
 from .element import AXES
 from .model import BeamModel
 from .output import write_atomically
+from .plots import draw_discs_2d
 from .target import TargetShape
 
 MAX_FRAMES = 120
@@ -59,7 +60,7 @@ def animate_trajectory(model: BeamModel, targets: list[TargetShape], results: li
             for path_points in _cable_paths(model, e):
                 ax.plot(path_points[:, i], path_points[:, j], lw=0.8, alpha=0.8)
             if discs is not None:
-                _draw_discs(ax, model, e, discs, (i, j))
+                draw_discs_2d(ax, model, e, discs, (i, j))
             ax.plot(lines[k][:, i], lines[k][:, j], "k-", lw=2.2, label="robot")
             ax.plot(goals[:, i], goals[:, j], ".", color="0.6", ms=5, label="targets")
             ax.plot(tips[:k + 1, i], tips[:k + 1, j], "-", color="tab:blue", lw=0.8,
@@ -89,20 +90,3 @@ def animate_trajectory(model: BeamModel, targets: list[TargetShape], results: li
 def _cable_paths(model: BeamModel, e: np.ndarray) -> list[np.ndarray]:
     from .cables import cable_paths
     return cable_paths(model, e) if model.cables else []
-
-
-def _draw_discs(ax, model: BeamModel, e: np.ndarray,
-                discs: tuple[np.ndarray, np.ndarray], axes: tuple[int, int]) -> None:
-    """Each disc as its diameter in the plot plane: a segment through the centre line,
-    normal to the tangent's projection."""
-    positions, radii = (np.asarray(v, dtype=float) for v in discs)
-    centres = model.centre_line(e, positions)
-    ahead = model.centre_line(e, np.minimum(positions + 1e-4 * model.length, model.length))
-    behind = model.centre_line(e, np.maximum(positions - 1e-4 * model.length, 0.0))
-    i, j = axes
-    for centre, tangent, radius in zip(centres, ahead - behind, radii):
-        t = np.array([tangent[i], tangent[j]])
-        t /= max(np.linalg.norm(t), 1e-300)
-        normal = np.array([-t[1], t[0]]) * radius
-        ax.plot([centre[i] - normal[0], centre[i] + normal[0]],
-                [centre[j] - normal[1], centre[j] + normal[1]], "-", color="0.35", lw=1.2)

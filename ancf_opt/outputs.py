@@ -51,7 +51,7 @@ def _vtk(shapes, contacts):
 def _shapes(scene, run, path):
     from .plots import plot_shapes
     plot_shapes(run.shapes, _lengths(run), path, f"{scene.name}: deformed shapes ({_what(scene)})",
-                scene.obstacles, run.contacts)
+                scene.obstacles, run.contacts, run.model, _discs(scene))
 
 
 def _shapes_3d(scene, run, path):
@@ -99,7 +99,8 @@ def _inverse_title(scene: Scene) -> str:
 def _inverse_shapes(scene, run, path):
     from .plots import plot_inverse_shapes
     plot_inverse_shapes(run.model, run.targets, run.results, path,
-                        f"{_inverse_title(scene)}: forward-verified shapes", scene.obstacles)
+                        f"{_inverse_title(scene)}: forward-verified shapes", scene.obstacles,
+                        _discs(scene))
 
 
 def _cables(scene, run, path):
@@ -154,11 +155,16 @@ FORWARD_OUTPUTS = (
 )
 """The outputs of a forward or target-shape scene."""
 
+def _discs(scene):
+    """(arc positions, radii) [m] of the scene's spacer discs, or None."""
+    return None if scene.discs is None else (scene.discs.positions, scene.discs.radii)
+
+
 def _trajectory(scene, run, path):
     from .animation import animate_trajectory
-    discs = None if scene.discs is None else (scene.discs.positions, scene.discs.radii)
     animate_trajectory(run.model, run.targets, run.results[run.document["method"]], path,
-                       f"{_inverse_title(scene)}: the trajectory", scene.obstacles, discs)
+                       f"{_inverse_title(scene)}: the trajectory", scene.obstacles,
+                       _discs(scene))
 
 
 INVERSE_OUTPUTS = (

@@ -34,11 +34,13 @@ def centre_line_points(e: np.ndarray, lengths: np.ndarray, per_element: int = 8)
 
 
 def plot_shapes(shapes: list[tuple[str, np.ndarray]], lengths: np.ndarray, path: Path,
-                title: str, obstacles: tuple = (), contacts: list | None = None) -> None:
+                title: str, obstacles: tuple = (), contacts: list | None = None,
+                model: BeamModel | None = None, discs=None) -> None:
     """Deformed centre lines of all cases in their plane of largest extent, tip frames
     drawn as the unit tangent (r_x) and the in-plane cross-section gradient; the
     obstacles' sections with that plane and the contact forces (``contacts``, one
-    :class:`.contact.ContactState` or None per shape) as arrows."""
+    :class:`.contact.ContactState` or None per shape) as arrows; the spacer discs
+    (``discs``: arc positions and radii [m], with the ``model``) as their diameters."""
     curves = [(name, centre_line_points(e, lengths), e) for name, e in shapes]
     i, j = _plane_axes([c for _, c, _ in curves])
     arrow = 0.08 * float(np.sum(lengths))
@@ -47,6 +49,8 @@ def plot_shapes(shapes: list[tuple[str, np.ndarray]], lengths: np.ndarray, path:
                     float(np.sum(lengths)))
     for name, curve, e in curves:
         (line,) = ax.plot(curve[:, i], curve[:, j], lw=2, label=short_label(name))
+        if model is not None:
+            draw_discs_2d(ax, model, e, discs, (i, j), line.get_color())
         nodes = e.reshape(-1, COORDINATES_PER_NODE)
         ax.plot(nodes[:, i], nodes[:, j], ".", color=line.get_color(), ms=4)
         tip = nodes[-1]
@@ -58,6 +62,9 @@ def plot_shapes(shapes: list[tuple[str, np.ndarray]], lengths: np.ndarray, path:
                         xytext=(tip[i], tip[j]),
                         arrowprops={"arrowstyle": "->", "color": line.get_color(),
                                     "linestyle": style})
+    # The tip arrows' meaning, once for all cases.
+    ax.plot([], [], "k-", lw=0.8, label="tip: tangent r_x (arrow)")
+    ax.plot([], [], "k--", lw=0.8, label="tip: section gradient in the plane (dashed)")
     _draw_base(ax, shapes[0][1], i, j)
     _finish(fig, ax, (i, j), path, title)
 
@@ -212,9 +219,10 @@ def plot_targets(targets: list[TargetShape], lengths: np.ndarray, path: Path,
 
 def plot_inverse_shapes(model: BeamModel, targets: list[TargetShape],
                         results: dict[str, list], path: Path, title: str,
-                        obstacles: tuple = ()) -> None:
+                        obstacles: tuple = (), discs=None) -> None:
     """Forward-verified shapes per method with the tip targets (paper Fig. 12c), the
-    obstacles' sections and the contact forces."""
+    obstacles' sections, the contact forces and the spacer discs (``discs``: arc
+    positions and radii [m]) as their diameters."""
     lengths = model.properties[:, 0]
     fig, axes = plt.subplots(1, len(results), figsize=(5.2 * len(results), 5.0),
                              squeeze=False, layout="constrained")
@@ -229,11 +237,12 @@ def plot_inverse_shapes(model: BeamModel, targets: list[TargetShape],
         for result, curve, colour, tip in zip(rs, curves[method], colours, tips):
             ax.plot(curve[:, i], curve[:, j], color=colour, lw=1.5,
                     ls="-" if result.reached else ":", label=result.name)
+            draw_discs_2d(ax, model, result.forward.nodal_coordinates, discs, (i, j), colour)
             ax.plot(tip[i], tip[j], "x", color=colour, ms=7, mew=2)
         _draw_base(ax, rs[0].forward.nodal_coordinates, i, j)
         reached = sum(r.reached for r in rs)
         ax.set_title(f"{method}: {reached}/{len(rs)} reached (x: its target; dotted: not "
-                     f"reached)", fontsize=9)
+                     f"reached)\n{_projection((i, j))}", fontsize=9)
         ax.set_xlabel(f"{AXES[i]} [m]")
         ax.set_ylabel(f"{AXES[j]} [m]")
         ax.set_aspect("equal", adjustable="datalim")
@@ -276,7 +285,10 @@ def plot_inverse_tip_error(results: dict[str, list], tolerance: float, path: Pat
         ax.semilogy(range(1, len(rs) + 1), [max(r.tip_error_L, 1e-12) for r in rs], "o-",
                     label=method)
     ax.axhline(tolerance, color="k", ls="--", lw=0.8, label="tip tolerance")
-    ax.set_xticks(range(1, len(next(iter(results.values()))) + 1))
+    # The targets by their names, as the cable and moment plots and result.json name them.
+    names = [r.name for r in next(iter(results.values()))]
+    ax.set_xticks(range(1, len(names) + 1), names, rotation=45 if len(names) > 8 else 0,
+                  fontsize=7)
     ax.set_xlabel("target")
     ax.set_ylabel("forward-verified tip error / L")
     ax.grid(alpha=0.3, which="both")
@@ -364,3 +376,24 @@ def plot_cable_actuation(names: list[str], max_tensions: list[float], tensions: 
     path.parent.mkdir(parents=True, exist_ok=True)
     save_figure(fig, path, 120)
     plt.close(fig)
+
+
+def draw_discs_2d(ax, model: BeamModel, e: np.ndarray,
+                  discs: tuple[np.ndarray, np.ndarray] | None, axes: tuple[int, int],
+                  colour="0.35") -> None:
+    """Each disc as its diameter in the plot plane: a segment through the centre line,
+    normal to the tangent's projection (``discs``: arc positions [m] and radii [m], or
+    None for none)."""
+    if discs is None:
+        return
+    positions, radii = (np.asarray(v, dtype=float) for v in discs)
+    centres = model.centre_line(e, positions)
+    ahead = model.centre_line(e, np.minimum(positions + 1e-4 * model.length, model.length))
+    behind = model.centre_line(e, np.maximum(positions - 1e-4 * model.length, 0.0))
+    i, j = axes
+    for centre, tangent, radius in zip(centres, ahead - behind, radii):
+        t = np.array([tangent[i], tangent[j]])
+        t /= max(np.linalg.norm(t), 1e-300)
+        normal = np.array([-t[1], t[0]]) * radius
+        ax.plot([centre[i] - normal[0], centre[i] + normal[0]],
+                [centre[j] - normal[1], centre[j] + normal[1]], "-", color=colour, lw=1.2)
