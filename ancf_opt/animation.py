@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .cables import cable_paths
 from .contact import contact_of
 from .contact.drawing import draw_contact_2d
 from .element import AXES
@@ -35,7 +36,7 @@ def animate_trajectory(model: BeamModel, targets: list[TargetShape], results: li
 
     frames = np.unique(np.linspace(0, len(results) - 1,
                                    min(len(results), MAX_FRAMES)).round().astype(int))
-    length = float(np.sum(model.properties[:, 0]))
+    length = model.length
     arc = np.linspace(0.0, length, 16 * model.n_elements + 1)
     lines = [model.centre_line(r.forward.nodal_coordinates, arc) for r in results]
     goals = np.array([t.control_points[-1] for t in targets])
@@ -57,7 +58,7 @@ def animate_trajectory(model: BeamModel, targets: list[TargetShape], results: li
             ax.clear()
             draw_contact_2d(ax, obstacles, [contact_of(result.forward)], lines + [goals],
                             (i, j), length)
-            for path_points in _cable_paths(model, e):
+            for path_points in cable_paths(model, e):
                 ax.plot(path_points[:, i], path_points[:, j], lw=0.8, alpha=0.8)
             if discs is not None:
                 draw_discs_2d(ax, model, e, discs, (i, j))
@@ -85,8 +86,3 @@ def animate_trajectory(model: BeamModel, targets: list[TargetShape], results: li
     write_atomically(Path(path), lambda tmp: animation.save(
         tmp, writer=PillowWriter(fps=1.0 / FRAME_SECONDS), dpi=80))
     plt.close(fig)
-
-
-def _cable_paths(model: BeamModel, e: np.ndarray) -> list[np.ndarray]:
-    from .cables import cable_paths
-    return cable_paths(model, e) if model.cables else []

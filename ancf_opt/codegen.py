@@ -92,7 +92,8 @@ LOG = logging.getLogger("ancf_opt.compile")
 
 _ANNOUNCED: list[str] = []
 
-_KEY_MARKER = "ancf_opt cache key {key}"
+_KEY_PREFIX = "ancf_opt cache key "
+_KEY_MARKER = _KEY_PREFIX + "{key}"
 _KEY_SOURCE = ("\n__attribute__((used, visibility(\"default\"))) const char "
                "ancf_opt_cache_key[] = \"" + _KEY_MARKER + "\";\n")
 """The cache key, compiled into the library as a string: a library is loaded only where
@@ -130,7 +131,7 @@ def compile_library(function: ca.Function, flags: tuple[str, ...] = DEFAULT_FLAG
             # Damaged, or another function's library under this one's name (the checksum
             # file vouches for the bytes, the embedded key for their function); one built
             # before keys were embedded is rebuilt without a word.
-            if not verified or _KEY_MARKER.split("{")[0].encode() in data:
+            if not verified or _KEY_PREFIX.encode() in data:
                 warnings.warn(f"compiled-code cache: {library.name} is not the library of "
                               f"this function (damaged, or another one's); building it "
                               f"again", RuntimeWarning, stacklevel=2)

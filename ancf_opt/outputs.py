@@ -50,8 +50,9 @@ def _vtk(shapes, contacts):
 
 def _shapes(scene, run, path):
     from .plots import plot_shapes
-    plot_shapes(run.shapes, _lengths(run), path, f"{scene.name}: deformed shapes ({_what(scene)})",
-                scene.obstacles, run.contacts, run.model, _discs(scene))
+    plot_shapes(run.model, run.shapes, path,
+                f"{scene.name}: deformed shapes ({_what(scene)})", scene.obstacles,
+                run.contacts, _discs(scene))
 
 
 def _shapes_3d(scene, run, path):

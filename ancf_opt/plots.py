@@ -33,14 +33,15 @@ def centre_line_points(e: np.ndarray, lengths: np.ndarray, per_element: int = 8)
     return np.array(points)
 
 
-def plot_shapes(shapes: list[tuple[str, np.ndarray]], lengths: np.ndarray, path: Path,
+def plot_shapes(model: BeamModel, shapes: list[tuple[str, np.ndarray]], path: Path,
                 title: str, obstacles: tuple = (), contacts: list | None = None,
-                model: BeamModel | None = None, discs=None) -> None:
+                discs=None) -> None:
     """Deformed centre lines of all cases in their plane of largest extent, tip frames
     drawn as the unit tangent (r_x) and the in-plane cross-section gradient; the
     obstacles' sections with that plane and the contact forces (``contacts``, one
     :class:`.contact.ContactState` or None per shape) as arrows; the spacer discs
-    (``discs``: arc positions and radii [m], with the ``model``) as their diameters."""
+    (``discs``: arc positions and radii [m]) as their diameters."""
+    lengths = model.properties[:, 0]
     curves = [(name, centre_line_points(e, lengths), e) for name, e in shapes]
     i, j = _plane_axes([c for _, c, _ in curves])
     arrow = 0.08 * float(np.sum(lengths))
@@ -49,8 +50,7 @@ def plot_shapes(shapes: list[tuple[str, np.ndarray]], lengths: np.ndarray, path:
                     float(np.sum(lengths)))
     for name, curve, e in curves:
         (line,) = ax.plot(curve[:, i], curve[:, j], lw=2, label=short_label(name))
-        if model is not None:
-            draw_discs_2d(ax, model, e, discs, (i, j), line.get_color())
+        draw_discs_2d(ax, model, e, discs, (i, j), line.get_color())
         nodes = e.reshape(-1, COORDINATES_PER_NODE)
         ax.plot(nodes[:, i], nodes[:, j], ".", color=line.get_color(), ms=4)
         tip = nodes[-1]

@@ -394,7 +394,7 @@ def _check_arguments(model, settings, obstacles, discs) -> None:
                                                          "obstacles")):
         raise TypeError("obstacles: expected a sequence of obstacles (Sphere, Capsule, "
                         "Box, HalfSpace)")
-    length = float(np.sum(instance_of(model, BeamModel, "model").properties[:, 0]))
+    length = instance_of(model, BeamModel, "model").length
     for k, (arc, radius) in enumerate(discs):
         if not (0 < arc <= length * (1 + 1e-12) and 0 < radius < math.inf):
             raise ValueError(f"discs[{k}]: (arc position in (0, L = {length:g}] m, "
