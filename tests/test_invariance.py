@@ -313,3 +313,54 @@ def test_the_rolling_up_converges_up_to_the_largest_mesh_accepted(elements):
                       solver={"compile": True})
     (nodes,) = solve_nodes(data)
     assert np.linalg.norm(nodes[-1, :3] - circular_arc_tip(np.pi / L, L)) / L < 1e-8
+
+
+@pytest.mark.parametrize("turn", [30.0, 135.0])
+def test_a_moment_that_follows_the_section_turned_about_the_axis_gives_the_turned_answer(
+        turn):
+    """frame = "section" for a moment (0.15.0): the rolling-up's tip moment given in the
+    deformed section, its axis turned about the robot's axis, is the turned answer
+    (on the straight reference the section frame is the body frame)."""
+    unturned = rolling_up(16, 0.0, (0.5,))
+    turned = rolling_up(16, turn, (0.5,))
+    for data in (unturned, turned):
+        data["loads"][0]["frame"] = "section"
+    assert_turned_answer(solve_nodes(unturned), solve_nodes(turned), turn, 0.0)
+
+
+@pytest.mark.xfail(strict=True, reason="found in review (0.15.0), open: both are reached, "
+                   "but the turned robot (3D element) ends at another local optimum of the "
+                   "effort term, its moments on the bounds; the unturned one (planar "
+                   "element) at the S-bend of smallest effort. From the straight robot, a "
+                   "saddle, the closest-point iteration wanders (Newton stalls) and "
+                   "round-off picks the branch")
+def test_a_tip_alone_turned_in_space_is_reached_by_the_turned_answer():
+    """A target on the robot's axis short of L (the tip alone, issue 34) with the paper
+    robot's base turned 30 deg about Z and 20 deg about X and the target turned with it:
+    reached, by the same moments or their mirror (the two S-bends have one objective),
+    to 1e-6 of the largest."""
+    import tomllib
+    from pathlib import Path
+    from ancf_opt.inverse import InverseSolver
+    from ancf_opt.scene import inverse_problem
+    from ancf_opt.target import TipTarget, target_shape
+    raw = tomllib.loads((Path(__file__).resolve().parents[1] / "problems" /
+                         "inverse_trajectory.toml").read_text())
+    answers = []
+    for rotation, position in ((np.eye(3), np.zeros(3)),
+                               (BASE_ROTATION, np.array(BASE_POSITION))):
+        data = {**raw, "base": {"position": position.tolist(), "rotation": (
+            rotation @ np.array(raw["base"]["rotation"])).tolist()}}
+        scene = parse_scene(data)
+        tip = position + rotation @ np.array([0.0, 0.0, 0.38889])
+        shape = target_shape(TipTarget(tuple(tip)), np.array(scene.base_position),
+                             np.array(scene.base_rotation), scene.length,
+                             scene.node_arc_positions)
+        assert not shape.shaped
+        result = InverseSolver(inverse_problem(scene)).solve(shape)
+        assert result.reached, result.status
+        answers.append(result.actuation)
+    unturned, turned = answers
+    scale = np.max(np.abs(unturned))
+    assert min(np.max(np.abs(turned - unturned)), np.max(np.abs(turned + unturned))) \
+        <= 1e-6 * scale
