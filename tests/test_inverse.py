@@ -1,6 +1,7 @@
 """Inverse statics: recovered moments, bounds, unreachable targets, the ISM baseline, and
 the inverse scene (Sections 5 and 6.3)."""
 import copy
+import math
 import dataclasses
 import json
 import tomllib
@@ -319,6 +320,19 @@ def test_planar_restriction_gives_the_3d_answer():
 def test_bad_inverse_tables_are_rejected(change, message):
     with pytest.raises(SceneError, match=message):
         inverse_scene(**change)
+
+
+def test_a_bound_on_one_side_leaves_the_other_without_one():
+    """inverse.lower alone: the upper side has its documented default, no bound (it was
+    refused as "inverse.upper: must be finite, got inf"), and the inverse reaches a
+    target with every moment above the lower bound."""
+    data = copy.deepcopy(DATA)
+    del data["inverse"]["max_moment"]
+    data["inverse"]["lower"] = -0.01
+    scene = parse_scene(data)
+    assert scene.inverse.lower == (-0.01,) * 8 and scene.inverse.upper == (math.inf,) * 8
+    result = InverseSolver(inverse_problem(scene)).solve(target_shapes(scene)[0])
+    assert result.reached and np.all(result.actuation >= -0.01)
 
 
 def test_an_inverse_scene_needs_targets():

@@ -330,8 +330,11 @@ def _read_moment_actuation(t: Table, n_elements: int):
             raise SceneError("inverse.max_moment: must be > 0 N m")
         lower, upper = tuple(-v for v in limit), limit
     else:
-        lower = _bounds(t.get("lower"), n, "inverse.lower")
-        upper = _bounds(t.get("upper"), n, "inverse.upper")
+        # A side not given has its documented default, no bound (-inf / inf).
+        lower = _bounds(t.get("lower"), n, "inverse.lower") if "lower" in t.data \
+            else (-math.inf,) * n
+        upper = _bounds(t.get("upper"), n, "inverse.upper") if "upper" in t.data \
+            else (math.inf,) * n
     try:
         ActuatorBounds(lower, upper)   # the bounds' own check, named by actuator
     except ValueError as err:
