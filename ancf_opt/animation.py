@@ -1,73 +1,94 @@
-"""The trajectory as an animation (``trajectory.gif``): one frame per target (at most
-:data:`MAX_FRAMES`, evenly chosen) of the forward-verified robot in the plane of its
-largest extent, with its cables, the spacer discs' edges, the obstacles' sections, every
-target (the current one marked) and the path its tip has taken so far."""
+"""A path of equilibria as an animation (``trajectory.gif``): an inverse trajectory target
+by target, or a forward scene's cases in order (a load or command path). One frame per
+equilibrium (at most :data:`MAX_FRAMES`, evenly chosen) of the robot in the plane of its
+largest extent, with its cables (dotted where slack), the spacer discs' edges, the
+obstacles' sections and contact forces, every tip target (the current one marked) and
+the path its tip has taken so far."""
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from .cables import cable_paths
-from .contact import contact_of
+from .contact import ContactState
 from .contact.drawing import draw_contact_2d
 from .element import AXES
 from .model import BeamModel
 from .output import write_atomically
-from .plots import draw_discs_2d
-from .target import TargetShape
+from .plots import SLACK_STYLE, cable_colours, draw_discs_2d, slack_cables
 
 MAX_FRAMES = 120
-"""Frames of the longest animation written; a longer trajectory shows every k-th target
+"""Frames of the longest animation written; a longer path shows every k-th equilibrium
 (a 1,000-target path would make a 40 MB file)."""
 
 FRAME_SECONDS = 0.5
 """How long each frame is shown [s]."""
 
 
-def animate_trajectory(model: BeamModel, targets: list[TargetShape], results: list,
-                       path: Path, title: str, obstacles: tuple = (),
-                       discs: tuple[np.ndarray, np.ndarray] | None = None) -> None:
-    """``trajectory.gif`` at ``path``: the inverse ``results`` (one per target, with
-    their forward solves) frame by frame. ``discs``: (arc positions [m], radii [m]) of
-    the spacer discs, drawn as the section's diameter in the plane."""
+@dataclass(frozen=True)
+class Frame:
+    """One equilibrium of the path: its name, nodal coordinates (n_coordinates,), its
+    contact state (or None), a caption (its verdict), its cable tensions (n_cables,) [N]
+    (or None) and its tip target (3,) [m] (None on a forward path)."""
+
+    name: str
+    nodal_coordinates: np.ndarray
+    contact: ContactState | None
+    caption: str
+    tensions: np.ndarray | None = None
+    goal: np.ndarray | None = None
+
+
+def animate_path(model: BeamModel, frames: list[Frame], path: Path, title: str,
+                 obstacles: tuple = (),
+                 discs: tuple[np.ndarray, np.ndarray] | None = None) -> None:
+    """``trajectory.gif`` at ``path``: the ``frames`` in order. ``discs``: (arc positions
+    [m], radii [m]) of the spacer discs, drawn as the section's diameter in the plane."""
     import matplotlib.pyplot as plt
     from matplotlib.animation import FuncAnimation, PillowWriter
 
-    frames = np.unique(np.linspace(0, len(results) - 1,
-                                   min(len(results), MAX_FRAMES)).round().astype(int))
+    shown = np.unique(np.linspace(0, len(frames) - 1,
+                                  min(len(frames), MAX_FRAMES)).round().astype(int))
     length = model.length
     arc = np.linspace(0.0, length, 16 * model.n_elements + 1)
-    lines = [model.centre_line(r.forward.nodal_coordinates, arc) for r in results]
-    goals = np.array([t.control_points[-1] for t in targets])
-    tips = np.array([r.tip for r in results])
+    lines = [model.centre_line(f.nodal_coordinates, arc) for f in frames]
+    goals = np.array([f.goal for f in frames if f.goal is not None]).reshape(-1, 3)
+    tips = np.array([line[-1] for line in lines])
     cloud = np.vstack(lines + [goals])
     extent = np.ptp(cloud, axis=0)
     order = [int(k) for k in np.argsort(extent)[::-1]]
     planes = [tuple(sorted(order[:2]))]
     if extent[order[2]] > 0.1 * extent[order[0]]:
-        # A 3D trajectory: the side view and the view along the robot's longest extent.
+        # A 3D path: the side view and the view along the robot's longest extent.
         planes.append(tuple(sorted(order[1:])))
-    fig, axes = plt.subplots(1, len(planes), figsize=(5.2 * len(planes), 5.4),
+    wires = cable_colours(len(model.cables))
+    fig, axes = plt.subplots(1, len(planes), figsize=(5.2 * len(planes) + 2.4, 5.4),
                              layout="constrained", squeeze=False)
 
     def draw(k: int) -> None:
-        result = results[k]
-        e = result.forward.nodal_coordinates
+        frame = frames[k]
+        e = frame.nodal_coordinates
+        slack = slack_cables(frame.tensions, len(model.cables))
         for ax, (i, j) in zip(axes[0], planes):
             ax.clear()
-            draw_contact_2d(ax, obstacles, [contact_of(result.forward)], lines + [goals],
-                            (i, j), length)
-            for path_points in cable_paths(model, e):
-                ax.plot(path_points[:, i], path_points[:, j], lw=0.8, alpha=0.8)
+            draw_contact_2d(ax, obstacles, [frame.contact], lines + [goals], (i, j), length)
+            for path_points, wire, loose, cable in zip(cable_paths(model, e), wires, slack,
+                                                       model.cables):
+                ax.plot(path_points[:, i], path_points[:, j], lw=0.9, color=wire,
+                        ls=SLACK_STYLE if loose else "-",
+                        label=f"cable {cable.name}" + (" (slack)" if loose else ""))
             if discs is not None:
                 draw_discs_2d(ax, model, e, discs, (i, j))
             ax.plot(lines[k][:, i], lines[k][:, j], "k-", lw=2.2, label="robot")
-            ax.plot(goals[:, i], goals[:, j], ".", color="0.6", ms=5, label="targets")
+            if len(goals):
+                ax.plot(goals[:, i], goals[:, j], ".", color="0.6", ms=5, label="targets")
             ax.plot(tips[:k + 1, i], tips[:k + 1, j], "-", color="tab:blue", lw=0.8,
                     label="tip so far")
-            ax.plot(goals[k, i], goals[k, j], "x", color="tab:red", ms=10, mew=2,
-                    label=f"target {result.name}")
+            if frame.goal is not None:
+                ax.plot(frame.goal[i], frame.goal[j], "x", color="tab:red", ms=10, mew=2,
+                        label=f"target {frame.name}")
             ax.plot(lines[k][0, i], lines[k][0, j], "ks", ms=7, label="clamp (base)")
             margin = 0.08 * max(extent[i], extent[j])
             ax.set_xlim(cloud[:, i].min() - margin, cloud[:, i].max() + margin)
@@ -77,12 +98,13 @@ def animate_trajectory(model: BeamModel, targets: list[TargetShape], results: li
             ax.set_ylabel(f"{AXES[j]} [m]")
             ax.grid(alpha=0.3)
             ax.set_title(f"projection on {AXES[i]}-{AXES[j]}", fontsize=8)
-        axes[0][0].legend(fontsize=7, loc="lower left")
-        fig.suptitle(f"{title}\n{result.name}: {result.outcome} (tip error "
-                     f"{result.tip_error_L:.1e} L), frame {list(frames).index(k) + 1}/"
-                     f"{len(frames)}", fontsize=9)
+        # Beside the last view, so that it never covers the robot.
+        axes[0][-1].legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0),
+                           borderaxespad=0)
+        fig.suptitle(f"{title}\n{frame.name}: {frame.caption}, frame "
+                     f"{list(shown).index(k) + 1}/{len(shown)}", fontsize=9)
 
-    animation = FuncAnimation(fig, draw, frames=frames, repeat=False)
+    animation = FuncAnimation(fig, draw, frames=shown, repeat=False)
     write_atomically(Path(path), lambda tmp: animation.save(
         tmp, writer=PillowWriter(fps=1.0 / FRAME_SECONDS), dpi=80))
     plt.close(fig)

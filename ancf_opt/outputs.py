@@ -55,11 +55,37 @@ def _shapes(scene, run, path):
                 run.contacts, _discs(scene))
 
 
+def _converged_cases(run) -> list[dict]:
+    """The case records of the run's shapes (one per converged case, in order)."""
+    return [r for r in run.document["cases"] if r["converged"]]
+
+
+def _tensions(records: list[dict]) -> list:
+    """Each record's cable tensions [N] (None for a record without cables)."""
+    return [None if r.get("tensions") is None else np.asarray(r["tensions"], dtype=float)
+            for r in records]
+
+
 def _shapes_3d(scene, run, path):
     from .plots import plot_robot_3d
     plot_robot_3d(run.model, run.shapes, path,
                   f"{scene.name}: deformed shapes and cables ({_what(scene)})",
-                  discs=scene.discs, obstacles=scene.obstacles, contacts=run.contacts)
+                  discs=scene.discs, obstacles=scene.obstacles, contacts=run.contacts,
+                  tensions=_tensions(_converged_cases(run)))
+
+
+def _forward_path(scene, run, path):
+    from .animation import Frame, animate_path
+    frames = [Frame(r["name"], e, contact, f"converged, {r['stability']['kind']}", tensions)
+              for r, (_, e), contact, tensions in zip(
+                  _converged_cases(run), run.shapes, run.contacts,
+                  _tensions(_converged_cases(run)))]
+    animate_path(run.model, frames, path, f"{scene.name}: the cases in order ({_what(scene)})",
+                 scene.obstacles, _discs(scene))
+
+
+PATH_CASES = 3
+"""Converged cases from which a forward scene is a path worth an animation."""
 
 
 def _strain(scene, run, path):
@@ -106,7 +132,7 @@ def _inverse_shapes(scene, run, path):
 
 def _cables(scene, run, path):
     from .plots import plot_cable_actuation
-    records = run.document["methods"][run.document["method"]]
+    records = _main_records(run)
     plot_cable_actuation(run.document["cables"], run.document["actuator_bounds"][1],
                          np.array([r["tensions"] for r in records]),
                          np.array([r["cable_length_changes_mm"] for r in records]),
@@ -114,12 +140,16 @@ def _cables(scene, run, path):
                          f"{_inverse_title(scene)}: cable tensions and length changes")
 
 
+def _main_records(run) -> list[dict]:
+    return run.document["methods"][run.document["method"]]
+
+
 def _inverse_3d(scene, run, path):
     from .plots import plot_robot_3d
     plot_robot_3d(run.model, _verified_shapes(run), path,
                   f"{_inverse_title(scene)}: forward-verified shapes and cables",
                   np.array([t.control_points[-1] for t in run.targets]), scene.discs,
-                  scene.obstacles, _verified_contacts(run))
+                  scene.obstacles, _verified_contacts(run), _tensions(_main_records(run)))
 
 
 def _moments(scene, run, path):
@@ -153,6 +183,7 @@ FORWARD_OUTPUTS = (
     Output("cross_section.png", _cross_section,
            lambda s, run: bool(run.shapes) and not run.model.elastic.rigid_section),
     Output("target.png", _targets, lambda s, run: bool(run.targets)),
+    Output("trajectory.gif", _forward_path, lambda s, run: len(run.shapes) >= PATH_CASES),
 )
 """The outputs of a forward or target-shape scene."""
 
@@ -162,10 +193,15 @@ def _discs(scene):
 
 
 def _trajectory(scene, run, path):
-    from .animation import animate_trajectory
-    animate_trajectory(run.model, run.targets, run.results[run.document["method"]], path,
-                       f"{_inverse_title(scene)}: the trajectory", scene.obstacles,
-                       _discs(scene))
+    from .animation import Frame, animate_path
+    from .contact import contact_of
+    frames = [Frame(r.name, r.forward.nodal_coordinates, contact_of(r.forward),
+                    f"{r.outcome} (tip error {r.tip_error_L:.1e} L)", tensions,
+                    np.asarray(t.control_points[-1], dtype=float))
+              for r, t, tensions in zip(_main_results(run), run.targets,
+                                        _tensions(_main_records(run)))]
+    animate_path(run.model, frames, path, f"{_inverse_title(scene)}: the trajectory",
+                 scene.obstacles, _discs(scene))
 
 
 INVERSE_OUTPUTS = (

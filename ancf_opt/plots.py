@@ -48,11 +48,11 @@ def plot_shapes(model: BeamModel, shapes: list[tuple[str, np.ndarray]], path: Pa
     fig, ax = plt.subplots(figsize=(6.5, 5.5))
     draw_contact_2d(ax, obstacles, contacts or [], [c for _, c, _ in curves], (i, j),
                     float(np.sum(lengths)))
-    for name, curve, e in curves:
-        (line,) = ax.plot(curve[:, i], curve[:, j], lw=2, label=short_label(name))
-        draw_discs_2d(ax, model, e, discs, (i, j), line.get_color())
+    for (name, curve, e), colour in zip(curves, distinct_colours(len(curves))):
+        (line,) = ax.plot(curve[:, i], curve[:, j], lw=2, color=colour, label=short_label(name))
+        draw_discs_2d(ax, model, e, discs, (i, j), colour)
         nodes = e.reshape(-1, COORDINATES_PER_NODE)
-        ax.plot(nodes[:, i], nodes[:, j], ".", color=line.get_color(), ms=4)
+        ax.plot(nodes[:, i], nodes[:, j], ".", color=colour, ms=4)
         tip = nodes[-1]
         gradients = [tip[3:6], tip[6:9], tip[9:12]]
         in_plane = max(gradients[1:], key=lambda g: np.hypot(g[i], g[j]))
@@ -84,12 +84,35 @@ def short_label(name: str) -> str:
 
 def distinct_colours(count: int) -> np.ndarray:
     """(count, 4) RGBA colours that differ from each other for any count (tab10, tab20,
-    then evenly spaced hues)."""
+    then evenly spaced hues): the k-th case or target has the k-th colour in every
+    figure, 2D and 3D alike."""
     if count <= 10:
         return plt.cm.tab10(np.arange(count))
     if count <= 20:
         return plt.cm.tab20(np.arange(count))
     return plt.cm.hsv(np.linspace(0.0, 1.0, count, endpoint=False))
+
+
+def cable_colours(count: int) -> np.ndarray:
+    """(count, 4) RGBA colours of the cables, the k-th cable's in every figure (the 3D
+    views, the animation, the tension plot); a palette apart from the cases' (Dark2,
+    then evenly spaced hues)."""
+    if count <= 8:
+        return plt.cm.Dark2(np.arange(count))
+    return plt.cm.hsv(np.linspace(0.05, 1.05, count, endpoint=False) % 1.0)
+
+
+SLACK_STYLE = ":"
+"""A slack cable's line (zero tension: it follows the robot but pulls nothing)."""
+
+
+def slack_cables(tensions: np.ndarray | None, count: int) -> np.ndarray:
+    """(count,) whether each cable is slack: at zero tension (to round-off of the largest
+    tension); none without ``tensions`` [N]."""
+    if tensions is None or len(tensions) != count:
+        return np.zeros(count, dtype=bool)
+    tensions = np.asarray(tensions, dtype=float)
+    return tensions <= 1e-12 * max(1.0, float(np.max(np.abs(tensions), initial=0.0)))
 
 
 def _projection(axes: tuple[int, int]) -> str:
@@ -178,10 +201,10 @@ def plot_cross_section(model: BeamModel, shapes: list[tuple[str, np.ndarray]], p
     """The cross-section's area change and ovalization [-] per element along the
     reference arc [m], one line per case (:func:`.strain.cross_section_deformation`)."""
     fig, axes = plt.subplots(1, 2, figsize=(10, 4), layout="constrained")
-    for name, e in shapes:
+    for (name, e), colour in zip(shapes, distinct_colours(len(shapes))):
         section = cross_section_deformation(model, e)
-        axes[0].plot(section.arc, 1e3 * section.area_change, marker=".", label=short_label(name))
-        axes[1].plot(section.arc, 1e3 * section.ovalization, marker=".", label=short_label(name))
+        for ax, values in zip(axes, (section.area_change, section.ovalization)):
+            ax.plot(section.arc, 1e3 * values, marker=".", color=colour, label=short_label(name))
     for ax, label in zip(axes, ("area change |d2 x d3| / |d2_0 x d3_0| - 1 [1e-3]",
                                 "ovalization |d2| - |d3| (stretches) [1e-3]")):
         ax.set_xlabel("reference arc position [m]")
@@ -233,7 +256,7 @@ def plot_inverse_shapes(model: BeamModel, targets: list[TargetShape],
     for ax, (method, rs) in zip(axes[0], results.items()):
         draw_contact_2d(ax, obstacles, [contact_of(r.forward) for r in rs],
                         curves[method] + [tips], (i, j), float(np.sum(lengths)))
-        colours = plt.cm.viridis(np.linspace(0, 1, len(rs)))
+        colours = distinct_colours(len(rs))
         for result, curve, colour, tip in zip(rs, curves[method], colours, tips):
             ax.plot(curve[:, i], curve[:, j], color=colour, lw=1.5,
                     ls="-" if result.reached else ":", label=result.name)
@@ -259,7 +282,7 @@ def plot_inverse_moments(nodes: tuple[int, ...], bounds: tuple[list, list],
     fig, axes = plt.subplots(1, len(results), figsize=(5.2 * len(results), 4.2),
                              squeeze=False, layout="constrained")
     for ax, (method, rs) in zip(axes[0], results.items()):
-        colours = plt.cm.viridis(np.linspace(0, 1, len(rs)))
+        colours = distinct_colours(len(rs))
         for result, colour in zip(rs, colours):
             ax.plot(nodes, result.actuation, "o-", color=colour, ms=3, lw=1, label=result.name)
         for bound in bounds:   # None (no bound) is not drawn
@@ -300,29 +323,38 @@ def plot_inverse_tip_error(results: dict[str, list], tolerance: float, path: Pat
 
 def plot_robot_3d(model: BeamModel, shapes: list[tuple[str, np.ndarray]], path: Path,
                   title: str, targets: np.ndarray | None = None, discs=None,
-                  obstacles: tuple = (), contacts: list | None = None) -> None:
-    """3D view of deformed robots with their cables: centre line per shape (colour), its
-    cables as thin lines of the same colour, the rims of its spacer discs (``discs``: a
+                  obstacles: tuple = (), contacts: list | None = None,
+                  tensions: list | None = None) -> None:
+    """3D view of deformed robots with their cables: centre line per shape (its case's
+    colour, :func:`distinct_colours`), every cable in its own colour
+    (:func:`cable_colours`) and dotted where slack (``tensions``: one (n_cables,) array
+    [N] or None per shape), the rims of its spacer discs (``discs``: a
     :class:`.scene.spec.Discs`) in grey, the clamp, target tips (n, 3) [m] as x, the
     obstacles' surfaces and the contact forces (``contacts``: one
     :class:`.contact.ContactState` or None per shape) as arrows."""
     lengths = model.properties[:, 0]
     fig = plt.figure(figsize=(7.0, 6.0), layout="constrained")
     ax = fig.add_subplot(projection="3d")
-    colours = plt.cm.viridis(np.linspace(0, 1, max(len(shapes), 1)))
-    points = []
-    for (name, e), colour in zip(shapes, colours):
+    colours = distinct_colours(len(shapes))
+    wires = cable_colours(len(model.cables))
+    tensions = tensions or [None] * len(shapes)
+    points, any_slack = [], False
+    for (name, e), colour, pulls in zip(shapes, colours, tensions):
         curve = centre_line_points(e, lengths)
         ax.plot(*curve.T, color=colour, lw=2.2, label=short_label(name))
-        for path_points in cable_paths(model, e):
-            ax.plot(*path_points.T, color=colour, lw=0.7, alpha=0.8)
+        slack = slack_cables(pulls, len(model.cables))
+        any_slack |= bool(slack.any())
+        for path_points, wire, loose in zip(cable_paths(model, e), wires, slack):
+            ax.plot(*path_points.T, color=wire, lw=1.0, ls=SLACK_STYLE if loose else "-")
         if discs is not None:
             for ring in disc_rings(model, e, discs.positions, discs.radii):
                 ax.plot(*ring.T, color="0.55", lw=0.6)
                 points.append(ring)
         points.append(curve)
-    if model.cables:
-        ax.plot([], [], color="grey", lw=0.7, label="cables")
+    for cable, wire in zip(model.cables, wires):
+        ax.plot([], [], color=wire, lw=1.0, label=f"cable {short_label(cable.name)}")
+    if any_slack:
+        ax.plot([], [], color="0.3", lw=1.0, ls=SLACK_STYLE, label="slack cable (T = 0)")
     if discs is not None:
         ax.plot([], [], color="0.55", lw=0.6, label="spacer discs")
     if targets is not None and len(targets):
@@ -358,7 +390,7 @@ def plot_cable_actuation(names: list[str], max_tensions: list[float], tensions: 
     (n_targets, n_cables) (negative: reeled in)."""
     fig, axes = plt.subplots(1, 2, figsize=(11.0, 4.2), layout="constrained")
     steps = np.arange(1, len(target_names) + 1)
-    colours = distinct_colours(len(names))
+    colours = cable_colours(len(names))
     for k, (name, colour) in enumerate(zip(names, colours)):
         axes[0].plot(steps, tensions[:, k], "o-", color=colour, ms=3, lw=1.2, label=name)
         if np.isfinite(max_tensions[k]):

@@ -115,20 +115,38 @@ def test_bad_discs_are_named(discs, cable, message):
         parse_scene(thin_robot([{**cable, "guides": "discs", "tension": 0.1}], discs))
 
 
-def test_the_discs_are_drawn_and_exported(tmp_path):
-    """shape_3d.png is drawn and shapes.vtu holds a rim per disc and shape (part 1)."""
-    scene = parse_scene(thin_robot([{"offset": 0.01, "guides": "discs", "tension": 0.05}],
+def test_the_discs_are_drawn_and_exported(tmp_path, monkeypatch):
+    """shape_3d.png draws each cable in its own colour, dotted where slack; shapes.vtu
+    holds a rim per disc and shape (part 1); three cases make a forward path, animated
+    frame by frame (trajectory.gif)."""
+    import ancf_opt.plots as plots
+    from PIL import Image
+    scene = parse_scene(thin_robot([{"offset": 0.01, "guides": "discs", "tension": 0.05},
+                                    {"offset": 0.01, "angle": 180.0, "guides": "discs",
+                                     "tension": 0.0}],
                                    {"at": "nodes", "radius": 0.012, "mass": 1e-4},
-                                   cases={"parameter": "scale", "values": [0.5, 1.0]}))
+                                   cases={"parameter": "scale", "values": [0.5, 0.75, 1.0]}))
     run = run_scene(scene)
+    figures = []
+    monkeypatch.setattr(plots, "save_figure", lambda fig, path, dpi: figures.append(fig))
     outputs = tuple(o for o in FORWARD_OUTPUTS if o.file in ("shapes.vtu", "shape_3d.png"))
     write_outputs(outputs, scene, run, lambda name: tmp_path / name)
-    assert (tmp_path / "shape_3d.png").stat().st_size > 0
+    (figure,) = figures
+    dotted = [line for line in figure.axes[0].lines if line.get_linestyle() == ":"]
+    assert len(dotted) == 3 + 1   # the slack cable in each case, and its legend entry
+    cable_lines = [line for line in figure.axes[0].lines if line.get_linewidth() == 1.0
+                   and len(line.get_xdata()) > 2]
+    assert len({tuple(line.get_color()) for line in cable_lines}) == 2   # a colour a cable
     mesh = meshio.read(tmp_path / "shapes.vtu")
     part, shape = mesh.cell_data["part"][0], mesh.cell_data["shape"][0]
     rim_segments = 24   # disc_rings' points per rim
-    assert np.sum(part == 1) == 2 * len(scene.discs.positions) * rim_segments
-    assert set(shape[part == 1]) == {0, 1}
+    assert np.sum(part == 1) == 3 * len(scene.discs.positions) * rim_segments
+    assert set(shape[part == 1]) == {0, 1, 2}
+    monkeypatch.undo()
+    path = tuple(o for o in FORWARD_OUTPUTS if o.file == "trajectory.gif")
+    write_outputs(path, scene, run, lambda name: tmp_path / name)
+    with Image.open(tmp_path / "trajectory.gif") as animation:   # a frame per case
+        assert animation.n_frames == 3
 
 
 def benchmark_tip_error(elements: int, disc_count: int, reference: np.ndarray) -> float:

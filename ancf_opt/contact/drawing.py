@@ -9,7 +9,7 @@ from .statics import ContactState
 
 OBSTACLE_COLOUR = "0.6"
 FORCE_COLOUR = "crimson"
-ARROW_LENGTH = 0.12
+ARROW_LENGTH = 0.2
 """The largest contact force's arrow, as a fraction of the robot's length."""
 
 
@@ -51,9 +51,10 @@ def draw_obstacle_surfaces(ax, obstacles: tuple[Obstacle, ...], around: np.ndarr
 
 
 def force_arrows(contacts: list[ContactState | None],
-                 length: float) -> tuple[np.ndarray, np.ndarray]:
-    """(points (n, 3) [m], arrows (n, 3) [m]) of every contact force of every shape: at
-    its candidate's centre-line point, along its normal, the largest ARROW_LENGTH L."""
+                 length: float) -> tuple[np.ndarray, np.ndarray, float]:
+    """(points (n, 3) [m], arrows (n, 3) [m], the largest force [N]) of every contact
+    force of every shape: at its candidate's centre-line point, along its normal, the
+    largest ARROW_LENGTH L."""
     points, forces = [], []
     for contact in contacts:
         if contact is None:
@@ -62,10 +63,14 @@ def force_arrows(contacts: list[ContactState | None],
             points.append(contact.positions[k])
             forces.append(contact.forces[k, o] * contact.normals[k, o])
     if not points:
-        return np.zeros((0, 3)), np.zeros((0, 3))
+        return np.zeros((0, 3)), np.zeros((0, 3)), 0.0
     forces = np.array(forces)
-    scale = ARROW_LENGTH * length / float(np.max(np.linalg.norm(forces, axis=1)))
-    return np.array(points), scale * forces
+    largest = float(np.max(np.linalg.norm(forces, axis=1)))
+    return np.array(points), ARROW_LENGTH * length / largest * forces, largest
+
+
+def _force_label(largest: float) -> str:
+    return f"contact forces (longest arrow {largest:.3g} N)"
 
 
 def draw_contact_2d(ax, obstacles: tuple[Obstacle, ...], contacts: list[ContactState | None],
@@ -86,18 +91,18 @@ def draw_contact_2d(ax, obstacles: tuple[Obstacle, ...], contacts: list[ContactS
 def draw_forces_2d(ax, contacts: list[ContactState | None], axes: tuple[int, int],
                    length: float) -> None:
     """The contact forces as arrows in the plot plane (their in-plane parts)."""
-    points, arrows = force_arrows(contacts, length)
+    points, arrows, largest = force_arrows(contacts, length)
     if not len(points):
         return
     i, j = axes
     ax.quiver(points[:, i], points[:, j], arrows[:, i], arrows[:, j], angles="xy",
-              scale_units="xy", scale=1.0, color=FORCE_COLOUR, width=0.004,
-              label="contact forces")
+              scale_units="xy", scale=1.0, color=FORCE_COLOUR, width=0.007, headwidth=4,
+              zorder=5, label=_force_label(largest))
 
 
 def draw_forces_3d(ax, contacts: list[ContactState | None], length: float) -> None:
     """The contact forces as arrows on a 3D axes."""
-    points, arrows = force_arrows(contacts, length)
+    points, arrows, largest = force_arrows(contacts, length)
     if len(points):
-        ax.quiver(*points.T, *arrows.T, color=FORCE_COLOUR, linewidth=1.0,
-                  label="contact forces")
+        ax.quiver(*points.T, *arrows.T, color=FORCE_COLOUR, linewidth=2.0,
+                  arrow_length_ratio=0.25, label=_force_label(largest))
