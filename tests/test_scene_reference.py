@@ -144,7 +144,7 @@ def test_the_reference_lists_exactly_the_study_keys_the_study_reader_accepts():
     """The [study] keys were shown only by example (issue 22)."""
     from ancf_opt.study import SWEEPS, parse_study
     documented = {key.name.split(".", 1)[1] for key in STUDY_KEYS}
-    accepted = set(SWEEPS) | {"required_actuation", "bisection_steps"} | {
+    accepted = set(SWEEPS) | {"required_actuation", "bisection_steps", "required_bounds"} | {
         f"workspace.{axis}" for axis in ("radius", "angle", "polar", "azimuth", "X", "Y",
                                          "Z")}
     assert documented == accepted

@@ -12,7 +12,7 @@ import pytest
 
 import ancf_opt.study.tasks
 from ancf_opt.inverse import ActuatorBounds, InverseSolver
-from ancf_opt.study.figures import plot_workspaces
+from ancf_opt.study.figures import cap_coordinates, plot_workspaces
 from ancf_opt.scene import SceneError, inverse_problem, parse_scene, target_shapes
 from ancf_opt.study import design_scene, parse_study, run_study
 from ancf_opt.target import TipTarget, target_shape
@@ -206,6 +206,26 @@ def test_the_spherical_cap_grid_is_at_its_distance_and_angles():
     assert np.max(steps) <= 0.39 * np.radians(90) + 1e-12
 
 
+def test_the_cap_map_reads_back_each_grid_points_own_distance_and_angles():
+    """workspace.png of a cap places each target at its grid coordinates (distance, polar
+    angle, azimuth) about the base, for a base moved and turned in space too."""
+    from scipy.spatial.transform import Rotation
+    study = parse_study(small_tendon_study(
+        workspace={"radius": [0.3, 0.39, 2], "polar": [10.0, 30.0, 3],
+                   "azimuth": [0.0, 300.0, 6]}))
+    upright = np.array(parse_scene(design_scene(TENDON_STUDY, study.designs[0])).base_rotation)
+    for turn, base in ((np.eye(3), np.zeros(3)),
+                       (Rotation.from_euler("zx", [30, 20], degrees=True).as_matrix(),
+                        np.array([0.1, -0.2, 0.05]))):
+        rotation = turn @ upright
+        points = np.array(study.workspace.points(base, rotation))
+        distance, polar, azimuth = cap_coordinates(points, base, rotation)
+        grid = [(a, b, c) for c in np.linspace(0, 300, 6) for b in np.linspace(10, 30, 3)
+                for a in (0.3, 0.39)]
+        assert sorted(zip(np.round(distance, 12), np.round(polar, 9),
+                          np.round(np.degrees(azimuth) % 360, 9) % 360)) == sorted(grid)
+
+
 def test_a_cable_study_sweeps_count_and_limit_and_reports_tensions(tmp_path):
     """cable_count rebuilds every segment's cables; a 5 N limit reaches nothing that a
     120 N one does not; the required limit is in N and reaches the target."""
@@ -228,6 +248,45 @@ def test_a_cable_study_sweeps_count_and_limit_and_reports_tensions(tmp_path):
             (0.0,) * count, (design["required_bound_N"],) * count))
         assert result.reached
     assert (tmp_path / "study.json").exists()
+
+
+def test_a_scaled_search_keeps_the_scenes_ratio_of_limits_between_segments(tmp_path):
+    """study.required_bounds = "scaled": the smallest factor on the scene's per-cable
+    limits (120 N on segment 1, 60 N on segment 2) that reaches the target; every cable's
+    bound keeps its segment's ratio, it reaches the target, and the bracket's low end
+    does not."""
+    data = small_tendon_study(cable_count=[3], required_bounds="scaled", bisection_steps=4)
+    del data["study"]["workspace"], data["study"]["max_tension"]
+    data["cables"][1]["max_tension"] = 60.0
+    study = parse_study(data)
+    document = run_study(study, tmp_path)
+    (design,) = document["designs"]
+    bounds = np.array(json.loads(design["required_bound_per_actuator"]))
+    scale = design["required_scale"]
+    assert 0 < scale and np.allclose(bounds, scale * np.array([120.0] * 3 + [60.0] * 3))
+    assert design["required_bound_N"] == pytest.approx(bounds.max())
+    record = json.loads(next((tmp_path / "tasks").glob("required_*.json")).read_text())
+    low = float(re.search(r"bracket \[([0-9.e+-]+),", record["status"]).group(1))
+    scene = parse_scene(design_scene(data, study.designs[0]))
+    solver = InverseSolver(inverse_problem(scene))
+    target = target_shapes(scene)[0]
+    assert solver.solve(target, bounds=ActuatorBounds((0.0,) * 6, tuple(bounds))).reached
+    assert not solver.solve(target, bounds=ActuatorBounds(
+        (0.0,) * 6, tuple(low / scale * bounds))).reached
+
+
+def test_a_scaled_search_needs_a_bound_on_every_actuator_and_the_search():
+    data = small_study(required_actuation=True, required_bounds="scaled")
+    del data["inverse"]["max_moment"], data["study"]["max_moment"]
+    data["inverse"]["lower"] = -0.1   # and no upper bound
+    with pytest.raises(SceneError, match="study.required_bounds: .*give every node a "
+                                         "max_moment or lower/upper"):
+        parse_study(data)
+    data = small_tendon_study(required_bounds="scaled", required_actuation=False)
+    with pytest.raises(SceneError, match="study.required_bounds: needs required_actuation"):
+        parse_study(data)
+    with pytest.raises(SceneError, match="study.required_bounds: .*uniform, scaled"):
+        parse_study(small_tendon_study(required_bounds="per motor"))
 
 
 def test_cable_sweeps_need_cables():

@@ -80,6 +80,9 @@ class Key:
         return str(self.accepted)
 
 
+REQUIRED_BOUNDS = ("uniform", "scaled")
+"""The required-actuation searches (study.required_bounds)."""
+
 SCENE_KEYS: tuple[Key, ...] = (
     Key("name", "string", "", Described("the file name's stem"), "1-100 of A-Z a-z 0-9 . _ -, not starting with . _ -",
         "the run's name; results go to results/<name>/"),
@@ -301,6 +304,10 @@ STUDY_KEYS: tuple[Key, ...] = (
         "(bisection)"),
     Key("study.bisection_steps", "integer", "", 8, AT_LEAST_ONE,
         "bisection steps of required_actuation"),
+    Key("study.required_bounds", "string", "", "uniform", REQUIRED_BOUNDS,
+        "what required_actuation searches: one bound for every actuator (uniform), or one "
+        "factor on the scene's own per-actuator bounds (scaled: each cable's max_tension "
+        "or each node's max_moment, their ratios kept: per-segment or per-motor limits)"),
     _grid("radius", "m", "polar or cap grid: distance from the base", GRID + "; (0, L]"),
     _grid("angle", "deg", "polar grid (with radius): angle from the robot axis towards body -z"),
     _grid("polar", "deg", "cap grid in 3D (with radius, azimuth): angle from the robot axis"),

@@ -7,13 +7,15 @@ from pathlib import Path
 import matplotlib.pyplot as plt
 import numpy as np
 
-from ..contact.drawing import draw_obstacle_sections, draw_obstacle_surfaces
+from ..contact.drawing import draw_obstacle_sections
 from ..plots import save_figure
+from .plan import REQUIRED_BOUNDS, REQUIRED_SCALE
 
 SWEEP_UNITS = {"max_moment": "N m", "youngs_modulus": "Pa", "outer_diameter": "m",
                "max_tension": "N", "cable_offset": "m"}
 SUMMARY_COLUMNS = {"design", "targets", "reached", "required_bound_Nm", "required_bound_N",
-                   "peak_moment_per_node_Nm", "peak_tension_per_cable_N"}
+                   REQUIRED_SCALE, REQUIRED_BOUNDS, "peak_moment_per_node_Nm",
+                   "peak_tension_per_cable_N"}
 """Columns of designs.csv that are results, not swept parameters."""
 
 
@@ -104,45 +106,85 @@ def plot_workspaces(rows: list[dict], designs: list[dict], path: Path, title: st
     return regions
 
 
+def cap_coordinates(points: np.ndarray, base: np.ndarray,
+                    rotation: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(distance from the base [m], polar angle from the robot axis [deg], azimuth from
+    body y towards body z [rad]) of grid points (n, 3) [m] about a base at ``base`` (3,)
+    [m] with body axes the columns of ``rotation`` (3, 3): the cap grid's own
+    coordinates (:class:`.plan.Workspace`)."""
+    local = (np.asarray(points, dtype=float) - base) @ rotation
+    distance = np.linalg.norm(local, axis=1)
+    polar = np.degrees(np.arccos(np.clip(local[:, 0] / np.maximum(distance, 1e-300), -1, 1)))
+    return distance, polar, np.arctan2(local[:, 2], local[:, 1])
+
+
+def _body_axis_names(rotation: np.ndarray) -> list[str]:
+    """The structure axis each of body +y, +z, -y, -z lies along ("body y" where none)."""
+    names = []
+    for sign, column, body in ((1, 1, "y"), (1, 2, "z"), (-1, 1, "y"), (-1, 2, "z")):
+        axis = sign * rotation[:, column]
+        k = int(np.argmax(np.abs(axis)))
+        aligned = abs(axis[k]) > 1 - 1e-9
+        names.append(f"{'-' if axis[k] < 0 else '+'}{'XYZ'[k]}" if aligned
+                     else f"body {'-' if sign < 0 else '+'}{body}")
+    return names
+
+
 def plot_workspaces_3d(rows: list[dict], designs: list[dict], path: Path, title: str,
                        tolerance: float, base: tuple[float, float, float],
+                       rotation: tuple[tuple[float, float, float], ...],
                        obstacles: list[tuple] | None = None) -> None:
-    """3D workspace per design: reached grid targets coloured by the forward-checked tip
-    error, unreachable ones as small grey dots, failed solves as red crosses, the base as
-    a black square, and each design's obstacles (``obstacles``: a tuple per design)."""
+    """The cap workspace per design as a map of directions seen along the robot axis:
+    angle = azimuth, radius = polar angle from the robot axis [deg]; each direction a
+    bullseye whose rings are the grid's distances from the base (the innermost the
+    nearest). Reached rings coloured by the forward-checked tip error, unreachable ones
+    white, failed solves red. Obstacles are named in the title, not drawn."""
     from matplotlib.colors import LogNorm
+    base, rotation = np.asarray(base, dtype=float), np.asarray(rotation, dtype=float)
     count = len(designs)
     columns = min(count, 4)
     lines = -(-count // columns)
-    fig = plt.figure(figsize=(3.6 * columns + 1.0, 3.8 * lines), layout="constrained")
+    fig = plt.figure(figsize=(3.4 * columns + 1.2, 4.0 * lines + 0.8), layout="constrained")
     norm = LogNorm(1e-10, tolerance)
-    scatter = None
+    cmap = plt.get_cmap("viridis")
+    every = np.array([[r["x"], r["y"], r["z"]] for r in rows]).reshape(-1, 3)
+    distances = np.unique(np.round(cap_coordinates(every, base, rotation)[0], 9))
+    sizes = {d: 14.0 * (k + 1) ** 2 for k, d in enumerate(distances)}
+    widest = float(cap_coordinates(every, base, rotation)[1].max(initial=0.0))
+    axis_names = _body_axis_names(rotation)
     for k, design in enumerate(designs):
-        ax = fig.add_subplot(lines, columns, k + 1, projection="3d")
+        ax = fig.add_subplot(lines, columns, k + 1, projection="polar")
         mine = [r for r in rows if r["design"] == design["design"]]
         points = np.array([[r["x"], r["y"], r["z"]] for r in mine]).reshape(-1, 3)
-        reached = np.array([bool(r["reached"]) for r in mine])
-        failed = np.array([r.get("outcome") == "failed" for r in mine])
-        unreached = ~reached & ~failed
-        ax.scatter(*points[unreached].T, color="0.75", s=3)
-        ax.scatter(*points[failed].T, color="C3", marker="x", s=12)
-        if reached.any():
-            errors = [max(r["tip_error_L"], 1e-10) for r in mine if r["reached"]]
-            scatter = ax.scatter(*points[reached].T, c=errors, s=8, norm=norm, cmap="viridis")
-        ax.scatter(*base, color="k", marker="s", s=25)
-        if obstacles and obstacles[k] and len(points):
-            draw_obstacle_surfaces(ax, obstacles[k], points.mean(axis=0),
-                                   float(np.ptp(points, axis=0).max()))
+        distance, polar, azimuth = cap_coordinates(points, base, rotation)
+        colours = [cmap(norm(max(r["tip_error_L"], 1e-10))) if r["reached"]
+                   else "C3" if r.get("outcome") == "failed" else "white" for r in mine]
+        for d in distances[::-1]:   # the farthest, largest rings first
+            on = np.isclose(np.round(distance, 9), d)
+            ax.scatter(azimuth[on], polar[on], s=sizes[d], c=[c for c, o in zip(colours, on)
+                                                              if o],
+                       edgecolors="0.2", linewidths=0.6, zorder=3)
+        ax.set_rlim(0.0, 1.15 * widest or 1.0)
+        ax.set_thetagrids([0, 90, 180, 270], axis_names, fontsize=7)
+        ax.tick_params(axis="y", labelsize=6)
+        ax.set_rlabel_position(22.5)
         ax.set_title(f"{design_label(design)}\n{design['reached']}/{design['targets']} "
                      f"reached", fontsize=7)
-        ax.set_xlabel("X [m]", fontsize=7)
-        ax.set_ylabel("Y [m]", fontsize=7)
-        ax.set_zlabel("Z [m]", fontsize=7)
-        ax.tick_params(labelsize=6)
-    if scatter is not None:
-        fig.colorbar(scatter, ax=fig.axes, label="tip error / L (reached)", shrink=0.6)
-    fig.suptitle(f"{title} (grey: unreachable within the bounds; red x: solver failed; "
-                 f"square: base)", fontsize=9)
+    scatter = plt.cm.ScalarMappable(norm=norm, cmap=cmap)
+    fig.colorbar(scatter, ax=fig.axes, label="tip error / L (reached)", shrink=0.6)
+    legend = [plt.Line2D([], [], ls="", marker="o", mfc="white", mec="0.2",
+                         ms=np.sqrt(sizes[d]), label=f"{d:.3f} m from the base")
+              for d in distances]
+    legend += [plt.Line2D([], [], ls="", marker="o", mfc="white", mec="0.2", ms=6,
+                          label="unreachable within the bounds"),
+               plt.Line2D([], [], ls="", marker="o", mfc="C3", mec="0.2", ms=6,
+                          label="solver failed")]
+    fig.legend(handles=legend, loc="outside lower center", ncol=len(legend), fontsize=7)
+    named = sorted({o.name for design in (obstacles or []) for o in design})
+    fig.suptitle(f"{title}\nseen along the robot axis: angle = azimuth, radius = polar "
+                 f"angle from the axis [deg]; rings = distances from the base"
+                 + (f" (obstacles {', '.join(named)} not drawn)" if named else ""),
+                 fontsize=9)
     save_figure(fig, path, 110)
     plt.close(fig)
 
@@ -150,10 +192,11 @@ def plot_workspaces_3d(rows: list[dict], designs: list[dict], path: Path, title:
 def plot_study_summary(designs: list[dict], path: Path, title: str,
                        bound: str = "max_moment", required_column: str = "required_bound_Nm",
                        unit: str = "N m", workspace: bool = True,
-                       required: bool = True) -> None:
+                       required: bool = True, scaled: bool = False) -> None:
     """Reached fraction against the swept actuator bound (``bound``: max_moment [N m] or
     max_tension [N]) per design structure (with a ``workspace`` map), and the required
-    uniform bound per structure (where ``required`` was computed)."""
+    bound per structure (where ``required`` was computed): the uniform one, or with
+    ``scaled`` the strongest actuator's of the scaled scene bounds."""
     count = int(workspace) + int(required)
     fig, axes = plt.subplots(1, count, figsize=(5 * count, 4), layout="constrained",
                              squeeze=False)
@@ -182,7 +225,9 @@ def plot_study_summary(designs: list[dict], path: Path, title: str,
         right.bar(range(len(names)), [r if r is not None else np.nan for r in needed])
         right.set_xticks(range(len(names)), [n.replace("; ", "\n") or "every design"
                                              for n in names], fontsize=7)
-        right.set_ylabel(f"required uniform bound [{unit}]")
+        right.set_ylabel(f"required bound of the strongest actuator [{unit}]\n(the "
+                         f"scene's ratios kept)" if scaled else
+                         f"required uniform bound [{unit}]")
         right.set_title("smallest bound reaching all [[targets]]", fontsize=9)
         right.grid(alpha=0.3, axis="y")
     fig.suptitle(title, fontsize=10)

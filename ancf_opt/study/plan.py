@@ -101,7 +101,14 @@ BOUND_KEYS = {"moments": "max_moment", "cables": "max_tension"}
 
 COLUMNS = {"moments": ("required_bound_Nm", "peak_moment_per_node_Nm", "max_abs_moment_Nm"),
            "cables": ("required_bound_N", "peak_tension_per_cable_N", "max_tension_N")}
-"""Result columns per actuation: required bound, peak per actuator, peak per target."""
+"""Result columns per actuation: required bound (the strongest actuator's), peak per
+actuator, peak per target."""
+
+REQUIRED_SCALE = "required_scale"
+"""designs.csv column: the factor on the scene's bounds (study.required_bounds = "scaled")."""
+
+REQUIRED_BOUNDS = "required_bound_per_actuator"
+"""designs.csv column: every actuator's required bound [N m or N], in actuator order."""
 
 
 @dataclass(frozen=True)
@@ -178,6 +185,22 @@ class Study:
     bisection_steps: int
     name: str
     actuation: str = "moments"
+    required_scaled: bool = False
+    """Whether the required-actuation search scales the scene's own per-actuator bounds
+    (study.required_bounds = "scaled") instead of searching one uniform bound."""
+
+    @property
+    def required_search(self) -> "RequiredSearch":
+        return RequiredSearch(self.bisection_steps, self.required_scaled)
+
+
+@dataclass(frozen=True)
+class RequiredSearch:
+    """How a required-actuation task searches: ``steps`` bisection steps, on one uniform
+    bound or (``scaled``) on a factor of the scene's own per-actuator bounds."""
+
+    steps: int
+    scaled: bool = False
 
 
 def design_id(design: dict) -> str:
@@ -212,6 +235,10 @@ def _as_written(message: str, base: dict, design: dict) -> str:
     return re.sub(r"cables\[(\d+)\]", source, message)
 
 
+SEARCH_KEYS = ("required_actuation", "bisection_steps", "required_bounds")
+"""The [study] keys of the required-actuation search (the others are sweeps and the
+workspace)."""
+
 MAX_DESIGN_ERRORS = 10
 """Most invalid designs a study's error lists one by one."""
 
@@ -224,14 +251,14 @@ def parse_study(data: dict, name: str = "study") -> Study:
         raise SceneError("study: expected a table")
     table = Table(data["study"], "study")
     required, steps = table.get("required_actuation"), table.get("bisection_steps")
-    spec = {k: v for k, v in data["study"].items()
-            if k not in ("required_actuation", "bisection_steps")}
+    scaled = table.get("required_bounds") == "scaled"
+    spec = {k: v for k, v in data["study"].items() if k not in SEARCH_KEYS}
     workspace_spec = spec.pop("workspace", None)
     sweeps = {}
     for key, values in spec.items():
         if key not in SWEEPS:
             raise SceneError(f"study.{key}: unknown key; sweepable: {', '.join(SWEEPS)}, "
-                             f"and workspace, required_actuation, bisection_steps")
+                             f"and workspace, {', '.join(SEARCH_KEYS)}")
         if not isinstance(values, list) or not values:
             raise SceneError(f"study.{key}: expected a non-empty list of values to sweep")
         sweeps[key] = values
@@ -279,6 +306,13 @@ def parse_study(data: dict, name: str = "study") -> Study:
         raise SceneError("inverse: a study needs an [inverse] table")
     if required and not scene.targets:
         raise SceneError("study.required_actuation: needs [[targets]]")
+    if scaled and not required:
+        raise SceneError("study.required_bounds: needs required_actuation = true")
+    if scaled and not np.all(np.isfinite(np.concatenate([scene.inverse.lower,
+                                                         scene.inverse.upper]))):
+        raise SceneError(f"study.required_bounds: \"scaled\" scales the scene's own "
+                         f"bounds, and an actuator has none (give every "
+                         f"{'cable a max_tension' if scene.inverse.actuation == 'cables' else 'node a max_moment or lower/upper'})")
     workspace = _read_workspace(workspace_spec, scene) if workspace_spec is not None else None
     if workspace is not None:
         _check_grid_size(len(designs), workspace.size)
@@ -294,7 +328,7 @@ def parse_study(data: dict, name: str = "study") -> Study:
     # The scene's name rules (a folder-safe name, or the file's stem made one) name the
     # default output folder: a stem such as ".." must not become "results/..".
     return Study(data, designs, workspace, required, steps, scene.name,
-                 scene.inverse.actuation)
+                 scene.inverse.actuation, scaled)
 
 
 def _read_range(values: Any, key: str) -> tuple[float, float, int]:

@@ -8,7 +8,8 @@ from pathlib import Path
 
 from ..output import ResultFolder, write_atomically, write_json_atomically
 from ..scene import parse_scene
-from .plan import BOUND_KEYS, COLUMNS, Study, design_id, design_scene
+from .plan import BOUND_KEYS, COLUMNS, REQUIRED_BOUNDS, REQUIRED_SCALE, Study, design_id, \
+    design_scene
 
 def write_tables(study: Study, folder: ResultFolder, names: list[str]) -> dict:
     """study.csv / study.json (one row per design and target), designs.csv (one row per
@@ -29,6 +30,8 @@ def write_tables(study: Study, folder: ResultFolder, names: list[str]) -> dict:
                            for k, v in design.items()},
                         "targets": len(mine), "reached": sum(r["reached"] for r in mine),
                         bound_column: req.get(bound_column),
+                        REQUIRED_SCALE: req.get(REQUIRED_SCALE),
+                        REQUIRED_BOUNDS: json.dumps(req.get(REQUIRED_BOUNDS)),
                         peak_column: json.dumps(req.get(peak_column))})
     _write_csv(folder.path("study.csv"), rows)
     _write_csv(folder.path("designs.csv"), summary)
@@ -49,7 +52,8 @@ def draw_figures(study: Study, document: dict, folder: ResultFolder) -> None:
                  for design in study.designs]
     if study.workspace is not None and study.workspace.kind == "cap":
         plot_workspaces_3d(document["rows"], document["designs"], folder.path("workspace.png"),
-                           title, tolerance, scene.base_position, obstacles)
+                           title, tolerance, scene.base_position, scene.base_rotation,
+                           obstacles)
     elif study.workspace is not None:
         plot_workspaces(document["rows"], document["designs"], folder.path("workspace.png"),
                         title, tolerance, (scene.base_position[0], scene.base_position[2]),
@@ -61,7 +65,8 @@ def draw_figures(study: Study, document: dict, folder: ResultFolder) -> None:
                                             else "required actuation"),
                        BOUND_KEYS[study.actuation], COLUMNS[study.actuation][0],
                        "N" if study.actuation == "cables" else "N m",
-                       workspace=study.workspace is not None, required=study.required)
+                       workspace=study.workspace is not None, required=study.required,
+                       scaled=study.required_scaled)
 
 
 def _write_csv(path: Path, rows: list[dict]) -> None:

@@ -22,7 +22,8 @@ from ..model import BeamModel
 from ..scene import inverse_problem, parse_scene, target_shapes
 from ..stability import equilibrium_stability
 from ..target import TipTarget, target_shape
-from .plan import BOUND_KEYS, COLUMNS, Study, Workspace, design_id, design_scene
+from .plan import BOUND_KEYS, COLUMNS, REQUIRED_BOUNDS, REQUIRED_SCALE, RequiredSearch, \
+    Study, Workspace, design_id, design_scene
 
 def _target_row(design: dict, k: int, point: np.ndarray, result: InverseResult,
                 actuation: str, model: BeamModel) -> dict:
@@ -123,12 +124,15 @@ def workspace_task(base: dict, design: dict, workspace: Workspace) -> dict:
             "wall_s": time.perf_counter() - start}
 
 
-def required_task(base: dict, design: dict, steps: int) -> dict:
-    """Smallest uniform bound that reaches every [[targets]] entry, |M| <= bound [N m] per
-    node or 0 <= T <= bound [N] per cable: the scene's bound doubled until all are
-    reached (at most 4 times), then bisection from 0; and the peak moment per node or
-    tension per cable of the solution at that bound. One solver serves every probe: the
-    bounds are solve-time data."""
+def required_task(base: dict, design: dict, search: RequiredSearch) -> dict:
+    """Smallest bound that reaches every [[targets]] entry: one uniform bound, |M| <= b
+    [N m] per node or 0 <= T <= b [N] per cable, or (``search.scaled``) the smallest
+    factor s on the scene's own per-actuator bounds (each actuator's lower and upper
+    times s, their ratios kept). The search starts from the scene's bound (s = 1), doubles
+    it until all are reached (at most 4 times), then bisects from 0; the record gives the
+    bound of every actuator, the factor where scaled, and the peak moment per node or
+    tension per cable of the solution. One solver serves every probe: the bounds are
+    solve-time data."""
     start = time.perf_counter()
     scene = parse_scene(design_scene(base, design))
     solver = InverseSolver(inverse_problem(scene))
@@ -136,18 +140,21 @@ def required_task(base: dict, design: dict, steps: int) -> dict:
     actuation = solver.problem.actuation
     count = actuation.count
     bound_column, peak_column, _ = COLUMNS[actuation.kind]
+    lower, upper = (np.asarray(v, dtype=float) for v in (actuation.lower, actuation.upper))
 
-    def bounds(bound: float) -> ActuatorBounds:
+    def bounds(value: float) -> ActuatorBounds:
+        if search.scaled:
+            return ActuatorBounds(tuple(value * lower), tuple(value * upper))
         if actuation.pull_only:
-            return ActuatorBounds((0.0,) * count, (bound,) * count)
-        return ActuatorBounds.symmetric(bound, count)
+            return ActuatorBounds((0.0,) * count, (value,) * count)
+        return ActuatorBounds.symmetric(value, count)
 
-    def reaches_all(bound: float) -> tuple[bool, list[InverseResult]]:
-        results = solver.trajectory(targets, bounds=bounds(bound))
+    def reaches_all(value: float) -> tuple[bool, list[InverseResult]]:
+        results = solver.trajectory(targets, bounds=bounds(value))
         return all(r.reached for r in results), results
 
-    high = float(np.max(actuation.upper)) if actuation.pull_only else \
-        float(design_scene(base, design)["inverse"].get("max_moment", 0.1))
+    high = 1.0 if search.scaled else float(np.max(actuation.upper)) if actuation.pull_only \
+        else float(design_scene(base, design)["inverse"].get("max_moment", 0.1))
     ok, results = reaches_all(high)
     for _ in range(4):
         if ok:
@@ -155,13 +162,15 @@ def required_task(base: dict, design: dict, steps: int) -> dict:
         high *= 2.0
         ok, results = reaches_all(high)
     record = {"kind": "required", "design": design}
+    what = "the scene's bounds times" if search.scaled else "a bound of"
     if not ok:
-        record.update({bound_column: None, peak_column: None,
-                       "status": f"targets not all reached even with a bound of {high:g} "
-                                 f"{actuation.unit}"})
+        record.update({bound_column: None, peak_column: None, REQUIRED_SCALE: None,
+                       REQUIRED_BOUNDS: None,
+                       "status": f"targets not all reached even with {what} {high:g}"
+                                 + ("" if search.scaled else f" {actuation.unit}")})
     else:
         low = 0.0
-        for _ in range(steps):
+        for _ in range(search.steps):
             middle = 0.5 * (low + high)
             reached, trial = reaches_all(middle)
             if reached:
@@ -169,9 +178,14 @@ def required_task(base: dict, design: dict, steps: int) -> dict:
             else:
                 low = middle
         peak = np.max(np.abs([r.actuation for r in results]), axis=0)
-        record.update({bound_column: round(high, 12), peak_column: peak.round(12).tolist(),
-                       "status": f"bisection, {steps} steps: bracket [{low:.4g}, {high:.4g}] "
-                                 f"{actuation.unit}"})
+        each = np.maximum(np.abs(bounds(high).lower), np.abs(bounds(high).upper))
+        record.update({bound_column: round(float(each.max()), 12),
+                       REQUIRED_SCALE: round(high, 12) if search.scaled else None,
+                       REQUIRED_BOUNDS: each.round(12).tolist(),
+                       peak_column: peak.round(12).tolist(),
+                       "status": f"bisection, {search.steps} steps: bracket [{low:.4g}, "
+                                 f"{high:.4g}]" + (" times the scene's bounds" if search.scaled
+                                                   else f" {actuation.unit}")})
     record["wall_s"] = time.perf_counter() - start
     return record
 
@@ -220,11 +234,11 @@ def study_tasks(study: Study) -> list[tuple[str, tuple]]:
         for design in study.designs:
             structure = {k: v for k, v in design.items() if k != BOUND_KEYS[study.actuation]}
             key = _task_key("required", design_scene(study.base, structure),
-                            study.bisection_steps)
+                            study.required_search)
             if key not in seen:
                 seen.add(key)
                 tasks.append((f"required_{key[:20]}",
-                              ("required", study.base, structure, study.bisection_steps, key)))
+                              ("required", study.base, structure, study.required_search, key)))
     return tasks
 
 
