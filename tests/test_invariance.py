@@ -328,12 +328,6 @@ def test_a_moment_that_follows_the_section_turned_about_the_axis_gives_the_turne
     assert_turned_answer(solve_nodes(unturned), solve_nodes(turned), turn, 0.0)
 
 
-@pytest.mark.xfail(strict=True, reason="found in review (0.15.0), open: both are reached, "
-                   "but the turned robot (3D element) ends at another local optimum of the "
-                   "effort term, its moments on the bounds; the unturned one (planar "
-                   "element) at the S-bend of smallest effort. From the straight robot, a "
-                   "saddle, the closest-point iteration wanders (Newton stalls) and "
-                   "round-off picks the branch")
 def test_a_tip_alone_turned_in_space_is_reached_by_the_turned_answer():
     """A target on the robot's axis short of L (the tip alone, issue 34) with the paper
     robot's base turned 30 deg about Z and 20 deg about X and the target turned with it:

@@ -270,6 +270,27 @@ def test_a_target_beyond_the_bounds_is_unreachable_with_the_reduced_methods_clos
     assert results[0].active_bounds == results[1].active_bounds
 
 
+def test_the_tip_rows_are_the_directions_the_actuation_moves_the_tip_in_any_frame():
+    """A tip Jacobian of rank 2 (moments that bend one plane), in the plane's axes and
+    turned in space: the basis spans the same turned plane, and the step's tip rows
+    (the Jacobian in the basis) have the same singular values; the turned Jacobian's
+    third singular value (round-off, not zero) is left out."""
+    from scipy.spatial.transform import Rotation
+    from ancf_opt.inverse.iterate import tip_basis
+    rng = np.random.default_rng(3)
+    planar = np.vstack([rng.normal(size=(2, 8)), np.zeros((1, 8))])
+    turn = Rotation.from_euler("zx", [30, 20], degrees=True).as_matrix()
+    turned = turn @ planar + 1e-14 * rng.normal(size=(3, 8))
+    assert np.linalg.svd(turned, compute_uv=False)[2] > 0
+    bases = [tip_basis(planar), tip_basis(turned)]
+    assert [b.shape for b in bases] == [(3, 2), (3, 2)]
+    projector = bases[0] @ bases[0].T
+    assert np.allclose(bases[1] @ bases[1].T, turn @ projector @ turn.T, atol=1e-12)
+    values = [np.linalg.svd(b.T @ j, compute_uv=False) for b, j in zip(bases, (planar, turned))]
+    assert np.allclose(values[0], values[1], rtol=1e-12)
+    assert tip_basis(rng.normal(size=(3, 8))).shape == (3, 3)   # full rank: every row
+
+
 def test_a_base_turned_in_space_gives_the_turned_answer():
     """The tendon robot, its gravity and its targets turned by 35 deg about an oblique
     axis: the same tensions, the tip turned, to round-off."""

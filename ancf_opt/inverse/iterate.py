@@ -27,6 +27,13 @@ SADDLE_ESCAPES = 3
 """Closest point: stationary points left down a direction of negative curvature before
 Newton ends at the next one regardless."""
 
+TIP_RANK = 1e-8
+"""A direction of the tip constraint whose singular value of J is below this fraction of
+the largest is one the actuation cannot move the tip in (out of the plane of moments
+that all bend one plane, whatever that plane's orientation): its row is left out of the
+step and the multipliers, where its near-zero singular value would blow them up; its
+violation still counts."""
+
 NEGATIVE_CURVATURE = 1e-6
 """Closest point: an eigenvalue of the exact Hessian on the free actuators below minus
 this fraction of its largest magnitude is a direction of negative curvature (a saddle,
@@ -36,8 +43,9 @@ not a closest point)."""
 @dataclass(frozen=True)
 class Iterate:
     """An iterate: x, its equilibrium (with dp/dm), derivatives, c (n_c,), J (n_c, n_act),
-    f, grad f (n_act,), grad_p f (n_free,) and whether the derivatives are from the
-    tangent at the equilibrium itself."""
+    f, grad f (n_act,), grad_p f (n_free,), whether the derivatives are from the tangent
+    at the equilibrium itself, and an orthonormal basis (n_c, k) of the tip directions
+    the actuation moves (:func:`tip_basis`): the step's tip rows are c and J in it."""
 
     x: np.ndarray
     equilibrium: Equilibrium
@@ -55,15 +63,36 @@ class Iterate:
     """Rows that keep contacts on their verge in this step: the constraints (n,), values
     (n,) and derivatives (n, n_act), from
     :meth:`..contact.derivatives.ContactDerivatives.rows`."""
+    basis: np.ndarray | None = None
+
+    @property
+    def tip_count(self) -> int:
+        """The step's tip rows k: the directions in :attr:`basis`."""
+        return self.basis.shape[1]
 
     @property
     def constraints(self) -> tuple[np.ndarray, np.ndarray]:
-        """(values, Jacobian) of the step's equality constraints: the tip's, then the
-        verge rows."""
+        """(values, Jacobian) of the step's equality constraints: the tip's in its basis
+        (k rows), then the verge rows."""
+        c, jacobian = self.basis.T @ self.c, self.basis.T @ self.jacobian
         if self.verge is None:
-            return self.c, self.jacobian
-        return (np.concatenate([self.c, self.verge[1]]),
-                np.vstack([self.jacobian, self.verge[2]]))
+            return c, jacobian
+        return (np.concatenate([c, self.verge[1]]), np.vstack([jacobian, self.verge[2]]))
+
+    def multipliers(self, nu: np.ndarray) -> np.ndarray:
+        """The multipliers of the tip constraint's n_c rows, then the verge rows', from
+        those of the step's rows (the tip's k in the basis first)."""
+        return np.concatenate([self.basis @ nu[:self.tip_count], nu[self.tip_count:]])
+
+
+def tip_basis(jacobian: np.ndarray) -> np.ndarray:
+    """(n_c, k) orthonormal basis of J's range (n_c, n_act): its left singular vectors
+    of singular value above :data:`TIP_RANK` of the largest. Rotation-invariant: a robot
+    turned in space has the turned basis, where a test on the tip's axes would not."""
+    if not jacobian.size:
+        return np.zeros((jacobian.shape[0], 0))
+    u, sigma, _ = np.linalg.svd(jacobian, full_matrices=False)
+    return u[:, sigma > TIP_RANK * max(float(sigma[0]), 1e-300)]
 
 
 class NewtonTimes:
@@ -101,16 +130,16 @@ class Iterates:
         p = equilibrium.forward.free_coordinates
         f, coordinate_gradient = objective.value(p, x)
         effort = objective.effort_gradient(x)
-        return Iterate(x, equilibrium, derivatives, objective.constraint(p),
-                       s[objective.tip_rows] / objective.length, f,
+        jacobian = s[objective.tip_rows] / objective.length
+        return Iterate(x, equilibrium, derivatives, objective.constraint(p), jacobian, f,
                        s.T @ coordinate_gradient + effort, coordinate_gradient, exact,
                        float(np.max(np.abs(s.T) @ np.abs(coordinate_gradient)
-                                    + np.abs(effort))))
+                                    + np.abs(effort))), basis=tip_basis(jacobian))
 
     def hessian(self, objective: NewtonObjective, point: Iterate,
                 nu: np.ndarray) -> np.ndarray:
         """The exact Hessian of f + nu . c at the point (n_act, n_act): nu the tip's
-        multipliers, or the tip's and the verge rows'."""
+        multipliers (n_c,), or the tip's and the verge rows'."""
         started = time.perf_counter()
         g = point.coordinate_gradient.copy()
         g[objective.tip_rows] += nu[:point.c.size] / objective.length
@@ -124,9 +153,11 @@ class Iterates:
 
     def model_step(self, objective: NewtonObjective, point: Iterate, nu: np.ndarray, lb,
                    ub) -> tuple[Step, np.ndarray] | str:
-        """The quadratic model's step at the point (:func:`.quadratic.quadratic_step`) with
-        the exact Hessian for multipliers nu (:meth:`hessian`), and c + J d; or why
-        there is none."""
+        """The quadratic model's step at the point (:func:`.quadratic.quadratic_step`) on
+        the step's rows (:attr:`Iterate.constraints`) with the exact Hessian for
+        multipliers nu (:meth:`hessian`), its multipliers those of the tip's n_c rows and
+        the verge rows (:meth:`Iterate.multipliers`), and c + J d on the step's rows; or
+        why there is none."""
         hessian = self.hessian(objective, point, nu)
         if not (np.all(np.isfinite(hessian)) and np.all(np.isfinite(nu))):
             # Multipliers that blow up where the tip constraint's Jacobian loses rank.
@@ -136,7 +167,10 @@ class Iterates:
         quadratic = quadratic_step(hessian, point.gradient, jacobian, c, lb - point.x,
                                    ub - point.x)
         self.times.step += time.perf_counter() - started
-        return "the actuators' active set did not settle" if quadratic is None else quadratic
+        if quadratic is None:
+            return "the actuators' active set did not settle"
+        step, violation = quadratic
+        return Step(step.d, point.multipliers(step.nu), step.held), violation
 
     def trial(self, objective: NewtonObjective, point: Iterate,
               x: np.ndarray) -> Iterate | ForwardResult:
@@ -183,7 +217,8 @@ def first_order(point: Iterate, lb, ub) -> tuple[float, np.ndarray]:
     multipliers nu of grad f + J^T nu + beta = 0 (beta on the actuators that sit on a
     bound), max(|grad f + J^T nu|_inf over the free actuators / its largest term, the
     wrong-signed part of beta / the same, |c|_inf): zero exactly at a KKT point. c and J
-    are the tip's and any verge rows (:attr:`Iterate.constraints`); nu the tip's."""
+    are the tip's in the point's basis and any verge rows (:attr:`Iterate.constraints`);
+    nu the tip's (n_c,); |c|_inf is the whole tip violation's."""
     c, jacobian = point.constraints
     held = np.where(point.x <= lb, -1, np.where(point.x >= ub, 1, 0))
     free = held == 0
@@ -202,4 +237,6 @@ def first_order(point: Iterate, lb, ub) -> tuple[float, np.ndarray]:
     wrong[lb == ub] = 0.0
     stationarity = max(float(np.max(np.abs(np.where(free, lagrangian, 0.0)))),
                        float(np.max(wrong, initial=0.0))) / size
-    return max(stationarity, float(np.max(np.abs(c), initial=0.0))), nu[:point.c.size]
+    violation = np.concatenate([point.c, c[point.tip_count:]])
+    return max(stationarity, float(np.max(np.abs(violation), initial=0.0))), \
+        point.multipliers(nu)[:point.c.size]

@@ -170,7 +170,8 @@ class NewtonSolver:
                                              f"converged in {iteration} iterations, with a "
                                              f"contact on its verge", iteration, before,
                                              history)
-            tip_violation = violation[:point.c.size]
+            # The whole tip's violation, its directions outside the basis too.
+            tip_violation = point.c + point.jacobian @ step.d
             if np.linalg.norm(tip_violation) >= (1.0 - STALLED) * np.linalg.norm(point.c) > 0:
                 return self._outcome(point.equilibrium, False, True,
                                      "the linearized tip constraint cannot come closer "
@@ -303,7 +304,8 @@ class NewtonSolver:
         if not free.any():
             return None
         correction = np.zeros(point.x.size)
-        correction[free] = -np.linalg.lstsq(point.jacobian[:, free], trial.c, rcond=None)[0]
+        correction[free] = -np.linalg.lstsq(point.basis.T @ point.jacobian[:, free],
+                                            point.basis.T @ trial.c, rcond=None)[0]
         return self.iterates.trial(objective, point,
                                    np.clip(point.x + step.d + correction, lb, ub))
 

@@ -263,14 +263,28 @@ class InverseSolver:
     def _newton_from(self, target: Target, attempt: Attempt, lower, upper) -> Attempt:
         """A target that Newton missed but the reduced method or the closest-point problem
         reached, solved once more by Newton from there, for the optimum of the stated
-        problem; the reaching attempt stands if that does not converge."""
+        problem; where that does not converge, by the reduced method from there and
+        Newton from its answer (a closest point that reaches the target is any point of
+        the actuations that do, often one on the bounds far from the optimum); the
+        reaching attempt stands if neither converges."""
         outcome = self.newton.solve(target.coordinates, target.weights,
                                     attempt.equilibrium, lower, upper)
+        status = f"{attempt.status}; {outcome.status} from it"
+        iterations = attempt.iterations + outcome.iterations
         if not (outcome.converged and self._reaches(outcome.equilibrium, target)):
-            return attempt
-        return Attempt(outcome.equilibrium, f"{attempt.status}; {outcome.status} from it",
-                        True, attempt.iterations + outcome.iterations,
-                        history=outcome.history)
+            reduced = self._refined(target, self.equilibria.with_sensitivity(
+                attempt.equilibrium), lower, upper)
+            if not self._reaches(reduced.equilibrium, target):
+                return attempt
+            outcome = self.newton.solve(target.coordinates, target.weights,
+                                        reduced.equilibrium, lower, upper)
+            if not (outcome.converged and self._reaches(outcome.equilibrium, target)):
+                return attempt
+            status += (f"; then the reduced method from it: {reduced.status}; "
+                       f"{outcome.status} from that")
+            iterations += reduced.iterations + outcome.iterations
+        return Attempt(outcome.equilibrium, status, True, iterations,
+                       history=outcome.history)
 
     # -- many targets -------------------------------------------------------------------
     def trajectory(self, targets: list[TargetShape], method: Method | None = None,
