@@ -656,3 +656,12 @@ def test_a_study_of_too_many_designs_is_refused_before_checking_them(monkeypatch
     with pytest.raises(SceneError, match=r"^study: 100000 cable_count x 2 cable_offset x 2 "
                                          r"max_tension = 400000 designs, more than 10000"):
         parse_study(data)
+
+
+def test_a_scene_path_given_to_parse_scene_names_load_scene():
+    """parse_scene(Path) said ": expected a table" (found scripting a benchmark)."""
+    from ancf_opt.scene import parse_scene
+    for path in (ROOT / "problems" / "inverse_trajectory.toml", "problems/x.toml"):
+        with pytest.raises(TypeError, match=r"^parse_scene: expected the scene as a dict.*"
+                                            r"load_scene\(path\)"):
+            parse_scene(path)

@@ -41,6 +41,9 @@ def parse_scene(data: dict, name: str = "scene", source: str = "") -> Scene:
     """Check a scene given as a TOML-like dict; raises SceneError naming the bad key.
     The keys a user wrote are checked before what their values imply: a misspelt table
     or choice is named, not the key its misreading would then miss."""
+    if isinstance(data, (str, Path)):
+        raise TypeError(f"parse_scene: expected the scene as a dict, got the path {data!r}; "
+                        f"load_scene(path) reads a scene file")
     top = Table(data, "")
     if "study" in data:
         raise SceneError("study: this is a design study scene; run `ancf-opt study SCENE`")
