@@ -24,17 +24,11 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import eig_banded
 
-from .banded import dense_tangent, single_threaded, symmetric_upper
+from .banded import single_threaded, symmetric_upper
 from .contact import contact_of
-from .contact.derivatives import held_tangent
-from .contact.gaps import linearized_gaps
-from .contact.rolling import follow
+from .contact.derivatives import ROUND_OFF, held_smallest_eigenvalue
 from .forward import ForwardResult
 from .model import BeamModel
-
-ROUND_OFF = 64 * np.finfo(float).eps
-"""An eigenvalue within this fraction of the scaled tangent's largest entry is neutral
-(round-off decides its sign)."""
 
 
 @dataclass(frozen=True)
@@ -71,23 +65,8 @@ def equilibrium_stability(model: BeamModel, result: ForwardResult) -> Stability 
     contact = contact_of(result)
     held = 0
     if contact is not None and contact.active.any():
-        following = follow(model, contact.points, contact.obstacles, p,
-                           contact.forces.ravel())
-        constraints = linearized_gaps(contact.obstacles, following.points, p)
-        band = held_tangent(model, following, constraints, p, u)
-        active = np.flatnonzero(following.forces > 0)
-        held = int(active.size)
-        # The motions that keep every held gap closed, in the scaled coordinates
-        # p = D q: J p = (J D) q.
-        jacobian = constraints.jacobian[active] * d
-        _, singular, vt = np.linalg.svd(jacobian)
-        rank = int(np.sum(singular > ROUND_OFF * singular[0] * max(jacobian.shape)))
-        null = vt[rank:].T
-        scaled = d[:, None] * dense_tangent(band, model.half_bandwidth) * d / unit
-        reduced = null.T @ (0.5 * (scaled + scaled.T)) @ null
-        with single_threaded():
-            smallest = float(np.linalg.eigvalsh(reduced)[0])
-        size = float(np.max(np.abs(scaled)))
+        smallest, size, held = held_smallest_eigenvalue(
+            model, contact.obstacles, contact.points, p, u, contact.forces.ravel(), d, unit)
     else:
         _, band = model.residual_and_tangent(p, u, model.stresses(result.nodal_coordinates))
         upper = symmetric_upper(band, model.half_bandwidth, d) / unit

@@ -113,6 +113,33 @@ def test_a_column_upright_under_its_own_weight_buckles_at_greenhills_load():
     assert kinds == ["stable", "unstable"]
 
 
+@pytest.mark.parametrize("at, gap", [(0.5, 0.5), (0.02, 0.2), (0.5, 0.1)],
+                         ids=["far: the plain path", "near the clamp: the contact path",
+                              "near mid-column: the contact path stops"])
+def test_a_load_path_among_obstacles_says_where_it_became_unstable(at, gap):
+    """Three times Euler's load beside a ball at ``at`` L along the column and ``gap`` L
+    from it, never touched. Far from it the plain solver's path (its flag was dropped by
+    the contact solver); near the clamp the contact iteration's, whose steps past Euler's
+    load have an indefinite tangent and no held contact; near mid-column the contact
+    iteration cannot follow the unstable branch and stops at Euler's load, saying so.
+    Below Euler's load nothing is flagged."""
+    model, _, scene = column(8)
+    ball = 0.02 * LENGTH
+    solver = ContactSolver(model, scene.solver, (Sphere(
+        (at * LENGTH, 0.0, RADIUS + gap * LENGTH + ball), ball),))
+    above = solver.solve(axial(3 * EULER))
+    if gap < 0.2:
+        assert not above.converged and above.load_factor == pytest.approx(1 / 3, abs=1e-3)
+        assert "lost its stability: the load path passes a fold or a bifurcation" in \
+            above.status
+    else:
+        assert above.converged and not above.contact.active.any()
+        assert above.unstable_at is not None and above.unstable_at <= 0.5 + 1e-12
+        assert equilibrium_stability(model, above).kind == "unstable"
+    below = solver.solve(axial(0.9 * EULER))
+    assert below.converged and below.unstable_at is None
+
+
 def test_a_held_contact_stiffens_the_equilibrium():
     """A ball propping the tip of a cantilever bent onto it: the contact is held, the
     equilibrium stable, and stiffer on the motions that keep it closed than the free

@@ -33,10 +33,10 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..banded import BandedLU
+from ..banded import BandedLU, dense_tangent, single_threaded
 from ..curvature import adjoint_curvature
 from ..model import BeamModel
-from .candidates import centre_line_rows
+from .candidates import ContactPoints, centre_line_rows
 from .gaps import LinearizedGaps, linearized_gaps
 from .obstacles import Obstacle
 from .rolling import Following, add_contact_tangent, follow, project
@@ -264,6 +264,39 @@ def held_tangent(model: BeamModel, following: Following, constraints: Linearized
     _, band = model.residual_and_tangent(p, u, model.stresses(model.nodal_coordinates(p)))
     add_contact_tangent(band, model.half_bandwidth, following, constraints)
     return band
+
+
+ROUND_OFF = 64 * np.finfo(float).eps
+"""An eigenvalue, or a singular value of the held gaps' Jacobian, within this fraction
+of the largest is round-off."""
+
+
+def held_smallest_eigenvalue(model: BeamModel, obstacles: tuple[Obstacle, ...],
+                             points: ContactPoints, p: np.ndarray, u: np.ndarray,
+                             forces: np.ndarray, d: np.ndarray,
+                             unit: float) -> tuple[float, float, int]:
+    """(smallest eigenvalue, largest entry, contacts held) of the symmetric part of the
+    scaled tangent D K~ D / unit (``d`` (n_free,), ``unit`` [N/m]; :mod:`..stability`) on
+    the motions that keep every contact carrying a force closed (the null space of their
+    gaps' Jacobian; a dense eigenproblem), at free coordinates p under loads u with the
+    candidates ``points`` and their ``forces`` (c,) [N]."""
+    following = follow(model, points, obstacles, p, forces)
+    constraints = linearized_gaps(obstacles, following.points, p)
+    band = held_tangent(model, following, constraints, p, u)
+    active = np.flatnonzero(following.forces > 0)
+    # The motions that keep every held gap closed, in the scaled coordinates p = D q:
+    # J p = (J D) q.
+    jacobian = constraints.jacobian[active] * d
+    null = np.eye(d.size)
+    if active.size:
+        _, singular, vt = np.linalg.svd(jacobian)
+        rank = int(np.sum(singular > ROUND_OFF * singular[0] * max(jacobian.shape)))
+        null = vt[rank:].T
+    scaled = d[:, None] * dense_tangent(band, model.half_bandwidth) * d / unit
+    reduced = null.T @ (0.5 * (scaled + scaled.T)) @ null
+    with single_threaded():
+        smallest = float(np.linalg.eigvalsh(reduced)[0])
+    return smallest, float(np.max(np.abs(scaled))), int(active.size)
 
 
 def held_derivatives(model: BeamModel, obstacles: tuple[Obstacle, ...],

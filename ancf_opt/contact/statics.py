@@ -44,7 +44,8 @@ from ..model import BeamModel
 from ..settings import ForwardSettings
 from .candidates import ContactPoints, ElementMinima, default_candidates
 from .clearance import CandidateBounds, Clearance, clearance
-from .derivatives import ContactDerivatives, held_derivatives
+from .derivatives import ROUND_OFF, ContactDerivatives, held_derivatives, \
+    held_smallest_eigenvalue
 from .gaps import linearized_gaps
 from .obstacles import Obstacle
 from .step import NEAR, ContactNewton, Step
@@ -126,9 +127,11 @@ def _predicted(history, s_next: float, guess, p0):
 def _record(solver: "ContactSolver", converged: bool, status: str, points: ContactPoints,
             p: np.ndarray, forces: np.ndarray, u: np.ndarray, force_scale: float,
             residual: float, start: float, counts: tuple[int, int, int],
-            load_factor: float, minima: ElementMinima | None) -> ContactResult:
+            load_factor: float, minima: ElementMinima | None,
+            unstable_at: float | None = None) -> ContactResult:
     """The result record of a solve; ``counts``: Newton iterations, load steps, failed
-    steps; ``minima``: the elements' projections at p (when converged)."""
+    steps; ``minima``: the elements' projections at p (when converged); ``unstable_at``
+    the path's first unstable load factor (:attr:`..forward.ForwardResult.unstable_at`)."""
     model, obstacles = solver.model, solver.obstacles
     e = model.nodal_coordinates(p)
     contact = None
@@ -147,7 +150,7 @@ def _record(solver: "ContactSolver", converged: bool, status: str, points: Conta
         newton_iterations=counts[0], load_steps=counts[1], failed_steps=counts[2],
         load_factor=load_factor, residual_norm=residual / force_scale,
         solve_time_s=time.perf_counter() - start, loads=u, free_coordinates=p,
-        stresses=model.stresses(e), contact=contact)
+        stresses=model.stresses(e), contact=contact, unstable_at=unstable_at)
 
 
 class ContactSolver:
@@ -226,22 +229,28 @@ class ContactSolver:
             final = self._clearance(plain.free_coordinates, smallest=True)
             return _record(self, True, plain.status, self.candidates, plain.free_coordinates,
                            zeros, u_full, force_scale, plain.residual_norm * force_scale, start,
-                           counts, 1.0, final.minima)
+                           counts, 1.0, final.minima, plain.unstable_at)
         if not left or not left[-1]:
             return _record(self, False, plain.status, self.candidates, plain.free_coordinates,
                            zeros, plain.loads, force_scale, plain.residual_norm * force_scale,
-                           start, counts, plain.load_factor, None)
+                           start, counts, plain.load_factor, None, plain.unstable_at)
         # The robot came within reach of an obstacle: the contact path from the last step
         # that was still far from every one.
         return self._path(u_full, self.candidates, plain.free_coordinates, zeros, plain.loads,
-                          guess if plain.load_factor == 0.0 else None, start, counts)
+                          guess if plain.load_factor == 0.0 else None, start, counts,
+                          (plain.load_factor, plain.unstable_at))
 
     def _path(self, u_full: np.ndarray, points: ContactPoints, p0: np.ndarray,
               forces0: np.ndarray, u_start: np.ndarray, guess: np.ndarray | None,
-              start: float, counts: tuple[int, int, int] = (0, 0, 0)) -> ContactResult:
+              start: float, counts: tuple[int, int, int] = (0, 0, 0),
+              before: tuple[float, float | None] = (0.0, None)) -> ContactResult:
         """The load path from (p0, forces0) under u_start to u_full by the contact
         iteration, counting on from ``counts`` (Newton iterations, load steps, failed
-        steps) and the clock from ``start``."""
+        steps) and the clock from ``start``; ``before``: the whole path's load factor at
+        u_start and the first unstable one before it (the plain solver's part). A
+        converged step whose tangent is not positive definite is decided on its held
+        contacts' null space (:func:`.derivatives.held_smallest_eigenvalue`)."""
+        offset, unstable_at = before
         model, settings = self.model, self.settings
         n_o = len(self.obstacles)
         force_scale = self.force_scale(u_full)
@@ -285,6 +294,9 @@ class ContactSolver:
                 iterations += outcome.iterations
             if outcome.converged:
                 s, steps, residual = s_try, steps + 1, outcome.residual
+                if unstable_at is None and not outcome.definite and self._unstable(
+                        points, outcome, u):
+                    unstable_at = offset + s * (1.0 - offset)
                 floor = outcome.floor
                 history = history[-1:] + [(s, outcome.p, outcome.forces)]
                 ds = capped_increment(grown_increment(ds, outcome.iterations, settings), s,
@@ -308,7 +320,14 @@ class ContactSolver:
             status = "converged"
         return _record(self, converged, status, points, p, forces,
                        u_start + s * (u_full - u_start), force_scale, residual, start,
-                       (iterations, steps, failed), s, minima)
+                       (iterations, steps, failed), s, minima, unstable_at)
+
+    def _unstable(self, points: ContactPoints, outcome: Step, u: np.ndarray) -> bool:
+        """Whether a converged step's equilibrium is unstable with its held contacts."""
+        smallest, size, _ = held_smallest_eigenvalue(
+            self.model, self.obstacles, points, outcome.p, u, outcome.forces,
+            self.forward.residual_weight, 1.0)
+        return smallest < -ROUND_OFF * size
 
     def corrected(self, loads: np.ndarray, guess: np.ndarray,
                   initial: ForwardResult | None = None) -> ContactResult | None:

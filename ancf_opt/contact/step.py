@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..banded import FLOOR_MARGIN, BandedLU
+from ..banded import FLOOR_MARGIN, BandedLU, positive_definite
 from ..forward import ForwardSolver
 from ..model import BeamModel
 from ..settings import ForwardSettings
@@ -38,6 +38,10 @@ class Step:
     reason: str = ""
     floor: float = 0.0
     """The last step |dp| / L where it stalled above the step tolerance, else 0."""
+    definite: bool = True
+    """Whether the converged iterate's tangent with the contact forces' share is positive
+    definite: then its equilibrium is stable (held contacts only add constraints); where
+    it is not, its stability is for the held contacts' null space to decide."""
 
 
 def _contact_step(model: BeamModel, band: np.ndarray, r: np.ndarray, jacobian: np.ndarray,
@@ -57,7 +61,9 @@ def _contact_step(model: BeamModel, band: np.ndarray, r: np.ndarray, jacobian: n
             solved = nonnegative_quadratic(0.5 * (schur + schur.T), g[near] + j_near @ dp,
                                            entry)
             if solved is None:
-                return "contact step: the tangent is not positive definite"
+                return ("contact step: the tangent is not positive definite (the equilibrium "
+                        "lost its stability: the load path passes a fold or a bifurcation, "
+                        "which the contact iteration cannot follow)")
             new_forces[near] = solved
             dp = dp + x @ solved
     except (np.linalg.LinAlgError, ValueError) as err:
@@ -79,6 +85,13 @@ class ContactNewton:
     gap_tolerance: float
     length_scale: float
     entry: float
+
+    def _definite(self, band: np.ndarray, following, constraints) -> bool:
+        """Whether the tangent ``band`` with the contact forces' share is positive
+        definite (one banded Cholesky of a copy)."""
+        band = band.copy()
+        add_contact_tangent(band, self.model.half_bandwidth, following, constraints)
+        return positive_definite(band, self.model.half_bandwidth, self.forward.residual_weight)
 
     def __call__(self, points: ContactPoints, p: np.ndarray, forces: np.ndarray,
                  u: np.ndarray, residual_limit: float, step_limit: float) -> Step:
@@ -104,19 +117,22 @@ class ContactNewton:
             settled = (residual <= residual_limit and np.all(g >= -self.gap_tolerance)
                        and np.all(np.abs(g[touching]) <= self.gap_tolerance))
             if settled and step <= step_limit:
-                return Step(True, points, p, forces, iteration - 1, residual)
+                return Step(True, points, p, forces, iteration - 1, residual,
+                            definite=self._definite(band, following, constraints))
             if settled and step <= FLOOR_MARGIN * step_limit and step > 0.5 * previous:
                 # The steps stopped shrinking just above the tolerance: many touching
                 # candidates nearly dependent (a rod lying along a surface) make the
                 # forces' split, and so dp, as uncertain as the Schur complement is
                 # ill-conditioned. Converged there, and the status says so.
-                return Step(True, points, p, forces, iteration - 1, residual, floor=step)
+                return Step(True, points, p, forces, iteration - 1, residual, floor=step,
+                            definite=self._definite(band, following, constraints))
             if settled and step <= FLOOR_MARGIN * step_limit and \
                     (at_floor is None or step < at_floor.floor):
                 # Kept in case the steps keep wandering at the floor instead of stalling
                 # (touching candidates trading force): the best such iterate converged.
                 at_floor = Step(True, points, p, forces, iteration - 1, residual,
-                                 floor=step)
+                                 floor=step,
+                                 definite=self._definite(band, following, constraints))
             # The constraints within reach of this step: a far obstacle's linearization
             # says nothing about it.
             # A candidate at a held node (a rolling one reaching the clamp) cannot move.
