@@ -84,8 +84,8 @@ def animate_path(model: BeamModel, frames: list[Frame], path: Path, title: str,
             ax.plot(lines[k][:, i], lines[k][:, j], "k-", lw=2.2, label="robot")
             if len(goals):
                 ax.plot(goals[:, i], goals[:, j], ".", color="0.6", ms=5, label="targets")
-            ax.plot(tips[:k + 1, i], tips[:k + 1, j], "-", color="tab:blue", lw=0.8,
-                    label="tip so far")
+            ax.plot(tips[:k + 1, i], tips[:k + 1, j], ".-", color="tab:blue", lw=0.8, ms=4,
+                    label="tip so far (frame to frame)")
             if frame.goal is not None:
                 ax.plot(frame.goal[i], frame.goal[j], "x", color="tab:red", ms=10, mew=2,
                         label=f"target {frame.name}")

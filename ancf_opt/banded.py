@@ -112,6 +112,34 @@ def positive_definite(band: np.ndarray, half_bandwidth: int, d: np.ndarray) -> b
     return info == 0
 
 
+HELD_PENALTY = 1e6
+"""rho of :func:`positive_definite_on`, relative to |D A D| / |C D|^2."""
+
+
+def positive_definite_on(band: np.ndarray, half_bandwidth: int, d: np.ndarray,
+                         rows: np.ndarray) -> bool:
+    """Whether D A D + rho (C D)^T (C D) is positive definite, by one banded Cholesky
+    (``band`` as :func:`positive_definite`, ``rows`` C (m, n) each within the band): then
+    the symmetric part of A is positive definite on the null space of C (Finsler's lemma;
+    sufficient, not necessary for a finite rho). False also where a row spans more than
+    the band."""
+    upper = symmetric_upper(band, half_bandwidth, d)
+    rows = np.asarray(rows) * d
+    if rows.size:
+        rho = HELD_PENALTY * float(np.max(np.abs(upper))) / float(np.max(rows**2))
+        for row in rows:
+            index = np.flatnonzero(row)
+            if index.size and index[-1] - index[0] > half_bandwidth:
+                return False
+            i, j = np.meshgrid(index, index, indexing="ij")
+            upper_part = i <= j
+            np.add.at(upper, (half_bandwidth + i[upper_part] - j[upper_part], j[upper_part]),
+                      rho * np.outer(row[index], row[index])[upper_part])
+    with single_threaded():
+        _, info = dpbtrf(upper, lower=0)
+    return info == 0
+
+
 def floor_status(residual: float, floor: float, tolerance: float) -> str:
     """The status of a solve converged at the round-off floor (scaled residuals)."""
     return (f"converged at the round-off floor: scaled residual {residual:.2g} is above "

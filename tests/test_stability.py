@@ -177,6 +177,43 @@ def test_the_stability_of_a_turned_column_is_the_columns():
         assert values[1] == pytest.approx(values[0], rel=1e-9)
 
 
+def test_the_banded_null_space_test_agrees_with_the_dense_eigenproblem():
+    """positive_definite_on: a band with negative directions, held by rows within the
+    band. Where every negative direction is held (the null-space eigenvalue positive) it
+    says True; where one is free, False; a row wider than the band is left to the dense
+    test (False)."""
+    from ancf_opt.banded import positive_definite_on
+    n, b = 30, 4
+    rng = np.random.default_rng(2)
+    dense = np.diag(rng.uniform(1.0, 2.0, n))
+    for k in range(n - 1):
+        dense[k, k + 1] = dense[k + 1, k] = 0.1
+    dense[10, 10] = dense[20, 20] = -0.5       # two unstable directions
+    band = np.zeros((3 * b + 1, n))
+    rows, cols = np.nonzero(dense)
+    band[2 * b + rows - cols, cols] = dense[rows, cols]
+    d = rng.uniform(0.5, 2.0, n)
+
+    def row(*at):
+        r = np.zeros(n)
+        r[list(at)] = rng.uniform(0.5, 1.0, len(at))
+        return r
+
+    def on_null_space(c):
+        _, singular, vt = np.linalg.svd(c * d)
+        null = vt[int(np.sum(singular > 1e-12)):].T
+        scaled = d[:, None] * dense * d
+        return np.linalg.eigvalsh(null.T @ scaled @ null)[0]
+
+    held = np.array([row(10), row(20)])
+    assert on_null_space(held) > 0 and positive_definite_on(band, b, d, held)
+    one = held[:1]
+    assert on_null_space(one) < 0 and not positive_definite_on(band, b, d, one)
+    wide = np.array([row(10, 16), row(16), row(20)])   # 10 to 16: wider than the band
+    assert on_null_space(wide) > 0 and not positive_definite_on(band, b, d, wide)
+    assert not positive_definite_on(band, b, d, np.zeros((0, n)))   # nothing held
+
+
 def test_the_symmetric_band_is_the_dense_symmetric_part_and_its_definiteness():
     """symmetric_upper against the dense D (A + A^T) / 2 D of a random non-symmetric band,
     and positive_definite against its smallest eigenvalue, either sign."""

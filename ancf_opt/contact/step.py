@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..banded import FLOOR_MARGIN, BandedLU, positive_definite
+from ..banded import FLOOR_MARGIN, BandedLU, positive_definite, positive_definite_on
 from ..forward import ForwardSolver
 from ..model import BeamModel
 from ..settings import ForwardSettings
@@ -39,9 +39,10 @@ class Step:
     floor: float = 0.0
     """The last step |dp| / L where it stalled above the step tolerance, else 0."""
     definite: bool = True
-    """Whether the converged iterate's tangent with the contact forces' share is positive
-    definite: then its equilibrium is stable (held contacts only add constraints); where
-    it is not, its stability is for the held contacts' null space to decide."""
+    """Whether the converged iterate's tangent with the contact forces' share is shown
+    positive definite, on the null space of the held contacts' gaps (the banded test of
+    :func:`..banded.positive_definite_on`): then its equilibrium is stable; where not,
+    the dense eigenproblem decides (:meth:`.statics.ContactSolver._unstable`)."""
 
 
 def _contact_step(model: BeamModel, band: np.ndarray, r: np.ndarray, jacobian: np.ndarray,
@@ -88,10 +89,13 @@ class ContactNewton:
 
     def _definite(self, band: np.ndarray, following, constraints) -> bool:
         """Whether the tangent ``band`` with the contact forces' share is positive
-        definite (one banded Cholesky of a copy)."""
-        band = band.copy()
-        add_contact_tangent(band, self.model.half_bandwidth, following, constraints)
-        return positive_definite(band, self.model.half_bandwidth, self.forward.residual_weight)
+        definite on the held contacts' null space, by banded tests of a copy (whole, then
+        with the held rows penalized)."""
+        band, b = band.copy(), self.model.half_bandwidth
+        add_contact_tangent(band, b, following, constraints)
+        weight = self.forward.residual_weight
+        return positive_definite(band, b, weight) or positive_definite_on(
+            band, b, weight, constraints.jacobian[following.forces > 0])
 
     def __call__(self, points: ContactPoints, p: np.ndarray, forces: np.ndarray,
                  u: np.ndarray, residual_limit: float, step_limit: float) -> Step:
