@@ -323,8 +323,7 @@ class ContactSolver:
                        (iterations, steps, failed), s, minima, unstable_at)
 
     def _unstable(self, points: ContactPoints, outcome: Step, u: np.ndarray) -> bool:
-        """Whether a converged step's equilibrium is unstable with its held contacts (the
-        dense eigenproblem, where the step's banded test did not decide)."""
+        """Whether a step's equilibrium is unstable on its held contacts' null space."""
         smallest, size, _ = held_smallest_eigenvalue(
             self.model, self.obstacles, points, outcome.p, u, outcome.forces,
             self.forward.residual_weight, 1.0)
