@@ -10,7 +10,7 @@ command line's start, ``--help`` and ``--version``) does not load CasADi.
 """
 from importlib import import_module
 
-__version__ = "0.15.0"
+__version__ = "0.16.0"
 
 _EXPORTS = {
     "CircularSection": "cross_section", "ContinuumModel": "elastic",
