@@ -4,6 +4,11 @@ section of a bench report gets that section's body, and a "Machine: ... Produced
 `ancf-opt bench X` ..." line gets report X's, so the pages show what the last
 `ancf-opt bench ...` runs wrote.
 
+Only the tables of a page's titled section are replaced (its prose, which interprets
+the figures, is the page's: re-read it after a splice). A title in several reports (bench
+forward also runs contact's forward table) is taken from the most recently written one
+with as many tables as the page's section; none is refused.
+
 Run from the repository after the benchmarks: python3 docs/splice_benchmarks.py
 """
 import re
@@ -18,6 +23,24 @@ def sections(text: str, level: str) -> dict[str, str]:
     return {title.strip(): body for title, body in zip(parts[1::2], parts[2::2])}
 
 
+def tables(text: str) -> list[str]:
+    """The text's tables: runs of lines that begin with "|"."""
+    return re.findall(r"(?:^\|.*\n?)+", text, flags=re.M)
+
+
+def with_tables(body: str, sources: list[str], title: str) -> str:
+    """``body`` with its tables replaced, in order, by those of the latest of the
+    reports' sections ``sources`` (oldest first) that has as many; its prose kept."""
+    old = tables(body)
+    matching = [tables(source) for source in sources if len(tables(source)) == len(old)]
+    if not matching:
+        raise SystemExit(f"section '{title}': the page has {len(old)} tables, no report's "
+                         f"section as many; update the page's section by hand")
+    parts = iter(matching[-1])
+    return re.sub(r"(?:^\|.*\n?)+", lambda m: next(parts).rstrip("\n") + "\n" * (
+        m.group(0).endswith("\n")), body, flags=re.M)
+
+
 def spliced(page: str, reports: dict[str, str], machine_lines: dict[str, str]) -> str:
     # A section of the page ends at the next heading or figure, which stay as they are.
     head, *rest = re.split(r"^(#{3,5} .+|!\[.*)$", page, flags=re.M)
@@ -25,7 +48,8 @@ def spliced(page: str, reports: dict[str, str], machine_lines: dict[str, str]) -
     for marker, body in zip(rest[0::2], rest[1::2]):
         level, _, title = marker.partition(" ")
         title = title.strip() if level in ("####", "#####") else None
-        out += [marker, ("\n\n" + reports[title].strip() + "\n\n") if title in reports else body]
+        out += [marker, with_tables(body, reports[title], title)
+                if title in reports else body]
     return re.sub(r"^Machine: .*Produced by `ancf-opt bench (\w+)`.*$",
                   lambda m: machine_lines.get(m.group(1), m.group(0)), "".join(out),
                   flags=re.M)
@@ -33,9 +57,13 @@ def spliced(page: str, reports: dict[str, str], machine_lines: dict[str, str]) -
 
 def main() -> None:
     reports, machine_lines = {}, {}
-    for report in sorted((ROOT / "results" / "bench").glob("*.md")):
+    # Oldest first: a section two benches write (bench forward also runs contact's
+    # forward table) is the most recently written report's.
+    for report in sorted((ROOT / "results" / "bench").glob("*.md"),
+                         key=lambda path: path.stat().st_mtime):
         text = report.read_text()
-        reports.update(sections(text, "###"))
+        for title, body in sections(text, "###").items():
+            reports.setdefault(title, []).append(body)
         if text.startswith("Machine: "):
             machine_lines[report.stem] = text.splitlines()[0]
     for page_path in PAGES[1:]:
