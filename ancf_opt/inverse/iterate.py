@@ -64,6 +64,7 @@ class Iterate:
     (n,) and derivatives (n, n_act), from
     :meth:`..contact.derivatives.ContactDerivatives.rows`."""
     basis: np.ndarray | None = None
+    """(n_c, k) from :func:`tip_basis` (:meth:`Iterates.at` always sets it)."""
 
     @property
     def tip_count(self) -> int:
