@@ -112,6 +112,10 @@ def positive_definite(band: np.ndarray, half_bandwidth: int, d: np.ndarray) -> b
     return info == 0
 
 
+ROUND_OFF = 64 * np.finfo(float).eps
+"""An eigenvalue, or a singular value of a Jacobian, within this fraction of the largest
+is round-off."""
+
 HELD_PENALTY = 1e6
 """rho of :func:`positive_definite_on`, relative to |D A D| / |C D|^2."""
 
@@ -121,8 +125,9 @@ def positive_definite_on(band: np.ndarray, half_bandwidth: int, d: np.ndarray,
     """Whether D A D + rho (C D)^T (C D) is positive definite, by one banded Cholesky
     (``band`` as :func:`positive_definite`, ``rows`` C (m, n) each within the band): then
     the symmetric part of A is positive definite on the null space of C (Finsler's lemma;
-    sufficient, not necessary for a finite rho). False also where a row spans more than
-    the band."""
+    sufficient, not necessary for a finite rho). A row that spans more than the band is
+    left out (the test stays sufficient: it then holds on a larger space); with no rows
+    this is :func:`positive_definite`."""
     upper = symmetric_upper(band, half_bandwidth, d)
     rows = np.asarray(rows) * d
     if rows.size:
@@ -130,7 +135,7 @@ def positive_definite_on(band: np.ndarray, half_bandwidth: int, d: np.ndarray,
         for row in rows:
             index = np.flatnonzero(row)
             if index.size and index[-1] - index[0] > half_bandwidth:
-                return False
+                continue
             i, j = np.meshgrid(index, index, indexing="ij")
             upper_part = i <= j
             np.add.at(upper, (half_bandwidth + i[upper_part] - j[upper_part], j[upper_part]),

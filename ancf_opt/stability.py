@@ -24,9 +24,9 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import eig_banded
 
-from .banded import single_threaded, symmetric_upper
+from .banded import ROUND_OFF, single_threaded, symmetric_upper
 from .contact import contact_of
-from .contact.derivatives import ROUND_OFF, held_smallest_eigenvalue
+from .contact.derivatives import held_smallest_eigenvalue
 from .forward import ForwardResult
 from .model import BeamModel
 

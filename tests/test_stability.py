@@ -180,8 +180,8 @@ def test_the_stability_of_a_turned_column_is_the_columns():
 def test_the_banded_null_space_test_agrees_with_the_dense_eigenproblem():
     """positive_definite_on: a band with negative directions, held by rows within the
     band. Where every negative direction is held (the null-space eigenvalue positive) it
-    says True; where one is free, False; a row wider than the band is left to the dense
-    test (False)."""
+    says True; where one is free, False; a row wider than the band is left out, which
+    frees its direction again (False: the dense test decides)."""
     from ancf_opt.banded import positive_definite_on
     n, b = 30, 4
     rng = np.random.default_rng(2)

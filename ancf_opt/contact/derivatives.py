@@ -33,7 +33,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..banded import BandedLU, dense_tangent, single_threaded
+from ..banded import ROUND_OFF, BandedLU, dense_tangent, single_threaded
 from ..curvature import adjoint_curvature
 from ..model import BeamModel
 from .candidates import ContactPoints, centre_line_rows
@@ -264,11 +264,6 @@ def held_tangent(model: BeamModel, following: Following, constraints: Linearized
     _, band = model.residual_and_tangent(p, u, model.stresses(model.nodal_coordinates(p)))
     add_contact_tangent(band, model.half_bandwidth, following, constraints)
     return band
-
-
-ROUND_OFF = 64 * np.finfo(float).eps
-"""An eigenvalue, or a singular value of the held gaps' Jacobian, within this fraction
-of the largest is round-off."""
 
 
 def held_smallest_eigenvalue(model: BeamModel, obstacles: tuple[Obstacle, ...],

@@ -37,14 +37,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..arguments import instance_of, real_array
-from ..banded import FLOOR_MARGIN
+from ..banded import FLOOR_MARGIN, ROUND_OFF
 from ..forward import ForwardResult, ForwardSolver
 from ..load_path import capped_increment, grown_increment, halved_increment
 from ..model import BeamModel
 from ..settings import ForwardSettings
 from .candidates import ContactPoints, ElementMinima, default_candidates
 from .clearance import CandidateBounds, Clearance, clearance
-from .derivatives import ROUND_OFF, ContactDerivatives, held_derivatives, \
+from .derivatives import ContactDerivatives, held_derivatives, \
     held_smallest_eigenvalue
 from .gaps import linearized_gaps
 from .obstacles import Obstacle
@@ -271,7 +271,8 @@ class ContactSolver:
             tolerance = settings.step_tolerance if final else settings.path_tolerance
             limit = (settings.residual_tolerance if final else settings.path_tolerance) \
                 * force_scale
-            outcome = self._step(points, p_guess, forces_guess, u, limit, tolerance)
+            test = unstable_at is None   # each step's stability, up to the first unstable
+            outcome = self._step(points, p_guess, forces_guess, u, limit, tolerance, test)
             points, history = outcome.points, _padded(history, outcome.forces.size)
             iterations += outcome.iterations
             rounds = 0
@@ -289,13 +290,13 @@ class ContactSolver:
                 points = points.with_places(model, found.insertions)
                 forces = np.concatenate([outcome.forces,
                                          np.zeros(points.size * n_o - outcome.forces.size)])
-                outcome = self._step(points, outcome.p, forces, u, limit, tolerance)
+                outcome = self._step(points, outcome.p, forces, u, limit, tolerance, test)
                 points, history = outcome.points, _padded(history, outcome.forces.size)
                 iterations += outcome.iterations
             if outcome.converged:
                 s, steps, residual = s_try, steps + 1, outcome.residual
-                if unstable_at is None and not outcome.definite and self._unstable(
-                        points, outcome, u):
+                if unstable_at is None and not outcome.definite and _unstable(
+                        self, points, outcome, u):
                     unstable_at = offset + s * (1.0 - offset)
                 floor = outcome.floor
                 history = history[-1:] + [(s, outcome.p, outcome.forces)]
@@ -321,13 +322,6 @@ class ContactSolver:
         return _record(self, converged, status, points, p, forces,
                        u_start + s * (u_full - u_start), force_scale, residual, start,
                        (iterations, steps, failed), s, minima, unstable_at)
-
-    def _unstable(self, points: ContactPoints, outcome: Step, u: np.ndarray) -> bool:
-        """Whether a step's equilibrium is unstable on its held contacts' null space."""
-        smallest, size, _ = held_smallest_eigenvalue(
-            self.model, self.obstacles, points, outcome.p, u, outcome.forces,
-            self.forward.residual_weight, 1.0)
-        return smallest < -ROUND_OFF * size
 
     def corrected(self, loads: np.ndarray, guess: np.ndarray,
                   initial: ForwardResult | None = None) -> ContactResult | None:
@@ -403,6 +397,15 @@ class ContactSolver:
                                 self.force_scale(result.loads), self.length_scale,
                                 NEAR * self.length_scale,
                                 result.factorization if reuse_factorization else None)
+
+
+def _unstable(solver: ContactSolver, points: ContactPoints, outcome: Step,
+              u: np.ndarray) -> bool:
+    """Whether a step's equilibrium is unstable on its held contacts' null space."""
+    smallest, size, _ = held_smallest_eigenvalue(
+        solver.model, solver.obstacles, points, outcome.p, u, outcome.forces,
+        solver.forward.residual_weight, 1.0)
+    return smallest < -ROUND_OFF * size
 
 
 def _check_arguments(model, settings, obstacles, discs) -> None:

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..banded import FLOOR_MARGIN, BandedLU, positive_definite, positive_definite_on
+from ..banded import FLOOR_MARGIN, BandedLU, positive_definite_on
 from ..forward import ForwardSolver
 from ..model import BeamModel
 from ..settings import ForwardSettings
@@ -40,9 +40,10 @@ class Step:
     """The last step |dp| / L where it stalled above the step tolerance, else 0."""
     definite: bool = True
     """Whether the converged iterate's tangent with the contact forces' share is shown
-    positive definite, on the null space of the held contacts' gaps (the banded test of
-    :func:`..banded.positive_definite_on`): then its equilibrium is stable; where not,
-    the dense eigenproblem decides (:meth:`.statics.ContactSolver._unstable`)."""
+    positive definite on the null space of the held contacts' gaps (the banded test of
+    :func:`..banded.positive_definite_on`; True where the step was not asked to test):
+    then its equilibrium is stable; where not, the dense eigenproblem decides
+    (:func:`.statics._unstable`)."""
 
 
 def _contact_step(model: BeamModel, band: np.ndarray, r: np.ndarray, jacobian: np.ndarray,
@@ -89,18 +90,18 @@ class ContactNewton:
 
     def _definite(self, band: np.ndarray, following, constraints) -> bool:
         """Whether the tangent ``band`` with the contact forces' share is positive
-        definite on the held contacts' null space, by banded tests of a copy (whole, then
-        with the held rows penalized)."""
+        definite on the held contacts' null space (the banded test on a copy)."""
         band, b = band.copy(), self.model.half_bandwidth
         add_contact_tangent(band, b, following, constraints)
-        weight = self.forward.residual_weight
-        return positive_definite(band, b, weight) or positive_definite_on(
-            band, b, weight, constraints.jacobian[following.forces > 0])
+        return positive_definite_on(band, b, self.forward.residual_weight,
+                                    constraints.jacobian[following.forces > 0])
 
     def __call__(self, points: ContactPoints, p: np.ndarray, forces: np.ndarray,
-                 u: np.ndarray, residual_limit: float, step_limit: float) -> Step:
+                 u: np.ndarray, residual_limit: float, step_limit: float,
+                 stability: bool = False) -> Step:
         """Newton from (p, forces) under loads u to ``residual_limit`` [N] and
-        ``step_limit`` [-] (the step tolerance), with the candidates ``points``."""
+        ``step_limit`` [-] (the step tolerance), with the candidates ``points``;
+        ``stability``: test the converged iterate's tangent (:attr:`Step.definite`)."""
         model, settings = self.model, self.settings
         weight = self.forward.residual_weight
         sigma = model.stresses(model.nodal_coordinates(p))
@@ -120,23 +121,25 @@ class ContactNewton:
             touching = forces > 0
             settled = (residual <= residual_limit and np.all(g >= -self.gap_tolerance)
                        and np.all(np.abs(g[touching]) <= self.gap_tolerance))
+
+            def converged(floor: float = 0.0) -> Step:
+                """This iterate as converged, its tangent tested where asked."""
+                return Step(True, points, p, forces, iteration - 1, residual, floor=floor,
+                            definite=not stability or self._definite(band, following,
+                                                                     constraints))
             if settled and step <= step_limit:
-                return Step(True, points, p, forces, iteration - 1, residual,
-                            definite=self._definite(band, following, constraints))
+                return converged()
             if settled and step <= FLOOR_MARGIN * step_limit and step > 0.5 * previous:
                 # The steps stopped shrinking just above the tolerance: many touching
                 # candidates nearly dependent (a rod lying along a surface) make the
                 # forces' split, and so dp, as uncertain as the Schur complement is
                 # ill-conditioned. Converged there, and the status says so.
-                return Step(True, points, p, forces, iteration - 1, residual, floor=step,
-                            definite=self._definite(band, following, constraints))
+                return converged(step)
             if settled and step <= FLOOR_MARGIN * step_limit and \
                     (at_floor is None or step < at_floor.floor):
                 # Kept in case the steps keep wandering at the floor instead of stalling
                 # (touching candidates trading force): the best such iterate converged.
-                at_floor = Step(True, points, p, forces, iteration - 1, residual,
-                                 floor=step,
-                                 definite=self._definite(band, following, constraints))
+                at_floor = converged(step)
             # The constraints within reach of this step: a far obstacle's linearization
             # says nothing about it.
             # A candidate at a held node (a rolling one reaching the clamp) cannot move.

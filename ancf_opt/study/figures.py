@@ -148,9 +148,10 @@ def plot_workspaces_3d(rows: list[dict], designs: list[dict], path: Path, title:
     norm = LogNorm(1e-10, tolerance)
     cmap = plt.get_cmap("viridis")
     every = np.array([[r["x"], r["y"], r["z"]] for r in rows]).reshape(-1, 3)
-    distances = np.unique(np.round(cap_coordinates(every, base, rotation)[0], 9))
+    every_distance, every_polar, _ = cap_coordinates(every, base, rotation)
+    distances = np.unique(np.round(every_distance, 9))
     sizes = {d: 14.0 * (k + 1) ** 2 for k, d in enumerate(distances)}
-    widest = float(cap_coordinates(every, base, rotation)[1].max(initial=0.0))
+    widest = float(every_polar.max(initial=0.0))
     axis_names = _body_axis_names(rotation)
     for k, design in enumerate(designs):
         ax = fig.add_subplot(lines, columns, k + 1, projection="polar")
