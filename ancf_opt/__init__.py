@@ -10,23 +10,28 @@ command line's start, ``--help`` and ``--version``) does not load CasADi.
 """
 from importlib import import_module
 
-__version__ = "0.16.0"
+from .core import moved
+
+__version__ = "0.17.0"
 
 _EXPORTS = {
-    "CircularSection": "cross_section", "ContinuumModel": "elastic",
-    "StructuralModel": "elastic", "ForwardResult": "forward", "ForwardSettings": "settings",
-    "ForwardSolver": "forward", "ActuatorBounds": "inverse", "Actuation": "inverse",
-    "InverseProblem": "inverse", "InverseResult": "inverse", "InverseSettings": "inverse",
-    "InverseSolver": "inverse", "Material": "material", "BeamModel": "model", "Load": "model",
+    "CircularSection": "element.cross_section", "ContinuumModel": "element.elastic",
+    "StructuralModel": "element.elastic", "ForwardResult": "statics.forward",
+    "ForwardSettings": "statics.settings", "ForwardSolver": "statics.forward",
+    "ActuatorBounds": "inverse", "Actuation": "inverse", "InverseProblem": "inverse",
+    "InverseResult": "inverse", "InverseSettings": "inverse", "InverseSolver": "inverse",
+    "Material": "element.material", "BeamModel": "model", "Load": "model",
     "Scene": "scene", "SceneError": "scene", "build_model": "scene",
     "inverse_problem": "scene", "load_cases": "scene", "load_scene": "scene",
-    "target_shapes": "scene", "Stability": "stability",
-    "equilibrium_stability": "stability", "TargetShape": "target", "TipTarget": "target",
-    "target_shape": "target", "parse_scene": "scene", "LengthCommand": "length_control",
-    "LengthSolve": "length_control", "solve_by_length": "length_control",
-    "SecondStart": "inverse"}
+    "target_shapes": "scene", "Stability": "contact.stability",
+    "equilibrium_stability": "contact.stability", "TargetShape": "targets.shape",
+    "TipTarget": "targets.shape", "target_shape": "targets.shape", "parse_scene": "scene",
+    "LengthCommand": "statics.length_control", "LengthSolve": "statics.length_control",
+    "solve_by_length": "statics.length_control", "SecondStart": "inverse"}
 
 __all__ = sorted(_EXPORTS) + ["__version__"]
+
+moved.install()   # the 0.16 module paths, deprecated (ancf_opt.core.moved)
 
 
 def __getattr__(name: str):

@@ -12,8 +12,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from ancf_opt.scene import build_model, load_cases, parse_scene  # noqa: E402
-from ancf_opt.forward import ForwardSolver  # noqa: E402
-from ancf_opt.plots import centre_line_points  # noqa: E402
+from ancf_opt.statics.forward import ForwardSolver  # noqa: E402
+from ancf_opt.output.plots import centre_line_points  # noqa: E402
 
 ROTATION = [[0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]]
 SCENE = {"name": "frames", "material": {"youngs_modulus": 1.2e6, "poissons_ratio": 0.45},

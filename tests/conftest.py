@@ -75,7 +75,7 @@ def validate_result(document: dict) -> None:
 @pytest.fixture(autouse=True)
 def every_result_json_follows_the_schema(monkeypatch):
     """Every result.json the CLI writes during the tests is validated before it is written."""
-    import ancf_opt.output as output
+    import ancf_opt.output.files as output
     write = output.write_json_atomically
 
     def validated(path, document):

@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 from scipy.interpolate import BSpline
 
-from ancf_opt.bspline import BSplineBasis, BSplineCurve, BSplineSurface, KnotVectorError
+from ancf_opt.targets.bspline import BSplineBasis, BSplineCurve, BSplineSurface, KnotVectorError
 
 KNOT_VECTORS = [
     ((0, 0, 0, 0, 1, 1, 1, 1), 3),                        # the paper's U

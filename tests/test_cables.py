@@ -6,11 +6,11 @@ import math
 import numpy as np
 import pytest
 
-from ancf_opt.forward import ForwardSolver
-from ancf_opt.banded import dense_tangent
+from ancf_opt.statics.forward import ForwardSolver
+from ancf_opt.statics.banded import dense_tangent
 from ancf_opt.inverse import ActuatorBounds, InverseSolver
 from ancf_opt.scene import SceneError, build_model, inverse_problem, load_cases, parse_scene
-from ancf_opt.target import TipTarget, target_shape
+from ancf_opt.targets.shape import TipTarget, target_shape
 from ancf_opt.validation.references import chain_of_arcs_tip, cosserat_tendon_tip
 
 L, D, E, NU = 0.4, 0.02, 40.0e6, 0.4

@@ -10,7 +10,7 @@ import pytest
 
 from ancf_opt.contact import (Box, Capsule, ContactPoints, ContactSolver, HalfSpace,
                               Sphere, element_minima)
-from ancf_opt.element import shape_function_matrix
+from ancf_opt.element.kinematics import shape_function_matrix
 from ancf_opt.inverse import InverseSettings
 from ancf_opt.scene import (SceneError, build_model, inverse_problem, load_cases, parse_scene,
                             scene_solver)

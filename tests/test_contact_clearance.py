@@ -11,7 +11,7 @@ from scipy.optimize import minimize_scalar
 from ancf_opt.contact import Box, Capsule, HalfSpace, Sphere, element_minima
 from ancf_opt.contact.candidates import centre_line_points, default_candidates, penetrations
 from ancf_opt.contact.clearance import CandidateBounds, clearance
-from ancf_opt.forward import ForwardSolver
+from ancf_opt.statics.forward import ForwardSolver
 from ancf_opt.scene import build_model, load_cases, parse_scene, scene_solver
 
 from conftest import LENGTH, scene_dict

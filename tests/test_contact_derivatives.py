@@ -13,7 +13,7 @@ from ancf_opt.inverse import InverseSolver
 from ancf_opt.scene import inverse_problem, parse_scene
 from ancf_opt.study.plan import design_scene, parse_study
 from ancf_opt.study.tasks import study_tasks
-from ancf_opt.target import TipTarget, target_shape
+from ancf_opt.targets.shape import TipTarget, target_shape
 
 ROOT = Path(__file__).resolve().parents[1]
 PRESSING = np.array([67.8, 0.0, 0.0, 6.1, 0.0, 13.4])

@@ -10,7 +10,7 @@ import pytest
 from ancf_opt.contact import contact_of
 from ancf_opt.inverse import InverseSolver
 from ancf_opt.scene import inverse_problem, parse_scene, target_shapes
-from ancf_opt.target import TipTarget, target_shape
+from ancf_opt.targets.shape import TipTarget, target_shape
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -3,10 +3,10 @@ the paper's moment did not (issue 14)."""
 import numpy as np
 import pytest
 
-from ancf_opt.elastic import ContinuumModel
-from ancf_opt.element import straight_nodal_coordinates
-from ancf_opt.forward import ForwardSolver
-from ancf_opt.model import BeamModel, ElementFunctions
+from ancf_opt.element.elastic import ContinuumModel
+from ancf_opt.element.kinematics import straight_nodal_coordinates
+from ancf_opt.statics.forward import ForwardSolver
+from ancf_opt.model.beam import BeamModel, ElementFunctions
 from ancf_opt.scene import build_model, load_cases, parse_scene
 from ancf_opt.validation.paper_problems import stepped_robot_director_rod_tip, \
     stepped_robot_scene
@@ -145,7 +145,7 @@ def test_the_cross_section_deformation_converges_to_the_director_rod():
     close at 16 elements already, because they are sampled where the energy sees the
     section; the nodal directors, which lengthen to offset their interpolation's
     O((k l)^2) shortening, are 3e-3 off at 16 elements."""
-    from ancf_opt.strain import cross_section_deformation
+    from ancf_opt.model.strain import cross_section_deformation
     _, (_, _, a, b) = director_rod_arc_tip(np.pi * EI / LENGTH, YOUNG, NU, DIAMETER / 2, 0.0,
                                            LENGTH)
     errors = []
@@ -167,7 +167,7 @@ def test_the_cross_section_deformation_converges_to_the_director_rod():
 
 def test_only_the_continuum_model_reports_its_cross_section(tmp_path):
     import json
-    from ancf_opt.cli import main
+    from ancf_opt.cli.commands import main
     from conftest import GOOD_TOML
     for model, expect in (("structural", False), ("continuum", True)):
         scene = tmp_path / f"{model}.toml"

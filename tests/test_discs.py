@@ -8,9 +8,9 @@ import meshio
 import numpy as np
 import pytest
 
-from ancf_opt.forward import ForwardSolver
-from ancf_opt.run import run_scene
-from ancf_opt.outputs import FORWARD_OUTPUTS, write_outputs
+from ancf_opt.statics.forward import ForwardSolver
+from ancf_opt.cli.solve import run_scene
+from ancf_opt.output.registry import FORWARD_OUTPUTS, write_outputs
 from ancf_opt.scene import SceneError, build_model, load_cases, parse_scene
 from ancf_opt.validation.subsegment import RAO_ROBOT, rao_channel_tip, rao_holes, rao_scene, \
     rao_stiffness, subsegment_tendon_tip
@@ -119,7 +119,7 @@ def test_the_discs_are_drawn_and_exported(tmp_path, monkeypatch):
     """shape_3d.png draws each cable in its own colour, dotted where slack; shapes.vtu
     holds a rim per disc and shape (part 1); three cases make a forward path, animated
     frame by frame (trajectory.gif)."""
-    import ancf_opt.plots as plots
+    import ancf_opt.output.plots as plots
     from PIL import Image
     scene = parse_scene(thin_robot([{"offset": 0.01, "guides": "discs", "tension": 0.05},
                                     {"offset": 0.01, "angle": 180.0, "guides": "discs",

@@ -3,11 +3,11 @@ and the velocity transformation G against the paper's explicit Eqs. 60-64."""
 import numpy as np
 import pytest
 
-from ancf_opt.elastic import ContinuumModel, StructuralModel
-from ancf_opt.element import position, shape_function_matrix, straight_nodal_coordinates
-from ancf_opt.loads import velocity_transformation_function
-from ancf_opt.banded import dense_tangent
-from ancf_opt.element_functions import ElementFunctions
+from ancf_opt.element.elastic import ContinuumModel, StructuralModel
+from ancf_opt.element.kinematics import position, shape_function_matrix, straight_nodal_coordinates
+from ancf_opt.element.rotation import velocity_transformation_function
+from ancf_opt.statics.banded import dense_tangent
+from ancf_opt.element.element_functions import ElementFunctions
 
 LENGTH = 0.025
 PROPS = [LENGTH, 40e6, 0.4, 0.01, 0.0]
@@ -140,7 +140,7 @@ def test_two_gauss_points_leave_a_zero_energy_axial_mode():
     the tangent of the straight chain is singular (the axial strain u' ~ (x - g1)(x - g2)
     vanishes at both points of every element); with 3 it is not. The model refuses 2."""
     import dataclasses
-    from ancf_opt.elastic import StructuralModel
+    from ancf_opt.element.elastic import StructuralModel
     from ancf_opt.scene import build_model, parse_scene
     from conftest import scene_dict
     model = build_model(parse_scene(scene_dict(mesh={"elements": 4})))

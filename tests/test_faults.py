@@ -9,9 +9,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from ancf_opt.cli import main
-from ancf_opt.errors import BadInput
-from ancf_opt.output import OutputError
+from ancf_opt.cli.commands import main
+from ancf_opt.core.errors import BadInput
+from ancf_opt.output.files import OutputError
 from ancf_opt.scene import SceneError, parse_scene, read_scene_file
 from ancf_opt.study import parse_study, run_study
 
@@ -119,7 +119,7 @@ def test_a_study_does_not_follow_links_planted_in_its_folder(tmp_path):
 def test_writers_replace_a_link_instead_of_following_it(tmp_path):
     """Even a link planted after the check: the tables and figures are written beside and
     renamed over it."""
-    from ancf_opt.output import write_atomically
+    from ancf_opt.output.files import write_atomically
     victim = tmp_path / "victim.txt"
     victim.write_text("keep me")
     link = tmp_path / "study.csv"
@@ -198,7 +198,7 @@ def test_a_folder_where_a_task_file_belongs_is_named(tmp_path):
 def test_a_file_written_into_out_during_a_solve_is_not_deleted(tmp_path, monkeypatch, capsys):
     """The old folder was renamed and removed whole, with the file another process had
     created in it meanwhile."""
-    import ancf_opt.cli as cli
+    import ancf_opt.cli.commands as cli
     scene = tmp_path / "s.toml"
     scene.write_text(GOOD_TOML)
     out = tmp_path / "out"
@@ -219,7 +219,7 @@ def test_a_file_written_into_out_during_a_solve_is_not_deleted(tmp_path, monkeyp
 
 def test_leftovers_of_a_killed_run_are_swept_and_a_live_runs_kept(tmp_path):
     """SIGTERM / SIGKILL left .NAME.partial-* staging folders that no later run swept."""
-    from ancf_opt.output import ResultFolder
+    from ancf_opt.output.files import ResultFolder
     dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"],
                           capture_output=True, text=True).stdout.strip()
     stale = tmp_path / f".out.partial-{dead}-abc"
@@ -299,7 +299,7 @@ def test_actuator_bounds_name_a_nan_and_a_wrong_count(inverse_robot):
 
 
 def test_forward_entry_points_name_a_misused_argument(inverse_robot):
-    from ancf_opt.forward import ForwardSolver
+    from ancf_opt.statics.forward import ForwardSolver
     solver, _, result = inverse_robot
     model = solver.problem.model
     forward = ForwardSolver(model)
@@ -317,8 +317,8 @@ def test_forward_entry_points_name_a_misused_argument(inverse_robot):
 
 
 def test_strain_and_target_functions_name_a_misused_argument(inverse_robot):
-    from ancf_opt.strain import green_lagrange_strains
-    from ancf_opt.target import TipTarget, target_shape
+    from ancf_opt.model.strain import green_lagrange_strains
+    from ancf_opt.targets.shape import TipTarget, target_shape
     solver, _, result = inverse_robot
     model = solver.problem.model
     e = result.forward.nodal_coordinates
@@ -359,7 +359,7 @@ def test_an_out_that_is_a_dangling_link_is_refused_before_solving(tmp_path, caps
 
 
 def test_an_empty_cache_variable_does_not_mean_the_working_folder(monkeypatch):
-    from ancf_opt.codegen import cache_directory
+    from ancf_opt.model.codegen import cache_directory
     monkeypatch.setenv("ANCF_OPT_CACHE", "")
     assert cache_directory() == Path.home() / ".cache" / "ancf_opt"
 
@@ -380,7 +380,7 @@ def test_a_shipped_study_folder_without_its_task_files_is_an_earlier_study(tmp_p
 def test_a_run_killed_between_the_two_renames_loses_no_set(tmp_path):
     """Killed after the old set was moved aside and before the new one was moved in, the
     only complete set is the previous one: the next run puts it back, never sweeps it."""
-    from ancf_opt.output import ResultFolder
+    from ancf_opt.output.files import ResultFolder
     dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"],
                           capture_output=True, text=True).stdout.strip()
     previous = tmp_path / f".out.previous-{dead}"
@@ -397,7 +397,7 @@ def test_a_set_swapped_in_by_another_run_between_the_renames_gives_one_whole_set
     """Two solves on one --out: another run's set arriving between this run's two renames
     made the second fail (exit 3). Simulated, not raced: the other run's rename is done
     inside this run's."""
-    import ancf_opt.output as output
+    import ancf_opt.output.files as output
     out = tmp_path / "out"
     rename, arrived = os.rename, []
 
@@ -421,7 +421,7 @@ def test_an_out_the_os_refuses_to_replace_is_bad_input_and_keeps_the_old_set(
     """A read-only --out made the staged set's rename fail with PermissionError: exit 3
     (issue 34). Simulated (the tests run as root, who may write anywhere): exit 2 naming
     --out, the previous set in place and whole, no staging folder left."""
-    import ancf_opt.output as output
+    import ancf_opt.output.files as output
     out = tmp_path / "out"
     scene = tmp_path / "small.toml"
     scene.write_text(GOOD_TOML)
@@ -560,7 +560,7 @@ def _disk_fills_at(monkeypatch, name: str) -> None:
     """Writes of a file called ``name`` (through the atomic writer) fail as on a full
     disk: the failure is simulated, a test cannot fill the machine's disk."""
     import errno
-    import ancf_opt.output as output
+    import ancf_opt.output.files as output
     write = output.write_atomically
 
     def full(path, writer):
@@ -628,7 +628,7 @@ def test_check_of_many_targets_builds_no_target_shape(tmp_path, monkeypatch, cap
     target shape (65 ms each). Bare tips always make a target (the tip alone where the
     rule has no curve); check no longer maps them, which this test holds it to."""
     import tomllib
-    import ancf_opt.target as target
+    import ancf_opt.targets.shape as target
     from test_fuzz import to_toml
     data = tomllib.loads((ROOT / "problems" / "inverse_trajectory.toml").read_text())
     data["targets"] = [{"name": f"t{k}", "tip": [0.001 * k, 0.0, 0.3]} for k in range(2000)]

@@ -2,12 +2,12 @@
 import numpy as np
 import pytest
 
-from ancf_opt.elastic import ContinuumModel, StructuralModel
-from ancf_opt.forward import ForwardSolver
-from ancf_opt.settings import ForwardSettings
+from ancf_opt.element.elastic import ContinuumModel, StructuralModel
+from ancf_opt.statics.forward import ForwardSolver
+from ancf_opt.statics.settings import ForwardSettings
 from ancf_opt.loads import Moment
-from ancf_opt.banded import dense_tangent
-from ancf_opt.model import BeamModel
+from ancf_opt.statics.banded import dense_tangent
+from ancf_opt.model.beam import BeamModel
 from ancf_opt.validation.references import circular_arc_tip, elastica_tip_force
 from ancf_opt.scene import build_model, load_cases
 

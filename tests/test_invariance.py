@@ -8,12 +8,12 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from ancf_opt.dofs import FreeMap
-from ancf_opt.elastic import director_strains, rod_strains
-from ancf_opt.element import centre_line_gradient, centre_line_second_gradient, \
+from ancf_opt.model.dofs import FreeMap
+from ancf_opt.element.elastic import director_strains, rod_strains
+from ancf_opt.element.kinematics import centre_line_gradient, centre_line_second_gradient, \
     director_gradients, directors, section_frame
-from ancf_opt.forward import ForwardSolver, round_off_floor
-from ancf_opt.banded import dense_tangent
+from ancf_opt.statics.forward import ForwardSolver, round_off_floor
+from ancf_opt.statics.banded import dense_tangent
 from ancf_opt.scene import build_model, load_cases, parse_scene
 from ancf_opt.validation.references import circular_arc_tip, cosserat_tendon_tip
 
@@ -337,7 +337,7 @@ def test_a_tip_alone_turned_in_space_is_reached_by_the_turned_answer():
     from pathlib import Path
     from ancf_opt.inverse import InverseSolver
     from ancf_opt.scene import inverse_problem
-    from ancf_opt.target import TipTarget, target_shape
+    from ancf_opt.targets.shape import TipTarget, target_shape
     raw = tomllib.loads((Path(__file__).resolve().parents[1] / "problems" /
                          "inverse_trajectory.toml").read_text())
     answers = []

@@ -10,14 +10,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from ancf_opt.cli import main
-from ancf_opt.forward import ForwardSolver
+from ancf_opt.cli.commands import main
+from ancf_opt.statics.forward import ForwardSolver
 from ancf_opt.inverse import ActuatorBounds, InverseSolver
 from ancf_opt.inverse.equilibria import Equilibrium
 from ancf_opt.inverse.reduced import ReducedObjective
 from ancf_opt.scene import (SceneError, build_model, inverse_problem, load_cases, parse_scene,
                             target_shapes)
-from ancf_opt.target import TargetShape, TipTarget, target_shape
+from ancf_opt.targets.shape import TargetShape, TipTarget, target_shape
 
 PROBLEM = Path(__file__).resolve().parents[1] / "problems" / "inverse_trajectory.toml"
 DATA = tomllib.loads(PROBLEM.read_text())

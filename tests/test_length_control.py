@@ -7,9 +7,9 @@ import jsonschema
 import numpy as np
 import pytest
 
-from ancf_opt.forward import ForwardSolver
-from ancf_opt.length_control import LengthCommand, solve_by_length
-from ancf_opt.run import run_inverse_scene, run_scene
+from ancf_opt.statics.forward import ForwardSolver
+from ancf_opt.statics.length_control import LengthCommand, solve_by_length
+from ancf_opt.cli.solve import run_inverse_scene, run_scene
 from ancf_opt.scene import SceneError, build_model, load_cases, parse_scene
 
 from conftest import DIAMETER, LENGTH, SCHEMA, YOUNG, scene_dict
@@ -290,7 +290,7 @@ def test_two_cables_through_the_same_holes_by_length_are_refused_by_name():
 def test_the_console_names_the_slack_cables(tmp_path, capsys):
     """Slack cables were in result.json only (issue 34): the console names them."""
     from test_fuzz import to_toml
-    from ancf_opt.cli import main
+    from ancf_opt.cli.commands import main
     data = length_scene(displacement=-1e-3, name="loose")
     data["cables"].append({"offset": 0.006, "angle": 180.0, "displacement": 1e-3,
                            "name": "taut"})

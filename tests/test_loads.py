@@ -4,7 +4,7 @@ every back end."""
 import numpy as np
 import pytest
 
-from ancf_opt.banded import dense_tangent
+from ancf_opt.statics.banded import dense_tangent
 from ancf_opt.scene import build_model, load_cases, parse_scene
 from ancf_opt.validation.references import elastica_follower_tip_force, elastica_tip_force
 
@@ -78,7 +78,7 @@ def test_the_follower_force_is_the_same_on_every_back_end():
 
 def _tip_section_frame(e: np.ndarray) -> np.ndarray:
     """(3, 3) columns t, n2, n3 of the tip node's section frame (element.section_frame)."""
-    from ancf_opt.element import section_frame
+    from ancf_opt.element.kinematics import section_frame
     tip = np.asarray(e)[-12:]
     return np.column_stack([np.array(v, dtype=float).ravel()
                             for v in section_frame(tip[3:6], tip[6:9], tip[9:12])])
@@ -93,7 +93,7 @@ def test_a_moment_that_follows_the_section_is_the_structure_moment_of_its_turned
     robot is the fixed moment about body y to round-off (the axis does not turn)."""
     import tomllib
     from conftest import GOOD_TOML
-    from ancf_opt.forward import ForwardSolver
+    from ancf_opt.statics.forward import ForwardSolver
     from ancf_opt.scene import build_model, load_cases, parse_scene
 
     def solved(direction, frame, magnitude=1.0):

@@ -10,12 +10,12 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from ancf_opt.elastic import ContinuumModel, StructuralModel
-from ancf_opt.element_functions import ElementFunctions, adjoint_hessian
+from ancf_opt.element.elastic import ContinuumModel, StructuralModel
+from ancf_opt.element.element_functions import ElementFunctions, adjoint_hessian
 from ancf_opt.inverse import ActuatorBounds, InverseSolver, Weights
 from ancf_opt.inverse.nlp import FullSpaceNlp
 from ancf_opt.scene import inverse_problem, parse_scene
-from ancf_opt.target import TipTarget, target_shape
+from ancf_opt.targets.shape import TipTarget, target_shape
 
 PROBLEMS = Path(__file__).resolve().parents[1] / "problems"
 PAPER = tomllib.loads((PROBLEMS / "inverse_trajectory.toml").read_text())

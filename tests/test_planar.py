@@ -3,11 +3,11 @@ the compiled gather-evaluate-scatter assembly against CasADi's virtual machine."
 import numpy as np
 import pytest
 
-from ancf_opt.forward import ForwardSolver
-from ancf_opt.loads import velocity_transformation_function
-from ancf_opt.planar import NotPlanar, planar_model
+from ancf_opt.statics.forward import ForwardSolver
+from ancf_opt.element.rotation import velocity_transformation_function
+from ancf_opt.model.planar import NotPlanar, planar_model
 from ancf_opt.scene import build_model, load_cases
-from ancf_opt.settings import ForwardSettings
+from ancf_opt.statics.settings import ForwardSettings
 from ancf_opt.validation.references import circular_arc_tip, elastica_tip_force
 
 from conftest import DIAMETER, LENGTH, YOUNG
@@ -187,7 +187,7 @@ def test_compiled_assembly_matches_the_virtual_machine(make_scene, changes):
         pass
     rng = np.random.default_rng(5)
     for a, b in pairs:
-        assert a.evaluation.assembly is not None and b.evaluation.assembly is None
+        assert a.back_ends.assembly is not None and b.back_ends.assembly is None
         p = a.free_coordinates(a.reference_coordinates) + 1e-2 * rng.standard_normal(a.n_free)
         e = a.nodal_coordinates(p)
         de = 0.1 * rng.standard_normal(e.size)

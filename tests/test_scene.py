@@ -4,7 +4,7 @@ from pathlib import Path
 
 import pytest
 
-from ancf_opt.cli import main
+from ancf_opt.cli.commands import main
 from ancf_opt.scene import SceneError, load_scene, parse_scene
 
 from conftest import GOOD_TOML, scene_dict

@@ -6,11 +6,11 @@ import pytest
 from scipy.optimize import brentq
 from scipy.special import ellipe, ellipk
 
-from ancf_opt.banded import dense_tangent, positive_definite, symmetric_upper
+from ancf_opt.statics.banded import dense_tangent, positive_definite, symmetric_upper
 from ancf_opt.contact import ContactSolver, Sphere
-from ancf_opt.forward import ForwardSolver
+from ancf_opt.statics.forward import ForwardSolver
 from ancf_opt.scene import build_model, load_cases, parse_scene
-from ancf_opt.stability import equilibrium_stability
+from ancf_opt.contact.stability import equilibrium_stability
 
 from conftest import DIAMETER, LENGTH, YOUNG, scene_dict
 
@@ -182,7 +182,7 @@ def test_the_banded_null_space_test_agrees_with_the_dense_eigenproblem():
     band. Where every negative direction is held (the null-space eigenvalue positive) it
     says True; where one is free, False; a row wider than the band is left out, which
     frees its direction again (False: the dense test decides)."""
-    from ancf_opt.banded import positive_definite_on
+    from ancf_opt.statics.banded import positive_definite_on
     n, b = 30, 4
     rng = np.random.default_rng(2)
     dense = np.diag(rng.uniform(1.0, 2.0, n))
@@ -247,7 +247,7 @@ def test_a_held_contact_inside_an_element_is_the_constrained_generalized_eigenpr
     from scipy.linalg import eigh, null_space
     from ancf_opt.contact.gaps import linearized_gaps
     from ancf_opt.contact.rolling import add_contact_tangent, follow
-    from ancf_opt.stability import scaling
+    from ancf_opt.contact.stability import scaling
 
     model, _, scene = column(16)
     ball = 2e-3

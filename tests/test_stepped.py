@@ -6,13 +6,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from ancf_opt.cross_section import CircularSection, average_second_moment
-from ancf_opt.element import straight_nodal_coordinates
-from ancf_opt.forward import ForwardSolver
+from ancf_opt.element.cross_section import CircularSection, average_second_moment
+from ancf_opt.element.kinematics import straight_nodal_coordinates
+from ancf_opt.statics.forward import ForwardSolver
 from ancf_opt.validation.paper_problems import stepped_robot_exact_strain_range, \
     stepped_robot_exact_tip, stepped_robot_scene
 from ancf_opt.scene import build_model, load_cases, load_scene, parse_scene
-from ancf_opt.strain import green_lagrange_strains, outer_surface_axial_strain
+from ancf_opt.model.strain import green_lagrange_strains, outer_surface_axial_strain
 
 from conftest import LENGTH, YOUNG
 

@@ -15,7 +15,7 @@ from ancf_opt.inverse import ActuatorBounds, InverseSolver
 from ancf_opt.study.figures import cap_coordinates, plot_workspaces
 from ancf_opt.scene import SceneError, inverse_problem, parse_scene, target_shapes
 from ancf_opt.study import design_scene, parse_study, run_study
-from ancf_opt.target import TipTarget, target_shape
+from ancf_opt.targets.shape import TipTarget, target_shape
 
 ROOT = Path(__file__).resolve().parents[1]
 SHIPPED = tomllib.loads((ROOT / "problems" / "design_study.toml").read_text())

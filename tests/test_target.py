@@ -3,13 +3,14 @@ import numpy as np
 import pytest
 from scipy.interpolate import make_interp_spline
 
-from ancf_opt.bspline import BSplineSurface
-from ancf_opt.element import centre_line, centre_line_gradient, straight_nodal_coordinates
-from ancf_opt.plots import centre_line_points
+from ancf_opt.targets.bspline import BSplineSurface
+from ancf_opt.element.kinematics import (centre_line, centre_line_gradient,
+                                         straight_nodal_coordinates)
+from ancf_opt.output.plots import centre_line_points
 from ancf_opt.scene import SceneError, parse_scene, target_shapes
-from ancf_opt.target import (PAPER_KNOTS_V, TargetError, TipTarget, control_points,
-                             curve_length, surface_nodal_coordinates, target_shape)
-from ancf_opt.bspline import BSplineCurve
+from ancf_opt.targets.shape import (PAPER_KNOTS_V, TargetError, TipTarget, control_points,
+                                    curve_length, surface_nodal_coordinates, target_shape)
+from ancf_opt.targets.bspline import BSplineCurve
 
 from conftest import LENGTH, scene_dict
 
@@ -152,7 +153,7 @@ def test_a_3d_target_gets_a_rotation_minimizing_section_frame():
     follows the rotation-minimizing (Bishop) frame, checked against its transport
     equation dr/ds = -(r . dt/ds) t integrated independently by scipy."""
     from scipy.integrate import solve_ivp
-    from ancf_opt.bspline import BSplineCurve
+    from ancf_opt.targets.bspline import BSplineCurve
     target = TipTarget((0.15, 0.12, -0.28))
     shape = target_shape(target, np.zeros(3), np.eye(3), LENGTH, nodes(16))
     assert shape.arc_length == pytest.approx(LENGTH, rel=1e-9)

@@ -18,9 +18,9 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from ancf_opt.cli import main
-from ancf_opt.codegen import CompileError, compile_library
-from ancf_opt.forward import ForwardSolver
+from ancf_opt.cli.commands import main
+from ancf_opt.model.codegen import CompileError, compile_library
+from ancf_opt.statics.forward import ForwardSolver
 from ancf_opt.scene import SceneError, build_model, load_cases, parse_scene, read_scene_file
 from ancf_opt.study import parse_study, run_study
 
@@ -133,7 +133,7 @@ def _interruptible_solve(scene: Path, out: Path) -> subprocess.Popen:
     the interpreter's own start-up (site, the import of the entry point), where no
     program can turn it into a clean exit: under load that took longer than the 0.1 s
     this test once slept, and the child died with -2."""
-    code = ("import sys\nfrom ancf_opt.cli import console\n"
+    code = ("import sys\nfrom ancf_opt.cli.commands import console\n"
             f"print({READY!r}, flush=True)\n"
             f"sys.argv = ['ancf-opt', 'solve', {str(scene)!r}, '--out', {str(out)!r}]\n"
             "console()\n")
@@ -181,7 +181,7 @@ def test_a_ctrl_c_during_the_swap_does_not_report_a_written_set_as_interrupted(
         tmp_path, monkeypatch, capsys, number):
     # The CI race: a Ctrl-C during or after the renames was delivered after them and
     # the run said "interrupted: nothing written" (130) over the complete new set.
-    import ancf_opt.output as output
+    import ancf_opt.output.files as output
     scene = write(tmp_path / "s.toml", GOOD)
     out = tmp_path / "out"
     rename = os.rename
@@ -215,7 +215,7 @@ def test_sigterm_stops_a_run_as_ctrl_c_does(monkeypatch, capsys):
     """A polite kill (SIGTERM: a job scheduler, a closing terminal) is an interruption:
     exit 130, the interrupted message, the handler given back (it was exit -15 with a
     staging folder left behind)."""
-    import ancf_opt.cli as cli
+    import ancf_opt.cli.commands as cli
 
     def killed(args):
         os.kill(os.getpid(), signal.SIGTERM)
@@ -255,7 +255,7 @@ def test_sigterm_during_a_solve_keeps_the_previous_result_set(tmp_path):
 def test_a_ctrl_c_that_breaks_an_import_is_an_interruption_not_a_bug(monkeypatch, capsys):
     # CI: Ctrl-C during the import of a C extension made it fail with "ImportError:
     # initialization failed", reported as an internal error (exit 3).
-    import ancf_opt.cli as cli
+    import ancf_opt.cli.commands as cli
 
     def import_stopped_by_ctrl_c(args):
         try:
@@ -335,8 +335,8 @@ def test_another_functions_library_under_this_ones_name_is_rebuilt(tmp_path, mon
 def test_a_first_compile_says_so_on_the_console(tmp_path, monkeypatch, capsys):
     """A cold cache kept a first tendon-robot run busy for 86 s with nothing on screen
     (issue 34): the command line shows one line when a run first compiles."""
-    import ancf_opt.codegen as codegen
-    from ancf_opt.cli import _show_compiling
+    import ancf_opt.model.codegen as codegen
+    from ancf_opt.cli.commands import _show_compiling
     monkeypatch.setenv("ANCF_OPT_CACHE", str(tmp_path / "cache"))
     monkeypatch.setattr(codegen, "_ANNOUNCED", [])
     for name in ("handlers", "propagate", "level"):   # restored after the test
@@ -454,7 +454,7 @@ def test_forward_solve_rejects_complex_loads_and_another_mesh(make_scene):
 
 # -- 11. exit codes and file modes ----------------------------------------------------------------
 def test_an_internal_error_is_one_line_and_exit_3(tmp_path, monkeypatch, capsys):
-    import ancf_opt.run as run
+    import ancf_opt.cli.solve as run
 
     def broken(*args, **kwargs):
         raise ZeroDivisionError("a bug")

@@ -1,6 +1,8 @@
 """Benchmarks (``ancf-opt bench SUITE``): each module writes its tables and figures
 into the benchmark folder (``results/bench/`` by default); exact references come from
-:mod:`ancf_opt.validation`. Importing this package loads nothing heavy."""
+:mod:`ancf_opt.validation`. Importing this package loads nothing heavy. May import
+every layer up to :mod:`ancf_opt.study` and :mod:`ancf_opt.validation`; only the command
+line imports it."""
 
 SUITES = ("forward", "accuracy", "stress", "scaling", "inverse", "tendon", "contact")
 """The benchmark suites, each an ``ancf-opt bench`` command."""

@@ -23,9 +23,9 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from .common import write_report, EA, EI, LENGTH, ROLLING_UP, markdown_table, observed_order
-from ..output import ResultFolder
-from ..forward import ForwardSolver
-from ..element_functions import ElementFunctions
+from ..output.files import ResultFolder
+from ..statics.forward import ForwardSolver
+from ..element.element_functions import ElementFunctions
 from ..validation.paper_problems import stepped_robot_exact_tip, stepped_robot_scene
 from ..validation.references import chain_of_arcs_tip, circular_arc_tip, elastica_tip_force
 from ..scene import build_model, load_cases, parse_scene

@@ -9,7 +9,7 @@ from typing import Callable
 
 import numpy as np
 
-from ..output import ResultFolder
+from ..output.files import ResultFolder
 
 LENGTH, DIAMETER, YOUNG, NU = 0.4, 0.02, 40.0e6, 0.4
 EI = YOUNG * np.pi * (DIAMETER / 2) ** 4 / 4

@@ -16,21 +16,21 @@ import numpy as np
 from . import exudyn_reference
 from .contact import contact_forward_markdown, contact_forward_table
 from .common import DIAMETER, EA, EI, LENGTH, NU, ROLLING_UP, YOUNG, write_report
-from .forward_cases import (MODELS, CONTINUUM_CANDIDATES, SLENDER_DIAMETERS,
-    IN_PLANE_RULES, CONTINUUM_SECTIONS, DIRECTOR_ROD_AXIAL, PATHS, ELEMENT_LABELS,
-    TIMED_LAMBDAS, TIMING_ROUNDS, ELEMENT_TANGENT_ROWS)
+from .forward_cases import (MODELS, CONTINUUM_CANDIDATES, SLENDER_DIAMETERS, IN_PLANE_RULES,
+                            CONTINUUM_SECTIONS, DIRECTOR_ROD_AXIAL, PATHS, ELEMENT_LABELS,
+                            TIMED_LAMBDAS, TIMING_ROUNDS, ELEMENT_TANGENT_ROWS)
 from .forward_report import forward_markdown, plot_error_against_time
-from ..output import ResultFolder
-from ..forward import BandedLU, ForwardSolver
-from ..settings import ForwardSettings
-from ..codegen import NativeFunction, temporary_cache
-from ..element_functions import ElementFunctions
-from ..cross_section import AVERAGE_SECOND_MOMENTS
+from ..output.files import ResultFolder
+from ..statics.forward import BandedLU, ForwardSolver
+from ..statics.settings import ForwardSettings
+from ..model.codegen import NativeFunction, temporary_cache
+from ..element.element_functions import ElementFunctions
+from ..element.cross_section import AVERAGE_SECOND_MOMENTS
 from ..validation.paper_problems import stepped_robot_director_rod_tip, \
     stepped_robot_exact_strain_range, stepped_robot_exact_tip, stepped_robot_scene
 from ..validation.references import circular_arc_tip, director_rod_arc_tip, \
     elastica_tip_force
-from ..strain import outer_surface_axial_strain
+from ..model.strain import outer_surface_axial_strain
 from ..scene import build_model, load_cases, parse_scene
 
 def _scene(elements: int, elastic: dict, compile_functions: bool, **changes):
@@ -398,9 +398,9 @@ def _iteration_breakdown(element: str, planar, repeats: int, compile_functions: 
     sigma = model.stresses(e)
     element_e = e[model.element_dofs].T
     r, band = model.residual_and_tangent(p, loads, sigma)
-    if model.evaluation.assembly is not None:
+    if model.back_ends.assembly is not None:
         # The compiled element loop: gather, evaluate, scatter into the band, in C.
-        kernel = _median_call(model.evaluation.assembly.element_tangent,
+        kernel = _median_call(model.back_ends.assembly.element_tangent,
                               (np.asfortranarray(sigma), r.copy(), band.copy(order="F")),
                               repeats)
     else:

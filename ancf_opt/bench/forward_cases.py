@@ -2,7 +2,7 @@
 and timing rounds (shared by the run and its report)."""
 from __future__ import annotations
 
-from ..codegen import DEFAULT_FLAGS, NATIVE_FLAGS
+from ..model.codegen import DEFAULT_FLAGS, NATIVE_FLAGS
 
 MODELS = {"structural": {"model": "structural"},
           "continuum": {"model": "continuum"}}

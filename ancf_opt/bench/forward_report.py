@@ -7,7 +7,7 @@ from pathlib import Path
 import matplotlib.pyplot as plt
 import numpy as np
 
-from ..codegen import NATIVE_FLAGS
+from ..model.codegen import NATIVE_FLAGS
 from .common import LENGTH, NU, markdown_table, observed_order
 from .forward_cases import CONTINUUM_CANDIDATES, PATHS, ELEMENT_LABELS, TIMING_ROUNDS
 

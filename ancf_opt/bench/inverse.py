@@ -23,10 +23,10 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from .common import markdown_table, write_report
-from ..output import ResultFolder
+from ..output.files import ResultFolder
 from ..inverse import ActuatorBounds, InverseResult, InverseSolver
 from ..scene import Scene, inverse_problem, target_shapes
-from ..target import TargetShape, TipTarget, target_shape
+from ..targets.shape import TargetShape, TipTarget, target_shape
 from .inverse_rate import TABLES as RATE_TABLES, run_rate_benchmark
 
 METHODS = {"Newton": {"method": "newton"},

@@ -28,7 +28,7 @@ from .common import markdown_table
 from ..inverse import InverseSolver, Weights
 from ..inverse.nlp import FullSpaceNlp
 from ..scene import Scene, inverse_problem, load_scene, target_shapes
-from ..target import TargetShape, TipTarget, target_shape
+from ..targets.shape import TargetShape, TipTarget, target_shape
 
 TENDON_SCENE = "problems/tendon_robot.toml"
 """The tendon robot of the rate path and the random cold set."""

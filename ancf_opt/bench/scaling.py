@@ -18,11 +18,11 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from .common import write_report, ROLLING_UP, markdown_table
-from ..output import ResultFolder
-from ..codegen import temporary_cache
-from ..forward import ForwardSolver
+from ..output.files import ResultFolder
+from ..model.codegen import temporary_cache
+from ..statics.forward import ForwardSolver
 from ..inverse import InverseSolver
-from ..element_functions import ElementFunctions
+from ..element.element_functions import ElementFunctions
 from ..scene import build_model, inverse_problem, load_cases, parse_scene, \
     read_scene_file, target_shapes
 

@@ -18,8 +18,8 @@ from typing import Callable
 import numpy as np
 
 from .common import write_report, EA, EI, LENGTH, ROLLING_UP, markdown_table
-from ..output import ResultFolder
-from ..forward import ForwardSolver
+from ..output.files import ResultFolder
+from ..statics.forward import ForwardSolver
 from ..inverse import InverseSolver
 from ..validation.references import circular_arc_tip, director_rod_arc_tip, \
     elastica_tip_force

@@ -16,10 +16,10 @@ import time
 import numpy as np
 
 from .common import markdown_table, write_report
-from ..output import ResultFolder
-from ..forward import ForwardSolver
+from ..output.files import ResultFolder
+from ..statics.forward import ForwardSolver
 from ..inverse import InverseSolver
-from ..length_control import LengthCommand, solve_by_length
+from ..statics.length_control import LengthCommand, solve_by_length
 from ..scene import build_model, inverse_problem, load_cases, parse_scene, target_shapes
 from ..validation.subsegment import RAO_ROBOT, rao_channel_tip, rao_holes, rao_scene, \
     rao_stiffness, subsegment_tendon_tip
@@ -68,11 +68,11 @@ def _forward(problem, repeats: int, rng) -> dict:
 
     model = problem.model
     r, band = model.residual_and_tangent(p, u, sigma)
-    if model.evaluation.assembly is not None:
+    if model.back_ends.assembly is not None:
         # The compiled load loops (gather, T dl/dq and T d2l/dq2, scatter into the band);
         # the tendon robot's only configuration-dependent loads are its cables.
         def cable_terms():
-            model.evaluation.assembly.add_load_tangents(r, band)
+            model.back_ends.assembly.add_load_tangents(r, band)
     else:
         def cable_terms():
             model.load_terms.residual(e, u, True)

@@ -1,9 +1,14 @@
 """Frictionless contact with rigid obstacles (issue 25): obstacles as signed distances
 (:mod:`.obstacles`), the candidate points that carry the constraints
-(:mod:`.candidates`) and forward statics with contact (:mod:`.statics`)."""
+(:mod:`.candidates`), forward statics with contact (:mod:`.statics`, its Newton step
+:mod:`.step`, the contact state :mod:`.state`) and its derivatives
+(:mod:`.derivatives`), and the stability of an equilibrium with or without contact
+(:mod:`.stability`). May import :mod:`ancf_opt.core`, :mod:`ancf_opt.element`,
+:mod:`ancf_opt.model` and :mod:`ancf_opt.statics`."""
 from .candidates import ContactPoints, default_candidates, element_minima
 from .obstacles import OBSTACLE_KINDS, Box, Capsule, Distance, HalfSpace, Obstacle, Sphere
-from .statics import ContactResult, ContactSolver, ContactState, contact_of, forward_solver
+from .state import ContactResult, ContactState, contact_of
+from .statics import ContactSolver, forward_solver
 
 __all__ = ["OBSTACLE_KINDS", "Box", "Capsule", "ContactPoints", "ContactResult",
            "ContactSolver", "ContactState", "Distance", "HalfSpace", "Obstacle", "Sphere",

@@ -22,10 +22,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..element import (COORDINATES_PER_NODE, GRADIENT_X, POSITION, hermite,
-                       hermite_first_derivatives, hermite_interpolation,
-                       hermite_second_derivatives)
-from ..model import BeamModel
+from ..element.kinematics import (COORDINATES_PER_NODE, GRADIENT_X, POSITION, hermite,
+                                  hermite_first_derivatives, hermite_interpolation,
+                                  hermite_second_derivatives)
+from ..model.beam import BeamModel
 from .obstacles import Obstacle
 
 SAMPLES_PER_ELEMENT = 32

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..model import BeamModel
+from ..model.beam import BeamModel
 from .candidates import (NEAR_SAMPLES, ContactPoints, ElementMinima, centre_line_points,
                          element_minima, penetrations)
 from .obstacles import Obstacle

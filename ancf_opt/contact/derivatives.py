@@ -33,16 +33,16 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..banded import ROUND_OFF, BandedLU, dense_tangent, single_threaded
-from ..curvature import adjoint_curvature
-from ..model import BeamModel
+from ..statics.banded import ROUND_OFF, BandedLU, dense_tangent, single_threaded
+from ..statics.curvature import adjoint_curvature
+from ..model.beam import BeamModel
 from .candidates import ContactPoints, centre_line_rows
 from .gaps import LinearizedGaps, linearized_gaps
 from .obstacles import Obstacle
 from .rolling import Following, add_contact_tangent, follow, project
 
 if TYPE_CHECKING:
-    from .statics import ContactState
+    from .state import ContactState
 
 DIFFERENCE_STEP = 1e-4
 """The third derivative's step along mu, as a fraction of the smallest radius of

@@ -16,7 +16,7 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-from ..arguments import positive_length, real_array
+from ..core.arguments import positive_length, real_array
 
 
 @dataclass(frozen=True)

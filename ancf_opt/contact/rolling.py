@@ -36,8 +36,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..element import COORDINATES_PER_NODE, hermite, hermite_first_derivatives
-from ..model import BeamModel
+from ..element.kinematics import COORDINATES_PER_NODE, hermite, hermite_first_derivatives
+from ..model.beam import BeamModel
 from .candidates import ContactPoints, centre_line_derivatives, centre_line_rows
 from .gaps import LinearizedGaps, add_contact_curvature, subtract_block
 from .obstacles import Obstacle

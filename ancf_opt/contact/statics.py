@@ -32,75 +32,32 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
-from dataclasses import dataclass
 
 import numpy as np
 
-from ..arguments import instance_of, real_array
-from ..banded import FLOOR_MARGIN, ROUND_OFF
-from ..forward import ForwardResult, ForwardSolver
-from ..load_path import capped_increment, grown_increment, halved_increment
-from ..model import BeamModel
-from ..settings import ForwardSettings
+from ..core.arguments import instance_of, real_array
+from ..statics.banded import FLOOR_MARGIN, ROUND_OFF
+from ..statics.forward import ForwardResult, ForwardSolver
+from ..statics.load_path import capped_increment, grown_increment, halved_increment
+from ..model.beam import BeamModel
+from ..statics.settings import ForwardSettings
 from .candidates import ContactPoints, ElementMinima, default_candidates
 from .clearance import CandidateBounds, Clearance, clearance
 from .derivatives import ContactDerivatives, held_derivatives, \
     held_smallest_eigenvalue
 from .gaps import linearized_gaps
 from .obstacles import Obstacle
+from .state import ContactResult, ContactState, contact_of
 from .step import NEAR, ContactNewton, Step
 
 MAX_INSERTIONS = 16
 """Rounds of candidate insertion in one load step before it counts as failed."""
 
 
-@dataclass(frozen=True)
-class ContactState:
-    """The contact at an equilibrium, per candidate (m) and obstacle (n_o):
-    ``gaps`` (m, n_o) [m] (surface to obstacle), ``forces`` (m, n_o) [N] (normal
-    contact forces lambda >= 0), ``normals`` (m, n_o, 3) (the obstacle's outward
-    normals, the forces' directions), ``positions`` (m, 3) [m] (the candidates'
-    centre-line points); ``points`` the candidates, ``obstacles`` the obstacles;
-    ``complementarity`` max |lambda g| /
-    (force scale x L) [-]; ``smallest_gap`` [m] over the whole centre line (every
-    element projected onto every obstacle, and every disc)."""
-
-    points: ContactPoints
-    obstacles: tuple[Obstacle, ...]
-    gaps: np.ndarray
-    forces: np.ndarray
-    normals: np.ndarray
-    positions: np.ndarray
-    complementarity: float
-    smallest_gap: float
-
-    @property
-    def active(self) -> np.ndarray:
-        """(m, n_o) bool: the candidates in contact (force > 0)."""
-        return self.forces > 0
-
-    @property
-    def resultant(self) -> np.ndarray:
-        """(3,) [N]: the sum of the contact forces on the robot."""
-        return np.einsum("ko,koi->i", self.forces, self.normals)
-
-
-@dataclass
-class ContactResult(ForwardResult):
-    """A forward result with its contact state (None when it did not converge)."""
-
-    contact: ContactState | None = None
-
-
 def _padded(history: list, size: int) -> list:
     """The load path's (s, p, forces) with every force vector padded by zeros to ``size``
     (candidates were added after them)."""
     return [(s, p, np.concatenate([f, np.zeros(size - f.size)])) for s, p, f in history]
-
-
-def contact_of(result: ForwardResult) -> ContactState | None:
-    """The contact state of a forward result: None without obstacles or convergence."""
-    return result.contact if isinstance(result, ContactResult) else None
 
 
 def forward_solver(model: BeamModel, settings: ForwardSettings,

@@ -10,10 +10,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..banded import FLOOR_MARGIN, BandedLU, positive_definite_on
-from ..forward import ForwardSolver
-from ..model import BeamModel
-from ..settings import ForwardSettings
+from ..statics.banded import FLOOR_MARGIN, BandedLU, positive_definite_on
+from ..statics.forward import ForwardSolver
+from ..model.beam import BeamModel
+from ..statics.settings import ForwardSettings
 from .candidates import ContactPoints
 from .complementarity import nonnegative_quadratic
 from .gaps import linearized_gaps

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..forward import ForwardResult, ForwardSolver
+from ..statics.forward import ForwardResult, ForwardSolver
 from .problem import InverseProblem
 
 

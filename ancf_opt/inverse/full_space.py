@@ -12,7 +12,7 @@ from typing import Callable
 import numpy as np
 from scipy.optimize import lsq_linear
 
-from ..target import TipTarget, target_shape
+from ..targets.shape import TipTarget, target_shape
 from .nlp import FullSpaceNlp, NlpOutcome
 from .problem import InverseProblem
 from .equilibria import Equilibrium, EquilibriumMap

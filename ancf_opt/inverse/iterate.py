@@ -10,8 +10,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..curvature import EquilibriumDerivatives
-from ..forward import ForwardResult
+from ..statics.curvature import EquilibriumDerivatives
+from ..statics.forward import ForwardResult
 from .equilibria import Equilibrium, EquilibriumMap
 from .objective import NewtonObjective
 from .problem import InverseProblem

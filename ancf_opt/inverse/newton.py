@@ -42,7 +42,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..forward import ForwardResult
+from ..statics.forward import ForwardResult
 from .problem import InverseProblem, Weights
 from .equilibria import Equilibrium, EquilibriumMap
 from .iterate import (ARMIJO, BACKTRACKS, SADDLE_ESCAPES, Iterate, Iterates, NewtonTimes,

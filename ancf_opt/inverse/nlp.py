@@ -25,7 +25,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from ..interrupts import solver_call
+from ..core.interrupts import solver_call
 from .problem import InverseProblem, Weights
 from .result import NlpState
 

@@ -9,11 +9,11 @@ from typing import Literal, get_args
 
 import numpy as np
 
-from ..options import AT_LEAST_ONE, NON_NEGATIVE, POSITIVE, check_options, option
-from ..settings import ForwardSettings
+from ..core.options import AT_LEAST_ONE, NON_NEGATIVE, POSITIVE, check_options, option
+from ..statics.settings import ForwardSettings
 from ..loads import CableLoad, Moment, unit_direction
 from ..contact.obstacles import Obstacle
-from ..model import BeamModel
+from ..model.beam import BeamModel
 
 Method = Literal["newton", "reduced", "nlp", "ism"]
 METHODS: tuple[str, ...] = get_args(Method)

@@ -22,7 +22,7 @@ import casadi as ca
 import numpy as np
 from scipy.optimize import OptimizeResult, least_squares
 
-from ..interrupts import solver_call
+from ..core.interrupts import solver_call
 from .equilibria import Equilibrium, EquilibriumMap
 from .problem import InverseProblem, Weights
 

@@ -6,7 +6,7 @@ from typing import Literal
 
 import numpy as np
 
-from ..forward import ForwardResult
+from ..statics.forward import ForwardResult
 
 Outcome = Literal["reached", "unreachable", "failed"]
 """``reached``: the forward-verified tip is within the tip tolerance.

@@ -40,9 +40,9 @@ from typing import Callable
 
 import numpy as np
 
-from ..arguments import instance_of
+from ..core.arguments import instance_of
 from ..contact import forward_solver
-from ..target import TargetShape
+from ..targets.shape import TargetShape
 from .closest import ClosestPoint, reaches, tip_error
 from .full_space import FullSpaceMethod
 from .newton import NewtonSolver

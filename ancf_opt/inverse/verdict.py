@@ -8,7 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..target import TargetShape
+from ..targets.shape import TargetShape
 from .problem import ActuatorBounds, InverseProblem, Weights
 from .equilibria import Equilibrium
 from .reduced import ReducedOutcome
@@ -45,7 +45,7 @@ class Attempt:
 def checked_target(problem: InverseProblem, target: TargetShape) -> Target:
     """The target as this solver uses it; TypeError or ValueError naming it."""
     if not isinstance(target, TargetShape):
-        raise TypeError(f"target: expected a TargetShape (ancf_opt.target.target_shape), "
+        raise TypeError(f"target: expected a TargetShape (ancf_opt.targets.shape.target_shape), "
                         f"got {type(target).__name__}")
     expected = problem.model.reference_coordinates.shape
     coordinates = np.asarray(target.nodal_coordinates)

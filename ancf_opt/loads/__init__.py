@@ -3,7 +3,9 @@
 Every load is linear in its parameters, so the model (:mod:`ancf_opt.model`) assembles
 Q_ext(p, u) = sum_k B_k(p)^T u_k with u_k the load's parameters (force [N] through S^T
 of Eq. 20, moment [N m] through G^T of Eq. 34, gravitational acceleration [m/s^2], a
-cable's tension [N] through -dl/dq), and solvers may scale or optimize the u_k.
+cable's tension [N] through -dl/dq), and solvers may scale or optimize the u_k. A
+cable's path through its guides is :mod:`.routing`. May import :mod:`ancf_opt.core` and
+:mod:`ancf_opt.element`.
 """
 from __future__ import annotations
 
@@ -14,8 +16,9 @@ from .base import Batch, Block, ConstantBlock, ElementPoint, Load, Mesh, NotPlan
 from .cable import CableLoad
 from .force import PointForce
 from .gravity import Gravity, gravity_generalized_forces
-from .moment import MOMENT_FRAMES, Moment, MomentFrame, SectionMoment, angular_velocity, \
+from ..element.rotation import MOMENT_FRAMES, MomentFrame, angular_velocity, \
     velocity_transformation_function
+from .moment import Moment, SectionMoment
 from .section_force import SectionForce
 
 __all__ = ["Batch", "Block", "CableLoad", "ConstantBlock", "ElementPoint", "Gravity", "Load", "MOMENT_FRAMES",

@@ -12,8 +12,8 @@ from typing import ClassVar
 import casadi as ca
 import numpy as np
 
-from ..cables import CHANNEL_POINTS, Cable, cable_pieces, cable_point
-from ..element import COORDINATES_PER_ELEMENT
+from .routing import CHANNEL_POINTS, Cable, cable_pieces, cable_point
+from ..element.kinematics import COORDINATES_PER_ELEMENT
 from .base import Block, ConstantBlock, Mesh, NotPlanar, TermFunctions
 
 

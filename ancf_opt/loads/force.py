@@ -6,7 +6,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from ..element import shape_function_matrix
+from ..element.kinematics import shape_function_matrix
 from .base import Block, ConstantBlock, ElementPoint, Mesh
 
 

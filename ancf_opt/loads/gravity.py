@@ -8,7 +8,7 @@ from typing import ClassVar
 import casadi as ca
 import numpy as np
 
-from ..element import shape_function_matrix
+from ..element.kinematics import shape_function_matrix
 from .base import Block, ConstantBlock, Mesh
 
 

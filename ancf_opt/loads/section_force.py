@@ -2,7 +2,7 @@
 as a tendon termination or a thruster fixed to the body pushes.
 
 F(e) = f_1 t + f_2 n2 + f_3 n3 at the point P(e) = r_c + y n2 + z n3 of the section at
-xi (the frame of :func:`ancf_opt.element.section_frame`, the one the rod strains and the
+xi (the frame of :func:`ancf_opt.element.kinematics.section_frame`, the one the rod strains and the
 cables use; on the continuum model the material point r_c + y r_y + z r_z), with
 Q_ext = (dP/de)^T F(e): the virtual work of F on the point it is applied to. F turns
 with the section, so Q_ext depends on the configuration and its tangent (by AD) is not
@@ -17,8 +17,9 @@ from typing import ClassVar
 import casadi as ca
 import numpy as np
 
-from ..cables import cable_point
-from ..element import COORDINATES_PER_ELEMENT, centre_line_gradient, directors, section_frame
+from .routing import cable_point
+from ..element.kinematics import (COORDINATES_PER_ELEMENT, centre_line_gradient, directors,
+                                  section_frame)
 from .base import Block, ConstantBlock, ElementPoint, Mesh, NotPlanar, TermFunctions
 
 

@@ -6,7 +6,8 @@ and the inverse problem), the checked records
 shapes and inverse problem (:mod:`.build`).
 
 Data flows one way: ``load_scene(path) -> Scene -> build_model / load_cases /
-target_shapes / inverse_problem``.
+target_shapes / inverse_problem``. May import every layer below it (up to
+:mod:`ancf_opt.inverse`).
 """
 from .build import (average_bending_stiffness, build_model, inverse_problem, is_planar,
                     load_cases, reference_bending_stiffness, scene_solver, target_shapes)

@@ -7,11 +7,11 @@ from typing import Any
 
 import numpy as np
 
-from ..cables import CHANNEL_POINTS, Cable
-from ..cross_section import CircularSection
-from ..settings import ForwardSettings
+from ..loads.routing import CHANNEL_POINTS, Cable
+from ..element.cross_section import CircularSection
+from ..statics.settings import ForwardSettings
 from ..inverse import WITH_CONTACT, ActuatorBounds, InverseSettings
-from ..target import TargetError, TipTarget, control_points
+from ..targets.shape import TargetError, TipTarget, control_points
 from .spec import CableSpec, CaseSpec, Discs, InverseSpec, LoadSpec, SceneError
 from .table import MAX_LOAD, Table, check_direction, check_type, node_number
 

@@ -7,14 +7,14 @@ import math
 import numpy as np
 
 from ..contact import ContactSolver, forward_solver
-from ..cross_section import average_second_moment
-from ..forward import ForwardSolver
-from ..element import COORDINATES_PER_NODE, straight_nodal_coordinates
+from ..element.cross_section import average_second_moment
+from ..statics.forward import ForwardSolver
+from ..element.kinematics import COORDINATES_PER_NODE, straight_nodal_coordinates
 from ..inverse import Actuation, CableActuation, InverseProblem
 from ..loads import (CableLoad, Gravity, Load, Moment, PointForce, SectionForce, SectionMoment,
                      unit_direction)
-from ..model import BeamModel
-from ..target import TargetShape, target_shape
+from ..model.beam import BeamModel
+from ..targets.shape import TargetShape, target_shape
 from .spec import COORDINATE_NAMES, LoadCase, LoadSpec, Scene, SceneError
 
 def reference_bending_stiffness(scene: Scene) -> float:

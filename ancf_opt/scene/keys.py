@@ -15,14 +15,14 @@ from dataclasses import dataclass
 from functools import cache
 from typing import Any
 
-from ..cross_section import AVERAGE_SECOND_MOMENTS
-from ..elastic import ELASTIC_MODELS, ContinuumModel, StructuralModel
-from ..material import DENSITY_RANGE, POISSONS_RATIO_RANGE, YOUNGS_MODULUS_RANGE
+from ..element.cross_section import AVERAGE_SECOND_MOMENTS
+from ..element.elastic import ELASTIC_MODELS, ContinuumModel, StructuralModel
+from ..element.material import DENSITY_RANGE, POISSONS_RATIO_RANGE, YOUNGS_MODULUS_RANGE
 from ..contact.obstacles import OBSTACLE_KINDS
-from ..options import POSITIVE, AT_LEAST_ONE, Range, accepted_text, option_choices, \
+from ..core.options import POSITIVE, AT_LEAST_ONE, Range, accepted_text, option_choices, \
     option_fields, option_kinds
-from ..settings import ForwardSettings
-from ..target import PARAMETERIZATIONS
+from ..statics.settings import ForwardSettings
+from ..targets.shape import PARAMETERIZATIONS
 from ..inverse import InverseSettings
 from .spec import ACTUATIONS, COORDINATE_NAMES, LOAD_FRAMES, LOAD_KINDS, LOAD_UNITS
 

@@ -9,7 +9,7 @@ import numpy as np
 from scipy.optimize import minimize_scalar
 
 from ..contact.obstacles import Box, Capsule, HalfSpace, Obstacle, Sphere
-from ..cross_section import CircularSection
+from ..element.cross_section import CircularSection
 from .robot import read_rotation
 from .spec import Discs, SceneError
 from .table import Table, check_direction

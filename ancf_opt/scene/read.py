@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..elastic import ContinuumModel
+from ..element.elastic import ContinuumModel
 from .actions import actuation_choice, read_cable, read_cases, \
     read_inverse, read_load, read_solver, read_targets
 from .build import is_planar, load_cases

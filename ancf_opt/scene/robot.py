@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..cross_section import CircularSection
-from ..elastic import ELASTIC_MODELS, ElasticModel
-from ..material import Material
+from ..element.cross_section import CircularSection
+from ..element.elastic import ELASTIC_MODELS, ElasticModel
+from ..element.material import Material
 from .spec import COORDINATE_NAMES, Discs, SceneError
 from .table import Table, check_type, in_range, per_element
 

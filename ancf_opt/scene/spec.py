@@ -7,15 +7,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..cables import Cable
+from ..loads.routing import Cable
 from ..contact.obstacles import Obstacle
-from ..elastic import ElasticModel
-from ..errors import BadInput
-from ..settings import ForwardSettings
+from ..element.elastic import ElasticModel
+from ..core.errors import BadInput
+from ..statics.settings import ForwardSettings
 from ..inverse import InverseSettings
-from ..material import Material
-from ..cross_section import CircularSection
-from ..target import TipTarget
+from ..element.material import Material
+from ..element.cross_section import CircularSection
+from ..targets.shape import TipTarget
 
 LOAD_UNITS = ("1", "EI/L", "pi*EI/L", "EI/L^2", "EI_ave/L", "pi*EI_ave/L")
 """Units a load magnitude may be given in: EI is that of element 1 [N m^2], EI_ave uses

@@ -9,7 +9,7 @@ from dataclasses import fields
 from typing import Any
 
 from ..loads import unit_direction
-from ..options import Range
+from ..core.options import Range
 from .keys import REQUIRED, Described, Key, key_named, siblings
 from .spec import SceneError
 

@@ -13,6 +13,7 @@ Designs are independent tasks. Each task builds its solver once and solves its t
 warm-started in a serpentine order over the grid. Tasks run serially, in local worker
 processes, or on a Dask cluster, and give the same table. Every finished task is written
 to ``OUT/tasks/<id>.json`` atomically, and a re-run skips the tasks it finds there.
+May import every layer up to :mod:`ancf_opt.output`; only the command line imports it.
 """
 from __future__ import annotations
 

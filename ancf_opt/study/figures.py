@@ -7,8 +7,8 @@ from pathlib import Path
 import matplotlib.pyplot as plt
 import numpy as np
 
-from ..contact.drawing import draw_obstacle_sections
-from ..plots import save_figure
+from ..output.contact_drawing import draw_obstacle_sections
+from ..output.plots import save_figure
 from .plan import REQUIRED_BOUNDS, REQUIRED_SCALE
 
 SWEEP_UNITS = {"max_moment": "N m", "youngs_modulus": "Pa", "outer_diameter": "m",

@@ -14,7 +14,7 @@ from typing import Any, Callable
 
 import numpy as np
 
-from ..element import AXES
+from ..element.kinematics import AXES
 from ..scene import SceneError, parse_scene
 from ..scene.table import Table
 

@@ -13,8 +13,8 @@ from multiprocessing import get_context
 from pathlib import Path
 from typing import Callable
 
-from ..errors import BadInput
-from ..output import ResultFolder, write_json_atomically
+from ..core.errors import BadInput
+from ..output.files import ResultFolder, write_json_atomically
 from . import tasks as task_list
 from .plan import STUDY_FILES, Study
 from .tables import draw_figures, write_tables

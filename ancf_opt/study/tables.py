@@ -6,7 +6,7 @@ import csv
 import json
 from pathlib import Path
 
-from ..output import ResultFolder, write_atomically, write_json_atomically
+from ..output.files import ResultFolder, write_atomically, write_json_atomically
 from ..scene import parse_scene
 from .plan import BOUND_KEYS, COLUMNS, REQUIRED_BOUNDS, REQUIRED_SCALE, Study, design_id, \
     design_scene

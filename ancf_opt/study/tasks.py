@@ -17,11 +17,11 @@ import numpy as np
 
 from .. import __version__
 from ..inverse import ActuatorBounds, InverseResult, InverseSolver
-from ..output import OutputError
-from ..model import BeamModel
+from ..output.files import OutputError
+from ..model.beam import BeamModel
 from ..scene import inverse_problem, parse_scene, target_shapes
-from ..stability import equilibrium_stability
-from ..target import TipTarget, target_shape
+from ..contact.stability import equilibrium_stability
+from ..targets.shape import TipTarget, target_shape
 from .plan import BOUND_KEYS, COLUMNS, REQUIRED_BOUNDS, REQUIRED_SCALE, RequiredSearch, \
     Study, Workspace, design_id, design_scene
 

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..forward import ForwardSolver
+from ..statics.forward import ForwardSolver
 from ..scene import build_model, load_cases, parse_scene
 from .subsegment import (RAO_ROBOT, rao_holes, rao_scene, rao_stiffness,
                          subsegment_tendon_solution)
