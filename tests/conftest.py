@@ -56,6 +56,15 @@ def scene_dict(**changes):
     return data
 
 
+def first_and_rest(quick: int):
+    """Two pytest params over the cases of a sweep: slice(0, quick), the first ``quick``
+    cases, in the default run, and slice(quick, None), the rest, marked slow (the full
+    set, ``-m "slow or not slow"``, runs every case once)."""
+    return pytest.mark.parametrize("part", [
+        pytest.param(slice(0, quick), id=f"first{quick}"),
+        pytest.param(slice(quick, None), id="rest", marks=pytest.mark.slow)])
+
+
 @pytest.fixture
 def make_scene():
     def make(**changes):

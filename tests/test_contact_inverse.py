@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from conftest import first_and_rest
 from ancf_opt.contact import contact_of
 from ancf_opt.inverse import InverseSolver
 from ancf_opt.scene import inverse_problem, parse_scene, target_shapes
@@ -64,7 +65,8 @@ def test_the_shipped_targets_that_lean_on_the_post_are_reached_pressed_on_it():
         previous = result
 
 
-def test_targets_from_random_tensions_with_contact_are_reached(reach):
+@first_and_rest(2)
+def test_targets_from_random_tensions_with_contact_are_reached(reach, part):
     """Targets made by forward-solving random tensions (half the cables slack) that
     press the robot on the post, solved cold: every one reached within 1e-5 L with every
     gap above -gap_tolerance L and the tensions within their bounds. (Where the robot
@@ -75,12 +77,15 @@ def test_targets_from_random_tensions_with_contact_are_reached(reach):
     problem = solver.problem
     rng = np.random.default_rng(0)
     upper = problem.actuation.bounds.arrays[1]
-    for _ in range(8):
+    made_all = []
+    for _ in range(8):   # the draws in one order, whichever part is solved
         while True:
             tensions = rng.uniform(0, 0.6 * upper) * (rng.uniform(size=upper.size) < 0.5)
             made = solver.forward.solve(problem.loads(tensions))
             if made.converged and contact_of(made).active.any():
                 break
+        made_all.append(made)
+    for made in made_all[part]:
         result = solver.solve(shape_for(scene, problem.tip(made.nodal_coordinates)))
         assert result.reached and result.tip_error_L <= 1e-5, result.status
         assert contact_of(result.forward).smallest_gap \

@@ -181,8 +181,9 @@ def test_only_the_continuum_model_reports_its_cross_section(tmp_path):
             assert len(cases[1]["cross_section"]["area_change"]) == 4   # per element
 
 
-@pytest.mark.parametrize("remedy", ["none", "split_axial", "fibre_stretch",
-                                    "centreline_poisson", "poisson_free"])
+@pytest.mark.parametrize("remedy", ["none", "poisson_free"] + [
+    pytest.param(remedy, marks=pytest.mark.slow)   # the same closed form, other strains
+    for remedy in ("split_axial", "fibre_stretch", "centreline_poisson")])
 @pytest.mark.parametrize("radii", [(0.01, 0.0), (0.008, 0.005)], ids=["solid", "tube"])
 def test_the_closed_form_section_integral_is_the_exact_quadrature(remedy, radii):
     """On a straight element the Green-Lagrange integrand is a polynomial of degree 4 in

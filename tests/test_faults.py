@@ -168,8 +168,11 @@ def test_a_grid_too_large_for_memory_is_refused_at_check():
 
 @pytest.mark.parametrize("address, message", [("not an address", "expected 'local'"),
                                               ("tcp://127.0.0.1:1", "cannot connect")])
-def test_a_bad_scheduler_is_bad_input_naming_it(tmp_path, address, message):
-    """A malformed or unreachable --scheduler was exit 3 after 39 s."""
+def test_a_bad_scheduler_is_bad_input_naming_it(tmp_path, monkeypatch, address, message):
+    """A malformed or unreachable --scheduler was exit 3 after 39 s. (Nothing listens on
+    port 1, so the connection fails however long it may try: 1 s instead of 10.)"""
+    import ancf_opt.study.run
+    monkeypatch.setattr(ancf_opt.study.run, "SCHEDULER_TIMEOUT_S", 1.0)
     with pytest.raises(BadInput, match=rf"--scheduler .*{message}"):
         run_study(parse_study(one_design_study()), tmp_path / "out", scheduler=address)
 

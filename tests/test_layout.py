@@ -64,3 +64,11 @@ def test_no_class_grows_past_its_limit():
     too_long = {name: size for name, size in sizes.items()
                 if size > MAX_CLASS_LINES}
     assert too_long == {}
+
+
+def test_ci_runs_exactly_the_readmes_install_and_test_command():
+    readme = (PACKAGE.parent / "README.md").read_text()
+    block = readme.split("Install and test", 1)[1].split("```bash\n", 1)[1].split("\n```", 1)[0]
+    ci = (PACKAGE.parent / ".ci" / "run").read_text().splitlines()
+    assert block.strip() in [line.strip() for line in ci]
+    assert "slow or not slow" in block   # the full set: CI deselects nothing

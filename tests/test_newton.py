@@ -10,6 +10,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
+from conftest import first_and_rest
 from ancf_opt.element.elastic import ContinuumModel, StructuralModel
 from ancf_opt.element.element_functions import ElementFunctions, adjoint_hessian
 from ancf_opt.inverse import ActuatorBounds, InverseSolver, Weights
@@ -155,7 +156,8 @@ def solved(solver, target):
     return solver.solve(target)
 
 
-def test_newton_reaches_what_the_reduced_method_reaches_at_a_true_optimum(robot):
+@first_and_rest(1)
+def test_newton_reaches_what_the_reduced_method_reaches_at_a_true_optimum(robot, part):
     """On random reachable targets, cold: the same outcomes; Newton's tip on the target to
     1e-9 L and its actuation a KKT point of the stated problem to 1e-8, agreeing with
     IPOPT on the full-space NLP with the tip constrained (tol 1e-12, started from the
@@ -167,7 +169,7 @@ def test_newton_reaches_what_the_reduced_method_reaches_at_a_true_optimum(robot)
     ipopt = FullSpaceNlp(dataclasses.replace(problem, settings=dataclasses.replace(
         problem.settings, tolerance=1e-12)), tip_constraint=True)
     lower, upper = problem.actuation.bounds.arrays
-    for k, target in enumerate(random_targets(newton, data, 17, 4)):
+    for k, target in list(enumerate(random_targets(newton, data, 17, 4)))[part]:
         target = dataclasses.replace(target, name=f"random {k}")
         mine, theirs = solved(newton, target), reduced.solve(target)
         assert mine.outcome == theirs.outcome == "reached", mine.status

@@ -18,6 +18,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
+from conftest import first_and_rest
 from ancf_opt.cli.commands import main
 from ancf_opt.model.codegen import CompileError, compile_library
 from ancf_opt.statics.forward import ForwardSolver
@@ -129,17 +130,27 @@ READY = "ready"
 
 def _interruptible_solve(scene: Path, out: Path) -> subprocess.Popen:
     """A solve as the ``ancf-opt`` command runs it (``console()``), started in a child that
-    prints READY once the command's module is imported. A Ctrl-C before that lands in
-    the interpreter's own start-up (site, the import of the entry point), where no
-    program can turn it into a clean exit: under load that took longer than the 0.1 s
-    this test once slept, and the child died with -2."""
-    code = ("import sys\nfrom ancf_opt.cli.commands import console\n"
-            f"print({READY!r}, flush=True)\n"
+    prints READY once the command has taken Ctrl-C over (its SIGINT handler is no longer
+    Python's default). A Ctrl-C before the command's module is imported lands in the
+    interpreter's own start-up (site, the import of the entry point), where no program
+    can turn it into a clean exit: under load that took longer than the 0.1 s this test
+    once slept, and the child died with -2. One after the import but before console()
+    runs lands in the child's own lines (a traceback, exit 1: the one failure of this
+    test seen, an exit code other than 130 beside three other solves whose output was
+    not kept, fits it). The command's first act is to take Ctrl-C over, so every phase
+    of its run (argument parsing, imports, build, solve, writing, exit) is still hit."""
+    code = ("import signal, sys, threading, time\n"
+            "from ancf_opt.cli.commands import console\n"
             f"sys.argv = ['ancf-opt', 'solve', {str(scene)!r}, '--out', {str(out)!r}]\n"
+            "def ready():\n"
+            "    while signal.getsignal(signal.SIGINT) is signal.default_int_handler:\n"
+            "        time.sleep(0.001)\n"
+            f"    print({READY!r}, flush=True)\n"
+            "threading.Thread(target=ready, daemon=True).start()\n"
             "console()\n")
     run = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE,
                            stderr=subprocess.PIPE, text=True, cwd=ROOT)
-    assert run.stdout.readline().strip() == READY
+    assert READY in (line.strip() for line in run.stdout)   # progress lines may come first
     return run
 
 
@@ -147,8 +158,14 @@ def _complete_set(out: Path) -> set[str]:
     return {p.name for p in out.iterdir()}
 
 
+CTRL_C_DELAYS = (0.0, 0.9, 2.2, 0.1, 0.2, 0.3, 0.5, 1.5, 3.0)
+"""Seconds from the child's start to the Ctrl-C: in the imports, the build, the solve, the
+exit (the first three spread over them; the rest are the slow set's)."""
+
+
 @pytest.mark.parametrize("method", ["reduced", "nlp"])
-def test_ctrl_c_stops_promptly_and_keeps_the_previous_result_set(tmp_path, method):
+@first_and_rest(3)
+def test_ctrl_c_stops_promptly_and_keeps_the_previous_result_set(tmp_path, method, part):
     text = (ROOT / "problems" / "inverse_trajectory.toml").read_text()
     text = text.replace("compare_ism = true", f"compare_ism = true\nmethod = \"{method}\"")
     scene = write(tmp_path / "trajectory.toml", text)
@@ -157,7 +174,7 @@ def test_ctrl_c_stops_promptly_and_keeps_the_previous_result_set(tmp_path, metho
     assert first.wait(timeout=300) == 0
     previous = {name: (out / name).read_bytes() for name in _complete_set(out)}
     assert "result.json" in previous and len(previous) == 7   # json, 4 figures, gif, vtu
-    for delay in (0.0, 0.1, 0.2, 0.3, 0.5, 0.9, 1.5, 2.2, 3.0):   # imports, build, solve, exit
+    for delay in CTRL_C_DELAYS[part]:
         run = _interruptible_solve(scene, out)
         time.sleep(delay)
         run.send_signal(signal.SIGINT)
