@@ -38,7 +38,8 @@ import numpy as np
 from ..core.arguments import instance_of, real_array
 from ..statics.banded import FLOOR_MARGIN, ROUND_OFF
 from ..statics.forward import ForwardResult, ForwardSolver
-from ..statics.load_path import capped_increment, grown_increment, halved_increment
+from ..statics.load_path import budget_exhausted, capped_increment, grown_increment, \
+    halved_increment
 from ..model.beam import BeamModel
 from ..statics.settings import ForwardSettings
 from .candidates import ContactPoints, ElementMinima, default_candidates
@@ -216,10 +217,8 @@ class ContactSolver:
         iterations, steps, failed = counts
         status, residual, floor, failure, minima = "", math.nan, 0.0, None, None
         while s < 1.0:
-            elapsed = time.perf_counter() - start
-            if iterations >= settings.max_iterations or elapsed > settings.time_limit_s:
-                status = (f"budget exhausted at load factor {s:.4g} after {iterations} "
-                          f"Newton iterations and {elapsed:.3g} s")
+            status = budget_exhausted(settings, s, iterations, start)
+            if status:
                 break
             s_try = min(1.0, s + ds)
             p_guess, forces_guess = _predicted(history, s_try, guess, p0)

@@ -42,7 +42,8 @@ from .banded import (FLOOR_MARGIN, BandedLU, floor_status, positive_definite,
                      round_off_floor)
 from .curvature import EquilibriumDerivatives, equilibrium_derivatives
 from ..core.interrupts import solver_call
-from .load_path import extrapolated, grown_increment, halved_increment, load_rate
+from .load_path import (budget_exhausted, extrapolated, grown_increment, halved_increment,
+                        load_rate)
 from .settings import ForwardSettings
 from ..model.beam import BeamModel
 from ..model.planar import NotPlanar, PlanarBeamModel, planar_model
@@ -238,10 +239,8 @@ class ForwardSolver:
             if residual <= limit:
                 s = 1.0  # already in equilibrium under these loads: nothing to step
         while s < 1.0:
-            elapsed = time.perf_counter() - start
-            if iterations >= settings.max_iterations or elapsed > settings.time_limit_s:
-                status = (f"budget exhausted at load factor {s:.4g} after {iterations} "
-                          f"Newton iterations and {elapsed:.3g} s")
+            status = budget_exhausted(settings, s, iterations, start)
+            if status:
                 break
             s_try = min(1.0, s + ds)
             if guess is not None and len(history) == 1:
@@ -340,7 +339,8 @@ class ForwardSolver:
             raise ValueError("hold: the solver without obstacles has no contact to hold")
         directions = real_array(directions, "directions")
         if directions.shape[:1] != (n := self.model.n_load_parameters,):
-            raise ValueError(f"directions: need {n} rows (one per load parameter), got {directions.shape}")
+            raise ValueError(f"directions: need {n} rows (one per load parameter), got shape "
+                             f"{directions.shape}")
         return equilibrium_derivatives(
             self.kernel, self.kernel_coordinates(result.free_coordinates), result.loads,
             directions, result.factorization if reuse_factorization else None, self.planar)

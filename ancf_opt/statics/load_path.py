@@ -4,11 +4,25 @@ one (:class:`.settings.ForwardSettings` ``grow_below``, ``min_load_step``), and 
 the plain solver starts the next step (``predictor``: the tangent or the extrapolation)."""
 from __future__ import annotations
 
+import time
+
 import numpy as np
 
 from .banded import BandedLU
 from ..model.beam import BeamModel
 from .settings import ForwardSettings
+
+
+def budget_exhausted(settings: ForwardSettings, s: float, iterations: int,
+                     start: float) -> str:
+    """The status of a load path that has used its budget (``settings.max_iterations``
+    Newton iterations, or ``settings.time_limit_s`` since ``start``, a perf_counter
+    reading [s]) at load factor s; "" while it has not."""
+    elapsed = time.perf_counter() - start
+    if iterations >= settings.max_iterations or elapsed > settings.time_limit_s:
+        return (f"budget exhausted at load factor {s:.4g} after {iterations} "
+                f"Newton iterations and {elapsed:.3g} s")
+    return ""
 
 
 def grown_increment(increment: float, iterations: int, settings: ForwardSettings) -> float:
