@@ -48,7 +48,7 @@ def centre_line_rows(model: BeamModel, element: int, xi: float,
                      weights=hermite) -> np.ndarray:
     """S_c (3, n_coords): the centre line r_c(xi) of ``element`` as rows on the full
     coordinates e (the Hermite functions on its nodes' r and l r_x); with ``weights``
-    :func:`..element.hermite_first_derivatives` (or second) its derivatives in xi."""
+    :func:`.kinematics.hermite_first_derivatives` (or second) its derivatives in xi."""
     length = model.properties[element, 0]
     h1, h2, h3, h4 = weights(xi)
     rows = np.zeros((3, model.reference_coordinates.size))

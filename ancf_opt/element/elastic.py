@@ -219,7 +219,7 @@ class ContinuumModel:
     name = "continuum"
     coordinates_per_element = COORDINATES_PER_ELEMENT
     rigid_section = False
-    """The section deforms: a cable sits at its material point (:mod:`.cables`)."""
+    """The section deforms: a cable sits at its material point (:mod:`ancf_opt.loads.routing`)."""
 
     def __post_init__(self) -> None:
         check_options(self, "elastic")
@@ -310,10 +310,10 @@ def rod_strains(r_x: ca.SX, r_xx: ca.SX, d2: ca.SX, d2_x: ca.SX, d3: ca.SX,
     """[|r_x|, K1, K2, K3]: stretch and the Darboux vector (torsion K1, curvatures K2, K3)
     per unit parameter length [1/m] of the centre line's cross-section frame.
 
-    The frame (t, n2, n3) is :func:`.element.section_frame` of r_x and both directors
+    The frame (t, n2, n3) is :func:`.kinematics.section_frame` of r_x and both directors
     (the rotation closest to them about t, so bending about any axis of the section
     measures no spurious twist); K1 = n2' . n3, K2 = -t' . n3, K3 = t' . n2 with
-    ' = d/dx. With a = |r_x|, the axes u, v of :func:`.element.section_frame_axes`
+    ' = d/dx. With a = |r_x|, the axes u, v of :func:`.kinematics.section_frame_axes`
     (n2 = u / |u|, n3 = v / |u|) and t' = (I - t t^T) r_xx / a, these are
 
         K3 = r_xx . u / (a |u|),  K2 = -r_xx . v / (a |u|),
@@ -388,7 +388,7 @@ class StructuralModel:
     rigid_section = True
     moment_frame = "gradients"
     """The directors stay normal to r_x (penalty): the paper's G (Eq. 34) is exact."""
-    """The section stays rigid and normal to the centre line (:mod:`.cables`)."""
+    """The section stays rigid and normal to the centre line (:mod:`ancf_opt.loads.routing`)."""
 
     def __post_init__(self) -> None:
         try:

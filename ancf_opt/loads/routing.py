@@ -169,7 +169,7 @@ def cable_point(e, xi, y, z, length, rigid_section: bool):
     """The cable's point (3,) [m] at section coordinates (y, z) [m] of the section at xi.
 
     ``rigid_section`` (the rod models): the point y n2 + z n3 off the centre line in the
-    section frame of :func:`.element.section_frame` (the frame of the structural strains,
+    section frame of :func:`.kinematics.section_frame` (the frame of the structural strains,
     the rotation closest to both directors about t), the kinematics of a rod whose
     section stays rigid and normal to the centre line; a cable turned about the axis
     is then the same cable. Otherwise the material point r_c + y r_y + z r_z of Eq. 4,

@@ -1,10 +1,10 @@
 """How a model's element functions are evaluated: compiled C called through ctypes, or
-CasADi's virtual machine mapped over the elements, and the back end (compiled loops or
-numpy) that assembles the residual, tangent and stresses from them.
+CasADi's virtual machine mapped over the elements.
 
-:class:`Evaluation` is built from a :class:`.model.BeamModel` and read by it; asking for
-compiled functions where compiling fails is not an error: the evaluation falls back to
-the VM, records why in ``fallback`` and warns once per function.
+:class:`Evaluation` is built from the element functions and the number of elements (the
+model builds it and hands it to the back ends, :mod:`.back_ends`); asking for compiled
+functions where compiling fails is not an error: the evaluation falls back to the VM,
+records why in ``fallback`` and warns once per function.
 """
 from __future__ import annotations
 
