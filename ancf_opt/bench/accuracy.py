@@ -22,13 +22,13 @@ from pathlib import Path
 import matplotlib.pyplot as plt
 import numpy as np
 
-from .common import write_report, EA, EI, LENGTH, ROLLING_UP, markdown_table, observed_order
-from ..output.files import ResultFolder
-from ..statics.forward import ForwardSolver
 from ..element.element_functions import ElementFunctions
+from ..output.files import ResultFolder
+from ..scene import build_model, load_cases, parse_scene
+from ..statics.forward import ForwardSolver
 from ..validation.paper_problems import stepped_robot_exact_tip, stepped_robot_scene
 from ..validation.references import chain_of_arcs_tip, circular_arc_tip, elastica_tip_force
-from ..scene import build_model, load_cases, parse_scene
+from .common import write_report, EA, EI, LENGTH, ROLLING_UP, markdown_table, observed_order
 
 FORMULATIONS = {
     "structural, 3 Gauss points (default)": ({"model": "structural"}, True),

@@ -12,8 +12,8 @@ import time
 
 import numpy as np
 
-from .common import DIAMETER, EI, LENGTH, YOUNG
 from ..validation.references import circular_arc_tip
+from .common import DIAMETER, EI, LENGTH, YOUNG
 
 
 def available() -> bool:

@@ -13,25 +13,25 @@ import statistics
 import time
 import numpy as np
 
-from . import exudyn_reference
-from .contact import contact_forward_markdown, contact_forward_table
-from .common import DIAMETER, EA, EI, LENGTH, NU, ROLLING_UP, YOUNG, write_report
-from .forward_cases import (MODELS, CONTINUUM_CANDIDATES, SLENDER_DIAMETERS, IN_PLANE_RULES,
-                            CONTINUUM_SECTIONS, DIRECTOR_ROD_AXIAL, PATHS, ELEMENT_LABELS,
-                            TIMED_LAMBDAS, TIMING_ROUNDS, ELEMENT_TANGENT_ROWS)
-from .forward_report import forward_markdown, plot_error_against_time
+from ..element.cross_section import AVERAGE_SECOND_MOMENTS
+from ..element.element_functions import ElementFunctions
+from ..model.codegen import NativeFunction, temporary_cache
+from ..model.strain import outer_surface_axial_strain
 from ..output.files import ResultFolder
+from ..scene import build_model, load_cases, parse_scene
 from ..statics.forward import BandedLU, ForwardSolver
 from ..statics.settings import ForwardSettings
-from ..model.codegen import NativeFunction, temporary_cache
-from ..element.element_functions import ElementFunctions
-from ..element.cross_section import AVERAGE_SECOND_MOMENTS
 from ..validation.paper_problems import stepped_robot_director_rod_tip, \
     stepped_robot_exact_strain_range, stepped_robot_exact_tip, stepped_robot_scene
 from ..validation.references import circular_arc_tip, director_rod_arc_tip, \
     elastica_tip_force
-from ..model.strain import outer_surface_axial_strain
-from ..scene import build_model, load_cases, parse_scene
+from . import exudyn_reference
+from .common import DIAMETER, EA, EI, LENGTH, NU, ROLLING_UP, YOUNG, write_report
+from .contact import contact_forward_markdown, contact_forward_table
+from .forward_cases import (MODELS, CONTINUUM_CANDIDATES, SLENDER_DIAMETERS, IN_PLANE_RULES,
+                            CONTINUUM_SECTIONS, DIRECTOR_ROD_AXIAL, PATHS, ELEMENT_LABELS,
+                            TIMED_LAMBDAS, TIMING_ROUNDS, ELEMENT_TANGENT_ROWS)
+from .forward_report import forward_markdown, plot_error_against_time
 
 def _scene(elements: int, elastic: dict, compile_functions: bool, **changes):
     data = copy.deepcopy(ROLLING_UP)

@@ -22,11 +22,11 @@ from pathlib import Path
 import matplotlib.pyplot as plt
 import numpy as np
 
-from .common import markdown_table, write_report
-from ..output.files import ResultFolder
 from ..inverse import ActuatorBounds, InverseResult, InverseSolver
+from ..output.files import ResultFolder
 from ..scene import Scene, inverse_problem, target_shapes
 from ..targets.shape import TargetShape, TipTarget, target_shape
+from .common import markdown_table, write_report
 from .inverse_rate import TABLES as RATE_TABLES, run_rate_benchmark
 
 METHODS = {"Newton": {"method": "newton"},

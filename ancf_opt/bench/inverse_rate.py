@@ -23,12 +23,12 @@ import time
 
 import numpy as np
 
-from . import exudyn_reference
-from .common import markdown_table
 from ..inverse import InverseSolver, Weights
 from ..inverse.nlp import FullSpaceNlp
 from ..scene import Scene, inverse_problem, load_scene, target_shapes
 from ..targets.shape import TargetShape, TipTarget, target_shape
+from . import exudyn_reference
+from .common import markdown_table
 
 TENDON_SCENE = "problems/tendon_robot.toml"
 """The tendon robot of the rate path and the random cold set."""

@@ -17,14 +17,14 @@ from pathlib import Path
 import matplotlib.pyplot as plt
 import numpy as np
 
-from .common import write_report, ROLLING_UP, markdown_table
-from ..output.files import ResultFolder
-from ..model.codegen import temporary_cache
-from ..statics.forward import ForwardSolver
-from ..inverse import InverseSolver
 from ..element.element_functions import ElementFunctions
+from ..inverse import InverseSolver
+from ..model.codegen import temporary_cache
+from ..output.files import ResultFolder
 from ..scene import build_model, inverse_problem, load_cases, parse_scene, \
     read_scene_file, target_shapes
+from ..statics.forward import ForwardSolver
+from .common import write_report, ROLLING_UP, markdown_table
 
 
 def _exponent(counts, costs) -> float:

@@ -17,14 +17,14 @@ from typing import Callable
 
 import numpy as np
 
-from .common import write_report, EA, EI, LENGTH, ROLLING_UP, markdown_table
-from ..output.files import ResultFolder
-from ..statics.forward import ForwardSolver
 from ..inverse import InverseSolver
-from ..validation.references import circular_arc_tip, director_rod_arc_tip, \
-    elastica_tip_force
+from ..output.files import ResultFolder
 from ..scene import SceneError, build_model, inverse_problem, load_cases, parse_scene, \
     target_shapes
+from ..statics.forward import ForwardSolver
+from ..validation.references import circular_arc_tip, director_rod_arc_tip, \
+    elastica_tip_force
+from .common import write_report, EA, EI, LENGTH, ROLLING_UP, markdown_table
 
 BUDGET = {"max_iterations": 2000, "time_limit_s": 60.0}
 HANGING = [[0.0, 0.0, -1.0], [0.0, 1.0, 0.0], [1.0, 0.0, 0.0]]

@@ -15,14 +15,14 @@ import time
 
 import numpy as np
 
-from .common import markdown_table, write_report
-from ..output.files import ResultFolder
-from ..statics.forward import ForwardSolver
 from ..inverse import InverseSolver
-from ..statics.length_control import LengthCommand, solve_by_length
+from ..output.files import ResultFolder
 from ..scene import build_model, inverse_problem, load_cases, parse_scene, target_shapes
+from ..statics.forward import ForwardSolver
+from ..statics.length_control import LengthCommand, solve_by_length
 from ..validation.subsegment import RAO_ROBOT, rao_channel_tip, rao_holes, rao_scene, \
     rao_stiffness, subsegment_tendon_tip
+from .common import markdown_table, write_report
 
 
 def _remeshed(data: dict, elements: int) -> dict:

@@ -24,11 +24,11 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import eig_banded
 
-from ..statics.banded import ROUND_OFF, single_threaded, symmetric_upper
-from .state import contact_of
-from .derivatives import held_smallest_eigenvalue
-from ..statics.forward import ForwardResult
 from ..model.beam import BeamModel
+from ..statics.banded import ROUND_OFF, single_threaded, symmetric_upper
+from ..statics.forward import ForwardResult
+from .derivatives import held_smallest_eigenvalue
+from .state import contact_of
 
 
 @dataclass(frozen=True)

@@ -36,12 +36,12 @@ from typing import Callable, Literal, NamedTuple, get_args
 import casadi as ca
 import numpy as np
 
-from .cross_section import section_rule
 from ..core.options import AT_LEAST_ONE, POSITIVE, Range, check_options, option
-from .rotation import MomentFrame
+from .cross_section import section_rule
 from .kinematics import COORDINATES_PER_ELEMENT, GRADIENT_X, GRADIENT_Y, GRADIENT_Z, \
     centre_line_gradient, centre_line_second_gradient, director_gradients, directors, \
     gradient_matrix, node_vector, section_frame_axes
+from .rotation import MomentFrame
 
 PROPERTY_NAMES = ("length", "youngs_modulus", "poissons_ratio", "outer_radius", "inner_radius")
 """Per-element properties [m, Pa, -, m, m], the third input of every strain function."""

@@ -11,13 +11,13 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..element.rotation import MOMENT_FRAMES, MomentFrame, angular_velocity, \
+    velocity_transformation_function
 from .base import Batch, Block, ConstantBlock, ElementPoint, Load, Mesh, NotPlanar, \
     TermFunctions, batch_blocks
 from .cable import CableLoad
 from .force import PointForce
 from .gravity import Gravity, gravity_generalized_forces
-from ..element.rotation import MOMENT_FRAMES, MomentFrame, angular_velocity, \
-    velocity_transformation_function
 from .moment import Moment, SectionMoment
 from .section_force import SectionForce
 

@@ -12,9 +12,9 @@ from typing import ClassVar
 import casadi as ca
 import numpy as np
 
-from .routing import CHANNEL_POINTS, Cable, cable_pieces, cable_point
 from ..element.kinematics import COORDINATES_PER_ELEMENT
 from .base import Block, ConstantBlock, Mesh, NotPlanar, TermFunctions
+from .routing import CHANNEL_POINTS, Cable, cable_pieces, cable_point
 
 
 def _piece_functions(name: str, x: ca.SX, geometry: ca.SX, length: ca.SX) -> TermFunctions:

@@ -17,10 +17,10 @@ from typing import ClassVar
 import casadi as ca
 import numpy as np
 
-from .routing import cable_point
 from ..element.kinematics import (COORDINATES_PER_ELEMENT, centre_line_gradient, directors,
                                   section_frame)
 from .base import Block, ConstantBlock, ElementPoint, Mesh, NotPlanar, TermFunctions
+from .routing import cable_point
 
 
 @lru_cache(maxsize=None)

@@ -26,14 +26,14 @@ from typing import ClassVar
 import casadi as ca
 import numpy as np
 
+from ..element.elastic import PROPERTY_NAMES, StrainGroup, StructuralModel, gauss_legendre_unit, \
+    linear_map, unpack_properties
 from ..element.kinematics import (COORDINATES_PER_NODE, GRADIENT_X, GRADIENT_Y, GRADIENT_Z,
                                   POSITION, hermite_first_derivatives, hermite_interpolation,
                                   hermite_second_derivatives)
-from ..element.elastic import PROPERTY_NAMES, StrainGroup, StructuralModel, gauss_legendre_unit, \
-    linear_map, unpack_properties
-from .load_terms import LoadTerms
 from ..loads import NotPlanar
 from .beam import BeamModel
+from .load_terms import LoadTerms
 
 __all__ = ["NotPlanar", "PlanarBeamModel", "PlanarRodModel", "planar_model"]
 

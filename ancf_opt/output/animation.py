@@ -11,11 +11,11 @@ from pathlib import Path
 
 import numpy as np
 
-from ..model.drawing import cable_paths
 from ..contact import ContactState
-from .contact_drawing import draw_contact_2d
 from ..element.kinematics import AXES
 from ..model.beam import BeamModel
+from ..model.drawing import cable_paths
+from .contact_drawing import draw_contact_2d
 from .files import write_atomically
 from .plots import SLACK_STYLE, cable_colours, draw_discs_2d, slack_cables
 

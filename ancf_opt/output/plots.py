@@ -8,15 +8,15 @@ from pathlib import Path
 import matplotlib.pyplot as plt
 import numpy as np
 
+from ..contact import contact_of
 from ..element.kinematics import AXES, COORDINATES_PER_ELEMENT, COORDINATES_PER_NODE, centre_line, \
     position
-from ..model.drawing import cable_paths, disc_rings
-from ..contact import contact_of
-from .contact_drawing import draw_contact_2d, draw_forces_3d, draw_obstacle_surfaces
 from ..model.beam import BeamModel
-from .files import write_atomically
+from ..model.drawing import cable_paths, disc_rings
 from ..model.strain import cross_section_deformation, green_lagrange_strains
 from ..targets.shape import TargetShape
+from .contact_drawing import draw_contact_2d, draw_forces_3d, draw_obstacle_surfaces
+from .files import write_atomically
 
 def save_figure(fig, path: Path, dpi: int) -> None:
     """The figure at ``path`` through a new temporary file and a rename: a symbolic link

@@ -38,15 +38,15 @@ import casadi as ca
 import numpy as np
 
 from ..core.arguments import instance_of, real_array
+from ..core.interrupts import solver_call
+from ..model.beam import BeamModel
+from ..model.planar import NotPlanar, PlanarBeamModel, planar_model
 from .banded import (FLOOR_MARGIN, BandedLU, floor_status, positive_definite,
                      round_off_floor)
 from .curvature import EquilibriumDerivatives, equilibrium_derivatives
-from ..core.interrupts import solver_call
 from .load_path import (budget_exhausted, extrapolated, grown_increment, halved_increment,
                         load_rate)
 from .settings import ForwardSettings
-from ..model.beam import BeamModel
-from ..model.planar import NotPlanar, PlanarBeamModel, planar_model
 
 CORRECTOR_ITERATIONS = 8
 """Most steps of :func:`corrected` before the load-stepping solve takes over."""

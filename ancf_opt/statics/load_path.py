@@ -8,8 +8,8 @@ import time
 
 import numpy as np
 
-from .banded import BandedLU
 from ..model.beam import BeamModel
+from .banded import BandedLU
 from .settings import ForwardSettings
 
 
