@@ -46,8 +46,9 @@ def differences(old, new, where: str, tolerance: float, only=None) -> list[str]:
     if isinstance(old, dict) and isinstance(new, dict):
         out = []
         for key in sorted(set(old) | set(new)):
-            leaf = not isinstance(old.get(key, new.get(key)), (dict, list)) or \
-                all(not isinstance(v, (dict, list)) for v in old.get(key, new.get(key)))
+            value = old.get(key, new.get(key))
+            leaf = not any(isinstance(v, (dict, list))
+                           for v in (value if isinstance(value, list) else [value]))
             if _is_run_field(key) or (only is not None and leaf and not only.search(key)):
                 continue
             if key not in old or key not in new:

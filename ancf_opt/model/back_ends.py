@@ -9,7 +9,6 @@ from functools import cached_property
 
 import casadi as ca
 
-from ..element.element_functions import ElementFunctions
 from .assembly import CompiledAssembly, NumpyAssembly
 from .codegen import CompileError
 from .dofs import Discretization
@@ -21,12 +20,10 @@ from .symbolic import residual_function
 class BackEnds:
     """The back ends of one model, each built on first use."""
 
-    def __init__(self, mesh: Discretization, evaluation: Evaluation, load_terms: LoadTerms,
-                 functions: ElementFunctions):
+    def __init__(self, mesh: Discretization, evaluation: Evaluation, load_terms: LoadTerms):
         self.mesh = mesh
         self.evaluation = evaluation
         self.load_terms = load_terms
-        self.functions = functions
 
     @cached_property
     def assembly(self) -> CompiledAssembly | None:
@@ -55,4 +52,4 @@ class BackEnds:
     @cached_property
     def residual_function(self) -> ca.Function:
         """R(p, u) (MX Function) = Q_k(p) - Q_ext(p, u) on the free coordinates."""
-        return residual_function(self.mesh, self.functions, self.load_terms)
+        return residual_function(self.mesh, self.evaluation.functions, self.load_terms)

@@ -191,7 +191,7 @@ class BeamModel:
         return BackEnds(Discretization(self.reference_coordinates, self.element_dofs,
                                        self.element_reference, self.properties,
                                        self.free_map, self.band_pattern),
-                        self.evaluation, self.load_terms, self.element_functions)
+                        self.evaluation, self.load_terms)
 
     @property
     def compiled(self) -> bool:

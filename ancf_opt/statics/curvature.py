@@ -112,13 +112,12 @@ def equilibrium_derivatives(kernel: "BeamModel", p: np.ndarray, loads: np.ndarra
     coordinates already meet the step tolerance, and the inverse's stationarity tests
     need the exact derivative (one design-study target went from unreachable to failed
     with that LU)."""
-    model = kernel
-    e = model.nodal_coordinates(p)
+    e = kernel.nodal_coordinates(p)
     if factorization is None:
-        _, band = model.residual_and_tangent(p, loads, model.stresses(e))
-        factorization = BandedLU.factorize(band, model.half_bandwidth)
+        _, band = kernel.residual_and_tangent(p, loads, kernel.stresses(e))
+        factorization = BandedLU.factorize(band, kernel.half_bandwidth)
     directions = np.asarray(directions, dtype=float)
-    dp = factorization.solve(model.load_matrix(e) @ directions)
-    sensitivity = model.spatial_step(e, dp) if planar else dp
-    return EquilibriumDerivatives(sensitivity, model, e, np.asarray(loads, float),
+    dp = factorization.solve(kernel.load_matrix(e) @ directions)
+    sensitivity = kernel.spatial_step(e, dp) if planar else dp
+    return EquilibriumDerivatives(sensitivity, kernel, e, np.asarray(loads, float),
                                   factorization, dp, directions, planar)
