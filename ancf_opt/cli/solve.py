@@ -58,7 +58,7 @@ def run_scene(scene: Scene, progress=None) -> SceneRun:
                            result.nodal_coordinates))
             contacts.append(contact_of(result))
             strain_range = outer_surface_axial_strain(model, result.nodal_coordinates).range
-        records.append(case_record(case, result, strain_range, model, control))
+        records.append(case_record(case, result, strain_range, model, control, scene.markers))
         if progress is not None:
             progress(case.name, result)
     document = {
@@ -185,7 +185,7 @@ def run_inverse_scene(scene: Scene, progress=None) -> InverseRun:
         "all_reached": all(r.reached for r in default),
         "targets": [target_record(t) for t in targets],
         "methods": {m: [inverse_record(r, problem.model, actuation.kind,
-                                       _length_check(solver, scene, r))
+                                       _length_check(solver, scene, r), scene.markers)
                         for r in rs] for m, rs in results.items()},
     }
     return InverseRun(document, results, problem.model, targets)

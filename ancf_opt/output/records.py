@@ -11,12 +11,13 @@ from ..statics.forward import ForwardResult
 from ..inverse import InverseResult
 from ..statics.length_control import LengthSolve
 from ..model.beam import BeamModel
+from ..model.markers import Marker, marker_positions
 from ..scene import LoadCase
 from ..contact.stability import equilibrium_stability
 from ..model.strain import cross_section_deformation
 from ..targets.shape import TargetShape
 
-SCHEMA_VERSION = 12
+SCHEMA_VERSION = 13
 
 
 def tip_frame(e: np.ndarray) -> dict[str, list[float]]:
@@ -32,12 +33,20 @@ def cable_length_changes_mm(model: BeamModel, e: np.ndarray) -> np.ndarray:
     return 1e3 * (model.cable_lengths(e) - model.cable_lengths(model.reference_coordinates))
 
 
+def markers_record(model: BeamModel, e: np.ndarray, markers: tuple[Marker, ...],
+                   converged: bool) -> dict[str, list[float] | None]:
+    """The position [m] of every marker by name (null where the solve did not converge)."""
+    positions = marker_positions(model, e, markers)
+    return {m.name: (p.tolist() if converged else None) for m, p in zip(markers, positions)}
+
+
 def case_record(case: LoadCase, result: ForwardResult,
                 strain_range: tuple[float, float] | None, model: BeamModel,
-                control: LengthSolve | None = None) -> dict:
+                control: LengthSolve | None = None, markers: tuple[Marker, ...] = ()) -> dict:
     """The result schema of one load case (see docs/results.md); strain_range is the
     outer-surface axial strain (min, max) [-] of a converged case, else None; control the
-    length-control solve of a case with cables commanded by length."""
+    length-control solve of a case with cables commanded by length; the scene's
+    markers."""
     frame = tip_frame(result.nodal_coordinates)
     by_length = case.by_length
     return {
@@ -68,6 +77,7 @@ def case_record(case: LoadCase, result: ForwardResult,
         "solve_time_s": result.solve_time_s,
         "tip_position": frame["position"],
         "tip_frame": {k: v for k, v in frame.items() if k != "position"},
+        "markers": markers_record(model, result.nodal_coordinates, markers, result.converged),
         "outer_surface_axial_strain": (None if strain_range is None else
                                        {"min": strain_range[0], "max": strain_range[1]}),
         "nodal_coordinates": result.nodal_coordinates.tolist(),
@@ -133,10 +143,11 @@ def target_record(target: TargetShape) -> dict:
 
 
 def inverse_record(result: InverseResult, model: BeamModel, actuation_kind: str,
-                   length_check: dict | None = None) -> dict:
+                   length_check: dict | None = None, markers: tuple[Marker, ...] = ()) -> dict:
     """One target of an inverse run (see docs/results.md): the moments [N m], or the
     tensions [N] with each cable's length change [mm], the slack cables (at zero tension;
-    numbered 1..n) and ``length_check``, the motors' length commands played forward."""
+    numbered 1..n) and ``length_check``, the motors' length commands played forward; the
+    scene's markers in the equilibrium found."""
     if actuation_kind == "cables":
         actuation = {"tensions": result.actuation.tolist(),
                      "cable_length_changes_mm": cable_length_changes_mm(
@@ -160,6 +171,8 @@ def inverse_record(result: InverseResult, model: BeamModel, actuation_kind: str,
         "check_time_s": result.check_time_s,
         "tip": result.tip.tolist(),
         "tip_error_L": result.tip_error_L,
+        "markers": markers_record(model, result.forward.nodal_coordinates, markers,
+                                  result.forward.converged),
         "active_bounds": result.active_bounds,
         "bounds_respected": result.bounds_respected,
         "forward_converged": result.forward.converged,

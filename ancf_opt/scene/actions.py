@@ -7,7 +7,8 @@ from typing import Any
 
 import numpy as np
 
-from ..loads.routing import CHANNEL_POINTS, Cable
+from ..loads.routing import CHANNEL_POINTS, Cable, locate
+from ..model.mesh import node_at
 from ..element.cross_section import CircularSection
 from ..statics.settings import ForwardSettings
 from ..inverse import WITH_CONTACT, ActuatorBounds, InverseSettings
@@ -60,29 +61,30 @@ def read_cases(t: Table) -> CaseSpec:
     return CaseSpec(parameter, values)
 
 
-def read_cable(t: Table, index: int, length: float,
+def read_cable(t: Table, index: int, nodes: np.ndarray,
                 sections: tuple[CircularSection, ...], cable_actuated: bool,
                 inverse: bool = False, discs: Discs | None = None) -> CableSpec:
-    """One [[cables]] entry, checked against the mesh and the sections it runs through;
-    ``inverse``: the scene has an [inverse] table (no length commands)."""
+    """One [[cables]] entry, checked against the mesh (``nodes`` (n_nodes,) [m]: the
+    nodes' arc positions) and the sections it runs through; ``inverse``: the scene has an
+    [inverse] table (no length commands)."""
     key = f"cables[{index}]"
-    n = len(sections)
+    length = float(nodes[-1])
     name = t.get("name", f"cable {index + 1}")
     offset = t.get("offset")
     offset_end = t.get("offset_end", offset)
     angle_deg = t.get("angle")
     twist_deg = t.get("twist")
-    max_twist = MAX_TURN_PER_ELEMENT * n / length
+    max_twist = MAX_TURN_PER_ELEMENT / float(np.max(np.diff(nodes)))
     if not abs(twist_deg) <= max_twist:
         raise SceneError(f"{key}.twist: {twist_deg:g} deg/m is more than one turn per element "
                          f"length ({max_twist:g} deg/m on this mesh), which the channel's "
                          f"{CHANNEL_POINTS} Gauss points per element cannot follow")
     angle, twist = math.radians(angle_deg), math.radians(twist_deg)
-    node = node_number(t.get("termination"), f"{key}.termination", 2, n + 1)
-    termination = length * (node - 1) / n
+    node = _termination_node(t.get("termination"), f"{key}.termination", nodes)
+    termination = float(nodes[node - 1])
     raw_guides = t.get("guides")
     if raw_guides == "nodes":
-        guides = tuple(length * k / n for k in range(1, node))
+        guides = tuple(float(s) for s in nodes[1:node])
     elif raw_guides == "channel":
         guides = "channel"
     elif raw_guides == "discs":
@@ -137,10 +139,26 @@ def read_cable(t: Table, index: int, length: float,
         if in_bore:
             raise SceneError(f"{key}.in_bore: a cable guided by discs runs through their holes, "
                              f"not in the bore")
-        _check_holes_in_discs(cable, discs, sections, length, key)
+        _check_holes_in_discs(cable, discs, sections, nodes, key)
     else:
-        _check_cable_inside(cable, sections, length, key, in_bore)
+        _check_cable_inside(cable, sections, nodes, key, in_bore)
     return CableSpec(cable, tension, scaled, max_tension, displacement, stiffness)
+
+
+def _termination_node(raw: Any, key: str, nodes: np.ndarray) -> int:
+    """The 1-based node a cable ends at: a node number, "tip", or an arc position [m]
+    (a float) that must be a node's (mesh.nodes_at places one)."""
+    if not isinstance(raw, float):
+        return node_number(raw, key, 2, nodes.size)
+    check_type(raw, "number", key)
+    if not 0 < raw <= nodes[-1] * (1 + 1e-12):
+        raise SceneError(f"{key}: {raw:g} m is not on the robot (0, {nodes[-1]:g}] m")
+    node = node_at(nodes, raw)
+    if node is None:
+        near = nodes[int(np.argmin(np.abs(nodes - raw)))]
+        raise SceneError(f"{key}: no node at {raw:g} m (the nearest is at {near:g} m); list "
+                         f"it in mesh.nodes_at so the mesh puts one there")
+    return node + 1
 
 
 def _length_command(t: Table, key: str, termination: float,
@@ -174,7 +192,7 @@ def _disc_guides(discs: Discs | None, termination: float, key: str) -> tuple[flo
 
 
 def _check_holes_in_discs(cable: Cable, discs: Discs, sections: tuple[CircularSection, ...],
-                          length: float, key: str) -> None:
+                          nodes: np.ndarray, key: str) -> None:
     """Every hole the cable passes inside its disc and outside the backbone there (the
     tendon runs through free space from hole to hole): the backbone's outer radius <
     offset < the disc's radius."""
@@ -186,7 +204,7 @@ def _check_holes_in_discs(cable: Cable, discs: Discs, sections: tuple[CircularSe
             raise SceneError(f"{key}.{which}: the cable's hole in disc {k + 1} (s = {s:g} m) "
                              f"is {rho:g} m off the centre line, beyond the disc's radius "
                              f"{discs.radii[k]:g} m")
-        backbone = sections[min(int(s / length * len(sections)), len(sections) - 1)]
+        backbone = sections[locate(s, np.diff(nodes))[0]]
         if rho <= backbone.outer_radius:
             raise SceneError(f"{key}.{which}: the cable's hole in disc {k + 1} (s = {s:g} m) "
                              f"is {rho:g} m off the centre line, inside the backbone (outer "
@@ -194,17 +212,16 @@ def _check_holes_in_discs(cable: Cable, discs: Discs, sections: tuple[CircularSe
                              f"through it from hole to hole")
 
 
-def _check_cable_inside(cable: Cable, sections: tuple[CircularSection, ...], length: float,
+def _check_cable_inside(cable: Cable, sections: tuple[CircularSection, ...], nodes: np.ndarray,
                         key: str, in_bore: bool) -> None:
     """The cable's offset within the wall of every section it runs through, or (``in_bore``)
     within its bore (the offset is linear in s, so the ends of each element's stretch
     decide)."""
-    n = len(sections)
     for j, section in enumerate(sections):
-        start = length * j / n
+        start = float(nodes[j])
         if start >= cable.termination * (1 - 1e-12):
             break
-        for s in (start, min(length * (j + 1) / n, cable.termination)):
+        for s in (start, min(float(nodes[j + 1]), cable.termination)):
             rho = float(cable.radius(s))
             which = "offset_end" if s > 0.5 * cable.termination else "offset"
             where = f"{rho:g} m off the centre line at s = {s:g} m"

@@ -13,6 +13,7 @@ from ..element.kinematics import COORDINATES_PER_NODE, straight_nodal_coordinate
 from ..inverse import Actuation, CableActuation, InverseProblem
 from ..loads import (CableLoad, Gravity, Load, Moment, PointForce, SectionForce, SectionMoment,
                      unit_direction)
+from ..loads.routing import locate
 from ..model.beam import BeamModel
 from ..targets.shape import TargetShape, target_shape
 from .spec import COORDINATE_NAMES, LoadCase, LoadSpec, Scene, SceneError
@@ -101,9 +102,9 @@ def build_model(scene: Scene, extra_loads: tuple[Load, ...] = ()) -> BeamModel:
     rotation = np.array(scene.base_rotation)
     e0 = straight_nodal_coordinates(np.array(scene.base_position), rotation,
                                     scene.node_arc_positions)
-    props = np.array([[scene.length / n, scene.material.youngs_modulus,
-                       scene.material.poissons_ratio, s.outer_radius, s.inner_radius]
-                      for s in scene.sections])
+    props = np.array([[h, scene.material.youngs_modulus, scene.material.poissons_ratio,
+                       s.outer_radius, s.inner_radius]
+                      for h, s in zip(scene.element_lengths, scene.sections)])
     fixed = np.zeros(e0.size, dtype=bool)
     for node in scene.clamped_nodes:
         fixed[COORDINATES_PER_NODE * (node - 1):COORDINATES_PER_NODE * node] = True
@@ -147,13 +148,8 @@ def _disc_masses(scene: Scene) -> tuple[tuple[int, float, float], ...]:
     """(element, xi, mass [kg]) of every spacer disc with a mass."""
     if scene.discs is None:
         return ()
-    h = scene.length / scene.n_elements
-    out = []
-    for s, mass in zip(scene.discs.positions, scene.discs.masses):
-        if mass > 0:
-            element = min(int(s / h), scene.n_elements - 1)
-            out.append((element, s / h - element, mass))
-    return tuple(out)
+    return tuple((*locate(s, scene.element_lengths), mass)
+                 for s, mass in zip(scene.discs.positions, scene.discs.masses) if mass > 0)
 
 
 def _node_location(node: int, n_elements: int) -> tuple[int, float]:

@@ -101,6 +101,11 @@ SCENE_KEYS: tuple[Key, ...] = (
     Key("geometry.average_second_moment", "string", "", "mean_diameter",
         AVERAGE_SECOND_MOMENTS, "how EI_ave of the load units averages the sections"),
     Key("mesh.elements", "integer", "", REQUIRED, Range(1, 1000), "number of ANCF elements"),
+    Key("mesh.nodes_at", "list of numbers", "m", [], "increasing inside (0, length); "
+        "fewer than elements",
+        "arc positions where a node must sit (segment ends, terminations): they cut the "
+        "robot into stretches of equal elements, each element added where the elements are "
+        "longest (without it: equal elements)"),
     Key("mesh.planar", "string or bool", "", "auto", "\"auto\", true, false",
         "fix the out-of-plane coordinates of a planar scene (auto: when loads allow)"),
     Key("base.position", "3 numbers", "m", [0.0, 0.0, 0.0], "|x_i| <= 1e6",
@@ -155,9 +160,11 @@ SCENE_KEYS: tuple[Key, ...] = (
     Key("cables[].twist", "number", "deg/m", 0.0,
         "|twist| <= 360 elements / length (one turn per element)",
         "d angle / d s: helical routing when not 0"),
-    Key("cables[].termination", "integer or \"tip\"", "", "tip", "2..elements+1",
-        "node where the cable ends (is fixed); a node number, so on another "
-        "mesh.elements the same number is another arc (node k at (k - 1) L / elements)"),
+    Key("cables[].termination", "integer, number or \"tip\"", "m", "tip",
+        "a node 2..elements+1, or an arc position [m] (a float) at a node (mesh.nodes_at "
+        "puts one there)",
+        "where the cable ends (is fixed): a node number (on another mesh.elements the same "
+        "number is another arc), or the arc position in metres, which stays put"),
     Key("cables[].guides", "string or list of numbers", "", "nodes",
         "\"nodes\", \"channel\", \"discs\", or arc positions [m] increasing in (0, "
         "termination]",
@@ -184,6 +191,15 @@ SCENE_KEYS: tuple[Key, ...] = (
     Key("cables[].scaled", "bool", "", True, "true, false",
         "multiply the tension, or the displacement of a cable commanded by length, by the "
         "case parameter"),
+    Key("markers[].name", "string", "", Described("\"marker <k>\""), "unique among the markers",
+        "label in results (each case's `markers`)"),
+    Key("markers[].at", "number or \"tip\"", "m", "tip", "[0, length]",
+        "reference arc position of the section the marker is fixed to (anywhere: between "
+        "nodes the element's interpolation)"),
+    Key("markers[].offset", "3 numbers", "m", [0.0, 0.0, 0.0], "finite",
+        "the marker's offset from the centre line in that section's frame (t, n2, n3): "
+        "along the tangent, body y and body z of the section (a tip cap's marker 8 mm "
+        "beyond the tip: [0.008, 0, 0])", read_as="vector"),
     Key("obstacles[].kind", "string", "", REQUIRED, OBSTACLE_KIND_NAMES,
         "a rigid obstacle the robot's surface may touch but not enter (frictionless): the "
         "solid side of a plane, a ball, a capsule (a cylinder with round ends: a post or a "

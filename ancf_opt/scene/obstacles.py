@@ -49,7 +49,7 @@ def read_obstacle(t: Table, index: int) -> Obstacle:
 
 
 def check_clear(obstacles: tuple[Obstacle, ...], base: tuple[float, ...],
-                rotation: tuple[tuple[float, ...], ...], length: float,
+                rotation: tuple[tuple[float, ...], ...], nodes: np.ndarray,
                 sections: tuple[CircularSection, ...], discs: Discs | None) -> None:
     """SceneError naming the first obstacle that cuts into the straight reference robot
     (its surface: each element's outer radius about the body x axis, each disc's ball):
@@ -57,8 +57,7 @@ def check_clear(obstacles: tuple[Obstacle, ...], base: tuple[float, ...],
     element's smallest gap is found by a bounded scalar minimization."""
     start = np.asarray(base, dtype=float)
     axis = np.asarray(rotation, dtype=float)[:, 0]
-    pieces = len(sections)
-    element = length / pieces
+    length = float(nodes[-1])
     for i, obstacle in enumerate(obstacles):
         def gap(s: float, radius: float) -> float:
             point = (start + s * axis)[None, :]
@@ -66,10 +65,10 @@ def check_clear(obstacles: tuple[Obstacle, ...], base: tuple[float, ...],
 
         worst = (math.inf, 0.0)
         for k, section in enumerate(sections):
-            found = minimize_scalar(gap, bounds=(k * element, (k + 1) * element),
+            found = minimize_scalar(gap, bounds=(nodes[k], nodes[k + 1]),
                                     args=(section.outer_radius,), method="bounded",
                                     options={"xatol": 1e-12 * length})
-            ends = [(gap(s, section.outer_radius), s) for s in (k * element, (k + 1) * element)]
+            ends = [(gap(s, section.outer_radius), s) for s in (nodes[k], nodes[k + 1])]
             worst = min([worst, (float(found.fun), float(found.x))] + ends)
         if discs is not None:
             worst = min([worst] + [(gap(s, r), s) for s, r in zip(discs.positions, discs.radii)])

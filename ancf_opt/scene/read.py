@@ -19,9 +19,10 @@ from .actions import actuation_choice, read_cable, read_cases, \
     read_inverse, read_load, read_solver, read_targets
 from .build import is_planar, load_cases
 from .robot import read_base, read_boundary, read_discs, read_elastic, read_material, \
-    read_sections
+    read_markers, read_nodes_at, read_sections
 from .obstacles import check_clear, read_obstacle
 from .plausibility import unit_slips
+from ..model.mesh import node_arc_positions
 from .spec import Scene, SceneError
 from .keys import CONTINUUM_MAX_POISSON
 from .table import MAX_LOAD, Table
@@ -32,8 +33,8 @@ no leading dot, at most 100 characters."""
 
 
 TOP_LEVEL_KEYS = ("name", "description", "material", "mesh", "geometry", "base", "boundary",
-                  "elastic", "discs", "loads", "cables", "obstacles", "cases", "targets",
-                  "solver", "inverse")
+                  "elastic", "discs", "loads", "cables", "markers", "obstacles", "cases",
+                  "targets", "solver", "inverse")
 """The tables and keys a scene may hold at its top level."""
 
 
@@ -68,9 +69,12 @@ def parse_scene(data: dict, name: str = "scene", source: str = "") -> Scene:
     planar = mesh.get("planar")
     if planar not in ("auto", True, False):
         raise SceneError(f"mesh.planar: choose \"auto\", true or false, got {planar!r}")
+    nodes_at = mesh.get("nodes_at")
     mesh.finish()
     length, sections, average = read_sections(top.table("geometry", required=True),
                                                n_elements)
+    nodes_at = read_nodes_at(nodes_at, length, n_elements)
+    nodes = node_arc_positions(length, n_elements, nodes_at)
     base_position, base_rotation = read_base(top.table("base"))
     clamped, fixed = read_boundary(top.table("boundary"), n_elements + 1)
     elastic = read_elastic(top.table("elastic"))
@@ -85,8 +89,8 @@ def parse_scene(data: dict, name: str = "scene", source: str = "") -> Scene:
     if not (load_tables or cable_tables or target_tables):
         raise SceneError("loads: at least one [[loads]] (or [[cables]] or [[targets]]) entry "
                          "is required")
-    discs = read_discs(top.table("discs"), length, n_elements) if "discs" in data else None
-    cables = tuple(read_cable(t, i, length, sections, actuation == "cables",
+    discs = read_discs(top.table("discs"), nodes) if "discs" in data else None
+    cables = tuple(read_cable(t, i, nodes, sections, actuation == "cables",
                               "inverse" in data, discs)
                    for i, t in enumerate(cable_tables))
     by_length = [(i, c.cable) for i, c in enumerate(cables) if c.displacement is not None]
@@ -104,7 +108,8 @@ def parse_scene(data: dict, name: str = "scene", source: str = "") -> Scene:
                              f"[{names.index(cable_name)}]'s name; results list cables by name")
     loads = tuple(read_load(t, i, n_elements) for i, t in enumerate(load_tables))
     obstacles = tuple(read_obstacle(t, i) for i, t in enumerate(top.entries("obstacles")))
-    check_clear(obstacles, base_position, base_rotation, length, sections, discs)
+    markers = read_markers(top.entries("markers"), length)
+    check_clear(obstacles, base_position, base_rotation, nodes, sections, discs)
     if any(l.kind == "gravity" for l in loads) and material.density <= 0:
         raise SceneError("material.density: gravity needs a density > 0 kg/m^3")
     cases = read_cases(top.table("cases"))
@@ -122,7 +127,7 @@ def parse_scene(data: dict, name: str = "scene", source: str = "") -> Scene:
     scene = Scene(scene_name, material, length, sections, average, base_position,
                   base_rotation, clamped, fixed, elastic, loads, cases, targets, solver,
                   compile_functions, str(planar) if isinstance(planar, str) else planar,
-                  inverse, source, cables, discs, obstacles)
+                  inverse, source, cables, discs, obstacles, nodes_at, markers)
     if obstacles and solver.element == "planar":
         raise SceneError("solver.element: \"planar\" cannot hold [[obstacles]] (an obstacle "
                          "can push the robot out of any plane: it is solved on the 3D "

@@ -7,6 +7,7 @@ import numpy as np
 from ..element.cross_section import CircularSection
 from ..element.elastic import ELASTIC_MODELS, ElasticModel
 from ..element.material import Material
+from ..model.markers import Marker
 from .spec import COORDINATE_NAMES, Discs, SceneError
 from .table import Table, check_type, in_range, per_element
 
@@ -105,12 +106,31 @@ def _elastic_model(t: Table) -> ElasticModel:
     return model(**t.given(model))
 
 
-def read_discs(t: Table, length: float, n_elements: int) -> Discs:
+def read_nodes_at(nodes_at: list, length: float, n_elements: int) -> tuple[float, ...]:
+    """mesh.nodes_at [m], checked: numbers increasing inside (0, length), fewer than the
+    elements (:mod:`..model.mesh`)."""
+    if not isinstance(nodes_at, list):
+        raise SceneError(f"mesh.nodes_at: expected a list of arc positions [m], got "
+                         f"{nodes_at!r}")
+    values = [check_type(v, "number", f"mesh.nodes_at[{i}]") for i, v in enumerate(nodes_at)]
+    for i, (a, b) in enumerate(zip([0.0] + values, values + [length])):
+        if not b > a:
+            where = f"mesh.nodes_at[{i}]" if i < len(values) else f"mesh.nodes_at[{i - 1}]"
+            raise SceneError(f"{where}: arc positions must increase strictly inside (0, "
+                             f"{length:g}) m (geometry.length), each once")
+    if n_elements < len(values) + 1:
+        raise SceneError(f"mesh.elements: {n_elements} elements cannot put a node at each of "
+                         f"the {len(values)} mesh.nodes_at (at least {len(values) + 1} needed)")
+    return tuple(values)
+
+
+def read_discs(t: Table, nodes: np.ndarray) -> Discs:
     """The [discs] table: positions at every node but the clamp's, or listed, each once;
-    a radius and a mass for all or one per disc."""
+    a radius and a mass for all or one per disc. ``nodes`` (n_nodes,) [m]: the mesh."""
     at = t.get("at")
+    length = float(nodes[-1])
     if at == "nodes":
-        positions = tuple(length * k / n_elements for k in range(1, n_elements + 1))
+        positions = tuple(float(s) for s in nodes[1:])
     elif isinstance(at, list) and at:
         positions = tuple(check_type(v, "number", f"discs.at[{i}]") for i, v in enumerate(at))
         for i, (a, b) in enumerate(zip(positions, positions[1:])):
@@ -138,3 +158,23 @@ def _per_disc(value, count: int, key: str) -> tuple[float, ...]:
         return tuple(in_range(check_type(v, "number", f"{key}[{i}]"), key)
                      for i, v in enumerate(value))
     return (in_range(check_type(value, "number", key), key),) * count
+
+
+def read_markers(tables: list[Table], length: float) -> tuple[Marker, ...]:
+    """The [[markers]]: points fixed to a section at an arc position, offset in its
+    frame; names unique."""
+    markers = []
+    for i, t in enumerate(tables):
+        key = f"markers[{i}]"
+        name = t.get("name", f"marker {i + 1}")
+        at = t.get("at")
+        arc = length if at == "tip" else check_type(at, "number", f"{key}.at")
+        if not 0.0 <= arc <= length * (1 + 1e-12):
+            raise SceneError(f"{key}.at: {arc:g} m is not on the robot [0, {length:g}] m "
+                             f"(geometry.length)")
+        if name in [m.name for m in markers]:
+            raise SceneError(f"{key}.name: {name!r} is also another marker's name; results "
+                             f"list markers by name")
+        markers.append(Marker(name, min(arc, length), t.get("offset")))
+        t.finish()
+    return tuple(markers)

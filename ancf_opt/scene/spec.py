@@ -15,6 +15,8 @@ from ..statics.settings import ForwardSettings
 from ..inverse import InverseSettings
 from ..element.material import Material
 from ..element.cross_section import CircularSection
+from ..model.markers import Marker
+from ..model.mesh import element_lengths, node_arc_positions
 from ..targets.shape import TipTarget
 
 LOAD_UNITS = ("1", "EI/L", "pi*EI/L", "EI/L^2", "EI_ave/L", "pi*EI_ave/L")
@@ -144,6 +146,9 @@ class Scene:
     cables: tuple[CableSpec, ...] = ()
     discs: Discs | None = None
     obstacles: tuple[Obstacle, ...] = ()
+    nodes_at: tuple[float, ...] = ()
+    """[m] arc positions where the mesh puts a node (:mod:`..model.mesh`)."""
+    markers: tuple[Marker, ...] = ()
 
     @property
     def n_elements(self) -> int:
@@ -151,8 +156,13 @@ class Scene:
 
     @property
     def node_arc_positions(self) -> np.ndarray:
-        """(n_elements + 1,) [m] reference arc position of every node (equal elements)."""
-        return np.linspace(0.0, self.length, self.n_elements + 1)
+        """(n_elements + 1,) [m] reference arc position of every node."""
+        return node_arc_positions(self.length, self.n_elements, self.nodes_at)
+
+    @property
+    def element_lengths(self) -> np.ndarray:
+        """(n_elements,) [m] reference length of every element."""
+        return element_lengths(self.length, self.n_elements, self.nodes_at)
 
     @property
     def loaded_cables(self) -> tuple[tuple[int, CableSpec], ...]:
