@@ -4,6 +4,7 @@
                 B-spline target shapes; inverse scenes ([inverse]): the actuation that
                 reaches every target, checked by forward solves
   study SCENE   design study ([study]): workspace maps and required actuation
+  calibrate SCENE  fit a scene's [calibration] parameters to recorded rows
   check SCENE   read and check a scene or study file, solve nothing
   bench SUITE   benchmarks (forward, accuracy, stress, scaling, inverse, tendon, contact) into
                 results/bench
@@ -32,6 +33,7 @@ from .. import __version__
 from ..bench import SUITES
 from ..core.errors import BadInput
 from ..core.interrupts import STOP_SIGNALS
+from .calibrate import calibrate as _calibrate
 
 if TYPE_CHECKING:
     from ..output.files import ResultFolder
@@ -308,6 +310,12 @@ def parser() -> argparse.ArgumentParser:
     study.add_argument("--scheduler", help="Dask scheduler address, or 'local' for a "
                        "distributed.LocalCluster of --workers processes")
     study.set_defaults(run=_study)
+    calibrate = sub.add_parser("calibrate", help="fit a scene's [calibration] parameters to "
+                               "recorded marker positions")
+    calibrate.add_argument("scene")
+    calibrate.add_argument("--out", help="output folder (default results/<scene name>)")
+    calibrate.add_argument("--no-plot", action="store_true", help="no figures")
+    calibrate.set_defaults(run=lambda args: _calibrate(args, _out_folder))
     bench = sub.add_parser("bench", help="accuracy and run-time benchmarks")
     bench.add_argument("suite", choices=SUITES)
     bench.add_argument("--scene", default=INVERSE_SCENE,

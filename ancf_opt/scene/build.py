@@ -102,9 +102,9 @@ def build_model(scene: Scene, extra_loads: tuple[Load, ...] = ()) -> BeamModel:
     rotation = np.array(scene.base_rotation)
     e0 = straight_nodal_coordinates(np.array(scene.base_position), rotation,
                                     scene.node_arc_positions)
-    props = np.array([[h, scene.material.youngs_modulus, scene.material.poissons_ratio,
-                       s.outer_radius, s.inner_radius]
-                      for h, s in zip(scene.element_lengths, scene.sections)])
+    props = np.array([[h, modulus, scene.material.poissons_ratio, s.outer_radius,
+                       s.inner_radius] for h, modulus, s in
+                      zip(scene.element_lengths, scene.element_moduli, scene.sections)])
     fixed = np.zeros(e0.size, dtype=bool)
     for node in scene.clamped_nodes:
         fixed[COORDINATES_PER_NODE * (node - 1):COORDINATES_PER_NODE * node] = True

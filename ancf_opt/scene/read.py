@@ -48,6 +48,9 @@ def parse_scene(data: dict, name: str = "scene", source: str = "") -> Scene:
     top = Table(data, "")
     if "study" in data:
         raise SceneError("study: this is a design study scene; run `ancf-opt study SCENE`")
+    if "calibration" in data:
+        raise SceneError("calibration: this is a calibration scene; run `ancf-opt calibrate "
+                         "SCENE`")
     unknown = sorted(set(data) - set(TOP_LEVEL_KEYS))
     if unknown:
         raise SceneError(f"{unknown[0]}: unknown key" + (
@@ -63,7 +66,6 @@ def parse_scene(data: dict, name: str = "scene", source: str = "") -> Scene:
     else:   # the file's stem, made folder-safe
         scene_name = re.sub(r"[^A-Za-z0-9._-]", "_", name)[:100].lstrip(".") or "scene"
     top.get("description")
-    material = read_material(top.table("material", required=True))
     mesh = top.table("mesh", required=True)
     n_elements = mesh.get("elements")
     planar = mesh.get("planar")
@@ -71,6 +73,7 @@ def parse_scene(data: dict, name: str = "scene", source: str = "") -> Scene:
         raise SceneError(f"mesh.planar: choose \"auto\", true or false, got {planar!r}")
     nodes_at = mesh.get("nodes_at")
     mesh.finish()
+    material, moduli = read_material(top.table("material", required=True), n_elements)
     length, sections, average = read_sections(top.table("geometry", required=True),
                                                n_elements)
     nodes_at = read_nodes_at(nodes_at, length, n_elements)
@@ -127,7 +130,7 @@ def parse_scene(data: dict, name: str = "scene", source: str = "") -> Scene:
     scene = Scene(scene_name, material, length, sections, average, base_position,
                   base_rotation, clamped, fixed, elastic, loads, cases, targets, solver,
                   compile_functions, str(planar) if isinstance(planar, str) else planar,
-                  inverse, source, cables, discs, obstacles, nodes_at, markers)
+                  inverse, source, cables, discs, obstacles, nodes_at, markers, moduli)
     if obstacles and solver.element == "planar":
         raise SceneError("solver.element: \"planar\" cannot hold [[obstacles]] (an obstacle "
                          "can push the robot out of any plane: it is solved on the 3D "

@@ -11,15 +11,26 @@ from ..model.markers import Marker
 from .spec import COORDINATE_NAMES, Discs, SceneError
 from .table import Table, check_type, in_range, per_element
 
-def read_material(t: Table) -> Material:
+def read_material(t: Table, n: int) -> tuple[Material, tuple[float, ...]]:
+    """The material, and Young's modulus per element [Pa] when it is given as a list
+    (one per element, or a pattern repeated along the mesh; else empty: the material's
+    one value everywhere). The material holds element 1's modulus."""
+    raw = t.get("youngs_modulus")
+    moduli = tuple(per_element(raw, n, "material.youngs_modulus")) \
+        if isinstance(raw, list) else ()
     try:
-        material = Material(youngs_modulus=t.get("youngs_modulus"),
+        material = Material(youngs_modulus=moduli[0] if moduli else raw,
                             poissons_ratio=t.get("poissons_ratio"),
                             density=t.get("density"))
+        for value in moduli:
+            Material(youngs_modulus=value, poissons_ratio=material.poissons_ratio)
     except ValueError as err:
         raise SceneError(str(err)) from None
+    except TypeError:
+        raise SceneError(f"material.youngs_modulus: expected a number or a list of numbers "
+                         f"[Pa], got {raw!r}") from None
     t.finish()
-    return material
+    return material, moduli
 
 
 def read_sections(t: Table, n: int) -> tuple[float, tuple[CircularSection, ...], str]:

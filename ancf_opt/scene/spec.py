@@ -149,6 +149,8 @@ class Scene:
     nodes_at: tuple[float, ...] = ()
     """[m] arc positions where the mesh puts a node (:mod:`..model.mesh`)."""
     markers: tuple[Marker, ...] = ()
+    youngs_moduli: tuple[float, ...] = ()
+    """(n_elements,) [Pa] Young's modulus per element; empty: the material's everywhere."""
 
     @property
     def n_elements(self) -> int:
@@ -163,6 +165,12 @@ class Scene:
     def element_lengths(self) -> np.ndarray:
         """(n_elements,) [m] reference length of every element."""
         return element_lengths(self.length, self.n_elements, self.nodes_at)
+
+    @property
+    def element_moduli(self) -> np.ndarray:
+        """(n_elements,) [Pa] Young's modulus of every element."""
+        return np.array(self.youngs_moduli) if self.youngs_moduli else \
+            np.full(self.n_elements, self.material.youngs_modulus)
 
     @property
     def loaded_cables(self) -> tuple[tuple[int, CableSpec], ...]:

@@ -1,0 +1,157 @@
+"""The fit: weighted least squares of the marker positions over the parameters, by
+scipy's bounded trust-region reflective method on the exact Jacobian (:mod:`.predict`),
+with Gaussian priors as extra residuals; then the Gauss-Newton covariance and the
+directions the data cannot identify."""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import least_squares
+
+from ..core.errors import BadInput
+from .measurements import Measurements
+from .parameters import ModelValues, Parameter, values_of
+from .predict import Prediction, Predictor
+
+LOSSES = ("linear", "soft_l1", "huber", "cauchy")
+"""scipy's losses: ``linear`` is least squares; the others weigh large residuals less
+(beyond one sigma), for recordings with outliers."""
+
+UNIDENTIFIABLE = 1e-6
+"""A singular value of the scaled Jacobian below this fraction of the largest marks a
+direction of the parameters the data cannot identify."""
+
+
+@dataclass(frozen=True)
+class FitSettings:
+    """How the fit runs: ``sigma`` [m] the measurement's standard deviation per position
+    component (the residuals' weight); ``loss`` one of :data:`LOSSES`;
+    ``max_evaluations`` of the residual (each a forward solve of every training row);
+    ``tolerance`` scipy's ftol, xtol and gtol."""
+
+    sigma: float
+    loss: str = "linear"
+    max_evaluations: int = 50
+    tolerance: float = 1e-8
+
+
+@dataclass(frozen=True)
+class Fit:
+    """A finished fit: ``values`` (n_parameters,) fitted [their units], ``start``
+    (n_parameters,), ``standard_errors`` (n_parameters,) [their units] from the
+    Gauss-Newton covariance s^2 (J^T J)^-1 (s^2 = the residuals' sum of squares over
+    the degrees of freedom: the standard errors hold whatever the stated sigma;
+    inf for a parameter in an unidentifiable direction), ``covariance`` (n, n);
+    ``unidentifiable`` the parameter names that lead each direction the data cannot
+    identify; ``singular_values`` of J scaled by the parameters' scales; ``cost``
+    half the weighted sum of squares; ``evaluations`` of residuals and Jacobians;
+    ``forward_solves`` in all; ``wall_time_s``; ``status`` scipy's message;
+    ``success``; ``at_bounds`` the parameters that ended on a bound."""
+
+    parameters: tuple[Parameter, ...]
+    values: np.ndarray
+    start: np.ndarray
+    standard_errors: np.ndarray
+    covariance: np.ndarray
+    unidentifiable: tuple[str, ...]
+    singular_values: np.ndarray
+    cost: float
+    degrees_of_freedom: int
+    residual_scale: float
+    evaluations: int
+    jacobian_evaluations: int
+    forward_solves: int
+    wall_time_s: float
+    status: str
+    success: bool
+    at_bounds: tuple[str, ...]
+
+
+def fit_parameters(predictor: Predictor, base: ModelValues, rows: Measurements,
+                   start: np.ndarray, settings: FitSettings) -> tuple[Fit, Prediction]:
+    """Fit ``predictor.parameters`` to ``rows`` from ``start``; the fit and the
+    prediction of the rows at the fitted values (with its Jacobian)."""
+    parameters = predictor.parameters
+    measured = rows.positions.reshape(rows.n_rows, -1)
+    finite = np.isfinite(measured)
+    if int(finite.sum()) <= len(parameters):
+        raise BadInput(f"calibration: {int(finite.sum())} measured coordinates for "
+                       f"{len(parameters)} parameters; the fit needs more rows than "
+                       f"parameters")
+    scale = np.array([p.scale for p in parameters])
+    lower = np.array([p.lower for p in parameters])
+    upper = np.array([p.upper for p in parameters])
+    priors = [(j, p.prior) for j, p in enumerate(parameters) if p.prior is not None]
+    cache: dict[bytes, Prediction] = {}
+    counts = {"solves": 0, "evaluations": 0, "jacobians": 0}
+
+    def prediction(z: np.ndarray) -> Prediction:
+        key = z.tobytes()
+        if key not in cache:
+            cache.clear()
+            found = predictor.predict(values_of(parameters, base, z * scale), rows)
+            counts["solves"] += found.forward_solves
+            cache[key] = found
+        return cache[key]
+
+    def residual(z: np.ndarray) -> np.ndarray:
+        counts["evaluations"] += 1
+        found = prediction(z)
+        if found.failures:
+            row, reason = found.failures[0]
+            raise BadInput(f"calibration: row {row + 1} of {rows.source} did not solve at "
+                           f"the parameters tried ({reason}); tighten their bounds")
+        data = ((found.positions.reshape(rows.n_rows, -1) - measured) / settings.sigma)[finite]
+        prior = [(z[j] * scale[j] - mean) / sigma for j, (mean, sigma) in priors]
+        return np.concatenate([data, prior])
+
+    def jacobian(z: np.ndarray) -> np.ndarray:
+        counts["jacobians"] += 1
+        found = prediction(z)
+        data = found.jacobian.reshape(-1, len(parameters))[finite.reshape(-1)] \
+            * scale / settings.sigma
+        prior = np.zeros((len(priors), len(parameters)))
+        for row, (j, (_, sigma)) in enumerate(priors):
+            prior[row, j] = scale[j] / sigma
+        return np.vstack([data, prior])
+
+    start = np.clip(np.asarray(start, dtype=float), lower, upper)
+    began = time.perf_counter()
+    solution = least_squares(residual, start / scale, jac=jacobian,
+                             bounds=(lower / scale, upper / scale), method="trf",
+                             loss=settings.loss, x_scale=1.0, ftol=settings.tolerance,
+                             xtol=settings.tolerance, gtol=settings.tolerance,
+                             max_nfev=settings.max_evaluations)
+    wall = time.perf_counter() - began
+    values = solution.x * scale
+    found = prediction(solution.x)
+    fitted = _statistics(parameters, solution, scale)
+    at_bounds = tuple(p.name for p, a in zip(parameters, solution.active_mask) if a != 0)
+    return Fit(parameters, values, start, *fitted, counts["evaluations"],
+               counts["jacobians"], counts["solves"], wall, str(solution.message),
+               bool(solution.success), at_bounds), found
+
+
+def _statistics(parameters, solution, scale: np.ndarray):
+    """(standard errors, covariance, unidentifiable names, singular values, cost, dof,
+    residual scale) at the solution."""
+    jac = np.asarray(solution.jac)
+    m, n = jac.shape
+    _, singular, vt = np.linalg.svd(jac, full_matrices=False)
+    small = singular < UNIDENTIFIABLE * singular[0]
+    unidentifiable = tuple(sorted({parameters[int(np.argmax(np.abs(v)))].name
+                                   for v in vt[small]}))
+    dof = max(m - n, 1)
+    chi2 = float(np.sum(np.asarray(solution.fun) ** 2))
+    s2 = chi2 / dof
+    # The pseudo-inverse of J^T J on the identifiable directions; a parameter with a
+    # share in an unidentifiable one has no finite standard error.
+    keep = ~small
+    covariance = s2 * ((vt[keep].T / singular[keep] ** 2) @ vt[keep]) * np.outer(scale, scale)
+    errors = np.sqrt(np.diag(covariance))
+    for v in vt[small]:
+        errors[np.abs(v) > 0.1] = np.inf
+    return errors, covariance, unidentifiable, singular, float(solution.cost), dof, \
+        float(np.sqrt(s2))

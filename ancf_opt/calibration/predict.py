@@ -1,0 +1,274 @@
+"""The model's prediction of every recorded row and its exact derivatives with respect to
+the parameters.
+
+Each row is an equilibrium under its motor commands: by length (what each motor reeled
+in, plus its zero; the tendon stretches by T l / EA, or hangs slack at T = 0,
+:mod:`..statics.length_control`) or by tension. Rows are solved in order, each from the
+last's equilibrium. At an equilibrium p with taut cables A the implicit function theorem
+gives, for a parameter theta,
+
+    K s = -dR/dtheta                 (the change at fixed tensions; the LU of K is the
+                                      forward solve's, one back-substitution per column)
+    J_g dT_A = -(dg_A/dtheta - dl_A/dp s),   J_g = diag(l_f / EA) - dl_A/dp dp/dT_A
+    dp/dtheta = s + dp/dT_A dT_A
+
+with g the cables' length gaps. Young's modulus enters R linearly (every stiffness of the
+rod is E times geometry, at fixed nu), so dR/dE of a stretch is that stretch's elastic
+force over E, taken as the residual of a model with E doubled there minus the model's
+(exact: linear). The motor's zero and the tendon's EA enter g alone. A marker's position
+and the tracker's frame act after the equilibrium: y = R(w) x(e, offset) + t, with
+R = Rz(w_z) Ry(w_y) Rx(w_x) about the structure axes."""
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from functools import lru_cache
+
+import casadi as ca
+import numpy as np
+
+from ..model.beam import BeamModel
+from ..model.markers import Marker, marker_point
+from ..scene.build import build_model, load_cases
+from ..scene.spec import Scene
+from ..statics.forward import ForwardResult, ForwardSolver
+from ..statics.length_control import LengthCommand, solve_by_length
+from .measurements import Measurements
+from .parameters import ModelValues, Parameter
+
+YOUNGS_MODULUS_COLUMN = 1
+"""The column of Young's modulus in the model's element properties."""
+
+
+@lru_cache(maxsize=1)
+def _tracker_function() -> ca.Function:
+    """(x (3,), w (3,) [rad], t (3,) [m]) -> (y, dy/dx, dy/dw): y = Rz Ry Rx x + t."""
+    x, w, t = ca.SX.sym("x", 3), ca.SX.sym("w", 3), ca.SX.sym("t", 3)
+
+    def turn(angle, i, j):
+        m = ca.SX.eye(3)
+        m[i, i], m[j, j] = ca.cos(angle), ca.cos(angle)
+        m[i, j], m[j, i] = -ca.sin(angle), ca.sin(angle)
+        return m
+
+    rotation = turn(w[2], 0, 1) @ turn(w[1], 2, 0) @ turn(w[0], 1, 2)
+    y = rotation @ x + t
+    return ca.Function("tracker", [x, w, t], [y, ca.jacobian(y, x), ca.jacobian(y, w)])
+
+
+def tracker_rotation(w: np.ndarray) -> np.ndarray:
+    """R(w) (3, 3) of the tracker's rotation angles w (3,) [rad]."""
+    return np.array(_tracker_function()(np.zeros(3), w, np.zeros(3))[1])
+
+
+@dataclass(frozen=True)
+class Prediction:
+    """The rows as the model sees them: ``positions`` (n_rows, n_markers, 3) [m] in the
+    tracker's frame (NaN where a row's solve failed); ``jacobian`` (n_rows, n_markers, 3,
+    n_parameters) [m per parameter unit] or None; ``converged`` (n_rows,) bool;
+    ``tensions`` (n_rows, n_cables) [N]; ``forward_solves`` the forward solves it took
+    (length control takes several per row); ``failures`` (row, reason) of the rows
+    that did not converge."""
+
+    positions: np.ndarray
+    jacobian: np.ndarray | None
+    converged: np.ndarray
+    tensions: np.ndarray
+    forward_solves: int
+    failures: tuple[tuple[int, str], ...]
+
+
+class _CountingSolver:
+    """A forward solver that counts its solves (what the length control calls)."""
+
+    def __init__(self, solver: ForwardSolver):
+        self.solver, self.solves = solver, 0
+
+    def solve(self, *args, **kwargs) -> ForwardResult:
+        self.solves += 1
+        return self.solver.solve(*args, **kwargs)
+
+    def __getattr__(self, name: str):
+        return getattr(self.solver, name)
+
+
+class Predictor:
+    """Predictions of a scene's rows for given parameters. ``by_length``: the commands
+    are motor displacements [m] (else tensions [N])."""
+
+    def __init__(self, scene: Scene, parameters: tuple[Parameter, ...], by_length: bool):
+        self.scene, self.parameters, self.by_length = scene, parameters, by_length
+        self.base_model = build_model(scene)
+        self.settings = dataclasses.replace(scene.solver, element="spatial")
+        self.markers = scene.markers
+        cases = load_cases(scene)
+        n_u = self.base_model.n_load_parameters
+        self.loads = np.zeros(n_u) if not cases else np.array(cases[0].loads, dtype=float)
+        self.slots = self.base_model.load_terms.cable_slots
+        self.loads[self.slots] = 0.0
+        self.rest_lengths = self.base_model.cable_lengths(self.base_model.reference_coordinates)
+        self._models: dict[bytes, tuple[BeamModel, ForwardSolver]] = {}
+
+    def scene_values(self) -> ModelValues:
+        """The scene's own values of everything a parameter may set."""
+        n_cables = len(self.scene.cables)
+        stiffness = np.array([c.stiffness for c in self.scene.cables]) if n_cables else \
+            np.zeros(0)
+        # In a calibration scene a cable's displacement is its motor's zero: what it has
+        # reeled in at a command of 0 (the recorded commands add to it).
+        zero = np.array([c.displacement or 0.0 for c in self.scene.cables]) if n_cables \
+            else np.zeros(0)
+        return ModelValues(self.base_model.properties[:, YOUNGS_MODULUS_COLUMN].copy(),
+                           zero, stiffness, np.zeros(3), np.zeros(3),
+                           np.array([m.offset for m in self.markers]).reshape(-1, 3))
+
+    def _model(self, youngs: np.ndarray) -> tuple[BeamModel, ForwardSolver]:
+        key = youngs.tobytes()
+        if key not in self._models:
+            if len(self._models) > 8:
+                self._models.clear()
+            props = self.base_model.properties.copy()
+            props[:, YOUNGS_MODULUS_COLUMN] = youngs
+            model = dataclasses.replace(self.base_model, properties=props)
+            self._models[key] = (model, ForwardSolver(model, self.settings))
+        return self._models[key]
+
+    def predict(self, values: ModelValues, rows: Measurements,
+                jacobian: bool = True) -> Prediction:
+        """Every row solved in order, warm-started from the last converged one (a failed
+        row is tried once more from the straight robot)."""
+        model, solver = self._model(values.youngs_modulus)
+        counting = _CountingSolver(solver)
+        n_rows, n_markers = rows.n_rows, len(self.markers)
+        positions = np.full((n_rows, n_markers, 3), np.nan)
+        tensions = np.full((n_rows, len(self.scene.cables)), np.nan)
+        derivative = np.full((n_rows, n_markers, 3, len(self.parameters)), np.nan) \
+            if jacobian else None
+        converged = np.zeros(n_rows, dtype=bool)
+        failures = []
+        probes = self._probes(values) if jacobian else {}
+        previous = None
+        for k in range(n_rows):
+            solved = self._solve_row(counting, values, rows.commands[k], previous)
+            if solved is None:
+                solved = self._solve_row(counting, values, rows.commands[k], None)
+            if isinstance(solved, str):
+                failures.append((k, solved))
+                continue
+            forward, active, cables = solved
+            previous = forward
+            converged[k] = True
+            tensions[k] = forward.loads[self.slots]
+            e = forward.nodal_coordinates
+            points = [marker_point(model, e, dataclasses.replace(
+                marker, offset=tuple(values.marker_offset[i]))) for i, marker in
+                enumerate(self.markers)]
+            tracked = [_tracker_function()(pt.position, values.tracker_rotation,
+                                           values.tracker_translation) for pt in points]
+            positions[k] = [np.array(y).ravel() for y, _, _ in tracked]
+            if jacobian:
+                dp = self._equilibrium_derivatives(solver, model, values, forward, active,
+                                                   cables, rows.commands[k], probes)
+                for i, (pt, (_, dy_dx, dy_dw)) in enumerate(zip(points, tracked)):
+                    dy_dx = np.array(dy_dx)
+                    de = model.free_map.step(dp)
+                    derivative[k, i] = self._marker_columns(
+                        i, dy_dx @ pt.d_coordinates(e.size) @ de, dy_dx @ pt.d_offset,
+                        np.array(dy_dw))
+        return Prediction(positions, derivative, converged, tensions, counting.solves,
+                          tuple(failures))
+
+    def _solve_row(self, solver, values: ModelValues, commands: np.ndarray,
+                   previous: ForwardResult | None):
+        """(forward, active (n_commanded,) bool, commanded cable indices), a failure's
+        reason (str) from a cold start, or None when a warm start failed."""
+        u = self.loads.copy()
+        commanded = np.flatnonzero(np.isfinite(commands))
+        if not self.by_length:
+            u[self.slots[commanded]] = commands[commanded]
+            forward = solver.solve(u, previous)
+            if forward.converged:
+                return forward, np.zeros(0, bool), np.zeros(0, int)
+            return None if previous is not None else f"forward solve: {forward.status}"
+        if previous is not None:
+            u[self.slots] = previous.loads[self.slots]
+        try:
+            length_commands = tuple(LengthCommand(
+                int(c), float(self.rest_lengths[c]),
+                float(commands[c] + values.motor_zero[c]), float(values.tendon_stiffness[c]))
+                for c in commanded)
+        except ValueError as err:
+            return f"length command: {err}"
+        solved = solve_by_length(solver, u, length_commands, previous)
+        if solved.converged:
+            return solved.forward, ~solved.slack, commanded
+        return None if previous is not None else solved.status
+
+    def _probes(self, values: ModelValues) -> dict[int, tuple[BeamModel, float]]:
+        """Per Young's modulus parameter: the model with E doubled on its elements, and
+        that E [Pa]."""
+        probes = {}
+        for j, parameter in enumerate(self.parameters):
+            if parameter.field == "youngs_modulus":
+                youngs = values.youngs_modulus.copy()
+                youngs[list(parameter.index)] *= 2.0
+                probes[j] = (self._model(youngs)[0],
+                             values.entry("youngs_modulus", parameter.index))
+        return probes
+
+    def _equilibrium_derivatives(self, solver: ForwardSolver, model: BeamModel,
+                                 values: ModelValues, forward: ForwardResult,
+                                 active: np.ndarray, cables: np.ndarray,
+                                 commands: np.ndarray, probes: dict) -> np.ndarray:
+        """dp/dtheta (n_free, n_parameters) at a row's equilibrium (module docstring)."""
+        taut = cables[active]
+        slots = self.slots[taut]
+        directions = np.zeros((model.n_load_parameters, taut.size))
+        directions[slots, np.arange(taut.size)] = 1.0
+        derivatives = solver.derivatives(forward, directions)
+        dp_dt = derivatives.sensitivity
+        p, u = forward.free_coordinates, forward.loads
+        e = forward.nodal_coordinates
+        dl_dp = -model.load_matrix(e)[:, slots].T
+        tension = u[slots]
+        stiffness = values.tendon_stiffness[taut]
+        free_length = self.rest_lengths[taut] - (commands[taut] + values.motor_zero[taut])
+        compliance = np.where(np.isinf(stiffness), 0.0, free_length / stiffness)
+        gap_jacobian = np.diag(compliance) - dl_dp @ dp_dt
+        out = np.zeros((p.size, len(self.parameters)))
+        residual = model.residual(p, u) if probes else None
+        for j, parameter in enumerate(self.parameters):
+            s = np.zeros(p.size)
+            dg = np.zeros(taut.size)
+            if j in probes:
+                probe, youngs = probes[j]
+                s = -derivatives.factorization.solve((probe.residual(p, u) - residual) / youngs)
+            elif parameter.field in ("motor_zero", "tendon_stiffness"):
+                for i, cable in enumerate(taut):
+                    if cable in parameter.index:
+                        dg[i] = (-(1.0 + tension[i] / stiffness[i])
+                                 if parameter.field == "motor_zero"
+                                 else -free_length[i] * tension[i] / stiffness[i]**2)
+            if taut.size and (np.any(dg) or np.any(s)):
+                dt = -np.linalg.solve(gap_jacobian, dg - dl_dp @ s)
+                out[:, j] = s + dp_dt @ dt
+            else:
+                out[:, j] = s
+        return out
+
+    def _marker_columns(self, marker: int, dy_dtheta: np.ndarray, dy_doffset: np.ndarray,
+                        dy_dw: np.ndarray) -> np.ndarray:
+        """(3, n_parameters): the equilibrium's columns, plus the tracker's and the
+        marker offset's own."""
+        out = dy_dtheta.copy()
+        for j, parameter in enumerate(self.parameters):
+            if parameter.field == "tracker_translation":
+                out[list(parameter.index), j] += 1.0
+            elif parameter.field == "tracker_rotation":
+                out[:, j] += dy_dw[:, list(parameter.index)].sum(axis=1)
+            elif parameter.field == "marker_offset":
+                for flat in parameter.index:
+                    if flat // 3 == marker:
+                        out[:, j] += dy_doffset[:, flat % 3]
+        return out
+

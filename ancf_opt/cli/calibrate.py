@@ -1,0 +1,41 @@
+"""`ancf-opt calibrate SCENE`: fit a scene's [calibration] parameters to its recorded
+rows and write the result set (docs/calibration.md)."""
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+
+def calibrate(args: argparse.Namespace, out_folder) -> int:
+    """The command; ``out_folder(value, default)`` resolves --out. Exit 0 when the fit
+    ended by its tolerances, 1 when it stopped at its evaluation limit or a row did not
+    solve at the fitted values."""
+    from ..calibration.read import load_calibration
+    from ..calibration.report import FILES
+    from ..calibration.run import run_calibration, write_calibration
+    from ..output.files import ResultFolder
+    calibration = load_calibration(args.scene)
+    out = out_folder(args.out, Path("results") / calibration.scene.name)
+    with ResultFolder(out, FILES) as folder:
+        print(f"{calibration.scene.name}: {calibration.scene.n_elements} elements, "
+              f"{len(calibration.parameters)} parameters", flush=True)
+        run = run_calibration(calibration, lambda line: print(f"  {line}", flush=True))
+        for parameter in run.document["parameters"]:
+            error = parameter["standard_error"]
+            print(f"  {parameter['name']}: {parameter['start']:.6g} -> "
+                  f"{parameter['value']:.6g} {parameter['unit']}"
+                  + (f" +- {error:.2g}" if error is not None else " (not identifiable)")
+                  + (" (at a bound)" if parameter["at_bound"] else ""))
+        for name, split in run.document["splits"].items():
+            a, b = split["start"], split["fitted"]
+            print(f"  {name}: {split['rows']} rows, marker RMSE {a['rmse_mm']:.2f} -> "
+                  f"{b['rmse_mm']:.2f} mm, median {a['median_mm']:.2f} -> "
+                  f"{b['median_mm']:.2f} mm")
+        if run.document["unidentifiable"]:
+            print("  not identifiable from these rows: "
+                  + ", ".join(run.document["unidentifiable"]))
+        write_calibration(run, calibration, folder.path, figures=not args.no_plot)
+        folder.commit()
+    print("wrote " + ", ".join(str(out / p.name) for p in sorted(out.iterdir())))
+    unsolved = any(s["unsolved_rows"] for s in run.document["splits"].values())
+    return 0 if run.fit.success and not unsolved else 1
