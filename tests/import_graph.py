@@ -23,7 +23,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("inverse",),
     ("scene",),
     ("output",),
-    ("study", "validation"),
+    ("study", "validation", "calibration"),
     ("bench",),
     ("cli",),
 )

@@ -128,7 +128,7 @@ def test_mutated_scenes_are_rejected_by_name_or_solved_honestly(shipped, tmp_pat
             assert any(key in named for key in keys_of(written) | keys_of(original)) \
                 or str(scene) in named or named.startswith(("study design", "--")), line
             continue
-        forward = "inverse" not in written and "study" not in written
+        forward = not {"inverse", "study", "calibration"} & set(written)
         if not forward or solved >= SOLVED_AT_MOST:
             continue
         solved += 1

@@ -14,11 +14,13 @@ PROBLEMS = sorted(Path(__file__).resolve().parents[1].joinpath("problems").glob(
 
 @pytest.mark.parametrize("path", PROBLEMS, ids=lambda p: p.name)
 def test_shipped_problems_parse(path):
-    if "[study]" in path.read_text():
-        assert main(["check", str(path)]) == 0
-        with pytest.raises(SceneError, match="study: this is a design study scene"):
-            load_scene(path)
-        return
+    for table, message in (("[study]", "study: this is a design study scene"),
+                           ("[calibration]", "calibration: this is a calibration scene")):
+        if table in path.read_text():
+            assert main(["check", str(path)]) == 0
+            with pytest.raises(SceneError, match=message):
+                load_scene(path)
+            return
     scene = load_scene(path)
     assert scene.n_elements >= 1 and (scene.loads or scene.targets or scene.cables)
 
@@ -228,7 +230,11 @@ def test_a_likely_unit_slip_is_a_warning_naming_the_key(change, key, slip):
 @pytest.mark.parametrize("path", [p for p in PROBLEMS if "[study]" not in p.read_text()],
                          ids=lambda p: p.stem)
 def test_the_shipped_scenes_raise_no_unit_warning(path, recwarn):
-    load_scene(path)
+    if "[calibration]" in path.read_text():
+        from ancf_opt.calibration.read import load_calibration
+        load_calibration(path)
+    else:
+        load_scene(path)
     assert not [w for w in recwarn if issubclass(w.category, UserWarning)]
 
 
@@ -248,3 +254,14 @@ def test_check_counts_what_a_scene_holds(capsys):
     assert "1 load," in line and "1 obstacle," in line and "case" not in line
     assert main(["check", str(root / "rolling_up.toml")]) == 0
     assert "4 cases" in capsys.readouterr().out
+
+
+def test_a_tendon_stiffness_that_is_not_a_number_is_named():
+    """cables[].stiffness (a number or inf) is type-checked like every number: the
+    fuzzer found a string reaching a comparison (an internal error) once a shipped scene
+    gave a stiffness."""
+    data = scene_dict()
+    data["cables"] = [{"offset": 0.004, "displacement": 0.001, "stiffness": "stiff"}]
+    with pytest.raises(SceneError, match=r"^cables\[0\]\.stiffness: expected a number, "
+                                         r"got 'stiff'$"):
+        parse_scene(data)

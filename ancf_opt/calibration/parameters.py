@@ -17,8 +17,11 @@ class ModelValues:
     offset); ``tendon_stiffness`` (n_cables,) [N] each tendon's EA (inf: inextensible);
     ``tracker_translation`` t (3,) [m] and ``tracker_rotation`` w (3,) [rad] of the
     tracker's frame: a point x of the robot's structure frame is measured at R(w) x + t,
-    R(w) = Rz(w_z) Ry(w_y) Rx(w_x) about the structure axes; ``marker_offset`` (n_markers, 3) [m] each marker's offset in its
-    section's frame."""
+    R(w) = Rz(w_z) Ry(w_y) Rx(w_x) about the structure axes; ``marker_offset``
+    (n_markers, 3) [m] each marker's offset in its section's frame; ``tendon_angle``
+    (n_cables,) [rad] each cable's angle in the section at the base and
+    ``tendon_offset`` (n_cables,) [m] its offset there (a converging cable's end offset
+    keeps its ratio to it)."""
 
     youngs_modulus: np.ndarray
     motor_zero: np.ndarray
@@ -26,6 +29,8 @@ class ModelValues:
     tracker_translation: np.ndarray
     tracker_rotation: np.ndarray
     marker_offset: np.ndarray
+    tendon_angle: np.ndarray
+    tendon_offset: np.ndarray
 
     def with_entries(self, field: str, index: tuple[int, ...], value: float) -> "ModelValues":
         """A copy with ``field``'s entries ``index`` (flat) set to ``value``."""
@@ -45,6 +50,8 @@ QUANTITIES: dict[str, tuple[str, str]] = {
     "tracker_translation": ("m", "the tracker frame's origin, one axis"),
     "tracker_rotation": ("rad", "the tracker frame's rotation about one structure axis"),
     "marker_offset": ("m", "a marker's offset in its section frame, one axis"),
+    "tendon_angle": ("rad", "a cable's angle in the section"),
+    "tendon_offset": ("m", "a cable's offset from the centre line"),
 }
 """The fields of :class:`ModelValues` a parameter may set: (unit, meaning)."""
 

@@ -28,11 +28,12 @@ import casadi as ca
 import numpy as np
 
 from ..model.beam import BeamModel
-from ..model.markers import Marker, marker_point
+from ..model.markers import marker_point
 from ..scene.build import build_model, load_cases
 from ..scene.spec import Scene
 from ..statics.forward import ForwardResult, ForwardSolver
 from ..statics.length_control import LengthCommand, solve_by_length
+from .cable_geometry import cable_geometry_derivatives
 from .measurements import Measurements
 from .parameters import ModelValues, Parameter
 
@@ -78,6 +79,16 @@ class Prediction:
     failures: tuple[tuple[int, str], ...]
 
 
+@dataclass(frozen=True)
+class _Model:
+    """A model for some parameter values, its forward solver and its cables'
+    reference lengths (n_cables,) [m]."""
+
+    model: BeamModel
+    solver: ForwardSolver
+    rest_lengths: np.ndarray
+
+
 class _CountingSolver:
     """A forward solver that counts its solves (what the length control calls)."""
 
@@ -106,38 +117,52 @@ class Predictor:
         self.loads = np.zeros(n_u) if not cases else np.array(cases[0].loads, dtype=float)
         self.slots = self.base_model.load_terms.cable_slots
         self.loads[self.slots] = 0.0
-        self.rest_lengths = self.base_model.cable_lengths(self.base_model.reference_coordinates)
-        self._models: dict[bytes, tuple[BeamModel, ForwardSolver]] = {}
+        self._models: dict[bytes, _Model] = {}
 
     def scene_values(self) -> ModelValues:
         """The scene's own values of everything a parameter may set."""
-        n_cables = len(self.scene.cables)
-        stiffness = np.array([c.stiffness for c in self.scene.cables]) if n_cables else \
-            np.zeros(0)
+        cables = [c.cable for c in self.scene.cables]
         # In a calibration scene a cable's displacement is its motor's zero: what it has
         # reeled in at a command of 0 (the recorded commands add to it).
-        zero = np.array([c.displacement or 0.0 for c in self.scene.cables]) if n_cables \
-            else np.zeros(0)
         return ModelValues(self.base_model.properties[:, YOUNGS_MODULUS_COLUMN].copy(),
-                           zero, stiffness, np.zeros(3), np.zeros(3),
-                           np.array([m.offset for m in self.markers]).reshape(-1, 3))
+                           np.array([c.displacement or 0.0 for c in self.scene.cables]),
+                           np.array([c.stiffness for c in self.scene.cables]),
+                           np.zeros(3), np.zeros(3),
+                           np.array([m.offset for m in self.markers]).reshape(-1, 3),
+                           np.array([c.angle for c in cables]),
+                           np.array([c.offset for c in cables]))
 
-    def _model(self, youngs: np.ndarray) -> tuple[BeamModel, ForwardSolver]:
-        key = youngs.tobytes()
+    def _model(self, values: ModelValues) -> "_Model":
+        """The model, its solver and its cables' reference lengths for the values' Young's
+        moduli and cable routing (kept for the last few)."""
+        key = b"".join(np.asarray(a, dtype=float).tobytes() for a in (
+            values.youngs_modulus, values.tendon_angle, values.tendon_offset))
         if key not in self._models:
             if len(self._models) > 8:
                 self._models.clear()
-            props = self.base_model.properties.copy()
-            props[:, YOUNGS_MODULUS_COLUMN] = youngs
-            model = dataclasses.replace(self.base_model, properties=props)
-            self._models[key] = (model, ForwardSolver(model, self.settings))
+            model = self.base_model
+            cables = [c.cable for c in self.scene.cables]
+            routed = [dataclasses.replace(c, angle=float(a), offset=float(o), offset_end=(
+                None if c.offset_end is None else c.offset_end * o / c.offset))
+                for c, a, o in zip(cables, values.tendon_angle, values.tendon_offset)]
+            if routed != cables:
+                model = build_model(dataclasses.replace(self.scene, cables=tuple(
+                    dataclasses.replace(spec, cable=cable)
+                    for spec, cable in zip(self.scene.cables, routed))))
+            props = model.properties.copy()
+            props[:, YOUNGS_MODULUS_COLUMN] = values.youngs_modulus
+            model = dataclasses.replace(model, properties=props)
+            self._models[key] = _Model(model, ForwardSolver(model, self.settings),
+                                       model.cable_lengths(model.reference_coordinates))
         return self._models[key]
 
     def predict(self, values: ModelValues, rows: Measurements,
                 jacobian: bool = True) -> Prediction:
-        """Every row solved in order, warm-started from the last converged one (a failed
-        row is tried once more from the straight robot)."""
-        model, solver = self._model(values.youngs_modulus)
+        """Every row solved in order, warm-started from the last converged one of its
+        motion pattern (a pattern's first row, and a failed row's second try, from the
+        straight robot: so a prediction does not depend on how the rows are split)."""
+        built = self._model(values)
+        model, solver = built.model, built.solver
         counting = _CountingSolver(solver)
         n_rows, n_markers = rows.n_rows, len(self.markers)
         positions = np.full((n_rows, n_markers, 3), np.nan)
@@ -149,9 +174,11 @@ class Predictor:
         probes = self._probes(values) if jacobian else {}
         previous = None
         for k in range(n_rows):
-            solved = self._solve_row(counting, values, rows.commands[k], previous)
+            if k and rows.patterns[k] != rows.patterns[k - 1]:
+                previous = None
+            solved = self._solve_row(counting, built, values, rows.commands[k], previous)
             if solved is None:
-                solved = self._solve_row(counting, values, rows.commands[k], None)
+                solved = self._solve_row(counting, built, values, rows.commands[k], None)
             if isinstance(solved, str):
                 failures.append((k, solved))
                 continue
@@ -167,8 +194,8 @@ class Predictor:
                                            values.tracker_translation) for pt in points]
             positions[k] = [np.array(y).ravel() for y, _, _ in tracked]
             if jacobian:
-                dp = self._equilibrium_derivatives(solver, model, values, forward, active,
-                                                   cables, rows.commands[k], probes)
+                dp = self._equilibrium_derivatives(built, values, forward, active, cables,
+                                                   rows.commands[k], probes)
                 for i, (pt, (_, dy_dx, dy_dw)) in enumerate(zip(points, tracked)):
                     dy_dx = np.array(dy_dx)
                     de = model.free_map.step(dp)
@@ -178,8 +205,8 @@ class Predictor:
         return Prediction(positions, derivative, converged, tensions, counting.solves,
                           tuple(failures))
 
-    def _solve_row(self, solver, values: ModelValues, commands: np.ndarray,
-                   previous: ForwardResult | None):
+    def _solve_row(self, solver, built: "_Model", values: ModelValues,
+                   commands: np.ndarray, previous: ForwardResult | None):
         """(forward, active (n_commanded,) bool, commanded cable indices), a failure's
         reason (str) from a cold start, or None when a warm start failed."""
         u = self.loads.copy()
@@ -194,7 +221,7 @@ class Predictor:
             u[self.slots] = previous.loads[self.slots]
         try:
             length_commands = tuple(LengthCommand(
-                int(c), float(self.rest_lengths[c]),
+                int(c), float(built.rest_lengths[c]),
                 float(commands[c] + values.motor_zero[c]), float(values.tendon_stiffness[c]))
                 for c in commanded)
         except ValueError as err:
@@ -212,15 +239,17 @@ class Predictor:
             if parameter.field == "youngs_modulus":
                 youngs = values.youngs_modulus.copy()
                 youngs[list(parameter.index)] *= 2.0
-                probes[j] = (self._model(youngs)[0],
-                             values.entry("youngs_modulus", parameter.index))
+                probes[j] = (self._model(dataclasses.replace(
+                    values, youngs_modulus=youngs)).model,
+                    values.entry("youngs_modulus", parameter.index))
         return probes
 
-    def _equilibrium_derivatives(self, solver: ForwardSolver, model: BeamModel,
-                                 values: ModelValues, forward: ForwardResult,
-                                 active: np.ndarray, cables: np.ndarray,
-                                 commands: np.ndarray, probes: dict) -> np.ndarray:
+    def _equilibrium_derivatives(self, built: "_Model", values: ModelValues,
+                                 forward: ForwardResult, active: np.ndarray,
+                                 cables: np.ndarray, commands: np.ndarray,
+                                 probes: dict) -> np.ndarray:
         """dp/dtheta (n_free, n_parameters) at a row's equilibrium (module docstring)."""
+        model, solver = built.model, built.solver
         taut = cables[active]
         slots = self.slots[taut]
         directions = np.zeros((model.n_load_parameters, taut.size))
@@ -232,22 +261,38 @@ class Predictor:
         dl_dp = -model.load_matrix(e)[:, slots].T
         tension = u[slots]
         stiffness = values.tendon_stiffness[taut]
-        free_length = self.rest_lengths[taut] - (commands[taut] + values.motor_zero[taut])
+        free_length = built.rest_lengths[taut] - (commands[taut] + values.motor_zero[taut])
         compliance = np.where(np.isinf(stiffness), 0.0, free_length / stiffness)
+        stretch = np.where(np.isinf(stiffness), 0.0, tension / stiffness)
         gap_jacobian = np.diag(compliance) - dl_dp @ dp_dt
         out = np.zeros((p.size, len(self.parameters)))
         residual = model.residual(p, u) if probes else None
+        routing = {}
         for j, parameter in enumerate(self.parameters):
             s = np.zeros(p.size)
             dg = np.zeros(taut.size)
             if j in probes:
                 probe, youngs = probes[j]
                 s = -derivatives.factorization.solve((probe.residual(p, u) - residual) / youngs)
+            elif parameter.field in ("tendon_angle", "tendon_offset"):
+                column = 0 if parameter.field == "tendon_angle" else 1
+                d_residual = np.zeros(e.size)
+                for cable in parameter.index:
+                    if cable not in routing:
+                        routing[cable] = (cable_geometry_derivatives(model, e, cable),
+                                          cable_geometry_derivatives(
+                                              model, model.reference_coordinates, cable)[1])
+                    (d_gradient, d_length), d_rest = routing[cable]
+                    d_residual += u[self.slots[cable]] * d_gradient[:, column]
+                    if cable in taut:
+                        i = int(np.flatnonzero(taut == cable)[0])
+                        # g = (l_0 - Delta)(1 + T / EA) - l(q): both lengths move
+                        dg[i] = d_rest[column] * (1.0 + stretch[i]) - d_length[column]
+                s = -derivatives.factorization.solve(model.free_map.reduce(d_residual))
             elif parameter.field in ("motor_zero", "tendon_stiffness"):
                 for i, cable in enumerate(taut):
                     if cable in parameter.index:
-                        dg[i] = (-(1.0 + tension[i] / stiffness[i])
-                                 if parameter.field == "motor_zero"
+                        dg[i] = (-(1.0 + stretch[i]) if parameter.field == "motor_zero"
                                  else -free_length[i] * tension[i] / stiffness[i]**2)
             if taut.size and (np.any(dg) or np.any(s)):
                 dt = -np.linalg.solve(gap_jacobian, dg - dl_dp @ s)

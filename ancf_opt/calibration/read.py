@@ -21,6 +21,9 @@ UNITS = {"m": 1.0, "mm": 1e-3, "N": 1.0}
 
 AXES = ("x", "y", "z")
 
+CABLE_QUANTITIES = ("motor_zero", "tendon_stiffness", "tendon_angle", "tendon_offset")
+"""The parameter kinds set per cable."""
+
 
 @dataclass(frozen=True)
 class Calibration:
@@ -146,7 +149,7 @@ def _parameters(t: Table, i: int, scene: Scene, cables: list[str],
             raise SceneError(f"{key}.between: [{start_s:g}, {end_s:g}] m must start and end "
                              f"at nodes, in order (mesh.nodes_at places nodes)")
         groups = [(f"youngs_modulus[{start_s:g}:{end_s:g} m]", tuple(range(first, last)))]
-    elif kind in ("motor_zero", "tendon_stiffness"):
+    elif kind in CABLE_QUANTITIES:
         listed = t.get("cables", None) if "cables" in t.data else None
         if not isinstance(listed, list) or not listed:
             raise SceneError(f"{key}.cables: {kind} needs the cables' names")

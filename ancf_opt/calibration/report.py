@@ -48,12 +48,36 @@ def per_pattern(errors: np.ndarray, rows: Measurements) -> dict[str, dict]:
     return out
 
 
+HOLD_SUFFIX = "_hold"
+"""A pattern name ending so marks rows at rest after a motion."""
+
+
+def motions(rows: Measurements) -> tuple[str, ...]:
+    """Each row's motion: ``hold`` (a pattern ending in _hold), ``out`` (the commands'
+    sum of magnitudes grew since the row before in its pattern, or the pattern's first
+    row) or ``back`` (it shrank): loading and unloading, where friction would part them."""
+    size = np.nansum(np.abs(rows.commands), axis=1)
+    out = []
+    for k, pattern in enumerate(rows.patterns):
+        if pattern.endswith(HOLD_SUFFIX):
+            out.append("hold")
+        elif k and rows.patterns[k - 1] == pattern:
+            out.append("out" if size[k] >= size[k - 1] else "back")
+        else:
+            out.append("out")
+    return tuple(out)
+
+
 def split_record(rows: Measurements, before: Prediction, after: Prediction) -> dict:
-    """Errors of one split before (the start's values) and after the fit."""
+    """Errors of one split before (the start's values) and after the fit: in all, per
+    motion (out, back, hold) and per motion pattern."""
     e0, e1 = errors_mm(before, rows), errors_mm(after, rows)
+    motion = np.array(motions(rows))
     return {"file": rows.source, "rows": rows.n_rows,
             "unsolved_rows": [k + 1 for k, _ in after.failures],
             "start": summary(e0), "fitted": summary(e1),
+            "motions": {m: {"start": summary(e0[motion == m]),
+                            "fitted": summary(e1[motion == m])} for m in ("out", "back", "hold")},
             "patterns": {name: {"start": a, "fitted": b} for (name, a), b in
                          zip(per_pattern(e0, rows).items(), per_pattern(e1, rows).values())}}
 
@@ -94,15 +118,17 @@ def write_rows(path: Path, named: dict[str, tuple[Measurements, Prediction, Pred
     errors before and after [mm]."""
     with open(path, "w", newline="") as handle:
         out = csv.writer(handle)
-        out.writerow(["split", "row", "pattern", "marker", "measured_x_mm", "measured_y_mm",
+        out.writerow(["split", "row", "pattern", "motion", "marker", "measured_x_mm",
+                      "measured_y_mm",
                       "measured_z_mm", "start_x_mm", "start_y_mm", "start_z_mm",
                       "fitted_x_mm", "fitted_y_mm", "fitted_z_mm", "start_error_mm",
                       "fitted_error_mm"])
         for split, (rows, before, after) in named.items():
             e0, e1 = errors_mm(before, rows), errors_mm(after, rows)
+            motion = motions(rows)
             for k in range(rows.n_rows):
                 for m in range(rows.positions.shape[1]):
-                    out.writerow([split, k + 1, rows.patterns[k], m + 1,
+                    out.writerow([split, k + 1, rows.patterns[k], motion[k], m + 1,
                                   *(f"{1e3 * v:.4f}" for v in rows.positions[k, m]),
                                   *(f"{1e3 * v:.4f}" for v in before.positions[k, m]),
                                   *(f"{1e3 * v:.4f}" for v in after.positions[k, m]),
@@ -194,13 +220,13 @@ def plot_paths(path: Path, rows: Measurements, before: Prediction, after: Predic
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    names = list(dict.fromkeys(p.removesuffix("_hold") for p in rows.patterns))
+    names = list(dict.fromkeys(p.removesuffix(HOLD_SUFFIX) for p in rows.patterns))
     columns = min(6, len(names))
     lines = math.ceil(len(names) / columns)
     figure, axes = plt.subplots(lines, columns, figsize=(2.6 * columns, 2.6 * lines),
                                 squeeze=False)
     for ax, name in zip(axes.ravel(), names):
-        keep = np.array([p.removesuffix("_hold") == name for p in rows.patterns])
+        keep = np.array([p.removesuffix(HOLD_SUFFIX) == name for p in rows.patterns])
         for data, style, label in ((rows.positions, "k.-", "measured"),
                                    (before.positions, "C1--", "start"),
                                    (after.positions, "C0-", "fitted")):

@@ -2,6 +2,7 @@
 start's and the fitted values (the validation rows never reach the fit)."""
 from __future__ import annotations
 
+from contextlib import ExitStack
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
@@ -11,6 +12,7 @@ import numpy as np
 from ..output.files import write_json_atomically
 from .fit import Fit, fit_parameters
 from .measurements import Measurements, read_measurements
+from .parallel import ParallelPredictor
 from .parameters import start_vector, values_of
 from .predict import Prediction, Predictor
 from .read import Calibration
@@ -29,12 +31,12 @@ class CalibrationRun:
     calibrated: dict
 
 
-def run_calibration(calibration: Calibration, progress=print) -> CalibrationRun:
+def run_calibration(calibration: Calibration, progress=print,
+                    workers: int = 1) -> CalibrationRun:
     """Read the rows, fit on the training split (every ``train_stride``-th row), predict
-    both splits with the start's and the fitted values."""
+    both splits with the start's and the fitted values; the predictions on ``workers``
+    processes (:mod:`.parallel`; the same answer)."""
     scene = calibration.scene
-    predictor = Predictor(scene, calibration.parameters, calibration.by_length)
-    base = predictor.scene_values()
     n_cables, n_markers = len(scene.cables), len(scene.markers)
     read = {"train": read_measurements(calibration.train, calibration.columns, n_cables,
                                        n_markers, "calibration.train")}
@@ -43,18 +45,25 @@ def run_calibration(calibration: Calibration, progress=print) -> CalibrationRun:
                                                n_cables, n_markers, "calibration.validation")
     fitted_rows = read["train"].rows(np.arange(0, read["train"].n_rows,
                                                calibration.train_stride))
-    start = start_vector(calibration.parameters, base)
-    progress(f"fitting {len(calibration.parameters)} parameters to {fitted_rows.n_rows} "
-             f"training rows of {read['train'].n_rows}")
-    fit, _ = fit_parameters(predictor, base, fitted_rows, start, calibration.settings)
-    progress(f"fit: {fit.status} ({fit.evaluations} evaluations, {fit.forward_solves} "
-             f"forward solves, {fit.wall_time_s:.1f} s)")
-    before, after = values_of(calibration.parameters, base, fit.start), \
-        values_of(calibration.parameters, base, fit.values)
-    splits = {name: (rows, predictor.predict(before, rows, False),
-                     predictor.predict(after, rows, False)) for name, rows in read.items()}
+    with ExitStack() as stack:
+        predictor = Predictor(scene, calibration.parameters, calibration.by_length) \
+            if workers == 1 else stack.enter_context(ParallelPredictor(
+                scene, calibration.parameters, calibration.by_length, workers))
+        base = predictor.scene_values()
+        start = start_vector(calibration.parameters, base)
+        progress(f"fitting {len(calibration.parameters)} parameters to {fitted_rows.n_rows} "
+                 f"training rows of {read['train'].n_rows}")
+        fit, _ = fit_parameters(predictor, base, fitted_rows, start, calibration.settings)
+        progress(f"fit: {fit.status} ({fit.evaluations} evaluations, {fit.forward_solves} "
+                 f"forward solves, {fit.wall_time_s:.1f} s)")
+        before = values_of(calibration.parameters, base, fit.start)
+        after = values_of(calibration.parameters, base, fit.values)
+        splits = {name: (rows, predictor.predict(before, rows, False),
+                         predictor.predict(after, rows, False))
+                  for name, rows in read.items()}
     records = {name: split_record(*triple) for name, triple in splits.items()}
     document = calibration_document(calibration, fit, records)
+    document["fit"]["workers"] = workers
     return CalibrationRun(fit, splits, document, calibrated_document(calibration, after))
 
 

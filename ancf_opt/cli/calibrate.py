@@ -5,21 +5,26 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from .paths import out_folder
 
-def calibrate(args: argparse.Namespace, out_folder) -> int:
-    """The command; ``out_folder(value, default)`` resolves --out. Exit 0 when the fit
-    ended by its tolerances, 1 when it stopped at its evaluation limit or a row did not
-    solve at the fitted values."""
+
+def run_calibrate(args: argparse.Namespace) -> int:
+    """The command. Exit 0 when the fit ended by its tolerances, 1 when it stopped at its
+    evaluation limit or a row did not solve at the fitted values."""
     from ..calibration.read import load_calibration
     from ..calibration.report import FILES
     from ..calibration.run import run_calibration, write_calibration
     from ..output.files import ResultFolder
+    from ..core.errors import BadInput
+    if args.workers < 1:
+        raise BadInput(f"--workers: must be >= 1, got {args.workers}")
     calibration = load_calibration(args.scene)
     out = out_folder(args.out, Path("results") / calibration.scene.name)
     with ResultFolder(out, FILES) as folder:
         print(f"{calibration.scene.name}: {calibration.scene.n_elements} elements, "
               f"{len(calibration.parameters)} parameters", flush=True)
-        run = run_calibration(calibration, lambda line: print(f"  {line}", flush=True))
+        run = run_calibration(calibration, lambda line: print(f"  {line}", flush=True),
+                              workers=args.workers)
         for parameter in run.document["parameters"]:
             error = parameter["standard_error"]
             print(f"  {parameter['name']}: {parameter['start']:.6g} -> "

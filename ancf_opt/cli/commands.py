@@ -6,8 +6,8 @@
   study SCENE   design study ([study]): workspace maps and required actuation
   calibrate SCENE  fit a scene's [calibration] parameters to recorded rows
   check SCENE   read and check a scene or study file, solve nothing
-  bench SUITE   benchmarks (forward, accuracy, stress, scaling, inverse, tendon, contact) into
-                results/bench
+  bench SUITE   benchmarks (forward, accuracy, stress, scaling, inverse, tendon, contact,
+                calibration) into results/bench
 
 Exit codes: 0 done; 1 solved but not converged or a target not reached; 2 bad input
 (scene, options, output folder) or a full disk, named; 3 internal error (a bug: the traceback with --debug);
@@ -33,25 +33,14 @@ from .. import __version__
 from ..bench import SUITES
 from ..core.errors import BadInput
 from ..core.interrupts import STOP_SIGNALS
-from .calibrate import calibrate as _calibrate
+from .bench import CALIBRATION_SCENE, INVERSE_SCENE, positive_int, run_bench
+from .calibrate import run_calibrate
+from .paths import out_folder
 
 if TYPE_CHECKING:
     from ..output.files import ResultFolder
 
-INVERSE_SCENE = "problems/inverse_trajectory.toml"
-"""The scene the inverse, stress and scaling benchmarks start from by default."""
-
 EXIT_NOT_CONVERGED, EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_INTERRUPTED = 1, 2, 3, 130
-
-
-def _out_folder(value: str | None, default: Path) -> Path:
-    """The output folder of --out, or ``default`` where it is not given; an empty --out is
-    bad input (it named no folder), not the default."""
-    if value is None:
-        return default
-    if not value.strip():
-        raise BadInput("--out: empty; name an output folder or leave --out out")
-    return Path(value)
 
 
 def _solve(args: argparse.Namespace) -> int:
@@ -59,7 +48,7 @@ def _solve(args: argparse.Namespace) -> int:
     from ..output.registry import RESULT_FILES
     from ..scene import load_scene
     scene = load_scene(args.scene)
-    out = _out_folder(args.out, Path("results") / scene.name)
+    out = out_folder(args.out, Path("results") / scene.name)
     # Staged beside the output folder (checked writable now, before any solving) and
     # swapped into place only when the whole set is written.
     with ResultFolder(out, RESULT_FILES) as folder:
@@ -171,7 +160,7 @@ def _study(args: argparse.Namespace) -> int:
     path = Path(args.scene)
     data = read_scene_file(path)
     study = parse_study(data, name=path.stem)
-    out = _out_folder(args.out, Path("results") / study.name)
+    out = out_folder(args.out, Path("results") / study.name)
     start = time.perf_counter()
 
     resumed = []
@@ -211,6 +200,12 @@ def _check(args: argparse.Namespace) -> int:
         study = parse_study(data, name=Path(args.scene).stem)
         print(f"{args.scene}: ok (design study, {len(study.designs)} designs)")
         return 0
+    if "calibration" in data:
+        from ..calibration.read import load_calibration
+        calibration = load_calibration(args.scene)
+        print(f"{args.scene}: ok (calibration, {len(calibration.parameters)} parameters; "
+              f"the CSV files are read by `ancf-opt calibrate`)")
+        return 0
     # Every target that can fail was checked by the tip-target rule as the scene was
     # read; their shapes are built by the solve (65 ms each: 11 minutes for 10,000).
     scene = load_scene(args.scene)
@@ -224,63 +219,6 @@ def _check(args: argparse.Namespace) -> int:
           + (f", inverse by {scene.inverse.actuation}" if scene.inverse is not None else "")
           + ")")
     return 0
-
-
-def _bench(args: argparse.Namespace) -> int:
-    from ..bench import BENCH_FILES
-    from ..output.files import ResultFolder
-    if args.repeats is None:
-        args.repeats = 7 if args.suite == "forward" else 5
-    out = _out_folder(args.out, Path("results/bench"))
-    # One suite's report replaces its own files; the other suites' are kept.
-    with ResultFolder(out, BENCH_FILES, carried=BENCH_FILES, kind="benchmark folder") \
-            as folder:
-        status = _run_suite(args, folder)
-        folder.commit()
-    return status
-
-
-def _run_suite(args: argparse.Namespace, folder: ResultFolder) -> int:
-    from ..scene import load_scene, read_scene_file
-    if args.suite == "accuracy":
-        from ..bench.accuracy import run_accuracy_benchmark
-        run_accuracy_benchmark(folder, repeats=args.repeats, elements=args.elements)
-        return 0
-    if args.suite == "scaling":
-        from ..bench.scaling import run_scaling_benchmark
-        run_scaling_benchmark(Path(args.scene), folder, repeats=args.repeats)
-        return 0
-    if args.suite == "stress":
-        from ..bench.stress import run_stress_benchmark
-        report = run_stress_benchmark(read_scene_file(args.scene), folder)
-        return 1 if report["wrong"] else 0
-    if args.suite == "tendon":
-        from ..bench.tendon import run_tendon_benchmark
-        scene = args.scene if args.scene != INVERSE_SCENE else "problems/tendon_robot.toml"
-        run_tendon_benchmark(read_scene_file(scene), folder, repeats=args.repeats)
-        return 0
-    if args.suite == "contact":
-        from ..bench.contact import run_contact_benchmark
-        run_contact_benchmark(folder, repeats=args.repeats)
-        return 0
-    if args.suite == "inverse":
-        from ..bench.inverse import run_inverse_benchmark
-        run_inverse_benchmark(load_scene(args.scene), folder, repeats=args.repeats)
-        return 0
-    from ..bench.forward import run_forward_benchmark
-    run_forward_benchmark(folder, repeats=args.repeats, elements=args.elements,
-                          compile_functions=not args.no_compile)
-    return 0
-
-
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
-    return value
 
 
 def parser() -> argparse.ArgumentParser:
@@ -298,7 +236,8 @@ def parser() -> argparse.ArgumentParser:
     solve.add_argument("--no-plot", action="store_true",
                        help="write result.json only, no figures")
     solve.set_defaults(run=_solve)
-    check = sub.add_parser("check", help="read and check a scene or study file only")
+    check = sub.add_parser("check", help="read and check a scene, study or calibration file "
+                           "only")
     check.add_argument("scene")
     check.set_defaults(run=_check)
     study = sub.add_parser("study", help="design study: workspace and required actuation")
@@ -315,23 +254,27 @@ def parser() -> argparse.ArgumentParser:
     calibrate.add_argument("scene")
     calibrate.add_argument("--out", help="output folder (default results/<scene name>)")
     calibrate.add_argument("--no-plot", action="store_true", help="no figures")
-    calibrate.set_defaults(run=lambda args: _calibrate(args, _out_folder))
+    calibrate.add_argument("--workers", type=int, default=1,
+                           help="processes for the rows' equilibria (default 1; the same "
+                           "answer on any number, at most the core count helps)")
+    calibrate.set_defaults(run=run_calibrate)
     bench = sub.add_parser("bench", help="accuracy and run-time benchmarks")
     bench.add_argument("suite", choices=SUITES)
     bench.add_argument("--scene", default=INVERSE_SCENE,
                        help="inverse, stress, scaling: the inverse scene to start from "
-                            "(tendon: problems/tendon_robot.toml)")
+                            "(tendon: problems/tendon_robot.toml; calibration: "
+                            f"{CALIBRATION_SCENE})")
     bench.add_argument("--out", help="output folder (default results/bench); a run replaces "
                        "its suite's files there and keeps the other suites'")
-    bench.add_argument("--repeats", type=_positive_int, default=None,
+    bench.add_argument("--repeats", type=positive_int, default=None,
                        help="timed repetitions, medians reported (default: forward 7, "
                             "others 5)")
-    bench.add_argument("--elements", type=_positive_int, nargs="+", default=[4, 8, 16, 32, 64],
+    bench.add_argument("--elements", type=positive_int, nargs="+", default=[4, 8, 16, 32, 64],
                        help="forward, accuracy: the element counts of the refinement tables "
                             "(default 4 8 16 32 64)")
     bench.add_argument("--no-compile", action="store_true",
                        help="evaluate element functions in CasADi's virtual machine only")
-    bench.set_defaults(run=_bench)
+    bench.set_defaults(run=run_bench)
     return top
 
 

@@ -47,7 +47,8 @@ class Described(str):
     """A default that depends on other keys, given in words; the reader supplies it."""
 
 
-READ_AS = {"number": "number", "integer": "int", "string": "str", "bool": "bool"}
+READ_AS = {"number": "number", "integer": "int", "string": "str", "bool": "bool",
+           "number or inf": "number or inf"}
 """How the reader checks a key of each documented type (other types: by the reader)."""
 
 
@@ -339,8 +340,9 @@ required-actuation search, and one workspace grid (radius + angle, radius + pola
 azimuth, or two of X, Y, Z)."""
 
 
-CALIBRATION_QUANTITIES = ("youngs_modulus", "motor_zero", "tendon_stiffness",
-                          "tracker_translation", "tracker_rotation", "marker_offset")
+CALIBRATION_QUANTITIES = ("youngs_modulus", "motor_zero", "tendon_stiffness", "tendon_angle",
+                          "tendon_offset", "tracker_translation", "tracker_rotation",
+                          "marker_offset")
 """What a [[calibration.parameters]] entry fits (:mod:`ancf_opt.calibration.parameters`)."""
 
 CALIBRATION_KEYS: tuple[Key, ...] = (
@@ -379,15 +381,17 @@ CALIBRATION_KEYS: tuple[Key, ...] = (
     Key("calibration.markers[].columns", "list of strings", "", REQUIRED,
         "three columns of the CSV files", "the marker's measured x, y, z (tracker frame)"),
     Key("calibration.parameters[].kind", "string", "", REQUIRED, CALIBRATION_QUANTITIES,
-        "what to fit: Young's modulus over a stretch, each listed motor's zero or tendon's "
-        "EA, the tracker frame's origin or rotation (angles about x, y, z: R = Rz Ry Rx, "
+        "what to fit: Young's modulus over a stretch, each listed motor's zero, tendon's "
+        "EA, angle in the section or offset from the centre line, the tracker frame's "
+        "origin or rotation (angles about x, y, z: R = Rz Ry Rx, "
         "a robot point x measured at R x + t), a marker's offset in its section frame"),
     Key("calibration.parameters[].between", "list of numbers", "m", Described("the whole robot"),
         "[start, end] within [0, length], at nodes", "youngs_modulus: the stretch of "
         "elements it sets"),
     Key("calibration.parameters[].cables", "list of strings", "", Described(REQUIRED + " for "
-        "motor_zero and tendon_stiffness"), "cable names",
-        "motor_zero, tendon_stiffness: one parameter per cable (or one for all: shared)"),
+        "the tendon kinds"), "cable names",
+        "motor_zero, tendon_stiffness, tendon_angle, tendon_offset: one parameter per cable "
+        "(or one for all: shared)"),
     Key("calibration.parameters[].shared", "bool", "", False, "true, false",
         "one value for all the listed cables or axes instead of one each"),
     Key("calibration.parameters[].axes", "list of strings", "", ["x", "y", "z"],
