@@ -10,9 +10,7 @@ command line's start, ``--help`` and ``--version``) does not load CasADi.
 """
 from importlib import import_module
 
-from .core import moved
-
-__version__ = "0.17.0"
+__version__ = "0.18.0"
 
 _EXPORTS = {
     "CircularSection": "element.cross_section", "ContinuumModel": "element.elastic",
@@ -30,8 +28,6 @@ _EXPORTS = {
     "solve_by_length": "statics.length_control", "SecondStart": "inverse"}
 
 __all__ = sorted(_EXPORTS) + ["__version__"]
-
-moved.install()   # the 0.16 module paths, deprecated (ancf_opt.core.moved)
 
 
 def __getattr__(name: str):

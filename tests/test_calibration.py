@@ -207,11 +207,11 @@ def re_search(pattern: str, text: str) -> bool:
 
 
 def test_the_shipped_calibration_scene_reads():
-    """problems/ftdcr_v4_calibration.toml: 22 parameters, its data shipped with the
+    """problems/ftdcr_v4_calibration.toml: 31 parameters, its data shipped with the
     licence; its robot is problems/ftdcr_v4.toml's."""
     from pathlib import Path
     calibration = load_calibration("problems/ftdcr_v4_calibration.toml")
-    assert len(calibration.parameters) == 22
+    assert len(calibration.parameters) == 31
     assert calibration.train.exists() and calibration.validation.exists()
     assert (Path("problems/data/ftdcr_v4/LICENSE.opencr-mujoco")).exists()
     robot = load_scene("problems/ftdcr_v4.toml")
@@ -239,3 +239,57 @@ def test_two_workers_give_the_one_workers_answer(tmp_path):
     np.testing.assert_array_equal(found.positions, expected.positions)
     np.testing.assert_array_equal(found.jacobian, expected.jacobian)
     assert found.forward_solves == expected.forward_solves
+
+
+def test_a_tracker_turned_about_the_robot_axis_gives_the_same_robot(synthetic, tmp_path):
+    """The training rows measured by a tracker turned 30 deg about the robot's axis
+    (structure Z): the fit finds the same robot (every mechanical parameter as in the
+    unturned fit, to its tolerance) and the tracker's turn (its rotation about Z 30 deg
+    more, its origin turned with it)."""
+    calibration, run = synthetic
+    turn = math.radians(30.0)
+    c, s = math.cos(turn), math.sin(turn)
+    source = calibration.train.read_text().splitlines()
+    header = source[0].split(",")
+    x, y = header.index("x"), header.index("y")
+    lines = [source[0]]
+    for line in source[1:]:
+        fields = line.split(",")
+        px, py = float(fields[x]), float(fields[y])
+        fields[x], fields[y] = repr(c * px - s * py), repr(s * px + c * py)
+        lines.append(",".join(fields))
+    data = calibration_scene()
+    fitted = dict(zip((p.name for p in run.fit.parameters), run.fit.values))
+    entries = []
+    for p, entry in zip(run.fit.parameters, toml_entries(calibration)):
+        entry = dict(entry)
+        if p.name == "tracker_rotation.z":
+            entry["bounds"] = [-1.0, 1.0]
+            entry["start"] = fitted[p.name] + turn * 0.9
+        entries.append(entry)
+    data["calibration"]["parameters"] = entries
+    (tmp_path / "train.csv").write_text("\n".join(lines) + "\n")
+    (tmp_path / "validation.csv").write_text(calibration.validation.read_text())
+    turned = run_calibration(load_calibration(write_scene(tmp_path, data)),
+                             progress=lambda line: None).fit
+    again = dict(zip((p.name for p in turned.parameters), turned.values))
+    for name, value in fitted.items():
+        if name == "tracker_rotation.z":
+            assert again[name] == pytest.approx(value + turn, abs=1e-7)
+        elif name == "tracker_translation.x":
+            assert again[name] == pytest.approx(c * value - s * fitted["tracker_translation.y"],
+                                                abs=1e-8)
+        elif name == "tracker_translation.y":
+            assert again[name] == pytest.approx(s * fitted["tracker_translation.x"] + c * value,
+                                                abs=1e-8)
+        else:
+            assert again[name] == pytest.approx(value, rel=1e-6), name
+
+
+def toml_entries(calibration) -> list[dict]:
+    """The [[calibration.parameters]] entries of a loaded calibration, one per scalar,
+    as :func:`synthetic_recovery` writes them."""
+    import tomllib
+    from pathlib import Path
+    text = Path(calibration.scene.source).read_text()
+    return tomllib.loads(text)["calibration"]["parameters"]

@@ -1,13 +1,10 @@
 """The package's architecture from its imports (issue 35): layer subpackages, no import
-circle, no arrow up a layer, the drawing in docs/ current, and the 0.16 paths still
-importable for one version."""
+circle, no arrow up a layer, the drawing in docs/ current. (0.17's forwarding of the
+0.16 module paths ended in 0.18.0, as announced.)"""
 import ast
-import importlib
 import sys
-import warnings
 from pathlib import Path
 
-import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import import_graph  # noqa: E402  (tests/ is no package)
@@ -80,29 +77,3 @@ def test_the_check_finds_an_import_up_a_floor_even_inside_a_function(tmp_path):
         ("ancf_opt.element.kinematics", "ancf_opt.targets.shape", True),   # a neighbour
         ("ancf_opt.model.beam", "ancf_opt.statics.forward", False)]
 
-
-@pytest.mark.parametrize("old", sorted(importlib.import_module("ancf_opt.core.moved").MOVED))
-def test_a_0_16_module_path_still_imports_with_a_deprecation_warning(old):
-    from ancf_opt.core.moved import MOVED
-    sys.modules.pop(old, None)
-    with pytest.warns(DeprecationWarning, match=MOVED[old].replace(".", r"\.")):
-        module = importlib.import_module(old)
-    new = importlib.import_module(MOVED[old])
-    public = [n for n in dir(new) if not n.startswith("_")]
-    assert public and all(getattr(module, n) is getattr(new, n) for n in public)
-    assert new.__name__ == MOVED[old]   # the new module keeps its own name
-
-
-def test_old_modules_whose_path_is_now_a_package_forward_their_names():
-    from ancf_opt.element.kinematics import position
-    from ancf_opt.output.files import ResultFolder
-    import ancf_opt.element
-    import ancf_opt.output
-    with pytest.warns(DeprecationWarning, match="kinematics"):
-        assert ancf_opt.element.position is position
-    with pytest.warns(DeprecationWarning, match="files"):
-        assert ancf_opt.output.ResultFolder is ResultFolder
-    with warnings.catch_warnings():
-        warnings.simplefilter("error")
-        with pytest.raises(AttributeError, match="no attribute 'nothing'"):
-            _ = ancf_opt.element.nothing

@@ -8,6 +8,7 @@ parameter rho_0 (the base's; a converging cable's end offset keeps its ratio to 
 scales every hole's (y, z) by rho / rho_0."""
 from __future__ import annotations
 
+from dataclasses import dataclass
 from functools import lru_cache
 
 import casadi as ca
@@ -45,20 +46,32 @@ def _directions(geometry: np.ndarray, offset: float) -> np.ndarray:
     return out
 
 
-def cable_geometry_derivatives(model: BeamModel, e: np.ndarray, cable: int
-                               ) -> tuple[np.ndarray, np.ndarray]:
-    """For the model's cable ``cable`` (its index among the cables) at full coordinates
-    e (n_coords,): (d(dl/dq)/d(angle, offset) (n_coords, 2) [1/rad, 1/m], dl/d(angle,
-    offset) (2,) [m/rad, -]). The residual's share of the cable under tension T changes
-    by T times the first."""
-    load = [load for load in model.loads if isinstance(load, CableLoad)][cable]
-    mesh = model.mesh
-    d_gradient = np.zeros((e.size, 2))
-    d_length = np.zeros(2)
-    for block in load.blocks(mesh, np.zeros(1, dtype=int)):
-        second, first = _length_derivatives(block.functions.measure)(e[block.dofs],
-                                                                     block.geometry)
-        directions = _directions(np.asarray(block.geometry, dtype=float), load.cable.offset)
-        np.add.at(d_gradient, block.dofs, np.array(second) @ directions)
-        d_length += (np.array(first) @ directions).ravel()
-    return d_gradient, d_length
+@dataclass(frozen=True)
+class CableRouting:
+    """A cable's pieces on a model, ready for :meth:`derivatives`: each piece's dofs,
+    geometry, length-derivative function and geometry directions (built once per model
+    and cable)."""
+
+    pieces: tuple[tuple[np.ndarray, np.ndarray, ca.Function, np.ndarray], ...]
+
+    @staticmethod
+    def of(model: BeamModel, cable: int) -> "CableRouting":
+        """The routing of the model's cable ``cable`` (its index among the cables)."""
+        load = [load for load in model.loads if isinstance(load, CableLoad)][cable]
+        return CableRouting(tuple(
+            (block.dofs, np.asarray(block.geometry, dtype=float),
+             _length_derivatives(block.functions.measure),
+             _directions(np.asarray(block.geometry, dtype=float), load.cable.offset))
+            for block in load.blocks(model.mesh, np.zeros(1, dtype=int))))
+
+    def derivatives(self, e: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """At full coordinates e (n_coords,): (d(dl/dq)/d(angle, offset) (n_coords, 2)
+        [1/rad, 1/m], dl/d(angle, offset) (2,) [m/rad, -]). The residual's share of the
+        cable under tension T changes by T times the first."""
+        d_gradient = np.zeros((e.size, 2))
+        d_length = np.zeros(2)
+        for dofs, geometry, function, directions in self.pieces:
+            second, first = function(e[dofs], geometry)
+            np.add.at(d_gradient, dofs, np.array(second) @ directions)
+            d_length += (np.array(first) @ directions).ravel()
+        return d_gradient, d_length

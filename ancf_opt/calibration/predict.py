@@ -33,7 +33,7 @@ from ..scene.build import build_model, load_cases
 from ..scene.spec import Scene
 from ..statics.forward import ForwardResult, ForwardSolver
 from ..statics.length_control import LengthCommand, solve_by_length
-from .cable_geometry import cable_geometry_derivatives
+from .cable_geometry import CableRouting
 from .measurements import Measurements
 from .parameters import ModelValues, Parameter
 
@@ -87,6 +87,16 @@ class _Model:
     model: BeamModel
     solver: ForwardSolver
     rest_lengths: np.ndarray
+    routing: dict = dataclasses.field(default_factory=dict)
+    """cable -> (its :class:`.cable_geometry.CableRouting`, dl/d(angle, offset) on the
+    reference robot), built when a routing parameter first needs it."""
+
+    def cable_routing(self, cable: int):
+        if cable not in self.routing:
+            routing = CableRouting.of(self.model, cable)
+            self.routing[cable] = (routing,
+                                   routing.derivatives(self.model.reference_coordinates)[1])
+        return self.routing[cable]
 
 
 class _CountingSolver:
@@ -267,7 +277,7 @@ class Predictor:
         gap_jacobian = np.diag(compliance) - dl_dp @ dp_dt
         out = np.zeros((p.size, len(self.parameters)))
         residual = model.residual(p, u) if probes else None
-        routing = {}
+        routed = {}
         for j, parameter in enumerate(self.parameters):
             s = np.zeros(p.size)
             dg = np.zeros(taut.size)
@@ -278,11 +288,10 @@ class Predictor:
                 column = 0 if parameter.field == "tendon_angle" else 1
                 d_residual = np.zeros(e.size)
                 for cable in parameter.index:
-                    if cable not in routing:
-                        routing[cable] = (cable_geometry_derivatives(model, e, cable),
-                                          cable_geometry_derivatives(
-                                              model, model.reference_coordinates, cable)[1])
-                    (d_gradient, d_length), d_rest = routing[cable]
+                    if cable not in routed:
+                        routing, d_rest = built.cable_routing(cable)
+                        routed[cable] = (routing.derivatives(e), d_rest)
+                    (d_gradient, d_length), d_rest = routed[cable]
                     d_residual += u[self.slots[cable]] * d_gradient[:, column]
                     if cable in taut:
                         i = int(np.flatnonzero(taut == cable)[0])

@@ -185,15 +185,17 @@ def toml_text(data: dict, header: str) -> str:
     lines = [f"# {line}" if line else "#" for line in header.splitlines()] + [""]
 
     def value(v) -> str:
-        if isinstance(v, bool):
+        if isinstance(v, (bool, np.bool_)):
             return "true" if v else "false"
         if isinstance(v, str):
             return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
-        if isinstance(v, float):
-            return "inf" if v == math.inf else repr(v)
-        if isinstance(v, list):
+        if isinstance(v, (int, np.integer)):
+            return str(int(v))
+        if isinstance(v, (float, np.floating)):
+            return "inf" if v == math.inf else "-inf" if v == -math.inf else repr(float(v))
+        if isinstance(v, (list, tuple)):
             return "[" + ", ".join(value(x) for x in v) + "]"
-        return str(v)
+        raise TypeError(f"toml_text: {type(v).__name__} is not a scene value")
 
     def table(prefix: str, d: dict) -> None:
         plain = {k: v for k, v in d.items() if not isinstance(v, dict)

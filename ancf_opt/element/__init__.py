@@ -7,6 +7,3 @@ integrals over a cross section (:mod:`.section_integral`), cross sections and ma
 and the symbolic element functions built from a model (:mod:`.element_functions`).
 May import :mod:`ancf_opt.core` only; knows no mesh, no load and no solver.
 """
-from ..core.moved import forwarding
-
-__getattr__ = forwarding(__name__, __name__ + ".kinematics")   # 0.16's ancf_opt.element module

@@ -4,6 +4,3 @@ of every result set (:mod:`.files`), figures (:mod:`.plots`, :mod:`.animation`) 
 export (:mod:`.export`). May import every layer below it (up to :mod:`ancf_opt.scene`);
 nothing below imports it.
 """
-from ..core.moved import forwarding
-
-__getattr__ = forwarding(__name__, __name__ + ".files")   # 0.16's ancf_opt.output module
