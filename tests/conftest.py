@@ -74,6 +74,8 @@ def make_scene():
 
 SCHEMA = json.loads((Path(__file__).resolve().parents[1] / "ancf_opt" / "result.schema.json")
                     .read_text())
+CALIBRATION_SCHEMA = json.loads((Path(__file__).resolve().parents[1] / "ancf_opt"
+                                 / "calibration.schema.json").read_text())
 
 
 def validate_result(document: dict) -> None:
@@ -81,15 +83,23 @@ def validate_result(document: dict) -> None:
     jsonschema.Draft202012Validator(SCHEMA).validate(document)
 
 
+def validate_calibration(document: dict) -> None:
+    """Raise if ``document`` does not follow the shipped calibration.json schema."""
+    jsonschema.Draft202012Validator(CALIBRATION_SCHEMA).validate(document)
+
+
 @pytest.fixture(autouse=True)
 def every_result_json_follows_the_schema(monkeypatch):
-    """Every result.json the CLI writes during the tests is validated before it is written."""
+    """Every result.json and calibration.json the CLI writes during the tests is
+    validated before it is written."""
     import ancf_opt.output.files as output
     write = output.write_json_atomically
 
     def validated(path, document):
         if Path(path).name == "result.json":
             validate_result(document)
+        elif Path(path).name == "calibration.json":
+            validate_calibration(document)
         write(path, document)
 
     monkeypatch.setattr(output, "write_json_atomically", validated)

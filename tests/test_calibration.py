@@ -293,3 +293,48 @@ def toml_entries(calibration) -> list[dict]:
     from pathlib import Path
     text = Path(calibration.scene.source).read_text()
     return tomllib.loads(text)["calibration"]["parameters"]
+
+
+def test_the_rest_spread_bounds_what_a_model_without_memory_can_reach():
+    """Rows at rest (every command within 5 % of the largest) measured 2 mm apart spread
+    1 mm RMS about their mean; a row that moves is left out; the fitted error there is
+    the prediction's."""
+    from ancf_opt.calibration.predict import Prediction
+    from ancf_opt.calibration.report import rest_record
+    commands = np.array([[0.0, 0.0], [1e-5, 0.0], [1e-3, 0.0]])
+    positions = np.array([[[0.0, 0.0, 0.1]], [[0.002, 0.0, 0.1]], [[0.05, 0.0, 0.1]]])
+    rows = Measurements(commands, positions, ("a",) * 3, "rows")
+    predicted = np.array([[[0.001, 0.0, 0.1]], [[0.001, 0.0, 0.1]], [[0.05, 0.0, 0.1]]])
+    after = Prediction(predicted, None, np.ones(3, bool), np.zeros((3, 2)), 3, ())
+    record = rest_record(rows, after)
+    assert record["rows"] == 2
+    assert record["spread_rms_mm"] == pytest.approx(1.0, rel=1e-12)
+    assert record["fitted_rmse_mm"] == pytest.approx(1.0, rel=1e-12)
+
+
+def test_the_command_writes_a_complete_result_set(tmp_path, capsys):
+    """`ancf-opt calibrate` on the synthetic scene: the result set (calibration.json
+    valid against its schema, which the tests check on every write, the rows, the
+    patterns, the calibrated scene, the figures); stopped at its evaluation limit it
+    exits 1 and says so; the schema refuses a document without its splits."""
+    import json
+    import jsonschema
+    from conftest import validate_calibration
+    data = calibration_scene(max_evaluations=2)
+    path = write_scene(tmp_path, data)
+    write_rows(tmp_path / "train.csv", path, 20, 11)
+    write_rows(tmp_path / "validation.csv", path, 10, 12)
+    out = tmp_path / "out"
+    assert main(["calibrate", str(path), "--out", str(out), "--workers", "2"]) == 1
+    printed = capsys.readouterr().out
+    assert "The maximum number of function evaluations is exceeded" in printed
+    assert sorted(p.name for p in out.iterdir()) == sorted(
+        ["calibration.json", "rows.csv", "patterns.csv", "calibrated.toml", "paths.png",
+         "patterns.png"])
+    document = json.loads((out / "calibration.json").read_text())
+    assert document["fit"]["workers"] == 2 and document["splits"]["validation"]["rows"] == 10
+    assert len((out / "rows.csv").read_text().splitlines()) == 1 + 20 + 10
+    load_scene(out / "calibrated.toml")
+    del document["splits"]
+    with pytest.raises(jsonschema.ValidationError):
+        validate_calibration(document)

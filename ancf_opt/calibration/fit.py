@@ -15,10 +15,6 @@ from .measurements import Measurements
 from .parameters import ModelValues, Parameter, values_of
 from .predict import Prediction, Predictor
 
-LOSSES = ("linear", "soft_l1", "huber", "cauchy")
-"""scipy's losses: ``linear`` is least squares; the others weigh large residuals less
-(beyond one sigma), for recordings with outliers."""
-
 UNIDENTIFIABLE = 1e-6
 """A singular value of the scaled Jacobian below this fraction of the largest marks a
 direction of the parameters the data cannot identify."""
@@ -26,15 +22,15 @@ direction of the parameters the data cannot identify."""
 
 @dataclass(frozen=True)
 class FitSettings:
-    """How the fit runs: ``sigma`` [m] the measurement's standard deviation per position
-    component (the residuals' weight); ``loss`` one of :data:`LOSSES`;
-    ``max_evaluations`` of the residual (each a forward solve of every training row);
-    ``tolerance`` scipy's ftol, xtol and gtol."""
+    """How the fit runs (the [calibration] keys of the same names: their defaults, ranges
+    and meanings are in :mod:`..scene.keys`, which the reader checks): ``loss``
+    "linear" (least squares) or a robust loss of scipy's; ``max_evaluations`` of the
+    residual (each solves every training row); ``tolerance`` scipy's ftol, xtol and
+    gtol."""
 
-    sigma: float
-    loss: str = "linear"
-    max_evaluations: int = 50
-    tolerance: float = 1e-8
+    loss: str
+    max_evaluations: int
+    tolerance: float
 
 
 @dataclass(frozen=True)
@@ -70,9 +66,11 @@ class Fit:
 
 
 def fit_parameters(predictor: Predictor, base: ModelValues, rows: Measurements,
-                   start: np.ndarray, settings: FitSettings) -> tuple[Fit, Prediction]:
-    """Fit ``predictor.parameters`` to ``rows`` from ``start``; the fit and the
-    prediction of the rows at the fitted values (with its Jacobian)."""
+                   start: np.ndarray, sigma: float,
+                   settings: FitSettings) -> tuple[Fit, Prediction]:
+    """Fit ``predictor.parameters`` to ``rows`` from ``start`` (n_parameters,), each
+    measured coordinate weighted by 1 / ``sigma`` [m]; the fit and the prediction of the
+    rows at the fitted values (with its Jacobian)."""
     parameters = predictor.parameters
     measured = rows.positions.reshape(rows.n_rows, -1)
     finite = np.isfinite(measured)
@@ -103,18 +101,18 @@ def fit_parameters(predictor: Predictor, base: ModelValues, rows: Measurements,
             row, reason = found.failures[0]
             raise BadInput(f"calibration: row {row + 1} of {rows.source} did not solve at "
                            f"the parameters tried ({reason}); tighten their bounds")
-        data = ((found.positions.reshape(rows.n_rows, -1) - measured) / settings.sigma)[finite]
-        prior = [(z[j] * scale[j] - mean) / sigma for j, (mean, sigma) in priors]
+        data = ((found.positions.reshape(rows.n_rows, -1) - measured) / sigma)[finite]
+        prior = [(z[j] * scale[j] - mean) / spread for j, (mean, spread) in priors]
         return np.concatenate([data, prior])
 
     def jacobian(z: np.ndarray) -> np.ndarray:
         counts["jacobians"] += 1
         found = prediction(z)
         data = found.jacobian.reshape(-1, len(parameters))[finite.reshape(-1)] \
-            * scale / settings.sigma
+            * scale / sigma
         prior = np.zeros((len(priors), len(parameters)))
-        for row, (j, (_, sigma)) in enumerate(priors):
-            prior[row, j] = scale[j] / sigma
+        for row, (j, (_, spread)) in enumerate(priors):
+            prior[row, j] = scale[j] / spread
         return np.vstack([data, prior])
 
     start = np.clip(np.asarray(start, dtype=float), lower, upper)

@@ -206,9 +206,9 @@ class Predictor:
             if jacobian:
                 dp = self._equilibrium_derivatives(built, values, forward, active, cables,
                                                    rows.commands[k], probes)
+                de = model.free_map.step(dp)
                 for i, (pt, (_, dy_dx, dy_dw)) in enumerate(zip(points, tracked)):
                     dy_dx = np.array(dy_dx)
-                    de = model.free_map.step(dp)
                     derivative[k, i] = self._marker_columns(
                         i, dy_dx @ pt.d_coordinates(e.size) @ de, dy_dx @ pt.d_offset,
                         np.array(dy_dw))

@@ -39,6 +39,7 @@ class Calibration:
     validation: Path | None
     columns: Columns
     by_length: bool
+    sigma: float
     settings: FitSettings
     train_stride: int
 
@@ -95,7 +96,8 @@ def load_calibration(path: str | Path) -> Calibration:
     columns = Columns(tuple((template.replace("{cable}", n), k) for k, n in enumerate(names)),
                       UNITS[unit], tuple(markers), UNITS[t.get("position_unit")],
                       t.get("pattern_column"), tuple(ignored))
-    settings = FitSettings(t.get("sigma"), t.get("loss"), t.get("max_evaluations"))
+    sigma = t.get("sigma")
+    settings = FitSettings(t.get("loss"), t.get("max_evaluations"), t.get("tolerance"))
     stride = t.get("train_stride")
     parameters = tuple(p for i, entry in enumerate(t.entries("parameters"))
                        for p in _parameters(entry, i, scene, names, marker_names))
@@ -110,7 +112,7 @@ def load_calibration(path: str | Path) -> Calibration:
     t.finish()
     return Calibration(scene, robot, parameters, train,
                        folder / validation_name if validation_name else None, columns,
-                       by_length, settings, stride)
+                       by_length, sigma, settings, stride)
 
 
 def _pair(value, key: str, what: str) -> tuple[float, float]:

@@ -68,6 +68,26 @@ def motions(rows: Measurements) -> tuple[str, ...]:
     return tuple(out)
 
 
+REST_FRACTION = 0.05
+"""A row is at rest when every command is within this fraction of the split's largest."""
+
+
+def rest_record(rows: Measurements, after: Prediction) -> dict:
+    """The rows at rest (every command within REST_FRACTION of the largest): how far
+    their measured markers spread about their mean (RMS [mm]) beside the fit's RMSE
+    there. Any model without memory predicts one pose for them, so the spread bounds
+    from below what it can reach on them: what is left is the robot's history
+    (friction, hysteresis) or the tracker's noise."""
+    size = np.nanmax(np.abs(rows.commands), axis=1)
+    rest = size <= REST_FRACTION * np.nanmax(size)
+    if rest.sum() < 2:
+        return {"rows": int(rest.sum()), "spread_rms_mm": None, "fitted_rmse_mm": None}
+    measured = rows.positions[rest, 0]
+    spread = 1e3 * np.sqrt(np.mean(np.sum((measured - measured.mean(axis=0)) ** 2, axis=1)))
+    return {"rows": int(rest.sum()), "spread_rms_mm": float(spread),
+            "fitted_rmse_mm": summary(errors_mm(after, rows)[rest])["rmse_mm"]}
+
+
 def split_record(rows: Measurements, before: Prediction, after: Prediction) -> dict:
     """Errors of one split before (the start's values) and after the fit: in all, per
     motion (out, back, hold) and per motion pattern."""
@@ -76,6 +96,7 @@ def split_record(rows: Measurements, before: Prediction, after: Prediction) -> d
     return {"file": rows.source, "rows": rows.n_rows,
             "unsolved_rows": [k + 1 for k, _ in after.failures],
             "start": summary(e0), "fitted": summary(e1),
+            "rest": rest_record(rows, after),
             "motions": {m: {"start": summary(e0[motion == m]),
                             "fitted": summary(e1[motion == m])} for m in ("out", "back", "hold")},
             "patterns": {name: {"start": a, "fitted": b} for (name, a), b in
@@ -99,7 +120,7 @@ def calibration_document(calibration: Calibration, fit: Fit, splits: dict) -> di
                                               fit.standard_errors)],
         "unidentifiable": list(fit.unidentifiable),
         "singular_values": fit.singular_values.tolist(),
-        "fit": {"loss": calibration.settings.loss, "sigma_m": calibration.settings.sigma,
+        "fit": {"loss": calibration.settings.loss, "sigma_m": calibration.sigma,
                 "success": fit.success, "status": fit.status, "cost": fit.cost,
                 "degrees_of_freedom": fit.degrees_of_freedom,
                 "residual_scale": fit.residual_scale,

@@ -9,7 +9,7 @@ from typing import Callable
 
 import numpy as np
 
-from ..output.files import write_json_atomically
+from ..output import files
 from .fit import Fit, fit_parameters
 from .measurements import Measurements, read_measurements
 from .parallel import ParallelPredictor
@@ -53,7 +53,8 @@ def run_calibration(calibration: Calibration, progress=print,
         start = start_vector(calibration.parameters, base)
         progress(f"fitting {len(calibration.parameters)} parameters to {fitted_rows.n_rows} "
                  f"training rows of {read['train'].n_rows}")
-        fit, _ = fit_parameters(predictor, base, fitted_rows, start, calibration.settings)
+        fit, _ = fit_parameters(predictor, base, fitted_rows, start, calibration.sigma,
+                                calibration.settings)
         progress(f"fit: {fit.status} ({fit.evaluations} evaluations, {fit.forward_solves} "
                  f"forward solves, {fit.wall_time_s:.1f} s)")
         before = values_of(calibration.parameters, base, fit.start)
@@ -71,7 +72,7 @@ def write_calibration(run: CalibrationRun, calibration: Calibration,
                       place: Callable[[str], Path], figures: bool = True) -> None:
     """The result set (:data:`.report.FILES`), each file where ``place(name)`` puts it
     (a result folder's staging place)."""
-    write_json_atomically(place("calibration.json"), run.document)
+    files.write_json_atomically(place("calibration.json"), run.document)
     write_rows(place("rows.csv"), run.splits)
     write_patterns(place("patterns.csv"), run.document["splits"])
     header = (f"{calibration.scene.name}, calibrated by ancf-opt calibrate from "

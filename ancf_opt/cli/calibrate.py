@@ -36,6 +36,12 @@ def run_calibrate(args: argparse.Namespace) -> int:
             print(f"  {name}: {split['rows']} rows, marker RMSE {a['rmse_mm']:.2f} -> "
                   f"{b['rmse_mm']:.2f} mm, median {a['median_mm']:.2f} -> "
                   f"{b['median_mm']:.2f} mm")
+            rest = split["rest"]
+            if rest["spread_rms_mm"] is not None:
+                print(f"  {name}: {rest['rows']} rows at rest (every command within 5 % of "
+                      f"the largest): their markers spread {rest['spread_rms_mm']:.2f} mm RMS "
+                      f"(a model without memory predicts one pose there; fitted "
+                      f"{rest['fitted_rmse_mm']:.2f} mm)")
         if run.document["unidentifiable"]:
             print("  not identifiable from these rows: "
                   + ", ".join(run.document["unidentifiable"]))

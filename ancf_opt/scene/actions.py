@@ -68,7 +68,6 @@ def read_cable(t: Table, index: int, nodes: np.ndarray,
     nodes' arc positions) and the sections it runs through; ``inverse``: the scene has an
     [inverse] table (no length commands)."""
     key = f"cables[{index}]"
-    length = float(nodes[-1])
     name = t.get("name", f"cable {index + 1}")
     offset = t.get("offset")
     offset_end = t.get("offset_end", offset)

@@ -369,10 +369,14 @@ CALIBRATION_KEYS: tuple[Key, ...] = (
         "the measurement's standard deviation per position component (the weight of "
         "every residual)"),
     Key("calibration.loss", "string", "", "linear", ("linear", "soft_l1", "huber", "cauchy"),
-        "least squares (linear), or a robust loss that weighs residuals beyond sigma less"),
+        "least squares (linear), or a robust loss of scipy's that weighs residuals beyond "
+        "sigma less (rows with outliers)"),
     Key("calibration.max_evaluations", "integer", "", 40, Range(1, 10_000),
         "residual evaluations the fit may take (each a forward solve of every training "
         "row)"),
+    Key("calibration.tolerance", "number", "", 1e-8, Range(1e-15, 1e-2),
+        "scipy's ftol, xtol and gtol: the relative change of the cost, of the scaled "
+        "parameters and the scaled gradient that ends the fit"),
     Key("calibration.train_stride", "integer", "", 1, Range(1, 10_000),
         "fit every k-th training row only (faster; the others are still predicted and "
         "reported)"),
