@@ -103,3 +103,15 @@ def every_result_json_follows_the_schema(monkeypatch):
         write(path, document)
 
     monkeypatch.setattr(output, "write_json_atomically", validated)
+
+
+def solve_tip(data: dict):
+    """The tip position (3,) [m] of a scene dict's first load case, solved (asserted to
+    converge)."""
+    from ancf_opt.scene import build_model, load_cases
+    from ancf_opt.statics.forward import ForwardSolver
+    scene = parse_scene(data)
+    model = build_model(scene)
+    result = ForwardSolver(model, scene.solver).solve(load_cases(scene)[0].loads)
+    assert result.converged, result.status
+    return model.tip_position(result.nodal_coordinates)

@@ -12,6 +12,7 @@ from ancf_opt.inverse import ActuatorBounds, InverseSolver
 from ancf_opt.scene import SceneError, build_model, inverse_problem, load_cases, parse_scene
 from ancf_opt.targets.shape import TipTarget, target_shape
 from ancf_opt.validation.references import chain_of_arcs_tip, cosserat_tendon_tip
+from conftest import solve_tip
 
 L, D, E, NU = 0.4, 0.02, 40.0e6, 0.4
 R = D / 2
@@ -29,14 +30,6 @@ def cable_scene(cables, elements=16, **changes) -> dict:
             "solver": dict(TIGHT), "cables": cables}
     data.update(changes)
     return data
-
-
-def solve_tip(data: dict) -> np.ndarray:
-    scene = parse_scene(data)
-    model = build_model(scene)
-    result = ForwardSolver(model, scene.solver).solve(load_cases(scene)[0].loads)
-    assert result.converged, result.status
-    return model.tip_position(result.nodal_coordinates)
 
 
 def exact_arc_tip(tension: float, bend_axis: int) -> np.ndarray:

@@ -74,8 +74,9 @@ def test_the_calibrated_scene_runs_and_reproduces_the_fit(synthetic, tmp_path):
 @pytest.mark.parametrize("by_length", [True, False])
 def test_parameter_derivatives_equal_central_differences(tmp_path, by_length):
     """Every kind of parameter (a tendon's angle and offset by AD through the cable
-    pieces' geometry), with the motors commanded by length (some cables taut, some slack)
-    and by tension: the exact derivatives equal central differences to 1e-6
+    pieces' geometry; a disc's mass under sideways gravity; a pretension of tension
+    commands), with the motors commanded by length (some cables taut, some slack) and by
+    tension: the exact derivatives equal central differences to 1e-6
     of the largest column (steps of 1e-6 of each parameter's bounds)."""
     parameters = PARAMETERS[:2] + [
         {"kind": "motor_zero", "cables": ["c0", "c3", "c4"], "bounds": [-0.002, 0.002]},
@@ -86,10 +87,17 @@ def test_parameter_derivatives_equal_central_differences(tmp_path, by_length):
         {"kind": "tracker_translation", "axes": ["y"], "bounds": [-0.02, 0.02]},
         {"kind": "tracker_rotation", "bounds": [-0.3, 0.3]},
         {"kind": "marker_offset", "marker": "tip", "bounds": [-0.02, 0.02]}]
+    parameters.append({"kind": "disc_mass", "discs": [3, 10], "shared": True,
+                       "bounds": [0.0, 0.01]})
     if not by_length:
         parameters = [p for p in parameters if p["kind"] not in ("motor_zero",
                                                                   "tendon_stiffness")]
+        parameters.append({"kind": "pretension", "cables": ["c1", "c5"], "bounds": [0.0, 2.0]})
     data = calibration_scene(parameters)
+    # sideways gravity, so that the discs' weight bends the robot
+    data["material"]["density"] = 6450.0
+    data["discs"]["mass"] = 0.002
+    data["loads"] = [{"kind": "gravity", "direction": [-1.0, 0.0, 0.0], "magnitude": 9.81}]
     if not by_length:
         data["calibration"].update(commands="tension", command_unit="N")
         for cable in data["cables"]:
@@ -161,6 +169,14 @@ BAD = [
     (lambda d: d["calibration"].update(command_columns="{cable}_deg"),
      r"calibration\.train: .*train\.csv: column 'c0_mm' names no cable"),
     (lambda d: d["calibration"].update(bogus=1), r"calibration\.bogus: unknown key"),
+    (lambda d: d["calibration"]["parameters"][2].update(kind="pretension"),
+     r"calibration\.parameters\[2\]\.kind: a pretension adds to tension commands; "
+     r"commanded by length, fit motor_zero"),
+    (lambda d: d["calibration"]["parameters"].append({"kind": "disc_mass", "discs": [0],
+                                                       "bounds": [0.0, 1.0]}),
+     r"calibration\.parameters\[6\]\.discs: disc numbers 1\.\.10, each once"),
+    (lambda d: d["calibration"]["markers"][0].update(sigma=-1.0),
+     r"calibration\.markers\[0\]\.sigma: must be > 0 m"),
 ]
 
 

@@ -9,7 +9,7 @@ from ancf_opt.scene import build_model, load_cases, parse_scene
 from ancf_opt.validation.references import elastica_follower_tip_force, elastica_tip_force
 
 from conftest import scene_dict
-from test_cables import solve_tip
+from conftest import solve_tip
 
 LENGTH, DIAMETER, YOUNG = 0.4, 0.02, 40e6
 EI = YOUNG * np.pi * (DIAMETER / 2) ** 4 / 4

@@ -13,6 +13,7 @@ from ancf_opt.scene import SceneError, load_scene, parse_scene
 from ancf_opt.scene.build import build_model, load_cases
 from ancf_opt.statics.forward import ForwardSolver
 from ancf_opt.validation.subsegment import subsegment_tendon_tip
+from conftest import solve_tip
 
 SEGMENTS = (0.06, 0.0625, 0.064)
 ENDS = tuple(np.cumsum(SEGMENTS))
@@ -65,14 +66,6 @@ def subsegment_reference(tensions) -> np.ndarray:
                                  YOUNG / (2 * (1 + NU)) * 2 * inertia)
 
 
-def solved_tip(data: dict) -> np.ndarray:
-    scene = parse_scene(data)
-    model = build_model(scene)
-    result = ForwardSolver(model, scene.solver).solve(load_cases(scene)[0].loads)
-    assert result.converged, result.status
-    return model.tip_position(result.nodal_coordinates)
-
-
 @pytest.mark.parametrize("turn", [0.0, 35.0])
 def test_segments_of_any_length_match_the_subsegment_rod(turn):
     """Segments of 60 / 62.5 / 64 mm with nodes at every disc (30 and 60 elements,
@@ -89,7 +82,7 @@ def test_segments_of_any_length_match_the_subsegment_rod(turn):
         data = ftdcr_scene(30 * per_span, DISCS[:-1], tensions)
         for cable in data["cables"]:
             cable["angle"] += turn
-        tip = solved_tip(data)
+        tip = solve_tip(data)
         c, s = math.cos(math.radians(-turn)), math.sin(math.radians(-turn))
         # the base's body y, z are structure y, z here: turn the tip back about x
         tip = np.array([tip[0], c * tip[1] - s * tip[2], s * tip[1] + c * tip[2]])
@@ -100,7 +93,7 @@ def test_segments_of_any_length_match_the_subsegment_rod(turn):
     nearest = [float(uniform[np.argmin(np.abs(uniform - end))]) for end in ENDS]
     data = ftdcr_scene(30, (), tensions, nearest)
     data["discs"] = {"at": "nodes", "radius": 0.0055}
-    off = float(np.linalg.norm(solved_tip(data) - reference))
+    off = float(np.linalg.norm(solve_tip(data) - reference))
     assert off > 5e-4, off
 
 

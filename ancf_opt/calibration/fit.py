@@ -66,14 +66,16 @@ class Fit:
 
 
 def fit_parameters(predictor: Predictor, base: ModelValues, rows: Measurements,
-                   start: np.ndarray, sigma: float,
+                   start: np.ndarray, sigma: tuple[float, ...],
                    settings: FitSettings) -> tuple[Fit, Prediction]:
     """Fit ``predictor.parameters`` to ``rows`` from ``start`` (n_parameters,), each
-    measured coordinate weighted by 1 / ``sigma`` [m]; the fit and the prediction of the
-    rows at the fitted values (with its Jacobian)."""
+    measured coordinate of marker i weighted by 1 / ``sigma[i]`` [m]; the fit and the
+    prediction of the rows at the fitted values (with its Jacobian)."""
     parameters = predictor.parameters
     measured = rows.positions.reshape(rows.n_rows, -1)
     finite = np.isfinite(measured)
+    weight = np.broadcast_to(np.repeat(1.0 / np.asarray(sigma, dtype=float), 3),
+                             measured.shape)[finite]
     if int(finite.sum()) <= len(parameters):
         raise BadInput(f"calibration: {int(finite.sum())} measured coordinates for "
                        f"{len(parameters)} parameters; the fit needs more rows than "
@@ -101,7 +103,7 @@ def fit_parameters(predictor: Predictor, base: ModelValues, rows: Measurements,
             row, reason = found.failures[0]
             raise BadInput(f"calibration: row {row + 1} of {rows.source} did not solve at "
                            f"the parameters tried ({reason}); tighten their bounds")
-        data = ((found.positions.reshape(rows.n_rows, -1) - measured) / sigma)[finite]
+        data = (found.positions.reshape(rows.n_rows, -1) - measured)[finite] * weight
         prior = [(z[j] * scale[j] - mean) / spread for j, (mean, spread) in priors]
         return np.concatenate([data, prior])
 
@@ -109,7 +111,7 @@ def fit_parameters(predictor: Predictor, base: ModelValues, rows: Measurements,
         counts["jacobians"] += 1
         found = prediction(z)
         data = found.jacobian.reshape(-1, len(parameters))[finite.reshape(-1)] \
-            * scale / sigma
+            * scale * weight[:, None]
         prior = np.zeros((len(priors), len(parameters)))
         for row, (j, (_, spread)) in enumerate(priors):
             prior[row, j] = scale[j] / spread

@@ -21,7 +21,9 @@ class ModelValues:
     (n_markers, 3) [m] each marker's offset in its section's frame; ``tendon_angle``
     (n_cables,) [rad] each cable's angle in the section at the base and
     ``tendon_offset`` (n_cables,) [m] its offset there (a converging cable's end offset
-    keeps its ratio to it)."""
+    keeps its ratio to it); ``pretension`` (n_cables,) [N] added to each tension command;
+    ``disc_mass`` (n_discs,) [kg] each spacer disc's mass (its weight under the scene's
+    gravity)."""
 
     youngs_modulus: np.ndarray
     motor_zero: np.ndarray
@@ -31,6 +33,8 @@ class ModelValues:
     marker_offset: np.ndarray
     tendon_angle: np.ndarray
     tendon_offset: np.ndarray
+    pretension: np.ndarray
+    disc_mass: np.ndarray
 
     def with_entries(self, field: str, index: tuple[int, ...], value: float) -> "ModelValues":
         """A copy with ``field``'s entries ``index`` (flat) set to ``value``."""
@@ -52,6 +56,8 @@ QUANTITIES: dict[str, tuple[str, str]] = {
     "marker_offset": ("m", "a marker's offset in its section frame, one axis"),
     "tendon_angle": ("rad", "a cable's angle in the section"),
     "tendon_offset": ("m", "a cable's offset from the centre line"),
+    "pretension": ("N", "a tension added to a cable's tension commands"),
+    "disc_mass": ("kg", "the mass of each listed spacer disc"),
 }
 """The fields of :class:`ModelValues` a parameter may set: (unit, meaning)."""
 

@@ -15,7 +15,8 @@ gives, for a parameter theta,
 with g the cables' length gaps. Young's modulus enters R linearly (every stiffness of the
 rod is E times geometry, at fixed nu), so dR/dE of a stretch is that stretch's elastic
 force over E, taken as the residual of a model with E doubled there minus the model's
-(exact: linear). The motor's zero and the tendon's EA enter g alone. A marker's position
+(exact: linear); a disc's mass likewise (its weight). A pretension is a load: K s =
+dQ_ext/dT. The motor's zero and the tendon's EA enter g alone. A marker's position
 and the tracker's frame act after the equilibrium: y = R(w) x(e, offset) + t, with
 R = Rz(w_z) Ry(w_y) Rx(w_x) about the structure axes."""
 from __future__ import annotations
@@ -140,13 +141,16 @@ class Predictor:
                            np.zeros(3), np.zeros(3),
                            np.array([m.offset for m in self.markers]).reshape(-1, 3),
                            np.array([c.angle for c in cables]),
-                           np.array([c.offset for c in cables]))
+                           np.array([c.offset for c in cables]),
+                           np.zeros(len(cables)),
+                           np.array(self.scene.discs.masses if self.scene.discs else ()))
 
     def _model(self, values: ModelValues) -> "_Model":
         """The model, its solver and its cables' reference lengths for the values' Young's
         moduli and cable routing (kept for the last few)."""
         key = b"".join(np.asarray(a, dtype=float).tobytes() for a in (
-            values.youngs_modulus, values.tendon_angle, values.tendon_offset))
+            values.youngs_modulus, values.tendon_angle, values.tendon_offset,
+            values.disc_mass))
         if key not in self._models:
             if len(self._models) > 8:
                 self._models.clear()
@@ -155,10 +159,13 @@ class Predictor:
             routed = [dataclasses.replace(c, angle=float(a), offset=float(o), offset_end=(
                 None if c.offset_end is None else c.offset_end * o / c.offset))
                 for c, a, o in zip(cables, values.tendon_angle, values.tendon_offset)]
-            if routed != cables:
-                model = build_model(dataclasses.replace(self.scene, cables=tuple(
-                    dataclasses.replace(spec, cable=cable)
-                    for spec, cable in zip(self.scene.cables, routed))))
+            discs = self.scene.discs
+            masses = tuple(float(m) for m in values.disc_mass)
+            if routed != cables or (discs is not None and masses != discs.masses):
+                model = build_model(dataclasses.replace(
+                    self.scene, cables=tuple(dataclasses.replace(spec, cable=cable)
+                                             for spec, cable in zip(self.scene.cables, routed)),
+                    discs=None if discs is None else dataclasses.replace(discs, masses=masses)))
             props = model.properties.copy()
             props[:, YOUNGS_MODULUS_COLUMN] = values.youngs_modulus
             model = dataclasses.replace(model, properties=props)
@@ -222,7 +229,7 @@ class Predictor:
         u = self.loads.copy()
         commanded = np.flatnonzero(np.isfinite(commands))
         if not self.by_length:
-            u[self.slots[commanded]] = commands[commanded]
+            u[self.slots[commanded]] = commands[commanded] + values.pretension[commanded]
             forward = solver.solve(u, previous)
             if forward.converged:
                 return forward, np.zeros(0, bool), np.zeros(0, int)
@@ -242,16 +249,17 @@ class Predictor:
         return None if previous is not None else solved.status
 
     def _probes(self, values: ModelValues) -> dict[int, tuple[BeamModel, float]]:
-        """Per Young's modulus parameter: the model with E doubled on its elements, and
-        that E [Pa]."""
+        """Per parameter the residual is linear in (Young's modulus, a disc's mass): a
+        model with that parameter's entries moved by a step, and the step: E doubled,
+        a mass raised by itself or 1 g (from zero)."""
         probes = {}
         for j, parameter in enumerate(self.parameters):
-            if parameter.field == "youngs_modulus":
-                youngs = values.youngs_modulus.copy()
-                youngs[list(parameter.index)] *= 2.0
-                probes[j] = (self._model(dataclasses.replace(
-                    values, youngs_modulus=youngs)).model,
-                    values.entry("youngs_modulus", parameter.index))
+            if parameter.field not in ("youngs_modulus", "disc_mass"):
+                continue
+            value = values.entry(parameter.field, parameter.index)
+            step = value if parameter.field == "youngs_modulus" else max(value, 1e-3)
+            moved = values.with_entries(parameter.field, parameter.index, value + step)
+            probes[j] = (self._model(moved).model, step)
         return probes
 
     def _equilibrium_derivatives(self, built: "_Model", values: ModelValues,
@@ -282,8 +290,11 @@ class Predictor:
             s = np.zeros(p.size)
             dg = np.zeros(taut.size)
             if j in probes:
-                probe, youngs = probes[j]
-                s = -derivatives.factorization.solve((probe.residual(p, u) - residual) / youngs)
+                probe, step = probes[j]
+                s = -derivatives.factorization.solve((probe.residual(p, u) - residual) / step)
+            elif parameter.field == "pretension":
+                s = derivatives.factorization.solve(
+                    model.load_matrix(e)[:, self.slots[list(parameter.index)]].sum(axis=1))
             elif parameter.field in ("tendon_angle", "tendon_offset"):
                 column = 0 if parameter.field == "tendon_angle" else 1
                 d_residual = np.zeros(e.size)

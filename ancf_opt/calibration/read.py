@@ -21,7 +21,8 @@ UNITS = {"m": 1.0, "mm": 1e-3, "N": 1.0}
 
 AXES = ("x", "y", "z")
 
-CABLE_QUANTITIES = ("motor_zero", "tendon_stiffness", "tendon_angle", "tendon_offset")
+CABLE_QUANTITIES = ("motor_zero", "tendon_stiffness", "tendon_angle", "tendon_offset",
+                    "pretension")
 """The parameter kinds set per cable."""
 
 
@@ -39,7 +40,7 @@ class Calibration:
     validation: Path | None
     columns: Columns
     by_length: bool
-    sigma: float
+    sigma: tuple[float, ...]
     settings: FitSettings
     train_stride: int
 
@@ -76,6 +77,8 @@ def load_calibration(path: str | Path) -> Calibration:
                              f"length, each cable's displacement is its motor's zero (0.0 "
                              f"for none)")
     marker_names = [m.name for m in scene.markers]
+    sigma = t.get("sigma")
+    sigmas = [sigma] * len(marker_names)
     markers = []
     for i, m in enumerate(t.entries("markers")):
         key = f"calibration.markers[{i}]"
@@ -88,6 +91,11 @@ def load_calibration(path: str | Path) -> Calibration:
                 and all(isinstance(c, str) for c in columns)):
             raise SceneError(f"{key}.columns: expected three column names (x, y, z)")
         markers.append((marker_names.index(name), tuple(columns)))
+        if "sigma" in m.data:
+            own = check_type(m.get("sigma"), "number", f"{key}.sigma")
+            if not own > 0:
+                raise SceneError(f"{key}.sigma: must be > 0 m, got {own:g}")
+            sigmas[marker_names.index(name)] = own
         m.finish()
     if not markers:
         raise SceneError("calibration.markers: at least one [[calibration.markers]] entry "
@@ -96,11 +104,10 @@ def load_calibration(path: str | Path) -> Calibration:
     columns = Columns(tuple((template.replace("{cable}", n), k) for k, n in enumerate(names)),
                       UNITS[unit], tuple(markers), UNITS[t.get("position_unit")],
                       t.get("pattern_column"), tuple(ignored))
-    sigma = t.get("sigma")
     settings = FitSettings(t.get("loss"), t.get("max_evaluations"), t.get("tolerance"))
     stride = t.get("train_stride")
     parameters = tuple(p for i, entry in enumerate(t.entries("parameters"))
-                       for p in _parameters(entry, i, scene, names, marker_names))
+                       for p in _parameters(entry, i, scene, names, marker_names, by_length))
     if not parameters:
         raise SceneError("calibration.parameters: at least one [[calibration.parameters]] "
                          "entry (what to fit)")
@@ -112,7 +119,7 @@ def load_calibration(path: str | Path) -> Calibration:
     t.finish()
     return Calibration(scene, robot, parameters, train,
                        folder / validation_name if validation_name else None, columns,
-                       by_length, sigma, settings, stride)
+                       by_length, tuple(sigmas), settings, stride)
 
 
 def _pair(value, key: str, what: str) -> tuple[float, float]:
@@ -121,8 +128,8 @@ def _pair(value, key: str, what: str) -> tuple[float, float]:
     return tuple(check_type(v, "number", f"{key}[{i}]") for i, v in enumerate(value))
 
 
-def _parameters(t: Table, i: int, scene: Scene, cables: list[str],
-                markers: list[str]) -> list[Parameter]:
+def _parameters(t: Table, i: int, scene: Scene, cables: list[str], markers: list[str],
+                by_length: bool) -> list[Parameter]:
     """The parameters of one [[calibration.parameters]] entry."""
     key = f"calibration.parameters[{i}]"
     kind = t.get("kind")
@@ -151,7 +158,27 @@ def _parameters(t: Table, i: int, scene: Scene, cables: list[str],
             raise SceneError(f"{key}.between: [{start_s:g}, {end_s:g}] m must start and end "
                              f"at nodes, in order (mesh.nodes_at places nodes)")
         groups = [(f"youngs_modulus[{start_s:g}:{end_s:g} m]", tuple(range(first, last)))]
+    elif kind == "disc_mass":
+        if scene.discs is None:
+            raise SceneError(f"{key}.kind: disc_mass needs a [discs] table")
+        count = len(scene.discs.positions)
+        listed = t.get("discs", list(range(1, count + 1))) if "discs" in t.data \
+            else list(range(1, count + 1))
+        if not isinstance(listed, list) or not listed or any(
+                isinstance(k, bool) or not isinstance(k, int) or not 1 <= k <= count
+                for k in listed) or len(set(listed)) != len(listed):
+            raise SceneError(f"{key}.discs: disc numbers 1..{count}, each once")
+        groups = [(f"disc_mass[{k}]", (k - 1,)) for k in listed]
+        if shared:
+            groups = [(f"disc_mass[{', '.join(map(str, listed))}]",
+                       tuple(k - 1 for k in listed))]
     elif kind in CABLE_QUANTITIES:
+        if kind == "pretension" and by_length:
+            raise SceneError(f"{key}.kind: a pretension adds to tension commands; commanded "
+                             f"by length, fit motor_zero (what a motor has reeled in at 0)")
+        if kind == "motor_zero" and not by_length:
+            raise SceneError(f"{key}.kind: a motor's zero adds to length commands; commanded "
+                             f"by tension, fit pretension")
         listed = t.get("cables", None) if "cables" in t.data else None
         if not isinstance(listed, list) or not listed:
             raise SceneError(f"{key}.cables: {kind} needs the cables' names")

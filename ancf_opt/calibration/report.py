@@ -120,7 +120,7 @@ def calibration_document(calibration: Calibration, fit: Fit, splits: dict) -> di
                                               fit.standard_errors)],
         "unidentifiable": list(fit.unidentifiable),
         "singular_values": fit.singular_values.tolist(),
-        "fit": {"loss": calibration.settings.loss, "sigma_m": calibration.sigma,
+        "fit": {"loss": calibration.settings.loss, "sigma_m": list(calibration.sigma),
                 "success": fit.success, "status": fit.status, "cost": fit.cost,
                 "degrees_of_freedom": fit.degrees_of_freedom,
                 "residual_scale": fit.residual_scale,

@@ -341,8 +341,8 @@ azimuth, or two of X, Y, Z)."""
 
 
 CALIBRATION_QUANTITIES = ("youngs_modulus", "motor_zero", "tendon_stiffness", "tendon_angle",
-                          "tendon_offset", "tracker_translation", "tracker_rotation",
-                          "marker_offset")
+                          "tendon_offset", "pretension", "disc_mass", "tracker_translation",
+                          "tracker_rotation", "marker_offset")
 """What a [[calibration.parameters]] entry fits (:mod:`ancf_opt.calibration.parameters`)."""
 
 CALIBRATION_KEYS: tuple[Key, ...] = (
@@ -384,9 +384,12 @@ CALIBRATION_KEYS: tuple[Key, ...] = (
         "the scene marker these columns measure"),
     Key("calibration.markers[].columns", "list of strings", "", REQUIRED,
         "three columns of the CSV files", "the marker's measured x, y, z (tracker frame)"),
+    Key("calibration.markers[].sigma", "number", "m", Described("calibration.sigma"),
+        "> 0", "this marker's standard deviation per component"),
     Key("calibration.parameters[].kind", "string", "", REQUIRED, CALIBRATION_QUANTITIES,
-        "what to fit: Young's modulus over a stretch, each listed motor's zero, tendon's "
-        "EA, angle in the section or offset from the centre line, the tracker frame's "
+        "what to fit: Young's modulus over a stretch, each listed motor's zero (length "
+        "commands) or pretension (tension commands), tendon's EA, angle in the section or "
+        "offset from the centre line, each listed disc's mass, the tracker frame's "
         "origin or rotation (angles about x, y, z: R = Rz Ry Rx, "
         "a robot point x measured at R x + t), a marker's offset in its section frame"),
     Key("calibration.parameters[].between", "list of numbers", "m", Described("the whole robot"),
@@ -394,10 +397,13 @@ CALIBRATION_KEYS: tuple[Key, ...] = (
         "elements it sets"),
     Key("calibration.parameters[].cables", "list of strings", "", Described(REQUIRED + " for "
         "the tendon kinds"), "cable names",
-        "motor_zero, tendon_stiffness, tendon_angle, tendon_offset: one parameter per cable "
-        "(or one for all: shared)"),
+        "motor_zero, pretension, tendon_stiffness, tendon_angle, tendon_offset: one parameter "
+        "per cable (or one for all: shared)"),
+    Key("calibration.parameters[].discs", "list of integers", "", Described("every disc"),
+        "disc numbers 1..n_discs, each once", "disc_mass: one parameter per listed disc (or "
+        "one for all: shared)"),
     Key("calibration.parameters[].shared", "bool", "", False, "true, false",
-        "one value for all the listed cables or axes instead of one each"),
+        "one value for all the listed cables, discs or axes instead of one each"),
     Key("calibration.parameters[].axes", "list of strings", "", ["x", "y", "z"],
         "x, y, z, each once", "tracker_translation, tracker_rotation, marker_offset: one "
         "parameter per axis (marker offsets: t, n2, n3 as x, y, z)"),
