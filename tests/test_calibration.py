@@ -74,8 +74,8 @@ def test_the_calibrated_scene_runs_and_reproduces_the_fit(synthetic, tmp_path):
 @pytest.mark.parametrize("by_length", [True, False])
 def test_parameter_derivatives_equal_central_differences(tmp_path, by_length):
     """Every kind of parameter (a tendon's angle and offset by AD through the cable
-    pieces' geometry; a disc's mass under sideways gravity; a pretension of tension
-    commands), with the motors commanded by length (some cables taut, some slack) and by
+    pieces' geometry; a disc's mass under sideways gravity and the gravity vector; a
+    pretension of tension commands), with the motors commanded by length (some cables taut, some slack) and by
     tension: the exact derivatives equal central differences to 1e-6
     of the largest column (steps of 1e-6 of each parameter's bounds)."""
     parameters = PARAMETERS[:2] + [
@@ -89,6 +89,7 @@ def test_parameter_derivatives_equal_central_differences(tmp_path, by_length):
         {"kind": "marker_offset", "marker": "tip", "bounds": [-0.02, 0.02]}]
     parameters.append({"kind": "disc_mass", "discs": [3, 10], "shared": True,
                        "bounds": [0.0, 0.01]})
+    parameters.append({"kind": "gravity", "axes": ["x", "y"], "bounds": [-20.0, 20.0]})
     if not by_length:
         parameters = [p for p in parameters if p["kind"] not in ("motor_zero",
                                                                   "tendon_stiffness")]

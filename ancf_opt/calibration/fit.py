@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from typing import Callable
 
 import numpy as np
 from scipy.optimize import least_squares
@@ -67,7 +68,8 @@ class Fit:
 
 def fit_parameters(predictor: Predictor, base: ModelValues, rows: Measurements,
                    start: np.ndarray, sigma: tuple[float, ...],
-                   settings: FitSettings) -> tuple[Fit, Prediction]:
+                   settings: FitSettings,
+                   progress: Callable[[str], None] | None = None) -> tuple[Fit, Prediction]:
     """Fit ``predictor.parameters`` to ``rows`` from ``start`` (n_parameters,), each
     measured coordinate of marker i weighted by 1 / ``sigma[i]`` [m]; the fit and the
     prediction of the rows at the fitted values (with its Jacobian)."""
@@ -103,7 +105,12 @@ def fit_parameters(predictor: Predictor, base: ModelValues, rows: Measurements,
             row, reason = found.failures[0]
             raise BadInput(f"calibration: row {row + 1} of {rows.source} did not solve at "
                            f"the parameters tried ({reason}); tighten their bounds")
-        data = (found.positions.reshape(rows.n_rows, -1) - measured)[finite] * weight
+        difference = (found.positions.reshape(rows.n_rows, -1) - measured)[finite]
+        data = difference * weight
+        if progress is not None:
+            rms = 1e3 * np.sqrt(3 * np.mean(difference ** 2))
+            progress(f"evaluation {counts['evaluations']}: marker RMSE {rms:.3f} mm, "
+                     f"{counts['solves']} forward solves so far")
         prior = [(z[j] * scale[j] - mean) / spread for j, (mean, spread) in priors]
         return np.concatenate([data, prior])
 

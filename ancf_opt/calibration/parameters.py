@@ -23,7 +23,8 @@ class ModelValues:
     ``tendon_offset`` (n_cables,) [m] its offset there (a converging cable's end offset
     keeps its ratio to it); ``pretension`` (n_cables,) [N] added to each tension command;
     ``disc_mass`` (n_discs,) [kg] each spacer disc's mass (its weight under the scene's
-    gravity)."""
+    gravity); ``gravity`` (3,) [m/s^2] the scene's gravity vector in the structure frame
+    (zero without a gravity load)."""
 
     youngs_modulus: np.ndarray
     motor_zero: np.ndarray
@@ -35,6 +36,7 @@ class ModelValues:
     tendon_offset: np.ndarray
     pretension: np.ndarray
     disc_mass: np.ndarray
+    gravity: np.ndarray
 
     def with_entries(self, field: str, index: tuple[int, ...], value: float) -> "ModelValues":
         """A copy with ``field``'s entries ``index`` (flat) set to ``value``."""
@@ -58,6 +60,7 @@ QUANTITIES: dict[str, tuple[str, str]] = {
     "tendon_offset": ("m", "a cable's offset from the centre line"),
     "pretension": ("N", "a tension added to a cable's tension commands"),
     "disc_mass": ("kg", "the mass of each listed spacer disc"),
+    "gravity": ("m/s^2", "the gravity vector, one structure axis (its direction and size)"),
 }
 """The fields of :class:`ModelValues` a parameter may set: (unit, meaning)."""
 

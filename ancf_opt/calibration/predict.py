@@ -15,8 +15,8 @@ gives, for a parameter theta,
 with g the cables' length gaps. Young's modulus enters R linearly (every stiffness of the
 rod is E times geometry, at fixed nu), so dR/dE of a stretch is that stretch's elastic
 force over E, taken as the residual of a model with E doubled there minus the model's
-(exact: linear); a disc's mass likewise (its weight). A pretension is a load: K s =
-dQ_ext/dT. The motor's zero and the tendon's EA enter g alone. A marker's position
+(exact: linear); a disc's mass likewise (its weight). A pretension and the gravity
+vector are loads: K s = dQ_ext/du. The motor's zero and the tendon's EA enter g alone. A marker's position
 and the tracker's frame act after the equilibrium: y = R(w) x(e, offset) + t, with
 R = Rz(w_z) Ry(w_y) Rx(w_x) about the structure axes."""
 from __future__ import annotations
@@ -128,6 +128,9 @@ class Predictor:
         self.loads = np.zeros(n_u) if not cases else np.array(cases[0].loads, dtype=float)
         self.slots = self.base_model.load_terms.cable_slots
         self.loads[self.slots] = 0.0
+        gravity = [k for k, spec in enumerate(scene.loads) if spec.kind == "gravity"]
+        self.gravity_slots = (self.base_model.load_terms.load_slices[gravity[0]]
+                              if gravity else None)
         self._models: dict[bytes, _Model] = {}
 
     def scene_values(self) -> ModelValues:
@@ -143,7 +146,9 @@ class Predictor:
                            np.array([c.angle for c in cables]),
                            np.array([c.offset for c in cables]),
                            np.zeros(len(cables)),
-                           np.array(self.scene.discs.masses if self.scene.discs else ()))
+                           np.array(self.scene.discs.masses if self.scene.discs else ()),
+                           (self.loads[self.gravity_slots].copy()
+                            if self.gravity_slots is not None else np.zeros(3)))
 
     def _model(self, values: ModelValues) -> "_Model":
         """The model, its solver and its cables' reference lengths for the values' Young's
@@ -227,6 +232,8 @@ class Predictor:
         """(forward, active (n_commanded,) bool, commanded cable indices), a failure's
         reason (str) from a cold start, or None when a warm start failed."""
         u = self.loads.copy()
+        if self.gravity_slots is not None:
+            u[self.gravity_slots] = values.gravity
         commanded = np.flatnonzero(np.isfinite(commands))
         if not self.by_length:
             u[self.slots[commanded]] = commands[commanded] + values.pretension[commanded]
@@ -292,9 +299,11 @@ class Predictor:
             if j in probes:
                 probe, step = probes[j]
                 s = -derivatives.factorization.solve((probe.residual(p, u) - residual) / step)
-            elif parameter.field == "pretension":
+            elif parameter.field in ("pretension", "gravity"):
+                slots = (self.slots if parameter.field == "pretension"
+                         else np.arange(self.gravity_slots.start, self.gravity_slots.stop))
                 s = derivatives.factorization.solve(
-                    model.load_matrix(e)[:, self.slots[list(parameter.index)]].sum(axis=1))
+                    model.load_matrix(e)[:, slots[list(parameter.index)]].sum(axis=1))
             elif parameter.field in ("tendon_angle", "tendon_offset"):
                 column = 0 if parameter.field == "tendon_angle" else 1
                 d_residual = np.zeros(e.size)

@@ -77,6 +77,35 @@ def load_calibration(path: str | Path) -> Calibration:
                              f"length, each cable's displacement is its motor's zero (0.0 "
                              f"for none)")
     marker_names = [m.name for m in scene.markers]
+    markers, sigmas = _measured_markers(t, marker_names)
+    ignored = t.get("ignore_columns")
+    if not isinstance(ignored, list) or not all(isinstance(c, str) for c in ignored):
+        raise SceneError("calibration.ignore_columns: expected a list of column names")
+    columns = Columns(tuple((template.replace("{cable}", n), k) for k, n in enumerate(names)),
+                      UNITS[unit], markers, UNITS[t.get("position_unit")],
+                      t.get("pattern_column"), tuple(ignored))
+    settings = FitSettings(t.get("loss"), t.get("max_evaluations"), t.get("tolerance"))
+    stride = t.get("train_stride")
+    parameters, seen = [], {}
+    for i, entry in enumerate(t.entries("parameters")):
+        for p in _parameters(entry, i, scene, names, marker_names, by_length):
+            if p.name in seen:
+                raise SceneError(f"calibration.parameters[{i}]: {p.name} is also fitted by "
+                                 f"calibration.parameters[{seen[p.name]}]")
+            seen[p.name] = i
+            parameters.append(p)
+    if not parameters:
+        raise SceneError("calibration.parameters: at least one [[calibration.parameters]] "
+                         "entry (what to fit)")
+    t.finish()
+    return Calibration(scene, robot, tuple(parameters), train,
+                       folder / validation_name if validation_name else None, columns,
+                       by_length, sigmas, settings, stride)
+
+
+def _measured_markers(t: Table, marker_names: list[str]):
+    """The [[calibration.markers]]: ((marker index, its three columns), ...) and every
+    scene marker's sigma [m] (calibration.sigma unless its entry gives its own)."""
     sigma = t.get("sigma")
     sigmas = [sigma] * len(marker_names)
     markers = []
@@ -86,6 +115,8 @@ def load_calibration(path: str | Path) -> Calibration:
         if name not in marker_names:
             raise SceneError(f"{key}.marker: {name!r} is not a [[markers]] name (the scene's: "
                              f"{', '.join(marker_names) or 'none'})")
+        if marker_names.index(name) in [k for k, _ in markers]:
+            raise SceneError(f"{key}.marker: {name!r} is measured by another entry too")
         columns = m.get("columns")
         if not (isinstance(columns, list) and len(columns) == 3
                 and all(isinstance(c, str) for c in columns)):
@@ -100,26 +131,7 @@ def load_calibration(path: str | Path) -> Calibration:
     if not markers:
         raise SceneError("calibration.markers: at least one [[calibration.markers]] entry "
                          "(which columns measure which marker)")
-    ignored = t.get("ignore_columns")
-    columns = Columns(tuple((template.replace("{cable}", n), k) for k, n in enumerate(names)),
-                      UNITS[unit], tuple(markers), UNITS[t.get("position_unit")],
-                      t.get("pattern_column"), tuple(ignored))
-    settings = FitSettings(t.get("loss"), t.get("max_evaluations"), t.get("tolerance"))
-    stride = t.get("train_stride")
-    parameters = tuple(p for i, entry in enumerate(t.entries("parameters"))
-                       for p in _parameters(entry, i, scene, names, marker_names, by_length))
-    if not parameters:
-        raise SceneError("calibration.parameters: at least one [[calibration.parameters]] "
-                         "entry (what to fit)")
-    seen = {}
-    for p in parameters:
-        if p.name in seen:
-            raise SceneError(f"{seen[p.name]}: {p.name} is fitted twice")
-        seen[p.name] = p.name
-    t.finish()
-    return Calibration(scene, robot, parameters, train,
-                       folder / validation_name if validation_name else None, columns,
-                       by_length, tuple(sigmas), settings, stride)
+    return tuple(markers), tuple(sigmas)
 
 
 def _pair(value, key: str, what: str) -> tuple[float, float]:
@@ -193,6 +205,9 @@ def _parameters(t: Table, i: int, scene: Scene, cables: list[str], markers: list
         if shared:
             groups = [(f"{kind}[{', '.join(listed)}]", tuple(cables.index(n) for n in listed))]
     else:
+        if kind == "gravity" and not any(spec.kind == "gravity" for spec in scene.loads):
+            raise SceneError(f"{key}.kind: gravity needs a [[loads]] entry of kind gravity "
+                             f"(its vector is what is fitted)")
         axes = t.get("axes")
         if not isinstance(axes, list) or not axes or any(a not in AXES for a in axes) \
                 or len(set(axes)) != len(axes):

@@ -173,19 +173,30 @@ def write_patterns(path: Path, splits: dict) -> None:
 
 def calibrated_document(calibration: Calibration, values: ModelValues) -> dict:
     """The scene with the fitted values: Young's modulus per element (one number where
-    it is the same everywhere), each motor's zero as its cable's displacement, each
-    tendon's EA, each marker's offset; the tracker's frame as the base's pose in it (the
-    base position and rotation turned and moved, and every structure-frame load
-    direction turned), so the scene's results are in the tracker's frame."""
+    it is the same everywhere), each motor's zero as its cable's displacement (or its
+    pretension added to its tension), each tendon's EA, angle and offset, the discs'
+    masses, the gravity vector, each marker's offset; the tracker's frame as the base's
+    pose in it (the base position and rotation turned and moved, and every
+    structure-frame load direction turned), so the scene's results are in the tracker's
+    frame."""
     data = copy.deepcopy(calibration.document)
     moduli = values.youngs_modulus
     data["material"]["youngs_modulus"] = float(moduli[0]) if np.all(moduli == moduli[0]) \
         else [float(v) for v in moduli]
-    for cable, zero, stiffness in zip(data.get("cables", []), values.motor_zero,
-                                      values.tendon_stiffness):
-        cable["displacement"] = float(zero)
+    for cable, zero, stiffness, angle, offset, pretension in zip(
+            data.get("cables", []), values.motor_zero, values.tendon_stiffness,
+            values.tendon_angle, values.tendon_offset, values.pretension):
+        if calibration.by_length:
+            cable["displacement"] = float(zero)
+        else:
+            cable["tension"] = float(cable.get("tension", 0.0) + pretension)
         if math.isfinite(stiffness):
             cable["stiffness"] = float(stiffness)
+        if "offset_end" in cable:
+            cable["offset_end"] = float(cable["offset_end"] * offset / cable["offset"])
+        cable["angle"], cable["offset"] = math.degrees(angle), float(offset)
+    if values.disc_mass.size:
+        data["discs"]["mass"] = [float(m) for m in values.disc_mass]
     for marker, offset in zip(data.get("markers", []), values.marker_offset):
         marker["offset"] = [float(v) for v in offset]
     turn = tracker_rotation(values.tracker_rotation)
@@ -195,6 +206,9 @@ def calibrated_document(calibration: Calibration, values: ModelValues) -> dict:
                         + values.tracker_translation).tolist()
     base["rotation"] = (turn @ np.array(scene.base_rotation)).tolist()
     for load in data.get("loads", []):
+        if load.get("kind") == "gravity" and np.any(values.gravity):
+            load.update(direction=values.gravity.tolist(), frame="structure",
+                        magnitude=float(np.linalg.norm(values.gravity)))
         if load.get("frame", "structure") == "structure" and "direction" in load:
             load["direction"] = (turn @ np.array(load["direction"], dtype=float)).tolist()
     return data

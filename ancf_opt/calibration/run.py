@@ -54,7 +54,7 @@ def run_calibration(calibration: Calibration, progress=print,
         progress(f"fitting {len(calibration.parameters)} parameters to {fitted_rows.n_rows} "
                  f"training rows of {read['train'].n_rows}")
         fit, _ = fit_parameters(predictor, base, fitted_rows, start, calibration.sigma,
-                                calibration.settings)
+                                calibration.settings, progress)
         progress(f"fit: {fit.status} ({fit.evaluations} evaluations, {fit.forward_solves} "
                  f"forward solves, {fit.wall_time_s:.1f} s)")
         before = values_of(calibration.parameters, base, fit.start)

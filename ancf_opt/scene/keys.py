@@ -341,8 +341,8 @@ azimuth, or two of X, Y, Z)."""
 
 
 CALIBRATION_QUANTITIES = ("youngs_modulus", "motor_zero", "tendon_stiffness", "tendon_angle",
-                          "tendon_offset", "pretension", "disc_mass", "tracker_translation",
-                          "tracker_rotation", "marker_offset")
+                          "tendon_offset", "pretension", "disc_mass", "gravity",
+                          "tracker_translation", "tracker_rotation", "marker_offset")
 """What a [[calibration.parameters]] entry fits (:mod:`ancf_opt.calibration.parameters`)."""
 
 CALIBRATION_KEYS: tuple[Key, ...] = (
@@ -389,7 +389,8 @@ CALIBRATION_KEYS: tuple[Key, ...] = (
     Key("calibration.parameters[].kind", "string", "", REQUIRED, CALIBRATION_QUANTITIES,
         "what to fit: Young's modulus over a stretch, each listed motor's zero (length "
         "commands) or pretension (tension commands), tendon's EA, angle in the section or "
-        "offset from the centre line, each listed disc's mass, the tracker frame's "
+        "offset from the centre line, each listed disc's mass, the gravity vector (per "
+        "structure axis; the scene needs a gravity load), the tracker frame's "
         "origin or rotation (angles about x, y, z: R = Rz Ry Rx, "
         "a robot point x measured at R x + t), a marker's offset in its section frame"),
     Key("calibration.parameters[].between", "list of numbers", "m", Described("the whole robot"),
@@ -405,8 +406,8 @@ CALIBRATION_KEYS: tuple[Key, ...] = (
     Key("calibration.parameters[].shared", "bool", "", False, "true, false",
         "one value for all the listed cables, discs or axes instead of one each"),
     Key("calibration.parameters[].axes", "list of strings", "", ["x", "y", "z"],
-        "x, y, z, each once", "tracker_translation, tracker_rotation, marker_offset: one "
-        "parameter per axis (marker offsets: t, n2, n3 as x, y, z)"),
+        "x, y, z, each once", "gravity, tracker_translation, tracker_rotation, marker_offset: "
+        "one parameter per axis (marker offsets: t, n2, n3 as x, y, z)"),
     Key("calibration.parameters[].marker", "string", "", Described(REQUIRED + " for "
         "marker_offset"), "a [[markers]] name", "marker_offset: whose offset"),
     Key("calibration.parameters[].bounds", "list of numbers", "the kind's", REQUIRED,
