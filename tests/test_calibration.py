@@ -32,8 +32,9 @@ def test_the_fit_recovers_every_parameter_within_three_standard_errors(synthetic
     fit = run.fit
     assert fit.success, fit.status
     assert not fit.unidentifiable
+    starts = [p["start"] for p in run.document["parameters"]]
     for p, value, error, start in zip(fit.parameters, fit.values, fit.standard_errors,
-                                      fit.start):
+                                      starts):
         assert start == pytest.approx(TRUE[p.name] * (0.8 if list(TRUE).index(p.name) % 2
                                                       else 1.2))
         assert abs(value - TRUE[p.name]) <= 3 * error, (p.name, value, TRUE[p.name], error)

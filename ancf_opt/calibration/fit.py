@@ -66,22 +66,27 @@ class Fit:
     at_bounds: tuple[str, ...]
 
 
-def fit_parameters(predictor: Predictor, base: ModelValues, rows: Measurements,
-                   start: np.ndarray, sigma: tuple[float, ...],
-                   settings: FitSettings,
+def check_enough(rows: Measurements, count: int) -> None:
+    """BadInput unless the rows measure more coordinates than ``count`` parameters."""
+    measured = int(np.isfinite(rows.positions).sum())
+    if measured <= count:
+        raise BadInput(f"calibration: {measured} measured coordinates for {count} "
+                       f"parameters; the fit needs more rows than parameters")
+
+
+def fit_parameters(predictor: Predictor, parameters: tuple[Parameter, ...],
+                   base: ModelValues, rows: Measurements, start: np.ndarray,
+                   sigma: tuple[float, ...], settings: FitSettings,
                    progress: Callable[[str], None] | None = None) -> tuple[Fit, Prediction]:
-    """Fit ``predictor.parameters`` to ``rows`` from ``start`` (n_parameters,), each
-    measured coordinate of marker i weighted by 1 / ``sigma[i]`` [m]; the fit and the
-    prediction of the rows at the fitted values (with its Jacobian)."""
-    parameters = predictor.parameters
+    """Fit ``parameters`` (some or all of the predictor's; the others keep their values
+    in ``base``) to ``rows`` from ``start`` (n_parameters,), each measured coordinate of
+    marker i weighted by 1 / ``sigma[i]`` [m]; the fit and the prediction of the rows at
+    the fitted values (with its Jacobian); ``progress(line)`` after each evaluation."""
     measured = rows.positions.reshape(rows.n_rows, -1)
     finite = np.isfinite(measured)
     weight = np.broadcast_to(np.repeat(1.0 / np.asarray(sigma, dtype=float), 3),
                              measured.shape)[finite]
-    if int(finite.sum()) <= len(parameters):
-        raise BadInput(f"calibration: {int(finite.sum())} measured coordinates for "
-                       f"{len(parameters)} parameters; the fit needs more rows than "
-                       f"parameters")
+    check_enough(rows, len(parameters))
     scale = np.array([p.scale for p in parameters])
     lower = np.array([p.lower for p in parameters])
     upper = np.array([p.upper for p in parameters])
@@ -93,7 +98,8 @@ def fit_parameters(predictor: Predictor, base: ModelValues, rows: Measurements,
         key = z.tobytes()
         if key not in cache:
             cache.clear()
-            found = predictor.predict(values_of(parameters, base, z * scale), rows)
+            found = predictor.predict(values_of(parameters, base, z * scale), rows,
+                                      parameters=parameters)
             counts["solves"] += found.forward_solves
             cache[key] = found
         return cache[key]

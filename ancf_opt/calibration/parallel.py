@@ -21,8 +21,9 @@ def _start(scene: Scene, parameters: tuple[Parameter, ...], by_length: bool) -> 
     _WORKER["predictor"] = Predictor(scene, parameters, by_length)
 
 
-def _predict(values: ModelValues, rows: Measurements, jacobian: bool) -> Prediction:
-    return _WORKER["predictor"].predict(values, rows, jacobian)
+def _predict(values: ModelValues, rows: Measurements, jacobian: bool,
+             parameters: tuple[Parameter, ...] | None) -> Prediction:
+    return _WORKER["predictor"].predict(values, rows, jacobian, parameters)
 
 
 def shares(patterns: tuple[str, ...], workers: int) -> list[np.ndarray]:
@@ -58,12 +59,13 @@ class ParallelPredictor:
     def scene_values(self) -> ModelValues:
         return self.local.scene_values()
 
-    def predict(self, values: ModelValues, rows: Measurements,
-                jacobian: bool = True) -> Prediction:
+    def predict(self, values: ModelValues, rows: Measurements, jacobian: bool = True,
+                parameters: tuple[Parameter, ...] | None = None) -> Prediction:
+        """:meth:`.predict.Predictor.predict`, each worker solving its share of the rows."""
         parts = shares(rows.patterns, self.workers)
         found = list(self.pool.map(_predict, [values] * len(parts),
                                    [rows.rows(part) for part in parts],
-                                   [jacobian] * len(parts)))
+                                   [jacobian] * len(parts), [parameters] * len(parts)))
         return Prediction(
             np.concatenate([f.positions for f in found]),
             np.concatenate([f.jacobian for f in found]) if jacobian else None,

@@ -178,22 +178,24 @@ class Predictor:
                                        model.cable_lengths(model.reference_coordinates))
         return self._models[key]
 
-    def predict(self, values: ModelValues, rows: Measurements,
-                jacobian: bool = True) -> Prediction:
+    def predict(self, values: ModelValues, rows: Measurements, jacobian: bool = True,
+                parameters: tuple[Parameter, ...] | None = None) -> Prediction:
         """Every row solved in order, warm-started from the last converged one of its
         motion pattern (a pattern's first row, and a failed row's second try, from the
-        straight robot: so a prediction does not depend on how the rows are split)."""
+        straight robot: so a prediction does not depend on how the rows are split); the
+        Jacobian's columns are ``parameters`` (default: the predictor's)."""
+        parameters = self.parameters if parameters is None else parameters
         built = self._model(values)
         model, solver = built.model, built.solver
         counting = _CountingSolver(solver)
         n_rows, n_markers = rows.n_rows, len(self.markers)
         positions = np.full((n_rows, n_markers, 3), np.nan)
         tensions = np.full((n_rows, len(self.scene.cables)), np.nan)
-        derivative = np.full((n_rows, n_markers, 3, len(self.parameters)), np.nan) \
+        derivative = np.full((n_rows, n_markers, 3, len(parameters)), np.nan) \
             if jacobian else None
         converged = np.zeros(n_rows, dtype=bool)
         failures = []
-        probes = self._probes(values) if jacobian else {}
+        probes = self._probes(values, parameters) if jacobian else {}
         previous = None
         for k in range(n_rows):
             if k and rows.patterns[k] != rows.patterns[k - 1]:
@@ -217,11 +219,11 @@ class Predictor:
             positions[k] = [np.array(y).ravel() for y, _, _ in tracked]
             if jacobian:
                 dp = self._equilibrium_derivatives(built, values, forward, active, cables,
-                                                   rows.commands[k], probes)
+                                                   rows.commands[k], probes, parameters)
                 de = model.free_map.step(dp)
                 for i, (pt, (_, dy_dx, dy_dw)) in enumerate(zip(points, tracked)):
                     dy_dx = np.array(dy_dx)
-                    derivative[k, i] = self._marker_columns(
+                    derivative[k, i] = _marker_columns(parameters,
                         i, dy_dx @ pt.d_coordinates(e.size) @ de, dy_dx @ pt.d_offset,
                         np.array(dy_dw))
         return Prediction(positions, derivative, converged, tensions, counting.solves,
@@ -255,12 +257,13 @@ class Predictor:
             return solved.forward, ~solved.slack, commanded
         return None if previous is not None else solved.status
 
-    def _probes(self, values: ModelValues) -> dict[int, tuple[BeamModel, float]]:
+    def _probes(self, values: ModelValues,
+                parameters: tuple[Parameter, ...]) -> dict[int, tuple[BeamModel, float]]:
         """Per parameter the residual is linear in (Young's modulus, a disc's mass): a
         model with that parameter's entries moved by a step, and the step: E doubled,
         a mass raised by itself or 1 g (from zero)."""
         probes = {}
-        for j, parameter in enumerate(self.parameters):
+        for j, parameter in enumerate(parameters):
             if parameter.field not in ("youngs_modulus", "disc_mass"):
                 continue
             value = values.entry(parameter.field, parameter.index)
@@ -271,8 +274,8 @@ class Predictor:
 
     def _equilibrium_derivatives(self, built: "_Model", values: ModelValues,
                                  forward: ForwardResult, active: np.ndarray,
-                                 cables: np.ndarray, commands: np.ndarray,
-                                 probes: dict) -> np.ndarray:
+                                 cables: np.ndarray, commands: np.ndarray, probes: dict,
+                                 parameters: tuple[Parameter, ...]) -> np.ndarray:
         """dp/dtheta (n_free, n_parameters) at a row's equilibrium (module docstring)."""
         model, solver = built.model, built.solver
         taut = cables[active]
@@ -290,10 +293,10 @@ class Predictor:
         compliance = np.where(np.isinf(stiffness), 0.0, free_length / stiffness)
         stretch = np.where(np.isinf(stiffness), 0.0, tension / stiffness)
         gap_jacobian = np.diag(compliance) - dl_dp @ dp_dt
-        out = np.zeros((p.size, len(self.parameters)))
+        out = np.zeros((p.size, len(parameters)))
         residual = model.residual(p, u) if probes else None
         routed = {}
-        for j, parameter in enumerate(self.parameters):
+        for j, parameter in enumerate(parameters):
             s = np.zeros(p.size)
             dg = np.zeros(taut.size)
             if j in probes:
@@ -330,19 +333,20 @@ class Predictor:
                 out[:, j] = s
         return out
 
-    def _marker_columns(self, marker: int, dy_dtheta: np.ndarray, dy_doffset: np.ndarray,
-                        dy_dw: np.ndarray) -> np.ndarray:
-        """(3, n_parameters): the equilibrium's columns, plus the tracker's and the
-        marker offset's own."""
-        out = dy_dtheta.copy()
-        for j, parameter in enumerate(self.parameters):
-            if parameter.field == "tracker_translation":
-                out[list(parameter.index), j] += 1.0
-            elif parameter.field == "tracker_rotation":
-                out[:, j] += dy_dw[:, list(parameter.index)].sum(axis=1)
-            elif parameter.field == "marker_offset":
-                for flat in parameter.index:
-                    if flat // 3 == marker:
-                        out[:, j] += dy_doffset[:, flat % 3]
-        return out
+
+def _marker_columns(parameters: tuple[Parameter, ...], marker: int, dy_dtheta: np.ndarray,
+                   dy_doffset: np.ndarray, dy_dw: np.ndarray) -> np.ndarray:
+    """(3, n_parameters): the equilibrium's columns, plus the tracker's and the
+    marker offset's own."""
+    out = dy_dtheta.copy()
+    for j, parameter in enumerate(parameters):
+        if parameter.field == "tracker_translation":
+            out[list(parameter.index), j] += 1.0
+        elif parameter.field == "tracker_rotation":
+            out[:, j] += dy_dw[:, list(parameter.index)].sum(axis=1)
+        elif parameter.field == "marker_offset":
+            for flat in parameter.index:
+                if flat // 3 == marker:
+                    out[:, j] += dy_doffset[:, flat % 3]
+    return out
 

@@ -39,15 +39,6 @@ def summary(errors: np.ndarray) -> dict:
             "median_mm": float(np.median(e)), "max_mm": float(np.max(e))}
 
 
-def per_pattern(errors: np.ndarray, rows: Measurements) -> dict[str, dict]:
-    """:func:`summary` of every motion pattern, in the order they first appear."""
-    out = {}
-    for name in dict.fromkeys(rows.patterns):
-        keep = np.array([p == name for p in rows.patterns])
-        out[name] = summary(errors[keep])
-    return out
-
-
 HOLD_SUFFIX = "_hold"
 """A pattern name ending so marks rows at rest after a motion."""
 
@@ -88,23 +79,34 @@ def rest_record(rows: Measurements, after: Prediction) -> dict:
             "fitted_rmse_mm": summary(errors_mm(after, rows)[rest])["rmse_mm"]}
 
 
-def split_record(rows: Measurements, before: Prediction, after: Prediction) -> dict:
-    """Errors of one split before (the start's values) and after the fit: in all, per
-    motion (out, back, hold) and per motion pattern."""
-    e0, e1 = errors_mm(before, rows), errors_mm(after, rows)
+STAGES = ("start", "frame", "fitted")
+"""What a split is predicted with: the start's values, those with only the tracker's frame
+fitted (when a calibration fits the frame and more), and every parameter fitted."""
+
+
+def split_record(rows: Measurements, stages: dict[str, Prediction]) -> dict:
+    """Errors of one split with each stage's values (:data:`STAGES`, those given): in
+    all, at rest, per motion (out, back, hold) and per motion pattern."""
+    errors = {name: errors_mm(found, rows) for name, found in stages.items()}
     motion = np.array(motions(rows))
+
+    def summaries(keep: np.ndarray) -> dict:
+        return {name: summary(e[keep]) for name, e in errors.items()}
+
+    patterns = np.array(rows.patterns)
     return {"file": rows.source, "rows": rows.n_rows,
-            "unsolved_rows": [k + 1 for k, _ in after.failures],
-            "start": summary(e0), "fitted": summary(e1),
-            "rest": rest_record(rows, after),
-            "motions": {m: {"start": summary(e0[motion == m]),
-                            "fitted": summary(e1[motion == m])} for m in ("out", "back", "hold")},
-            "patterns": {name: {"start": a, "fitted": b} for (name, a), b in
-                         zip(per_pattern(e0, rows).items(), per_pattern(e1, rows).values())}}
+            "unsolved_rows": [k + 1 for k, _ in stages["fitted"].failures],
+            **summaries(np.ones(rows.n_rows, dtype=bool)),
+            "rest": rest_record(rows, stages["fitted"]),
+            "motions": {m: summaries(motion == m) for m in ("out", "back", "hold")},
+            "patterns": {name: summaries(patterns == name)
+                         for name in dict.fromkeys(rows.patterns)}}
 
 
-def calibration_document(calibration: Calibration, fit: Fit, splits: dict) -> dict:
-    """calibration.json (docs/calibration.md)."""
+def calibration_document(calibration: Calibration, fit: Fit, splits: dict,
+                         frame_fit: Fit | None, start: np.ndarray) -> dict:
+    """calibration.json (docs/calibration.md); ``start`` (n_parameters,) the values the
+    calibration started from (the full fit starts where the frame's ended)."""
     return {
         "calibration_version": CALIBRATION_VERSION,
         "ancf_opt_version": __version__,
@@ -116,7 +118,7 @@ def calibration_document(calibration: Calibration, fit: Fit, splits: dict) -> di
                         "bounds": [p.lower, p.upper],
                         "prior": list(p.prior) if p.prior else None,
                         "at_bound": p.name in fit.at_bounds}
-                       for p, s, v, se in zip(fit.parameters, fit.start, fit.values,
+                       for p, s, v, se in zip(fit.parameters, start, fit.values,
                                               fit.standard_errors)],
         "unidentifiable": list(fit.unidentifiable),
         "singular_values": fit.singular_values.tolist(),
@@ -129,46 +131,52 @@ def calibration_document(calibration: Calibration, fit: Fit, splits: dict) -> di
                 "forward_solves": fit.forward_solves,
                 "forward_solves_per_evaluation": fit.forward_solves / max(fit.evaluations, 1),
                 "wall_time_s": fit.wall_time_s, "train_stride": calibration.train_stride},
+        "frame_fit": None if frame_fit is None else {
+            "parameters": [p.name for p in frame_fit.parameters],
+            "values": frame_fit.values.tolist(), "status": frame_fit.status,
+            "evaluations": frame_fit.evaluations, "forward_solves": frame_fit.forward_solves,
+            "wall_time_s": frame_fit.wall_time_s},
         "splits": splits,
     }
 
 
-def write_rows(path: Path, named: dict[str, tuple[Measurements, Prediction, Prediction]]
+def write_rows(path: Path, named: dict[str, tuple[Measurements, dict[str, Prediction]]]
                ) -> None:
-    """rows.csv: per split and row, the measured and predicted markers [mm] and the
-    errors before and after [mm]."""
+    """rows.csv: per split, row and marker, the measured and each stage's predicted
+    marker [mm] and error [mm] (empty for a stage the calibration has not)."""
     with open(path, "w", newline="") as handle:
         out = csv.writer(handle)
-        out.writerow(["split", "row", "pattern", "motion", "marker", "measured_x_mm",
-                      "measured_y_mm",
-                      "measured_z_mm", "start_x_mm", "start_y_mm", "start_z_mm",
-                      "fitted_x_mm", "fitted_y_mm", "fitted_z_mm", "start_error_mm",
-                      "fitted_error_mm"])
-        for split, (rows, before, after) in named.items():
-            e0, e1 = errors_mm(before, rows), errors_mm(after, rows)
+        out.writerow(["split", "row", "pattern", "motion", "marker"]
+                     + [f"{w}_{a}_mm" for w in ("measured",) + STAGES for a in "xyz"]
+                     + [f"{w}_error_mm" for w in STAGES])
+        for split, (rows, stages) in named.items():
+            errors = {name: errors_mm(found, rows) for name, found in stages.items()}
             motion = motions(rows)
             for k in range(rows.n_rows):
                 for m in range(rows.positions.shape[1]):
-                    out.writerow([split, k + 1, rows.patterns[k], motion[k], m + 1,
-                                  *(f"{1e3 * v:.4f}" for v in rows.positions[k, m]),
-                                  *(f"{1e3 * v:.4f}" for v in before.positions[k, m]),
-                                  *(f"{1e3 * v:.4f}" for v in after.positions[k, m]),
-                                  f"{e0[k, m]:.4f}", f"{e1[k, m]:.4f}"])
+                    points = [rows.positions[k, m]] + [
+                        stages[w].positions[k, m] if w in stages else None for w in STAGES]
+                    out.writerow([split, k + 1, rows.patterns[k], motion[k], m + 1]
+                                 + [f"{1e3 * v:.4f}" if point is not None else ""
+                                    for point in points
+                                    for v in (point if point is not None else (0, 0, 0))]
+                                 + [f"{errors[w][k, m]:.4f}" if w in errors else ""
+                                    for w in STAGES])
 
 
 def write_patterns(path: Path, splits: dict) -> None:
-    """patterns.csv: per split and motion pattern, rows and RMSE / median before and
-    after [mm]."""
+    """patterns.csv: per split and motion pattern, rows and each stage's RMSE and
+    median [mm] (empty for a stage the calibration has not)."""
     with open(path, "w", newline="") as handle:
         out = csv.writer(handle)
-        out.writerow(["split", "pattern", "rows", "start_rmse_mm", "start_median_mm",
-                      "fitted_rmse_mm", "fitted_median_mm"])
+        out.writerow(["split", "pattern", "rows"] + [f"{w}_{q}" for w in STAGES
+                                                     for q in ("rmse_mm", "median_mm")])
         for split, record in splits.items():
-            for name, both in record["patterns"].items():
-                out.writerow([split, name, both["fitted"]["rows"],
-                              *(f"{both[w][q]:.4f}" if both[w][q] is not None else ""
-                                for w in ("start", "fitted") for q in ("rmse_mm",
-                                                                      "median_mm"))])
+            for name, stages in record["patterns"].items():
+                out.writerow([split, name, stages["fitted"]["rows"]]
+                             + [f"{stages[w][q]:.4f}" if w in stages
+                                and stages[w][q] is not None else ""
+                                for w in STAGES for q in ("rmse_mm", "median_mm")])
 
 
 def calibrated_document(calibration: Calibration, values: ModelValues) -> dict:
@@ -250,10 +258,14 @@ def toml_text(data: dict, header: str) -> str:
     return "\n".join(lines) + "\n"
 
 
-def plot_paths(path: Path, rows: Measurements, before: Prediction, after: Prediction,
+STYLES = {"start": "C1:", "frame": "C2--", "fitted": "C0-"}
+"""How each stage is drawn."""
+
+
+def plot_paths(path: Path, rows: Measurements, stages: dict[str, Prediction],
                title: str) -> None:
     """Measured and predicted marker paths (x-y, the tracker's frame, mm) per motion
-    pattern, the start's and the fit's."""
+    pattern (a pattern and its hold together), every stage's."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -264,9 +276,8 @@ def plot_paths(path: Path, rows: Measurements, before: Prediction, after: Predic
                                 squeeze=False)
     for ax, name in zip(axes.ravel(), names):
         keep = np.array([p.removesuffix(HOLD_SUFFIX) == name for p in rows.patterns])
-        for data, style, label in ((rows.positions, "k.-", "measured"),
-                                   (before.positions, "C1--", "start"),
-                                   (after.positions, "C0-", "fitted")):
+        for data, style, label in [(rows.positions, "k.-", "measured")] + [
+                (found.positions, STYLES[name], name) for name, found in stages.items()]:
             ax.plot(1e3 * data[keep, 0, 0], 1e3 * data[keep, 0, 1], style, ms=2, lw=1,
                     label=label)
         ax.set_title(name.removeprefix("rep1_"), fontsize=7)
@@ -282,17 +293,20 @@ def plot_paths(path: Path, rows: Measurements, before: Prediction, after: Predic
 
 
 def plot_patterns(path: Path, splits: dict) -> None:
-    """Per-pattern RMSE [mm] before and after, every split."""
+    """Per-pattern RMSE [mm] of every stage, every split."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    entries = [(split, name, both) for split, record in splits.items()
-               for name, both in record["patterns"].items()]
+    entries = [(split, name, stages) for split, record in splits.items()
+               for name, stages in record["patterns"].items()]
     figure, ax = plt.subplots(figsize=(max(6.0, 0.16 * len(entries)), 3.6))
     x = np.arange(len(entries))
-    for shift, which, colour in ((-0.2, "start", "C1"), (0.2, "fitted", "C0")):
-        ax.bar(x + shift, [b[which]["rmse_mm"] or 0.0 for _, _, b in entries], 0.4,
-               color=colour, label=which)
+    present = [w for w in STAGES if w in entries[0][2]]
+    width = 0.8 / len(present)
+    for k, which in enumerate(present):
+        ax.bar(x + (k - (len(present) - 1) / 2) * width,
+               [b[which]["rmse_mm"] or 0.0 for _, _, b in entries], width,
+               color=STYLES[which][:2], label=which)
     ax.set_xticks(x, [f"{s[0]}:{n.removeprefix('rep1_')}" for s, n, _ in entries],
                   rotation=90, fontsize=5)
     ax.set_ylabel("marker RMSE [mm]")

@@ -12,7 +12,7 @@ def run_calibrate(args: argparse.Namespace) -> int:
     """The command. Exit 0 when the fit ended by its tolerances, 1 when it stopped at its
     evaluation limit or a row did not solve at the fitted values."""
     from ..calibration.read import load_calibration
-    from ..calibration.report import FILES
+    from ..calibration.report import FILES, STAGES
     from ..calibration.run import run_calibration, write_calibration
     from ..output.files import ResultFolder
     from ..core.errors import BadInput
@@ -32,10 +32,11 @@ def run_calibrate(args: argparse.Namespace) -> int:
                   + (f" +- {error:.2g}" if error is not None else " (not identifiable)")
                   + (" (at a bound)" if parameter["at_bound"] else ""))
         for name, split in run.document["splits"].items():
-            a, b = split["start"], split["fitted"]
-            print(f"  {name}: {split['rows']} rows, marker RMSE {a['rmse_mm']:.2f} -> "
-                  f"{b['rmse_mm']:.2f} mm, median {a['median_mm']:.2f} -> "
-                  f"{b['median_mm']:.2f} mm")
+            stages = [w for w in STAGES if w in split]
+            print(f"  {name}: {split['rows']} rows, marker RMSE "
+                  + " -> ".join(f"{split[w]['rmse_mm']:.2f}" for w in stages)
+                  + " mm, median " + " -> ".join(f"{split[w]['median_mm']:.2f}" for w in stages)
+                  + f" mm ({', '.join(stages)})")
             rest = split["rest"]
             if rest["spread_rms_mm"] is not None:
                 print(f"  {name}: {rest['rows']} rows at rest (every command within 5 % of "
