@@ -313,21 +313,31 @@ def toml_entries(calibration) -> list[dict]:
     return tomllib.loads(text)["calibration"]["parameters"]
 
 
-def test_the_rest_spread_bounds_what_a_model_without_memory_can_reach():
-    """Rows at rest (every command within 5 % of the largest) measured 2 mm apart spread
-    1 mm RMS about their mean; a row that moves is left out; the fitted error there is
-    the prediction's."""
+def test_repeated_commands_bound_what_a_model_without_memory_can_reach():
+    """Two patterns command the same pose (within 1 % of the largest command) and the
+    marker is measured 2 mm apart: no model without memory gets below 1 mm RMS on them;
+    a row of the same pattern, or one commanded elsewhere, is no repeat; the fitted error
+    there is the prediction's."""
     from ancf_opt.calibration.predict import Prediction
-    from ancf_opt.calibration.report import rest_record
-    commands = np.array([[0.0, 0.0], [1e-5, 0.0], [1e-3, 0.0]])
-    positions = np.array([[[0.0, 0.0, 0.1]], [[0.002, 0.0, 0.1]], [[0.05, 0.0, 0.1]]])
-    rows = Measurements(commands, positions, ("a",) * 3, "rows")
-    predicted = np.array([[[0.001, 0.0, 0.1]], [[0.001, 0.0, 0.1]], [[0.05, 0.0, 0.1]]])
-    after = Prediction(predicted, None, np.ones(3, bool), np.zeros((3, 2)), 3, ())
-    record = rest_record(rows, after)
-    assert record["rows"] == 2
-    assert record["spread_rms_mm"] == pytest.approx(1.0, rel=1e-12)
+    from ancf_opt.calibration.report import repeats_record
+    commands = np.array([[0.0, 1e-3], [5e-6, 1e-3], [0.0, 1e-3], [1e-3, 0.0]])
+    positions = np.array([[[0.0, 0.0, 0.1]], [[0.002, 0.0, 0.1]], [[0.009, 0.0, 0.1]],
+                          [[0.05, 0.0, 0.1]]])
+    rows = Measurements(commands, positions, ("a", "b", "a_hold", "c"), "rows")
+    predicted = positions.copy()
+    predicted[:2, 0, 0] = 0.001
+    after = Prediction(predicted, None, np.ones(4, bool), np.zeros((4, 2)), 4, ())
+    record = repeats_record(Measurements(commands[:2], positions[:2], ("a", "b"), "rows"),
+                            Prediction(predicted[:2], None, np.ones(2, bool),
+                                       np.zeros((2, 2)), 2, ()))
+    assert record["pairs"] == 2
+    assert record["floor_rms_mm"] == pytest.approx(1.0, rel=1e-12)
     assert record["fitted_rmse_mm"] == pytest.approx(1.0, rel=1e-12)
+    # "a_hold" belongs to pattern a: its repeat is b's row, 7 mm away
+    record = repeats_record(rows, after)
+    assert record["pairs"] == 3
+    assert record["floor_rms_mm"] == pytest.approx(
+        1e3 * np.sqrt((0.002**2 + 0.002**2 + 0.007**2) / 3) / 2, rel=1e-12)
 
 
 def test_the_command_writes_a_complete_result_set(tmp_path, capsys):

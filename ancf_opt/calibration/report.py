@@ -59,24 +59,36 @@ def motions(rows: Measurements) -> tuple[str, ...]:
     return tuple(out)
 
 
-REST_FRACTION = 0.05
-"""A row is at rest when every command is within this fraction of the split's largest."""
+REPEAT_FRACTION = 0.01
+"""Two rows repeat a command when every command agrees within this fraction of the
+split's largest (0.1 mm of the FTDCR's 10 mm: about six encoder steps)."""
 
 
-def rest_record(rows: Measurements, after: Prediction) -> dict:
-    """The rows at rest (every command within REST_FRACTION of the largest): how far
-    their measured markers spread about their mean (RMS [mm]) beside the fit's RMSE
-    there. Any model without memory predicts one pose for them, so the spread bounds
-    from below what it can reach on them: what is left is the robot's history
-    (friction, hysteresis) or the tracker's noise."""
-    size = np.nanmax(np.abs(rows.commands), axis=1)
-    rest = size <= REST_FRACTION * np.nanmax(size)
-    if rest.sum() < 2:
-        return {"rows": int(rest.sum()), "spread_rms_mm": None, "fitted_rmse_mm": None}
-    measured = rows.positions[rest, 0]
-    spread = 1e3 * np.sqrt(np.mean(np.sum((measured - measured.mean(axis=0)) ** 2, axis=1)))
-    return {"rows": int(rest.sum()), "spread_rms_mm": float(spread),
-            "fitted_rmse_mm": summary(errors_mm(after, rows)[rest])["rmse_mm"]}
+def repeats_record(rows: Measurements, fitted: Prediction) -> dict:
+    """Rows of different motion patterns that repeat a command (:data:`REPEAT_FRACTION`),
+    each paired with its nearest such row: a model without memory predicts (nearly) one
+    pose for both, and for any one pose x, |x - a|^2 + |x - b|^2 >= |a - b|^2 / 2, so no
+    such model gets below ``floor_rms_mm`` = RMS(|a - b|) / 2 [mm] on them; beside it the
+    fit's RMSE on the same rows. A floor near the fit's error says what is left is the
+    robot's history (friction, hysteresis) or the tracker's noise, not a parameter."""
+    size = np.nanmax(np.abs(rows.commands))
+    base = [p.removesuffix(HOLD_SUFFIX) for p in rows.patterns]
+    commands = np.nan_to_num(rows.commands)
+    gaps, members = [], set()
+    for i in range(rows.n_rows):
+        apart = np.max(np.abs(commands - commands[i]), axis=1)
+        apart[[b == base[i] for b in base]] = np.inf
+        j = int(np.argmin(apart))
+        if apart[j] <= REPEAT_FRACTION * size:
+            gaps.append(np.linalg.norm(rows.positions[i, 0] - rows.positions[j, 0]))
+            members |= {i, j}
+    if not gaps:
+        return {"pairs": 0, "floor_rms_mm": None, "fitted_rmse_mm": None}
+    keep = np.zeros(rows.n_rows, dtype=bool)
+    keep[list(members)] = True
+    return {"pairs": len(gaps),
+            "floor_rms_mm": float(1e3 * np.sqrt(np.mean(np.square(gaps))) / 2),
+            "fitted_rmse_mm": summary(errors_mm(fitted, rows)[keep])["rmse_mm"]}
 
 
 STAGES = ("start", "frame", "fitted")
@@ -86,7 +98,7 @@ fitted (when a calibration fits the frame and more), and every parameter fitted.
 
 def split_record(rows: Measurements, stages: dict[str, Prediction]) -> dict:
     """Errors of one split with each stage's values (:data:`STAGES`, those given): in
-    all, at rest, per motion (out, back, hold) and per motion pattern."""
+    all, on repeated commands, per motion (out, back, hold) and per motion pattern."""
     errors = {name: errors_mm(found, rows) for name, found in stages.items()}
     motion = np.array(motions(rows))
 
@@ -97,7 +109,7 @@ def split_record(rows: Measurements, stages: dict[str, Prediction]) -> dict:
     return {"file": rows.source, "rows": rows.n_rows,
             "unsolved_rows": [k + 1 for k, _ in stages["fitted"].failures],
             **summaries(np.ones(rows.n_rows, dtype=bool)),
-            "rest": rest_record(rows, stages["fitted"]),
+            "repeats": repeats_record(rows, stages["fitted"]),
             "motions": {m: summaries(motion == m) for m in ("out", "back", "hold")},
             "patterns": {name: summaries(patterns == name)
                          for name in dict.fromkeys(rows.patterns)}}

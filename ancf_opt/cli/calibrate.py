@@ -37,12 +37,12 @@ def run_calibrate(args: argparse.Namespace) -> int:
                   + " -> ".join(f"{split[w]['rmse_mm']:.2f}" for w in stages)
                   + " mm, median " + " -> ".join(f"{split[w]['median_mm']:.2f}" for w in stages)
                   + f" mm ({', '.join(stages)})")
-            rest = split["rest"]
-            if rest["spread_rms_mm"] is not None:
-                print(f"  {name}: {rest['rows']} rows at rest (every command within 5 % of "
-                      f"the largest): their markers spread {rest['spread_rms_mm']:.2f} mm RMS "
-                      f"(a model without memory predicts one pose there; fitted "
-                      f"{rest['fitted_rmse_mm']:.2f} mm)")
+            repeats = split["repeats"]
+            if repeats["pairs"]:
+                print(f"  {name}: {repeats['pairs']} rows repeat another pattern's command "
+                      f"(within 1 %): no model without memory gets below "
+                      f"{repeats['floor_rms_mm']:.2f} mm RMS on them (fitted "
+                      f"{repeats['fitted_rmse_mm']:.2f} mm)")
         if run.document["unidentifiable"]:
             print("  not identifiable from these rows: "
                   + ", ".join(run.document["unidentifiable"]))
