@@ -366,3 +366,19 @@ def test_the_command_writes_a_complete_result_set(tmp_path, capsys):
     del document["splits"]
     with pytest.raises(jsonschema.ValidationError):
         validate_calibration(document)
+
+
+def test_the_shipped_calibration_follows_its_schema_and_its_scene_runs():
+    """results/ftdcr_v4_calibration/: calibration.json follows its schema, names every
+    parameter of the scene, and calibrated.toml is a scene that reads."""
+    import json
+    from pathlib import Path
+    from conftest import validate_calibration
+    folder = Path("results/ftdcr_v4_calibration")
+    document = json.loads((folder / "calibration.json").read_text())
+    validate_calibration(document)
+    calibration = load_calibration("problems/ftdcr_v4_calibration.toml")
+    assert [p["name"] for p in document["parameters"]] == [p.name for p in
+                                                           calibration.parameters]
+    scene = load_scene(folder / "calibrated.toml")
+    assert [m.name for m in scene.markers] == ["tip marker"]
