@@ -24,7 +24,7 @@ direction of the parameters the data cannot identify."""
 @dataclass(frozen=True)
 class FitSettings:
     """How the fit runs (the [calibration] keys of the same names: their defaults, ranges
-    and meanings are in :mod:`..scene.keys`, which the reader checks): ``loss``
+    and meanings are in :mod:`..scene.calibration_keys`, which the reader checks): ``loss``
     "linear" (least squares) or a robust loss of scipy's; ``max_evaluations`` of the
     residual (each solves every training row); ``tolerance`` scipy's ftol, xtol and
     gtol."""

@@ -1,5 +1,5 @@
 """Reading a calibration scene: a forward scene with a [calibration] table (keys in
-:mod:`..scene.keys`, CALIBRATION_KEYS); every error names its key."""
+:mod:`..scene.calibration_keys`); every error names its key."""
 from __future__ import annotations
 
 import copy

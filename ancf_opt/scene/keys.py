@@ -11,9 +11,7 @@ from __future__ import annotations
 
 import math
 import re
-from dataclasses import dataclass
 from functools import cache
-from typing import Any
 
 from ..element.cross_section import AVERAGE_SECOND_MOMENTS
 from ..element.elastic import ELASTIC_MODELS, ContinuumModel, StructuralModel
@@ -24,9 +22,9 @@ from ..core.options import POSITIVE, AT_LEAST_ONE, Range, accepted_text, option_
 from ..statics.settings import ForwardSettings
 from ..targets.shape import PARAMETERIZATIONS
 from ..inverse import InverseSettings
+from .calibration_keys import CALIBRATION_KEYS
+from .key import REQUIRED, Described, Key
 from .spec import ACTUATIONS, COORDINATE_NAMES, LOAD_FRAMES, LOAD_KINDS, LOAD_UNITS
-
-REQUIRED = "required"
 
 OBSTACLE_KIND_NAMES = tuple(OBSTACLE_KINDS)
 """The kinds of an [[obstacles]] entry."""
@@ -41,44 +39,6 @@ Before that rule it locked on coarse meshes above 0.4 (5.6e-2 L at 16 elements, 
 MAX_CABLE_ANGLE = 720.0
 """[deg] A cable's angle in the section: any place is within one turn; two allow
 routings written from -360 to 360."""
-
-
-class Described(str):
-    """A default that depends on other keys, given in words; the reader supplies it."""
-
-
-READ_AS = {"number": "number", "integer": "int", "string": "str", "bool": "bool",
-           "number or inf": "number or inf"}
-"""How the reader checks a key of each documented type (other types: by the reader)."""
-
-
-@dataclass(frozen=True)
-class Key:
-    """One scene key: ``name`` as written (``loads[].kind`` for arrays of tables), its
-    TOML type, unit, default (REQUIRED if it must be given, :class:`Described` if it
-    depends on other keys), what it accepts (a :class:`.options.Range` or a tuple of
-    choices, which the reader checks, or words for what the reader checks itself), its
-    meaning, and how the reader checks its type (``point``: 3 numbers within
-    MAX_COORDINATE; default from ``kind``)."""
-
-    name: str
-    kind: str
-    unit: str
-    default: Any
-    accepted: str | Range | tuple
-    meaning: str
-    read_as: str = ""
-
-    @property
-    def check(self) -> str:
-        """The reader's type check (:func:`.table.check_type`)."""
-        return self.read_as or READ_AS.get(self.kind, "any")
-
-    @property
-    def accepted_text(self) -> str:
-        if isinstance(self.accepted, tuple):
-            return ", ".join(str(a) for a in self.accepted)
-        return str(self.accepted)
 
 
 REQUIRED_BOUNDS = ("uniform", "scaled")
@@ -338,88 +298,6 @@ STUDY_KEYS: tuple[Key, ...] = (
 """The [study] table of a design study scene (docs/studies.md): swept keys, the
 required-actuation search, and one workspace grid (radius + angle, radius + polar +
 azimuth, or two of X, Y, Z)."""
-
-
-CALIBRATION_QUANTITIES = ("youngs_modulus", "motor_zero", "tendon_stiffness", "tendon_angle",
-                          "tendon_offset", "pretension", "disc_mass", "gravity",
-                          "tracker_translation", "tracker_rotation", "marker_offset")
-"""What a [[calibration.parameters]] entry fits (:mod:`ancf_opt.calibration.parameters`)."""
-
-CALIBRATION_KEYS: tuple[Key, ...] = (
-    Key("calibration.train", "string", "", REQUIRED, "a CSV file, relative to the scene file",
-        "the rows the fit sees: motor commands and measured marker positions"),
-    Key("calibration.validation", "string", "", "", "a CSV file, relative to the scene file",
-        "rows kept apart from the fit and only predicted (the same columns)"),
-    Key("calibration.commands", "string", "", "displacement", ("displacement", "tension"),
-        "what the command columns give: what each motor reeled in (the cables commanded by "
-        "length; each cable's displacement key is then its motor's zero, added to every "
-        "command) or each cable's tension"),
-    Key("calibration.command_columns", "string", "", "{cable}", "contains {cable}",
-        "the name of a cable's command column, {cable} standing for the cable's name"),
-    Key("calibration.command_unit", "string", "", "m", ("m", "mm", "N"),
-        "the unit of the command columns"),
-    Key("calibration.position_unit", "string", "", "m", ("m", "mm"),
-        "the unit of the measured positions"),
-    Key("calibration.pattern_column", "string", "", "", "a column of the CSV files",
-        "the motion pattern of each row (residuals are reported per pattern; a pattern's "
-        "rows are consecutive)"),
-    Key("calibration.ignore_columns", "list of strings", "", [], "columns of the CSV files",
-        "columns nothing reads (a timestamp); every other column must be named"),
-    Key("calibration.sigma", "number", "m", REQUIRED, Range(1e-9, 1.0),
-        "the measurement's standard deviation per position component (the weight of "
-        "every residual)"),
-    Key("calibration.loss", "string", "", "linear", ("linear", "soft_l1", "huber", "cauchy"),
-        "least squares (linear), or a robust loss of scipy's that weighs residuals beyond "
-        "sigma less (rows with outliers)"),
-    Key("calibration.max_evaluations", "integer", "", 40, Range(1, 10_000),
-        "residual evaluations the fit may take (each a forward solve of every training "
-        "row)"),
-    Key("calibration.tolerance", "number", "", 1e-8, Range(1e-15, 1e-2),
-        "scipy's ftol, xtol and gtol: the relative change of the cost, of the scaled "
-        "parameters and the scaled gradient that ends the fit"),
-    Key("calibration.train_stride", "integer", "", 1, Range(1, 10_000),
-        "fit every k-th training row only (faster; the others are still predicted and "
-        "reported)"),
-    Key("calibration.markers[].marker", "string", "", REQUIRED, "a [[markers]] name",
-        "the scene marker these columns measure"),
-    Key("calibration.markers[].columns", "list of strings", "", REQUIRED,
-        "three columns of the CSV files", "the marker's measured x, y, z (tracker frame)"),
-    Key("calibration.markers[].sigma", "number", "m", Described("calibration.sigma"),
-        "> 0", "this marker's standard deviation per component"),
-    Key("calibration.parameters[].kind", "string", "", REQUIRED, CALIBRATION_QUANTITIES,
-        "what to fit: Young's modulus over a stretch, each listed motor's zero (length "
-        "commands) or pretension (tension commands), tendon's EA, angle in the section or "
-        "offset from the centre line, each listed disc's mass, the gravity vector (per "
-        "structure axis; the scene needs a gravity load), the tracker frame's "
-        "origin or rotation (angles about x, y, z: R = Rz Ry Rx, "
-        "a robot point x measured at R x + t), a marker's offset in its section frame"),
-    Key("calibration.parameters[].between", "list of numbers", "m", Described("the whole robot"),
-        "[start, end] within [0, length], at nodes", "youngs_modulus: the stretch of "
-        "elements it sets"),
-    Key("calibration.parameters[].cables", "list of strings", "", Described(REQUIRED + " for "
-        "the tendon kinds"), "cable names",
-        "motor_zero, pretension, tendon_stiffness, tendon_angle, tendon_offset: one parameter "
-        "per cable (or one for all: shared)"),
-    Key("calibration.parameters[].discs", "list of integers", "", Described("every disc"),
-        "disc numbers 1..n_discs, each once", "disc_mass: one parameter per listed disc (or "
-        "one for all: shared)"),
-    Key("calibration.parameters[].shared", "bool", "", False, "true, false",
-        "one value for all the listed cables, discs or axes instead of one each"),
-    Key("calibration.parameters[].axes", "list of strings", "", ["x", "y", "z"],
-        "x, y, z, each once", "gravity, tracker_translation, tracker_rotation, marker_offset: "
-        "one parameter per axis (marker offsets: t, n2, n3 as x, y, z)"),
-    Key("calibration.parameters[].marker", "string", "", Described(REQUIRED + " for "
-        "marker_offset"), "a [[markers]] name", "marker_offset: whose offset"),
-    Key("calibration.parameters[].bounds", "list of numbers", "the kind's", REQUIRED,
-        "[lower, upper], finite, lower < upper, the start inside",
-        "the range each of its parameters is kept in"),
-    Key("calibration.parameters[].prior", "list of numbers", "the kind's", Described("none"),
-        "[mean, sigma], sigma > 0", "a Gaussian prior: adds the residual (value - mean) / "
-        "sigma"),
-    Key("calibration.parameters[].start", "number", "the kind's", Described("the scene's value"),
-        "inside the bounds", "where the fit starts"),
-)
-"""The [calibration] table of a calibration scene (docs/calibration.md)."""
 
 
 @cache
