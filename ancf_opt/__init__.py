@@ -25,7 +25,9 @@ _EXPORTS = {
     "equilibrium_stability": "contact.stability", "TargetShape": "targets.shape",
     "TipTarget": "targets.shape", "target_shape": "targets.shape", "parse_scene": "scene",
     "LengthCommand": "statics.length_control", "LengthSolve": "statics.length_control",
-    "solve_by_length": "statics.length_control", "SecondStart": "inverse"}
+    "solve_by_length": "statics.length_control", "SecondStart": "inverse",
+    "Marker": "model.markers", "marker_point": "model.markers",
+    "marker_positions": "model.markers"}
 
 __all__ = sorted(_EXPORTS) + ["__version__"]
 

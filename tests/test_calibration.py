@@ -76,9 +76,9 @@ def test_the_calibrated_scene_runs_and_reproduces_the_fit(synthetic, tmp_path):
 def test_parameter_derivatives_equal_central_differences(tmp_path, by_length):
     """Every kind of parameter (a tendon's angle and offset by AD through the cable
     pieces' geometry; a disc's mass under sideways gravity and the gravity vector; a
-    pretension of tension commands), with the motors commanded by length (some cables taut, some slack) and by
-    tension: the exact derivatives equal central differences to 1e-6
-    of the largest column (steps of 1e-6 of each parameter's bounds)."""
+    pretension of tension commands), with the motors commanded by length (some cables
+    taut, some slack) and by tension: the exact derivatives equal central differences to
+    1e-6 of the largest column (steps of 1e-6 of each parameter's bounds)."""
     parameters = PARAMETERS[:2] + [
         {"kind": "motor_zero", "cables": ["c0", "c3", "c4"], "bounds": [-0.002, 0.002]},
         {"kind": "tendon_stiffness", "cables": ["c0", "c3"], "bounds": [100.0, 5000.0]},

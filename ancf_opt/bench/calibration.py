@@ -89,9 +89,10 @@ def run_calibration_benchmark(scene_path: str, folder: ResultFolder, repeats: in
     fit = run.fit
     starts = [p["start"] for p in run.document["parameters"]]
     recovered = [{"parameter": p.name, "unit": p.unit, "true": TRUE[p.name],
-                  "start": float(s), "fitted": float(v), "standard_error": float(e), "within_3_sigma": bool(abs(v - TRUE[p.name])
-                                                         <= 3 * e)} for p, s, v, e in zip(fit.parameters, starts, fit.values,
-                                                 fit.standard_errors)]
+                  "start": float(s), "fitted": float(v), "standard_error": float(e),
+                  "within_3_sigma": bool(abs(v - TRUE[p.name]) <= 3 * e)}
+                 for p, s, v, e in zip(fit.parameters, starts, fit.values,
+                                       fit.standard_errors)]
     synthetic = {"noise_m": NOISE, "parameters": recovered, "evaluations": fit.evaluations,
                  "jacobian_evaluations": fit.jacobian_evaluations,
                  "forward_solves": fit.forward_solves, "wall_time_s": fit.wall_time_s,

@@ -16,8 +16,9 @@ with g the cables' length gaps. Young's modulus enters R linearly (every stiffne
 rod is E times geometry, at fixed nu), so dR/dE of a stretch is that stretch's elastic
 force over E, taken as the residual of a model with E doubled there minus the model's
 (exact: linear); a disc's mass likewise (its weight). A pretension and the gravity
-vector are loads: K s = dQ_ext/du. The motor's zero and the tendon's EA enter g alone. A marker's position
-and the tracker's frame act after the equilibrium: y = R(w) x(e, offset) + t, with
+vector are loads: K s = dQ_ext/du. The motor's zero and the tendon's EA enter g alone; a
+tendon's angle and offset enter both (:mod:`.cable_geometry`). A marker's position and
+the tracker's frame act after the equilibrium: y = R(w) x(e, offset) + t, with
 R = Rz(w_z) Ry(w_y) Rx(w_x) about the structure axes."""
 from __future__ import annotations
 
