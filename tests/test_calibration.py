@@ -259,6 +259,7 @@ def test_two_workers_give_the_one_workers_answer(tmp_path):
     assert found.forward_solves == expected.forward_solves
 
 
+@pytest.mark.slow   # a second fit (15 s): in the full set
 def test_a_tracker_turned_about_the_robot_axis_gives_the_same_robot(synthetic, tmp_path):
     """The training rows measured by a tracker turned 30 deg about the robot's axis
     (structure Z): the fit finds the same robot (every mechanical parameter as in the
