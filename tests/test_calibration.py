@@ -179,6 +179,11 @@ BAD = [
      r"calibration\.parameters\[6\]\.discs: disc numbers 1\.\.10, each once"),
     (lambda d: d["calibration"]["markers"][0].update(sigma=-1.0),
      r"calibration\.markers\[0\]\.sigma: must be > 0 m"),
+    (lambda d: d["calibration"]["markers"].append(dict(d["calibration"]["markers"][0])),
+     r"calibration\.markers\[1\]\.marker: 'tip' is measured by another entry too"),
+    (lambda d: d["calibration"]["parameters"].append(dict(d["calibration"]["parameters"][3])),
+     r"calibration\.parameters\[6\]: tracker_translation\.x is also fitted by "
+     r"calibration\.parameters\[3\]"),
 ]
 
 
