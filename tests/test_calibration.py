@@ -388,3 +388,14 @@ def test_the_shipped_calibration_follows_its_schema_and_its_scene_runs():
                                                            calibration.parameters]
     scene = load_scene(folder / "calibrated.toml")
     assert [m.name for m in scene.markers] == ["tip marker"]
+
+
+def test_the_toml_writer_round_trips_a_scene():
+    """toml_text: what tomllib reads back is the document written, strings with quotes,
+    backslashes and newlines, nested tables and arrays of tables included."""
+    import tomllib
+    data = {"name": "a", "description": 'two "lines"\nwith a \\ and \t',
+            "material": {"youngs_modulus": [1.5e9, 2.0e9], "poissons_ratio": 0.3},
+            "boundary": {"clamp": [1], "fix": [{"node": 2, "coordinates": ["r_y"]}]},
+            "cables": [{"name": "c", "stiffness": float("inf"), "scaled": False}]}
+    assert tomllib.loads(toml_text(data, "header\nline two")) == data

@@ -201,6 +201,10 @@ def _parameters(t: Table, i: int, scene: Scene, cables: list[str], markers: list
                 not np.isfinite(scene.cables[cables.index(n)].stiffness) for n in listed):
             raise SceneError(f"{key}.cables: a tendon's EA can be fitted only where the scene "
                              f"gives one (cables[].stiffness)")
+        if kind == "tendon_offset" and any(
+                scene.cables[cables.index(n)].cable.offset == 0.0 for n in listed):
+            raise SceneError(f"{key}.cables: a cable on the centre line (offset 0) has no "
+                             f"radius to scale; fit its offset from a start off the axis")
         groups = [(f"{kind}[{name}]", (cables.index(name),)) for name in listed]
         if shared:
             groups = [(f"{kind}[{', '.join(listed)}]", tuple(cables.index(n) for n in listed))]
