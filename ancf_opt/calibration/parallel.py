@@ -5,6 +5,7 @@ from the straight robot, so the answer does not depend on the number of workers.
 from __future__ import annotations
 
 import multiprocessing
+import signal
 from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
@@ -18,6 +19,9 @@ _WORKER: dict[str, Predictor] = {}
 
 
 def _start(scene: Scene, parameters: tuple[Parameter, ...], by_length: bool) -> None:
+    # Ctrl-C is the command's to handle (it keeps the previous result set and ends the
+    # pool); a worker that took it too would print its own traceback.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     _WORKER["predictor"] = Predictor(scene, parameters, by_length)
 
 
