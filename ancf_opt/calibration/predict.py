@@ -287,7 +287,8 @@ class Predictor:
         dp_dt = derivatives.sensitivity
         p, u = forward.free_coordinates, forward.loads
         e = forward.nodal_coordinates
-        dl_dp = -model.load_matrix(e)[:, slots].T
+        load_matrix = model.load_matrix(e)
+        dl_dp = -load_matrix[:, slots].T
         tension = u[slots]
         stiffness = values.tendon_stiffness[taut]
         free_length = built.rest_lengths[taut] - (commands[taut] + values.motor_zero[taut])
@@ -304,10 +305,10 @@ class Predictor:
                 probe, step = probes[j]
                 s = -derivatives.factorization.solve((probe.residual(p, u) - residual) / step)
             elif parameter.field in ("pretension", "gravity"):
-                slots = (self.slots if parameter.field == "pretension"
-                         else np.arange(self.gravity_slots.start, self.gravity_slots.stop))
+                columns = (self.slots if parameter.field == "pretension"
+                           else np.arange(self.gravity_slots.start, self.gravity_slots.stop))
                 s = derivatives.factorization.solve(
-                    model.load_matrix(e)[:, slots[list(parameter.index)]].sum(axis=1))
+                    load_matrix[:, columns[list(parameter.index)]].sum(axis=1))
             elif parameter.field in ("tendon_angle", "tendon_offset"):
                 column = 0 if parameter.field == "tendon_angle" else 1
                 d_residual = np.zeros(e.size)
