@@ -11,6 +11,7 @@ import numpy as np
 
 from .. import __version__
 from ..contact import ContactSolver, ContactState, contact_of
+from ..friction import FrictionStep, FrictionSteps
 from ..statics.forward import ForwardResult, ForwardSolver
 from ..statics.length_control import LengthCommand, LengthSolve, played_by_length, solve_by_length
 from ..model.beam import BeamModel
@@ -49,8 +50,14 @@ def run_scene(scene: Scene, progress=None) -> SceneRun:
     build_time = time.perf_counter() - start
     records, shapes, contacts = [], [], []
     previous: ForwardResult | None = None
-    for case in load_cases(scene):
-        result, control = _solve_case(solver, scene, case, previous)
+    cases = load_cases(scene)
+    path = _friction_path(solver, scene, cases)
+    for case in cases:
+        friction = None
+        if path is None:
+            result, control = _solve_case(solver, scene, case, previous)
+        else:
+            (result, friction), control = path.step(case, previous), None
         strain_range = None
         if result.converged:
             previous = result
@@ -58,7 +65,8 @@ def run_scene(scene: Scene, progress=None) -> SceneRun:
                            result.nodal_coordinates))
             contacts.append(contact_of(result))
             strain_range = outer_surface_axial_strain(model, result.nodal_coordinates).range
-        records.append(case_record(case, result, strain_range, model, control, scene.markers))
+        records.append(case_record(case, result, strain_range, model, control, scene.markers,
+                                   friction))
         if progress is not None:
             progress(case.name, result)
     document = {
@@ -86,12 +94,8 @@ def _solve_case(solver: ForwardSolver | ContactSolver, scene: Scene, case: LoadC
     solve that did not settle makes the case not converged, with its reason."""
     if not case.by_length.any():
         return solver.solve(case.loads, initial=previous), None
-    model = solver.model
-    rest = model.cable_lengths(model.reference_coordinates)
-    commands = tuple(LengthCommand(k, float(rest[k]), float(case.displacements[j]),
-                                   spec.stiffness)
-                     for j, (k, spec) in enumerate(scene.loaded_cables) if case.by_length[j])
-    control = solve_by_length(solver, case.loads, commands, initial=previous)
+    control = solve_by_length(solver, case.loads, _length_commands(scene, solver.model, case),
+                              initial=previous)
     result = control.forward
     if not control.converged:
         return dataclasses.replace(result, converged=False, status=control.status), control
@@ -99,6 +103,47 @@ def _solve_case(solver: ForwardSolver | ContactSolver, scene: Scene, case: LoadC
     return dataclasses.replace(result, status=(
         f"{result.status}; cable lengths met in {control.iterations} tension iterations"
         + (f", {slack} slack" if slack else ""))), control
+
+
+def _length_commands(scene: Scene, model: BeamModel, case: LoadCase
+                     ) -> tuple[LengthCommand, ...]:
+    rest = model.cable_lengths(model.reference_coordinates)
+    return tuple(LengthCommand(k, float(rest[k]), float(case.displacements[j]),
+                               spec.stiffness)
+                 for j, (k, spec) in enumerate(scene.loaded_cables) if case.by_length[j])
+
+
+class _FrictionPath:
+    """A scene's cases walked in order by :class:`.friction.FrictionSteps`, each from the
+    stick/slip state the last converged one left (a failed case leaves it as it was)."""
+
+    def __init__(self, solver: ForwardSolver, scene: Scene, cases: list[LoadCase]):
+        self.scene = scene
+        stiffness = np.array([spec.stiffness for spec in scene.cables])
+        self.steps = FrictionSteps(solver, _length_commands(scene, solver.model, cases[0]),
+                                   stiffness)
+        self.states = None
+
+    def step(self, case: LoadCase, previous: ForwardResult | None
+             ) -> tuple[ForwardResult, FrictionStep]:
+        step = self.steps.solve(case.loads, self.states, previous,
+                                _length_commands(self.scene, self.steps.solver.model, case))
+        result = step.forward
+        if not step.converged:
+            return dataclasses.replace(result, converged=False, status=step.status), step
+        self.states = step.states
+        return dataclasses.replace(
+            result, newton_iterations=step.newton_iterations, solve_time_s=step.solve_time_s,
+            status=(f"{result.status}; friction settled in {step.iterations} iterations "
+                    f"({step.forward_solves} forward solves), {step.state_changes} hole "
+                    f"state changes")), step
+
+
+def _friction_path(solver, scene: Scene, cases: list[LoadCase]) -> _FrictionPath | None:
+    """The path of a scene with friction at some cable's guides, else None."""
+    if not cases or not any(spec.cable.friction > 0 for spec in scene.cables):
+        return None
+    return _FrictionPath(solver, scene, cases)
 
 
 LOAD_UNITS = {"force": "N", "moment": "N m", "gravity": "m/s^2"}

@@ -15,13 +15,13 @@ from ..element.rotation import MOMENT_FRAMES, MomentFrame, angular_velocity, \
     velocity_transformation_function
 from .base import Batch, Block, ConstantBlock, ElementPoint, Load, Mesh, NotPlanar, \
     TermFunctions, batch_blocks
-from .cable import CableLoad
+from .cable import CableLoad, PieceTensions
 from .force import PointForce
 from .gravity import Gravity, gravity_generalized_forces
 from .moment import Moment, SectionMoment
 from .section_force import SectionForce
 
-__all__ = ["Batch", "Block", "CableLoad", "ConstantBlock", "ElementPoint", "Gravity", "Load", "MOMENT_FRAMES",
+__all__ = ["Batch", "Block", "CableLoad", "PieceTensions", "ConstantBlock", "ElementPoint", "Gravity", "Load", "MOMENT_FRAMES",
            "Mesh", "Moment", "MomentFrame", "NotPlanar", "PointForce", "SectionForce",
            "SectionMoment",
            "TermFunctions", "angular_velocity", "batch_blocks", "gravity_generalized_forces",

@@ -46,7 +46,9 @@ class Cable:
     offset [m]: rho at the base; offset_end [m]: rho at the termination (None: = offset);
     angle [rad]: theta at the base from body y towards body z; twist [rad/m]: d theta/ds;
     termination [m]: arc position of the termination (a node); guides: ``"channel"`` or
-    the arc positions [m] of the guides in (0, termination], the last at the termination.
+    the arc positions [m] of the guides in (0, termination], the last at the termination;
+    friction [-]: the Coulomb coefficient mu between the cable and its guides (0:
+    frictionless; :mod:`ancf_opt.friction`).
     """
 
     offset: float
@@ -56,6 +58,7 @@ class Cable:
     offset_end: float | None = None
     guides: str | tuple[float, ...] = "channel"
     name: str = "cable"
+    friction: float = 0.0
 
     @property
     def route(self) -> tuple:
@@ -69,6 +72,9 @@ class Cable:
         for name in ("offset", "termination", "angle", "twist"):
             if not math.isfinite(getattr(self, name)):
                 raise ValueError(f"cable {self.name}: {name} must be finite")
+        if not (math.isfinite(self.friction) and self.friction >= 0):
+            raise ValueError(f"cable {self.name}: friction must be a finite coefficient >= 0, "
+                             f"got {self.friction!r}")
         if not self.termination > 0:
             raise ValueError(f"cable {self.name}: termination must lie beyond the base")
         if self.offset_end is not None and not math.isfinite(self.offset_end):

@@ -10,6 +10,7 @@ from ..element.kinematics import COORDINATES_PER_NODE
 from ..statics.forward import ForwardResult
 from ..inverse import InverseResult
 from ..statics.length_control import LengthSolve
+from ..friction import FrictionStep
 from ..model.beam import BeamModel
 from ..model.markers import Marker, marker_positions
 from ..scene import LoadCase
@@ -17,7 +18,7 @@ from ..contact.stability import equilibrium_stability
 from ..model.strain import cross_section_deformation
 from ..targets.shape import TargetShape
 
-SCHEMA_VERSION = 13
+SCHEMA_VERSION = 14
 
 
 def tip_frame(e: np.ndarray) -> dict[str, list[float]]:
@@ -40,13 +41,27 @@ def markers_record(model: BeamModel, e: np.ndarray, markers: tuple[Marker, ...],
     return {m.name: (p.tolist() if converged else None) for m, p in zip(markers, positions)}
 
 
+def friction_record(step: FrictionStep | None) -> dict | None:
+    """A friction step's cables: tensions along each (proximal to distal), the hole
+    states and wrap angles; None without friction."""
+    if step is None:
+        return None
+    return {"iterations": step.iterations, "state_changes": step.state_changes,
+            "cables": [{"cable": c.cable + 1, "name": c.name,
+                        "tensions_N": c.tensions.tolist(),
+                        "holes": list(c.states),
+                        "wraps_deg": np.degrees(c.wraps).tolist(),
+                        "unstretched_m": c.unstretched.tolist()} for c in step.chains]}
+
+
 def case_record(case: LoadCase, result: ForwardResult,
                 strain_range: tuple[float, float] | None, model: BeamModel,
-                control: LengthSolve | None = None, markers: tuple[Marker, ...] = ()) -> dict:
+                control: LengthSolve | None = None, markers: tuple[Marker, ...] = (),
+                friction: FrictionStep | None = None) -> dict:
     """The result schema of one load case (see docs/results.md); strain_range is the
     outer-surface axial strain (min, max) [-] of a converged case, else None; control the
     length-control solve of a case with cables commanded by length; the scene's
-    markers."""
+    markers; ``friction`` the step of a scene with friction at its guides."""
     frame = tip_frame(result.nodal_coordinates)
     by_length = case.by_length
     return {
@@ -58,7 +73,9 @@ def case_record(case: LoadCase, result: ForwardResult,
                              zip(case.displacements, by_length)] if case.displacements
                             is not None else [None] * len(by_length),
         "slack_cables": ([int(k) + 1 for k in np.flatnonzero(by_length)[control.slack]]
-                         if control is not None and control.converged else []),
+                         if control is not None and control.converged else
+                         [c.cable + 1 for c in friction.chains if c.slack]
+                         if friction is not None else []),
         "length_control": None if control is None else {
             "iterations": control.iterations,
             "active_set_changes": control.active_set_changes,
@@ -78,6 +95,7 @@ def case_record(case: LoadCase, result: ForwardResult,
         "tip_position": frame["position"],
         "tip_frame": {k: v for k, v in frame.items() if k != "position"},
         "markers": markers_record(model, result.nodal_coordinates, markers, result.converged),
+        "friction": friction_record(friction) if result.converged else None,
         "outer_surface_axial_strain": (None if strain_range is None else
                                        {"min": strain_range[0], "max": strain_range[1]}),
         "nodal_coordinates": result.nodal_coordinates.tolist(),

@@ -88,6 +88,18 @@ PATH_CASES = 3
 """Converged cases from which a forward scene is a path worth an animation."""
 
 
+def _friction(scene, run, path):
+    from .friction_plots import plot_friction_path
+    plot_friction_path(_converged_cases(run),
+                       run.model.tip_position(run.model.reference_coordinates), path,
+                       f"{scene.name}: tendon friction along the cases ({_what(scene)})")
+
+
+def _has_friction(scene, run) -> bool:
+    return any(r["friction"] is not None for r in _converged_cases(run)) and \
+        any(spec.cable.friction > 0 for spec in scene.cables)
+
+
 def _strain(scene, run, path):
     from .plots import plot_axial_strain
     plot_axial_strain(run.model, run.shapes, path,
@@ -184,6 +196,7 @@ FORWARD_OUTPUTS = (
            lambda s, run: bool(run.shapes) and not run.model.elastic.rigid_section),
     Output("target.png", _targets, lambda s, run: bool(run.targets)),
     Output("trajectory.gif", _forward_path, lambda s, run: len(run.shapes) >= PATH_CASES),
+    Output("friction.png", _friction, _has_friction),
 )
 """The outputs of a forward or target-shape scene."""
 

@@ -128,10 +128,11 @@ def read_cable(t: Table, index: int, nodes: np.ndarray,
                          f"{max_tension:g} N")
     scaled = t.get("scaled")
     in_bore = t.get("in_bore")
+    friction = t.get("friction")
     t.finish()
     try:
         cable = Cable(offset=offset, termination=termination, angle=angle, twist=twist,
-                      offset_end=offset_end, guides=guides, name=name)
+                      offset_end=offset_end, guides=guides, name=name, friction=friction)
     except ValueError as err:
         raise SceneError(f"{key}: {err}") from None
     if raw_guides == "discs":

@@ -11,6 +11,7 @@ from ..element.cross_section import average_second_moment
 from ..statics.forward import ForwardSolver
 from ..element.kinematics import COORDINATES_PER_NODE, straight_nodal_coordinates
 from ..inverse import Actuation, CableActuation, InverseProblem
+from ..loads.cable import PieceTensions, piece_count
 from ..loads import (CableLoad, Gravity, Load, Moment, PointForce, SectionForce, SectionMoment,
                      unit_direction)
 from ..loads.routing import locate
@@ -96,7 +97,8 @@ components of r_y (7 of 12 per node stay free)."""
 
 def build_model(scene: Scene, extra_loads: tuple[Load, ...] = ()) -> BeamModel:
     """The BeamModel of a scene: straight reference along the body x axis, clamped; the
-    scene's loads, then its cables, then ``extra_loads``. A planar scene (``mesh.planar``, by default
+    scene's loads, then its cables, then ``extra_loads``, then the piece tensions of its cables
+    with friction. A planar scene (``mesh.planar``, by default
     detected by :func:`is_planar`) keeps only the in-plane coordinates free."""
     n = scene.n_elements
     rotation = np.array(scene.base_rotation)
@@ -127,9 +129,17 @@ def build_model(scene: Scene, extra_loads: tuple[Load, ...] = ()) -> BeamModel:
     # every base rotation (dofs.FreeMap). A slope the scene fixes itself stays fixed.
     slopes_fixed = {node for node, name in scene.fixed_coordinates if name == "r_x"}
     stretched = tuple(node - 1 for node in scene.clamped_nodes if node not in slopes_fixed)
-    return BeamModel(e0, props, scene.elastic, fixed, loads + list(extra_loads),
+    return BeamModel(e0, props, scene.elastic, fixed,
+                     loads + list(extra_loads) + piece_tensions(scene),
                      densities=np.full(n, scene.material.density), compile=scene.compile,
                      stretched_nodes=stretched)
+
+
+def piece_tensions(scene: Scene) -> list[PieceTensions]:
+    """The piece tensions of the cables with friction, last in u (loads.cable)."""
+    lengths = np.array(scene.element_lengths)
+    return [PieceTensions(spec.cable, piece_count(spec.cable, lengths))
+            for spec in scene.cables if spec.cable.friction > 0]
 
 
 def _load(spec: LoadSpec, scene: Scene) -> Load:
@@ -206,6 +216,7 @@ def load_cases(scene: Scene) -> list[LoadCase]:
     unit_values = {"1": 1.0, "EI/L": ei / scene.length, "pi*EI/L": math.pi * ei / scene.length,
                    "EI/L^2": ei / scene.length**2, "EI_ave/L": ei_ave / scene.length,
                    "pi*EI_ave/L": math.pi * ei_ave / scene.length}
+    differences = sum(p.n_parameters for p in piece_tensions(scene))
     cases = []
     for value in scene.cases.values:
         vectors = [_structure_direction(spec.direction, spec.frame, scene)
@@ -220,7 +231,7 @@ def load_cases(scene: Scene) -> list[LoadCase]:
                                       c.displacement * k for c, k in zip(forward_cables, scale)])
         cases.append(LoadCase(f"{scene.cases.parameter}={value:g}", scene.cases.parameter,
                               value, np.array(vectors).reshape(-1, 3), np.array(tensions),
-                              displacements))
+                              displacements, differences))
     return cases
 
 

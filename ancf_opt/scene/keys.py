@@ -148,6 +148,10 @@ SCENE_KEYS: tuple[Key, ...] = (
         "taut at that length or slack at zero tension"),
     Key("cables[].stiffness", "number or inf", "N", Described("inf (inextensible)"), "> 0",
         "EA of the tendon: a commanded cable stretches by T l / EA"),
+    Key("cables[].friction", "number", "-", 0.0, Range(0.0, 2.0),
+        "Coulomb coefficient mu between the cable and its guides: the capstan law "
+        "T_proximal = T_distal exp(+-mu theta) where it slides, the friction cone where it "
+        "sticks, with the history of the cases walked in order (docs/friction.md)"),
     Key("cables[].max_tension", "number", "N",
         Described(REQUIRED + " when the cables actuate, else inf"), "(0, 1e12]",
         "tension limit: the inverse keeps 0 <= T <= max_tension (pull-only)"),

@@ -140,9 +140,21 @@ def parse_scene(data: dict, name: str = "scene", source: str = "") -> Scene:
                          "body y is not a structure axis, or there are [[obstacles]] (solved "
                          "in 3D); use planar = \"auto\"")
     _check_load_sizes(scene)
+    _check_friction(scene)
     for slip in unit_slips(scene):
         warnings.warn(slip, UserWarning, stacklevel=2)
     return scene
+
+
+def _check_friction(scene: Scene) -> None:
+    """Friction at the guides is for forward scenes without obstacles (for now)."""
+    for k, spec in enumerate(scene.cables):
+        if spec.cable.friction > 0 and scene.obstacles:
+            raise SceneError(f"cables[{k}].friction: friction with obstacles is not supported "
+                             f"yet; set it to 0 or remove the [[obstacles]]")
+        if spec.cable.friction > 0 and scene.inverse is not None:
+            raise SceneError(f"cables[{k}].friction: the inverse with friction is not in "
+                             f"scenes yet (issue 37); set it to 0 for an inverse scene")
 
 
 def _check_load_sizes(scene: Scene) -> None:

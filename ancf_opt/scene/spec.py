@@ -195,6 +195,9 @@ class LoadCase:
     """(n_cables,) [m] what each cable's motor reels in, NaN for a cable commanded by
     tension (its tension is then in ``tensions``; a commanded cable's entry there is 0,
     the start of its solve); None when no cable is commanded by length."""
+    piece_differences: int = 0
+    """Entries of u after the tensions: the piece tension differences d_j of the cables
+    with friction (zero here: the friction step finds them)."""
 
     @property
     def by_length(self) -> np.ndarray:
@@ -205,5 +208,7 @@ class LoadCase:
 
     @property
     def loads(self) -> np.ndarray:
-        """The model's load vector u: the vectors, then the tensions."""
-        return np.concatenate([self.vectors.ravel(), self.tensions])
+        """The model's load vector u: the vectors, the tensions, the piece tension
+        differences (zeros)."""
+        return np.concatenate([self.vectors.ravel(), self.tensions,
+                               np.zeros(self.piece_differences)])

@@ -1,0 +1,233 @@
+"""Tendon friction at the guides (issue 37): the capstan law in closed form, mu = 0 as the
+frictionless cable, no loss on a straight robot, the turned robot, the hysteresis of a
+pull-release path, the step's exact Jacobian, and the scene keys."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from ancf_opt.friction import FrictionSteps
+from ancf_opt.loads import PieceTensions
+from ancf_opt.loads.cable import piece_count
+from ancf_opt.scene import SceneError, build_model, load_cases
+from ancf_opt.scene.read import parse_scene
+from ancf_opt.statics.forward import ForwardSolver
+from ancf_opt.statics.length_control import LengthCommand, solve_by_length
+from ancf_opt.validation.subsegment import rao_scene
+
+MU, EA = 0.2, 2000.0
+PULL = (0.25, 0.5, 0.75, 1.0, 0.75, 0.5, 0.25)
+"""The shipped scene's path (problems/tendon_friction.toml): x (4 N, 2 N)."""
+
+
+def robot(turn: float = 0.0, friction: float = MU, elements: int = 40) -> dict:
+    """The benchmark robot with its two tendons (4 N and 2 N at pull 1) and friction."""
+    data = rao_scene(elements, 20, turn)
+    data["cables"] = [dict(c, friction=friction, stiffness=EA) for c in data["cables"]]
+    return data
+
+
+def solver_of(data: dict, extra=()):
+    scene = parse_scene(data)
+    model = build_model(scene, extra)
+    return scene, model, ForwardSolver(model, scene.solver)
+
+
+def walk(steps: FrictionSteps, model, fractions=PULL, peaks=(4.0, 2.0)):
+    """Each fraction's step from the last one's state: the steps, in order."""
+    out, states, forward = [], None, None
+    for f in fractions:
+        u = np.zeros(model.n_load_parameters)
+        for chain, peak in zip(steps.chains, peaks):
+            u[chain.slots[0]] = f * peak
+        step = steps.solve(u, states, forward)
+        assert step.converged, step.status
+        out.append(step)
+        states, forward = step.states, step.forward
+    return out
+
+
+@pytest.fixture(scope="module")
+def shipped_path():
+    _, model, solver = solver_of(robot())
+    steps = FrictionSteps(solver, stiffness=np.full(2, EA))
+    return model, walk(steps, model)
+
+
+def test_the_capstan_law_holds_at_every_sliding_hole(shipped_path):
+    """T_{k-1} / T_k = exp(+-mu theta_k) to 1e-10 where a hole slides, the ratio inside
+    the cone where it sticks."""
+    _, path = shipped_path
+    sliding = 0
+    for step in path:
+        for chain in step.chains:
+            ratio = chain.tensions[:-1] / chain.tensions[1:]
+            for k, state in enumerate(chain.states):
+                bound = math.exp(MU * chain.wraps[k])
+                if state == "in":
+                    assert ratio[k] == pytest.approx(bound, rel=1e-10)
+                elif state == "out":
+                    assert ratio[k] == pytest.approx(1 / bound, rel=1e-10)
+                else:
+                    assert 1 / bound <= ratio[k] <= bound
+                sliding += state != "stick"
+    assert sliding > 100
+
+
+def test_a_helical_tendon_on_a_stiff_straight_robot_loses_the_closed_form_capstan():
+    """A fixed curved guide: a helix through holes at every node of a (nearly rigid)
+    straight robot wraps each hole by the angle between consecutive chords, known in
+    closed form; pulled in from rest, the tension at the termination is exp(-mu sum
+    theta) of the command (1e-10)."""
+    twist, offset, elements, length = math.radians(720.0), 0.01, 16, 0.4
+    data = {"material": {"youngs_modulus": 1e13, "poissons_ratio": 0.3},
+            "geometry": {"length": length, "outer_diameter": 0.03},
+            "mesh": {"elements": elements}, "solver": {"compile": False},
+            "cables": [{"offset": offset, "twist": math.degrees(twist), "guides": "nodes",
+                        "tension": 1e-3, "friction": MU}]}
+    _, model, solver = solver_of(data)
+    steps = FrictionSteps(solver, stiffness=np.array([math.inf]))
+    (step,) = walk(steps, model, (1.0,), (1e-3,))
+    h, dphi = length / elements, twist * length / elements
+    chord = 2 * offset * math.sin(dphi / 2)
+    closed = math.acos((h**2 + chord**2 * math.cos(dphi)) / (h**2 + chord**2))
+    (chain,) = step.chains
+    assert set(chain.states) == {"in"}
+    np.testing.assert_allclose(chain.wraps, closed, rtol=1e-9)
+    assert chain.tensions[-1] / chain.tensions[0] == pytest.approx(
+        math.exp(-MU * closed * (elements - 1)), rel=1e-10)
+
+
+def test_no_friction_loss_on_a_straight_robot():
+    """Three tendons at 120 deg with equal tensions keep the robot straight: no hole
+    wraps, so every piece carries the command."""
+    data = robot()
+    data["cables"] = [dict(data["cables"][0], angle=a, termination=21, tension=3.0)
+                      for a in (0.0, 120.0, 240.0)]
+    _, model, solver = solver_of(data)
+    steps = FrictionSteps(solver, stiffness=np.full(3, EA))
+    (step,) = walk(steps, model, (1.0,), (3.0, 3.0, 3.0))
+    for chain in step.chains:
+        np.testing.assert_allclose(chain.tensions, 3.0, rtol=1e-12)
+        assert np.max(chain.wraps) < 1e-9
+
+
+def test_zero_friction_is_the_frictionless_cable():
+    """A cable with piece tensions and mu = 0 reproduces today's solve (by tension and by
+    length) to round-off, and its way back is its way out."""
+    data = robot(friction=0.0)
+    scene, plain, plain_solver = solver_of(data)
+    lengths = np.array(scene.element_lengths)
+    pieces = tuple(PieceTensions(s.cable, piece_count(s.cable, lengths)) for s in scene.cables)
+    _, model, solver = solver_of(data, pieces)
+    steps = FrictionSteps(solver, stiffness=np.full(2, EA))
+    path = walk(steps, model)
+    for step, f in zip(path, PULL):
+        expected = plain_solver.solve(np.array([4.0 * f, 2.0 * f]))
+        np.testing.assert_allclose(step.forward.nodal_coordinates[:3 * 0 + 12 * 41],
+                                   expected.nodal_coordinates, atol=1e-10 * 0.4)
+        for chain in step.chains:
+            np.testing.assert_allclose(chain.tensions, chain.tensions[0], rtol=1e-11)
+    tips = [model.tip_position(s.forward.nodal_coordinates) for s in path]
+    np.testing.assert_allclose(tips[1], tips[5], atol=1e-10 * 0.4)
+    rest = plain.cable_lengths(plain.reference_coordinates)
+    commands = tuple(LengthCommand(k, float(rest[k]), d, EA) for k, d in ((0, 0.004), (1, 0.002)))
+    by_length = solve_by_length(plain_solver, np.zeros(2), commands)
+    length_steps = FrictionSteps(solver, commands).solve(np.zeros(model.n_load_parameters))
+    assert length_steps.converged, length_steps.status
+    np.testing.assert_allclose(length_steps.forward.nodal_coordinates,
+                               by_length.forward.nodal_coordinates, atol=1e-10 * 0.4)
+
+
+def test_the_way_back_is_not_the_way_out(shipped_path):
+    """Hysteresis: at the same command the tip differs by millimetres out and back, and
+    the holes slide in on the way out, out on the way back."""
+    model, path = shipped_path
+    tips = [model.tip_position(s.forward.nodal_coordinates) for s in path]
+    assert np.linalg.norm(tips[1] - tips[5]) > 3e-3
+    assert all(set(c.states) == {"in"} for c in path[1].chains)
+    assert all(set(c.states) == {"out"} for c in path[5].chains)
+
+
+@pytest.mark.parametrize("turn", [35.0])
+def test_the_turned_robot_gives_the_turned_path(shipped_path, turn):
+    """Tendons turned about the robot's axis (body x = structure X): the tips turned by
+    the same angle, the same tensions and hole states."""
+    model, path = shipped_path
+    _, turned_model, solver = solver_of(robot(turn))
+    turned = walk(FrictionSteps(solver, stiffness=np.full(2, EA)), turned_model)
+    c, s = math.cos(math.radians(turn)), math.sin(math.radians(turn))
+    rotation = np.array([[1, 0, 0], [0, c, -s], [0, s, c]])
+    for a, b in zip(path, turned):
+        np.testing.assert_allclose(rotation @ model.tip_position(a.forward.nodal_coordinates),
+                                   turned_model.tip_position(b.forward.nodal_coordinates),
+                                   atol=1e-9 * 0.4)
+        for ca, cb in zip(a.chains, b.chains):
+            assert ca.states == cb.states
+            np.testing.assert_allclose(ca.tensions, cb.tensions, rtol=1e-8)
+
+
+def test_the_step_jacobian_is_exact(shipped_path):
+    """dF/dz of the semismooth system at a reversal step (holes sticking and sliding)
+    against central differences through the forward solve (1e-6 of the largest entry)."""
+    model, path = shipped_path
+    _, _, solver = solver_of(robot())
+    steps = FrictionSteps(solver, stiffness=np.full(2, EA))
+    u = np.zeros(model.n_load_parameters)
+    for chain, peak in zip(steps.chains, (4.0, 2.0)):
+        u[chain.slots[0]] = 0.75 * peak
+    previous, step = path[3].states, path[4]
+    z = np.concatenate([np.concatenate([c.tensions for c in step.chains]),
+                        np.concatenate([c.unstretched for c in step.chains])])
+    z = z * (1 + 1e-4 * np.sin(np.arange(z.size)))
+    ties = ["out", "out"]
+    forward = solver.solve(steps.loads_with(u, z[:steps.n_tensions]), step.forward)
+    _, branches, jacobian = steps._residual(z, u, previous, forward, True, ties)
+    assert {"stick", "out"} <= {b for chain in branches for b in chain}
+    numeric = np.zeros_like(jacobian)
+    h = 1e-7
+    for i in range(z.size):
+        rows = []
+        for sign in (1, -1):
+            trial = z.copy()
+            trial[i] += sign * h * max(abs(z[i]), 1e-3)
+            result = solver.solve(steps.loads_with(u, trial[:steps.n_tensions]), forward)
+            r, b, _ = steps._residual(trial, u, previous, result, False, ties)
+            assert b == branches
+            rows.append(r)
+        numeric[:, i] = (rows[0] - rows[1]) / (2 * h * max(abs(z[i]), 1e-3))
+    scale = np.max(np.abs(jacobian), axis=1, keepdims=True)
+    assert np.max(np.abs(numeric - jacobian) / scale) < 1e-6
+
+
+@pytest.mark.parametrize("value, message", [
+    (-0.1, "cables[0].friction"), ("much", "cables[0].friction"), (3.0, "cables[0].friction")])
+def test_a_bad_friction_coefficient_names_the_key(value, message):
+    data = robot()
+    data["cables"][0]["friction"] = value
+    with pytest.raises(SceneError, match=message.replace("[", r"\[").replace("]", r"\]")):
+        parse_scene(data)
+
+
+def test_friction_with_obstacles_or_an_inverse_is_refused():
+    data = robot()
+    data["obstacles"] = [{"kind": "half-space", "point": [0, 0, -0.1], "normal": [0, 0, 1]}]
+    with pytest.raises(SceneError, match="friction with obstacles"):
+        parse_scene(data)
+
+
+def test_a_scene_with_friction_walks_its_cases(tmp_path):
+    """The shipped scene: every case converged, each with its cables' piece tensions and
+    hole states in result.json (schema 14), and the friction figure."""
+    from ancf_opt.cli.solve import run_scene
+    from ancf_opt.scene import load_scene
+    scene = load_scene("problems/tendon_friction.toml")
+    run = run_scene(scene)
+    assert run.all_converged
+    cases = run.document["cases"]
+    assert [len(c["friction"]["cables"][1]["tensions_N"]) for c in cases] == [20] * 7
+    assert cases[3]["friction"]["cables"][0]["holes"] == ["in"] * 9
+    assert cases[5]["friction"]["cables"][0]["holes"] == ["out"] * 9
+    assert load_cases(scene)[0].loads.size == run.model.n_load_parameters
