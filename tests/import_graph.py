@@ -19,7 +19,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("loads",),
     ("model",),
     ("statics",),
-    ("contact",),
+    ("contact", "friction"),
     ("inverse",),
     ("scene",),
     ("output",),

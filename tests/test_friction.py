@@ -71,7 +71,7 @@ def test_the_capstan_law_holds_at_every_sliding_hole(shipped_path):
                 elif state == "out":
                     assert ratio[k] == pytest.approx(1 / bound, rel=1e-10)
                 else:
-                    assert 1 / bound <= ratio[k] <= bound
+                    assert 1 / bound * (1 - 1e-12) <= ratio[k] <= bound * (1 + 1e-12)
                 sliding += state != "stick"
     assert sliding > 100
 
@@ -79,8 +79,9 @@ def test_the_capstan_law_holds_at_every_sliding_hole(shipped_path):
 def test_a_helical_tendon_on_a_stiff_straight_robot_loses_the_closed_form_capstan():
     """A fixed curved guide: a helix through holes at every node of a (nearly rigid)
     straight robot wraps each hole by the angle between consecutive chords, known in
-    closed form; pulled in from rest, the tension at the termination is exp(-mu sum
-    theta) of the command (1e-10)."""
+    closed form; pulled in from rest (the tendon stretches: EA = 10 N, so it slides in
+    through every hole), the tension at the termination is exp(-mu sum theta) of the
+    command (1e-10)."""
     twist, offset, elements, length = math.radians(720.0), 0.01, 16, 0.4
     data = {"material": {"youngs_modulus": 1e13, "poissons_ratio": 0.3},
             "geometry": {"length": length, "outer_diameter": 0.03},
@@ -88,7 +89,7 @@ def test_a_helical_tendon_on_a_stiff_straight_robot_loses_the_closed_form_capsta
             "cables": [{"offset": offset, "twist": math.degrees(twist), "guides": "nodes",
                         "tension": 1e-3, "friction": MU}]}
     _, model, solver = solver_of(data)
-    steps = FrictionSteps(solver, stiffness=np.array([math.inf]))
+    steps = FrictionSteps(solver, stiffness=np.array([10.0]))
     (step,) = walk(steps, model, (1.0,), (1e-3,))
     h, dphi = length / elements, twist * length / elements
     chord = 2 * offset * math.sin(dphi / 2)
@@ -183,6 +184,7 @@ def test_the_step_jacobian_is_exact(shipped_path):
                         np.concatenate([c.unstretched for c in step.chains])])
     z = z * (1 + 1e-4 * np.sin(np.arange(z.size)))
     ties = ["out", "out"]
+    steps.scale, steps.weights = steps._scales(u, previous)
     forward = solver.solve(steps.loads_with(u, z[:steps.n_tensions]), step.forward)
     _, branches, jacobian = steps._residual(z, u, previous, forward, True, ties)
     assert {"stick", "out"} <= {b for chain in branches for b in chain}
@@ -231,3 +233,55 @@ def test_a_scene_with_friction_walks_its_cases(tmp_path):
     assert cases[3]["friction"]["cables"][0]["holes"] == ["in"] * 9
     assert cases[5]["friction"]["cables"][0]["holes"] == ["out"] * 9
     assert load_cases(scene)[0].loads.size == run.model.n_load_parameters
+
+
+@pytest.fixture(scope="module")
+def reference():
+    """The independent model's two paths (validation/friction_subsegment.py)."""
+    from ancf_opt.validation.friction_subsegment import FRICTION_EXAMPLE, \
+        friction_subsegment_path
+    x = FRICTION_EXAMPLE
+    return {command: friction_subsegment_path(x["tendons"], x["discs"], *x["stiffness"],
+                                              x[f"{command}_path"], command=command)
+            for command in ("tension", "length")}
+
+
+REFERENCE_TOLERANCE_L = 1e-5
+"""Tip agreement asserted with the independent model at 40 elements (two per disc span);
+the issue asks for 1e-4 L; measured 2.3e-6 L by tension, 2.6e-6 L by length (``ancf-opt
+bench tendon``, docs/friction.md), as the frictionless robot's 2.8e-6 L here."""
+
+
+def _agree(model, steps, reference_steps, tension_rtol):
+    for step, ref in zip(steps, reference_steps, strict=True):
+        error = np.linalg.norm(model.tip_position(step.forward.nodal_coordinates) - ref["tip"])
+        assert error <= REFERENCE_TOLERANCE_L * model.length
+        for chain, states, tensions in zip(step.chains, ref["states"], ref["tensions"]):
+            assert list(chain.states) == list(states)
+            np.testing.assert_allclose(chain.tensions, tensions, rtol=tension_rtol)
+
+
+def test_the_tension_path_matches_the_subsegment_rod_with_capstan_friction(shipped_path,
+                                                                           reference):
+    """The pull-release path by tension: tips within REFERENCE_TOLERANCE_L, every hole's
+    stick/slip state identical (the reversal's slip front included), tensions to 1e-6."""
+    model, path = shipped_path
+    _agree(model, path, reference["tension"], 1e-6)
+
+
+def test_the_length_path_matches_the_subsegment_rod_with_capstan_friction(reference):
+    """The same robot with both motors commanded by displacement, out and back; the
+    tensions to 2e-5 (by length a tension carries the shape's error: EA dl / l)."""
+    from ancf_opt.validation.friction_subsegment import FRICTION_EXAMPLE
+    _, model, solver = solver_of(robot())
+    rest = model.cable_lengths(model.reference_coordinates)
+    steps, out, states, forward = None, [], None, None
+    for displacements in FRICTION_EXAMPLE["length_path"]:
+        commands = tuple(LengthCommand(k, float(rest[k]), d, EA)
+                         for k, d in enumerate(displacements))
+        steps = steps or FrictionSteps(solver, commands)
+        step = steps.solve(np.zeros(model.n_load_parameters), states, forward, commands)
+        assert step.converged, step.status
+        out.append(step)
+        states, forward = step.states, step.forward
+    _agree(model, out, reference["length"], 2e-5)

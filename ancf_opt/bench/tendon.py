@@ -3,6 +3,9 @@
 length, the warm-started 3D trajectory (time per target and in total) and where a
 forward solve's time goes.
 
+Then the tendon friction section (:mod:`.friction`): the pull-release path of
+``problems/tendon_friction.toml`` with friction against without, in the same run.
+
 Writes ``tendon.md`` and ``tendon.json``. Times are medians; the cables' termination
 nodes are moved with the mesh so that the robot stays the same. Accuracy of the cable
 model is tested against exact and independent references (``tests/test_cables.py``).
@@ -22,7 +25,12 @@ from ..statics.forward import ForwardSolver
 from ..statics.length_control import LengthCommand, solve_by_length
 from ..validation.subsegment import RAO_ROBOT, rao_channel_tip, rao_holes, rao_scene, \
     rao_stiffness, subsegment_tendon_tip
+from ..scene.read import read_scene_file
 from .common import markdown_table, write_report
+from .friction import friction_tables, run_friction_benchmark
+
+FRICTION_SCENE = "problems/tendon_friction.toml"
+"""The scene of the friction section (its path is walked with and without friction)."""
 
 
 def _remeshed(data: dict, elements: int) -> dict:
@@ -190,7 +198,10 @@ def run_tendon_benchmark(data: dict, folder: ResultFolder, repeats: int = 7,
               f"{trajectory['total_s']:.2f} s ({trajectory['reached']}/"
               f"{trajectory['targets']} reached)", flush=True)
     print("  benchmark robot against the subsegment and channel models ...", flush=True)
-    report = {"repeats": repeats, "rows": rows, "benchmark_robot": _benchmark_robot()}
+    benchmark_robot = _benchmark_robot()
+    print("  tendon friction: the pull-release path with and without ...", flush=True)
+    report = {"repeats": repeats, "rows": rows, "benchmark_robot": benchmark_robot,
+              "friction": run_friction_benchmark(read_scene_file(FRICTION_SCENE), repeats)}
     write_report(folder, "tendon", report, _reportmarkdown_table(report))
     return report
 
@@ -259,7 +270,8 @@ def _benchmark_robot_table(report: dict) -> list[str]:
                            [[r["discs"], r["tip_error_L"]] for r in b["channel"]])]
 
 
-TABLES = (_forward_table, _by_length_table, _inverse_table, _benchmark_robot_table)
+TABLES = (_forward_table, _by_length_table, _inverse_table, _benchmark_robot_table,
+          friction_tables)
 """The tables of tendon.md, in order: each renders its part of the report."""
 
 

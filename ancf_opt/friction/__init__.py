@@ -1,8 +1,11 @@
 """Tendon friction at the guides (issue 37): cables as chains of pieces with their own
-tensions (:mod:`.chain`), one quasi-static step with the stick/slip state of the last
-(:mod:`.step`), and paths of commands that carry it (:mod:`.path`)."""
+tensions (:mod:`.chain`), the law at a hole (:mod:`.laws`: the Coulomb cone, and a smooth
+law to measure it against), one quasi-static step from the stick/slip state of the last
+(:mod:`.step`, started by :mod:`.start`). It may import the loads, the model and the
+forward statics below it; the scene, the outputs and the commands import it."""
 from .chain import Chain, chain_of
+from .laws import CoulombLaw, FrictionLaw, SmoothLaw
 from .step import STATES, ChainResult, ChainState, FrictionStep, FrictionSteps
 
-__all__ = ["Chain", "ChainResult", "ChainState", "FrictionStep", "FrictionSteps", "STATES",
-           "chain_of"]
+__all__ = ["Chain", "ChainResult", "ChainState", "CoulombLaw", "FrictionLaw", "FrictionStep",
+           "FrictionSteps", "STATES", "SmoothLaw", "chain_of"]

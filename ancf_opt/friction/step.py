@@ -40,7 +40,13 @@ import numpy as np
 from ..loads import PieceTensions
 from ..statics.forward import ForwardResult, ForwardSolver
 from ..statics.length_control import MAX_HALVINGS, LengthCommand
-from .chain import Chain, chain_of
+from .chain import chain_of
+from .laws import CoulombLaw, FrictionLaw, Hole
+from .start import pull_direction, sliding_start, start_tensions
+
+STILL = 1e-9
+"""Slip through a hole over a step [/ L] below which it counts as sticking: 0.4 nm on a
+0.4 m robot, where the example's slides are micrometres (tests/test_friction.py)."""
 
 STATES = ("stick", "in", "out")
 """A hole's state: sticks, slides in (towards the motor), slides out (towards the tip)."""
@@ -105,11 +111,14 @@ class FrictionSteps:
     those with friction) and the cables commanded by length. ``commands``: the cables
     commanded by length (:class:`LengthCommand`); every other chain is commanded by its
     tension T_0 in u; ``stiffness``
-    (n_cables,) EA_c [N] of the tension-commanded cables (inf: inextensible)."""
+    (n_cables,) EA_c [N] of the tension-commanded cables (inf: inextensible);
+    ``law`` the friction law at the holes (:mod:`.laws`: the Coulomb cone, or the smooth
+    law it is measured against)."""
 
     def __init__(self, solver: ForwardSolver, commands: tuple[LengthCommand, ...] = (),
-                 stiffness: np.ndarray | None = None):
+                 stiffness: np.ndarray | None = None, law: FrictionLaw = CoulombLaw()):
         self.solver = solver
+        self.law = law
         model = solver.model
         self.by_length = {c.cable: c for c in commands}
         with_pieces = [load.cable for load in model.loads if isinstance(load, PieceTensions)]
@@ -151,8 +160,7 @@ class FrictionSteps:
         tensions, unstretched = z[:n_t], z[n_t:]
         e = forward.nodal_coordinates
         rows = np.zeros(2 * n_t)
-        scale = self._tension_scale(u)
-        c = scale / (1e-3 * model.length)
+        c = self.scale / (1e-3 * model.length)
         jac = np.zeros((2 * n_t, 2 * n_t)) if jacobian else None
         dt = self._geometry_sensitivity(forward) if jacobian else None
         branches = []
@@ -185,30 +193,16 @@ class FrictionSteps:
             moved = np.cumsum((lam - previous[i].unstretched)[::-1])[::-1]  # Dm_k
             chain_branches = []
             for k in range(1, n):
-                ratio = math.exp(chain.friction * wraps[k - 1])
-                low, high = t[k] / ratio, t[k] * ratio
-                trial = t[k - 1] - c * moved[k]
+                hole = self.law.row(Hole(t[k - 1], t[k], moved[k], chain.friction,
+                                         wraps[k - 1], c, ties[i] == "in"))
+                chain_branches.append(hole.state)
                 row = rows_h[k - 1]
-                if high - low <= 1e-12 * max(t[k], 1.0) and low - 1e-12 <= trial <= high + 1e-12:
-                    # A straight cable's cone is a point: it slides the way it is pulled.
-                    trial = high if ties[i] == "in" else low
-                if trial >= high:
-                    branch, bound, sign = "in", high, 1.0
-                elif trial <= low:
-                    branch, bound, sign = "out", low, -1.0
-                else:
-                    branch = "stick"
-                chain_branches.append(branch)
-                if branch == "stick":
-                    rows[row] = c * moved[k]
-                    if jacobian:
-                        jac[row, n_t + idx[k:]] = c
-                    continue
-                rows[row] = t[k - 1] - bound
+                rows[row] = hole.residual
                 if jacobian:
-                    jac[row, idx[k - 1]] += 1.0
-                    jac[row, idx[k]] -= ratio ** sign
-                    jac[row, :n_t] -= bound * sign * chain.friction * dgeo[n + k - 1]
+                    jac[row, idx[k - 1]] += hole.by_proximal
+                    jac[row, idx[k]] += hole.by_distal
+                    jac[row, :n_t] += hole.by_wrap * dgeo[n + k - 1]
+                    jac[row, n_t + idx[k:]] += hole.by_moved
             branches.append(tuple(chain_branches))
             if command is not None:
                 rows[row_c] = np.sum(lam) - command.free_length
@@ -225,22 +219,20 @@ class FrictionSteps:
         dp = self.solver.load_sensitivity(forward, self.directions)
         return self.solver.model.free_map.step(dp)
 
-    def _tension_scale(self, u) -> float:
-        return max(1.0, float(np.max(np.abs(u[[c.slots[0] for c in self.chains]]),
-                                     initial=0.0)))
-
-    def _merit(self, rows, u) -> float:
-        n_t = self.n_tensions
-        weights = self._weights(u)
-        return float(np.linalg.norm(rows * weights)) if n_t else 0.0
-
-    def _weights(self, u) -> np.ndarray:
-        """Per residual row: 1 / L for the piece rows [m], 1 / T_scale for the rest [N]
-        (a by-length command row is in m, but its scale does not decide convergence)."""
-        n_t = self.n_tensions
+    def _scales(self, u, previous) -> tuple[float, np.ndarray]:
+        """(T_scale [N]: the largest commanded or last tension, at least 1 N; per residual
+        row its weight: 1 / L for lengths [m], 1 / T_scale for tensions [N])."""
         model = self.solver.model
-        return np.concatenate([np.full(n_t, 1.0 / model.length),
-                               np.full(n_t, 1.0 / self._tension_scale(u))])
+        scale = max(1.0, float(np.max(np.abs(u[[c.slots[0] for c in self.chains]]),
+                                      initial=0.0)),
+                    max((float(np.max(s.tensions, initial=0.0)) for s in previous),
+                        default=0.0))
+        weights = np.concatenate([np.full(self.n_tensions, 1.0 / model.length),
+                                  np.full(self.n_tensions, 1.0 / scale)])
+        for chain, start in zip(self.chains, self.offsets):
+            if chain.cable in self.by_length:   # its command row is a length
+                weights[self.n_tensions + start + chain.n_pieces - 1] = 1.0 / model.length
+        return scale, weights
 
     # -- the step ---------------------------------------------------------------------
     def solve(self, loads: np.ndarray, previous: tuple[ChainState, ...] | None = None,
@@ -259,36 +251,38 @@ class FrictionSteps:
         solver = _Counted(self.solver)
         previous = self.initial_states() if previous is None else previous
         u = np.array(loads, dtype=float)
-        start_t = np.concatenate([self._start_tensions(chain, state, u)
+        start_t = np.concatenate([start_tensions(chain, state, u, self.by_length)
                                   for chain, state in zip(self.chains, previous)])
         z = np.concatenate([start_t, np.concatenate([s.unstretched for s in previous])])
-        ties = [self._pull_direction(chain, state, u) for chain, state in
+        ties = [pull_direction(chain, state, u, self.by_length) for chain, state in
                 zip(self.chains, previous)]
+        self.scale, self.weights = self._scales(u, previous)
         forward = solver.solve(self.loads_with(u, z[:self.n_tensions]), initial)
         if not forward.converged:
             return self._failed(forward, z, 0, 0, f"forward solve: {forward.status}", solver)
         # Start on the branch the commands suggest: every hole sliding the way its cable is
         # pulled (capstan from T_0 at the wraps just found), the pieces at their lengths.
-        z = self._sliding_start(z, u, ties, forward)
+        z = sliding_start(self, z, ties, forward)
         forward = solver.solve(self.loads_with(u, z[:self.n_tensions]), forward)
         if not forward.converged:
             return self._failed(forward, z, 0, 0, f"forward solve: {forward.status}", solver)
         rows, branches, _ = self._residual(z, u, previous, forward, False, ties)
         changes = 0
         for iteration in range(1, solver.settings.max_length_iterations + 1):
-            if self._settled(rows, u):
+            if np.max(np.abs(rows * self.weights), initial=0.0) <= self.tolerance:
                 return self._solved(forward, z, u, previous, iteration - 1, changes,
                                     derivatives, ties, solver)
             rows, branches, jac = self._residual(z, u, previous, forward, True, ties)
             step = np.linalg.solve(jac, -rows)
-            merit = self._merit(rows, u)
+            merit = float(np.linalg.norm(rows * self.weights))
             for _ in range(MAX_HALVINGS):
                 trial = z + step
                 result = solver.solve(self.loads_with(u, trial[:self.n_tensions]), forward)
                 if result.converged:
                     trial_rows, trial_branches, _ = self._residual(trial, u, previous, result,
                                                                    False, ties)
-                    if self._merit(trial_rows, u) < merit * (1 - 1e-4) + self.tolerance:
+                    if np.linalg.norm(trial_rows * self.weights) < merit * (1 - 1e-4) \
+                            + self.tolerance:
                         break
                 step *= 0.5
             else:
@@ -300,41 +294,6 @@ class FrictionSteps:
         return self._failed(forward, z, solver.settings.max_length_iterations, changes,
                             f"friction: not settled in "
                             f"{solver.settings.max_length_iterations} iterations", solver)
-
-    def _sliding_start(self, z, u, ties, forward) -> np.ndarray:
-        """z with each chain's tensions by the capstan law from its first piece's, in the
-        direction ``ties`` gives, and (by tension) its unstretched lengths such that every
-        piece is at its length."""
-        z = z.copy()
-        n_t = self.n_tensions
-        for chain, start, tie, ea in zip(self.chains, self.offsets, ties, self.stiffness):
-            idx = np.arange(start, start + chain.n_pieces)
-            lengths, wraps, _ = chain.evaluate(forward.nodal_coordinates)
-            sign = -1.0 if tie == "in" else 1.0
-            z[idx[1:]] = z[idx[0]] * np.exp(sign * chain.friction * np.cumsum(wraps))
-            if chain.cable not in self.by_length:
-                z[n_t + idx] = lengths / (1 + z[idx] / ea)
-        return z
-
-    def _pull_direction(self, chain: Chain, state: ChainState, u) -> str:
-        """"in" when the command pulls harder than the last step's, else "out"."""
-        command = self.by_length.get(chain.cable)
-        if command is not None:
-            return "in" if command.free_length < np.sum(state.unstretched) else "out"
-        return "in" if u[chain.slots[0]] >= state.tensions[0] else "out"
-
-    def _start_tensions(self, chain: Chain, state: ChainState, u) -> np.ndarray:
-        """A by-length chain starts from its last tensions; a by-tension one from its
-        last distribution scaled to the new command (uniform from none)."""
-        if chain.cable in self.by_length:
-            return state.tensions.copy()
-        command = u[chain.slots[0]]
-        if state.tensions[0] > 0:
-            return state.tensions * (command / state.tensions[0])
-        return np.full(chain.n_pieces, command)
-
-    def _settled(self, rows, u) -> bool:
-        return bool(np.max(np.abs(rows * self._weights(u)), initial=0.0) <= self.tolerance)
 
     def _solved(self, forward, z, u, previous, iterations, changes, derivatives,
                 ties, solver) -> FrictionStep:
@@ -352,12 +311,23 @@ class FrictionSteps:
                                     f"cable {chain.name}: a piece would go slack; a cable "
                                     f"with friction must stay taut (raise its tension or "
                                     f"its displacement)", solver)
+            unstretched = z[n_t:][idx].copy()
             chains.append(ChainResult(chain.cable, chain.name, np.maximum(tensions, 0.0),
-                                      z[n_t:][idx].copy(), wraps, branches[i], slack))
+                                      unstretched, wraps, self._states(
+                                          branches[i], unstretched, previous[i]), slack))
         sensitivity = self.solver.load_sensitivity(forward, self.directions) \
             if derivatives else None
         return FrictionStep(forward, tuple(chains), iterations, changes, True, "converged",
                             jac, sensitivity, *solver.counts())
+
+    def _states(self, branches, unstretched, previous: ChainState) -> tuple[str, ...]:
+        """The holes' states: a hole the cable moved through by less than
+        :data:`STILL` L over the step sticks, also where its tensions sit on the cone's
+        edge (the distal holes a stuck hole shields keep their last ratio, and whether
+        they creep by picometres is below any model's accuracy)."""
+        moved = np.cumsum((unstretched - previous.unstretched)[::-1])[::-1][1:]
+        still = np.abs(moved) <= STILL * self.solver.model.length
+        return tuple("stick" if s else b for b, s in zip(branches, still))
 
     def _failed(self, forward, z, iterations, changes, status, solver) -> FrictionStep:
         return FrictionStep(forward, (), iterations, changes, False, status, None, None,

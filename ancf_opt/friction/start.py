@@ -1,0 +1,50 @@
+"""Where a friction step's Newton iteration starts: the direction each cable is pulled
+(which way a straight cable's holes slide) and a start on that sliding branch, the pieces
+at their lengths. A start inside the cone (every hole sticking) would lock the pieces at
+their last lengths and send the first Newton step far off (measured: the semismooth
+residual then grows along every halving)."""
+from __future__ import annotations
+
+import numpy as np
+
+from .chain import Chain
+
+
+def pull_direction(chain: Chain, state, u: np.ndarray, by_length: dict) -> str:
+    """"in" when the command pulls harder than the last step's (``state``, a
+    :class:`.step.ChainState`), else "out"; ``by_length`` the length commands by cable."""
+    command = by_length.get(chain.cable)
+    if command is not None:
+        return "in" if command.free_length < np.sum(state.unstretched) else "out"
+    return "in" if u[chain.slots[0]] >= state.tensions[0] else "out"
+
+
+def start_tensions(chain: Chain, state, u: np.ndarray, by_length: dict) -> np.ndarray:
+    """A by-length chain starts from its last tensions; a by-tension one from its last
+    distribution scaled to the new command (uniform from none)."""
+    if chain.cable in by_length:
+        return state.tensions.copy()
+    command = u[chain.slots[0]]
+    if state.tensions[0] > 0:
+        return state.tensions * (command / state.tensions[0])
+    return np.full(chain.n_pieces, command)
+
+
+def sliding_start(steps, z: np.ndarray, ties: list[str], forward) -> np.ndarray:
+    """z (2 n_T,) of ``steps`` (a :class:`.step.FrictionSteps`) with each chain's tensions
+    by the capstan law from its first piece's in the direction ``ties`` gives, at the
+    wraps of ``forward``, and its unstretched lengths such that every piece is at its
+    length (by tension) or the commanded free length shared in proportion (by length)."""
+    z = z.copy()
+    n_t = steps.n_tensions
+    for chain, start, tie, ea in zip(steps.chains, steps.offsets, ties, steps.stiffness):
+        idx = np.arange(start, start + chain.n_pieces)
+        lengths, wraps, _ = chain.evaluate(forward.nodal_coordinates)
+        sign = -1.0 if tie == "in" else 1.0
+        z[idx[1:]] = z[idx[0]] * np.exp(sign * chain.friction * np.cumsum(wraps))
+        command = steps.by_length.get(chain.cable)
+        if command is None:
+            z[n_t + idx] = lengths / (1 + z[idx] / ea)
+        else:   # the new free length shared in proportion: every hole slides the same way
+            z[n_t + idx] *= command.free_length / np.sum(z[n_t + idx])
+    return z
