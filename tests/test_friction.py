@@ -184,9 +184,9 @@ def test_the_step_jacobian_is_exact(shipped_path):
                         np.concatenate([c.unstretched for c in step.chains])])
     z = z * (1 + 1e-4 * np.sin(np.arange(z.size)))
     ties = ["out", "out"]
-    steps.scale, steps.weights = steps._scales(u, previous)
+    steps.scale, steps.weights = steps.scales(u, previous)
     forward = solver.solve(steps.loads_with(u, z[:steps.n_tensions]), step.forward)
-    _, branches, jacobian = steps._residual(z, u, previous, forward, True, ties)
+    _, branches, jacobian = steps.residual(z, u, previous, forward, True, ties)
     assert {"stick", "out"} <= {b for chain in branches for b in chain}
     numeric = np.zeros_like(jacobian)
     h = 1e-7
@@ -196,7 +196,7 @@ def test_the_step_jacobian_is_exact(shipped_path):
             trial = z.copy()
             trial[i] += sign * h * max(abs(z[i]), 1e-3)
             result = solver.solve(steps.loads_with(u, trial[:steps.n_tensions]), forward)
-            r, b, _ = steps._residual(trial, u, previous, result, False, ties)
+            r, b, _ = steps.residual(trial, u, previous, result, False, ties)
             assert b == branches
             rows.append(r)
         numeric[:, i] = (rows[0] - rows[1]) / (2 * h * max(abs(z[i]), 1e-3))
@@ -285,3 +285,54 @@ def test_the_length_path_matches_the_subsegment_rod_with_capstan_friction(refere
         out.append(step)
         states, forward = step.states, step.forward
     _agree(model, out, reference["length"], 2e-5)
+
+
+def _reach(model, solver, target, previous, start, forward=None):
+    from ancf_opt.friction.inverse import reach_tip
+    steps = FrictionSteps(solver, stiffness=np.full(2, EA))
+    return reach_tip(steps, np.zeros(model.n_load_parameters), target, (0, 1),
+                     np.full(2, 0.01), np.full(2, 8.0), previous, np.asarray(start, float),
+                     forward)
+
+
+def test_the_inverse_from_the_previous_state_returns_the_command(shipped_path):
+    """The tip the path reached on its way back (3 N, 1.5 N after 4 N, 2 N) asked of the
+    inverse from the state before it: those commands, the same hole states; asked from
+    the loading state at (2 N, 1 N) instead, no command reaches it (certified closest
+    point): the way out does not pass there."""
+    model, path = shipped_path
+    _, _, solver = solver_of(robot())
+    target = model.tip_position(path[4].forward.nodal_coordinates)
+    back = _reach(model, solver, target, path[3].states, (4.0, 2.0), path[3].forward)
+    assert back.verdict == "reached", back.reason
+    np.testing.assert_allclose(back.commands, [3.0, 1.5], rtol=1e-8)
+    assert [c.states for c in back.step.chains] == [c.states for c in path[4].chains]
+    out = _reach(model, solver, target, path[1].states, (2.0, 1.0), path[1].forward)
+    assert out.verdict == "unreachable", out.reason
+    assert out.tip_error_L > 1e-3
+
+
+def test_an_inverse_target_off_the_reachable_tips_is_unreachable_with_a_certificate(
+        shipped_path):
+    model, path = shipped_path
+    _, _, solver = solver_of(robot())
+    target = model.tip_position(path[4].forward.nodal_coordinates) + [0.0, 0.01, -0.01]
+    reach = _reach(model, solver, target, path[3].states, (4.0, 2.0), path[3].forward)
+    assert reach.verdict == "unreachable"
+    assert reach.projected_gradient <= 1e-8 and reach.tip_error_L > 1e-5
+
+
+def test_the_inverse_without_friction_is_the_frictionless_one():
+    """mu = 0 (piece tensions, no friction): the tip of the plain solve at (3 N, 1.5 N) is
+    reached with those tensions from any previous state."""
+    data = robot(friction=0.0)
+    scene, _, plain_solver = solver_of(data)
+    lengths = np.array(scene.element_lengths)
+    pieces = tuple(PieceTensions(s.cable, piece_count(s.cable, lengths)) for s in scene.cables)
+    _, model, solver = solver_of(data, pieces)
+    target = model.tip_position(plain_solver.solve(np.array([3.0, 1.5])).nodal_coordinates)
+    loading = walk(FrictionSteps(solver, stiffness=np.full(2, EA)), model, (0.5, 1.0))
+    for state, start in ((None, (1.0, 1.0)), (loading[-1].states, (4.0, 2.0))):
+        reach = _reach(model, solver, target, state, start)
+        assert reach.verdict == "reached", reach.reason
+        np.testing.assert_allclose(reach.commands, [3.0, 1.5], rtol=1e-8)

@@ -51,12 +51,24 @@ class Chain:
     def n_pieces(self) -> int:
         return self.slots.size
 
-    def evaluate(self, e: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(lengths (n,) [m], wraps (n - 1,) [rad], Jacobian (2 n - 1, n_coords)) at e."""
-        values, jacobian = self.geometry(e)
-        values = np.asarray(values).ravel()
+    def evaluate(self, e: np.ndarray, jacobian: bool = True
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+        """(lengths (n,) [m], wraps (n - 1,) [rad], Jacobian (2 n - 1, n_coords) or None
+        without ``jacobian``) at e."""
+        if jacobian:
+            values, derivative = self.geometry(e)
+            derivative = derivative.full()
+        else:
+            values, derivative = self.values(e), None
+        values = values.full().ravel()
         n = self.n_pieces
-        return values[:n], values[n:], np.asarray(jacobian)
+        return values[:n], values[n:], derivative
+
+    @cached_property
+    def values(self) -> ca.Function:
+        """e -> (lengths, wraps) alone (the geometry's first output)."""
+        e = ca.SX.sym("e", self.geometry.size1_in(0))
+        return ca.Function(f"{self.geometry.name()}_values", [e], [self.geometry(e)[0]])
 
     @cached_property
     def tension_directions(self) -> np.ndarray:

@@ -47,15 +47,21 @@ class CoulombLaw:
     """The cone: F = T_{k-1} - mid(T_k e^{-mu theta}, T_{k-1} - c Dm, T_k e^{mu theta}),
     whose branches are stick (F = c Dm), in (T_{k-1} = T_k e^{mu theta}) and out
     (T_{k-1} = T_k e^{-mu theta}). Where the cone is a point (no wrap) the hole slides the
-    way the cable is pulled."""
+    way the cable is pulled; a hole on the edge of its cone that has not moved (a step's
+    start from the last solution) slides on along that edge if pulled that way, else
+    sticks."""
 
     def row(self, hole: Hole) -> HoleRow:
         ratio = math.exp(hole.friction * hole.wrap)
         low, high = hole.distal / ratio, hole.distal * ratio
         trial = hole.proximal - hole.scale * hole.moved
-        if high - low <= 1e-12 * max(hole.distal, 1.0) and \
-                low - 1e-12 <= trial <= high + 1e-12:
+        edge = 1e-12 * max(hole.distal, 1.0)
+        if high - low <= edge and low - edge <= trial <= high + edge:
             trial = high if hole.pulled else low
+        elif abs(trial - high) <= edge:     # at the edge it slid along, not yet moved:
+            trial = high if hole.pulled else 0.5 * (low + high)   # on, or back inside
+        elif abs(trial - low) <= edge:
+            trial = 0.5 * (low + high) if hole.pulled else low
         if trial >= high:
             return HoleRow("in", hole.proximal - high, 1.0, -ratio,
                            -high * hole.friction, 0.0)

@@ -1,9 +1,11 @@
 """Where a friction step's Newton iteration starts: the direction each cable is pulled
-(which way a straight cable's holes slide) and a start on that sliding branch, the pieces
-at their lengths. A start inside the cone (every hole sticking) would lock the pieces at
+(which way a straight cable's holes slide), a start on that sliding branch with the
+pieces at their lengths, and the commands halfway (a step halved). A start inside the cone (every hole sticking) would lock the pieces at
 their last lengths and send the first Newton step far off (measured: the semismooth
 residual then grows along every halving)."""
 from __future__ import annotations
+
+import dataclasses
 
 import numpy as np
 
@@ -39,7 +41,7 @@ def sliding_start(steps, z: np.ndarray, ties: list[str], forward) -> np.ndarray:
     n_t = steps.n_tensions
     for chain, start, tie, ea in zip(steps.chains, steps.offsets, ties, steps.stiffness):
         idx = np.arange(start, start + chain.n_pieces)
-        lengths, wraps, _ = chain.evaluate(forward.nodal_coordinates)
+        lengths, wraps, _ = chain.evaluate(forward.nodal_coordinates, False)
         sign = -1.0 if tie == "in" else 1.0
         z[idx[1:]] = z[idx[0]] * np.exp(sign * chain.friction * np.cumsum(wraps))
         command = steps.by_length.get(chain.cable)
@@ -48,3 +50,18 @@ def sliding_start(steps, z: np.ndarray, ties: list[str], forward) -> np.ndarray:
         else:   # the new free length shared in proportion: every hole slides the same way
             z[n_t + idx] *= command.free_length / np.sum(z[n_t + idx])
     return z
+
+
+def halfway(chains, by_length: dict, u: np.ndarray, previous) -> tuple[np.ndarray, dict]:
+    """u and the length commands halfway between the ``chains``' last commands (T_0, the
+    free length of ``previous``) and these (every other load as given)."""
+    half, commands = u.copy(), {}
+    for chain, state in zip(chains, previous):
+        command = by_length.get(chain.cable)
+        if command is None:
+            half[chain.slots[0]] = 0.5 * (u[chain.slots[0]] + state.tensions[0])
+        else:
+            free = 0.5 * (command.free_length + float(np.sum(state.unstretched)))
+            commands[chain.cable] = dataclasses.replace(
+                command, displacement=command.rest_length - free)
+    return half, commands

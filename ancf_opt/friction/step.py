@@ -31,6 +31,7 @@ Why semismooth rather than a smoothed friction law: docs/friction.md (measured).
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from dataclasses import dataclass
@@ -42,7 +43,13 @@ from ..statics.forward import ForwardResult, ForwardSolver
 from ..statics.length_control import MAX_HALVINGS, LengthCommand
 from .chain import chain_of
 from .laws import CoulombLaw, FrictionLaw, Hole
-from .start import pull_direction, sliding_start, start_tensions
+from .start import halfway, pull_direction, sliding_start, start_tensions
+
+MAX_ACTIVE_SET_JUMPS = 8
+"""Full Newton steps onto a new active set a solve may take without the residual falling."""
+
+MAX_BISECTIONS = 4
+"""How often a step that Newton cannot solve is halved (into at most 16 steps)."""
 
 STILL = 1e-9
 """Slip through a hole over a step [/ L] below which it counts as sticking: 0.4 nm on a
@@ -97,6 +104,8 @@ class FrictionStep:
     tension_sensitivity: np.ndarray | None = None
     forward_solves: int = 0
     newton_iterations: int = 0
+    bisections: int = 0
+    """Halvings of the command step where Newton failed on it (:data:`MAX_BISECTIONS`)."""
     """Over every forward solve of the step."""
     solve_time_s: float = 0.0
 
@@ -105,15 +114,14 @@ class FrictionStep:
         return tuple(c.state for c in self.chains)
 
 
-class FrictionSteps:
-    """The friction steps of one forward solver's model: build once, call :meth:`solve`
-    per step. The chains are the cables with piece tensions (:class:`.PieceTensions`:
-    those with friction) and the cables commanded by length. ``commands``: the cables
-    commanded by length (:class:`LengthCommand`); every other chain is commanded by its
-    tension T_0 in u; ``stiffness``
-    (n_cables,) EA_c [N] of the tension-commanded cables (inf: inextensible);
-    ``law`` the friction law at the holes (:mod:`.laws`: the Coulomb cone, or the smooth
-    law it is measured against)."""
+class FrictionEquations:
+    """The equations of a friction step (module docstring) on one forward solver's model:
+    the chains (the cables with piece tensions, :class:`.PieceTensions`, and the cables
+    commanded by length), their residual F(z) and its exact Jacobian. ``commands``: the
+    cables commanded by length (:class:`LengthCommand`); every other chain is commanded by
+    its tension T_0 in u; ``stiffness`` (n_cables,) EA_c [N] of the tension-commanded
+    cables (inf: inextensible); ``law`` the friction law at the holes (:mod:`.laws`: the
+    Coulomb cone, or the smooth law it is measured against)."""
 
     def __init__(self, solver: ForwardSolver, commands: tuple[LengthCommand, ...] = (),
                  stiffness: np.ndarray | None = None, law: FrictionLaw = CoulombLaw()):
@@ -152,7 +160,7 @@ class FrictionSteps:
         return out
 
     # -- the residual and its Jacobian -----------------------------------------------
-    def _residual(self, z, u, previous, forward, jacobian: bool, ties):
+    def residual(self, z, u, previous, forward, jacobian: bool, ties):
         """F(z) (2 n_T,) [m or N], the branches taken, and if asked dF/dz; ``ties`` per
         chain the branch of a hole whose cone is a point (a straight cable)."""
         model = self.solver.model
@@ -162,13 +170,13 @@ class FrictionSteps:
         rows = np.zeros(2 * n_t)
         c = self.scale / (1e-3 * model.length)
         jac = np.zeros((2 * n_t, 2 * n_t)) if jacobian else None
-        dt = self._geometry_sensitivity(forward) if jacobian else None
+        dt = self.geometry_sensitivity(forward) if jacobian else None
         branches = []
         for i, (chain, start) in enumerate(zip(self.chains, self.offsets)):
             n = chain.n_pieces
             idx = np.arange(start, start + n)
             t, lam = tensions[idx], unstretched[idx]
-            lengths, wraps, geometry_jacobian = chain.evaluate(e)
+            lengths, wraps, geometry_jacobian = chain.evaluate(e, jacobian)
             ea = self.stiffness[i]
             compliance = lam / ea if math.isfinite(ea) else np.zeros(n)
             gaps = lam * (1 + t / ea if math.isfinite(ea) else 1.0) - lengths
@@ -214,12 +222,12 @@ class FrictionSteps:
                     jac[row_c, idx[0]] = 1.0
         return rows, branches, jac
 
-    def _geometry_sensitivity(self, forward: ForwardResult) -> np.ndarray:
+    def geometry_sensitivity(self, forward: ForwardResult) -> np.ndarray:
         """de/dT (n_coords, n_T): the full-coordinate change per unit piece tension."""
         dp = self.solver.load_sensitivity(forward, self.directions)
         return self.solver.model.free_map.step(dp)
 
-    def _scales(self, u, previous) -> tuple[float, np.ndarray]:
+    def scales(self, u, previous) -> tuple[float, np.ndarray]:
         """(T_scale [N]: the largest commanded or last tension, at least 1 N; per residual
         row its weight: 1 / L for lengths [m], 1 / T_scale for tensions [N])."""
         model = self.solver.model
@@ -235,6 +243,12 @@ class FrictionSteps:
         return scale, weights
 
     # -- the step ---------------------------------------------------------------------
+
+
+class FrictionSteps(FrictionEquations):
+    """The friction steps of one forward solver's model: build once (as
+    :class:`FrictionEquations`), call :meth:`solve` per step."""
+
     def solve(self, loads: np.ndarray, previous: tuple[ChainState, ...] | None = None,
               initial: ForwardResult | None = None, commands: tuple[LengthCommand, ...] = (),
               derivatives: bool = False) -> FrictionStep:
@@ -248,41 +262,81 @@ class FrictionSteps:
                 raise ValueError("commands: a step commands the same cables by length as "
                                  "the FrictionSteps were built with")
             self.by_length = {c.cable: c for c in commands}
-        solver = _Counted(self.solver)
         previous = self.initial_states() if previous is None else previous
-        u = np.array(loads, dtype=float)
+        return self._bisected(np.array(loads, dtype=float), previous, initial, derivatives,
+                              _Counted(self.solver), 0)
+
+    def _bisected(self, u, previous, initial, derivatives, solver, depth) -> FrictionStep:
+        """The step, or where Newton fails on it, the path's two halves in turn (the
+        chains' commands halfway first, every other load as given): the same linear path
+        of commands, in shorter steps, each from the last's state."""
+        step = self._attempt(u, previous, initial, derivatives, solver, sliding=True)
+        if not step.converged:
+            step = self._attempt(u, previous, initial, derivatives, solver, sliding=False)
+        if step.converged or depth == MAX_BISECTIONS:
+            return step
+        full = self.by_length
+        half_u, self.by_length = halfway(self.chains, self.by_length, u, previous)
+        half = self._bisected(half_u, previous, initial, False, solver, depth + 1)
+        self.by_length = full
+        if not half.converged:
+            return step
+        step = self._bisected(u, half.states, half.forward, derivatives, solver, depth + 1)
+        return dataclasses.replace(step, bisections=step.bisections + 1)
+
+    def _attempt(self, u, previous, initial, derivatives, solver, sliding) -> FrictionStep:
+        """One semismooth Newton solve of the step from :func:`.start.sliding_start`
+        (``sliding``), or from the last solution with the new commands (where the first
+        failed: measured on the shipped path, the sliding start takes 2 iterations for a
+        pull and the last solution fails there; a reversal's inverse needed the other)."""
         start_t = np.concatenate([start_tensions(chain, state, u, self.by_length)
                                   for chain, state in zip(self.chains, previous)])
         z = np.concatenate([start_t, np.concatenate([s.unstretched for s in previous])])
         ties = [pull_direction(chain, state, u, self.by_length) for chain, state in
                 zip(self.chains, previous)]
-        self.scale, self.weights = self._scales(u, previous)
+        self.scale, self.weights = self.scales(u, previous)
         forward = solver.solve(self.loads_with(u, z[:self.n_tensions]), initial)
         if not forward.converged:
             return self._failed(forward, z, 0, 0, f"forward solve: {forward.status}", solver)
-        # Start on the branch the commands suggest: every hole sliding the way its cable is
-        # pulled (capstan from T_0 at the wraps just found), the pieces at their lengths.
-        z = sliding_start(self, z, ties, forward)
-        forward = solver.solve(self.loads_with(u, z[:self.n_tensions]), forward)
-        if not forward.converged:
-            return self._failed(forward, z, 0, 0, f"forward solve: {forward.status}", solver)
-        rows, branches, _ = self._residual(z, u, previous, forward, False, ties)
-        changes = 0
+        if sliding:
+            # Every hole sliding the way its cable is pulled (capstan from T_0 at the wraps
+            # just found), the pieces at their lengths.
+            z = sliding_start(self, z, ties, forward)
+            forward = solver.solve(self.loads_with(u, z[:self.n_tensions]), forward)
+            if not forward.converged:
+                return self._failed(forward, z, 0, 0, f"forward solve: {forward.status}",
+                                    solver)
+        rows, branches, _ = self.residual(z, u, previous, forward, False, ties)
+        changes = jumps = 0
         for iteration in range(1, solver.settings.max_length_iterations + 1):
             if np.max(np.abs(rows * self.weights), initial=0.0) <= self.tolerance:
                 return self._solved(forward, z, u, previous, iteration - 1, changes,
                                     derivatives, ties, solver)
-            rows, branches, jac = self._residual(z, u, previous, forward, True, ties)
+            rows, branches, jac = self.residual(z, u, previous, forward, True, ties)
             step = np.linalg.solve(jac, -rows)
+            n_t = self.n_tensions
+            if max(np.max(np.abs(step[:n_t])) / self.scale,
+                   np.max(np.abs(step[n_t:])) / solver.model.length) <= self.tolerance:
+                # The correction is below the tolerance: the residual is at its round-off
+                # floor (a step that does not move, or a command as the last).
+                return self._solved(forward, z, u, previous, iteration - 1, changes,
+                                    derivatives, ties, solver)
             merit = float(np.linalg.norm(rows * self.weights))
-            for _ in range(MAX_HALVINGS):
+            for halving in range(MAX_HALVINGS):
                 trial = z + step
                 result = solver.solve(self.loads_with(u, trial[:self.n_tensions]), forward)
                 if result.converged:
-                    trial_rows, trial_branches, _ = self._residual(trial, u, previous, result,
+                    trial_rows, trial_branches, _ = self.residual(trial, u, previous, result,
                                                                    False, ties)
                     if np.linalg.norm(trial_rows * self.weights) < merit * (1 - 1e-4) \
                             + self.tolerance:
+                        break
+                    # A full step onto another active set is taken even if the residual
+                    # grew (a few times): each hole's branch is then where the linear
+                    # model put it, and the nonsmooth residual need not fall on the way.
+                    if halving == 0 and trial_branches != branches and \
+                            jumps < MAX_ACTIVE_SET_JUMPS:
+                        jumps += 1
                         break
                 step *= 0.5
             else:
@@ -297,13 +351,13 @@ class FrictionSteps:
 
     def _solved(self, forward, z, u, previous, iterations, changes, derivatives,
                 ties, solver) -> FrictionStep:
-        rows, branches, jac = self._residual(z, u, previous, forward, derivatives, ties)
+        rows, branches, jac = self.residual(z, u, previous, forward, derivatives, ties)
         n_t = self.n_tensions
         chains = []
         for i, (chain, start) in enumerate(zip(self.chains, self.offsets)):
             idx = slice(start, start + chain.n_pieces)
             tensions = z[:n_t][idx]
-            _, wraps, _ = chain.evaluate(forward.nodal_coordinates)
+            _, wraps, _ = chain.evaluate(forward.nodal_coordinates, False)
             slack = chain.n_pieces == 1 and chain.cable in self.by_length and \
                 tensions[0] <= 0
             if chain.friction > 0 and np.any(tensions <= 0):
@@ -313,25 +367,21 @@ class FrictionSteps:
                                     f"its displacement)", solver)
             unstretched = z[n_t:][idx].copy()
             chains.append(ChainResult(chain.cable, chain.name, np.maximum(tensions, 0.0),
-                                      unstretched, wraps, self._states(
-                                          branches[i], unstretched, previous[i]), slack))
+                                      unstretched, wraps, hole_states(
+                                          branches[i], unstretched, previous[i],
+                                          self.solver.model.length), slack))
         sensitivity = self.solver.load_sensitivity(forward, self.directions) \
             if derivatives else None
+        solves, newton, elapsed = solver.counts()
         return FrictionStep(forward, tuple(chains), iterations, changes, True, "converged",
-                            jac, sensitivity, *solver.counts())
-
-    def _states(self, branches, unstretched, previous: ChainState) -> tuple[str, ...]:
-        """The holes' states: a hole the cable moved through by less than
-        :data:`STILL` L over the step sticks, also where its tensions sit on the cone's
-        edge (the distal holes a stuck hole shields keep their last ratio, and whether
-        they creep by picometres is below any model's accuracy)."""
-        moved = np.cumsum((unstretched - previous.unstretched)[::-1])[::-1][1:]
-        still = np.abs(moved) <= STILL * self.solver.model.length
-        return tuple("stick" if s else b for b, s in zip(branches, still))
+                            jac, sensitivity, forward_solves=solves, newton_iterations=newton,
+                            solve_time_s=elapsed)
 
     def _failed(self, forward, z, iterations, changes, status, solver) -> FrictionStep:
-        return FrictionStep(forward, (), iterations, changes, False, status, None, None,
-                            *solver.counts())
+        solves, newton, elapsed = solver.counts()
+        return FrictionStep(forward, (), iterations, changes, False, status,
+                            forward_solves=solves, newton_iterations=newton,
+                            solve_time_s=elapsed)
 
 
 class _Counted:
@@ -354,3 +404,14 @@ class _Counted:
 
     def counts(self) -> tuple[int, int, float]:
         return self.solves, self.iterations, time.perf_counter() - self.start
+
+
+def hole_states(branches, unstretched: np.ndarray, previous: ChainState,
+                length: float) -> tuple[str, ...]:
+    """The holes' states: a hole the cable moved through by less than :data:`STILL` L
+    (robot ``length`` [m]) over the step sticks, also where its tensions sit on the cone's
+    edge (the distal holes a stuck hole shields keep their last ratio, and whether they
+    creep by picometres is below any model's accuracy); else the branch solved."""
+    moved = np.cumsum((unstretched - previous.unstretched)[::-1])[::-1][1:]
+    still = np.abs(moved) <= STILL * length
+    return tuple("stick" if s else b for b, s in zip(branches, still))
