@@ -101,6 +101,29 @@ def test_a_helical_tendon_on_a_stiff_straight_robot_loses_the_closed_form_capsta
         math.exp(-MU * closed * (elements - 1)), rel=1e-10)
 
 
+def test_a_helical_channel_on_a_stiff_straight_robot_loses_the_closed_form_capstan():
+    """Friction along a channel: its holes are between elements, each wrapping the turn of
+    the cable's tangent from one element's middle to the next's, for a helix
+    cos theta = (1 + (rho w)^2 cos(w h)) / (1 + (rho w)^2) (twist w, element h); the
+    tension at the last element's middle is exp(-mu sum theta) of the first's (1e-10)."""
+    twist, offset, elements, length = math.radians(720.0), 0.01, 16, 0.4
+    data = {"material": {"youngs_modulus": 1e13, "poissons_ratio": 0.3},
+            "geometry": {"length": length, "outer_diameter": 0.03},
+            "mesh": {"elements": elements}, "solver": {"compile": False},
+            "cables": [{"offset": offset, "twist": math.degrees(twist), "guides": "channel",
+                        "tension": 1e-3, "friction": MU}]}
+    _, model, solver = solver_of(data)
+    steps = FrictionSteps(solver, stiffness=np.array([10.0]))
+    (step,) = walk(steps, model, (1.0,), (1e-3,))
+    b, dphi = (offset * twist) ** 2, twist * length / elements
+    closed = math.acos((1 + b * math.cos(dphi)) / (1 + b))
+    (chain,) = step.chains
+    assert chain.tensions.size == elements and set(chain.states) == {"in"}
+    np.testing.assert_allclose(chain.wraps, closed, rtol=1e-9)
+    assert chain.tensions[-1] / chain.tensions[0] == pytest.approx(
+        math.exp(-MU * closed * (elements - 1)), rel=1e-10)
+
+
 def test_no_friction_loss_on_a_straight_robot():
     """Three tendons at 120 deg with equal tensions keep the robot straight: no hole
     wraps, so every piece carries the command."""
@@ -336,3 +359,44 @@ def test_the_inverse_without_friction_is_the_frictionless_one():
         reach = _reach(model, solver, target, state, start)
         assert reach.verdict == "reached", reach.reason
         np.testing.assert_allclose(reach.commands, [3.0, 1.5], rtol=1e-8)
+
+
+def _benchmark_by_length(friction: float) -> dict:
+    from ancf_opt.scene.read import read_scene_file
+    data = read_scene_file("problems/tdcr_benchmark_length.toml")
+    data["cases"]["values"] = [0.5, 1.0, 0.5]
+    data["cables"] = [dict(c, friction=friction, stiffness=EA) for c in data["cables"]]
+    return data
+
+
+def test_slack_antagonists_with_friction():
+    """The six-tendon robot by length (problems/tdcr_benchmark_length.toml, out and back):
+    with mu = 0.2 its paid-out antagonists hang slack at zero tension all along, taut ones
+    stay taut; with mu = 0 (piece tensions) it is the frictionless length control, slack
+    cables included, to round-off."""
+    from ancf_opt.cli.solve import run_scene
+    run = run_scene(parse_scene(_benchmark_by_length(0.2)))
+    assert run.all_converged
+    for case in run.document["cases"]:
+        for cable in case["friction"]["cables"]:
+            slack = cable["cable"] in case["slack_cables"]
+            assert (max(cable["tensions_N"]) == 0) == slack
+    data = _benchmark_by_length(0.0)
+    scene, _, plain_solver = solver_of(data)
+    lengths = np.array(scene.element_lengths)
+    pieces = tuple(PieceTensions(s.cable, piece_count(s.cable, lengths)) for s in scene.cables)
+    _, model, solver = solver_of(data, pieces)
+    rest = model.cable_lengths(model.reference_coordinates)
+    states = forward = None
+    steps = None
+    for case in load_cases(scene):
+        commands = tuple(LengthCommand(k, float(rest[k]), float(d), EA)
+                         for k, d in enumerate(case.displacements))
+        steps = steps or FrictionSteps(solver, commands)
+        step = steps.solve(np.zeros(model.n_load_parameters), states, forward, commands)
+        assert step.converged, step.status
+        plain = solve_by_length(plain_solver, np.zeros(6), commands)
+        np.testing.assert_allclose(step.forward.nodal_coordinates,
+                                   plain.forward.nodal_coordinates, atol=1e-10 * 0.4)
+        assert [c.slack for c in step.chains] == list(plain.slack)
+        states, forward = step.states, step.forward

@@ -97,7 +97,9 @@ def reach_tip(steps: FrictionSteps, loads: np.ndarray, target: np.ndarray,
         rhs = np.zeros((2 * n_t, len(chains)))
         for column, (i, length) in enumerate(zip(chains, by_length)):
             chain, begin = steps.chains[i], steps.offsets[i]
-            rhs[n_t + begin + chain.n_pieces - 1, column] = 1.0 if length else -1.0
+            slack = step.chains[i].slack    # a slack cable's displacement moves nothing
+            rhs[n_t + begin + chain.n_pieces - 1, column] = \
+                (0.0 if slack else 1.0) if length else -1.0
         dz = -np.linalg.solve(step.jacobian, rhs)
         de = model.free_map.step(step.tension_sensitivity @ dz[:n_t])
         return de[tip_rows] / model.length

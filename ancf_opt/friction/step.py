@@ -16,8 +16,11 @@ a box-constrained variational inequality per hole, written as the one semismooth
     F_k = T_{k-1} - mid(T_k e^{-mu theta_k}, T_{k-1} - c Dm_k, T_k e^{mu theta_k}) = 0
 
 (any c > 0 [N/m] gives the same solutions). The command closes the chain: by tension
-T_0 = T_cmd, by length sum lambda_j = l_0 - Delta. A frictionless cable by length is one
-piece with the complementarity min(T / k, g) = 0 of :mod:`..statics.length_control`.
+T_0 = T_cmd, by length min(T_0 / c, l_0 - Delta - sum lambda_j) = 0: at its length, or
+slack (a frictionless cable by length is one piece: the complementarity of
+:mod:`..statics.length_control`). Through the cone a slack first piece makes every piece
+slack (T_{k-1} = 0 forces T_k = 0 over a finite wrap): a cable is taut along its length
+or slack along it, snug (lambda_j = l_j) at zero tension.
 
 The step is solved in the few cable unknowns z = (T, lambda) by semismooth Newton (an
 active set: each hole sticks or slides by the branch of its mid), every iterate a warm
@@ -185,19 +188,11 @@ class FrictionEquations:
             rows_h = n_t + start + np.arange(n - 1)    # hole equations [N]
             row_c = n_t + start + n - 1                # the command
             dgeo = geometry_jacobian @ dt if jacobian else None  # (2n-1, n_T)
-            slack_piece = False
-            if n == 1 and command is not None and t[0] / c < gaps[0]:
-                rows[rows_g] = t / c            # slack: T = 0
-                slack_piece = True
-            else:
-                rows[rows_g] = gaps
+            rows[rows_g] = gaps
             if jacobian:
-                if slack_piece:
-                    jac[rows_g[0], idx[0]] = 1.0 / c
-                else:
-                    jac[np.ix_(rows_g, np.arange(n_t))] = -dgeo[:n]
-                    jac[rows_g, idx] += compliance
-                    jac[rows_g, n_t + idx] = 1 + (t / ea if math.isfinite(ea) else 0.0)
+                jac[np.ix_(rows_g, np.arange(n_t))] = -dgeo[:n]
+                jac[rows_g, idx] += compliance
+                jac[rows_g, n_t + idx] = 1 + (t / ea if math.isfinite(ea) else 0.0)
             moved = np.cumsum((lam - previous[i].unstretched)[::-1])[::-1]  # Dm_k
             chain_branches = []
             for k in range(1, n):
@@ -213,9 +208,16 @@ class FrictionEquations:
                     jac[row, n_t + idx[k:]] += hole.by_moved
             branches.append(tuple(chain_branches))
             if command is not None:
-                rows[row_c] = np.sum(lam) - command.free_length
-                if jacobian:
-                    jac[row_c, n_t + idx] = 1.0
+                # min(T_0 / c, l_f - sum lambda) = 0: at its length, or slack at T_0 = 0
+                # (and then, through the cone, at zero tension all along).
+                if t[0] / c < command.free_length - np.sum(lam):
+                    rows[row_c] = -t[0] / c
+                    if jacobian:
+                        jac[row_c, idx[0]] = -1.0 / c
+                else:
+                    rows[row_c] = np.sum(lam) - command.free_length
+                    if jacobian:
+                        jac[row_c, n_t + idx] = 1.0
             else:
                 rows[row_c] = t[0] - u[chain.slots[0]]
                 if jacobian:
@@ -358,15 +360,16 @@ class FrictionSteps(FrictionEquations):
             idx = slice(start, start + chain.n_pieces)
             tensions = z[:n_t][idx]
             _, wraps, _ = chain.evaluate(forward.nodal_coordinates, False)
-            slack = chain.n_pieces == 1 and chain.cable in self.by_length and \
-                tensions[0] <= 0
-            if chain.friction > 0 and np.any(tensions <= 0):
+            command = self.by_length.get(chain.cable)
+            slack = command is not None and tensions[0] / (self.scale / (
+                1e-3 * self.solver.model.length)) < command.free_length - np.sum(z[n_t:][idx])
+            if np.min(tensions) < -self.tolerance * self.scale:
                 return self._failed(forward, z, iterations, changes,
-                                    f"cable {chain.name}: a piece would go slack; a cable "
-                                    f"with friction must stay taut (raise its tension or "
-                                    f"its displacement)", solver)
+                                    f"cable {chain.name}: a piece tension below zero "
+                                    f"({np.min(tensions):.3g} N)", solver)
             unstretched = z[n_t:][idx].copy()
-            chains.append(ChainResult(chain.cable, chain.name, np.maximum(tensions, 0.0),
+            tensions = np.zeros_like(tensions) if slack else np.maximum(tensions, 0.0)
+            chains.append(ChainResult(chain.cable, chain.name, tensions,
                                       unstretched, wraps, hole_states(
                                           branches[i], unstretched, previous[i],
                                           self.solver.model.length), slack))
