@@ -10,7 +10,7 @@ command line's start, ``--help`` and ``--version``) does not load CasADi.
 """
 from importlib import import_module
 
-__version__ = "0.18.0"
+__version__ = "0.19.0"
 
 _EXPORTS = {
     "CircularSection": "element.cross_section", "ContinuumModel": "element.elastic",
