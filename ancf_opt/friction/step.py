@@ -29,8 +29,9 @@ forward solve under the piece tensions, with the exact Jacobian
     dl_j/dT_i = dl_j/de W dp/dT_i,   dtheta_k/dT_i likewise,
 
 dp/dT from the forward solver's load sensitivity (one banded LU for all columns). The
-same Jacobian at the solution gives the step's derivatives (:meth:`FrictionStep.solve_linear`).
-Why semismooth rather than a smoothed friction law: docs/friction.md (measured).
+same Jacobian at the solution gives the step's derivatives by the implicit function
+theorem (``derivatives=True`` keeps it; :mod:`.inverse` uses it). Why semismooth rather
+than a smoothed friction law: docs/friction.md (measured).
 """
 from __future__ import annotations
 
@@ -75,7 +76,7 @@ class ChainState:
 class ChainResult:
     """A chain at a step's solution: tensions (n,) [N] proximal to distal, unstretched
     lengths (n,) [m], wrap angles (n - 1,) [rad] and hole states (n - 1,) of
-    :data:`STATES`; ``slack`` for a frictionless cable by length at zero tension."""
+    :data:`STATES`; ``slack`` for a cable by length at zero tension (along all of it)."""
 
     cable: int
     name: str
@@ -107,10 +108,10 @@ class FrictionStep:
     tension_sensitivity: np.ndarray | None = None
     forward_solves: int = 0
     newton_iterations: int = 0
-    bisections: int = 0
-    """Halvings of the command step where Newton failed on it (:data:`MAX_BISECTIONS`)."""
     """Over every forward solve of the step."""
     solve_time_s: float = 0.0
+    bisections: int = 0
+    """Halvings of the command step where Newton failed on it (:data:`MAX_BISECTIONS`)."""
 
     @property
     def states(self) -> tuple[ChainState, ...]:
@@ -164,14 +165,14 @@ class FrictionEquations:
 
     # -- the residual and its Jacobian -----------------------------------------------
     def residual(self, z, u, previous, forward, jacobian: bool, ties):
-        """F(z) (2 n_T,) [m or N], the branches taken, and if asked dF/dz; ``ties`` per
-        chain the branch of a hole whose cone is a point (a straight cable)."""
-        model = self.solver.model
+        """F(z) (2 n_T,) [m or N], the branches taken, and if asked dF/dz, at the scales
+        of the step being solved (``self.scale``, :meth:`scales`); ``ties`` per chain the
+        direction it is pulled ("in" or "out"), for a hole whose cone is a point."""
         n_t = self.n_tensions
         tensions, unstretched = z[:n_t], z[n_t:]
         e = forward.nodal_coordinates
         rows = np.zeros(2 * n_t)
-        c = self.scale / (1e-3 * model.length)
+        c = self.slip_scale
         jac = np.zeros((2 * n_t, 2 * n_t)) if jacobian else None
         dt = self.geometry_sensitivity(forward) if jacobian else None
         branches = []
@@ -244,7 +245,10 @@ class FrictionEquations:
                 weights[self.n_tensions + start + chain.n_pieces - 1] = 1.0 / model.length
         return scale, weights
 
-    # -- the step ---------------------------------------------------------------------
+    @property
+    def slip_scale(self) -> float:
+        """c [N/m] of the residual: the tension scale per 1e-3 L of slip."""
+        return self.scale / (1e-3 * self.solver.model.length)
 
 
 class FrictionSteps(FrictionEquations):
@@ -361,8 +365,8 @@ class FrictionSteps(FrictionEquations):
             tensions = z[:n_t][idx]
             _, wraps, _ = chain.evaluate(forward.nodal_coordinates, False)
             command = self.by_length.get(chain.cable)
-            slack = command is not None and tensions[0] / (self.scale / (
-                1e-3 * self.solver.model.length)) < command.free_length - np.sum(z[n_t:][idx])
+            slack = command is not None and tensions[0] / self.slip_scale < \
+                command.free_length - np.sum(z[n_t:][idx])
             if np.min(tensions) < -self.tolerance * self.scale:
                 return self._failed(forward, z, iterations, changes,
                                     f"cable {chain.name}: a piece tension below zero "
