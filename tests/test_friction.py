@@ -236,11 +236,18 @@ def test_a_bad_friction_coefficient_names_the_key(value, message):
         parse_scene(data)
 
 
-def test_friction_with_obstacles_or_an_inverse_is_refused():
+def test_friction_with_obstacles_or_an_inverse_is_refused(tmp_path):
+    """Not supported yet, and said so: the key named, exit 2 at the command line."""
+    from ancf_opt.cli import main
     data = robot()
     data["obstacles"] = [{"kind": "half-space", "point": [0, 0, -0.1], "normal": [0, 0, 1]}]
-    with pytest.raises(SceneError, match="friction with obstacles"):
+    with pytest.raises(SceneError, match=r"cables\[0\].friction: friction with obstacles"):
         parse_scene(data)
+    from ancf_opt.scene.read import read_scene_file
+    inverse = read_scene_file("problems/tdcr_benchmark_inverse.toml")
+    inverse["cables"][0]["friction"] = 0.2
+    with pytest.raises(SceneError, match=r"cables\[0\].friction: the inverse with friction"):
+        parse_scene(inverse)
 
 
 def test_a_scene_with_friction_walks_its_cases(tmp_path):
