@@ -76,52 +76,44 @@ def test_the_capstan_law_holds_at_every_sliding_hole(shipped_path):
     assert sliding > 100
 
 
-def test_a_helical_tendon_on_a_stiff_straight_robot_loses_the_closed_form_capstan():
-    """A fixed curved guide: a helix through holes at every node of a (nearly rigid)
-    straight robot wraps each hole by the angle between consecutive chords, known in
-    closed form; pulled in from rest (the tendon stretches: EA = 10 N, so it slides in
-    through every hole), the tension at the termination is exp(-mu sum theta) of the
-    command (1e-10)."""
-    twist, offset, elements, length = math.radians(720.0), 0.01, 16, 0.4
+HELIX = {"twist": math.radians(720.0), "offset": 0.01, "elements": 16, "length": 0.4}
+
+
+def _helix_wrap(guides: str) -> float:
+    """The wrap angle at every hole of the helix: between consecutive chords through the
+    nodes, cos theta = (h^2 + c^2 cos(w h)) / (h^2 + c^2) with the chord's turn
+    c = 2 rho sin(w h / 2); between a channel's tangents at consecutive element middles,
+    cos theta = (1 + (rho w)^2 cos(w h)) / (1 + (rho w)^2) (twist w, element h)."""
+    h = HELIX["length"] / HELIX["elements"]
+    rho, w = HELIX["offset"], HELIX["twist"]
+    if guides == "nodes":
+        chord = 2 * rho * math.sin(w * h / 2)
+        return math.acos((h**2 + chord**2 * math.cos(w * h)) / (h**2 + chord**2))
+    b = (rho * w) ** 2
+    return math.acos((1 + b * math.cos(w * h)) / (1 + b))
+
+
+@pytest.mark.parametrize("guides", ["nodes", "channel"])
+def test_a_helical_tendon_on_a_stiff_straight_robot_loses_the_closed_form_capstan(guides):
+    """A fixed curved guide: a helix through holes at every node, or in a channel, of a
+    (nearly rigid) straight robot wraps each hole by an angle known in closed form
+    (:func:`_helix_wrap`); pulled in from rest (the tendon stretches: EA = 10 N, so it
+    slides in through every hole), the last piece's tension is exp(-mu sum theta) of the
+    first's (1e-10)."""
     data = {"material": {"youngs_modulus": 1e13, "poissons_ratio": 0.3},
-            "geometry": {"length": length, "outer_diameter": 0.03},
-            "mesh": {"elements": elements}, "solver": {"compile": False},
-            "cables": [{"offset": offset, "twist": math.degrees(twist), "guides": "nodes",
-                        "tension": 1e-3, "friction": MU}]}
+            "geometry": {"length": HELIX["length"], "outer_diameter": 0.03},
+            "mesh": {"elements": HELIX["elements"]}, "solver": {"compile": False},
+            "cables": [{"offset": HELIX["offset"], "twist": math.degrees(HELIX["twist"]),
+                        "guides": guides, "tension": 1e-3, "friction": MU}]}
     _, model, solver = solver_of(data)
     steps = FrictionSteps(solver, stiffness=np.array([10.0]))
     (step,) = walk(steps, model, (1.0,), (1e-3,))
-    h, dphi = length / elements, twist * length / elements
-    chord = 2 * offset * math.sin(dphi / 2)
-    closed = math.acos((h**2 + chord**2 * math.cos(dphi)) / (h**2 + chord**2))
     (chain,) = step.chains
-    assert set(chain.states) == {"in"}
+    closed = _helix_wrap(guides)
+    assert chain.tensions.size == HELIX["elements"] and set(chain.states) == {"in"}
     np.testing.assert_allclose(chain.wraps, closed, rtol=1e-9)
     assert chain.tensions[-1] / chain.tensions[0] == pytest.approx(
-        math.exp(-MU * closed * (elements - 1)), rel=1e-10)
-
-
-def test_a_helical_channel_on_a_stiff_straight_robot_loses_the_closed_form_capstan():
-    """Friction along a channel: its holes are between elements, each wrapping the turn of
-    the cable's tangent from one element's middle to the next's, for a helix
-    cos theta = (1 + (rho w)^2 cos(w h)) / (1 + (rho w)^2) (twist w, element h); the
-    tension at the last element's middle is exp(-mu sum theta) of the first's (1e-10)."""
-    twist, offset, elements, length = math.radians(720.0), 0.01, 16, 0.4
-    data = {"material": {"youngs_modulus": 1e13, "poissons_ratio": 0.3},
-            "geometry": {"length": length, "outer_diameter": 0.03},
-            "mesh": {"elements": elements}, "solver": {"compile": False},
-            "cables": [{"offset": offset, "twist": math.degrees(twist), "guides": "channel",
-                        "tension": 1e-3, "friction": MU}]}
-    _, model, solver = solver_of(data)
-    steps = FrictionSteps(solver, stiffness=np.array([10.0]))
-    (step,) = walk(steps, model, (1.0,), (1e-3,))
-    b, dphi = (offset * twist) ** 2, twist * length / elements
-    closed = math.acos((1 + b * math.cos(dphi)) / (1 + b))
-    (chain,) = step.chains
-    assert chain.tensions.size == elements and set(chain.states) == {"in"}
-    np.testing.assert_allclose(chain.wraps, closed, rtol=1e-9)
-    assert chain.tensions[-1] / chain.tensions[0] == pytest.approx(
-        math.exp(-MU * closed * (elements - 1)), rel=1e-10)
+        math.exp(-MU * closed * (HELIX["elements"] - 1)), rel=1e-10)
 
 
 def test_no_friction_loss_on_a_straight_robot():
