@@ -167,15 +167,27 @@ def test_the_way_back_is_not_the_way_out(shipped_path):
     assert all(set(c.states) == {"out"} for c in path[5].chains)
 
 
-@pytest.mark.parametrize("turn", [35.0])
-def test_the_turned_robot_gives_the_turned_path(shipped_path, turn):
-    """Tendons turned about the robot's axis (body x = structure X): the tips turned by
-    the same angle, the same tensions and hole states."""
+def _turned_base() -> np.ndarray:
+    """A base turned in space: its columns are body x, y, z in the structure frame."""
+    from scipy.spatial.transform import Rotation
+    return Rotation.from_rotvec([0.4, -0.9, 0.7]).as_matrix()
+
+
+@pytest.mark.parametrize("how", ["tendons about the axis", "base in space"])
+def test_the_turned_robot_gives_the_turned_path(shipped_path, how):
+    """Tendons turned 35 deg about the robot's axis (body x = structure X), or the whole
+    robot's base turned in space: the tips turned likewise (1e-9 L), the same tensions
+    and hole states."""
     model, path = shipped_path
-    _, turned_model, solver = solver_of(robot(turn))
+    if how == "base in space":
+        data, rotation = robot(), _turned_base()
+        data["base"] = {"rotation": rotation.tolist()}
+    else:
+        data = robot(35.0)
+        c, s = math.cos(math.radians(35.0)), math.sin(math.radians(35.0))
+        rotation = np.array([[1, 0, 0], [0, c, -s], [0, s, c]])
+    _, turned_model, solver = solver_of(data)
     turned = walk(FrictionSteps(solver, stiffness=np.full(2, EA)), turned_model)
-    c, s = math.cos(math.radians(turn)), math.sin(math.radians(turn))
-    rotation = np.array([[1, 0, 0], [0, c, -s], [0, s, c]])
     for a, b in zip(path, turned):
         np.testing.assert_allclose(rotation @ model.tip_position(a.forward.nodal_coordinates),
                                    turned_model.tip_position(b.forward.nodal_coordinates),
