@@ -324,7 +324,7 @@ def test_repeated_commands_bound_what_a_model_without_memory_can_reach():
     marker is measured 2 mm apart: no model without memory gets below 1 mm RMS on them;
     a row of the same pattern, or one commanded elsewhere, is no repeat; the fitted error
     there is the prediction's."""
-    from ancf_opt.calibration.predict import Prediction
+    from ancf_opt.calibration.prediction import Prediction
     from ancf_opt.calibration.report import repeats_record
     commands = np.array([[0.0, 1e-3], [5e-6, 1e-3], [0.0, 1e-3], [1e-3, 0.0]])
     positions = np.array([[[0.0, 0.0, 0.1]], [[0.002, 0.0, 0.1]], [[0.009, 0.0, 0.1]],

@@ -20,6 +20,7 @@ from __future__ import annotations
 from .fit import Fit, fit_parameters
 from .measurements import Measurements
 from .parameters import Parameter
-from .predict import Prediction, Predictor
+from .predict import Predictor
+from .prediction import Prediction
 
 __all__ = ["Fit", "Measurements", "Parameter", "Prediction", "Predictor", "fit_parameters"]

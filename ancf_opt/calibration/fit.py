@@ -14,7 +14,8 @@ from scipy.optimize import least_squares
 from ..core.errors import BadInput
 from .measurements import Measurements
 from .parameters import ModelValues, Parameter, values_of
-from .predict import Prediction, Predictor
+from .predict import Predictor
+from .prediction import Prediction
 
 UNIDENTIFIABLE = 1e-6
 """A singular value of the scaled Jacobian below this fraction of the largest marks a

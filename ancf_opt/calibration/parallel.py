@@ -13,7 +13,8 @@ import numpy as np
 from ..scene.spec import Scene
 from .measurements import Measurements
 from .parameters import ModelValues, Parameter
-from .predict import Prediction, Predictor
+from .predict import Predictor
+from .prediction import Prediction
 
 _WORKER: dict[str, Predictor] = {}
 

@@ -37,6 +37,7 @@ class ModelValues:
     pretension: np.ndarray
     disc_mass: np.ndarray
     gravity: np.ndarray
+    tendon_friction: np.ndarray
 
     def with_entries(self, field: str, index: tuple[int, ...], value: float) -> "ModelValues":
         """A copy with ``field``'s entries ``index`` (flat) set to ``value``."""
@@ -61,6 +62,7 @@ QUANTITIES: dict[str, tuple[str, str]] = {
     "pretension": ("N", "a tension added to a cable's tension commands"),
     "disc_mass": ("kg", "the mass of each listed spacer disc"),
     "gravity": ("m/s^2", "the gravity vector, one structure axis (its direction and size)"),
+    "tendon_friction": ("-", "a cable's friction coefficient mu at its guides"),
 }
 """The fields of :class:`ModelValues` a parameter may set: (unit, meaning)."""
 

@@ -24,9 +24,7 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
-from functools import lru_cache
 
-import casadi as ca
 import numpy as np
 
 from ..model.beam import BeamModel
@@ -36,49 +34,13 @@ from ..scene.spec import Scene
 from ..statics.forward import ForwardResult, ForwardSolver
 from ..statics.length_control import LengthCommand, solve_by_length
 from .cable_geometry import CableRouting
+from .friction_rows import predict_with_friction
 from .measurements import Measurements
 from .parameters import ModelValues, Parameter
+from .prediction import Prediction, marker_columns, tracker_function
 
 YOUNGS_MODULUS_COLUMN = 1
 """The column of Young's modulus in the model's element properties."""
-
-
-@lru_cache(maxsize=1)
-def _tracker_function() -> ca.Function:
-    """(x (3,), w (3,) [rad], t (3,) [m]) -> (y, dy/dx, dy/dw): y = Rz Ry Rx x + t."""
-    x, w, t = ca.SX.sym("x", 3), ca.SX.sym("w", 3), ca.SX.sym("t", 3)
-
-    def turn(angle, i, j):
-        m = ca.SX.eye(3)
-        m[i, i], m[j, j] = ca.cos(angle), ca.cos(angle)
-        m[i, j], m[j, i] = -ca.sin(angle), ca.sin(angle)
-        return m
-
-    rotation = turn(w[2], 0, 1) @ turn(w[1], 2, 0) @ turn(w[0], 1, 2)
-    y = rotation @ x + t
-    return ca.Function("tracker", [x, w, t], [y, ca.jacobian(y, x), ca.jacobian(y, w)])
-
-
-def tracker_rotation(w: np.ndarray) -> np.ndarray:
-    """R(w) (3, 3) of the tracker's rotation angles w (3,) [rad]."""
-    return np.array(_tracker_function()(np.zeros(3), w, np.zeros(3))[1])
-
-
-@dataclass(frozen=True)
-class Prediction:
-    """The rows as the model sees them: ``positions`` (n_rows, n_markers, 3) [m] in the
-    tracker's frame (NaN where a row's solve failed); ``jacobian`` (n_rows, n_markers, 3,
-    n_parameters) [m per parameter unit] or None; ``converged`` (n_rows,) bool;
-    ``tensions`` (n_rows, n_cables) [N]; ``forward_solves`` the forward solves it took
-    (length control takes several per row); ``failures`` (row, reason) of the rows
-    that did not converge."""
-
-    positions: np.ndarray
-    jacobian: np.ndarray | None
-    converged: np.ndarray
-    tensions: np.ndarray
-    forward_solves: int
-    failures: tuple[tuple[int, str], ...]
 
 
 @dataclass(frozen=True)
@@ -92,6 +54,9 @@ class _Model:
     routing: dict = dataclasses.field(default_factory=dict)
     """cable -> (its :class:`.cable_geometry.CableRouting`, dl/d(angle, offset) on the
     reference robot), built when a routing parameter first needs it."""
+    friction_steps: list = dataclasses.field(default_factory=list)
+    """The model's :class:`..friction.FrictionSteps`, built by the first prediction with
+    friction (:mod:`.friction_rows`)."""
 
     def cable_routing(self, cable: int):
         if cable not in self.routing:
@@ -133,6 +98,8 @@ class Predictor:
         self.gravity_slots = (self.base_model.load_terms.load_slices[gravity[0]]
                               if gravity else None)
         self._models: dict[bytes, _Model] = {}
+        self.friction = any(spec.cable.friction > 0 for spec in scene.cables)
+        """Whether the rows are walked with tendon friction (:mod:`.friction_rows`)."""
 
     def scene_values(self) -> ModelValues:
         """The scene's own values of everything a parameter may set."""
@@ -149,7 +116,8 @@ class Predictor:
                            np.zeros(len(cables)),
                            np.array(self.scene.discs.masses if self.scene.discs else ()),
                            (self.loads[self.gravity_slots].copy()
-                            if self.gravity_slots is not None else np.zeros(3)))
+                            if self.gravity_slots is not None else np.zeros(3)),
+                           np.array([c.friction for c in cables]))
 
     def _model(self, values: ModelValues) -> "_Model":
         """The model, its solver and its cables' reference lengths for the values' Young's
@@ -187,6 +155,8 @@ class Predictor:
         Jacobian's columns are ``parameters`` (default: the predictor's)."""
         parameters = self.parameters if parameters is None else parameters
         built = self._model(values)
+        if self.friction:
+            return predict_with_friction(self, built, values, rows, jacobian, parameters)
         model, solver = built.model, built.solver
         counting = _CountingSolver(solver)
         n_rows, n_markers = rows.n_rows, len(self.markers)
@@ -196,7 +166,7 @@ class Predictor:
             if jacobian else None
         converged = np.zeros(n_rows, dtype=bool)
         failures = []
-        probes = self._probes(values, parameters) if jacobian else {}
+        probes = self.probes(values, parameters) if jacobian else {}
         previous = None
         for k in range(n_rows):
             if k and rows.patterns[k] != rows.patterns[k - 1]:
@@ -215,7 +185,7 @@ class Predictor:
             points = [marker_point(model, e, dataclasses.replace(
                 marker, offset=tuple(values.marker_offset[i]))) for i, marker in
                 enumerate(self.markers)]
-            tracked = [_tracker_function()(pt.position, values.tracker_rotation,
+            tracked = [tracker_function()(pt.position, values.tracker_rotation,
                                            values.tracker_translation) for pt in points]
             positions[k] = [np.array(y).ravel() for y, _, _ in tracked]
             if jacobian:
@@ -224,7 +194,7 @@ class Predictor:
                 de = model.free_map.step(dp)
                 for i, (pt, (_, dy_dx, dy_dw)) in enumerate(zip(points, tracked)):
                     dy_dx = np.array(dy_dx)
-                    derivative[k, i] = _marker_columns(parameters,
+                    derivative[k, i] = marker_columns(parameters,
                         i, dy_dx @ pt.d_coordinates(e.size) @ de, dy_dx @ pt.d_offset,
                         np.array(dy_dw))
         return Prediction(positions, derivative, converged, tensions, counting.solves,
@@ -258,7 +228,7 @@ class Predictor:
             return solved.forward, ~solved.slack, commanded
         return None if previous is not None else solved.status
 
-    def _probes(self, values: ModelValues,
+    def probes(self, values: ModelValues,
                 parameters: tuple[Parameter, ...]) -> dict[int, tuple[BeamModel, float]]:
         """Per parameter the residual is linear in (Young's modulus, a disc's mass): a
         model with that parameter's entries moved by a step, and the step: E doubled,
@@ -334,21 +304,3 @@ class Predictor:
             else:
                 out[:, j] = s
         return out
-
-
-def _marker_columns(parameters: tuple[Parameter, ...], marker: int, dy_dtheta: np.ndarray,
-                   dy_doffset: np.ndarray, dy_dw: np.ndarray) -> np.ndarray:
-    """(3, n_parameters): the equilibrium's columns, plus the tracker's and the
-    marker offset's own."""
-    out = dy_dtheta.copy()
-    for j, parameter in enumerate(parameters):
-        if parameter.field == "tracker_translation":
-            out[list(parameter.index), j] += 1.0
-        elif parameter.field == "tracker_rotation":
-            out[:, j] += dy_dw[:, list(parameter.index)].sum(axis=1)
-        elif parameter.field == "marker_offset":
-            for flat in parameter.index:
-                if flat // 3 == marker:
-                    out[:, j] += dy_doffset[:, flat % 3]
-    return out
-

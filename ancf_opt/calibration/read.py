@@ -22,7 +22,7 @@ UNITS = {"m": 1.0, "mm": 1e-3, "N": 1.0}
 AXES = ("x", "y", "z")
 
 CABLE_QUANTITIES = ("motor_zero", "tendon_stiffness", "tendon_angle", "tendon_offset",
-                    "pretension")
+                    "pretension", "tendon_friction")
 """The parameter kinds set per cable."""
 
 
@@ -201,6 +201,14 @@ def _parameters(t: Table, i: int, scene: Scene, cables: list[str], markers: list
                 not np.isfinite(scene.cables[cables.index(n)].stiffness) for n in listed):
             raise SceneError(f"{key}.cables: a tendon's EA can be fitted only where the scene "
                              f"gives one (cables[].stiffness)")
+        if kind == "tendon_friction" and any(
+                not scene.cables[cables.index(n)].cable.friction > 0 for n in listed):
+            raise SceneError(f"{key}.cables: a tendon's friction can be fitted only where the "
+                             f"scene gives one (cables[].friction > 0, its start)")
+        if kind in ("tendon_angle", "tendon_offset") and any(
+                scene.cables[cables.index(n)].cable.friction > 0 for n in listed):
+            raise SceneError(f"{key}.kind: {kind} of a cable with friction is not fitted yet "
+                             f"(its pieces' derivatives by the routing are not built)")
         if kind == "tendon_offset" and any(
                 scene.cables[cables.index(n)].cable.offset == 0.0 for n in listed):
             raise SceneError(f"{key}.cables: a cable on the centre line (offset 0) has no "

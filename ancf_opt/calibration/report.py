@@ -15,7 +15,7 @@ from .. import __version__
 from .fit import Fit
 from .measurements import Measurements
 from .parameters import ModelValues
-from .predict import Prediction, tracker_rotation
+from .prediction import Prediction, tracker_rotation
 from .read import Calibration
 
 CALIBRATION_VERSION = 1
@@ -204,9 +204,12 @@ def calibrated_document(calibration: Calibration, values: ModelValues) -> dict:
     moduli = values.youngs_modulus
     data["material"]["youngs_modulus"] = float(moduli[0]) if np.all(moduli == moduli[0]) \
         else [float(v) for v in moduli]
-    for cable, zero, stiffness, angle, offset, pretension in zip(
+    for cable, zero, stiffness, angle, offset, pretension, friction in zip(
             data.get("cables", []), values.motor_zero, values.tendon_stiffness,
-            values.tendon_angle, values.tendon_offset, values.pretension):
+            values.tendon_angle, values.tendon_offset, values.pretension,
+            values.tendon_friction):
+        if friction > 0:
+            cable["friction"] = float(friction)
         if calibration.by_length:
             cable["displacement"] = float(zero)
         else:

@@ -15,7 +15,8 @@ from .fit import Fit, check_enough, fit_parameters
 from .measurements import Measurements, read_measurements
 from .parallel import ParallelPredictor
 from .parameters import start_vector, values_of
-from .predict import Prediction, Predictor
+from .predict import Predictor
+from .prediction import Prediction
 from .read import Calibration
 from .report import (calibrated_document, calibration_document, plot_paths, plot_patterns,
                      split_record, toml_text, write_patterns, write_rows)

@@ -71,15 +71,16 @@ def commands(count: int, seed: int) -> np.ndarray:
 
 
 def write_rows(path: Path, scene_path: Path, count: int, seed: int,
-               noise: float = NOISE) -> None:
+               noise: float = NOISE, true: dict | None = None) -> None:
     """``count`` rows of :func:`commands` (``seed``) played through the calibration scene
-    at ``scene_path`` with its parameters at TRUE, the marker measured with Gaussian
-    noise of ``noise`` [m] per component, written as a CSV at ``path`` (ten rows per
-    pattern)."""
+    at ``scene_path`` with its parameters at ``true`` (by name; default TRUE), the marker
+    measured with Gaussian noise of ``noise`` [m] per component, written as a CSV at
+    ``path`` (ten rows per pattern)."""
+    true = TRUE if true is None else true
     calibration = load_calibration(scene_path)
     predictor = Predictor(calibration.scene, calibration.parameters, True)
     true = values_of(calibration.parameters, predictor.scene_values(),
-                     np.array([TRUE[p.name] for p in calibration.parameters]))
+                     np.array([true[p.name] for p in calibration.parameters]))
     mm = commands(count, seed)
     rows = Measurements(mm * 1e-3, np.zeros((count, 1, 3)), ("p",) * count, "synthetic")
     found = predictor.predict(true, rows, jacobian=False)

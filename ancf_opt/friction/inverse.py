@@ -1,5 +1,5 @@
 """The inverse with friction: the motor commands that put the tip at a wanted point, given
-the state the robot is in (which way each tendon last moved, :class:`.step.ChainState`).
+the state the robot is in (which way each tendon last moved, :class:`.results.ChainState`).
 
 With friction the same tip needs a different command on the way out than on the way
 back, so the inverse is posed from the previous state: every evaluation is one friction
@@ -23,7 +23,8 @@ from scipy.optimize import least_squares
 from ..element.kinematics import COORDINATES_PER_NODE
 from ..statics.forward import ForwardResult
 from ..statics.length_control import LengthCommand
-from .step import ChainState, FrictionStep, FrictionSteps
+from .results import ChainState, FrictionStep
+from .step import FrictionSteps
 
 CERTIFICATE = 1e-8
 """Projected gradient of the scaled squared distance [-] below which a closest point is

@@ -28,7 +28,7 @@ class Hole:
 @dataclass(frozen=True)
 class HoleRow:
     """The law's residual at a hole [N] and its derivatives by T_{k-1}, T_k [-], theta_k
-    [N/rad] and Dm_k [N/m]; ``state`` the branch taken ("stick", "in", "out")."""
+    [N/rad], Dm_k [N/m] and mu [N]; ``state`` the branch taken ("stick", "in", "out")."""
 
     state: str
     residual: float
@@ -36,6 +36,7 @@ class HoleRow:
     by_distal: float
     by_wrap: float
     by_moved: float
+    by_friction: float = 0.0
 
 
 class FrictionLaw(Protocol):
@@ -64,10 +65,10 @@ class CoulombLaw:
             trial = 0.5 * (low + high) if hole.pulled else low
         if trial >= high:
             return HoleRow("in", hole.proximal - high, 1.0, -ratio,
-                           -high * hole.friction, 0.0)
+                           -high * hole.friction, 0.0, -high * hole.wrap)
         if trial <= low:
             return HoleRow("out", hole.proximal - low, 1.0, -1.0 / ratio,
-                           low * hole.friction, 0.0)
+                           low * hole.friction, 0.0, low * hole.wrap)
         return HoleRow("stick", hole.scale * hole.moved, 0.0, 0.0, 0.0, hole.scale)
 
 
@@ -86,4 +87,4 @@ class SmoothLaw:
         return HoleRow(state, hole.proximal - hole.distal * ratio, 1.0, -ratio,
                        -hole.distal * ratio * hole.friction * a,
                        hole.distal * ratio * hole.friction * hole.wrap * (1 - a * a)
-                       / self.delta)
+                       / self.delta, -hole.distal * ratio * hole.wrap * a)

@@ -14,7 +14,7 @@ from .chain import Chain
 
 def pull_direction(chain: Chain, state, u: np.ndarray, by_length: dict) -> str:
     """"in" when the command pulls harder than the last step's (``state``, a
-    :class:`.step.ChainState`), else "out"; ``by_length`` the length commands by cable."""
+    :class:`.results.ChainState`), else "out"; ``by_length`` the length commands by cable."""
     command = by_length.get(chain.cable)
     if command is not None:
         return "in" if command.free_length < np.sum(state.unstretched) else "out"

@@ -38,7 +38,6 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
-from dataclasses import dataclass
 
 import numpy as np
 
@@ -47,6 +46,8 @@ from ..statics.forward import ForwardResult, ForwardSolver
 from ..statics.length_control import MAX_HALVINGS, LengthCommand
 from .chain import chain_of
 from .laws import CoulombLaw, FrictionLaw, Hole
+from .results import (ChainPartials, ChainResult, ChainState, FrictionStep,
+                      hole_states)
 from .start import halfway, pull_direction, sliding_start, start_tensions
 
 MAX_ACTIVE_SET_JUMPS = 8
@@ -54,69 +55,6 @@ MAX_ACTIVE_SET_JUMPS = 8
 
 MAX_BISECTIONS = 4
 """How often a step that Newton cannot solve is halved (into at most 16 steps)."""
-
-STILL = 1e-9
-"""Slip through a hole over a step [/ L] below which it counts as sticking: 0.4 nm on a
-0.4 m robot, where the example's slides are micrometres (tests/test_friction.py)."""
-
-STATES = ("stick", "in", "out")
-"""A hole's state: sticks, slides in (towards the motor), slides out (towards the tip)."""
-
-
-@dataclass(frozen=True)
-class ChainState:
-    """What a chain carries to the next step: unstretched piece lengths (n,) [m] and the
-    piece tensions (n,) [N] (a start)."""
-
-    unstretched: np.ndarray
-    tensions: np.ndarray
-
-
-@dataclass(frozen=True)
-class ChainResult:
-    """A chain at a step's solution: tensions (n,) [N] proximal to distal, unstretched
-    lengths (n,) [m], wrap angles (n - 1,) [rad] and hole states (n - 1,) of
-    :data:`STATES`; ``slack`` for a cable by length at zero tension (along all of it)."""
-
-    cable: int
-    name: str
-    tensions: np.ndarray
-    unstretched: np.ndarray
-    wraps: np.ndarray
-    states: tuple[str, ...]
-    slack: bool
-
-    @property
-    def state(self) -> ChainState:
-        return ChainState(self.unstretched, self.tensions)
-
-
-@dataclass(frozen=True)
-class FrictionStep:
-    """A step's outcome: the equilibrium (``forward``, under the piece tensions found),
-    each chain's :class:`ChainResult`, Newton iterations and hole state changes;
-    ``jacobian`` dF/dz at the solution and ``tension_sensitivity`` dp/dT (n_free, n_T)
-    for its derivatives."""
-
-    forward: ForwardResult
-    chains: tuple[ChainResult, ...]
-    iterations: int
-    state_changes: int
-    converged: bool
-    status: str
-    jacobian: np.ndarray | None = None
-    tension_sensitivity: np.ndarray | None = None
-    forward_solves: int = 0
-    newton_iterations: int = 0
-    """Over every forward solve of the step."""
-    solve_time_s: float = 0.0
-    bisections: int = 0
-    """Halvings of the command step where Newton failed on it (:data:`MAX_BISECTIONS`)."""
-
-    @property
-    def states(self) -> tuple[ChainState, ...]:
-        return tuple(c.state for c in self.chains)
-
 
 class FrictionEquations:
     """The equations of a friction step (module docstring) on one forward solver's model:
@@ -137,10 +75,8 @@ class FrictionEquations:
         cables = [k for k, cable in enumerate(model.cables)
                   if cable in with_pieces or k in self.by_length]
         self.chains = tuple(chain_of(model, k) for k in cables)
-        stiffness = np.full(len(model.cables), math.inf) if stiffness is None \
-            else np.asarray(stiffness, dtype=float)
-        self.stiffness = np.array([self.by_length[c.cable].stiffness if c.cable in self.by_length
-                                   else stiffness[c.cable] for c in self.chains])
+        self.set_stiffness(np.full(len(model.cables), math.inf) if stiffness is None
+                           else np.asarray(stiffness, dtype=float))
         sizes = [c.n_pieces for c in self.chains]
         self.offsets = np.concatenate([[0], np.cumsum(sizes)]).astype(int)
         self.n_tensions = int(self.offsets[-1])
@@ -150,6 +86,18 @@ class FrictionEquations:
                 chain.tension_directions
         self.directions = directions
         self.tolerance = solver.settings.length_tolerance
+
+    def set_friction(self, friction: np.ndarray) -> None:
+        """Each chain's mu from ``friction`` (n_cables,) [-] (a calibration's values)."""
+        self.chains = tuple(dataclasses.replace(c, friction=float(friction[c.cable]))
+                            for c in self.chains)
+
+    def set_stiffness(self, stiffness: np.ndarray) -> None:
+        """EA_c [N] of the chains commanded by tension from ``stiffness`` (n_cables,)
+        (those by length take their command's)."""
+        self.stiffness = np.array([self.by_length[c.cable].stiffness if c.cable in
+                                   self.by_length else float(stiffness[c.cable])
+                                   for c in self.chains])
 
     def initial_states(self) -> tuple[ChainState, ...]:
         """The reference robot's: every piece snug at its reference length, no tension."""
@@ -175,7 +123,7 @@ class FrictionEquations:
         c = self.slip_scale
         jac = np.zeros((2 * n_t, 2 * n_t)) if jacobian else None
         dt = self.geometry_sensitivity(forward) if jacobian else None
-        branches = []
+        branches, partials = [], []
         for i, (chain, start) in enumerate(zip(self.chains, self.offsets)):
             n = chain.n_pieces
             idx = np.arange(start, start + n)
@@ -195,11 +143,12 @@ class FrictionEquations:
                 jac[rows_g, idx] += compliance
                 jac[rows_g, n_t + idx] = 1 + (t / ea if math.isfinite(ea) else 0.0)
             moved = np.cumsum((lam - previous[i].unstretched)[::-1])[::-1]  # Dm_k
-            chain_branches = []
+            chain_branches, holes = [], []
             for k in range(1, n):
                 hole = self.law.row(Hole(t[k - 1], t[k], moved[k], chain.friction,
                                          wraps[k - 1], c, ties[i] == "in"))
                 chain_branches.append(hole.state)
+                holes.append(hole)
                 row = rows_h[k - 1]
                 rows[row] = hole.residual
                 if jacobian:
@@ -208,6 +157,8 @@ class FrictionEquations:
                     jac[row, :n_t] += hole.by_wrap * dgeo[n + k - 1]
                     jac[row, n_t + idx[k:]] += hole.by_moved
             branches.append(tuple(chain_branches))
+            if jacobian:
+                partials.append(ChainPartials(tuple(holes), geometry_jacobian))
             if command is not None:
                 # min(T_0 / c, l_f - sum lambda) = 0: at its length, or slack at T_0 = 0
                 # (and then, through the cone, at zero tension all along).
@@ -223,6 +174,7 @@ class FrictionEquations:
                 rows[row_c] = t[0] - u[chain.slots[0]]
                 if jacobian:
                     jac[row_c, idx[0]] = 1.0
+        self.partials = tuple(partials)
         return rows, branches, jac
 
     def geometry_sensitivity(self, forward: ForwardResult) -> np.ndarray:
@@ -268,6 +220,9 @@ class FrictionSteps(FrictionEquations):
                 raise ValueError("commands: a step commands the same cables by length as "
                                  "the FrictionSteps were built with")
             self.by_length = {c.cable: c for c in commands}
+            self.stiffness = np.array([self.by_length[c.cable].stiffness if c.cable in
+                                       self.by_length else ea
+                                       for c, ea in zip(self.chains, self.stiffness)])
         previous = self.initial_states() if previous is None else previous
         return self._bisected(np.array(loads, dtype=float), previous, initial, derivatives,
                               _Counted(self.solver), 0)
@@ -381,7 +336,8 @@ class FrictionSteps(FrictionEquations):
             if derivatives else None
         solves, newton, elapsed = solver.counts()
         return FrictionStep(forward, tuple(chains), iterations, changes, True, "converged",
-                            jac, sensitivity, forward_solves=solves, newton_iterations=newton,
+                            jac, sensitivity, self.partials if derivatives else (),
+                            forward_solves=solves, newton_iterations=newton,
                             solve_time_s=elapsed)
 
     def _failed(self, forward, z, iterations, changes, status, solver) -> FrictionStep:
@@ -411,14 +367,3 @@ class _Counted:
 
     def counts(self) -> tuple[int, int, float]:
         return self.solves, self.iterations, time.perf_counter() - self.start
-
-
-def hole_states(branches, unstretched: np.ndarray, previous: ChainState,
-                length: float) -> tuple[str, ...]:
-    """The holes' states: a hole the cable moved through by less than :data:`STILL` L
-    (robot ``length`` [m]) over the step sticks, also where its tensions sit on the cone's
-    edge (the distal holes a stuck hole shields keep their last ratio, and whether they
-    creep by picometres is below any model's accuracy); else the branch solved."""
-    moved = np.cumsum((unstretched - previous.unstretched)[::-1])[::-1][1:]
-    still = np.abs(moved) <= STILL * length
-    return tuple("stick" if s else b for b, s in zip(branches, still))

@@ -7,7 +7,8 @@ from .key import REQUIRED, Described, Key
 
 CALIBRATION_QUANTITIES = ("youngs_modulus", "motor_zero", "tendon_stiffness", "tendon_angle",
                           "tendon_offset", "pretension", "disc_mass", "gravity",
-                          "tracker_translation", "tracker_rotation", "marker_offset")
+                          "tracker_translation", "tracker_rotation", "marker_offset",
+                          "tendon_friction")
 """What a [[calibration.parameters]] entry fits (:mod:`ancf_opt.calibration.parameters`)."""
 
 CALIBRATION_KEYS: tuple[Key, ...] = (
@@ -57,14 +58,16 @@ CALIBRATION_KEYS: tuple[Key, ...] = (
         "offset from the centre line, each listed disc's mass, the gravity vector (per "
         "structure axis; the scene needs a gravity load), the tracker frame's "
         "origin or rotation (angles about x, y, z: R = Rz Ry Rx, "
-        "a robot point x measured at R x + t), a marker's offset in its section frame"),
+        "a robot point x measured at R x + t), a marker's offset in its section frame, "
+        "each listed tendon's friction coefficient mu (rows walked in order per pattern, "
+        "with the stick/slip history)"),
     Key("calibration.parameters[].between", "list of numbers", "m", Described("the whole robot"),
         "[start, end] within [0, length], at nodes", "youngs_modulus: the stretch of "
         "elements it sets"),
     Key("calibration.parameters[].cables", "list of strings", "", Described(REQUIRED + " for "
         "the tendon kinds"), "cable names",
-        "motor_zero, pretension, tendon_stiffness, tendon_angle, tendon_offset: one parameter "
-        "per cable (or one for all: shared)"),
+        "motor_zero, pretension, tendon_stiffness, tendon_angle, tendon_offset, "
+        "tendon_friction: one parameter per cable (or one for all: shared)"),
     Key("calibration.parameters[].discs", "list of integers", "", Described("every disc"),
         "disc numbers 1..n_discs, each once", "disc_mass: one parameter per listed disc (or "
         "one for all: shared)"),
