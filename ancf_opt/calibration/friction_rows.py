@@ -19,16 +19,14 @@ derivatives by the routing are not built).
 """
 from __future__ import annotations
 
-import dataclasses
 
 import numpy as np
 
 from ..friction import FrictionSteps
-from ..model.markers import marker_point
 from ..statics.length_control import LengthCommand
 from .measurements import Measurements
 from .parameters import ModelValues, Parameter
-from .prediction import Prediction, marker_columns, tracker_function
+from .prediction import Prediction, TrackedMarkers
 
 
 def predict_with_friction(predictor, built, values: ModelValues, rows: Measurements,
@@ -63,22 +61,12 @@ def predict_with_friction(predictor, built, values: ModelValues, rows: Measureme
         states, forward = step.states, step.forward
         converged[k] = True
         tensions[k] = forward.loads[predictor.slots]
-        e = forward.nodal_coordinates
-        points = [marker_point(model, e, dataclasses.replace(
-            marker, offset=tuple(values.marker_offset[i]))) for i, marker in
-            enumerate(predictor.markers)]
-        tracked = [tracker_function()(pt.position, values.tracker_rotation,
-                                      values.tracker_translation) for pt in points]
-        positions[k] = [np.array(y).ravel() for y, _, _ in tracked]
+        markers = TrackedMarkers(model, forward.nodal_coordinates, predictor.markers, values)
+        positions[k] = markers.positions
         if jacobian:
             dp, history = _derivatives(predictor, built, values, steps, step, history,
                                        rows.commands[k], probes, parameters)
-            de = model.free_map.step(dp)
-            for i, (pt, (_, dy_dx, dy_dw)) in enumerate(zip(points, tracked)):
-                dy_dx = np.array(dy_dx)
-                derivative[k, i] = marker_columns(
-                    parameters, i, dy_dx @ pt.d_coordinates(e.size) @ de,
-                    dy_dx @ pt.d_offset, np.array(dy_dw))
+            derivative[k] = markers.jacobian(parameters, model.free_map.step(dp))
     return Prediction(positions, derivative, converged, tensions, solves, tuple(failures))
 
 

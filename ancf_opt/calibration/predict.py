@@ -28,7 +28,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..model.beam import BeamModel
-from ..model.markers import marker_point
 from ..scene.build import build_model, load_cases
 from ..scene.spec import Scene
 from ..statics.forward import ForwardResult, ForwardSolver
@@ -37,7 +36,7 @@ from .cable_geometry import CableRouting
 from .friction_rows import predict_with_friction
 from .measurements import Measurements
 from .parameters import ModelValues, Parameter
-from .prediction import Prediction, marker_columns, tracker_function
+from .prediction import Prediction, TrackedMarkers
 
 YOUNGS_MODULUS_COLUMN = 1
 """The column of Young's modulus in the model's element properties."""
@@ -181,22 +180,12 @@ class Predictor:
             previous = forward
             converged[k] = True
             tensions[k] = forward.loads[self.slots]
-            e = forward.nodal_coordinates
-            points = [marker_point(model, e, dataclasses.replace(
-                marker, offset=tuple(values.marker_offset[i]))) for i, marker in
-                enumerate(self.markers)]
-            tracked = [tracker_function()(pt.position, values.tracker_rotation,
-                                           values.tracker_translation) for pt in points]
-            positions[k] = [np.array(y).ravel() for y, _, _ in tracked]
+            markers = TrackedMarkers(model, forward.nodal_coordinates, self.markers, values)
+            positions[k] = markers.positions
             if jacobian:
                 dp = self._equilibrium_derivatives(built, values, forward, active, cables,
                                                    rows.commands[k], probes, parameters)
-                de = model.free_map.step(dp)
-                for i, (pt, (_, dy_dx, dy_dw)) in enumerate(zip(points, tracked)):
-                    dy_dx = np.array(dy_dx)
-                    derivative[k, i] = marker_columns(parameters,
-                        i, dy_dx @ pt.d_coordinates(e.size) @ de, dy_dx @ pt.d_offset,
-                        np.array(dy_dw))
+                derivative[k] = markers.jacobian(parameters, model.free_map.step(dp))
         return Prediction(positions, derivative, converged, tensions, counting.solves,
                           tuple(failures))
 

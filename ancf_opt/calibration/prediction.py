@@ -4,12 +4,14 @@ the frictionless rows (:mod:`.predict`) and the rows with friction
 (:mod:`.friction_rows`)."""
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from functools import lru_cache
 
 import casadi as ca
 import numpy as np
 
+from ..model.markers import marker_point
 from .parameters import Parameter
 
 
@@ -67,3 +69,27 @@ def marker_columns(parameters: tuple[Parameter, ...], marker: int, dy_dtheta: np
                     out[:, j] += dy_doffset[:, flat % 3]
     return out
 
+
+class TrackedMarkers:
+    """The markers of a row's equilibrium as the tracker sees them: ``positions``
+    (n_markers, 3) [m] in its frame; :meth:`jacobian` their derivatives by the
+    parameters given dp/dtheta."""
+
+    def __init__(self, model, e: np.ndarray, markers, values):
+        self.e = e
+        self.points = [marker_point(model, e, dataclasses.replace(
+            marker, offset=tuple(values.marker_offset[i]))) for i, marker in
+            enumerate(markers)]
+        self.tracked = [tracker_function()(pt.position, values.tracker_rotation,
+                                           values.tracker_translation) for pt in self.points]
+        self.positions = np.array([np.array(y).ravel() for y, _, _ in self.tracked])
+
+    def jacobian(self, parameters: tuple[Parameter, ...], de: np.ndarray) -> np.ndarray:
+        """(n_markers, 3, n_parameters) from the full-coordinate change de (n_coords,
+        n_parameters) of the equilibrium (:func:`marker_columns`)."""
+        out = []
+        for i, (pt, (_, dy_dx, dy_dw)) in enumerate(zip(self.points, self.tracked)):
+            dy_dx = np.array(dy_dx)
+            out.append(marker_columns(parameters, i, dy_dx @ pt.d_coordinates(self.e.size) @ de,
+                                      dy_dx @ pt.d_offset, np.array(dy_dw)))
+        return np.array(out)
