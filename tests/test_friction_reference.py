@@ -8,6 +8,10 @@ from ancf_opt.validation.friction_subsegment import FRICTION_EXAMPLE, SlackTendo
     friction_subsegment_path
 from ancf_opt.validation.subsegment import subsegment_tendon_tip
 
+# The reference's own checks run with the full set: tests/test_friction.py compares the
+# toolkit with it in the default set.
+pytestmark = pytest.mark.slow
+
 EXAMPLE = FRICTION_EXAMPLE
 TURN = 35.0
 """[deg] about the robot's axis."""
