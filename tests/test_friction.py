@@ -411,3 +411,15 @@ def test_slack_antagonists_with_friction():
                                    plain.forward.nodal_coordinates, atol=1e-10 * 0.4)
         assert [c.slack for c in step.chains] == list(plain.slack)
         states, forward = step.states, step.forward
+
+
+def test_the_inverse_names_a_cable_it_cannot_actuate():
+    from ancf_opt.friction.inverse import reach_tip
+    _, model, solver = solver_of(robot())
+    steps = FrictionSteps(solver, stiffness=np.full(2, EA))
+    with pytest.raises(ValueError, match=r"actuated: cables \[5\]"):
+        reach_tip(steps, np.zeros(model.n_load_parameters), np.zeros(3), (0, 5),
+                  np.zeros(2), np.ones(2), None, np.ones(2))
+    with pytest.raises(ValueError, match="one entry per actuated cable"):
+        reach_tip(steps, np.zeros(model.n_load_parameters), np.zeros(3), (0, 1),
+                  np.zeros(1), np.ones(2), None, np.ones(2))

@@ -57,7 +57,15 @@ def reach_tip(steps: FrictionSteps, loads: np.ndarray, target: np.ndarray,
     [``lower``, ``upper``] that put the tip at ``target`` (3,) [m] from the ``previous``
     states, starting at ``start``; ``loads`` u gives every other load and command."""
     model = steps.solver.model
-    chains = [next(i for i, c in enumerate(steps.chains) if c.cable == k) for k in actuated]
+    index = {c.cable: i for i, c in enumerate(steps.chains)}
+    missing = [k for k in actuated if k not in index]
+    if missing:
+        raise ValueError(f"actuated: cables {missing} are no chains of these steps (a cable "
+                         f"needs friction or a length command)")
+    if not (len(lower) == len(upper) == len(start) == len(actuated)):
+        raise ValueError(f"lower, upper, start: one entry per actuated cable "
+                         f"({len(actuated)})")
+    chains = [index[k] for k in actuated]
     by_length = [steps.chains[i].cable in steps.by_length for i in chains]
     target = np.asarray(target, dtype=float)
     tip_rows = COORDINATES_PER_NODE * (model.reference_coordinates.size
