@@ -110,3 +110,36 @@ def test_a_fit_recovers_the_friction_coefficient(tmp_path):
     for parameter, value, error in zip(calibration.parameters, fit.values, fit.standard_errors):
         assert abs(value - true[parameter.name]) <= 3 * error, parameter.name
     assert abs(fit.values[0] - 0.15) < 0.01
+
+
+def test_the_derivatives_by_tension_are_exact():
+    """The same robot commanded by tension (c0 and c3 pulled, out and back; the others at
+    zero tension): pretension, mu and E against central differences of the walk."""
+    data = copy.deepcopy(ROBOT)
+    for cable in data["cables"]:
+        cable.pop("displacement")
+        cable.update(friction=MU, tension=0.0)
+    scene = parse_scene(data)
+    parameters = (PARAMETERS[0], PARAMETERS[3],
+                  Parameter("pretension[c0]", "pretension", (0,), 0.0, 5.0))
+    steps = (STEPS[0], STEPS[3], 1e-5)
+    rows = _rows()
+    rows = Measurements(np.where(rows.commands > 0, rows.commands * 3e3, 0.0),
+                        rows.positions, rows.patterns, "test")
+    predictor = Predictor(scene, parameters, by_length=False)
+    values = predictor.scene_values()
+    prediction = predictor.predict(values, rows)
+    assert prediction.converged.all()
+    x = np.array([values.entry(p.field, p.index) for p in parameters])
+    for j, step in enumerate(steps):
+        moved = []
+        for sign in (1, -1):
+            trial = x.copy()
+            trial[j] += sign * step
+            moved.append(predictor.predict(values_of(parameters, values, trial), rows,
+                                           jacobian=False).positions)
+        numeric = (moved[0] - moved[1]) / (2 * step)
+        exact = prediction.jacobian[..., j]
+        assert np.max(np.abs(exact)) > 0, parameters[j].name
+        assert np.max(np.abs(numeric - exact)) <= 1e-6 * np.max(np.abs(exact)), \
+            parameters[j].name

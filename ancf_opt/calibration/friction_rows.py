@@ -64,8 +64,8 @@ def predict_with_friction(predictor, built, values: ModelValues, rows: Measureme
         markers = TrackedMarkers(model, forward.nodal_coordinates, predictor.markers, values)
         positions[k] = markers.positions
         if jacobian:
-            dp, history = _derivatives(predictor, built, values, steps, step, history,
-                                       rows.commands[k], probes, parameters)
+            dp, history = _derivatives(predictor, built, steps, step, history, probes,
+                                       parameters)
             derivative[k] = markers.jacobian(parameters, model.free_map.step(dp))
     return Prediction(positions, derivative, converged, tensions, solves, tuple(failures))
 
@@ -97,9 +97,13 @@ def _row(predictor, built, values: ModelValues, commands: np.ndarray,
                                   float(values.tendon_stiffness[c])) for c in commanded)
 
 
-def _derivatives(predictor, built, values: ModelValues, steps: FrictionSteps, step,
-                 history: np.ndarray, commands: np.ndarray, probes: dict,
-                 parameters: tuple[Parameter, ...]) -> tuple[np.ndarray, np.ndarray]:
+CABLE_FIELDS = ("motor_zero", "pretension", "tendon_stiffness", "tendon_friction")
+"""The kinds with a direct derivative of a chain's rows (:func:`_direct_rows`)."""
+
+
+def _derivatives(predictor, built, steps: FrictionSteps, step, history: np.ndarray,
+                 probes: dict, parameters: tuple[Parameter, ...]
+                 ) -> tuple[np.ndarray, np.ndarray]:
     """(dp/dtheta (n_free, n_parameters), dlambda/dtheta (n_T, n_parameters)) at a row's
     step, from the last row's dlambda/dtheta ``history`` (module docstring)."""
     model, solver = built.model, built.solver
@@ -107,7 +111,8 @@ def _derivatives(predictor, built, values: ModelValues, steps: FrictionSteps, st
     derivatives = solver.derivatives(forward, steps.directions)
     p, u, e = forward.free_coordinates, forward.loads, forward.nodal_coordinates
     residual = model.residual(p, u) if probes else None
-    load_matrix = model.load_matrix(e) if predictor.gravity_slots is not None else None
+    load_matrix = model.load_matrix(e)
+    chained = {chain.cable for chain in steps.chains}
     n_t, n_par = steps.n_tensions, len(parameters)
     s = np.zeros((p.size, n_par))
     direct = np.zeros((2 * n_t, n_par))
@@ -120,23 +125,30 @@ def _derivatives(predictor, built, values: ModelValues, steps: FrictionSteps, st
             columns = np.arange(predictor.gravity_slots.start, predictor.gravity_slots.stop)
             s[:, j] = derivatives.factorization.solve(
                 load_matrix[:, columns[list(parameter.index)]].sum(axis=1))
+        elif parameter.field == "pretension":
+            # A frictionless cable commanded by tension is a load; a chain's T_0 is its
+            # command row's (below).
+            loads = [predictor.slots[c] for c in parameter.index if c not in chained]
+            if loads:
+                s[:, j] = derivatives.factorization.solve(load_matrix[:, loads].sum(axis=1))
         elif parameter.field in ("tendon_angle", "tendon_offset"):
             raise ValueError(f"{parameter.name}: not fitted with friction (the pieces' "
                              f"derivatives by the routing are not built)")
+        if parameter.field not in CABLE_FIELDS:
+            continue
         for i, (chain, start) in enumerate(zip(steps.chains, steps.offsets)):
-            if chain.cable not in parameter.index:
-                continue
-            _direct_rows(direct[:, j], parameter.field, steps, step, i, chain, start)
+            if chain.cable in parameter.index:
+                _direct_rows(direct[:, j], parameter.field, steps, step, i, chain, start)
     de = model.free_map.step(s)
     rhs = direct
     for i, (chain, start) in enumerate(zip(steps.chains, steps.offsets)):
         n = chain.n_pieces
         partials = step.partials[i]
-        moved = partials.geometry @ de                       # (2n - 1, n_par)
-        rhs[start:start + n] -= moved[:n]
+        dgeometry = partials.geometry @ de            # d(lengths, wraps) (2n - 1, n_par)
+        rhs[start:start + n] -= dgeometry[:n]
         for k, hole in enumerate(partials.holes, start=1):
             row = n_t + start + k - 1
-            rhs[row] += hole.by_wrap * moved[n + k - 1]
+            rhs[row] += hole.by_wrap * dgeometry[n + k - 1]
             rhs[row] -= hole.by_moved * history[start + k:start + n].sum(axis=0)
     dz = -np.linalg.solve(step.jacobian, rhs)
     return s + derivatives.sensitivity @ dz[:n_t], dz[n_t:].copy()
