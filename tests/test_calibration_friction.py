@@ -70,19 +70,25 @@ def test_the_derivatives_through_the_history_are_exact(predicted):
     pattern, against central differences of the whole walk (1e-6 of each column's
     largest entry)."""
     predictor, values, prediction = predicted
-    x = np.array([values.entry(p.field, p.index) for p in PARAMETERS])
-    for j, step in enumerate(STEPS):
+    _against_central_differences(predictor, values, _rows(), PARAMETERS, STEPS, prediction)
+
+
+def _against_central_differences(predictor, values, rows, parameters, steps, prediction):
+    """Each parameter's column of the prediction's Jacobian against central differences
+    of the whole walk with the given steps: within 1e-6 of the column's largest entry."""
+    x = np.array([values.entry(p.field, p.index) for p in parameters])
+    for j, step in enumerate(steps):
         moved = []
         for sign in (1, -1):
             trial = x.copy()
             trial[j] += sign * step
-            moved.append(predictor.predict(values_of(PARAMETERS, values, trial), _rows(),
+            moved.append(predictor.predict(values_of(parameters, values, trial), rows,
                                            jacobian=False).positions)
         numeric = (moved[0] - moved[1]) / (2 * step)
         exact = prediction.jacobian[..., j]
         scale = np.max(np.abs(exact))
-        assert scale > 0, PARAMETERS[j].name
-        assert np.max(np.abs(numeric - exact)) <= 1e-6 * scale, PARAMETERS[j].name
+        assert scale > 0, parameters[j].name
+        assert np.max(np.abs(numeric - exact)) <= 1e-6 * scale, parameters[j].name
 
 
 @pytest.mark.slow
@@ -130,16 +136,4 @@ def test_the_derivatives_by_tension_are_exact():
     values = predictor.scene_values()
     prediction = predictor.predict(values, rows)
     assert prediction.converged.all()
-    x = np.array([values.entry(p.field, p.index) for p in parameters])
-    for j, step in enumerate(steps):
-        moved = []
-        for sign in (1, -1):
-            trial = x.copy()
-            trial[j] += sign * step
-            moved.append(predictor.predict(values_of(parameters, values, trial), rows,
-                                           jacobian=False).positions)
-        numeric = (moved[0] - moved[1]) / (2 * step)
-        exact = prediction.jacobian[..., j]
-        assert np.max(np.abs(exact)) > 0, parameters[j].name
-        assert np.max(np.abs(numeric - exact)) <= 1e-6 * np.max(np.abs(exact)), \
-            parameters[j].name
+    _against_central_differences(predictor, values, rows, parameters, steps, prediction)
