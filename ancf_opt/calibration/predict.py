@@ -30,6 +30,7 @@ import numpy as np
 from ..model.beam import BeamModel
 from ..scene.build import build_model, load_cases
 from ..scene.spec import Scene
+from ..statics.counting import CountingSolver
 from ..statics.forward import ForwardResult, ForwardSolver
 from ..statics.length_control import LengthCommand, solve_by_length
 from .cable_geometry import CableRouting
@@ -63,20 +64,6 @@ class _Model:
             self.routing[cable] = (routing,
                                    routing.derivatives(self.model.reference_coordinates)[1])
         return self.routing[cable]
-
-
-class _CountingSolver:
-    """A forward solver that counts its solves (what the length control calls)."""
-
-    def __init__(self, solver: ForwardSolver):
-        self.solver, self.solves = solver, 0
-
-    def solve(self, *args, **kwargs) -> ForwardResult:
-        self.solves += 1
-        return self.solver.solve(*args, **kwargs)
-
-    def __getattr__(self, name: str):
-        return getattr(self.solver, name)
 
 
 class Predictor:
@@ -157,7 +144,7 @@ class Predictor:
         if self.friction:
             return predict_with_friction(self, built, values, rows, jacobian, parameters)
         model, solver = built.model, built.solver
-        counting = _CountingSolver(solver)
+        counting = CountingSolver(solver)
         n_rows, n_markers = rows.n_rows, len(self.markers)
         positions = np.full((n_rows, n_markers, 3), np.nan)
         tensions = np.full((n_rows, len(self.scene.cables)), np.nan)

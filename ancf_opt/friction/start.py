@@ -39,11 +39,12 @@ def sliding_start(steps, z: np.ndarray, ties: list[str], forward) -> np.ndarray:
     length (by tension) or the commanded free length shared in proportion (by length)."""
     z = z.copy()
     n_t = steps.n_tensions
-    for chain, start, tie, ea in zip(steps.chains, steps.offsets, ties, steps.stiffness):
+    for chain, start, tie, ea, mu in zip(steps.chains, steps.offsets, ties, steps.stiffness,
+                                         steps.friction):
         idx = np.arange(start, start + chain.n_pieces)
         lengths, wraps, _ = chain.evaluate(forward.nodal_coordinates, False)
         sign = -1.0 if tie == "in" else 1.0
-        z[idx[1:]] = z[idx[0]] * np.exp(sign * chain.friction * np.cumsum(wraps))
+        z[idx[1:]] = z[idx[0]] * np.exp(sign * mu * np.cumsum(wraps))
         command = steps.by_length.get(chain.cable)
         if command is None:
             z[n_t + idx] = lengths / (1 + z[idx] / ea)

@@ -37,11 +37,11 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import time
 
 import numpy as np
 
 from ..loads import PieceTensions
+from ..statics.counting import CountingSolver
 from ..statics.forward import ForwardResult, ForwardSolver
 from ..statics.length_control import MAX_HALVINGS, LengthCommand
 from .chain import chain_of
@@ -75,6 +75,8 @@ class FrictionEquations:
         cables = [k for k, cable in enumerate(model.cables)
                   if cable in with_pieces or k in self.by_length]
         self.chains = tuple(chain_of(model, k) for k in cables)
+        self.friction = np.array([c.friction for c in self.chains])
+        """mu [-] per chain: its cable's, until :meth:`set_friction`."""
         self.set_stiffness(np.full(len(model.cables), math.inf) if stiffness is None
                            else np.asarray(stiffness, dtype=float))
         sizes = [c.n_pieces for c in self.chains]
@@ -89,8 +91,7 @@ class FrictionEquations:
 
     def set_friction(self, friction: np.ndarray) -> None:
         """Each chain's mu from ``friction`` (n_cables,) [-] (a calibration's values)."""
-        self.chains = tuple(dataclasses.replace(c, friction=float(friction[c.cable]))
-                            for c in self.chains)
+        self.friction = np.array([float(friction[c.cable]) for c in self.chains])
 
     def set_stiffness(self, stiffness: np.ndarray) -> None:
         """EA_c [N] of the chains commanded by tension from ``stiffness`` (n_cables,)
@@ -122,7 +123,10 @@ class FrictionEquations:
         rows = np.zeros(2 * n_t)
         c = self.slip_scale
         jac = np.zeros((2 * n_t, 2 * n_t)) if jacobian else None
-        dt = self.geometry_sensitivity(forward) if jacobian else None
+        if jacobian:
+            # dp/dT, kept: the step's derivatives at its solution are this one's.
+            self.sensitivity = self.solver.load_sensitivity(forward, self.directions)
+            dt = self.solver.model.free_map.step(self.sensitivity)
         branches, partials = [], []
         for i, (chain, start) in enumerate(zip(self.chains, self.offsets)):
             n = chain.n_pieces
@@ -145,7 +149,7 @@ class FrictionEquations:
             moved = np.cumsum((lam - previous[i].unstretched)[::-1])[::-1]  # Dm_k
             chain_branches, holes = [], []
             for k in range(1, n):
-                hole = self.law.row(Hole(t[k - 1], t[k], moved[k], chain.friction,
+                hole = self.law.row(Hole(t[k - 1], t[k], moved[k], self.friction[i],
                                          wraps[k - 1], c, ties[i] == "in"))
                 chain_branches.append(hole.state)
                 holes.append(hole)
@@ -176,11 +180,6 @@ class FrictionEquations:
                     jac[row_c, idx[0]] = 1.0
         self.partials = tuple(partials)
         return rows, branches, jac
-
-    def geometry_sensitivity(self, forward: ForwardResult) -> np.ndarray:
-        """de/dT (n_coords, n_T): the full-coordinate change per unit piece tension."""
-        dp = self.solver.load_sensitivity(forward, self.directions)
-        return self.solver.model.free_map.step(dp)
 
     def scales(self, u, previous) -> tuple[float, np.ndarray]:
         """(T_scale [N]: the largest commanded or last tension, at least 1 N; per residual
@@ -225,7 +224,7 @@ class FrictionSteps(FrictionEquations):
                                        for c, ea in zip(self.chains, self.stiffness)])
         previous = self.initial_states() if previous is None else previous
         return self._bisected(np.array(loads, dtype=float), previous, initial, derivatives,
-                              _Counted(self.solver), 0)
+                              CountingSolver(self.solver), 0)
 
     def _bisected(self, u, previous, initial, derivatives, solver, depth) -> FrictionStep:
         """The step, or where Newton fails on it, the path's two halves in turn (the
@@ -332,38 +331,15 @@ class FrictionSteps(FrictionEquations):
                                       unstretched, wraps, hole_states(
                                           branches[i], unstretched, previous[i],
                                           self.solver.model.length), slack))
-        sensitivity = self.solver.load_sensitivity(forward, self.directions) \
-            if derivatives else None
-        solves, newton, elapsed = solver.counts()
         return FrictionStep(forward, tuple(chains), iterations, changes, True, "converged",
-                            jac, sensitivity, self.partials if derivatives else (),
-                            forward_solves=solves, newton_iterations=newton,
-                            solve_time_s=elapsed)
+                            jac, self.sensitivity if derivatives else None,
+                            self.partials if derivatives else (),
+                            forward_solves=solver.solves,
+                            newton_iterations=solver.newton_iterations,
+                            solve_time_s=solver.elapsed_s)
 
     def _failed(self, forward, z, iterations, changes, status, solver) -> FrictionStep:
-        solves, newton, elapsed = solver.counts()
         return FrictionStep(forward, (), iterations, changes, False, status,
-                            forward_solves=solves, newton_iterations=newton,
-                            solve_time_s=elapsed)
-
-
-class _Counted:
-    """The forward solver, counting its solves, their Newton iterations and the time
-    since the step began."""
-
-    def __init__(self, solver: ForwardSolver):
-        self.solver, self.settings, self.model = solver, solver.settings, solver.model
-        self.solves = self.iterations = 0
-        self.start = time.perf_counter()
-
-    def solve(self, loads, initial=None) -> ForwardResult:
-        result = self.solver.solve(loads, initial)
-        self.solves += 1
-        self.iterations += result.newton_iterations
-        return result
-
-    def load_sensitivity(self, result, directions):
-        return self.solver.load_sensitivity(result, directions)
-
-    def counts(self) -> tuple[int, int, float]:
-        return self.solves, self.iterations, time.perf_counter() - self.start
+                            forward_solves=solver.solves,
+                            newton_iterations=solver.newton_iterations,
+                            solve_time_s=solver.elapsed_s)
