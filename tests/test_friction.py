@@ -423,3 +423,19 @@ def test_the_inverse_names_a_cable_it_cannot_actuate():
     with pytest.raises(ValueError, match="one entry per actuated cable"):
         reach_tip(steps, np.zeros(model.n_load_parameters), np.zeros(3), (0, 1),
                   np.zeros(1), np.ones(2), None, np.ones(2))
+
+
+def test_a_step_that_does_not_settle_says_what_to_do(shipped_path):
+    """With one Newton iteration allowed, the reversal cannot settle, halved or not: the
+    step is not converged and its status says to add cases in between."""
+    import dataclasses
+    model, path = shipped_path
+    scene = parse_scene(robot())
+    solver = ForwardSolver(model, dataclasses.replace(scene.solver, max_length_iterations=1))
+    steps = FrictionSteps(solver, stiffness=np.full(2, EA))
+    u = np.zeros(model.n_load_parameters)
+    for chain, peak in zip(steps.chains, (4.0, 2.0)):
+        u[chain.slots[0]] = 0.75 * peak
+    step = steps.solve(u, path[3].states, path[3].forward)
+    assert not step.converged
+    assert "add cases between the last command and this one" in step.status

@@ -223,8 +223,13 @@ class FrictionSteps(FrictionEquations):
                                        self.by_length else ea
                                        for c, ea in zip(self.chains, self.stiffness)])
         previous = self.initial_states() if previous is None else previous
-        return self._bisected(np.array(loads, dtype=float), previous, initial, derivatives,
+        step = self._bisected(np.array(loads, dtype=float), previous, initial, derivatives,
                               CountingSolver(self.solver), 0)
+        if step.converged:
+            return step
+        return dataclasses.replace(step, status=(
+            f"{step.status} (also with the command step halved {MAX_BISECTIONS} times); "
+            f"add cases between the last command and this one"))
 
     def _bisected(self, u, previous, initial, derivatives, solver, depth) -> FrictionStep:
         """The step, or where Newton fails on it, the path's two halves in turn (the
