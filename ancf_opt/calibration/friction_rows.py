@@ -106,9 +106,9 @@ def _derivatives(predictor, built, steps: FrictionSteps, step, history: np.ndarr
                  ) -> tuple[np.ndarray, np.ndarray]:
     """(dp/dtheta (n_free, n_parameters), dlambda/dtheta (n_T, n_parameters)) at a row's
     step, from the last row's dlambda/dtheta ``history`` (module docstring)."""
-    model, solver = built.model, built.solver
+    model = built.model
     forward = step.forward
-    derivatives = solver.derivatives(forward, steps.directions)
+    derivatives = step.tension_derivatives   # dp/dT and K's LU at the row's equilibrium
     p, u, e = forward.free_coordinates, forward.loads, forward.nodal_coordinates
     residual = model.residual(p, u) if probes else None
     load_matrix = model.load_matrix(e)

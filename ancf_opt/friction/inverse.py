@@ -110,7 +110,7 @@ def reach_tip(steps: FrictionSteps, loads: np.ndarray, target: np.ndarray,
             rhs[n_t + begin + chain.n_pieces - 1, column] = \
                 (0.0 if slack else 1.0) if length else -1.0
         dz = -np.linalg.solve(step.jacobian, rhs)
-        de = model.free_map.step(step.tension_sensitivity @ dz[:n_t])
+        de = model.free_map.step(step.tension_derivatives.sensitivity @ dz[:n_t])
         return de[tip_rows] / model.length
 
     lower, upper = np.asarray(lower, dtype=float), np.asarray(upper, dtype=float)

@@ -7,6 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..statics.curvature import EquilibriumDerivatives
 from ..statics.forward import ForwardResult
 from .laws import HoleRow
 
@@ -60,8 +61,10 @@ class ChainPartials:
 class FrictionStep:
     """A step's outcome: the equilibrium (``forward``, under the piece tensions found),
     each chain's :class:`ChainResult`, Newton iterations and hole state changes;
-    ``jacobian`` dF/dz at the solution, ``tension_sensitivity`` dp/dT (n_free, n_T) and
-    the chains' ``partials`` for its derivatives (kept with ``derivatives=True``)."""
+    ``jacobian`` dF/dz at the solution, ``tension_derivatives`` (dp/dT (n_free, n_T) as
+    its ``sensitivity`` and the LU of the tangent, :class:`..statics.curvature.
+    EquilibriumDerivatives`) and the chains' ``partials`` for its derivatives (kept with
+    ``derivatives=True``)."""
 
     forward: ForwardResult
     chains: tuple[ChainResult, ...]
@@ -70,7 +73,7 @@ class FrictionStep:
     converged: bool
     status: str
     jacobian: np.ndarray | None = None
-    tension_sensitivity: np.ndarray | None = None
+    tension_derivatives: EquilibriumDerivatives | None = None
     partials: tuple[ChainPartials, ...] = ()
     forward_solves: int = 0
     newton_iterations: int = 0

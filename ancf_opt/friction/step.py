@@ -124,9 +124,9 @@ class FrictionEquations:
         c = self.slip_scale
         jac = np.zeros((2 * n_t, 2 * n_t)) if jacobian else None
         if jacobian:
-            # dp/dT, kept: the step's derivatives at its solution are this one's.
-            self.sensitivity = self.solver.load_sensitivity(forward, self.directions)
-            dt = self.solver.model.free_map.step(self.sensitivity)
+            # dp/dT and K's LU, kept: the step's derivatives at its solution are these.
+            self.derivatives = self.solver.derivatives(forward, self.directions)
+            dt = self.solver.model.free_map.step(self.derivatives.sensitivity)
         branches, partials = [], []
         for i, (chain, start) in enumerate(zip(self.chains, self.offsets)):
             n = chain.n_pieces
@@ -337,7 +337,7 @@ class FrictionSteps(FrictionEquations):
                                           branches[i], unstretched, previous[i],
                                           self.solver.model.length), slack))
         return FrictionStep(forward, tuple(chains), iterations, changes, True, "converged",
-                            jac, self.sensitivity if derivatives else None,
+                            jac, self.derivatives if derivatives else None,
                             self.partials if derivatives else (),
                             forward_solves=solver.solves,
                             newton_iterations=solver.newton_iterations,

@@ -96,8 +96,8 @@ def _friction(scene, run, path):
 
 
 def _has_friction(scene, run) -> bool:
-    return any(r["friction"] is not None for r in _converged_cases(run)) and \
-        any(spec.cable.friction > 0 for spec in scene.cables)
+    """A case has friction records only where a cable has friction (cli.solve)."""
+    return any(r["friction"] is not None for r in _converged_cases(run))
 
 
 def _strain(scene, run, path):
